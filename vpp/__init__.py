@@ -1,0 +1,76 @@
+"""vpp: prescribed performance control with vanishing vector fields, on a Pinocchio-simulated arm.
+
+Modules, one idea of the paper each:
+  performance      rho(t), alpha(t) (3)
+  transformation   T, V, h, h' (7)-(13) and the classical log transformation
+  invariant_set    Theorem 1: condition (17), varsigma1/2, ell (24), Remarks 1-2
+  scalar           the scalar system (1) under control (14)
+  robot            Pinocchio models; operational-space terms (26)-(30); IK
+  controllers      VPP (31)-(32), impedance, switched impedance, classical PPC
+  disturbances     tanh pulse, spring obstacle, user spring, sums
+  trajectory       the quintic desired trajectory of Section IV
+  simulation       stepping object and run(); ZOH control, RK3 plant on ABA
+  experiments      Section IV: pulse, threshold, obstacle
+"""
+
+from vpp.controllers import (
+    COMPLIANT,
+    STIFF,
+    VPP,
+    ClassicalPPC,
+    Impedance,
+    ImpedanceGains,
+    SwitchedGains,
+    SwitchedImpedance,
+    VPPGains,
+    make_controller,
+)
+from vpp.disturbances import Pulse, SpringObstacle, Sum, UserSpring
+from vpp.errors import (
+    FunnelViolation,
+    InvalidParameter,
+    NoInvariantSet,
+    SimulationDiverged,
+    SingularConfiguration,
+    UnreachableTarget,
+    VppError,
+)
+from vpp.performance import Performance
+from vpp.robot import Robot, load
+from vpp.simulation import RunResult, Sample, SimConfig, Simulation, run
+from vpp.trajectory import Quintic
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "COMPLIANT",
+    "STIFF",
+    "VPP",
+    "ClassicalPPC",
+    "FunnelViolation",
+    "Impedance",
+    "ImpedanceGains",
+    "InvalidParameter",
+    "NoInvariantSet",
+    "Performance",
+    "Pulse",
+    "Quintic",
+    "Robot",
+    "RunResult",
+    "Sample",
+    "SimConfig",
+    "Simulation",
+    "SimulationDiverged",
+    "SingularConfiguration",
+    "SpringObstacle",
+    "Sum",
+    "SwitchedGains",
+    "SwitchedImpedance",
+    "UnreachableTarget",
+    "UserSpring",
+    "VPPGains",
+    "VppError",
+    "load",
+    "make_controller",
+    "run",
+]

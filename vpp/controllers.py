@@ -1,0 +1,273 @@
+"""Controllers with one interface: VPP (31)-(32), impedance, switched impedance, classical PPC.
+
+Every law here is model based and evaluated in the joint-space form of
+SPEC §2, which gives the same torques as the operational-space form but never
+forms Mp or Cp:
+
+    q_r' = J^-1 p_r',   q_r'' = J^-1 (p_r'' - J' q_r'),
+    u = H q_r'' + C q_r' + G - J^T F_fb
+
+(J^T Mp = H J^-1, J^T Cp = (C - H J^-1 J') J^-1, J^T Gp = G). The laws
+differ in the reference (p_r', p_r'') and the feedback force F_fb:
+
+* VPP (31)-(32):   p_r' = p_d' - (alpha + ks) e - k h(x),  F_fb = Kv s,  s = p' - p_r'
+* impedance:       p_r' = p_d',                            F_fb = Kp e + Kd e'
+* classical PPC:   as VPP with h replaced by the log transformation eps(x),
+                   which is undefined outside the funnel (raises FunnelViolation).
+
+Gains are frozen dataclasses validated on construction; a controller's
+``gains`` may be replaced mid-run (``dataclasses.replace``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import ClassVar, Protocol
+
+from vpp.errors import FunnelViolation, InvalidParameter, check_nonnegative, check_positive
+from vpp.robot import Kinematics
+from vpp.transformation import field as h_field
+from vpp.transformation import ppc_field
+
+Ref = tuple[list[float], list[float], list[float]]  # (p_d, p_d', p_d'')
+Funnel = tuple[float, float, float]  # (rho, alpha, alpha')
+
+
+# ----------------------------------------------------------------------------- gains
+@dataclass(frozen=True)
+class VPPGains:
+    """Gains of (31)-(32), equal on all three axes: k [m/s] of the field, ks [1/s], Kv [N s/m]."""
+
+    k: float = 0.4
+    ks: float = 5.0
+    kv: float = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("k", "ks", "kv"):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class ImpedanceGains:
+    """Impedance Mp e'' + (Cp + Kd) e' + Kp e + Fc = 0: Kp [N/m], Kd [N s/m] on all axes."""
+
+    kp: float
+    kd: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kp", check_positive("kp", self.kp))
+        object.__setattr__(self, "kd", check_positive("kd", self.kd))
+
+
+STIFF = ImpedanceGains(kp=24500.0, kd=450.0)
+"""The paper's high-stiffness impedance (Section IV)."""
+COMPLIANT = ImpedanceGains(kp=400.0, kd=50.0)
+"""The paper's compliant impedance (Section IV)."""
+
+
+@dataclass(frozen=True)
+class SwitchedGains:
+    """Switched impedance: ``stiff`` until contact onset + ``delay`` [s], ``compliant`` after."""
+
+    stiff: ImpedanceGains = STIFF
+    compliant: ImpedanceGains = COMPLIANT
+    delay: float = 0.2
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "delay", check_nonnegative("delay", self.delay))
+        for name in ("stiff", "compliant"):
+            if not isinstance(getattr(self, name), ImpedanceGains):
+                raise InvalidParameter(f"{name} must be ImpedanceGains, got {getattr(self, name)!r}")
+
+
+# ----------------------------------------------------------------------------- shared law
+def model_based_torque(kin: Kinematics, pr_d: list[float], pr_dd: list[float], f_fb: list[float]) -> list[float]:
+    """u = H q_r'' + C q_r' + G - J^T f_fb with q_r' = J^-1 p_r', q_r'' = J^-1 (p_r'' - J' q_r')."""
+    Ji, Jd, H, C, G, J = kin.J_inv, kin.J_dot, kin.H, kin.C, kin.G, kin.J
+    a0, a1, a2 = pr_d
+    qr0 = Ji[0][0] * a0 + Ji[0][1] * a1 + Ji[0][2] * a2
+    qr1 = Ji[1][0] * a0 + Ji[1][1] * a1 + Ji[1][2] * a2
+    qr2 = Ji[2][0] * a0 + Ji[2][1] * a1 + Ji[2][2] * a2
+    b0 = pr_dd[0] - (Jd[0][0] * qr0 + Jd[0][1] * qr1 + Jd[0][2] * qr2)
+    b1 = pr_dd[1] - (Jd[1][0] * qr0 + Jd[1][1] * qr1 + Jd[1][2] * qr2)
+    b2 = pr_dd[2] - (Jd[2][0] * qr0 + Jd[2][1] * qr1 + Jd[2][2] * qr2)
+    qa0 = Ji[0][0] * b0 + Ji[0][1] * b1 + Ji[0][2] * b2
+    qa1 = Ji[1][0] * b0 + Ji[1][1] * b1 + Ji[1][2] * b2
+    qa2 = Ji[2][0] * b0 + Ji[2][1] * b1 + Ji[2][2] * b2
+    f0, f1, f2 = f_fb
+    u = []
+    for i in range(3):
+        Hi, Ci = H[i], C[i]
+        u.append(
+            Hi[0] * qa0
+            + Hi[1] * qa1
+            + Hi[2] * qa2
+            + Ci[0] * qr0
+            + Ci[1] * qr1
+            + Ci[2] * qr2
+            + G[i]
+            - (J[0][i] * f0 + J[1][i] * f1 + J[2][i] * f2)
+        )
+    return u
+
+
+# ----------------------------------------------------------------------------- interface
+class Controller(Protocol):
+    """torque(t, kin, ref, funnel, contact_onset) -> (u, s): joint torques and the sliding variable (or None)."""
+
+    name: ClassVar[str]
+    label: ClassVar[str]
+
+    def torque(
+        self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
+    ) -> tuple[list[float], list[float] | None]: ...
+
+
+@dataclass
+class VPP:
+    """The proposed law (31)-(32): passivity-based control with the vanishing field h (13)."""
+
+    gains: VPPGains = field(default_factory=VPPGains)
+    name: ClassVar[str] = "vpp"
+    label: ClassVar[str] = "VPP (proposed)"
+
+    def reference(self, kin: Kinematics, ref: Ref, funnel: Funnel) -> tuple[list[float], list[float]]:
+        """(p_r', p_r''): (31) and its derivative p_r'' = p_d'' - alpha' e - (alpha+ks) e' - k h'(x) x'."""
+        g = self.gains
+        k, ks = g.k, g.ks
+        rho, alpha, alpha_dot = funnel
+        pd, vd, ad = ref
+        p, pdot = kin.p, kin.p_dot
+        a_ks = alpha + ks
+        prd = [0.0, 0.0, 0.0]
+        prdd = [0.0, 0.0, 0.0]
+        for i in range(3):
+            e = p[i] - pd[i]
+            ed = pdot[i] - vd[i]
+            hx, hpx = h_field(e / rho)
+            xd = (ed + alpha * e) / rho
+            prd[i] = vd[i] - a_ks * e - k * hx
+            prdd[i] = ad[i] - alpha_dot * e - a_ks * ed - k * hpx * xd
+        return prd, prdd
+
+    def torque(
+        self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
+    ) -> tuple[list[float], list[float] | None]:
+        prd, prdd = self.reference(kin, ref, funnel)
+        kv = self.gains.kv
+        pdot = kin.p_dot
+        s = [pdot[0] - prd[0], pdot[1] - prd[1], pdot[2] - prd[2]]
+        return model_based_torque(kin, prd, prdd, [kv * s[0], kv * s[1], kv * s[2]]), s
+
+
+@dataclass
+class ClassicalPPC(VPP):
+    """Classical prescribed performance control: (31)-(32) with the log transformation.
+
+    eps(x) = (pi^2/8) ln((1+x)/(1-x)) replaces h(x); eps -> inf at the funnel
+    boundary, so the control effort grows without bound there, and the law is
+    undefined once |x| >= 1: ``torque`` raises FunnelViolation.
+    """
+
+    name: ClassVar[str] = "ppc"
+    label: ClassVar[str] = "classical PPC (log barrier)"
+
+    def reference(self, kin: Kinematics, ref: Ref, funnel: Funnel) -> tuple[list[float], list[float]]:
+        g = self.gains
+        k, ks = g.k, g.ks
+        rho, alpha, alpha_dot = funnel
+        pd, vd, ad = ref
+        p, pdot = kin.p, kin.p_dot
+        a_ks = alpha + ks
+        prd = [0.0, 0.0, 0.0]
+        prdd = [0.0, 0.0, 0.0]
+        for i in range(3):
+            e = p[i] - pd[i]
+            x = e / rho
+            if not -1.0 < x < 1.0:
+                raise FunnelViolation(
+                    f"classical PPC left its funnel on axis {'xyz'[i]}: |x|={abs(x):.3g} >= 1 "
+                    f"(e={e * 1000:.3g} mm, rho={rho * 1000:.3g} mm); its log transformation is undefined there"
+                )
+            ed = pdot[i] - vd[i]
+            ex, epx = ppc_field(x)
+            xd = (ed + alpha * e) / rho
+            prd[i] = vd[i] - a_ks * e - k * ex
+            prdd[i] = ad[i] - alpha_dot * e - a_ks * ed - k * epx * xd
+        return prd, prdd
+
+
+@dataclass
+class Impedance:
+    """Impedance with fixed gains: up = Mp p_d'' + Cp p_d' + Gp - Kd e' - Kp e (SPEC §3)."""
+
+    gains: ImpedanceGains = STIFF
+    name: ClassVar[str] = "impedance"
+    label: ClassVar[str] = "impedance"
+
+    def torque(
+        self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
+    ) -> tuple[list[float], list[float] | None]:
+        return _impedance_torque(self.gains, kin, ref), None
+
+
+def _impedance_torque(g: ImpedanceGains, kin: Kinematics, ref: Ref) -> list[float]:
+    pd, vd, ad = ref
+    p, pdot = kin.p, kin.p_dot
+    kp, kd = g.kp, g.kd
+    f = [kp * (p[i] - pd[i]) + kd * (pdot[i] - vd[i]) for i in range(3)]
+    return model_based_torque(kin, vd, ad, f)
+
+
+@dataclass
+class SwitchedImpedance:
+    """Stiff impedance until contact onset + delay, compliant from then on.
+
+    The contact onset is what an ideal detector reports (the simulation's
+    first instant at which a disturbance is engaged); ``delay`` models the
+    detection and reaction time of a real one.
+    """
+
+    gains: SwitchedGains = field(default_factory=SwitchedGains)
+    name: ClassVar[str] = "switched"
+    label: ClassVar[str] = "switched impedance"
+
+    def active_gains(self, t: float, contact_onset: float | None) -> ImpedanceGains:
+        """The impedance in force at time t."""
+        if contact_onset is not None and t >= contact_onset + self.gains.delay - 1e-12:
+            return self.gains.compliant
+        return self.gains.stiff
+
+    def torque(
+        self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
+    ) -> tuple[list[float], list[float] | None]:
+        return _impedance_torque(self.active_gains(t, contact_onset), kin, ref), None
+
+
+CONTROLLERS = ("vpp", "impedance", "compliant", "switched", "ppc")
+
+
+def make_controller(
+    name: str,
+    vpp_gains: VPPGains | None = None,
+    delay: float = 0.2,
+) -> VPP | ClassicalPPC | Impedance | SwitchedImpedance:
+    """Controller by name: 'vpp', 'impedance' (stiff), 'compliant', 'switched' (delay s), 'ppc'."""
+    g = vpp_gains if vpp_gains is not None else VPPGains()
+    if name == "vpp":
+        return VPP(g)
+    if name == "ppc":
+        return ClassicalPPC(g)
+    if name in ("impedance", "stiff"):
+        return Impedance(STIFF)
+    if name == "compliant":
+        return Impedance(COMPLIANT)
+    if name == "switched":
+        return SwitchedImpedance(SwitchedGains(delay=delay))
+    raise InvalidParameter(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
+
+
+def is_finite3(v: list[float]) -> bool:
+    """True iff the three floats are finite."""
+    return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])

@@ -1,0 +1,208 @@
+"""The paper's Section IV experiments (SPEC §3) and the numbers they are judged by.
+
+* pulse: the tanh pulse of amplitude FE along one axis; apparent stiffness
+  K_stiff = FE / max_t |e_axis(t)| over t >= pulse start (Fig. 4-6).
+* threshold: the largest FE keeping the nominal mode (|x_i| < 1 throughout), by bisection.
+* wall: the spring obstacle of SPEC §3 against VPP / impedance / switched impedance (Fig. 7).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from vpp.controllers import VPPGains, make_controller
+from vpp.disturbances import AXES, Pulse, SpringObstacle
+from vpp.errors import InvalidParameter, check_finite, check_positive
+from vpp.performance import Performance
+from vpp.robot import Robot, load
+from vpp.simulation import RunResult, SimConfig, paper_trajectory, run
+
+PAPER_DURATION = 3.0
+"""Length of every Section IV run [s] (the trajectory's T)."""
+
+
+@dataclass(frozen=True)
+class PulseMetrics:
+    """Numbers of one pulse run (the ``vpp pulse --json`` keys, plus the set-up)."""
+
+    amplitude: float
+    axis: str
+    max_abs_x: tuple[float, float, float]
+    max_abs_error_m: tuple[float, float, float]
+    apparent_stiffness_n_per_m: float
+    nominal: bool
+    back_to_nominal_s: float | None
+    steps: int
+    wall_s: float
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "max_abs_x": list(self.max_abs_x),
+            "max_abs_error_m": list(self.max_abs_error_m),
+            "apparent_stiffness_n_per_m": self.apparent_stiffness_n_per_m,
+            "nominal": self.nominal,
+            "back_to_nominal_s": self.back_to_nominal_s,
+            "steps": self.steps,
+            "wall_s": self.wall_s,
+        }
+
+
+def _robot(robot: Robot | str) -> Robot:
+    return load(robot) if isinstance(robot, str) else robot
+
+
+def paper_pulse(amplitude: float, axis: str = "x") -> Pulse:
+    """SPEC §3 pulse: FE/2 [tanh(100(t - 0.95)) - tanh(100(t - 1.05))] along the axis."""
+    if axis not in AXES:
+        raise InvalidParameter(f"axis must be one of x, y, z, got {axis!r}")
+    return Pulse(amplitude=check_finite("amplitude", amplitude), direction=AXES[axis], start=0.95, width=0.1)
+
+
+def pulse_metrics(res: RunResult, pulse: Pulse, axis: str) -> PulseMetrics:
+    """Metrics of a pulse run: max |x|, max |e|, K_stiff, nominal, time back to nominal."""
+    i = "xyz".index(axis)
+    after = res.t >= pulse.start - 1e-12
+    max_e_axis = float(np.max(np.abs(res.e[after, i])))
+    stiffness = abs(pulse.amplitude) / max_e_axis if max_e_axis > 0 else math.inf
+    out = np.any(res.mode, axis=1)
+    nominal = not bool(out.any())
+    back: float | None = None
+    if not nominal:
+        last_out = int(np.flatnonzero(out)[-1])
+        if last_out + 1 < res.t.size:
+            back = max(0.0, float(res.t[last_out + 1]) - pulse.end)
+    return PulseMetrics(
+        amplitude=float(pulse.amplitude),
+        axis=axis,
+        max_abs_x=tuple(float(v) for v in np.max(np.abs(res.x), axis=0)),  # type: ignore[arg-type]
+        max_abs_error_m=tuple(float(v) for v in np.max(np.abs(res.e), axis=0)),  # type: ignore[arg-type]
+        apparent_stiffness_n_per_m=stiffness,
+        nominal=nominal,
+        back_to_nominal_s=back,
+        steps=res.steps,
+        wall_s=res.wall_s,
+    )
+
+
+def pulse_experiment(
+    amplitude: float,
+    axis: str = "x",
+    robot: Robot | str = "paper",
+    gains: VPPGains | None = None,
+    performance: Performance | None = None,
+    config: SimConfig | None = None,
+    controller: str = "vpp",
+    duration: float = PAPER_DURATION,
+) -> tuple[PulseMetrics, RunResult]:
+    """The pulse run of Fig. 4/5 (10 N nominal, 40 N contact reaction)."""
+    pulse = paper_pulse(amplitude, axis)
+    res = run(duration, _robot(robot), make_controller(controller, gains), None, performance, [pulse], config)
+    return pulse_metrics(res, pulse, axis), res
+
+
+def is_nominal(amplitude: float, **kw: object) -> bool:
+    """True iff a pulse of this amplitude keeps every |x_i| < 1 for the whole run."""
+    return pulse_experiment(amplitude, **kw)[0].nominal  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """Largest nominal pulse amplitude: ``threshold_n`` = bracket[0], bracket width <= tol."""
+
+    threshold_n: float
+    bracket_n: tuple[float, float]
+    runs: int
+
+
+def threshold(
+    axis: str = "x",
+    robot: Robot | str = "paper",
+    gains: VPPGains | None = None,
+    performance: Performance | None = None,
+    config: SimConfig | None = None,
+    lo: float = 0.0,
+    hi: float = 60.0,
+    tol: float = 0.05,
+    progress: Callable[[float, float], None] | None = None,
+) -> Threshold:
+    """Bisection on the amplitude for the nominal / contact-reaction boundary, to ``tol`` N.
+
+    Assumes nominal(F) is monotone (true for this loop: a larger pulse pushes
+    the error further). ``hi`` is doubled (up to 1e4 N) until it leaves nominal mode.
+    """
+    tol = check_positive("tol", tol)
+    rob = _robot(robot)
+    kw = dict(axis=axis, robot=rob, gains=gains, performance=performance, config=config)
+    runs = 0
+    if not is_nominal(lo, **kw):
+        raise InvalidParameter(f"even a pulse of {lo} N leaves the nominal mode with these gains")
+    runs += 1
+    while is_nominal(hi, **kw):
+        runs += 1
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e4:
+            raise InvalidParameter("no pulse up to 10 kN leaves the nominal mode with these gains")
+    runs += 1
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        runs += 1
+        if is_nominal(mid, **kw):
+            lo = mid
+        else:
+            hi = mid
+        if progress is not None:
+            progress(lo, hi)
+    return Threshold(threshold_n=lo, bracket_n=(lo, hi), runs=runs)
+
+
+@dataclass(frozen=True)
+class WallMetrics:
+    """Numbers of one obstacle run (the ``vpp wall --json`` keys)."""
+
+    controller: str
+    delay: float | None
+    peak_force_n: float
+    max_abs_error_m: float
+    final_error_m: float
+    steps: int
+    wall_s: float
+
+    def as_json(self) -> dict[str, object]:
+        return {"peak_force_n": self.peak_force_n, "max_abs_error_m": self.max_abs_error_m, "final_error_m": self.final_error_m}
+
+
+def paper_obstacle(robot: Robot) -> SpringObstacle:
+    """SPEC §3 obstacle: appears at t_c = 1 s where the end effector is, blocks the motion direction, K = 1000 N/m, 0.5 s."""
+    return SpringObstacle(normal=paper_trajectory(robot).direction, t_contact=1.0, duration=0.5, stiffness=1000.0)
+
+
+def wall_experiment(
+    controller: str = "vpp",
+    delay: float = 0.2,
+    robot: Robot | str = "paper",
+    gains: VPPGains | None = None,
+    performance: Performance | None = None,
+    config: SimConfig | None = None,
+    duration: float = PAPER_DURATION,
+) -> tuple[WallMetrics, RunResult]:
+    """The spring-obstacle run of Fig. 7. Errors are Euclidean norms |e(t)| [m]."""
+    rob = _robot(robot)
+    res = run(duration, rob, make_controller(controller, gains, delay=delay), None, performance, [paper_obstacle(rob)], config)
+    force = np.linalg.norm(res.fc, axis=1)
+    err = np.linalg.norm(res.e, axis=1)
+    return (
+        WallMetrics(
+            controller=controller,
+            delay=delay if controller == "switched" else None,
+            peak_force_n=float(force.max()),
+            max_abs_error_m=float(err.max()),
+            final_error_m=float(err[-1]),
+            steps=res.steps,
+            wall_s=res.wall_s,
+        ),
+        res,
+    )

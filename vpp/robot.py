@@ -1,0 +1,328 @@
+"""Robot models (Pinocchio) and the operational-space terms (25)-(30) of Section III.
+
+Position-only, non-redundant case (W = I3): with J the 3x3 translational
+Jacobian of the end effector in the world frame,
+
+    Mp = (J H^-1 J^T)^-1                                       (26)
+    Cp = J^-T (C - H J^-1 J') J^-1   (a matrix; C from Christoffel symbols)   (27)
+    Gp = J^-T G                                                (28)
+    up = J^-T u                                                (30)
+    Mp p'' + Cp p' + Gp + Fc = up                              (25)
+
+This is the only module that touches Pinocchio's model and data.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import least_squares
+
+from vpp.errors import InvalidParameter, SingularConfiguration, UnreachableTarget, check_vector3
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+DEFAULT_MAX_CONDITION = 1.0e3
+"""Largest allowed Frobenius condition number ||J||_F ||J^-1||_F of the 3x3 Jacobian."""
+
+Vec3 = tuple[float, float, float]
+
+
+class Kinematics(NamedTuple):
+    """Everything one control step needs, as plain Python floats (rows of 3).
+
+    p, p_dot:  end-effector position and velocity, world frame [m], [m/s]
+    J, J_dot:  translational Jacobian and its time derivative, world frame (rows)
+    J_inv:     inverse of J (rows)
+    H, C, G:   joint-space inertia, Coriolis matrix (Christoffel), gravity torque
+    cond:      Frobenius condition number of J
+    """
+
+    p: list[float]
+    p_dot: list[float]
+    J: list[list[float]]
+    J_dot: list[list[float]]
+    J_inv: list[list[float]]
+    H: list[list[float]]
+    C: list[list[float]]
+    G: list[float]
+    cond: float
+
+
+def inv3(a: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
+    """Inverse of a 3x3 matrix of floats by the adjugate, and its determinant (det 0 -> inf entries)."""
+    a00, a01, a02 = a[0]
+    a10, a11, a12 = a[1]
+    a20, a21, a22 = a[2]
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if det == 0.0:
+        inf = math.inf
+        return [[inf] * 3, [inf] * 3, [inf] * 3], 0.0
+    r = 1.0 / det
+    return (
+        [
+            [c00 * r, (a02 * a21 - a01 * a22) * r, (a01 * a12 - a02 * a11) * r],
+            [c01 * r, (a00 * a22 - a02 * a20) * r, (a02 * a10 - a00 * a12) * r],
+            [c02 * r, (a01 * a20 - a00 * a21) * r, (a00 * a11 - a01 * a10) * r],
+        ],
+        det,
+    )
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """How to build a named robot and its default task (SPEC §3 for 'paper')."""
+
+    name: str
+    build: Callable[[], tuple[Any, Any, Any]]  # -> (model, collision_model, visual_model)
+    ee_frame: str
+    start: Vec3  # p_e(0): start at rest here [m]
+    target: Vec3  # p_df [m]
+    ik_seeds: tuple[tuple[float, ...], ...]  # tried in order; the first chooses the branch
+    branch: Callable[[NDArray[np.float64]], bool] = field(default=lambda q: True)
+    branch_name: str = "any"
+    description: str = ""
+
+    @property
+    def desired_start(self) -> Vec3:
+        """p_d0 = p_e(0) - 1 mm on each axis, so e(0) = 1 mm (SPEC §3)."""
+        return (self.start[0] - 0.001, self.start[1] - 0.001, self.start[2] - 0.001)
+
+
+def _paper_urdf() -> str:
+    return str(resources.files("vpp").joinpath("models/paper_arm.urdf"))
+
+
+def _build_paper() -> tuple[Any, Any, Any]:
+    path = _paper_urdf()
+    model, collision, visual = pin.buildModelsFromUrdf(path)
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])
+    return model, collision, visual
+
+
+UR5_LOCKED_WRIST = {"wrist_1_joint": -math.pi / 2, "wrist_2_joint": -math.pi / 2, "wrist_3_joint": 0.0}
+"""Wrist angles of the UR5 while its wrist joints are locked (rad)."""
+
+
+def _build_ur5() -> tuple[Any, Any, Any]:
+    import example_robot_data as erd
+
+    r = erd.load("ur5")
+    full = r.model
+    q_ref = pin.neutral(full)
+    locked = []
+    for name, angle in UR5_LOCKED_WRIST.items():
+        jid = full.getJointId(name)
+        locked.append(jid)
+        q_ref[full.joints[jid].idx_q] = angle
+    model, (collision, visual) = pin.buildReducedModel(full, [r.collision_model, r.visual_model], locked, q_ref)
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])
+    return model, collision, visual
+
+
+ROBOTS: dict[str, RobotSpec] = {
+    "paper": RobotSpec(
+        name="paper",
+        build=_build_paper,
+        ee_frame="ee",
+        start=(0.55, 0.55, 0.55),
+        target=(0.249, 0.249, 0.249),
+        # joint 2, 3 angles lift the links (axis -y): elbow up <=> q3 < 0; q1 in the first quadrant.
+        ik_seeds=((math.pi / 4, 1.2, -0.8), (math.pi / 4, 0.4, -0.4), (1.0, 1.5, -1.5)),
+        branch=lambda q: bool(q[2] < 0.0 and 0.0 <= (q[0] % (2 * math.pi)) <= math.pi / 2),
+        branch_name="elbow up, q1 in the first quadrant",
+        description="the paper's 3-DOF spatial arm (l2 = l3 = 0.5 m, 1 kg links)",
+    ),
+    "ur5": RobotSpec(
+        name="ur5",
+        build=_build_ur5,
+        ee_frame="tool0",
+        start=(0.40, 0.25, 0.45),
+        target=(0.25, 0.10, 0.30),
+        ik_seeds=((0.3, -1.4, 1.2), (0.5, -1.0, 1.0), (0.0, -1.6, 1.6)),
+        branch=lambda q: True,
+        branch_name="the seed's branch",
+        description="Universal Robots UR5 (example-robot-data), wrist joints locked: a 3-DOF positional arm",
+    ),
+}
+
+
+def robot_names() -> list[str]:
+    """Names accepted by :func:`load`."""
+    return sorted(ROBOTS)
+
+
+class Robot:
+    """A Pinocchio model + data of a 3-DOF positional arm, with its end-effector frame."""
+
+    def __init__(self, spec: RobotSpec, max_condition: float = DEFAULT_MAX_CONDITION) -> None:
+        self.spec = spec
+        self.name = spec.name
+        self.model, self.collision_model, self.visual_model = spec.build()
+        if self.model.nv != 3 or self.model.nq != 3:
+            raise InvalidParameter(f"robot {spec.name!r} must have 3 revolute joints, has nq={self.model.nq}")
+        self.data = self.model.createData()
+        if not self.model.existFrame(spec.ee_frame):
+            raise InvalidParameter(f"robot {spec.name!r} has no frame {spec.ee_frame!r}")
+        self.frame_id = self.model.getFrameId(spec.ee_frame)
+        self.max_condition = float(max_condition)
+        self._zero3 = np.zeros(3)
+
+    # ---------------------------------------------------------------- fast path
+    def kinematics(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> Kinematics:
+        """All terms of one control step at (q, v) in plain floats (5 Pinocchio algorithms).
+
+        Raises SingularConfiguration if cond(J) exceeds ``max_condition``.
+        """
+        m, d, f = self.model, self.data, self.frame_id
+        pin.computeJointJacobiansTimeVariation(m, d, q, v)
+        J = pin.getFrameJacobian(m, d, f, _LWA)[:3].tolist()
+        Jd = pin.getFrameJacobianTimeVariation(m, d, f, _LWA)[:3].tolist()
+        p = pin.updateFramePlacement(m, d, f).translation.tolist()
+        H = pin.crba(m, d, q).tolist()
+        C = pin.computeCoriolisMatrix(m, d, q, v).tolist()
+        G = pin.computeGeneralizedGravity(m, d, q).tolist()
+        Ji, det = inv3(J)
+        fro = 0.0
+        fri = 0.0
+        for i in range(3):
+            ri, rii = J[i], Ji[i]
+            fro += ri[0] * ri[0] + ri[1] * ri[1] + ri[2] * ri[2]
+            fri += rii[0] * rii[0] + rii[1] * rii[1] + rii[2] * rii[2]
+        cond = math.sqrt(fro * fri) if det != 0.0 else math.inf
+        if not cond <= self.max_condition:
+            raise SingularConfiguration(
+                f"end-effector Jacobian is near-singular at q={np.round(q, 4).tolist()}: "
+                f"condition number {cond:.3g} > {self.max_condition:.3g}"
+            )
+        v0, v1, v2 = v.tolist()
+        J0, J1, J2 = J
+        pd = [
+            J0[0] * v0 + J0[1] * v1 + J0[2] * v2,
+            J1[0] * v0 + J1[1] * v1 + J1[2] * v2,
+            J2[0] * v0 + J2[1] * v1 + J2[2] * v2,
+        ]
+        return Kinematics(p, pd, J, Jd, Ji, H, C, G, cond)
+
+    def position_and_jacobian(self, q: NDArray[np.float64]) -> tuple[list[float], list[list[float]]]:
+        """End-effector position and translational Jacobian (rows) at q, plain floats."""
+        m, d, f = self.model, self.data, self.frame_id
+        J = pin.computeFrameJacobian(m, d, q, f, _LWA)[:3].tolist()
+        return d.oMf[f].translation.tolist(), J
+
+    def forward_dynamics(self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
+        """q'' = ABA(q, v, tau) of H q'' + C q' + G = tau."""
+        return pin.aba(self.model, self.data, q, v, tau)
+
+    # ---------------------------------------------------------------- numpy API
+    def fk(self, q: ArrayLike) -> NDArray[np.float64]:
+        """End-effector position p_e(q) in the world frame [m]."""
+        q = np.asarray(q, dtype=float)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation.copy()
+
+    def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
+        """3x3 translational Jacobian J(q), p' = J q' (world frame)."""
+        q = np.asarray(q, dtype=float)
+        return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[:3].copy()
+
+    def jacobian_dot(self, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+        """dJ/dt along q' = v (world frame), so p'' = J q'' + J' q'."""
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
+        return pin.getFrameJacobianTimeVariation(self.model, self.data, self.frame_id, _LWA)[:3].copy()
+
+    def mass_matrix(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Joint-space inertia H(q) (symmetric positive definite)."""
+        M = pin.crba(self.model, self.data, np.asarray(q, dtype=float)).copy()
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+        """C(q, q') from Christoffel symbols (H' - 2C skew-symmetric)."""
+        return pin.computeCoriolisMatrix(self.model, self.data, np.asarray(q, dtype=float), np.asarray(v, dtype=float)).copy()
+
+    def gravity(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Gravity torque G(q)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float)).copy()
+
+    def condition(self, q: ArrayLike) -> float:
+        """2-norm condition number of J(q) (inf at a singularity)."""
+        s = np.linalg.svd(self.jacobian(q), compute_uv=False)
+        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+    def Mp(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Operational-space inertia Mp = (J H^-1 J^T)^-1 (26)."""
+        J = self._checked_jacobian(q)
+        return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(q), J.T))
+
+    def Cp(self, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+        """Operational-space Coriolis matrix Cp = J^-T (C - H J^-1 J') J^-1 (27)."""
+        J = self._checked_jacobian(q)
+        Ji = np.linalg.inv(J)
+        H, C, Jd = self.mass_matrix(q), self.coriolis_matrix(q, v), self.jacobian_dot(q, v)
+        return Ji.T @ (C - H @ Ji @ Jd) @ Ji
+
+    def Gp(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Operational-space gravity Gp = J^-T G (28)."""
+        J = self._checked_jacobian(q)
+        return np.linalg.solve(J.T, self.gravity(q))
+
+    def _checked_jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
+        J = self.jacobian(q)
+        c = np.linalg.cond(J)
+        if not c < self.max_condition:
+            raise SingularConfiguration(f"J is near-singular at q={np.round(np.asarray(q, float), 4).tolist()}: cond {c:.3g}")
+        return J
+
+    # ---------------------------------------------------------------- inverse kinematics
+    def ik(self, target: ArrayLike, seeds: Sequence[Sequence[float]] | None = None, tol: float = 1e-10) -> NDArray[np.float64]:
+        """Joint angles placing the end effector at ``target``, on the spec's branch.
+
+        Raises UnreachableTarget if no seed converges to the target and
+        SingularConfiguration if the solution is near-singular.
+        """
+        p_target = np.array(check_vector3("target", target))
+        tries = [np.asarray(s, dtype=float) for s in (seeds if seeds is not None else self.spec.ik_seeds)]
+        best_err = math.inf
+        off_branch = None
+        for q0 in tries:
+            sol = least_squares(
+                lambda q: self.fk(q) - p_target, q0, jac=lambda q: self.jacobian(q), xtol=1e-15, ftol=1e-15, gtol=1e-15, method="lm"
+            )
+            q = np.asarray(sol.x, dtype=float)
+            err = float(np.linalg.norm(self.fk(q) - p_target))
+            best_err = min(best_err, err)
+            if err > tol:
+                continue
+            if not self.spec.branch(q):
+                off_branch = q
+                continue
+            q = np.arctan2(np.sin(q), np.cos(q))
+            if not self.condition(q) < self.max_condition:
+                raise SingularConfiguration(
+                    f"target {p_target.tolist()} is reached only near a singular pose (cond {self.condition(q):.3g})"
+                )
+            return q
+        if off_branch is not None:
+            raise UnreachableTarget(
+                f"target {p_target.tolist()} is reachable only off the branch '{self.spec.branch_name}' of robot {self.name!r}"
+            )
+        raise UnreachableTarget(f"target {p_target.tolist()} is out of reach of robot {self.name!r} (closest approach {best_err:.3g} m)")
+
+
+def load(name: str = "paper", max_condition: float = DEFAULT_MAX_CONDITION) -> Robot:
+    """Build the named robot: 'paper' (SPEC §3) or 'ur5' (wrist locked)."""
+    spec = ROBOTS.get(name)
+    if spec is None:
+        raise InvalidParameter(f"unknown robot {name!r}; choose one of {', '.join(robot_names())}")
+    return Robot(spec, max_condition=max_condition)
