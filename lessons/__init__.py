@@ -1,0 +1,34 @@
+"""Lessons: a tutorial through the paper's theorems, each lesson a text, a live viser page and a headless check.
+
+Run one: ``python -m lessons.l01_funnel`` (page) or ``... --check`` (assert its claims);
+all: ``python -m lessons --list | --check-all | NN``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+LESSONS: tuple[tuple[int, str], ...] = (
+    (1, "l01_funnel"),
+    (2, "l02_barrier"),
+    (3, "l03_potential"),
+    (4, "l04_theorem1"),
+    (5, "l05_after_push"),
+    (6, "l06_operational_space"),
+    (7, "l07_theorem2"),
+    (8, "l08_stiff_and_soft"),
+)
+"""(number, module name) of every lesson, in order."""
+
+
+def load(number: int) -> ModuleType:
+    """The module of lesson ``number`` (1-based)."""
+    for n, name in LESSONS:
+        if n == number:
+            return importlib.import_module(f"lessons.{name}")
+    raise KeyError(f"no lesson {number}; there are {len(LESSONS)} (1-{LESSONS[-1][0]})")
+
+
+def modules() -> list[ModuleType]:
+    return [importlib.import_module(f"lessons.{name}") for _, name in LESSONS]

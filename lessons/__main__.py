@@ -1,0 +1,41 @@
+"""``python -m lessons --list | --check-all | NN [--port P] [--host H]``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from lessons import LESSONS, load
+from lessons._page import lesson_main, run_check
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lessons", description="The vpp lessons.")
+    group = parser.add_mutually_exclusive_group(required=True)
+    group.add_argument("--list", action="store_true", help="list the lessons")
+    group.add_argument("--check-all", action="store_true", help="run every lesson's check")
+    group.add_argument("number", nargs="?", type=int, help="open lesson NN's page (or check it with --check)")
+    args, rest = parser.parse_known_args(argv)
+    if args.list:
+        for n, name in LESSONS:
+            m = load(n)
+            print(f"{n:02d}  {m.TITLE:<36s} python -m lessons.{name}")
+        return 0
+    if args.check_all:
+        failed = [n for n, _ in LESSONS if run_check(load(n)) != 0]
+        if failed:
+            print(f"lessons failing their check: {', '.join(f'{n:02d}' for n in failed)}")
+            return 1
+        print(f"all {len(LESSONS)} lessons pass their checks")
+        return 0
+    try:
+        module = load(args.number)
+    except KeyError as exc:
+        print(exc.args[0], file=sys.stderr)
+        return 2
+    return lesson_main(module, rest)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,93 @@
+"""Lesson 1 — The funnel: prescribed performance rho(t), the modulated error x = e/rho, nominal vs contact reaction (SPEC §1)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from lessons._page import Claims, Page, lesson_main
+from vpp.errors import InvalidParameter
+from vpp.experiments import pulse_experiment
+from vpp.performance import Performance
+from vpp.robot import load
+
+NUMBER = 1
+TITLE = "The funnel"
+MARKDOWN = "01_funnel.md"
+
+
+def check() -> list[str]:
+    c = Claims("lesson 1")
+    perf = Performance()  # the paper's rho0 = 0.02 m, rho_inf = 1e-3 m, l = 20 1/s
+    t = np.linspace(0.0, 1.0, 1001)  # beyond ~1.5 s rho - rho_inf is below double precision
+    rho = perf.rho(t)
+    c.claim(abs(float(perf.rho(0.0)) - perf.rho0) < 1e-15, f"rho(0) = rho0 = {perf.rho0} m")
+    c.claim(bool(np.all(np.diff(rho) < 0.0)), "rho(t) decreases strictly")
+    far = float(perf.rho(2.0))
+    c.claim(abs(far - perf.rho_inf) < 1e-12, f"rho(2 s) = {far:.15f} m -> rho_inf = {perf.rho_inf} m")
+    alpha = perf.alpha(t)
+    c.claim(bool(np.all(alpha > 0.0) and np.all(np.diff(alpha) < 0.0)), "alpha = -rho'/rho is positive and decreasing")
+    c.claim(float(perf.alpha(3.0)) < 1e-20, f"alpha(3 s) = {float(perf.alpha(3.0)):.2e} -> 0")
+    try:
+        Performance(rho0=1e-3, rho_inf=2e-3)
+        c.claim(False, "a growing funnel (rho_inf >= rho0) is rejected")
+    except InvalidParameter:
+        c.claim(True, "a growing funnel (rho_inf >= rho0) is rejected with InvalidParameter")
+
+    robot = load("paper")
+    m10, r10 = pulse_experiment(10.0, robot=robot)
+    err = float(np.max(np.abs(r10.x - r10.e / r10.rho[:, None])))
+    c.claim(err == 0.0, f"x = e / rho along the 10 N run (max deviation {err:.1e})")
+    c.claim(abs(r10.x[0, 0] - 0.05) < 1e-9, f"x(0) = e(0)/rho0 = 1 mm / 20 mm = {r10.x[0, 0]:.4f}")
+    c.claim(m10.nominal and max(m10.max_abs_x) < 1.0, f"10 N pulse: nominal throughout, max|x| = {max(m10.max_abs_x):.3f} < 1")
+    m40, r40 = pulse_experiment(40.0, robot=robot)
+    c.claim(not m40.nominal and m40.max_abs_x[0] > 1.0, f"40 N pulse: contact reaction, max|x_x| = {m40.max_abs_x[0]:.1f} > 1")
+    back = m40.back_to_nominal_s
+    back_txt = f"{back:.3f} s" if back is not None else "never"
+    c.claim(back is not None and 0.0 < back < 1.5 and not bool(r40.mode[-1].any()), f"... and back to nominal {back_txt} after the pulse")
+    return c.done()
+
+
+def build(page: Page) -> None:
+    robot = load("paper")
+    gui = page.gui
+    with page.folder("Funnel rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf"):
+        rho0 = gui.add_slider("rho0 [mm]", min=2.0, max=50.0, step=0.5, initial_value=20.0)
+        rho_inf = gui.add_slider("rho_inf [mm]", min=0.2, max=10.0, step=0.1, initial_value=1.0)
+        rate = gui.add_slider("l [1/s]", min=1.0, max=60.0, step=1.0, initial_value=20.0)
+    with page.folder("Disturbance: tanh pulse along x at t = 0.95 s"):
+        amp = gui.add_slider("FE [N]", min=0.0, max=60.0, step=0.5, initial_value=10.0)
+    readout = page.readout()
+    p_e = page.plot("e_x and the funnel +-rho [mm]", ["e_x", "+rho", "-rho"])
+    p_x = page.plot("modulated error x = e/rho (nominal while |x| < 1)", ["x_x", "x_y", "x_z"])
+    arm = page.arm(robot)
+    arm.show(robot.ik(robot.spec.start))
+
+    def update() -> None:
+        perf = Performance(rho0=rho0.value * 1e-3, rho_inf=rho_inf.value * 1e-3, l=rate.value)
+        m, res = pulse_experiment(amp.value, robot=robot, performance=perf)
+        p_e.update(res.t, 1e3 * res.e[:, 0], 1e3 * res.rho, -1e3 * res.rho)
+        p_x.update(res.t, np.clip(res.x[:, 0], -5, 5), np.clip(res.x[:, 1], -5, 5), np.clip(res.x[:, 2], -5, 5))
+        if m.nominal:
+            mode = "**nominal** throughout (|x| < 1)"
+        elif m.back_to_nominal_s is None:
+            mode = "**contact reaction**, not back in the funnel by the end of the run"
+        else:
+            mode = f"**contact reaction**, back to nominal {m.back_to_nominal_s:.3f} s after the pulse"
+        readout.content = (
+            f"FE = {amp.value:.1f} N: {mode}; max|x_x| = {m.max_abs_x[0]:.2f}, "
+            f"max|e_x| = {1e3 * m.max_abs_error_m[0]:.2f} mm (x clipped to +-5 in the plot)"
+        )
+        arm.play(res.t, res.q)
+
+    page.recompute(update, [rho0, rho_inf, rate, amp])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return lesson_main(sys.modules[__name__], argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
