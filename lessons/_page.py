@@ -85,9 +85,16 @@ class Plot:
             raise ValueError(f"plot has {self.n} series, got {len(ys)}")
         sl = downsample(len(x))
         data = [np.asarray(x, dtype=float)[sl]]
+        finite: list[np.ndarray] = []
         for y in ys:
             y = np.asarray(y, dtype=float)[sl]
             data.append(np.where(np.isfinite(y), y, np.nan))
+            finite.append(y[np.isfinite(y)])
+        # uPlot's auto-range does not skip NaN (a gap, e.g. where a law is undefined): set the y range here
+        vals = np.concatenate(finite) if finite else np.zeros(0)
+        lo, hi = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 1.0)
+        pad = 0.05 * (hi - lo) if hi > lo else max(1e-12, 0.05 * abs(hi)) + 1e-12
+        self.handle.scales = {"x": {"time": False, "auto": True}, "y": {"auto": False, "range": (lo - pad, hi + pad)}}
         self.handle.data = tuple(data)
 
 
