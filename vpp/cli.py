@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # further subcommands (figures, sweep) register here
     try:
-        from vpp import figures_cli
+        from vpp import figures_cli  # type: ignore[attr-defined,unused-ignore]
     except ImportError:
         pass
     else:

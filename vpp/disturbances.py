@@ -38,7 +38,8 @@ class Disturbance(Protocol):
     simulation may call ``force(t, p, v)`` with p = v = None).
     """
 
-    needs_state: bool
+    @property
+    def needs_state(self) -> bool: ...
 
     def force(self, t: float, p: list[float], v: list[float]) -> Vec3: ...
 

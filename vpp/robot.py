@@ -263,7 +263,8 @@ class Robot:
     def Mp(self, q: ArrayLike) -> NDArray[np.float64]:
         """Operational-space inertia Mp = (J H^-1 J^T)^-1 (26)."""
         J = self._checked_jacobian(q)
-        return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(q), J.T))
+        out: NDArray[np.float64] = np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(q), J.T))
+        return out
 
     def Cp(self, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
         """Operational-space Coriolis matrix Cp = J^-T (C - H J^-1 J') J^-1 (27)."""
@@ -275,7 +276,8 @@ class Robot:
     def Gp(self, q: ArrayLike) -> NDArray[np.float64]:
         """Operational-space gravity Gp = J^-T G (28)."""
         J = self._checked_jacobian(q)
-        return np.linalg.solve(J.T, self.gravity(q))
+        out: NDArray[np.float64] = np.linalg.solve(J.T, self.gravity(q))
+        return out
 
     def _checked_jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         J = self.jacobian(q)

@@ -17,13 +17,13 @@ from scipy.integrate import solve_ivp
 
 from vpp.errors import InvalidParameter, check_finite, check_positive
 from vpp.performance import Performance
-from vpp.transformation import h
+from vpp.transformation import field
 
 
 def control_14(t: float, e: float, perf: Performance, k: float, ks: float) -> float:
     """u = -[alpha(t) + ks] e - k h(e / rho(t))  (14)."""
     rho, _, alpha, _ = perf.terms(t)
-    return -(alpha + ks) * e - k * float(h(e / rho))
+    return -(alpha + ks) * e - k * field(e / rho)[0]
 
 
 @dataclass(frozen=True)
@@ -70,6 +70,6 @@ def simulate_scalar(
         raise RuntimeError(f"scalar integration failed: {sol.message}")
     e = sol.y[0]
     rho = perf.rho(sol.t)
-    u = np.array([control_14(float(t), float(ei), perf, k, ks) for t, ei in zip(sol.t, e)])
+    u = np.array([control_14(float(t), float(ei), perf, k, ks) for t, ei in zip(sol.t, e, strict=True)])
     dd = np.array([d(float(t)) for t in sol.t])
     return ScalarRun(t=sol.t, e=e, x=e / rho, rho=rho, u=u, d=dd)

@@ -42,7 +42,8 @@ def T_prime(x: ArrayLike) -> NDArray[np.float64]:
 def V(x: ArrayLike) -> NDArray[np.float64]:
     """Potential (8): (1 - cos(pi x)) / 2 in D, 1 outside; V = T^2."""
     x = np.asarray(x, dtype=float)
-    return np.where(np.abs(x) < 1.0, 0.5 * (1.0 - np.cos(math.pi * x)), 1.0)
+    # sin^2(pi x / 2) == (1 - cos(pi x)) / 2, without the cancellation near x = 0
+    return np.where(np.abs(x) < 1.0, np.sin(_HALF_PI * x) ** 2, 1.0)
 
 
 def h(x: ArrayLike) -> NDArray[np.float64]:

@@ -1,0 +1,148 @@
+"""The simulation: integrator accuracy, the energy identity (36), the stepping API, faults."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vpp.controllers import VPP, VPPGains
+from vpp.disturbances import Pulse, SpringObstacle, UserSpring
+from vpp.errors import InvalidParameter, SimulationDiverged, SingularConfiguration
+from vpp.experiments import paper_pulse
+from vpp.robot import load
+from vpp.simulation import SimConfig, Simulation, run
+
+ROBOT = load("paper")
+
+
+@pytest.mark.parametrize("amplitude", [10.0, 40.0])
+def test_default_integrator_agrees_with_10x_finer_step(amplitude: float) -> None:
+    """Defaults (1 kHz ZOH, RK3 plant) vs a plant step 10x finer: max|x| and max|e| within 1 % (issue #2)."""
+    cfg = SimConfig()
+    coarse = run(3.0, ROBOT, disturbances=[paper_pulse(amplitude)], config=cfg)
+    fine = run(3.0, ROBOT, disturbances=[paper_pulse(amplitude)], config=cfg.finer(10))
+    for a, b in ((coarse.x, fine.x), (coarse.e, fine.e)):
+        ma, mb = np.abs(a).max(axis=0), np.abs(b).max(axis=0)
+        assert np.all(np.abs(ma - mb) <= 0.01 * mb)
+
+
+@pytest.mark.parametrize("amplitude", [10.0, 40.0])
+def test_energy_identity_36_along_a_pulse_run(amplitude: float) -> None:
+    """dL/dt = -s^T Kv s - s^T Fc (36), L = s^T Mp s / 2 (34), along a run with continuous control.
+
+    Reference numerics (controller re-evaluated in every RK4 stage, 10 kHz
+    samples); dL/dt by central differences. Tolerance: 1 % of the largest
+    |right-hand side| over the run. The samples within 2 steps of an instant
+    where some |x_i| crosses 1 are left out: there h' jumps, the closed-loop
+    vector field is discontinuous, and both RK4 and the central difference
+    are only first order across that one step (L itself stays continuous,
+    checked separately).
+    """
+    gains = VPPGains()
+    res = run(
+        2.3, ROBOT, VPP(gains), disturbances=[paper_pulse(amplitude)], config=SimConfig(control_dt=1e-4, integrator="rk4", continuous=True)
+    )
+    L = np.array([0.5 * s @ ROBOT.Mp(q) @ s for s, q in zip(res.s, res.q, strict=True)])
+    dt = res.t[1] - res.t[0]
+    dL = (L[2:] - L[:-2]) / (2 * dt)
+    s, fc = res.s[1:-1], res.fc[1:-1]
+    rhs = -gains.kv * np.einsum("ij,ij->i", s, s) - np.einsum("ij,ij->i", s, fc)
+    assert np.abs(rhs).max() > 1e-3  # the pulse does inject energy
+    flips = np.flatnonzero(np.any(res.mode[1:] != res.mode[:-1], axis=1))  # mode changes between k and k+1
+    near = np.zeros(res.t.size, dtype=bool)
+    for k in flips:
+        near[max(0, k - 2) : k + 4] = True
+    keep = ~near[1:-1]
+    assert keep.mean() > 0.99
+    assert np.abs(dL - rhs)[keep].max() <= 0.01 * np.abs(rhs).max()
+    assert np.abs(np.diff(L)).max() <= 0.01 * L.max()  # no jump in L, also across the crossings
+    if amplitude == 40.0:
+        assert flips.size >= 2  # out of the funnel and back: the identity holds on both sides
+
+
+def test_stepping_api_gains_disturbances_reset() -> None:
+    sim = Simulation(ROBOT)
+    sim.step(100)
+    assert sim.k == 100 and sim.t == pytest.approx(0.1)
+    first = sim.latest
+    assert first.t == pytest.approx(0.099) and first.nominal and first.s is not None
+    # gains change mid-run and act at once
+    sim.set_gains(VPPGains(k=0.8))
+    assert sim.controller.gains.k == 0.8
+    with pytest.raises(InvalidParameter, match="needs VPPGains"):
+        sim.set_gains("fast")  # type: ignore[arg-type]
+    # a pulse injected now is felt shortly after, and it pushes along +x
+    sim.add_disturbance(Pulse.now(sim.t, 40.0, (1.0, 0.0, 0.0), width=0.1))
+    sim.step(100)
+    assert sim.latest.fc[0] > 30.0 and not sim.latest.nominal
+    assert sim.contact_onset is not None
+    sim.reset()
+    assert sim.k == 0 and sim.disturbances == [] and sim.contact_onset is None
+    assert np.allclose(sim.q, ROBOT.ik(ROBOT.spec.start))
+
+
+def test_gain_change_mid_run_changes_the_response() -> None:
+    """The threshold grows with k (Remark 1): with k raised to 0.6 mid-run before the pulse, 12 N no longer leaves the funnel.
+
+    (k = 0.8 at 1 kHz is past the sampled-data limit k h'(0) dt / rho_inf ~ 2 and oscillates out of the funnel.)
+    """
+    base = Simulation(ROBOT, disturbances=[paper_pulse(12.0)], record=True)
+    base.step(3000)
+    assert base.history_arrays().mode.any()
+    tuned = Simulation(ROBOT, disturbances=[paper_pulse(12.0)], record=True)
+    tuned.step(500)
+    tuned.set_gains(VPPGains(k=0.6))
+    tuned.step(2500)
+    assert not tuned.history_arrays().mode.any()
+
+
+def test_spring_obstacle_latches_where_the_end_effector_is() -> None:
+    robot = ROBOT
+    n = (-1 / math.sqrt(3),) * 3
+    obstacle = SpringObstacle(normal=n, t_contact=1.0)
+    res = run(2.0, robot, disturbances=[obstacle])
+    assert obstacle.point is not None
+    i = int(round(1.0 / 1e-3))
+    assert np.allclose(obstacle.point, res.p[i])
+    force = np.linalg.norm(res.fc, axis=1)
+    assert force[: i + 1].max() == 0.0 and force[i + 1 : 1500].max() > 1.0 and force[1501:].max() == 0.0
+
+
+def test_divergence_is_reported_and_state_kept() -> None:
+    """Absurd gains at 1 kHz make the sampled loop unstable: a clear error, no NaN state."""
+    sim = Simulation(ROBOT, VPP(VPPGains(kv=1e6)))
+    with pytest.raises((SimulationDiverged, SingularConfiguration)):
+        sim.step(200)
+    assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.v))
+
+
+def test_singular_start_raises_clearly() -> None:
+    """Started at a stretched arm (q3 ~ 0, J singular), the first step raises SingularConfiguration; nothing is NaN."""
+    sim = Simulation(ROBOT, q0=[0.7, 0.5, 1e-6])
+    with pytest.raises(SingularConfiguration, match="near-singular"):
+        sim.step(1)
+    assert sim.k == 0 and np.all(np.isfinite(sim.q))
+
+
+def test_user_spring_out_of_reach_holds_the_arm_at_the_workspace_edge() -> None:
+    """A drag far out of reach stretches the arm to the edge of its workspace but the law stays defined (no NaN)."""
+    sim = Simulation(ROBOT, disturbances=[UserSpring(anchor=(3.0, 3.0, 3.0), stiffness=100.0)])
+    sim.step(3000)
+    p = np.array(sim.latest.p)
+    assert 0.95 < np.linalg.norm(p) < 1.0  # reach l2 + l3 = 1 m
+    assert np.all(np.isfinite(sim.q))
+
+
+def test_bad_configuration_values() -> None:
+    with pytest.raises(InvalidParameter, match="integrator"):
+        SimConfig(integrator="leapfrog")
+    with pytest.raises(InvalidParameter, match="substeps"):
+        SimConfig(substeps=0)
+    with pytest.raises(InvalidParameter, match="amplitude must be finite"):
+        Pulse(amplitude=float("nan"))
+    with pytest.raises(InvalidParameter, match="non-zero direction"):
+        Pulse(amplitude=1.0, direction=(0.0, 0.0, 0.0))
+    with pytest.raises(InvalidParameter, match="anchor"):
+        UserSpring(anchor=(0.0, float("inf"), 0.0))
