@@ -56,6 +56,10 @@ def errors_figure(name: str, table: Table, title: str) -> Figure:
         _curve(ax, name, table, "t_s", "rho_mm", color="r", ls="--", lw=1.0, label=r"$\pm\rho(t)$")
         _curve(ax, name, table, "t_s", "neg_rho_mm", color="r", ls="--", lw=1.0)
         ax.set_ylabel(f"$e_{i + 1}$ [mm]")
+        # the error, not the 20 mm start of the funnel, sets the scale (the funnel's start is clipped)
+        late = table["t_s"] >= 0.3
+        span = max(float(np.max(np.abs(table[f"e{i + 1}_mm"]))), float(table["rho_mm"][late].max()) if late.any() else 0.0)
+        ax.set_ylim(-1.25 * span, 1.25 * span)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     _curve(axes[3], name, table, "t_s", "fc_x_n", color="b", lw=1.2, label="$F_{c,x}$")
@@ -140,7 +144,7 @@ def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict
         ax.set_xlabel("t [s]")
         ax.set_ylabel(r"$x_i = e_i/\rho$")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=7, loc="lower right" if tag == "10n" else "upper right")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
@@ -148,7 +152,7 @@ def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict
 
 def potential_figure(table: Table, level: float, varsigma1: float | None, varsigma2: float | None, h_m: float, title: str) -> Figure:
     """The paper's Fig. 3: V(x) (8), |h(x)| (13) and the invariant set D0 (23) for the level Delta/k."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, ax = plt.subplots(figsize=(9.5, 4.5))
     _curve(ax, "potential", table, "x", "V", color="k", lw=1.5, label="$V(x)$ (8)")
     _curve(ax, "potential", table, "x", "abs_h", color="tab:blue", lw=1.5, label="$|h(x)|$ (13)")
     ax.axhline(h_m, color="tab:blue", ls=":", lw=1, label=r"$h_M = \pi/4$")
@@ -156,13 +160,13 @@ def potential_figure(table: Table, level: float, varsigma1: float | None, varsig
     if varsigma2 is not None:
         ax.axvspan(-varsigma2, varsigma2, color="tab:green", alpha=0.12, label=rf"$D_0$: $|x| \leq \varsigma_2$ = {varsigma2:.3f}")
     if varsigma1 is not None:
-        for s in (-varsigma1, varsigma1):
-            ax.axvline(s, color="tab:green", ls=":", lw=1)
+        ax.axvline(-varsigma1, color="tab:green", ls=":", lw=1)
+        ax.axvline(varsigma1, color="tab:green", ls=":", lw=1, label=rf"$\pm\varsigma_1$ = ±{varsigma1:.3f}")
     ax.axvline(-1.0, color="r", lw=1)
     ax.axvline(1.0, color="r", lw=1, label="$|x| = 1$ (funnel)")
     ax.set_xlabel("$x$")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper center")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
