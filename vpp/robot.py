@@ -276,8 +276,7 @@ class Robot:
     def Gp(self, q: ArrayLike) -> NDArray[np.float64]:
         """Operational-space gravity Gp = J^-T G (28)."""
         J = self._checked_jacobian(q)
-        out: NDArray[np.float64] = np.linalg.solve(J.T, self.gravity(q))
-        return out
+        return np.asarray(np.linalg.solve(J.T, self.gravity(q)), dtype=np.float64)
 
     def _checked_jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         J = self.jacobian(q)
