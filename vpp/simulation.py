@@ -189,7 +189,9 @@ class Simulation:
         continuous = self.config.continuous
         pos_jac = robot.position_and_jacobian
 
-        def accel(t: float, q: list[float], v: list[float], u: list[float], kin: Kinematics | None) -> list[float]:
+        def accel(
+            t: float, q: list[float], v: list[float], u: list[float], kin: Kinematics | None, fc: list[float] | None = None
+        ) -> list[float]:
             qa = arr(q)
             va = arr(v)
             if continuous and kin is None:
@@ -200,15 +202,18 @@ class Simulation:
             p = J = pdot = None
             if kin is not None:
                 p, J, pdot = kin.p, kin.J, kin.p_dot
-            fx = fy = fz = 0.0
-            for dist in disturbances:
-                if dist.needs_state and p is None:
-                    p, J = pos_jac(qa)
-                    pdot = [J[i][0] * v[0] + J[i][1] * v[1] + J[i][2] * v[2] for i in range(3)]
-                f = dist.force(t, p, pdot)  # type: ignore[arg-type]
-                fx += f[0]
-                fy += f[1]
-                fz += f[2]
+            if fc is not None:
+                fx, fy, fz = fc
+            else:
+                fx = fy = fz = 0.0
+                for dist in disturbances:
+                    if dist.needs_state and p is None:
+                        p, J = pos_jac(qa)
+                        pdot = [J[i][0] * v[0] + J[i][1] * v[1] + J[i][2] * v[2] for i in range(3)]
+                    f = dist.force(t, p, pdot)  # type: ignore[arg-type]
+                    fx += f[0]
+                    fy += f[1]
+                    fz += f[2]
             if fx == 0.0 and fy == 0.0 and fz == 0.0:
                 return aba(m, d, qa, va, arr(u)).tolist()  # type: ignore[no-any-return]
             if J is None:
@@ -251,8 +256,8 @@ class Simulation:
             if self.disturbances:
                 for d in self.disturbances:
                     d.on_control_step(t, p)
-                if self.contact_onset is None and any(d.engaged(t) for d in self.disturbances):
-                    self.contact_onset = t
+                    if self.contact_onset is None and d.engaged(t):
+                        self.contact_onset = t
             u, s, pd, rho = self._control(t, kin)
             fc = self._force(t, p, kin.p_dot) if self.disturbances else [0.0, 0.0, 0.0]
             self._last = (t, self.q, self.v, p, pd, rho, s, fc, u)
@@ -263,10 +268,11 @@ class Simulation:
             q0, q1, q2 = self.q.tolist()
             v0, v1, v2 = self.v.tolist()
             k0: Kinematics | None = kin
+            f0: list[float] | None = fc
             for j in range(nsub):
                 ts = t + j * h
                 if integrator == "rk4":
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0)
+                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
                     qb = [q0 + hh * v0, q1 + hh * v1, q2 + hh * v2]
                     vb = [v0 + hh * a[0], v1 + hh * a[1], v2 + hh * a[2]]
                     b = accel(ts + hh, qb, vb, u, None)
@@ -283,7 +289,7 @@ class Simulation:
                     v1 += h6 * (a[1] + 2.0 * (b[1] + c[1]) + d_[1])
                     v2 += h6 * (a[2] + 2.0 * (b[2] + c[2]) + d_[2])
                 elif integrator == "rk3":
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0)
+                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
                     qb = [q0 + hh * v0, q1 + hh * v1, q2 + hh * v2]
                     vb = [v0 + hh * a[0], v1 + hh * a[1], v2 + hh * a[2]]
                     b = accel(ts + hh, qb, vb, u, None)
@@ -297,7 +303,7 @@ class Simulation:
                     v1 += h6 * (a[1] + 4.0 * b[1] + c[1])
                     v2 += h6 * (a[2] + 4.0 * b[2] + c[2])
                 elif integrator == "midpoint":
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0)
+                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
                     vb = [v0 + hh * a[0], v1 + hh * a[1], v2 + hh * a[2]]
                     b = accel(ts + hh, [q0 + hh * v0, q1 + hh * v1, q2 + hh * v2], vb, u, None)
                     q0 += h * vb[0]
@@ -307,14 +313,14 @@ class Simulation:
                     v1 += h * b[1]
                     v2 += h * b[2]
                 else:  # semi-implicit Euler
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0)
+                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
                     v0 += h * a[0]
                     v1 += h * a[1]
                     v2 += h * a[2]
                     q0 += h * v0
                     q1 += h * v1
                     q2 += h * v2
-                k0 = None
+                k0 = f0 = None
             if not (math.isfinite(q0 + q1 + q2) and abs(v0) < MAX_JOINT_SPEED and abs(v1) < MAX_JOINT_SPEED and abs(v2) < MAX_JOINT_SPEED):
                 raise SimulationDiverged(f"simulation diverged at t={t:.4f} s (q={[q0, q1, q2]}, q'={[v0, v1, v2]})")
             self.q = np.array([q0, q1, q2])
