@@ -1,0 +1,124 @@
+"""Lesson 6 — The robot in operational space: (25)-(30), Mp positive definite, Mp' - 2 Cp skew-symmetric (and Mp' - Cp not)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+import viser.transforms as vtf
+
+from lessons._page import Claims, Page, lesson_main
+from vpp.experiments import pulse_experiment
+from vpp.robot import Robot, load
+from vpp.simulation import run
+
+NUMBER = 6
+TITLE = "The robot in operational space"
+MARKDOWN = "06_operational_space.md"
+
+
+def mp_dot(robot: Robot, q: np.ndarray, v: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """dMp/dt along q' = v by a central finite difference: (Mp(q + eps v) - Mp(q - eps v)) / (2 eps)."""
+    return (robot.Mp(q + eps * v) - robot.Mp(q - eps * v)) / (2.0 * eps)
+
+
+def skew_residual(a: np.ndarray) -> float:
+    """||A + A^T|| / ||A||: 0 for a skew-symmetric matrix."""
+    return float(np.linalg.norm(a + a.T) / np.linalg.norm(a))
+
+
+def check() -> list[str]:
+    c = Claims("lesson 6")
+    robot = load("paper")
+    _, res = pulse_experiment(10.0, robot=robot)  # the paper's motion, with a 10 N pulse
+    idx = np.linspace(50, res.t.size - 700, 40).astype(int)  # while the arm moves (it stops at T = 3 s)
+    sym, lam_min, lam_max, skew2, skew1, model_err, mp_err = 0.0, np.inf, 0.0, 0.0, np.inf, 0.0, 0.0
+    for i in idx:
+        q, v, u, fc = res.q[i], res.qd[i], res.u[i], res.fc[i]
+        Mp, Cp, Gp, J = robot.Mp(q), robot.Cp(q, v), robot.Gp(q), robot.jacobian(q)
+        H = robot.mass_matrix(q)
+        sym = max(sym, float(np.linalg.norm(Mp - Mp.T) / np.linalg.norm(Mp)))
+        lam = np.linalg.eigvalsh(0.5 * (Mp + Mp.T))
+        lam_min, lam_max = min(lam_min, float(lam[0])), max(lam_max, float(lam[-1]))
+        mp_err = max(mp_err, float(np.linalg.norm(Mp - np.linalg.inv(J @ np.linalg.inv(H) @ J.T)) / np.linalg.norm(Mp)))
+        Md = mp_dot(robot, q, v)
+        skew2 = max(skew2, skew_residual(Md - 2.0 * Cp))
+        skew1 = min(skew1, skew_residual(Md - Cp))
+        # (25): Mp p'' + Cp p' + Gp + Fc = up = J^-T u, with q'' from the joint-space dynamics (ABA)
+        qdd = robot.forward_dynamics(q, v, u - J.T @ fc)
+        pdd = J @ qdd + robot.jacobian_dot(q, v) @ v
+        lhs = Mp @ pdd + Cp @ (J @ v) + Gp + fc
+        up = np.linalg.solve(J.T, u)
+        model_err = max(model_err, float(np.linalg.norm(lhs - up) / np.linalg.norm(up)))
+    n = idx.size
+    c.claim(mp_err < 1e-12, f"(26) Mp = (J H^-1 J^T)^-1 (relative deviation {mp_err:.1e})")
+    c.claim(
+        model_err < 1e-9, f"(25) Mp p'' + Cp p' + Gp + Fc = up = J^-T u at {n} instants of the run (relative deviation {model_err:.1e})"
+    )
+    c.claim(
+        sym < 1e-12 and lam_min > 0.0, f"Mp is symmetric positive definite: eigenvalues in [{lam_min:.3f}, {lam_max:.3f}] kg along the run"
+    )
+    c.claim(skew2 < 1e-6, f"Mp' - 2 Cp is skew-symmetric (Mp' by finite differences): ||N + N^T|| / ||N|| <= {skew2:.1e}")
+    c.claim(
+        skew1 > 0.1, f"Mp' - Cp (as printed in the paper) is NOT: ||S + S^T|| / ||S|| >= {skew1:.2f} — a typo, the proof needs the factor 2"
+    )
+    # the consequence used in lesson 7: s^T (Mp' - 2 Cp) s = 0 for any s
+    rng = np.random.default_rng(6)
+    i = idx[n // 2]
+    N = mp_dot(robot, res.q[i], res.qd[i]) - 2.0 * robot.Cp(res.q[i], res.qd[i])
+    quad = max(abs(float(s @ N @ s)) / float(s @ s) / np.linalg.norm(N) for s in rng.normal(size=(20, 3)))
+    c.claim(quad < 1e-6, f"hence s^T (Mp' - 2 Cp) s = 0 for any s (20 random s: max relative {quad:.1e})")
+    return c.done()
+
+
+def build(page: Page) -> None:
+    gui = page.gui
+    robot = load("paper")
+    q0 = robot.ik(robot.spec.start)
+    with page.folder("Configuration q and joint velocity q'"):
+        qs = [gui.add_slider(f"q{i + 1} [rad]", min=-3.1, max=3.1, step=0.01, initial_value=float(q0[i])) for i in range(3)]
+        vs = [gui.add_slider(f"q{i + 1}' [rad/s]", min=-2.0, max=2.0, step=0.05, initial_value=[0.3, -0.5, 0.8][i]) for i in range(3)]
+        readout = page.readout()
+    p_l = page.plot("eigenvalues of Mp along the paper's run [kg]", ["lambda_min", "lambda_mid", "lambda_max"])
+    res = run(3.0, robot)
+    sl = slice(None, None, 20)
+    lam = np.array([np.linalg.eigvalsh(robot.Mp(q)) for q in res.q[sl]])
+    p_l.update(res.t[sl], lam[:, 0], lam[:, 1], lam[:, 2])
+    arm = page.arm(robot)
+    ellipsoid = page.server.scene.add_icosphere("/Mp", radius=1.0, color=(255, 127, 14), opacity=0.4)
+
+    def update() -> None:
+        q = np.array([s.value for s in qs], dtype=float)
+        v = np.array([s.value for s in vs], dtype=float)
+        arm.show(q)
+        try:
+            Mp, Cp = robot.Mp(q), robot.Cp(q, v)
+        except Exception as exc:  # a singular configuration: say so and keep serving
+            readout.content = f"**{type(exc).__name__}**: {exc}"
+            ellipsoid.visible = False
+            return
+        w, R = np.linalg.eigh(Mp)
+        if np.linalg.det(R) < 0:
+            R[:, 0] = -R[:, 0]
+        ellipsoid.visible = True
+        ellipsoid.position = tuple(robot.fk(q))
+        ellipsoid.wxyz = vtf.SO3.from_matrix(R).wxyz
+        ellipsoid.scale = tuple(float(x) for x in np.clip(0.1 * w, 0.01, 0.6))
+        Md = mp_dot(robot, q, v)
+        rows = "\n".join("| " + " | ".join(f"{x:8.4f}" for x in row) + " |" for row in Mp)
+        readout.content = (
+            "Mp [kg]:\n\n| | | |\n|---|---|---|\n" + rows + "\n\n"
+            f"eigenvalues {', '.join(f'{x:.3f}' for x in w)} kg (all > 0: positive definite), cond(J) = {robot.condition(q):.1f}\n\n"
+            f"skew residual ||A + A^T|| / ||A||: **Mp' - 2 Cp: {skew_residual(Md - 2 * Cp):.1e}**, Mp' - Cp: {skew_residual(Md - Cp):.2f}"
+        )
+
+    page.recompute(update, [*qs, *vs])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return lesson_main(sys.modules[__name__], argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
