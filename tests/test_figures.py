@@ -20,7 +20,7 @@ import pytest
 from vpp import figures_plot
 from vpp.cli import main
 from vpp.figures import FILES
-from vpp.figures_claims import claims, reproduction_markdown, table_rows
+from vpp.figures_claims import claims, readme_section, reproduction_markdown, table_rows
 from vpp.figures_plot import read_csv
 from vpp.figures_progress import Progress
 from vpp.sweep import sweep
@@ -86,7 +86,7 @@ def test_csv_columns_match_plotted_data(reduced: dict[str, Any]) -> None:
 
 def test_fig6_csv_is_the_sweep(reduced: dict[str, Any]) -> None:
     """fig6.csv holds the sweep of summary.json: same amplitudes, stiffness and modes."""
-    s = json.loads((reduced["out"] / "summary.json").read_text())
+    s = json.loads((reduced["out"] / "summary.json").read_text(encoding="utf-8"))
     t = read_csv(reduced["out"] / "fig6.csv")
     assert len(s["sweep"]["amplitudes_n"]) == 4
     np.testing.assert_allclose(t["amplitude_n"], s["sweep"]["amplitudes_n"], rtol=1e-9)
@@ -97,8 +97,8 @@ def test_fig6_csv_is_the_sweep(reduced: dict[str, Any]) -> None:
 def test_reproduction_rows_come_from_summary(reduced: dict[str, Any]) -> None:
     """REPRODUCTION.md is the rendering of summary.json: its table rows are the stored claims, and the
     claims are recomputed identically from the stored numbers."""
-    s = json.loads((reduced["out"] / "summary.json").read_text())
-    md = (reduced["out"] / "REPRODUCTION.md").read_text()
+    s = json.loads((reduced["out"] / "summary.json").read_text(encoding="utf-8"))
+    md = (reduced["out"] / "REPRODUCTION.md").read_text(encoding="utf-8")
     assert md == reproduction_markdown(s)
     rows = [ln for ln in md.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
     assert rows == table_rows(s)
@@ -116,7 +116,7 @@ def test_reproduction_rows_come_from_summary(reduced: dict[str, Any]) -> None:
 
 def test_reduced_claims_that_do_not_depend_on_the_reduction(reduced: dict[str, Any]) -> None:
     """Fig. 4/5/6/7 claims hold on the reduced set too (10 N nominal, 40 N out and back, two clusters, VPP lowest force)."""
-    s = json.loads((reduced["out"] / "summary.json").read_text())
+    s = json.loads((reduced["out"] / "summary.json").read_text(encoding="utf-8"))
     by_id = {c["id"]: c for c in s["claims"]}
     for cid in ("pulse_10n_nominal", "pulse_40n_leaves_returns", "two_stiffness_clusters", "wall_lowest_force"):
         assert by_id[cid]["pass"], by_id[cid]
@@ -185,8 +185,10 @@ def test_progress_bar_draws_only_when_enabled() -> None:
 
 @pytest.mark.skipif(not (DOCS / "summary.json").is_file(), reason="docs/ not generated")
 def test_committed_docs_are_the_rendering_of_committed_summary() -> None:
-    """docs/REPRODUCTION.md is exactly what docs/summary.json renders to (nobody edited the table by hand)."""
-    s = json.loads((DOCS / "summary.json").read_text())
-    assert (DOCS / "REPRODUCTION.md").read_text() == reproduction_markdown(s)
+    """docs/REPRODUCTION.md and docs/README_SECTION.md are exactly what docs/summary.json renders to
+    (nobody edited the table by hand); the committed set is the full one (>= 30 amplitudes, Fig. 7 at 10 kHz)."""
+    s = json.loads((DOCS / "summary.json").read_text(encoding="utf-8"))
+    assert (DOCS / "REPRODUCTION.md").read_text(encoding="utf-8") == reproduction_markdown(s)
+    assert (DOCS / "README_SECTION.md").read_text(encoding="utf-8") == readme_section(s)
     assert claims({k: v for k, v in s.items() if k != "claims"}) == s["claims"]
     assert s["setup"]["n_amplitudes"] >= 30 and s["setup"]["wall_control_rate_hz"] == 10000

@@ -82,8 +82,19 @@ def _pulse_job(amplitude: float, axis: str, robot: str, gains: VPPGains, perf: P
     return pulse_experiment(amplitude, axis, cached_robot(robot), gains, perf, cfg)
 
 
-def _threshold_job(axis: str, robot: str, gains: VPPGains, perf: Performance, cfg: SimConfig, tol: float) -> Threshold:
-    return threshold(axis, cached_robot(robot), gains, perf, cfg, tol=tol)
+def _threshold_job(
+    axis: str, robot: str, gains: VPPGains, perf: Performance, cfg: SimConfig, tol: float, bracketed: bool = False
+) -> Threshold:
+    """Bisection on [0, 60] N (as ``vpp threshold``), or, with ``bracketed``, on [E, 1.5 E] around Theorem 1's
+    estimate E = Kv pi k / 4 (fewer runs; falls back to [0, E] if E already leaves the nominal mode)."""
+    rob = cached_robot(robot)
+    if not bracketed:
+        return threshold(axis, rob, gains, perf, cfg, tol=tol)
+    est = gains.kv * H_M * gains.k
+    try:
+        return threshold(axis, rob, gains, perf, cfg, lo=est, hi=1.5 * est, tol=tol)
+    except InvalidParameter:
+        return threshold(axis, rob, gains, perf, cfg, lo=0.0, hi=est, tol=tol)
 
 
 def _wall_job(
@@ -123,7 +134,7 @@ def _jobs(o: FigureOptions) -> tuple[list[Job], list[str], dict[str, slice]]:
 
     add(
         "threshold_wall",
-        [(_threshold_job, (o.axis, o.robot, g, o.performance, o.wall_config, o.threshold_tol)) for g in (o.gains, g2)],
+        [(_threshold_job, (o.axis, o.robot, g, o.performance, o.wall_config, o.threshold_tol, True)) for g in (o.gains, g2)],
         [f"threshold k={o.gains.k:g} (fast rate)", f"threshold k={g2.k:g} (fast rate)"],
     )
     add("wall", [(_wall_job, (c, d, *common, o.wall_config)) for c, d, _ in WALLS], [f"obstacle {n}" for _, _, n in WALLS])
@@ -297,10 +308,11 @@ def make_figures(out: str | Path, options: FigureOptions | None = None, progress
         summary["claims"] = claims(summary)
         _plots(out, summary, tabs, bar)
         summary["total_wall_s"] = time.perf_counter() - t0
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
         bar.advance(1, "summary.json")
         # the table is rendered from the file just written, never from in-memory numbers
-        (out / "REPRODUCTION.md").write_text(reproduction_markdown(json.loads((out / "summary.json").read_text())))
+        stored = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+        (out / "REPRODUCTION.md").write_text(reproduction_markdown(stored), encoding="utf-8")
         bar.advance(1, "REPRODUCTION.md")
     return summary
 

@@ -16,6 +16,7 @@ THRESHOLD_REL_TOL = 0.25
 K_RATIO_TARGET, K_RATIO_REL_TOL = 2.0, 0.25
 """'regulated by k': doubling k should roughly double the threshold (ratio within 25 % of 2)."""
 CLUSTER_RATIO_MIN = 10.0
+LABELS = {"vpp": "VPP", "impedance": "stiff impedance", "switched_1ms": "switched (0.001 s)", "switched_200ms": "switched (0.2 s)"}
 TRACKING_FRACTION = 0.01
 """'perfect tracking' in free motion: |e| below 1 % of rho_inf after the funnel transient."""
 
@@ -123,7 +124,7 @@ def claims(s: dict[str, Any]) -> list[dict[str, Any]]:
     )
     w = s["wall"]["controllers"]
     others = {k: v["peak_force_n"] for k, v in w.items() if k != "vpp"}
-    peaks = ", ".join(f"{k} {v['peak_force_n']:.1f} N" for k, v in w.items())
+    peaks = ", ".join(f"{LABELS.get(k, k)} {v['peak_force_n']:.1f} N" for k, v in w.items())
     rows.append(
         _row(
             "wall_lowest_force",
@@ -146,7 +147,7 @@ def claims(s: dict[str, Any]) -> list[dict[str, Any]]:
             "negligible difference",
             f"max|e| for t >= {f['transient_s']:g} s: VPP {_um(v['max_abs_error_after_transient_m'])}, impedance "
             f"{_um(z['max_abs_error_after_transient_m'])}; final |e|: VPP {_um(v['final_error_m'])}, impedance {_um(z['final_error_m'])}; "
-            f"max over the run (the 1 mm initial error): VPP {_mm(v['max_abs_error_m'])}, impedance {_mm(z['max_abs_error_m'])}",
+            f"max over the run (the initial error, 1 mm per axis): VPP {_mm(v['max_abs_error_m'])}, impedance {_mm(z['max_abs_error_m'])}",
             f"both below {TRACKING_FRACTION:.0%} of rho_inf ({_um(lim)}) for t >= {f['transient_s']:g} s",
             v["max_abs_error_after_transient_m"] < lim and z["max_abs_error_after_transient_m"] < lim,
         )
@@ -173,7 +174,7 @@ def reproduction_markdown(s: dict[str, Any]) -> str:
     perf = st["performance"]
     n_pass = sum(r["pass"] for r in s["claims"])
     base = s["wall_base_rate"]
-    bw = ", ".join(f"{k} {v['peak_force_n']:.1f} N" for k, v in base["controllers"].items())
+    bw = ", ".join(f"{LABELS.get(k, k)} {v['peak_force_n']:.1f} N" for k, v in base["controllers"].items())
     p10, p40 = s["pulse_10n"]["invariant_set"], s["pulse_40n"]["invariant_set"]
 
     def d0(inv: dict[str, Any]) -> str:
@@ -204,8 +205,7 @@ def reproduction_markdown(s: dict[str, Any]) -> str:
         "",
         "## Control rate of the obstacle comparison",
         "",
-        base["note"],
-        f" Peak interaction forces at {base['control_rate_hz']:g} Hz, for reference only: {bw}.",
+        base["note"] + f" Peak interaction forces at {base['control_rate_hz']:g} Hz, for reference only: {bw}.",
         "",
         f"## k = {s['k2_base_rate']['k']:g} at {s['k2_base_rate']['control_rate_hz']:g} Hz",
         "",
@@ -227,3 +227,51 @@ def reproduction_markdown(s: dict[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def readme_section(s: dict[str, Any], prefix: str = "docs/") -> str:
+    """The README section of the figure set (figures from ``prefix``, the claims table), from summary.json."""
+    st = s["setup"]
+    n_pass = sum(r["pass"] for r in s["claims"])
+    fast, base = st["wall_control_rate_hz"], st["control_rate_hz"]
+    return "\n".join(
+        [
+            "## Reproducing the paper's simulation results (Section IV)",
+            "",
+            "One headless command runs every experiment of the paper's Section IV and writes the figures, the CSV behind every curve, "
+            "`summary.json` and a reproduction table (under a minute on two cores; `python benchmarks/figures.py` times it):",
+            "",
+            "```sh",
+            "vpp figures --out docs          # add --json for one JSON object; vpp sweep --json for the Fig. 6 sweep alone",
+            "```",
+            "",
+            f"Pulses and the Fig. 6 sweep use {base:g} Hz zero-order-hold control; the obstacle comparison (Fig. 7) runs all four laws at "
+            f"{fast:g} Hz, because the paper's stiff impedance (Kd = 450) is discretely unstable at {base:g} Hz on this arm.",
+            "",
+            "| Fig. 4: FE = 10 N, nominal mode | Fig. 5: FE = 40 N, contact reaction and return |",
+            "|---|---|",
+            f"| ![Fig. 4]({prefix}fig4.png) | ![Fig. 5]({prefix}fig5.png) |",
+            f"| **Fig. 6: apparent stiffness, {st['n_amplitudes']} amplitudes** | **Fig. 7: interaction force, spring obstacle** |",
+            f"| ![Fig. 6]({prefix}fig6.png) | ![Fig. 7]({prefix}fig7.png) |",
+            "",
+            f"Also: [`funnel.png`]({prefix}funnel.png) (x_i(t) against ±1 and Theorem 1's ±ς2) and "
+            f"[`potential.png`]({prefix}potential.png) (V, |h| and D0, the paper's Fig. 3).",
+            "",
+            f"**{n_pass} of {len(s['claims'])} claims reproduce** (generated from [`summary.json`]({prefix}summary.json); "
+            f"details and notes in [`REPRODUCTION.md`]({prefix}REPRODUCTION.md)):",
+            "",
+            "| # | Paper's claim (Section IV) | Paper | Measured here | Pass criterion | Result |",
+            "|---|---|---|---|---|---|",
+            *table_rows(s),
+            "",
+        ]
+    )
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    # python -m vpp.figures_claims docs/summary.json > docs/README_SECTION.md
+    with open(sys.argv[1], encoding="utf-8") as f:
+        sys.stdout.write(readme_section(json.load(f), *sys.argv[2:]))
