@@ -11,6 +11,8 @@ numbers of a serial one.
 from __future__ import annotations
 
 import math
+import multiprocessing
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -42,6 +44,15 @@ def cached_robot(name: str) -> Robot:
 Job = tuple[Callable[..., Any], tuple[Any, ...]]
 
 
+def _context() -> Any:
+    """'fork' (cheapest: ~0.1 s for two workers) when this process has a single thread; otherwise
+    'forkserver' (forking a multi-threaded process can deadlock the child), else 'spawn'."""
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
 def run_jobs(jobs: Sequence[Job], workers: int = DEFAULT_WORKERS, progress: Progress | None = None, notes: Sequence[str] = ()) -> list[Any]:
     """Call ``fn(*args)`` for every job, on ``workers`` processes (1 = serially, in this process).
 
@@ -59,7 +70,7 @@ def run_jobs(jobs: Sequence[Job], workers: int = DEFAULT_WORKERS, progress: Prog
             if progress is not None:
                 progress.advance(1, names[i])
         return results
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=_context()) as pool:
         futures = {pool.submit(fn, *args): i for i, (fn, args) in enumerate(jobs)}
         for fut in as_completed(futures):
             i = futures[fut]
