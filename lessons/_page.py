@@ -230,8 +230,8 @@ class Page:
         """A Markdown element for computed numbers."""
         return self.server.gui.add_markdown(text)
 
-    def recompute(self, fn: Callable[[], None], widgets: Sequence[Any] = ()) -> Worker:
-        """Run fn now (in the worker) and again whenever one of the widgets changes."""
+    def recompute(self, fn: Callable[[], None], widgets: Sequence[Any] = (), run_now: bool = True) -> Worker:
+        """Run fn now (in the worker, unless not run_now) and again whenever one of the widgets changes."""
 
         def guarded() -> None:
             fn()
@@ -242,7 +242,8 @@ class Page:
         self._workers.append(w)
         for widget in widgets:
             widget.on_update(w.request)
-        w.request()
+        if run_now:
+            w.request()
         return w
 
     def arm(self, robot: Any) -> ArmView:
