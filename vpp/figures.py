@@ -188,7 +188,7 @@ def measure(o: FigureOptions, progress: Progress | None = None) -> tuple[dict[st
     wall_s = time.perf_counter() - t0
     r = {key: results[s] for key, s in ix.items()}
     points: list[SweepPoint] = r["sweep"]
-    sw = Sweep(tuple(points), o.axis, o.workers, float("nan"))
+    sw = Sweep(tuple(points), o.axis, o.workers)
     (th1,) = r["threshold"]
     th1f, th2 = r["threshold_wall"]
     (m0k2, _) = r["k2_base"][0]
@@ -248,7 +248,6 @@ def measure(o: FigureOptions, progress: Progress | None = None) -> tuple[dict[st
         },
         "compute_wall_s": wall_s,
     }
-    del summary["sweep"]["wall_s"]
     raw = {"res10": res10, "res40": res40, "sweep": sw, "wall": r["wall"]}
     return summary, raw
 

@@ -140,7 +140,7 @@ def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict
             ax.plot([], [], " ", label=rf"no $D_0$: $\Delta$ = max$|s_x|$ = {d:.3f} > $\pi k/4$ = {np.pi * k / 4:.3f}")
         if tag == "40n":
             ax.set_yscale("symlog", linthresh=1.0)
-        ax.set_title(f"$F_E$ = {force}", fontsize=9)
+        ax.set_title(f"$F_E$ = {force}" + (" (symmetric log scale beyond ±1)" if tag == "40n" else ""), fontsize=9)
         ax.set_xlabel("t [s]")
         ax.set_ylabel(r"$x_i = e_i/\rho$")
         ax.grid(alpha=0.3)

@@ -105,7 +105,8 @@ class Sweep:
     points: tuple[SweepPoint, ...]
     axis: str
     workers: int
-    wall_s: float
+    wall_s: float | None = None
+    """Wall time of the sweep alone [s]; None when its runs were interleaved with others (``vpp figures``)."""
 
     @property
     def amplitudes(self) -> list[float]:
@@ -120,15 +121,17 @@ class Sweep:
         return ["nominal" if p.nominal else "contact_reaction" for p in self.points]
 
     def as_json(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "axis": self.axis,
             "amplitudes_n": self.amplitudes,
             "stiffness_n_per_m": self.stiffness,
             "mode": self.modes,
             "max_abs_x": [p.max_abs_x for p in self.points],
             "workers": self.workers,
-            "wall_s": self.wall_s,
         }
+        if self.wall_s is not None:
+            out["wall_s"] = self.wall_s
+        return out
 
 
 def amplitudes(n: int = 60, lo: float = 1.0, hi: float = 60.0) -> list[float]:
