@@ -105,9 +105,10 @@ class Worker:
     always ends with one for its final value (no busy loop, no queue).
     """
 
-    def __init__(self, fn: Callable[[], None], on_error: Callable[[BaseException], None]) -> None:
+    def __init__(self, fn: Callable[[], None], on_error: Callable[[BaseException], None], lock: threading.Lock | None = None) -> None:
         self.fn = fn
         self.on_error = on_error
+        self.lock = lock if lock is not None else threading.Lock()
         self._event = threading.Event()
         self._stop = False
         self._thread = threading.Thread(target=self._loop, daemon=True, name="lesson-worker")
@@ -123,7 +124,8 @@ class Worker:
                 return
             self._event.clear()
             try:
-                self.fn()
+                with self.lock:
+                    self.fn()
             except Exception as exc:  # shown on the page, the page keeps serving
                 self.on_error(exc)
             time.sleep(0.05)  # pace: at most ~20 recomputations per second
@@ -209,6 +211,8 @@ class Page:
         self.status = self.server.gui.add_markdown("")
         self._workers: list[Worker] = []
         self._arms: list[ArmView] = []
+        # one computation at a time per page: the workers share the Robot (Pinocchio model + data are not thread-safe)
+        self._compute_lock = threading.Lock()
 
     @property
     def gui(self) -> Any:
@@ -238,7 +242,7 @@ class Page:
             if self.status.content:
                 self.status.content = ""
 
-        w = Worker(guarded, self._show_error)
+        w = Worker(guarded, self._show_error, self._compute_lock)
         self._workers.append(w)
         for widget in widgets:
             widget.on_update(w.request)
