@@ -78,3 +78,30 @@ def test_bad_arguments_one_line_exit_2(argv: list[str], needle: str) -> None:
     assert len(lines) == 1, p.stderr
     assert needle in lines[0] and "Traceback" not in p.stderr
     assert p.stdout == ""
+
+
+def test_readme_shows_the_generated_reproduction_section() -> None:
+    """The README's figures block is docs/README_SECTION.md verbatim (generated from docs/summary.json)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    start, end = readme.index("<!-- figures:start"), readme.index("<!-- figures:end -->")
+    block = readme[readme.index("\n", start) + 1 : end].strip()
+    assert block == (root / "docs" / "README_SECTION.md").read_text(encoding="utf-8").strip()
+
+
+def test_sampling_limit_warnings() -> None:
+    """k = 0.8 at 1 kHz sits at the VPP loop's sampled-data limit; the stiff impedance is past its own."""
+    p = subprocess.run([sys.executable, "-m", "vpp", "pulse", "--amplitude", "1", "--k", "0.8", "--json"], capture_output=True, text=True)
+    assert p.returncode == 0 and "sampled-data limit" in p.stderr
+    json.loads(p.stdout)  # stdout stays one JSON object
+    from vpp.controllers import STIFF, VPPGains
+    from vpp.performance import Performance
+    from vpp.robot import load
+    from vpp.sampling import SAMPLING_LIMIT, impedance_sampling_ratio, vpp_sampling_ratio
+
+    assert vpp_sampling_ratio(VPPGains(), Performance(), 1e-3) == pytest.approx(0.4 * 3.14159265**2 / 4 / 1e-3 * 1e-3, rel=1e-6)
+    assert (
+        impedance_sampling_ratio(load("paper"), STIFF.kd, 1e-3) > SAMPLING_LIMIT > impedance_sampling_ratio(load("paper"), STIFF.kd, 1e-4)
+    )

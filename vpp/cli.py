@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -18,6 +19,7 @@ from vpp.controllers import STIFF, VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.performance import Performance
 from vpp.robot import load, robot_names
+from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, impedance_sampling_ratio, vpp_sampling_ratio
 from vpp.simulation import SimConfig
 
 EXIT_USAGE = 2
@@ -51,7 +53,14 @@ def _setup(a: argparse.Namespace) -> tuple[VPPGains, Performance, SimConfig]:
     perf = Performance(rho0=a.rho0, rho_inf=a.rho_inf, l=a.l)
     if not (math.isfinite(a.control_rate) and 20.0 <= a.control_rate <= 1e5):
         raise InvalidParameter(f"--control-rate must be between 20 and 100000 Hz, got {a.control_rate}")
-    return gains, perf, SimConfig(control_dt=1.0 / a.control_rate)
+    cfg = SimConfig(control_dt=1.0 / a.control_rate)
+    ratio = vpp_sampling_ratio(gains, perf, cfg.control_dt)
+    if ratio >= SAMPLING_WARN:
+        sys.stderr.write(
+            f"vpp: warning: k h'(0) dt / rho_inf = {ratio:.2f} at {a.control_rate:g} Hz is at the sampled-data limit "
+            f"(~{SAMPLING_LIMIT:g}): the VPP loop may oscillate out of the funnel; lower k, raise rho_inf or --control-rate\n"
+        )
+    return gains, perf, cfg
 
 
 def _emit(a: argparse.Namespace, data: dict[str, Any], text: str) -> None:
@@ -107,12 +116,8 @@ def cmd_threshold(a: argparse.Namespace) -> int:
 
 
 def impedance_stability_ratio(robot_name: str, kd: float, control_dt: float) -> float:
-    """Kd dt / lambda_min(Mp(q0)): above 2 a 1-step ZOH model-based impedance loop is discretely unstable."""
-    import numpy as np
-
-    r = load(robot_name)
-    lam = float(np.linalg.eigvalsh(r.Mp(r.ik(r.spec.start))).min())
-    return kd * control_dt / lam
+    """Kd dt / lambda_min(Mp(q0)) of the named robot (see vpp.sampling.impedance_sampling_ratio)."""
+    return impedance_sampling_ratio(load(robot_name), kd, control_dt)
 
 
 def cmd_wall(a: argparse.Namespace) -> int:
@@ -123,8 +128,8 @@ def cmd_wall(a: argparse.Namespace) -> int:
         raise InvalidParameter("--delay applies only to --controller switched")
     delay = 0.2 if a.delay is None else a.delay
     if a.controller in ("impedance", "switched"):
-        ratio = impedance_stability_ratio(a.robot, STIFF.kd, cfg.control_dt)
-        if ratio >= 2.0:
+        ratio = impedance_sampling_ratio(load(a.robot), STIFF.kd, cfg.control_dt)
+        if ratio >= SAMPLING_LIMIT:
             sys.stderr.write(
                 f"vpp: warning: stiff impedance (Kd={STIFF.kd:g}) exceeds the ZOH stability limit at {a.control_rate:g} Hz "
                 f"(Kd dt / lambda_min(Mp) = {ratio:.2f} >= 2); try --control-rate 10000\n"
@@ -210,6 +215,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("vpp: interrupted\n")
         return 130
+    except BrokenPipeError:  # e.g. `vpp pulse ... | head`
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":
