@@ -27,8 +27,13 @@ from typing import ClassVar, Protocol
 
 from vpp.errors import FunnelViolation, InvalidParameter, check_nonnegative, check_positive
 from vpp.robot import Kinematics
-from vpp.transformation import field as h_field
 from vpp.transformation import ppc_field
+
+_PI = math.pi
+_QUARTER_PI = math.pi / 4.0
+_QUARTER_PI2 = math.pi**2 / 4.0
+_sin = math.sin
+_cos = math.cos
 
 Ref = tuple[list[float], list[float], list[float]]  # (p_d, p_d', p_d'')
 Funnel = tuple[float, float, float]  # (rho, alpha, alpha')
@@ -145,10 +150,16 @@ class VPP:
         for i in range(3):
             e = p[i] - pd[i]
             ed = pdot[i] - vd[i]
-            hx, hpx = h_field(e / rho)
-            xd = (ed + alpha * e) / rho
-            prd[i] = vd[i] - a_ks * e - k * hx
-            prdd[i] = ad[i] - alpha_dot * e - a_ks * ed - k * hpx * xd
+            x = e / rho
+            if -1.0 < x < 1.0:  # h, h' of (13), inlined (transformation.field)
+                a = _PI * x
+                hx = _QUARTER_PI * _sin(a)
+                hpx = _QUARTER_PI2 * _cos(a)
+                prd[i] = vd[i] - a_ks * e - k * hx
+                prdd[i] = ad[i] - alpha_dot * e - a_ks * ed - k * hpx * (ed + alpha * e) / rho
+            else:  # contact reaction: the field has vanished (10)
+                prd[i] = vd[i] - a_ks * e
+                prdd[i] = ad[i] - alpha_dot * e - a_ks * ed
         return prd, prdd
 
     def torque(
