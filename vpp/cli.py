@@ -149,24 +149,21 @@ def cmd_wall(a: argparse.Namespace) -> int:
     return 0
 
 
-def _nonneg_float(s: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {s!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {s}")
-    return v
+def float_arg(lower: float | None = None, inclusive: bool = True) -> Callable[[str], float]:
+    """argparse type: a finite float, >= lower (or > lower with inclusive=False) if lower is given."""
 
+    def parse(s: str) -> float:
+        try:
+            v = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {s!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"must be finite, got {s}")
+        if lower is not None and (v < lower if inclusive else v <= lower):
+            raise argparse.ArgumentTypeError(f"must be a finite number {'>=' if inclusive else '>'} {lower:g}, got {s}")
+        return v
 
-def _finite_float(s: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {s!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be finite, got {s}")
-    return v
+    return parse
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {}
@@ -178,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     sp = sub.add_parser("pulse", help="the paper's tanh pulse experiment (Fig. 4/5)")
-    sp.add_argument("--amplitude", type=_finite_float, required=True, help="pulse amplitude FE [N]")
+    sp.add_argument("--amplitude", type=float_arg(), required=True, help="pulse amplitude FE [N]")
     sp.add_argument("--axis", choices=["x", "y", "z"], default="x")
     _common(sp)
     COMMANDS["pulse"] = cmd_pulse
@@ -190,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser("wall", help="the spring-obstacle experiment (Fig. 7)")
     sw.add_argument("--controller", choices=["vpp", "impedance", "switched"], default="vpp")
-    sw.add_argument("--delay", type=_nonneg_float, default=None, help="switching delay [s] for --controller switched (default 0.2)")
+    sw.add_argument("--delay", type=float_arg(0.0), default=None, help="switching delay [s] for --controller switched (default 0.2)")
     _common(sw)
     COMMANDS["wall"] = cmd_wall
 

@@ -9,12 +9,12 @@ neither --json nor --no-progress is given.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
+from vpp.cli import float_arg
 from vpp.errors import InvalidParameter
 from vpp.simulation import SimConfig
 
@@ -32,14 +32,7 @@ def _int_at_least(lo: int) -> Callable[[str], int]:
     return parse
 
 
-def _positive_float(s: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {s!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {s}")
-    return v
+_positive_float = float_arg(0.0, inclusive=False)
 
 
 def _show_progress(a: argparse.Namespace) -> bool:
