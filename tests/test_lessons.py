@@ -1,0 +1,120 @@
+"""The lessons: every lesson's headless check holds, the CLI works, and a lesson page serves its text to a real browser."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # `lessons` is a top-level package of the repository
+    sys.path.insert(0, str(ROOT))
+
+from conftest import free_port, port_is_free  # noqa: E402
+
+from lessons import LESSONS, load, modules  # noqa: E402
+from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page  # noqa: E402
+
+
+@pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
+def test_lesson_check_holds(number: int) -> None:
+    """Lesson N's check asserts its claims numerically (raises CheckFailed with the failing claims otherwise)."""
+    lines = load(number).check()
+    assert lines and all(line.startswith(("ok", " ")) for line in lines)
+
+
+def test_every_lesson_has_text_title_and_entry_points() -> None:
+    """Each lesson module has NUMBER/TITLE, a Markdown text starting with its title, check(), build() and main()."""
+    index = (ROOT / "lessons" / "README.md").read_text(encoding="utf-8")
+    for (number, name), module in zip(LESSONS, modules(), strict=True):
+        assert module.NUMBER == number and module.__name__ == f"lessons.{name}"
+        text = markdown_text(module)
+        assert text.startswith(f"# Lesson {number} — {module.TITLE}")
+        assert "## Try this" in text and f"python -m lessons.{name} --check" in text
+        assert module.MARKDOWN in index and f"lessons.{name}" in index
+        for fn in ("check", "build", "main"):
+            assert callable(getattr(module, fn))
+
+
+def test_failed_claims_give_a_clear_message_and_exit_code(capsys: pytest.CaptureFixture[str]) -> None:
+    """A false claim makes the check raise CheckFailed naming the claim, and the CLI return 1."""
+    c = Claims("lesson 99")
+    c.claim(True, "true claim")
+    c.claim(False, "rho(0) = rho0 (off by 1e-3)")
+    with pytest.raises(CheckFailed, match=r"lesson 99: 1 claim\(s\) failed:\n  rho\(0\) = rho0 \(off by 1e-3\)"):
+        c.done()
+    fake = ModuleType("lessons.l99_fake")
+    fake.NUMBER, fake.TITLE = 99, "Fake"  # type: ignore[attr-defined]
+
+    def bad_check() -> list[str]:
+        raise CheckFailed("lesson 99: 1 claim(s) failed:\n  the claim")
+
+    fake.check = bad_check  # type: ignore[attr-defined]
+    assert run_check(fake) == 1
+    assert "FAILED" in capsys.readouterr().out
+
+
+def test_cli_check_and_list_in_a_subprocess() -> None:
+    """`python -m lessons.l03_potential --check` exits 0; `python -m lessons --list` lists all lessons; a bad number exits 2."""
+    done = subprocess.run([sys.executable, "-m", "lessons.l03_potential", "--check"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "all claims hold" in done.stdout
+    listed = subprocess.run([sys.executable, "-m", "lessons", "--list"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert listed.returncode == 0, listed.stderr
+    assert all(f"lessons.{name}" in listed.stdout for _, name in LESSONS)
+    bad = subprocess.run([sys.executable, "-m", "lessons", "42"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "no lesson 42" in bad.stderr
+
+
+def _wait_port_free(port: int, timeout: float = 10.0) -> bool:
+    """True once nothing listens on 127.0.0.1:port any more (connections refused).
+
+    A plain bind (``port_is_free``) can still fail for a minute after a browser
+    was connected, because the closed connections sit in TIME_WAIT; what matters
+    is that the server stopped listening.
+    """
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+                pass
+        except ConnectionRefusedError:
+            return True
+        except OSError:
+            pass
+        time.sleep(0.1)
+    return False
+
+
+def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
+    """Lesson 1's page on 127.0.0.1 shows its Markdown and the readout its worker computed; stop() frees the port."""
+    module = load(1)
+    port = free_port()
+    page = start_page(module, "127.0.0.1", port)
+    try:
+        tab = browser.new_page()  # type: ignore[attr-defined]
+        try:
+            tab.goto(f"http://127.0.0.1:{port}/", timeout=30_000)
+            tab.get_by_text("Lesson 1 — The funnel").first.wait_for(timeout=30_000)
+            tab.get_by_text("the performance function (3)", exact=False).first.wait_for(timeout=30_000)
+            # the readout is written by the background worker after running the 10 N pulse experiment
+            tab.get_by_text("max|x_x| = 0.40", exact=False).first.wait_for(timeout=30_000)
+        finally:
+            tab.close()
+    finally:
+        page.stop()
+    assert _wait_port_free(port), f"port {port}: the lesson server still listens after page.stop()"
+
+
+def test_pages_build_headless() -> None:
+    """Every lesson page builds (widgets, plots, the arm) and stops cleanly without a browser."""
+    for module in modules():
+        port = free_port()
+        page = start_page(module, "127.0.0.1", port)
+        page.stop()
+        assert _wait_port_free(port) and port_is_free(port), f"lesson {module.NUMBER}: port {port} still busy after stop()"
