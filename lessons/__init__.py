@@ -32,3 +32,20 @@ def load(number: int) -> ModuleType:
 
 def modules() -> list[ModuleType]:
     return [importlib.import_module(f"lessons.{name}") for _, name in LESSONS]
+
+
+def catalog() -> list[dict[str, object]]:
+    """One entry per lesson, for linking them (e.g. from the app): number, title, module, markdown file, commands."""
+    out: list[dict[str, object]] = []
+    for (n, name), m in zip(LESSONS, modules(), strict=True):
+        out.append(
+            {
+                "number": n,
+                "title": m.TITLE,
+                "module": f"lessons.{name}",
+                "markdown": f"lessons/{m.MARKDOWN}",
+                "page": f"python -m lessons.{name} --port PORT",
+                "check": f"python -m lessons.{name} --check",
+            }
+        )
+    return out

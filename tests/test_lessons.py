@@ -17,7 +17,7 @@ if str(ROOT) not in sys.path:  # `lessons` is a top-level package of the reposit
 
 from conftest import free_port, port_is_free  # noqa: E402
 
-from lessons import LESSONS, load, modules  # noqa: E402
+from lessons import LESSONS, catalog, load, modules  # noqa: E402
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page  # noqa: E402
 
 
@@ -39,6 +39,9 @@ def test_every_lesson_has_text_title_and_entry_points() -> None:
         assert module.MARKDOWN in index and f"lessons.{name}" in index
         for fn in ("check", "build", "main"):
             assert callable(getattr(module, fn))
+    entries = catalog()
+    assert [e["number"] for e in entries] == [n for n, _ in LESSONS]
+    assert all((ROOT / str(e["markdown"])).is_file() for e in entries)
 
 
 def test_failed_claims_give_a_clear_message_and_exit_code(capsys: pytest.CaptureFixture[str]) -> None:
