@@ -37,11 +37,12 @@ class Claims:
         self.lines: list[str] = []
         self.failures: list[str] = []
 
-    def claim(self, ok: bool, text: str) -> bool:
+    def claim(self, ok: object, text: str) -> bool:
+        ok = bool(ok)
         self.lines.append(("ok    " if ok else "FAIL  ") + text)
         if not ok:
             self.failures.append(text)
-        return bool(ok)
+        return ok
 
     def note(self, text: str) -> None:
         self.lines.append("      " + text)

@@ -77,7 +77,7 @@ def check() -> list[str]:
     escapes = []
     for k in (0.1, 0.4, 1.0):
         delta = 1.1 * max_disturbance(k)
-        run = simulate_scalar(lambda t, d=delta: d, 0.0, 2.0, PERF, k=k, ks=KS, n_out=2001)
+        run = simulate_scalar(DISTURBANCES["constant +Delta (worst case)"](delta), 0.0, 2.0, PERF, k=k, ks=KS, n_out=2001)
         out = np.flatnonzero(np.abs(run.x) >= 1.0)
         escapes.append(float(run.t[out[0]]) if out.size else math.nan)
     c.claim(

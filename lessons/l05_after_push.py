@@ -95,11 +95,11 @@ def check() -> list[str]:
     pulse = paper_pulse(40.0)
     i = int(np.searchsorted(res.t, pulse.end - 1e-12))
     x_te = float(abs(res.x[i, 0]))
-    pred = return_time(x_te, VPPGains().ks)
+    t_pred = return_time(x_te, VPPGains().ks)
     back = metrics.back_to_nominal_s
     c.claim(
-        back is not None and abs(back - pred) < 0.15 * pred,
-        f"robot, 40 N pulse: |x_x(te)| = {x_te:.1f}, predicted ln|x(te)|/ks = {pred:.3f} s,"
+        back is not None and abs(back - t_pred) < 0.15 * t_pred,
+        f"robot, 40 N pulse: |x_x(te)| = {x_te:.1f}, predicted ln|x(te)|/ks = {t_pred:.3f} s,"
         f" measured {back if back is not None else math.nan:.3f} s (within 15 %)",
     )
     return c.done()

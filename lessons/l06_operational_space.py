@@ -104,7 +104,8 @@ def build(page: Page) -> None:
         ellipsoid.visible = True
         ellipsoid.position = tuple(robot.fk(q))
         ellipsoid.wxyz = vtf.SO3.from_matrix(R).wxyz
-        ellipsoid.scale = tuple(float(x) for x in np.clip(0.1 * w, 0.01, 0.6))
+        a, b, cc = (float(x) for x in np.clip(0.1 * w, 0.01, 0.6))
+        ellipsoid.scale = (a, b, cc)
         Md = mp_dot(robot, q, v)
         rows = "\n".join("| " + " | ".join(f"{x:8.4f}" for x in row) + " |" for row in Mp)
         readout.content = (

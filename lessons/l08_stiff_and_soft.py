@@ -38,7 +38,8 @@ def check() -> list[str]:
     # Fig. 6: two clusters of apparent stiffness K = FE / max|e_x|
     k_nom = g.kv * (g.ks + g.k * C_H / rho_inf)  # s ~ -F/Kv against e' = s - (ks + k h'(0)/rho) e near x = 0
     k_cr = g.kv * g.ks  # h = 0 outside the funnel: the static stiffness of contact reaction
-    nominal, contact = [], []
+    nominal: list[tuple[float, float]] = []
+    contact: list[tuple[float, float]] = []
     for fe in SWEEP_N:
         m, _ = pulse_experiment(fe, robot=robot)
         (nominal if m.nominal else contact).append((fe, m.apparent_stiffness_n_per_m))
@@ -78,10 +79,10 @@ def check() -> list[str]:
         f"VPP at 1 kHz tracks in free motion to {1e6 * e_vpp:.1f} um (t >= 0.3 s), deep inside its 1 mm funnel",
     )
     # Fig. 7: the spring obstacle at 10 kHz control
-    peaks = {}
+    peaks: dict[str, float] = {}
     for name, delay, label in WALL_CASES:
-        m, _ = wall_experiment(name, delay, robot=robot, config=FAST, duration=1.6)
-        peaks[label] = m.peak_force_n
+        wm, _ = wall_experiment(name, delay, robot=robot, config=FAST, duration=1.6)
+        peaks[label] = wm.peak_force_n
     c.note("obstacle peak force at 10 kHz: " + ", ".join(f"{k} {v:.1f} N" for k, v in peaks.items()))
     others = [v for k, v in peaks.items() if k != "VPP"]
     c.claim(
