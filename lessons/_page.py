@@ -9,6 +9,7 @@ A lesson module defines NUMBER, TITLE, MARKDOWN (a file name next to it),
 from __future__ import annotations
 
 import argparse
+import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -303,7 +304,12 @@ def lesson_main(module: ModuleType, argv: Sequence[str] | None = None) -> int:
     if args.check:
         return run_check(module)
     page = start_page(module, args.host, args.port)
-    print(f"Lesson {module.NUMBER}: {module.TITLE} -> http://{args.host}:{page.port}  (Ctrl-C to stop)")
+    print(f"Lesson {module.NUMBER}: {module.TITLE} -> http://{args.host}:{page.port}  (Ctrl-C to stop)", flush=True)
+
+    def _terminate(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _terminate)  # stop cleanly under a process manager too
     try:
         while True:
             time.sleep(1.0)
