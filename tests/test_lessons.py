@@ -95,7 +95,7 @@ def _wait_port_free(port: int, timeout: float = 10.0) -> bool:
 
 
 def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
-    """Lesson 1's page on 127.0.0.1 shows its Markdown and the readout its worker computed; stop() frees the port."""
+    """Lesson 1's page on 127.0.0.1 shows its Markdown and the readout its worker computed, reacts to a slider; stop() frees the port."""
     module = load(1)
     port = free_port()
     page = start_page(module, "127.0.0.1", port)
@@ -107,6 +107,12 @@ def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
             tab.get_by_text("the performance function (3)", exact=False).first.wait_for(timeout=30_000)
             # the readout is written by the background worker after running the 10 N pulse experiment
             tab.get_by_text("max|x_x| = 0.40", exact=False).first.wait_for(timeout=30_000)
+            # move the FE slider (its number box) to 40 N: the worker reruns and the arm leaves the funnel
+            boxes = tab.locator("input[type=text]")
+            fe = next(boxes.nth(i) for i in range(boxes.count()) if boxes.nth(i).input_value() == "10")
+            fe.fill("40")
+            fe.press("Enter")
+            tab.get_by_text("FE = 40.0 N: contact reaction", exact=False).first.wait_for(timeout=30_000)
         finally:
             tab.close()
     finally:
