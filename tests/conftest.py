@@ -8,9 +8,7 @@ under CI (CI=true), so a green CI always ran them.
 from __future__ import annotations
 
 import os
-import shutil
 import socket
-import tempfile
 from collections.abc import Iterator
 
 import pytest
@@ -51,11 +49,9 @@ def browser() -> Iterator[object]:
             pytest.fail(f"{CHROMIUM} is missing: .ci/run must install Debian's chromium")
         pytest.skip(f"{CHROMIUM} not installed (apt-get install chromium)")
     sync_api = pytest.importorskip("playwright.sync_api")
-    profile = tempfile.mkdtemp(prefix="vpp-chromium-")
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS + [f"--user-data-dir={profile}"])
+    with sync_api.sync_playwright() as pw:  # Playwright gives the browser a fresh temporary profile
+        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
         try:
             yield b
         finally:
             b.close()
-            shutil.rmtree(profile, ignore_errors=True)
