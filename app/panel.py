@@ -1,0 +1,201 @@
+"""The control panel of one view: folders of sliders, dropdowns and buttons wired to a Session.
+
+Every edit goes through :meth:`Panel._bind`: the session applies it (vpp
+validates it); a refused value is reported in a notification and the widget
+goes back to its last good value. Slider bounds are the physically sensible
+ranges below; values outside a slider's bounds are refused too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from app.session import CONTROLLERS, STEP_S, Session
+from vpp.controllers import VPPGains
+from vpp.errors import InvalidParameter, VppError
+from vpp.performance import Performance
+from vpp.robot import robot_names
+
+Notify = Callable[[str, str, Any], None]  # (title, body, client or None)
+
+# name: (label, min, max, step, hint); defaults are the paper's (VPPGains, Performance)
+GAIN_SLIDERS = {
+    "k": ("k", 0.02, 2.0, 0.01, "field gain k [m/s] of (31); Theorem 1 admits Δ ≤ πk/4"),
+    "ks": ("ks", 0.5, 50.0, 0.5, "proportional gain ks [1/s] of (31)"),
+    "kv": ("Kv", 1.0, 200.0, 1.0, "damping gain Kv [N s/m] of (32)"),
+}
+FUNNEL_SLIDERS = {
+    "rho0": ("ρ0", 0.002, 0.1, 0.001, "ρ(0) [m] of (3); must exceed ρ∞"),
+    "rho_inf": ("ρ∞", 0.0002, 0.01, 0.0001, "steady funnel half-width ρ∞ [m] of (3)"),
+    "l": ("l", 1.0, 100.0, 1.0, "funnel decay rate l [1/s] of (3)"),
+}
+PUSHES = {
+    "+x": (1.0, 0.0, 0.0),
+    "−x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0),
+    "−y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0),
+    "−z": (0.0, 0.0, -1.0),
+}
+
+
+def _keyword(setter: Callable[..., Any], name: str) -> Callable[[Any], Any]:
+    """value -> setter(name=value)."""
+    return lambda value: setter(**{name: value})
+
+
+def _within(handle: Any, value: Any) -> Any:
+    """The value, if inside the slider's own [min, max] (a browser cannot send more, a forged message can)."""
+    lo, hi = getattr(handle, "min", None), getattr(handle, "max", None)
+    if isinstance(lo, (int, float)) and isinstance(hi, (int, float)) and not lo <= float(value) <= hi:
+        raise InvalidParameter(f"{handle.label} must be between {lo:g} and {hi:g}, got {float(value):g}")
+    return value
+
+
+class Panel:
+    """Widgets of one view (on a ViserServer's gui in shared mode, else on one client's)."""
+
+    def __init__(self, gui: Any, session: Session, notify: Notify, download: Callable[[Any, str, bytes], None]) -> None:
+        self.session = session
+        self._notify = notify
+        self._quiet = threading.local()
+        g0, f0 = VPPGains(), Performance()
+
+        with gui.add_folder("Simulation"):
+            self.play = gui.add_button("Pause", hint="pause / resume the simulation")
+            self.play.on_click(lambda e: self._toggle_play())
+            step = gui.add_button("Step", hint=f"advance {STEP_S * 1e3:g} ms of simulated time")
+            step.on_click(lambda e: self._fault(session.step_once()))
+            reset = gui.add_button("Reset", hint="back to t = 0 at the start pose")
+            reset.on_click(lambda e: session.reset())
+            self.speed = gui.add_slider("speed", min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
+            self._bind(self.speed, session.set_speed)
+            self.loop = gui.add_checkbox("loop trajectory", initial_value=session.loop, hint="out and back forever (restarts the run)")
+            self._bind(self.loop, session.set_loop)
+            self.status = gui.add_markdown("")
+
+        with gui.add_folder("Controller"):
+            self.controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value="VPP (proposed)")
+            self.delay = gui.add_slider("delay", min=0.0, max=0.5, step=0.001, initial_value=session.delay, disabled=True,
+                                        hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
+            self._bind(self.controller, self._set_controller)
+            self._bind(self.delay, lambda v: session.set_controller(session.controller_name, v))
+            for name, (label, lo, hi, step_, hint) in GAIN_SLIDERS.items():
+                s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=getattr(g0, name), hint=hint)
+                self._bind(s, _keyword(session.set_gains, name))
+                setattr(self, f"gain_{name}", s)
+
+        with gui.add_folder("Funnel ρ(t)"):
+            for name, (label, lo, hi, step_, hint) in FUNNEL_SLIDERS.items():
+                s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=getattr(f0, name), hint=hint)
+                self._bind(s, _keyword(session.set_performance, name))
+                setattr(self, f"funnel_{name}", s)
+
+        with gui.add_folder("Robot and task"):
+            self.robot = gui.add_dropdown("robot", tuple(robot_names()), initial_value=session.robot_name)
+            self.target = gui.add_vector3("target p_df [m]", initial_value=session.target, step=0.001,
+                                          hint="end of the quintic (restarts the run); refused if out of reach")  # fmt: skip
+            self._bind(self.robot, self._set_robot)
+            self._bind(self.target, session.set_target)
+
+        with gui.add_folder("Push"):
+            self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
+            self._bind(self.amplitude, lambda v: setattr(session, "pulse_amplitude", float(v)))
+            self.width = gui.add_slider("pulse duration [s]", min=0.02, max=1.0, step=0.01, initial_value=session.pulse_width)
+            self._bind(self.width, lambda v: setattr(session, "pulse_width", float(v)))
+            for label, direction in PUSHES.items():
+                b = gui.add_button(f"Push {label}", hint=f"the tanh pulse along {label}, now")
+                b.on_click(lambda e, d=direction: self._guarded("push", lambda: session.push(d), e.client))
+            self.direction = gui.add_vector3("pulse direction", initial_value=(1.0, 1.0, 1.0), step=0.1)
+            along = gui.add_button("Push along direction")
+            along.on_click(lambda e: self._guarded("push", lambda: session.push(self.direction.value), e.client))
+            obstacle = gui.add_button("Spring obstacle", hint="1000 N/m for 0.5 s across the desired motion, from now (SPEC §3)")
+            obstacle.on_click(lambda e: self._guarded("obstacle", session.add_obstacle, e.client))
+            self.stiffness = gui.add_slider("drag stiffness [N/m]", min=10.0, max=2000.0, step=10.0, initial_value=session.drag_stiffness,
+                                            hint="drag the gizmo at the end effector: a spring pulls the arm")  # fmt: skip
+            self._bind(self.stiffness, lambda v: setattr(session, "drag_stiffness", float(v)))
+
+        with gui.add_folder("Theory"):
+            self.readout = gui.add_markdown("")
+
+        with gui.add_folder("Plots"):
+            from app.plots import Plots
+
+            self.plots = Plots(gui)
+
+        with gui.add_folder("Record"):
+            csv = gui.add_button("Download CSV", hint="the last 30 s at 100 Hz")
+            csv.on_click(lambda e: download(e.client, "vpp-session.csv", session.csv()))
+            self.timeline = gui.add_slider("timeline [s]", min=0.0, max=1.0, step=0.01, initial_value=1.0, disabled=True,
+                                           hint="pause, then scrub the last 30 s")  # fmt: skip
+            self.timeline.on_update(lambda e: None if self._is_quiet() else session.scrub(self.timeline.value))
+
+    # ------------------------------------------------------------------ binding
+    @contextlib.contextmanager
+    def quiet(self) -> Iterator[None]:
+        """Set widget values from the server without acting on them."""
+        self._quiet.on = True
+        try:
+            yield
+        finally:
+            self._quiet.on = False
+
+    def _is_quiet(self) -> bool:
+        return bool(getattr(self._quiet, "on", False))
+
+    def _bind(self, handle: Any, apply: Callable[[Any], Any]) -> None:
+        good = {"value": handle.value}
+
+        def on_update(event: Any) -> None:
+            if self._is_quiet():
+                return
+            value = handle.value
+            if self._guarded(handle.label, lambda: apply(_within(handle, value)), event.client):
+                good["value"] = value
+            else:
+                with self.quiet():
+                    handle.value = good["value"]
+
+        handle.on_update(on_update)
+
+    def _guarded(self, what: str, action: Callable[[], Any], client: Any) -> bool:
+        try:
+            action()
+        except VppError as exc:
+            self._notify(f"{what}: refused", str(exc), client)
+            return False
+        return True
+
+    def _fault(self, message: str | None) -> None:
+        if message is not None:
+            self._notify("simulation reset", message, None)
+
+    # ------------------------------------------------------------------ callbacks with side effects on widgets
+    def _toggle_play(self) -> None:
+        s = self.session
+        s.set_playing(not s.playing)
+        self.play.label = "Pause" if s.playing else "Play"
+        self.timeline.disabled = s.playing
+        span = s.ring.span()
+        if not s.playing and span is not None:
+            with self.quiet():
+                self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
+                self.timeline.value = span[1]
+
+    def _set_controller(self, label: str) -> None:
+        name = CONTROLLERS[label]
+        self.session.set_controller(name)
+        self.delay.disabled = name != "switched"
+
+    def _set_robot(self, name: str) -> None:
+        self.session.set_robot(name)
+        with self.quiet():
+            self.target.value = self.session.target
+
+    # ------------------------------------------------------------------ per frame (called by the view)
+    def show_status(self, t: float, playing: bool, speed: float, controller: str) -> None:
+        state = "playing" if playing else "paused"
+        self.status.content = f"t = **{t:.2f} s** · {state} · {speed:g}× · {controller}"

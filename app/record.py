@@ -1,0 +1,131 @@
+"""The session recording: a ring buffer of the last 30 s, sampled at 100 Hz, and its CSV export.
+
+One row per recorded control instant (every ``DECIMATION``-th control step):
+time, joint angles, end-effector and desired positions, rho, the total Fc,
+the torques, and Fc split by source (pulse, obstacle, drag). Fc is the force
+the robot exerts on the environment (SPEC §2); the force *on* the robot is -Fc.
+Derived quantities (e = p - pd, x = e / rho, the mode) are computed on read.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+RECORD_HZ = 100.0
+"""Rows per simulated second."""
+SPAN_S = 30.0
+"""Length of the ring [s]."""
+
+COLUMNS = (
+    ["t"]
+    + [f"q{i + 1}" for i in range(3)]
+    + [f"p_{a}" for a in "xyz"]
+    + [f"pd_{a}" for a in "xyz"]
+    + ["rho"]
+    + [f"fc_{a}" for a in "xyz"]
+    + [f"u{i + 1}" for i in range(3)]
+    + [f"fc_pulse_{a}" for a in "xyz"]
+    + [f"fc_obstacle_{a}" for a in "xyz"]
+    + [f"fc_drag_{a}" for a in "xyz"]
+)
+T, Q, P, PD, RHO, FC, U, F_PULSE, F_OBSTACLE, F_DRAG = 0, 1, 4, 7, 10, 11, 14, 17, 20, 23
+NCOL = len(COLUMNS)
+
+CSV_HEADER = COLUMNS + [f"e_{a}" for a in "xyz"] + [f"x_{a}" for a in "xyz"] + [f"contact_{a}" for a in "xyz"]
+CSV_UNITS = (
+    "# units: t [s], q [rad], p/pd/e/rho [m], fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
+)
+
+
+class Window(NamedTuple):
+    """Rows of the ring, oldest first, with the derived e, x (n, 3) and mode (n, 3) bool."""
+
+    rows: NDArray[np.float64]  # (n, NCOL)
+    e: NDArray[np.float64]
+    x: NDArray[np.float64]
+    mode: NDArray[np.bool_]
+
+    @property
+    def t(self) -> NDArray[np.float64]:
+        return self.rows[:, T]
+
+
+class Ring:
+    """Fixed-capacity ring of rows (``capacity`` = SPAN_S * RECORD_HZ by default)."""
+
+    def __init__(self, capacity: int = int(SPAN_S * RECORD_HZ)) -> None:
+        self.capacity = int(capacity)
+        self._a = np.zeros((self.capacity, NCOL))
+        self._n = 0  # rows written in total since the last clear
+
+    def clear(self) -> None:
+        self._n = 0
+
+    def __len__(self) -> int:
+        return min(self._n, self.capacity)
+
+    def push(self, row: list[float]) -> None:
+        self._a[self._n % self.capacity] = row
+        self._n += 1
+
+    def last(self) -> NDArray[np.float64] | None:
+        """The newest row (a copy), or None if empty."""
+        if self._n == 0:
+            return None
+        return self._a[(self._n - 1) % self.capacity].copy()
+
+    def rows(self, n: int | None = None) -> NDArray[np.float64]:
+        """The newest ``n`` rows (all if None), oldest first (a copy)."""
+        size = len(self)
+        n = size if n is None else max(0, min(int(n), size))
+        idx = np.arange(self._n - n, self._n) % self.capacity
+        return self._a[idx]
+
+    def span(self) -> tuple[float, float] | None:
+        """(oldest t, newest t) or None if empty."""
+        if self._n == 0:
+            return None
+        return float(self._a[(self._n - len(self)) % self.capacity, T]), float(self._a[(self._n - 1) % self.capacity, T])
+
+    def at(self, t: float) -> NDArray[np.float64] | None:
+        """The newest row with time <= t (the oldest row if t is before it)."""
+        rows = self.rows()
+        if rows.shape[0] == 0:
+            return None
+        i = int(np.searchsorted(rows[:, T], t, side="right")) - 1
+        return rows[max(i, 0)].copy()
+
+    def window(self, t_end: float, length: float, max_points: int) -> Window:
+        """Rows with t_end - length <= t <= t_end, thinned to at most ``max_points`` (the newest row kept)."""
+        rows = self.rows()
+        t = rows[:, T]
+        lo = int(np.searchsorted(t, t_end - length, side="left"))
+        hi = int(np.searchsorted(t, t_end, side="right"))
+        rows = rows[lo:hi]
+        n = rows.shape[0]
+        if n > max_points:
+            stride = -(-n // max_points)
+            rows = rows[(n - 1) % stride :: stride]
+        return derive(rows)
+
+    def csv(self) -> bytes:
+        """The whole ring as CSV text (a units comment line, a header, one line per row)."""
+        w = derive(self.rows())
+        table = np.hstack([w.rows, w.e, w.x, w.mode.astype(float)])
+        buf = io.StringIO()
+        buf.write(CSV_UNITS + "\n")
+        buf.write(",".join(CSV_HEADER) + "\n")
+        np.savetxt(buf, table, delimiter=",", fmt="%.9g")
+        return buf.getvalue().encode()
+
+
+def derive(rows: NDArray[np.float64]) -> Window:
+    """Add e = p - pd, x = e / rho and the mode (|x| >= 1, contact reaction) to rows."""
+    e = rows[:, P : P + 3] - rows[:, PD : PD + 3]
+    rho = rows[:, RHO : RHO + 1]
+    x = e / np.where(rho > 0.0, rho, np.inf)
+    return Window(rows, e, x, np.abs(x) >= 1.0)

@@ -1,0 +1,250 @@
+"""Server benchmark: N concurrent sessions of the live app, measured from the clients' side.
+
+Starts ``python -m app`` in a subprocess, then, for each N, connects N
+websocket clients that speak viser's protocol (as the browser does: the
+viser version as subprotocol, one camera message, then read every frame).
+Each client decodes what it receives and counts, over the measurement window:
+
+  - scene Hz: frames carrying a pose update of the desired point (/desired),
+  - plot Hz:  frames carrying new data for the x_i(t) plot,
+  - sim/real: simulated time advanced (the last time of the x_i(t) plot data)
+              per wall-clock second.
+
+Also prints the app's CPU use (cores, from /proc: the process and its worker
+processes) and the bytes
+each client receives per second. Browsers are not used here: on this machine
+each Chromium renders WebGL in software and would measure itself.
+
+Required (issue 3): 10 sessions, each >= 0.95x real time with >= 25 Hz updates.
+
+Usage: python benchmarks/server.py [--sessions 1,5,10,20,30] [--seconds 8] [--warmup 3] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgspec.msgpack
+import numpy as np
+import viser
+import websockets.asyncio.client
+import zstandard
+from viser import _messages
+
+REQUIRED_SESSIONS, REQUIRED_RATIO, REQUIRED_HZ = 10, 0.95, 25.0
+X_PLOT_TITLE = "modulated error"  # start of the x_i(t) plot's title (app/plots.py)
+_DZ = zstandard.ZstdDecompressor()
+_CAMERA = _messages.ViewerCameraMessage(
+    wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.5, -1.1, 1.1), fov=1.0, near=0.01, far=100.0,
+    image_height=720, image_width=1280, look_at=(0.25, 0.25, 0.35), up_direction=(0.0, 0.0, 1.0),
+)  # fmt: skip
+
+
+def decode(raw: bytes) -> tuple[list[dict[str, Any]], list[memoryview]]:
+    """viser's wire format: [u64 size][u64 zsize][zstd msgpack][8-aligned raw buffers]."""
+    n = int.from_bytes(raw[:8], "little")
+    m = int.from_bytes(raw[8:16], "little")
+    body = msgspec.msgpack.decode(_DZ.decompress(raw[16 : 16 + m], max_output_size=n))
+    buffers, off, view = [], 16 + m, memoryview(raw)
+    for length in body.get("binaryBufferLengths", ()):
+        off += (8 - off % 8) % 8
+        buffers.append(view[off : off + length])
+        off += length
+    return body["messages"], buffers
+
+
+@dataclass
+class Client:
+    """What one client saw between ``start`` and ``stop`` (wall clock, perf_counter)."""
+
+    start: float = 0.0
+    stop: float = float("inf")
+    x_plot: str | None = None
+    scene_frames: int = 0
+    plot_frames: int = 0
+    received: int = 0  # bytes
+    sim: list[tuple[float, float]] = field(default_factory=list)  # (wall, simulated t)
+    error: str | None = None
+
+    def take(self, raw: bytes, now: float) -> None:
+        msgs, buffers = decode(raw)
+        measuring = self.start <= now <= self.stop
+        scene = plot = False
+        for msg in msgs:
+            kind = msg.get("type")
+            if kind == "GuiUplotMessage" and str(msg["props"].get("title") or "").startswith(X_PLOT_TITLE):
+                self.x_plot = msg["uuid"]
+            elif kind == "SetPositionMessage" and msg.get("name") == "/desired":
+                scene = True
+            elif kind == "GuiUpdateMessage" and msg.get("uuid") == self.x_plot and "data" in msg.get("updates", {}):
+                plot = True
+                t_arr = msg["updates"]["data"][0]
+                tt = np.frombuffer(buffers[t_arr["__binary_index"]], dtype=t_arr["dtype"])
+                if tt.size and measuring:
+                    self.sim.append((now, float(tt[-1])))
+        if measuring:
+            self.scene_frames += scene
+            self.plot_frames += plot
+            self.received += len(raw)
+
+    def figures(self) -> dict[str, float]:
+        span = self.stop - self.start
+        ratio = float("nan")
+        if len(self.sim) >= 2:
+            (w0, s0), (w1, s1) = self.sim[0], self.sim[-1]
+            ratio = (s1 - s0) / (w1 - w0) if w1 > w0 else float("nan")
+        return {
+            "sim_per_real": ratio,
+            "scene_hz": self.scene_frames / span,
+            "plot_hz": self.plot_frames / span,
+            "kB_per_s": self.received / span / 1e3,
+        }
+
+
+async def run_client(url: str, c: Client, done: asyncio.Event) -> None:
+    try:
+        async with websockets.asyncio.client.connect(
+            url, subprotocols=[websockets.Subprotocol(f"viser-v{viser.__version__}")], max_size=None, compression=None
+        ) as ws:
+            await ws.send(msgspec.msgpack.encode(_CAMERA.as_serializable_dict()))
+            while not done.is_set():
+                try:
+                    raw = await asyncio.wait_for(ws.recv(), timeout=0.5)
+                except asyncio.TimeoutError:
+                    continue
+                c.take(raw, time.perf_counter())  # type: ignore[arg-type]
+    except Exception as exc:  # reported, not raised: one bad client must not hide the others' figures
+        c.error = f"{type(exc).__name__}: {exc}"
+
+
+def descendants(pid: int) -> list[int]:
+    """pid and its child processes, recursively (the app's front and its workers)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    todo.extend(int(c) for c in f.read().split())
+        except OSError:
+            pass
+    return out
+
+
+def cpu_seconds(pid: int) -> float:
+    """CPU time (user + system) of the app: the process and all its descendants [s]."""
+    total = 0
+    for p in descendants(pid):
+        try:
+            with open(f"/proc/{p}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += int(fields[11]) + int(fields[12])
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+async def measure(url: str, pid: int, n: int, warmup: float, seconds: float) -> dict[str, Any]:
+    clients = [Client() for _ in range(n)]
+    done = asyncio.Event()
+    t0 = time.perf_counter()
+    for c in clients:
+        c.start, c.stop = t0 + warmup, t0 + warmup + seconds
+    tasks = [asyncio.create_task(run_client(url, c, done)) for c in clients]
+    await asyncio.sleep(warmup)
+    cpu0 = cpu_seconds(pid)
+    await asyncio.sleep(seconds)
+    cpu1 = cpu_seconds(pid)
+    done.set()
+    await asyncio.gather(*tasks)
+    await asyncio.sleep(1.0)  # let the server free the sessions before the next N
+    figs = [c.figures() for c in clients]
+    errors = [c.error for c in clients if c.error]
+    ok = not errors and all(
+        f["sim_per_real"] >= REQUIRED_RATIO and f["scene_hz"] >= REQUIRED_HZ and f["plot_hz"] >= REQUIRED_HZ for f in figs
+    )
+    return {
+        "sessions": n,
+        "server_cores": round((cpu1 - cpu0) / seconds, 3),
+        "sim_per_real": [round(f["sim_per_real"], 3) for f in figs],
+        "scene_hz": [round(f["scene_hz"], 1) for f in figs],
+        "plot_hz": [round(f["plot_hz"], 1) for f in figs],
+        "kB_per_s_per_client": round(statistics.mean(f["kB_per_s"] for f in figs), 1),
+        "errors": errors,
+        "meets_requirement": ok,
+    }
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start_app(port: int, extra: list[str]) -> subprocess.Popen[bytes]:
+    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port), *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                return proc
+        except OSError:
+            if proc.poll() is not None:
+                raise RuntimeError(f"the app exited: {proc.stdout.read().decode() if proc.stdout else ''}") from None
+            time.sleep(0.2)
+    proc.kill()
+    raise RuntimeError("the app did not listen within 60 s")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sessions", default="1,5,10,20,30", help="comma-separated session counts")
+    ap.add_argument("--seconds", type=float, default=8.0, help="measurement window per count [s]")
+    ap.add_argument("--warmup", type=float, default=3.0, help="time after connecting before measuring [s]")
+    ap.add_argument("--json", action="store_true", help="one JSON object per count")
+    ap.add_argument("app_args", nargs="*", help="extra arguments for the app (after --)")
+    args = ap.parse_args()
+    port = free_port()
+    proc = start_app(port, args.app_args)
+    url = f"ws://127.0.0.1:{port}"
+    failed = False
+    try:
+        for n in (int(s) for s in args.sessions.split(",")):
+            r = asyncio.run(measure(url, proc.pid, n, args.warmup, args.seconds))
+            if n == REQUIRED_SESSIONS and not r["meets_requirement"]:
+                failed = True
+            if args.json:
+                print(json.dumps(r), flush=True)
+                continue
+            sr, sh, ph = r["sim_per_real"], r["scene_hz"], r["plot_hz"]
+            print(
+                f"{n:3d} sessions: sim/real min {min(sr):.3f} median {statistics.median(sr):.3f} | "
+                f"scene Hz min {min(sh):.1f} median {statistics.median(sh):.1f} | "
+                f"plot Hz min {min(ph):.1f} median {statistics.median(ph):.1f} | "
+                f"app {r['server_cores']:.2f} cores | {r['kB_per_s_per_client']:.0f} kB/s per client"
+                + (f" | {len(r['errors'])} client errors: {r['errors'][0]}" if r["errors"] else "")
+                + ("  [meets >=0.95x, >=25 Hz]" if r["meets_requirement"] else ""),
+                flush=True,
+            )
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

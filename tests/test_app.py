@@ -1,0 +1,279 @@
+"""The live app without a browser: the session's rules, the recording, the theory readout, the CLI, the Dockerfile.
+
+The browser tests (a real headless Chromium) are in test_app_browser.py.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import free_port, port_is_free
+
+from app import record as R
+from app.main import build_parser, main
+from app.server import App
+from app.session import CONTROLLERS, Session, control_rate
+from app.theory import X_RANGE, potential_series, readout_markdown, theory
+from vpp.controllers import VPPGains
+from vpp.disturbances import UserSpring
+from vpp.errors import InvalidParameter, UnreachableTarget
+from vpp.invariant_set import invariant_set
+from vpp.performance import Performance
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def run_for(s: Session, seconds: float, frame: float = 1 / 30) -> list[str]:
+    """Advance like the ticker does (frames of 1/30 s); the fault messages seen."""
+    faults = []
+    for _ in range(int(round(seconds / frame))):
+        msg = s.advance(frame)
+        if msg is not None:
+            faults.append(msg)
+    return faults
+
+
+# ----------------------------------------------------------------------------- recording
+def test_ring_keeps_the_newest_rows_in_order() -> None:
+    """A ring of capacity 5 fed 8 rows holds rows 3..7, oldest first; `at` picks the newest row at or before t."""
+    ring = R.Ring(capacity=5)
+    for i in range(8):
+        ring.push([float(i)] + [0.0] * (R.NCOL - 1))
+    assert len(ring) == 5
+    assert ring.rows()[:, R.T].tolist() == [3.0, 4.0, 5.0, 6.0, 7.0]
+    assert ring.span() == (3.0, 7.0)
+    assert ring.at(5.5)[R.T] == 5.0
+    assert ring.at(-1.0)[R.T] == 3.0
+
+
+def test_window_thins_but_keeps_the_newest_row() -> None:
+    ring = R.Ring(capacity=1000)
+    for i in range(1000):
+        ring.push([i * 0.01] + [1.0] * (R.NCOL - 1))
+    w = ring.window(9.99, 5.0, 100)
+    assert len(w.t) <= 100
+    assert w.t[-1] == pytest.approx(9.99)
+    assert w.t[0] >= 9.99 - 5.0 - 1e-9
+
+
+def test_csv_has_one_header_name_per_column() -> None:
+    s = Session()
+    run_for(s, 0.5)
+    lines = s.csv().decode().splitlines()
+    assert lines[0].startswith("# units")
+    header = lines[1].split(",")
+    assert header == R.CSV_HEADER
+    first = [float(v) for v in lines[2].split(",")]
+    assert len(first) == len(header)
+    assert first[0] == 0.0  # the t = 0 row
+    assert len(lines) - 2 == len(s.ring)
+
+
+# ----------------------------------------------------------------------------- real time and the run
+def test_advance_follows_the_wall_clock_times_speed() -> None:
+    """1 s of wall clock in 30 frames is 1 s simulated (1000 steps at 1 kHz), recorded at 100 Hz; 0.5x gives half."""
+    s = Session()
+    run_for(s, 1.0)
+    assert s.t == pytest.approx(1.0, abs=1e-3)
+    assert len(s.ring) == 101  # t = 0, 0.01, ..., 1.0
+    s.set_speed(0.5)
+    run_for(s, 1.0)
+    assert s.t == pytest.approx(1.5, abs=1e-3)
+
+
+def test_a_paused_session_does_not_move_but_steps_on_request() -> None:
+    s = Session()
+    s.set_playing(False)
+    run_for(s, 0.5)
+    assert s.t == 0.0
+    s.step_once()
+    assert s.t == pytest.approx(0.01)
+
+
+def test_a_large_push_leaves_the_funnel_then_returns() -> None:
+    """Paper Section IV: a 40 N pulse puts the arm in contact reaction (|x| >= 1); after it, x returns inside (Remark 2)."""
+    s = Session()
+    run_for(s, 0.5)
+    s.push((1.0, 0.0, 0.0))  # amplitude 40 N, 0.1 s: the paper's contact-reaction run
+    t_push = s.t
+    run_for(s, 2.5)
+    w = s.ring.window(s.t, s.t - t_push, 10_000)
+    assert np.abs(w.x[:, 0]).max() > 1.0
+    assert w.mode[:, 0].any()
+    assert not w.mode[-1].any()  # back to nominal at the end
+    # the arm was pushed toward +x: the force on it, -Fc, points along +x
+    assert (-w.rows[:, R.F_PULSE]).max() > 30.0
+
+
+def test_a_small_push_keeps_the_nominal_mode() -> None:
+    """A 5 N pulse stays below the paper's ~12 N threshold: |x| < 1 throughout."""
+    s = Session()
+    run_for(s, 0.5)
+    s.push((1.0, 0.0, 0.0), amplitude=5.0)
+    run_for(s, 1.5)
+    assert not s.ring.window(s.t, 2.0, 10_000).mode.any()
+
+
+def test_classical_ppc_leaving_its_funnel_is_reported_and_resets() -> None:
+    """Its log barrier holds a 40 N pulse (|x| stays near 0.8) but not 100 N: then its law is undefined (FunnelViolation)."""
+    s = Session()
+    s.set_controller("ppc")
+    run_for(s, 0.5)
+    s.push((1.0, 0.0, 0.0), amplitude=100.0)
+    faults = run_for(s, 1.0)
+    assert len(faults) == 1 and "FunnelViolation" in faults[0]
+    assert s.faults == faults
+    assert s.t < 1.0  # restarted at t = 0 and went on
+
+
+def test_gains_apply_live_to_the_running_controller() -> None:
+    s = Session()
+    run_for(s, 0.2)
+    s.set_gains(k=0.8)
+    assert s.sim.controller.gains == VPPGains(k=0.8)
+    assert s.t > 0.0  # not restarted
+
+
+def test_rho_inf_above_rho0_is_refused_and_the_last_good_value_kept() -> None:
+    s = Session()
+    with pytest.raises(InvalidParameter):
+        s.set_performance(rho_inf=0.05)
+    assert s.performance == Performance()
+    assert s.sim.performance == Performance()
+
+
+def test_an_unreachable_target_is_refused() -> None:
+    s = Session()
+    run_for(s, 0.2)
+    with pytest.raises(UnreachableTarget):
+        s.set_target((3.0, 3.0, 3.0))
+    assert s.target == s.sim.robot.spec.target
+    assert s.t > 0.0  # the run went on untouched
+
+
+def test_stiff_impedance_runs_at_a_stable_control_rate_keeping_time() -> None:
+    """Kd = 450 at 1 kHz is past the ZOH limit on the paper arm (vpp wall warns), so the app runs it at 2 kHz."""
+    assert control_rate("vpp", "paper") == 1000.0
+    s = Session()
+    run_for(s, 0.3)
+    t = s.t
+    s.set_controller("impedance")
+    assert s.control_hz == 2000.0
+    assert s.t == pytest.approx(t, abs=1e-3)
+    assert run_for(s, 4.0) == []  # stable: no divergence
+    s.set_controller("vpp")
+    assert s.control_hz == 1000.0
+
+
+@pytest.mark.parametrize("label", list(CONTROLLERS))
+def test_every_controller_of_the_dropdown_tracks_the_looping_task(label: str) -> None:
+    s = Session()
+    s.set_controller(CONTROLLERS[label])
+    assert run_for(s, 7.0) == []
+    assert s.t == pytest.approx(7.0, abs=2e-3)
+
+
+def test_the_loop_goes_out_and_back() -> None:
+    s = Session(loop=True)
+    run_for(s, 6.0)
+    pd = s.shown_row()[R.PD : R.PD + 3]
+    assert np.allclose(pd, s.sim.robot.spec.desired_start, atol=1e-3)  # back at the start after 2T
+    s.set_loop(False)
+    assert s.t == 0.0  # a task change restarts
+    run_for(s, 4.0)
+    assert np.allclose(s.shown_row()[R.PD : R.PD + 3], s.target, atol=1e-9)
+
+
+def test_the_drag_spring_pulls_and_lets_go() -> None:
+    s = Session()
+    run_for(s, 0.2)
+    p = s.shown_row()[R.P : R.P + 3]
+    s.drag(p + np.array([0.0, 0.0, 0.05]))
+    run_for(s, 0.3)
+    assert any(isinstance(d, UserSpring) for d in s.sim.disturbances)
+    assert -s.shown_row()[R.F_DRAG + 2] > 0.0  # pulled up
+    s.drag(None)
+    assert not any(isinstance(d, UserSpring) for d in s.sim.disturbances)
+
+
+def test_the_spring_obstacle_pushes_back_against_the_motion() -> None:
+    s = Session()
+    run_for(s, 1.0)  # mid-motion
+    s.add_obstacle()
+    run_for(s, 0.4)
+    f = s.ring.window(s.t, 0.4, 10_000).rows[:, R.F_OBSTACLE : R.F_OBSTACLE + 3]
+    assert np.linalg.norm(f, axis=1).max() > 0.1
+
+
+def test_scrubbing_shows_a_recorded_instant_while_paused() -> None:
+    s = Session()
+    run_for(s, 2.0)
+    s.set_playing(False)
+    s.scrub(0.5)
+    assert s.shown_row()[R.T] == pytest.approx(0.5)
+    s.set_playing(True)
+    assert s.shown_row()[R.T] == pytest.approx(s.t, abs=0.011)
+
+
+# ----------------------------------------------------------------------------- theory
+def test_readout_numbers_are_theorem_1s() -> None:
+    """h_M k = pi k / 4 (17); the force limit Kv pi k / 4 = 9.42 N with the paper's gains (Kv = 30, k = 0.4)."""
+    g = VPPGains()
+    th = theory(g, np.array([3.0, 0.0, 0.0]), 1e-3)
+    assert th.bound == pytest.approx(math.pi * 0.4 / 4)
+    assert th.force_limit == pytest.approx(30 * math.pi * 0.4 / 4)
+    assert th.delta == pytest.approx(3.0 / 30.0)
+    assert th.d0 == invariant_set(0.1, 0.4)
+    text = readout_markdown(th, g, Performance(), "vpp", np.array([0.2, 1.3, 0.0]), 1000.0)
+    assert "9.42 N" in text and "contact reaction" in text and "✓" in text
+    assert theory(g, np.array([20.0, 0.0, 0.0]), 1e-3).d0 is None  # 20 N / 30 > pi 0.4 / 4
+
+
+def test_potential_series_shades_d0_and_marks_each_axis() -> None:
+    d0 = invariant_set(0.1, 0.4)
+    xs, v, shade, *markers = potential_series(np.array([0.3, -2.0, 0.0]), d0)
+    assert xs[0] == -X_RANGE and xs[-1] == X_RANGE and np.all(np.diff(xs) > 0)
+    assert np.all(shade[np.abs(xs) <= d0.varsigma2] == 1.0) and np.all(shade[np.abs(xs) > d0.varsigma2] == 0.0)
+    for m, xi in zip(markers, (0.3, -X_RANGE, 0.0), strict=True):  # -2 is drawn at the edge of the plot
+        assert np.count_nonzero(~np.isnan(m)) == 1
+        assert xs[~np.isnan(m)][0] == pytest.approx(xi)
+    assert v[np.argmin(np.abs(xs))] == 0.0 and np.all(v[np.abs(xs) >= 1.0] == 1.0)
+
+
+# ----------------------------------------------------------------------------- start
+def test_cli_defaults_match_the_issue() -> None:
+    a = build_parser().parse_args([])
+    assert (a.host, a.port, a.robot, a.shared) == ("127.0.0.1", 8080, "paper", False)
+    assert build_parser().parse_args(["--robot", "ur5", "--shared"]).shared
+
+
+def test_cli_refuses_a_bad_rate(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--rate", "0"]) == 2
+    assert "--rate" in capsys.readouterr().err
+
+
+def test_python_dash_m_app_answers_help() -> None:
+    out = subprocess.run([sys.executable, "-m", "app", "--help"], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert out.returncode == 0 and "--shared" in out.stdout and "--robot" in out.stdout
+
+
+def test_dockerfile_installs_the_package_and_serves_on_8080() -> None:
+    text = (ROOT / "Dockerfile").read_text()
+    assert "pip install" in text
+    assert "EXPOSE 8080" in text
+    cmd = [line for line in text.splitlines() if line.startswith(("CMD", "ENTRYPOINT"))]
+    assert cmd and "vpp-app" in cmd[-1] and "0.0.0.0" in cmd[-1] and "8080" in cmd[-1]
+
+
+def test_the_server_stops_and_frees_its_port() -> None:
+    port = free_port()
+    app = App(port=port).start()
+    assert app.server is not None and app.server.get_port() == port
+    assert not port_is_free(port)
+    app.stop()
+    assert port_is_free(port)

@@ -1,0 +1,281 @@
+"""The live app in a real headless Chromium (Debian's), driven by Playwright: what a person does on the page.
+
+Each test opens its own page(s) on an in-process App, so it can check the
+session behind a tab directly. Chromium renders WebGL in software here, so
+page loads take a few seconds.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import socket
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import CHROMIUM, CHROMIUM_ARGS, free_port
+
+from app import record as R
+from app.server import App
+from app.session import Session
+
+LOAD_S = 60.0
+
+
+@pytest.fixture(scope="module")
+def chromium() -> Iterator[Any]:
+    """Headless Chromium. (Playwright >= 1.5x refuses --user-data-dir in launch args, so conftest's fixture is not used.)"""
+    if not os.path.exists(CHROMIUM):
+        if os.environ.get("CI"):
+            pytest.fail(f"{CHROMIUM} is missing: .ci/run must install Debian's chromium")
+        pytest.skip(f"{CHROMIUM} not installed (apt-get install chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+@pytest.fixture(scope="module")
+def app() -> Iterator[App]:
+    a = App(port=free_port()).start()
+    try:
+        yield a
+    finally:
+        a.stop()
+
+
+def wait_for(cond: Callable[[], Any], timeout: float = 20.0, what: str = "condition") -> Any:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        v = cond()
+        if v:
+            return v
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def open_page(browser: Any, app: App) -> tuple[Any, Any, Session]:
+    """A new tab on the app; returns (context, page, its session) once the session runs."""
+    before = set(app.sessions)
+    ctx = browser.new_context(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+    page = ctx.new_page()
+    page.goto(app.url)
+    page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
+    (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
+    session = app.sessions[key]
+    page.get_by_role("button", name="Push +x").wait_for(timeout=LOAD_S * 1000)
+    wait_for(lambda: session.t > 0.2, 20.0, "the session to run")
+    return ctx, page, session
+
+
+def slider_id(page: Any, label: str) -> str:
+    return page.locator(f'label:text-is("{label}")').first.get_attribute("for")
+
+
+def set_number(page: Any, label: str, value: float) -> None:
+    """Type a value in the number box of the slider labelled ``label`` (as a person would), then Enter."""
+    box = page.locator(f'[id="{slider_id(page, label)}"]').locator("xpath=..").locator("input").last
+    box.fill(str(value))
+    box.press("Enter")
+
+
+def press_slider(page: Any, label: str, key: str, times: int) -> None:
+    """Focus the slider's thumb and move it with the keyboard (one step per key press)."""
+    thumb = page.locator(f'[id="{slider_id(page, label)}"] [role="slider"]')
+    thumb.focus()
+    for _ in range(times):
+        thumb.press(key)
+
+
+def x_since(session: Session, t0: float) -> R.Window:
+    with session.lock:
+        return session.ring.window(session.t, session.t - t0, 100_000)
+
+
+def test_page_loads_and_the_3d_canvas_is_not_blank(chromium: Any, app: App) -> None:
+    from PIL import Image
+
+    ctx, page, session = open_page(chromium, app)
+    try:
+        time.sleep(1.0)
+        canvas = page.locator("canvas").first
+        png = canvas.screenshot()
+        img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+        assert img.shape[0] > 300 and img.shape[1] > 300
+        colours = np.unique((img // 16).reshape(-1, 3), axis=0)
+        assert len(colours) > 20, "the canvas shows (almost) one colour"
+        assert img.std() > 5.0
+        # the arm is drawn in its own colours (URDF materials), not only the white background and grey grid
+        saturated = (img.max(axis=2) - img.min(axis=2)) > 60
+        assert saturated.mean() > 0.002
+    finally:
+        ctx.close()
+
+
+def test_a_push_button_drives_x_out_of_the_funnel_and_back(chromium: Any, app: App) -> None:
+    """Paper Section IV: a large pulse (60 N here) leaves the nominal mode (some |x_i| > 1), then x returns inside."""
+    ctx, page, session = open_page(chromium, app)
+    try:
+        set_number(page, "pulse amplitude [N]", 60)
+        wait_for(lambda: session.pulse_amplitude == 60.0, 10.0, "the amplitude to reach the session")
+        t0 = session.t
+        page.get_by_role("button", name="Push +x").click()
+        wait_for(lambda: np.abs(x_since(session, t0).x).max() > 1.0, 10.0, "|x| > 1 after the push")
+        w = x_since(session, t0)
+        assert w.mode.any(axis=1).any() and not w.mode[0].any()  # the mode changed: nominal -> contact reaction
+        wait_for(lambda: session.t > t0 + 0.5 and not x_since(session, session.t - 0.05).mode.any(), 20.0, "the return to nominal")
+        page.get_by_text("contact reaction", exact=False)  # the readout names the mode (not asserted: 5 Hz text)
+    finally:
+        ctx.close()
+
+
+def test_moving_the_k_slider_changes_that_sessions_gain(chromium: Any, app: App) -> None:
+    ctx, page, session = open_page(chromium, app)
+    try:
+        assert session.gains.k == pytest.approx(0.4)
+        press_slider(page, "k", "ArrowRight", 5)  # step 0.01
+        wait_for(lambda: abs(session.gains.k - 0.45) < 1e-9, 10.0, "k = 0.45 in the session")
+        assert session.sim.controller.gains.k == pytest.approx(0.45)
+    finally:
+        ctx.close()
+
+
+def test_a_refused_value_is_notified_and_the_last_good_one_kept(chromium: Any, app: App) -> None:
+    """rho_inf >= rho0 makes no funnel: refused with a visible notification, the slider goes back."""
+    ctx, page, session = open_page(chromium, app)
+    try:
+        set_number(page, "ρ0", 0.003)
+        wait_for(lambda: session.performance.rho0 == pytest.approx(0.003), 10.0, "rho0 = 3 mm")
+        set_number(page, "ρ∞", 0.005)
+        page.get_by_text("refused", exact=False).first.wait_for(timeout=10_000)
+        assert session.performance.rho_inf == pytest.approx(0.001)
+        box = page.locator(f'[id="{slider_id(page, "ρ∞")}"]').locator("xpath=..").locator("input").last
+        wait_for(lambda: box.input_value() == "0.001", 10.0, "the slider back at 0.001")
+    finally:
+        ctx.close()
+
+
+def test_two_pages_have_independent_sessions(chromium: Any, app: App) -> None:
+    ctx_a, page_a, a = open_page(chromium, app)
+    ctx_b, page_b, b = open_page(chromium, app)
+    try:
+        assert a is not b and a.sim is not b.sim
+        press_slider(page_a, "k", "ArrowRight", 10)
+        wait_for(lambda: abs(a.gains.k - 0.5) < 1e-9, 10.0, "k = 0.5 on page A")
+        t0 = b.t
+        page_a.get_by_role("button", name="Push +x").click()
+        wait_for(lambda: np.abs(x_since(a, t0).x).max() > 1.0, 10.0, "A pushed out of its funnel")
+        time.sleep(0.5)
+        assert b.gains.k == pytest.approx(0.4)
+        assert not x_since(b, t0).mode.any()  # B never left the nominal mode
+    finally:
+        ctx_a.close()
+        ctx_b.close()
+
+
+def test_closing_one_page_mid_run_leaves_the_other_running(chromium: Any, app: App) -> None:
+    ctx_a, page_a, a = open_page(chromium, app)
+    ctx_b, page_b, b = open_page(chromium, app)
+    try:
+        n = len(app.sessions)
+        page_a.get_by_role("button", name="Push −y").click()  # mid-update: a pulse in flight
+        ctx_a.close()
+        wait_for(lambda: len(app.sessions) == n - 1, 20.0, "the closed tab's session to be freed")
+        assert all(s is not a for s in app.sessions.values())
+        t0, w0 = b.t, time.time()
+        time.sleep(1.5)
+        assert b.t - t0 > 0.8 * (time.time() - w0)  # still real time
+        assert page_b.get_by_role("button", name="Push +x").is_visible()
+    finally:
+        ctx_b.close()
+
+
+def test_download_csv_gives_the_recording(chromium: Any, app: App) -> None:
+    ctx, page, session = open_page(chromium, app)
+    try:
+        with page.expect_download(timeout=20_000) as info:
+            page.get_by_role("button", name="Download CSV").click()
+        text = open(info.value.path()).read()
+        lines = text.splitlines()
+        assert lines[0].startswith("# units") and lines[1].split(",") == R.CSV_HEADER
+        assert len(lines) > 10
+    finally:
+        ctx.close()
+
+
+def test_shared_mode_gives_every_tab_one_simulation(chromium: Any) -> None:
+    shared = App(port=free_port(), shared=True).start()
+    try:
+        ctx_a, page_a, _ = open_shared(chromium, shared)
+        ctx_b, page_b, _ = open_shared(chromium, shared)
+        assert list(shared.sessions) == ["shared"]
+        s = shared.sessions["shared"]
+        press_slider(page_a, "k", "ArrowRight", 3)
+        wait_for(lambda: abs(s.gains.k - 0.43) < 1e-9, 10.0, "k = 0.43 from tab A")
+        press_slider(page_b, "k", "ArrowRight", 2)
+        wait_for(lambda: abs(s.gains.k - 0.45) < 1e-9, 10.0, "k = 0.45 from tab B, which saw A's move")
+        ctx_a.close()
+        ctx_b.close()
+    finally:
+        shared.stop()
+
+
+def open_shared(browser: Any, app: App) -> tuple[Any, Any, None]:
+    ctx = browser.new_context(viewport={"width": 1400, "height": 900})
+    page = ctx.new_page()
+    page.goto(app.url)
+    page.get_by_role("button", name="Push +x").wait_for(timeout=LOAD_S * 1000)
+    return ctx, page, None
+
+
+def test_the_server_stops_and_frees_its_port_with_a_page_open(chromium: Any) -> None:
+    """After stop() nothing listens and a new app gets the same port back.
+
+    (The browser's closed connections linger in TIME-WAIT on the server's
+    side, which only a bind without SO_REUSEADDR, like conftest.port_is_free, minds.)
+    """
+    port = free_port()
+    a = App(port=port).start()
+    ctx, page, session = open_page(chromium, a)
+    a.stop()
+    assert a.sessions == {}
+    with pytest.raises(ConnectionRefusedError):
+        socket.create_connection(("127.0.0.1", port), timeout=2.0)
+    again = App(port=port).start()  # viser would move to the next port if this one were taken
+    try:
+        assert again.server is not None and again.server.get_port() == port
+    finally:
+        again.stop()
+        ctx.close()
+
+
+def test_workers_behind_one_port_each_take_a_tab(chromium: Any) -> None:
+    """vpp-app --workers 2: two tabs on the one port land in two worker processes; stop ends them and frees the port."""
+    from app.front import Front
+
+    port = free_port()
+    front = Front("127.0.0.1", port, workers=2).start()
+    ctx = None
+    try:
+        assert front.port == port and all(w.alive for w in front.workers)
+        ctx = chromium.new_context(viewport={"width": 1200, "height": 800})
+        pages = [ctx.new_page(), ctx.new_page()]
+        for page in pages:
+            page.goto(front.url)
+            page.get_by_role("button", name="Push +x").wait_for(timeout=LOAD_S * 1000)
+        wait_for(lambda: front.tabs() == [1, 1], 20.0, "one tab per worker")
+        pages[0].close()
+        wait_for(lambda: sorted(front.tabs()) == [0, 1], 20.0, "the closed tab to leave its worker")
+    finally:
+        if ctx is not None:
+            ctx.close()
+        front.stop()
+    assert not any(w.alive for w in front.workers)
+    with pytest.raises(ConnectionRefusedError):
+        socket.create_connection(("127.0.0.1", port), timeout=2.0)
