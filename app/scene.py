@@ -101,7 +101,7 @@ class SceneView:
         self.labels = {}
         for name, _, rgb in FORCES:
             self.arrows[name] = self.scene.add_arrows(
-                f"/forces/{name}", np.zeros((1, 2, 3)), rgb, shaft_radius=0.006, head_radius=0.015, head_length=0.03, visible=False
+                f"/forces/{name}", np.zeros((1, 2, 3)), rgb, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
             )
             self.labels[name] = self.scene.add_label(f"/forces/{name}_label", text="", visible=False)
             self._shown[name] = False

@@ -8,7 +8,6 @@ page loads take a few seconds.
 from __future__ import annotations
 
 import io
-import os
 import socket
 import time
 from collections.abc import Callable, Iterator
@@ -16,29 +15,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import CHROMIUM, CHROMIUM_ARGS, free_port
+from conftest import free_port
 
 from app import record as R
 from app.server import App
 from app.session import Session
 
 LOAD_S = 60.0
-
-
-@pytest.fixture(scope="module")
-def chromium() -> Iterator[Any]:
-    """Headless Chromium. (Playwright >= 1.5x refuses --user-data-dir in launch args, so conftest's fixture is not used.)"""
-    if not os.path.exists(CHROMIUM):
-        if os.environ.get("CI"):
-            pytest.fail(f"{CHROMIUM} is missing: .ci/run must install Debian's chromium")
-        pytest.skip(f"{CHROMIUM} not installed (apt-get install chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        try:
-            yield b
-        finally:
-            b.close()
 
 
 @pytest.fixture(scope="module")
@@ -98,10 +81,10 @@ def x_since(session: Session, t0: float) -> R.Window:
         return session.ring.window(session.t, session.t - t0, 100_000)
 
 
-def test_page_loads_and_the_3d_canvas_is_not_blank(chromium: Any, app: App) -> None:
+def test_page_loads_and_the_3d_canvas_is_not_blank(browser: Any, app: App) -> None:
     from PIL import Image
 
-    ctx, page, session = open_page(chromium, app)
+    ctx, page, session = open_page(browser, app)
     try:
         time.sleep(1.0)
         canvas = page.locator("canvas").first
@@ -118,9 +101,9 @@ def test_page_loads_and_the_3d_canvas_is_not_blank(chromium: Any, app: App) -> N
         ctx.close()
 
 
-def test_a_push_button_drives_x_out_of_the_funnel_and_back(chromium: Any, app: App) -> None:
+def test_a_push_button_drives_x_out_of_the_funnel_and_back(browser: Any, app: App) -> None:
     """Paper Section IV: a large pulse (60 N here) leaves the nominal mode (some |x_i| > 1), then x returns inside."""
-    ctx, page, session = open_page(chromium, app)
+    ctx, page, session = open_page(browser, app)
     try:
         set_number(page, "pulse amplitude [N]", 60)
         wait_for(lambda: session.pulse_amplitude == 60.0, 10.0, "the amplitude to reach the session")
@@ -135,8 +118,8 @@ def test_a_push_button_drives_x_out_of_the_funnel_and_back(chromium: Any, app: A
         ctx.close()
 
 
-def test_moving_the_k_slider_changes_that_sessions_gain(chromium: Any, app: App) -> None:
-    ctx, page, session = open_page(chromium, app)
+def test_moving_the_k_slider_changes_that_sessions_gain(browser: Any, app: App) -> None:
+    ctx, page, session = open_page(browser, app)
     try:
         assert session.gains.k == pytest.approx(0.4)
         press_slider(page, "k", "ArrowRight", 5)  # step 0.01
@@ -146,9 +129,9 @@ def test_moving_the_k_slider_changes_that_sessions_gain(chromium: Any, app: App)
         ctx.close()
 
 
-def test_a_refused_value_is_notified_and_the_last_good_one_kept(chromium: Any, app: App) -> None:
+def test_a_refused_value_is_notified_and_the_last_good_one_kept(browser: Any, app: App) -> None:
     """rho_inf >= rho0 makes no funnel: refused with a visible notification, the slider goes back."""
-    ctx, page, session = open_page(chromium, app)
+    ctx, page, session = open_page(browser, app)
     try:
         set_number(page, "ρ0", 0.003)
         wait_for(lambda: session.performance.rho0 == pytest.approx(0.003), 10.0, "rho0 = 3 mm")
@@ -161,9 +144,9 @@ def test_a_refused_value_is_notified_and_the_last_good_one_kept(chromium: Any, a
         ctx.close()
 
 
-def test_two_pages_have_independent_sessions(chromium: Any, app: App) -> None:
-    ctx_a, page_a, a = open_page(chromium, app)
-    ctx_b, page_b, b = open_page(chromium, app)
+def test_two_pages_have_independent_sessions(browser: Any, app: App) -> None:
+    ctx_a, page_a, a = open_page(browser, app)
+    ctx_b, page_b, b = open_page(browser, app)
     try:
         assert a is not b and a.sim is not b.sim
         press_slider(page_a, "k", "ArrowRight", 10)
@@ -179,9 +162,9 @@ def test_two_pages_have_independent_sessions(chromium: Any, app: App) -> None:
         ctx_b.close()
 
 
-def test_closing_one_page_mid_run_leaves_the_other_running(chromium: Any, app: App) -> None:
-    ctx_a, page_a, a = open_page(chromium, app)
-    ctx_b, page_b, b = open_page(chromium, app)
+def test_closing_one_page_mid_run_leaves_the_other_running(browser: Any, app: App) -> None:
+    ctx_a, page_a, a = open_page(browser, app)
+    ctx_b, page_b, b = open_page(browser, app)
     try:
         n = len(app.sessions)
         page_a.get_by_role("button", name="Push −y").click()  # mid-update: a pulse in flight
@@ -196,8 +179,8 @@ def test_closing_one_page_mid_run_leaves_the_other_running(chromium: Any, app: A
         ctx_b.close()
 
 
-def test_download_csv_gives_the_recording(chromium: Any, app: App) -> None:
-    ctx, page, session = open_page(chromium, app)
+def test_download_csv_gives_the_recording(browser: Any, app: App) -> None:
+    ctx, page, session = open_page(browser, app)
     try:
         with page.expect_download(timeout=20_000) as info:
             page.get_by_role("button", name="Download CSV").click()
@@ -209,11 +192,11 @@ def test_download_csv_gives_the_recording(chromium: Any, app: App) -> None:
         ctx.close()
 
 
-def test_shared_mode_gives_every_tab_one_simulation(chromium: Any) -> None:
+def test_shared_mode_gives_every_tab_one_simulation(browser: Any) -> None:
     shared = App(port=free_port(), shared=True).start()
     try:
-        ctx_a, page_a, _ = open_shared(chromium, shared)
-        ctx_b, page_b, _ = open_shared(chromium, shared)
+        ctx_a, page_a, _ = open_shared(browser, shared)
+        ctx_b, page_b, _ = open_shared(browser, shared)
         assert list(shared.sessions) == ["shared"]
         s = shared.sessions["shared"]
         press_slider(page_a, "k", "ArrowRight", 3)
@@ -234,7 +217,7 @@ def open_shared(browser: Any, app: App) -> tuple[Any, Any, None]:
     return ctx, page, None
 
 
-def test_the_server_stops_and_frees_its_port_with_a_page_open(chromium: Any) -> None:
+def test_the_server_stops_and_frees_its_port_with_a_page_open(browser: Any) -> None:
     """After stop() nothing listens and a new app gets the same port back.
 
     (The browser's closed connections linger in TIME-WAIT on the server's
@@ -242,7 +225,7 @@ def test_the_server_stops_and_frees_its_port_with_a_page_open(chromium: Any) -> 
     """
     port = free_port()
     a = App(port=port).start()
-    ctx, page, session = open_page(chromium, a)
+    ctx, page, session = open_page(browser, a)
     a.stop()
     assert a.sessions == {}
     with pytest.raises(ConnectionRefusedError):
@@ -255,7 +238,7 @@ def test_the_server_stops_and_frees_its_port_with_a_page_open(chromium: Any) -> 
         ctx.close()
 
 
-def test_workers_behind_one_port_each_take_a_tab(chromium: Any) -> None:
+def test_workers_behind_one_port_each_take_a_tab(browser: Any) -> None:
     """vpp-app --workers 2: two tabs on the one port land in two worker processes; stop ends them and frees the port."""
     from app.front import Front
 
@@ -264,7 +247,7 @@ def test_workers_behind_one_port_each_take_a_tab(chromium: Any) -> None:
     ctx = None
     try:
         assert front.port == port and all(w.alive for w in front.workers)
-        ctx = chromium.new_context(viewport={"width": 1200, "height": 800})
+        ctx = browser.new_context(viewport={"width": 1200, "height": 800})
         pages = [ctx.new_page(), ctx.new_page()]
         for page in pages:
             page.goto(front.url)
