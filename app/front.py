@@ -154,15 +154,17 @@ class Front:
         alive = [w for w in self.workers if w.alive] or self.workers
         is_tab = b"upgrade: websocket" in head.lower()
         worker = min(alive, key=lambda w: w.tabs) if is_tab else alive[next(self._rr) % len(alive)]
-        try:
-            up_reader, up_writer = await asyncio.open_connection("127.0.0.1", worker.port)
-        except OSError:
-            writer.close()
-            return
+        worker.tabs += is_tab  # counted before any await: tabs connecting together must see each other
         task = asyncio.current_task()
         assert task is not None
         worker.pumps.add(task)
-        worker.tabs += is_tab
+        try:
+            up_reader, up_writer = await asyncio.open_connection("127.0.0.1", worker.port)
+        except OSError:
+            worker.tabs -= is_tab
+            worker.pumps.discard(task)
+            writer.close()
+            return
         try:
             up_writer.write(head)
             await asyncio.gather(_pipe(reader, up_writer), _pipe(up_reader, writer))
