@@ -24,12 +24,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.record import RECORD_HZ, Ring
-from vpp.cli import impedance_stability_ratio
 from vpp.controllers import STIFF, VPPGains, make_controller
 from vpp.disturbances import Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
 from vpp.performance import Performance
 from vpp.robot import Robot, load
+from vpp.sampling import impedance_sampling_ratio
 from vpp.simulation import SimConfig, Simulation
 from vpp.trajectory import Quintic
 
@@ -83,7 +83,7 @@ def control_rate(name: str, robot_name: str) -> float:
     if name not in ("impedance", "switched"):
         return CONTROL_RATES[0]
     for rate in CONTROL_RATES:
-        if impedance_stability_ratio(robot_name, STIFF.kd, 1.0 / rate) < ZOH_STABLE_RATIO:
+        if impedance_sampling_ratio(fresh_robot(robot_name), STIFF.kd, 1.0 / rate) < ZOH_STABLE_RATIO:
             return rate
     return CONTROL_RATES[-1]
 

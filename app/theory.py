@@ -17,6 +17,7 @@ from vpp.controllers import VPPGains
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
 from vpp.performance import Performance
+from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, vpp_sampling_ratio
 from vpp.transformation import V
 
 X_RANGE = 1.5
@@ -71,6 +72,13 @@ def readout_markdown(th: Theory, gains: VPPGains, perf: Performance, controller:
     if controller != "vpp":
         lines.append(f"_Theorem 1 is about the VPP law; running {controller}._")
     lines.append(f"Control {control_hz / 1000:g} kHz, zero-order hold")
+    if controller in ("vpp", "ppc"):
+        ratio = vpp_sampling_ratio(gains, perf, 1.0 / control_hz)
+        if ratio >= SAMPLING_WARN:
+            lines.append(
+                f"⚠ k·h′(0)·dt/ρ∞ = **{ratio:.2f}**: at the sampled-data limit (≈ {SAMPLING_LIMIT:g}) the loop "
+                "oscillates out of the funnel; lower k or raise ρ∞"
+            )
     return "  \n".join(lines)
 
 

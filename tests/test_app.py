@@ -232,6 +232,10 @@ def test_readout_numbers_are_theorem_1s() -> None:
     text = readout_markdown(th, g, Performance(), "vpp", np.array([0.2, 1.3, 0.0]), 1000.0)
     assert "9.42 N" in text and "contact reaction" in text and "✓" in text
     assert theory(g, np.array([20.0, 0.0, 0.0]), 1e-3).d0 is None  # 20 N / 30 > pi 0.4 / 4
+    assert "sampled-data limit" not in text
+    fast = VPPGains(k=0.8)  # k h'(0) dt / rho_inf = 1.97 at 1 kHz: the loop oscillates out of the funnel
+    warned = readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0)
+    assert "sampled-data limit" in warned and "1.97" in warned
 
 
 def test_potential_series_shades_d0_and_marks_each_axis() -> None:
