@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import asyncio
 import itertools
+import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 from dataclasses import dataclass, field
 
@@ -36,9 +38,15 @@ class Worker:
         return self.proc.poll() is None
 
 
-def start_worker(robot: str, rate: float) -> Worker:
-    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front does."""
-    cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)]
+def start_worker(robot: str, rate: float, lessons_host: str = "127.0.0.1", lessons_dir: str | None = None) -> Worker:
+    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front does.
+
+    Lesson pages it starts listen on ``lessons_host`` (the front's host); ``lessons_dir`` is the
+    registry the workers share so that each lesson runs once.
+    """
+    cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate), "--lessons-host", lessons_host]
+    if lessons_dir is not None:
+        cmd += ["--lessons-dir", lessons_dir]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
     for line in proc.stdout:
@@ -71,11 +79,12 @@ class Front:
         self._server: asyncio.Server | None = None
         self._thread: threading.Thread | None = None
         self._rr = itertools.count()
+        self.lessons_dir = tempfile.mkdtemp(prefix="vpp-lessons-")
 
     def start(self) -> Front:
         try:
             for _ in range(self.n):
-                self.workers.append(start_worker(self.robot, self.rate))
+                self.workers.append(start_worker(self.robot, self.rate, self.host, self.lessons_dir))
             ready = threading.Event()
             failure: list[BaseException] = []
             self._thread = threading.Thread(target=self._serve, args=(ready, failure), name="vpp-front", daemon=True)
@@ -111,6 +120,7 @@ class Front:
             except subprocess.TimeoutExpired:
                 w.proc.kill()
                 w.proc.wait()
+        shutil.rmtree(self.lessons_dir, ignore_errors=True)
 
     # ------------------------------------------------------------------ the loop thread
     def _serve(self, ready: threading.Event, failure: list[BaseException]) -> None:

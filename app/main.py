@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from types import FrameType
 
 from app.front import WORKER_READY, Front
+from app.lessons_link import LessonLauncher
 from app.server import RATE_HZ, App
 from vpp.errors import VppError
 from vpp.robot import robot_names
@@ -34,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=RATE_HZ, help=f"scene and plot updates per second (default {RATE_HZ:g})")
     p.add_argument("--workers", type=int, default=0, help="processes serving the tabs (default: one per core, 1 with --shared)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # internal: one worker of app.front
+    p.add_argument("--lessons-host", default=None, help=argparse.SUPPRESS)  # internal: the front's host, for lesson pages
+    p.add_argument("--lessons-dir", default=None, help=argparse.SUPPRESS)  # internal: registry shared by the workers
     return p
 
 
@@ -47,7 +50,8 @@ MAX_WORKERS = 8
 def run_worker(args: argparse.Namespace) -> int:
     """A worker of app.front: an App on 127.0.0.1, its port on stdout, until stdin closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the front's to handle
-    app = App(host="127.0.0.1", port=0, robot=args.robot, rate_hz=args.rate).start()
+    lessons = LessonLauncher(args.lessons_host or "127.0.0.1", args.lessons_dir)
+    app = App(host="127.0.0.1", port=0, robot=args.robot, rate_hz=args.rate, lessons=lessons).start()
     assert app.server is not None
     print(f"{WORKER_READY}{app.server.get_port()}", flush=True)
     sys.stdin.read()

@@ -13,6 +13,7 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from app.lessons_link import LessonLauncher
 from app.session import CONTROLLERS, STEP_S, Session
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
@@ -58,7 +59,14 @@ def _within(handle: Any, value: Any) -> Any:
 class Panel:
     """Widgets of one view (on a ViserServer's gui in shared mode, else on one client's)."""
 
-    def __init__(self, gui: Any, session: Session, notify: Notify, download: Callable[[Any, str, bytes], None]) -> None:
+    def __init__(
+        self,
+        gui: Any,
+        session: Session,
+        notify: Notify,
+        download: Callable[[Any, str, bytes], None],
+        lessons: LessonLauncher | None = None,
+    ) -> None:
         self.session = session
         self._notify = notify
         self._quiet = threading.local()
@@ -132,6 +140,40 @@ class Panel:
             self.timeline = gui.add_slider("timeline [s]", min=0.0, max=1.0, step=0.01, initial_value=1.0, disabled=True,
                                            hint="pause, then scrub the last 30 s")  # fmt: skip
             self.timeline.on_update(lambda e: None if self._is_quiet() else session.scrub(self.timeline.value))
+
+        self.lessons = lessons
+        if lessons is not None:
+            with gui.add_folder("Lessons", expand_by_default=False):
+                gui.add_markdown(
+                    "The paper's theorems step by step, each lesson a page of its own "
+                    "(text, live widgets, and a headless check):  \n"
+                    + "  \n".join(f"{n}. {c['title']}" for n, c in sorted(lessons.lessons.items()))
+                )
+                self.lesson_choice = gui.add_dropdown("lesson", options=[lessons.title(n) for n in sorted(lessons.lessons)])
+                self.lesson_open = gui.add_button("Open lesson", hint="start the lesson's page (once) and show its link")
+                self.lesson_link = gui.add_markdown("")
+                self.lesson_open.on_click(lambda e: self._open_lesson(e.client))
+
+    def _open_lesson(self, client: Any) -> None:
+        """Start the chosen lesson's page in the background; show its link when it listens."""
+        launcher = self.lessons
+        assert launcher is not None
+        n = int(str(self.lesson_choice.value).split(":")[0].split()[-1])
+        self.lesson_open.disabled = True
+        self.lesson_link.content = f"starting {launcher.title(n)} ..."
+
+        def work() -> None:
+            try:
+                url = launcher.open(n)
+            except Exception as exc:  # a lesson that cannot start must not break the app
+                self.lesson_link.content = ""
+                self._notify("lesson: refused", f"{launcher.title(n)}: {exc}", client)
+            else:
+                self.lesson_link.content = f"**{launcher.title(n)}**: [{url}]({url})"
+            finally:
+                self.lesson_open.disabled = False
+
+        threading.Thread(target=work, name=f"vpp-lesson-{n}", daemon=True).start()
 
     # ------------------------------------------------------------------ binding
     @contextlib.contextmanager

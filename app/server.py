@@ -18,6 +18,7 @@ from typing import Any
 
 import viser
 
+from app.lessons_link import LessonLauncher
 from app.session import Session
 from app.view import View
 
@@ -36,9 +37,16 @@ class App:
     """Start with :meth:`start`, stop with :meth:`stop`; ``sessions`` maps a client id (or "shared") to its Session."""
 
     def __init__(
-        self, host: str = "127.0.0.1", port: int = 8080, robot: str = "paper", shared: bool = False, rate_hz: float = RATE_HZ
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        robot: str = "paper",
+        shared: bool = False,
+        rate_hz: float = RATE_HZ,
+        lessons: LessonLauncher | None = None,
     ) -> None:
         self.host, self.port, self.robot, self.shared = host, int(port), robot, bool(shared)
+        self.lessons = lessons if lessons is not None else LessonLauncher(host)
         self.period = 1.0 / float(rate_hz)
         self.views: dict[Any, View] = {}
         self._views_lock = threading.Lock()
@@ -74,6 +82,7 @@ class App:
             self.server.stop()
         with self._views_lock:
             self.views.clear()
+        self.lessons.stop()
 
     @property
     def url(self) -> str:
@@ -88,7 +97,7 @@ class App:
 
     # ------------------------------------------------------------------ clients
     def _add_view(self, key: Any, scope: Any, session: Session) -> None:
-        view = View(scope, session, self.server)
+        view = View(scope, session, self.server, self.lessons)
         with self._views_lock:
             self.views[key] = view
 

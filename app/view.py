@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from app import record as R
+from app.lessons_link import LessonLauncher
 from app.panel import Panel
 from app.plots import POINTS, WINDOW_S
 from app.scene import SceneView
@@ -35,12 +36,12 @@ def initial_error(session: Session) -> float:
 class View:
     """Publishes one Session into one scope."""
 
-    def __init__(self, scope: Any, session: Session, server: Any) -> None:
+    def __init__(self, scope: Any, session: Session, server: Any, lessons: LessonLauncher | None = None) -> None:
         self.scope = scope
         self.server = server
         self.session = session
         self.scene = SceneView(scope, on_drag=self._drag)
-        self.panel = Panel(scope.gui, session, self.notify, self.download)
+        self.panel = Panel(scope.gui, session, self.notify, self.download, lessons)
         self._revision = -1
         self._shown_t: float | None = None
         self._tick = 0

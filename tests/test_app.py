@@ -281,3 +281,27 @@ def test_the_server_stops_and_frees_its_port() -> None:
     assert not port_is_free(port)
     app.stop()
     assert port_is_free(port)
+
+
+def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
+    """The app's Lessons menu: a lesson's page starts on demand, serves its text, is reused, and stops with the app."""
+    import urllib.request
+
+    from app.lessons_link import LessonLauncher, listening
+
+    a, b = LessonLauncher("127.0.0.1"), None
+    try:
+        url = a.open(3)
+        port = int(url.rsplit(":", 1)[1])
+        assert listening("127.0.0.1", port)
+        with urllib.request.urlopen(url, timeout=10) as r:
+            assert r.status == 200
+        b = LessonLauncher("127.0.0.1", a.registry)  # a second worker of the same app
+        assert b.open(3) == url  # reused, not started twice
+        with pytest.raises(ValueError, match="no lesson 99"):
+            a.open(99)
+    finally:
+        if b is not None:
+            b.stop()
+        a.stop()
+    assert not listening("127.0.0.1", port)

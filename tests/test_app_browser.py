@@ -262,3 +262,20 @@ def test_workers_behind_one_port_each_take_a_tab(browser: Any) -> None:
     assert not any(w.alive for w in front.workers)
     with pytest.raises(ConnectionRefusedError):
         socket.create_connection(("127.0.0.1", port), timeout=2.0)
+
+
+def test_lessons_menu_opens_a_lesson_page(browser: Any, app: App) -> None:
+    """The app links the lessons: 'Open lesson' starts lesson 1's page and shows its link, which serves the lesson."""
+    ctx, page, _ = open_page(browser, app)
+    try:
+        page.get_by_text("Lessons", exact=True).click()  # the folder starts collapsed
+        page.get_by_role("button", name="Open lesson").click()
+        link = page.locator('a[href^="http://127.0.0.1:"]').first
+        link.wait_for(timeout=LOAD_S * 1000)
+        href = link.get_attribute("href")
+        assert href is not None
+        lesson = ctx.new_page()
+        lesson.goto(href)
+        lesson.get_by_text("The funnel").first.wait_for(timeout=LOAD_S * 1000)
+    finally:
+        ctx.close()

@@ -1,0 +1,111 @@
+"""The app's link to the lessons: start a lesson's page on demand and hand out its URL.
+
+Each lesson (``lessons.catalog()``) is its own viser page, served by
+``python -m lessons.lNN_name --host H --port P``. The launcher starts one the
+first time somebody asks for it, on a free port of the app's host, and reuses
+it afterwards. The worker processes of one app share a registry directory
+(a port file per lesson, under a file lock), so two workers never start the
+same lesson twice. A launcher stops the pages it started when the app stops.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+START_TIMEOUT_S = 60.0
+"""How long a lesson page may take to start listening."""
+
+
+def _connect_host(host: str) -> str:
+    return "127.0.0.1" if host in ("", "0.0.0.0", "::") else host
+
+
+def display_host(host: str) -> str:
+    """The host name to put in a link: this machine's name when the app listens on every interface."""
+    return socket.gethostname() if host in ("", "0.0.0.0", "::") else host
+
+
+def listening(host: str, port: int) -> bool:
+    """True iff something accepts TCP connections on (host, port)."""
+    try:
+        with socket.create_connection((_connect_host(host), port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+def _free_port(host: str) -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((_connect_host(host) if host not in ("", "0.0.0.0") else "0.0.0.0", 0))
+        return int(s.getsockname()[1])
+
+
+class LessonLauncher:
+    """Start lesson pages on demand; ``open(n)`` returns the URL of lesson n."""
+
+    def __init__(self, host: str = "127.0.0.1", registry: str | Path | None = None) -> None:
+        from lessons import catalog
+
+        self.host = host
+        self.lessons: dict[int, dict[str, Any]] = {int(str(c["number"])): dict(c) for c in catalog()}
+        self._own_registry = registry is None
+        self.registry = Path(registry) if registry is not None else Path(tempfile.mkdtemp(prefix="vpp-lessons-"))
+        self.registry.mkdir(parents=True, exist_ok=True)
+        self._procs: list[subprocess.Popen[bytes]] = []
+        self._lock = threading.Lock()
+
+    def url(self, port: int) -> str:
+        return f"http://{display_host(self.host)}:{port}"
+
+    def title(self, n: int) -> str:
+        return f"Lesson {n}: {self.lessons[n]['title']}"
+
+    def open(self, n: int) -> str:
+        """The URL of lesson n's page, starting it if nobody has (blocks until it listens)."""
+        if n not in self.lessons:
+            raise ValueError(f"no lesson {n}; there are lessons {min(self.lessons)}-{max(self.lessons)}")
+        with self._lock, open(self.registry / "lock", "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            record = self.registry / f"lesson-{n}.port"
+            if record.exists():
+                port = int(record.read_text() or 0)
+                if port and listening(self.host, port):
+                    return self.url(port)
+            port = _free_port(self.host)
+            cmd = [sys.executable, "-m", str(self.lessons[n]["module"]), "--host", self.host, "--port", str(port)]
+            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            self._procs.append(proc)
+            deadline = time.monotonic() + START_TIMEOUT_S
+            while not listening(self.host, port):
+                if proc.poll() is not None:
+                    raise RuntimeError(f"lesson {n}'s page exited with code {proc.returncode} before listening")
+                if time.monotonic() > deadline:
+                    proc.kill()
+                    raise RuntimeError(f"lesson {n}'s page did not start within {START_TIMEOUT_S:g} s")
+                time.sleep(0.1)
+            record.write_text(str(port))
+            return self.url(port)
+
+    def stop(self) -> None:
+        """Stop the lesson pages this launcher started (their ports are free when it returns)."""
+        for proc in self._procs:
+            if proc.poll() is None:
+                proc.terminate()
+        for proc in self._procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self._procs.clear()
+        if self._own_registry:
+            shutil.rmtree(self.registry, ignore_errors=True)
