@@ -115,11 +115,6 @@ def cmd_threshold(a: argparse.Namespace) -> int:
     return 0
 
 
-def impedance_stability_ratio(robot_name: str, kd: float, control_dt: float) -> float:
-    """Kd dt / lambda_min(Mp(q0)) of the named robot (see vpp.sampling.impedance_sampling_ratio)."""
-    return impedance_sampling_ratio(load(robot_name), kd, control_dt)
-
-
 def cmd_wall(a: argparse.Namespace) -> int:
     from vpp.experiments import wall_experiment
 

@@ -28,6 +28,7 @@ from vpp.experiments import PulseMetrics, Threshold, WallMetrics, pulse_experime
 from vpp.figures_progress import Progress
 from vpp.invariant_set import invariant_set
 from vpp.performance import Performance
+from vpp.sampling import impedance_sampling_ratio
 from vpp.simulation import SimConfig, run
 from vpp.sweep import DEFAULT_WORKERS, Job, Sweep, SweepPoint, amplitudes, cached_robot, clusters, run_jobs, sweep_jobs
 from vpp.transformation import H_M, V, h
@@ -180,8 +181,6 @@ def _wall_summary(results: list[Any], cfg: SimConfig) -> dict[str, Any]:
 
 def measure(o: FigureOptions, progress: Progress | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """Run everything; return (summary without claims, raw results for the tables)."""
-    from vpp.cli import impedance_stability_ratio
-
     jobs, notes, ix = _jobs(o)
     t0 = time.perf_counter()
     results = run_jobs(jobs, o.workers, progress, notes)
@@ -196,7 +195,7 @@ def measure(o: FigureOptions, progress: Progress | None = None) -> tuple[dict[st
     est = {kk: o.gains.kv * H_M * kk for kk in (k, k2)}
     (m10, res10), (m40, res40) = r["pulse"]
     base = _wall_summary(r["wall_base"], o.config)
-    base["stiff_stability_ratio"] = impedance_stability_ratio(o.robot, STIFF.kd, o.config.control_dt)
+    base["stiff_stability_ratio"] = impedance_sampling_ratio(cached_robot(o.robot), STIFF.kd, o.config.control_dt)
     base["note"] = (
         f"At {1.0 / o.config.control_dt:g} Hz zero-order-hold control the stiff impedance (Kd = {STIFF.kd:g}) "
         f"{'is discretely unstable' if base['stiff_stability_ratio'] >= 2 else 'is within the ZOH stability limit'} on this arm "
