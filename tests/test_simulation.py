@@ -110,6 +110,21 @@ def test_spring_obstacle_latches_where_the_end_effector_is() -> None:
     assert force[: i + 1].max() == 0.0 and force[i + 1 : 1500].max() > 1.0 and force[1501:].max() == 0.0
 
 
+def test_reset_starts_the_obstacle_afresh() -> None:
+    """After a reset the obstacle latches again where the end effector is then (here: a run with other gains)."""
+    obstacle = SpringObstacle(normal=(-1 / math.sqrt(3),) * 3, t_contact=0.5)
+    sim = Simulation(ROBOT, disturbances=[obstacle])
+    sim.step(600)
+    first = obstacle.point
+    assert first is not None
+    sim.reset()
+    sim.set_gains(VPPGains(ks=2.0))
+    sim.step(600)
+    (again,) = sim.disturbances
+    assert again is not obstacle and again.point is not None  # type: ignore[attr-defined]
+    assert obstacle.point == first  # the caller's object keeps the first run's contact point
+
+
 def test_divergence_is_reported_and_state_kept() -> None:
     """Absurd gains at 1 kHz make the sampled loop unstable: a clear error, no NaN state."""
     sim = Simulation(ROBOT, VPP(VPPGains(kv=1e6)))

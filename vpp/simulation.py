@@ -15,6 +15,7 @@ Two ways in:
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Iterable, Sequence
@@ -119,6 +120,8 @@ class Simulation:
         if self._q0.shape != (3,) or not np.all(np.isfinite(self._q0)):
             raise InvalidParameter(f"q0 must be 3 finite joint angles, got {q0!r}")
         self._initial_disturbances = list(disturbances)
+        self._templates = [copy.copy(d) for d in self._initial_disturbances]  # pristine (e.g. an obstacle not yet latched)
+        self._fresh = True
         self.record = record
         self.reset()
 
@@ -130,7 +133,9 @@ class Simulation:
         self.q = self._q0.copy()
         self.v = np.zeros(3)
         self.k = 0
-        self.disturbances: list[Disturbance] = list(self._initial_disturbances)
+        # the first run uses the caller's objects (so they can be inspected); every reset starts from pristine copies
+        self.disturbances: list[Disturbance] = list(self._initial_disturbances) if self._fresh else [copy.copy(d) for d in self._templates]
+        self._fresh = False
         self.contact_onset: float | None = None
         self.history: list[tuple[Any, ...]] = []
         self._last: tuple[Any, ...] | None = None
