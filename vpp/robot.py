@@ -79,6 +79,12 @@ def inv3(a: Sequence[Sequence[float]]) -> tuple[list[list[float]], float]:
     )
 
 
+def _condition_2(J: NDArray[np.float64]) -> float:
+    """2-norm condition number sigma_max / sigma_min (inf at a singularity)."""
+    s = np.linalg.svd(J, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+
 @dataclass(frozen=True)
 class RobotSpec:
     """How to build a named robot and its default task (SPEC §3 for 'paper')."""
@@ -257,8 +263,7 @@ class Robot:
 
     def condition(self, q: ArrayLike) -> float:
         """2-norm condition number of J(q) (inf at a singularity)."""
-        s = np.linalg.svd(self.jacobian(q), compute_uv=False)
-        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+        return _condition_2(self.jacobian(q))
 
     def Mp(self, q: ArrayLike) -> NDArray[np.float64]:
         """Operational-space inertia Mp = (J H^-1 J^T)^-1 (26)."""
@@ -280,7 +285,7 @@ class Robot:
 
     def _checked_jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         J = self.jacobian(q)
-        c = np.linalg.cond(J)
+        c = _condition_2(J)
         if not c < self.max_condition:
             raise SingularConfiguration(f"J is near-singular at q={np.round(np.asarray(q, float), 4).tolist()}: cond {c:.3g}")
         return J

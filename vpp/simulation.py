@@ -263,12 +263,9 @@ class Simulation:
                     d.on_control_step(t, p)
                     if self.contact_onset is None and d.engaged(t):
                         self.contact_onset = t
-            u, s, pd, rho = self._control(t, kin)
-            fc = self._force(t, p, kin.p_dot) if self.disturbances else [0.0, 0.0, 0.0]
-            self._last = (t, self.q, self.v, p, pd, rho, s, fc, u)
-            self._kin = kin
+            u, fc, rec = self._measure(t, kin)
             if self.record:
-                self.history.append(self._last)
+                self.history.append(rec)
             # plant: nsub steps of the integrator, u held (zero-order hold)
             q0, q1, q2 = self.q.tolist()
             v0, v1, v2 = self.v.tolist()
@@ -344,12 +341,17 @@ class Simulation:
         return self._sample(self._last)
 
     def _probe(self) -> None:
-        t = self.t
-        kin = self.robot.kinematics(self.q, self.v)
+        """A sample at the current state, without stepping."""
+        self._measure(self.t, self.robot.kinematics(self.q, self.v))
+
+    def _measure(self, t: float, kin: Kinematics) -> tuple[list[float], list[float], tuple[Any, ...]]:
+        """Control and contact force at a control instant, kept as the latest sample. Returns (u, Fc, sample record)."""
         u, s, pd, rho = self._control(t, kin)
-        fc = self._force(t, kin.p, kin.p_dot)
-        self._last = (t, self.q, self.v, kin.p, pd, rho, s, fc, u)
+        fc = self._force(t, kin.p, kin.p_dot) if self.disturbances else [0.0, 0.0, 0.0]
+        rec = (t, self.q, self.v, kin.p, pd, rho, s, fc, u)
+        self._last = rec
         self._kin = kin
+        return u, fc, rec
 
     @staticmethod
     def _sample(rec: tuple[Any, ...]) -> Sample:
