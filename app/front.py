@@ -1,29 +1,57 @@
-"""Tabs spread over worker processes behind one port (``vpp-app --workers N``).
+"""The app's one port: tabs spread over supervised worker processes, the lesson pages, the optional token.
 
-One Python process runs its sessions on one core (the GIL, shared/PERF.md).
-With N workers the front listens on --host/--port and starts N processes
+One Python process runs its sessions on one core (the interpreter lock).
+The front listens on --host/--port and starts N processes
 ``python -m app --worker``, each an :class:`~app.server.App` on 127.0.0.1 at
-a port of its own. A websocket (one tab, one session) goes to the worker
-with the fewest tabs; plain HTTP requests (the page's files) go round-robin.
-The front parses nothing but the request head: after it, it copies bytes.
+a port of its own. It reads the head of each request and then only copies
+bytes:
+
+- ``/healthz``: answered here (200 while a worker lives, else 503);
+- with a token: a request without it (``?token=`` once, then the cookie the
+  answer sets) gets a plain 403 page;
+- ``/lessons/<n>/...``: lesson n's page (started on first use, by the front,
+  on 127.0.0.1), the prefix stripped; its websocket the same way;
+- a websocket (one tab, one session) goes to the live worker with the fewest
+  tabs, unless ``max_tabs`` are open (then a "server is full" answer); plain
+  HTTP (the page's files) goes round-robin.
+
+A supervisor thread restarts a worker that dies (its tabs reconnect to the
+others, then spread again). Every process the front starts is killed by the
+kernel when the front dies, even by ``kill -9`` (app.lessons_link.spawn).
 """
 
 from __future__ import annotations
 
 import asyncio
+import hmac
+import http.cookies
 import itertools
-import shutil
+import json
+import logging
+import re
 import subprocess
 import sys
-import tempfile
 import threading
+import time
+import urllib.parse
 from dataclasses import dataclass, field
+
+from app.lessons_link import ROUTE, LessonLauncher, spawn
 
 WORKER_READY = "vpp-app worker port "
 """Line a worker prints once it listens (followed by its port)."""
 MAX_PORT_TRIES = 100
 """As viser: if --port is taken, the next free one up to this many."""
+WORKER_START_S = 120.0
+"""How long a worker may take to listen."""
+SUPERVISE_S = 0.2
+"""How often the supervisor looks at the workers [s]."""
+COOKIE = "vpp_token"
+HEAD_TIMEOUT_S = 30.0
 _CHUNK = 1 << 16
+_LESSON = re.compile(r"^" + re.escape(ROUTE) + r"(\d+)(/.*)?$")
+
+log = logging.getLogger("vpp-app")
 
 
 @dataclass
@@ -32,29 +60,90 @@ class Worker:
     port: int
     tabs: int = 0
     pumps: set[asyncio.Task[None]] = field(default_factory=set)
+    started: float = field(default_factory=time.monotonic)
 
     @property
     def alive(self) -> bool:
         return self.proc.poll() is None
 
 
-def start_worker(robot: str, rate: float, lessons_host: str = "127.0.0.1", lessons_dir: str | None = None) -> Worker:
-    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front does.
-
-    Lesson pages it starts listen on ``lessons_host`` (the front's host); ``lessons_dir`` is the
-    registry the workers share so that each lesson runs once.
-    """
-    cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate), "--lessons-host", lessons_host]
-    if lessons_dir is not None:
-        cmd += ["--lessons-dir", lessons_dir]
-    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+def start_worker(robot: str, rate: float, shared: bool = False) -> Worker:
+    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front closes it or dies."""
+    cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)] + (["--shared"] if shared else [])
+    proc = spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
-    for line in proc.stdout:
-        if line.startswith(WORKER_READY):
-            threading.Thread(target=proc.stdout.read, daemon=True).start()  # drain the rest
-            return Worker(proc, int(line[len(WORKER_READY) :]))
+    timer = threading.Timer(WORKER_START_S, proc.kill)
+    timer.start()
+    try:
+        for line in proc.stdout:
+            if line.startswith(WORKER_READY):
+                threading.Thread(target=proc.stdout.read, daemon=True).start()  # drain the rest
+                return Worker(proc, int(line[len(WORKER_READY) :]))
+    finally:
+        timer.cancel()
     proc.wait()
     raise OSError(f"vpp-app worker exited with {proc.returncode} before listening")
+
+
+def page(status: str, title: str, text: str, headers: str = "") -> bytes:
+    """A complete HTTP/1.1 answer with a small HTML page; the connection closes after it."""
+    body = (
+        f'<!doctype html><html><head><meta charset="utf-8"><title>{title}</title></head>'
+        f'<body style="font-family:sans-serif;max-width:40em;margin:3em auto"><h1>{title}</h1><p>{text}</p></body></html>'
+    ).encode()
+    return (
+        f"HTTP/1.1 {status}\r\nContent-Type: text/html; charset=utf-8\r\nContent-Length: {len(body)}\r\n"
+        f"Cache-Control: no-store\r\nConnection: close\r\n{headers}\r\n"
+    ).encode() + body
+
+
+@dataclass
+class Request:
+    method: str
+    target: str
+    version: str
+    headers: dict[str, str]
+
+    @property
+    def path(self) -> str:
+        return urllib.parse.urlsplit(self.target).path
+
+    @property
+    def query(self) -> dict[str, list[str]]:
+        return urllib.parse.parse_qs(urllib.parse.urlsplit(self.target).query)
+
+    @property
+    def is_websocket(self) -> bool:
+        return self.headers.get("upgrade", "").lower() == "websocket"
+
+    def cookie(self, name: str) -> str | None:
+        jar = http.cookies.SimpleCookie()
+        try:
+            jar.load(self.headers.get("cookie", ""))
+        except http.cookies.CookieError:
+            return None
+        return jar[name].value if name in jar else None
+
+
+def parse_head(head: bytes) -> Request | None:
+    try:
+        lines = head.decode("latin-1").split("\r\n")
+        method, target, version = lines[0].split(" ")
+    except (UnicodeDecodeError, ValueError):
+        return None
+    headers: dict[str, str] = {}
+    for line in lines[1:]:
+        if ":" in line:
+            k, v = line.split(":", 1)
+            headers[k.strip().lower()] = v.strip()
+    return Request(method, target, version, headers)
+
+
+def with_target(head: bytes, target: str) -> bytes:
+    """The request head with its request-line target replaced."""
+    first, rest = head.split(b"\r\n", 1)
+    method, _, version = first.split(b" ")
+    return b" ".join((method, target.encode("latin-1"), version)) + b"\r\n" + rest
 
 
 async def _pipe(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
@@ -69,22 +158,37 @@ async def _pipe(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> N
 
 
 class Front:
-    """The listening port and its workers. ``start`` returns once every worker listens."""
+    """The listening port, its workers and the lesson pages. ``start`` returns once every worker listens."""
 
-    def __init__(self, host: str, port: int, workers: int, robot: str = "paper", rate_hz: float = 30.0) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        workers: int,
+        robot: str = "paper",
+        rate_hz: float = 30.0,
+        shared: bool = False,
+        token: str | None = None,
+        max_tabs: int | None = None,
+    ) -> None:
         self.host, self.requested_port, self.n, self.robot, self.rate = host, int(port), int(workers), robot, float(rate_hz)
+        self.shared, self.token, self.max_tabs = bool(shared), token or None, max_tabs
         self.workers: list[Worker] = []
+        self.restarts: list[tuple[float, float]] = []  # (seconds from death seen to new worker listening, monotonic time)
         self.port = 0
+        self.lessons = LessonLauncher("127.0.0.1")
         self._loop = asyncio.new_event_loop()
         self._server: asyncio.Server | None = None
         self._thread: threading.Thread | None = None
+        self._supervisor: threading.Thread | None = None
+        self._stopping = threading.Event()
         self._rr = itertools.count()
-        self.lessons_dir = tempfile.mkdtemp(prefix="vpp-lessons-")
+        self._lesson_pumps: set[asyncio.Task[None]] = set()
 
     def start(self) -> Front:
         try:
             for _ in range(self.n):
-                self.workers.append(start_worker(self.robot, self.rate, self.host, self.lessons_dir))
+                self.workers.append(start_worker(self.robot, self.rate, self.shared))
             ready = threading.Event()
             failure: list[BaseException] = []
             self._thread = threading.Thread(target=self._serve, args=(ready, failure), name="vpp-front", daemon=True)
@@ -92,6 +196,8 @@ class Front:
             ready.wait()
             if failure:
                 raise failure[0]
+            self._supervisor = threading.Thread(target=self._supervise, name="vpp-supervisor", daemon=True)
+            self._supervisor.start()
         except BaseException:
             self.stop()
             raise
@@ -99,28 +205,57 @@ class Front:
 
     @property
     def url(self) -> str:
+        """The address to open (with the token, if any)."""
         host = "localhost" if self.host in ("0.0.0.0", "::", "") else self.host
-        return f"http://{host}:{self.port}"
+        return f"http://{host}:{self.port}/" + (f"?token={urllib.parse.quote(self.token)}" if self.token else "")
 
     def tabs(self) -> list[int]:
         """Open tabs per worker."""
         return [w.tabs for w in self.workers]
 
     def stop(self) -> None:
-        """Close the port, drop every connection, end the workers."""
+        """Close the port, drop every connection, end the workers and the lesson pages."""
+        self._stopping.set()
+        if self._supervisor is not None:
+            self._supervisor.join(timeout=5)
         if self._thread is not None and self._thread.is_alive():
             asyncio.run_coroutine_threadsafe(self._close(), self._loop).result(timeout=10)
             self._loop.call_soon_threadsafe(self._loop.stop)
             self._thread.join(timeout=10)
         for w in self.workers:
             if w.proc.stdin is not None:
-                w.proc.stdin.close()  # the worker's signal to stop
+                try:
+                    w.proc.stdin.close()  # the worker's signal to stop
+                except OSError:
+                    pass
+        for w in self.workers:
             try:
                 w.proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 w.proc.kill()
                 w.proc.wait()
-        shutil.rmtree(self.lessons_dir, ignore_errors=True)
+        self.lessons.stop()
+
+    # ------------------------------------------------------------------ supervision
+    def _supervise(self) -> None:
+        """Replace a dead worker by a new one (this thread starts it, so it too dies with the front)."""
+        while not self._stopping.wait(SUPERVISE_S):
+            for i, w in enumerate(list(self.workers)):
+                if w.alive or self._stopping.is_set():
+                    continue
+                seen = time.monotonic()
+                log.warning("worker %d (pid %d) exited with %s; starting a new one", i, w.proc.pid, w.proc.returncode)
+                try:
+                    new = start_worker(self.robot, self.rate, self.shared)
+                except OSError as exc:
+                    log.error("restarting worker %d failed: %s", i, exc)
+                    continue
+                if self._stopping.is_set():
+                    new.proc.kill()
+                    new.proc.wait()
+                    return
+                self.workers[i] = new
+                self.restarts.append((time.monotonic() - seen, time.monotonic()))
 
     # ------------------------------------------------------------------ the loop thread
     def _serve(self, ready: threading.Event, failure: list[BaseException]) -> None:
@@ -152,27 +287,96 @@ class Front:
         for w in self.workers:
             for task in list(w.pumps):
                 task.cancel()
+        for task in list(self._lesson_pumps):
+            task.cancel()
         if self._server is not None:
             await self._server.wait_closed()
 
+    def _authorised(self, req: Request) -> tuple[bool, bool]:
+        """(allowed, came with the token in the query: answer with the cookie)."""
+        if self.token is None:
+            return True, False
+        expected = self.token.encode()
+        for given in req.query.get("token", []):
+            if hmac.compare_digest(given.encode(), expected):
+                return True, True
+        cookie = req.cookie(COOKIE)
+        return cookie is not None and hmac.compare_digest(cookie.encode(), expected), False
+
+    def _full(self) -> bool:
+        return self.max_tabs is not None and sum(w.tabs for w in self.workers if w.alive) >= self.max_tabs
+
     async def _handle(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         try:
-            head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), timeout=30.0)
+            head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), timeout=HEAD_TIMEOUT_S)
         except (asyncio.IncompleteReadError, asyncio.LimitOverrunError, asyncio.TimeoutError, ConnectionError):
             writer.close()
             return
-        alive = [w for w in self.workers if w.alive] or self.workers
-        is_tab = b"upgrade: websocket" in head.lower()
+        req = parse_head(head)
+        if req is None:
+            return await self._answer(writer, page("400 Bad Request", "Bad request", "This is not an HTTP request."))
+        if req.path == "/healthz":
+            alive = [w for w in self.workers if w.alive]
+            body = json.dumps({"workers": len(alive), "tabs": sum(w.tabs for w in alive)})
+            status = "200 OK" if alive else "503 Service Unavailable"
+            answer = f"HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {len(body)}\r\nConnection: close\r\n\r\n"
+            return await self._answer(writer, (answer + body).encode())
+        allowed, with_query = self._authorised(req)
+        if not allowed:
+            text = "This demonstrator needs its address with the token (<code>?token=...</code>); ask whoever started it."
+            return await self._answer(writer, page("403 Forbidden", "Forbidden", text))
+        if with_query and not req.is_websocket:  # set the cookie, and drop the token from the address bar
+            query = {k: v for k, v in req.query.items() if k != "token"}
+            location = req.path + ("?" + urllib.parse.urlencode(query, doseq=True) if query else "")
+            cookie = f"Set-Cookie: {COOKIE}={self.token}; Path=/; HttpOnly; SameSite=Strict\r\nLocation: {location}\r\n"
+            return await self._answer(writer, page("303 See Other", "Redirect", f'<a href="{location}">continue</a>', cookie))
+        lesson = _LESSON.match(req.path)
+        if lesson is not None:
+            return await self._lesson(int(lesson.group(1)), lesson.group(2), req, head, reader, writer)
+        if self._full() and (req.is_websocket or req.path in ("/", "/index.html")):
+            text = f"All {self.max_tabs} places of this demonstrator are taken. Try again in a minute, or ask for another server."
+            return await self._answer(writer, page("503 Service Unavailable", "This server is full", text, "Retry-After: 30\r\n"))
+        alive = [w for w in self.workers if w.alive]
+        if not alive:
+            text = "The simulation processes are restarting. Reload this page in a few seconds."
+            return await self._answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
+        is_tab = req.is_websocket
         worker = min(alive, key=lambda w: w.tabs) if is_tab else alive[next(self._rr) % len(alive)]
         worker.tabs += is_tab  # counted before any await: tabs connecting together must see each other
         task = asyncio.current_task()
         assert task is not None
         worker.pumps.add(task)
         try:
-            up_reader, up_writer = await asyncio.open_connection("127.0.0.1", worker.port)
-        except OSError:
+            await self._relay(head, reader, writer, worker.port)
+        finally:
             worker.tabs -= is_tab
             worker.pumps.discard(task)
+
+    async def _lesson(
+        self, n: int, rest: str | None, req: Request, head: bytes, reader: asyncio.StreamReader, writer: asyncio.StreamWriter
+    ) -> None:
+        if n not in self.lessons.lessons:
+            return await self._answer(writer, page("404 Not Found", "No such lesson", f"There is no lesson {n}."))
+        if rest is None and not req.is_websocket:  # /lessons/3 -> /lessons/3/
+            return await self._answer(writer, page("301 Moved Permanently", "Moved", "", f"Location: {ROUTE}{n}/\r\n"))
+        try:
+            port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
+        except (RuntimeError, OSError) as exc:
+            return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n}: {exc}"))
+        query = urllib.parse.urlsplit(req.target).query
+        target = (rest or "/") + (f"?{query}" if query else "")
+        task = asyncio.current_task()
+        assert task is not None
+        self._lesson_pumps.add(task)
+        try:
+            await self._relay(with_target(head, target), reader, writer, port)
+        finally:
+            self._lesson_pumps.discard(task)
+
+    async def _relay(self, head: bytes, reader: asyncio.StreamReader, writer: asyncio.StreamWriter, port: int) -> None:
+        try:
+            up_reader, up_writer = await asyncio.open_connection("127.0.0.1", port)
+        except OSError:
             writer.close()
             return
         try:
@@ -181,7 +385,14 @@ class Front:
         except asyncio.CancelledError:
             pass
         finally:
-            worker.tabs -= is_tab
-            worker.pumps.discard(task)
             writer.close()
             up_writer.close()
+
+    async def _answer(self, writer: asyncio.StreamWriter, data: bytes) -> None:
+        try:
+            writer.write(data)
+            await writer.drain()
+        except (ConnectionError, OSError):
+            pass
+        finally:
+            writer.close()

@@ -3,26 +3,79 @@
 Each lesson (``lessons.catalog()``) is its own viser page, served by
 ``python -m lessons.lNN_name --host H --port P``. The launcher starts one the
 first time somebody asks for it, on a free port of the app's host, and reuses
-it afterwards. The worker processes of one app share a registry directory
-(a port file per lesson, under a file lock), so two workers never start the
-same lesson twice. A launcher stops the pages it started when the app stops.
+it afterwards. Launchers sharing a registry directory (a port file per
+lesson, under a file lock) never start the same lesson twice. A launcher
+stops the pages it started when the app stops, and a page never outlives
+the process that started it (Linux: the kernel kills it when its parent
+dies, even by ``kill -9``; the pages are started from one long-lived thread,
+since that signal follows the thread that forked).
+
+Under ``vpp-app`` the front owns the launcher and serves lesson n's page
+under ``/lessons/n/`` of the app's one port; the workers' menus only link
+there (:class:`LessonLinks`).
 """
 
 from __future__ import annotations
 
+import concurrent.futures
+import ctypes
 import fcntl
+import os
+import queue
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 START_TIMEOUT_S = 60.0
 """How long a lesson page may take to start listening."""
+ROUTE = "/lessons/"
+"""Path under which the front serves lesson pages: ROUTE + "3/" is lesson 3."""
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """In a child before exec: be killed (SIGKILL) when the thread that started it dies (Linux; elsewhere nothing)."""
+    parent = os.getppid()
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before prctl
+        os._exit(1)
+
+
+_spawn_queue: queue.Queue[tuple[Callable[[], Any], concurrent.futures.Future[Any]]] = queue.Queue()
+_spawner_lock = threading.Lock()
+_spawner: threading.Thread | None = None
+
+
+def _spawn_loop() -> None:
+    while True:
+        fn, fut = _spawn_queue.get()
+        try:
+            fut.set_result(fn())
+        except BaseException as exc:
+            fut.set_exception(exc)
+
+
+def spawn(cmd: list[str], **kw: Any) -> subprocess.Popen[Any]:
+    """``subprocess.Popen(cmd, **kw)`` from one thread that lives as long as this process, the child dying with it."""
+    global _spawner
+    with _spawner_lock:
+        if _spawner is None or not _spawner.is_alive():
+            _spawner = threading.Thread(target=_spawn_loop, name="vpp-spawner", daemon=True)
+            _spawner.start()
+    fut: concurrent.futures.Future[subprocess.Popen[Any]] = concurrent.futures.Future()
+    _spawn_queue.put((lambda: subprocess.Popen(cmd, preexec_fn=die_with_parent, **kw), fut))
+    return fut.result()
 
 
 def _connect_host(host: str) -> str:
@@ -71,6 +124,10 @@ class LessonLauncher:
 
     def open(self, n: int) -> str:
         """The URL of lesson n's page, starting it if nobody has (blocks until it listens)."""
+        return self.url(self.port(n))
+
+    def port(self, n: int) -> int:
+        """The port of lesson n's page, starting it if nobody has (blocks until it listens)."""
         if n not in self.lessons:
             raise ValueError(f"no lesson {n}; there are lessons {min(self.lessons)}-{max(self.lessons)}")
         with self._lock, open(self.registry / "lock", "a") as lock:
@@ -79,10 +136,10 @@ class LessonLauncher:
             if record.exists():
                 port = int(record.read_text() or 0)
                 if port and listening(self.host, port):
-                    return self.url(port)
+                    return port
             port = _free_port(self.host)
             cmd = [sys.executable, "-m", str(self.lessons[n]["module"]), "--host", self.host, "--port", str(port)]
-            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            proc = spawn(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             self._procs.append(proc)
             deadline = time.monotonic() + START_TIMEOUT_S
             while not listening(self.host, port):
@@ -93,7 +150,7 @@ class LessonLauncher:
                     raise RuntimeError(f"lesson {n}'s page did not start within {START_TIMEOUT_S:g} s")
                 time.sleep(0.1)
             record.write_text(str(port))
-            return self.url(port)
+            return port
 
     def stop(self) -> None:
         """Stop the lesson pages this launcher started (their ports are free when it returns)."""
@@ -109,3 +166,30 @@ class LessonLauncher:
         self._procs.clear()
         if self._own_registry:
             shutil.rmtree(self.registry, ignore_errors=True)
+
+
+class LessonLinks(LessonLauncher):
+    """The Lessons menu of a worker behind the front: links to ROUTE + "n/" of the app's own port, starts nothing.
+
+    The front starts the page when the link is first followed.
+    """
+
+    def __init__(self, route: str = ROUTE) -> None:
+        from lessons import catalog
+
+        self.host, self.route = "", route
+        self.lessons = {int(str(c["number"])): dict(c) for c in catalog()}
+        self._own_registry = False
+        self._procs = []
+        self._lock = threading.Lock()
+
+    def open(self, n: int) -> str:
+        if n not in self.lessons:
+            raise ValueError(f"no lesson {n}; there are lessons {min(self.lessons)}-{max(self.lessons)}")
+        return f"{self.route}{n}/"
+
+    def port(self, n: int) -> int:
+        raise RuntimeError("the front serves the lesson pages")
+
+    def stop(self) -> None:
+        pass

@@ -1,10 +1,13 @@
 """``vpp-app``: start the live demonstrator and print its URL.
 
 Usage: vpp-app [--host 127.0.0.1] [--port 8080] [--robot paper|ur5] [--shared] [--workers N]
+               [--token SECRET] [--max-tabs N]
 
-With more than one worker (the default: one per core) the tabs are spread
-over worker processes behind the one port (app.front); ``--shared`` and
-``--workers 1`` run everything in this process.
+The front (app.front) listens on --port and serves everything there: the
+page, the tabs' websockets (spread over worker processes, one per core by
+default, one with ``--shared``) and the lesson pages. It restarts a worker
+that dies; stopping it (Ctrl-C, SIGTERM) or killing it stops everything it
+started.
 """
 
 from __future__ import annotations
@@ -18,10 +21,14 @@ from collections.abc import Sequence
 from types import FrameType
 
 from app.front import WORKER_READY, Front
-from app.lessons_link import LessonLauncher
+from app.lessons_link import LessonLinks
 from app.server import RATE_HZ, App
 from vpp.errors import VppError
 from vpp.robot import robot_names
+
+MAX_WORKERS = 8
+TABS_PER_WORKER = 10
+"""Default tabs per worker for --max-tabs: the load benchmarks/server.py requires one process to keep in real time."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,9 +41,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--shared", action="store_true", help="all tabs see and drive one simulation (a teacher projecting one demo)")
     p.add_argument("--rate", type=float, default=RATE_HZ, help=f"scene and plot updates per second (default {RATE_HZ:g})")
     p.add_argument("--workers", type=int, default=0, help="processes serving the tabs (default: one per core, 1 with --shared)")
+    p.add_argument(
+        "--token",
+        default=os.environ.get("VPP_TOKEN") or None,
+        help="only browsers that opened the printed address (which carries it) may connect (default: $VPP_TOKEN, else anyone)",
+    )
+    p.add_argument(
+        "--max-tabs", type=int, default=0, help=f"open tabs at most; past it a 'server is full' page (default {TABS_PER_WORKER} per worker)"
+    )
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # internal: one worker of app.front
-    p.add_argument("--lessons-host", default=None, help=argparse.SUPPRESS)  # internal: the front's host, for lesson pages
-    p.add_argument("--lessons-dir", default=None, help=argparse.SUPPRESS)  # internal: registry shared by the workers
     return p
 
 
@@ -44,14 +57,10 @@ def default_workers() -> int:
     return max(1, min(os.cpu_count() or 1, MAX_WORKERS))
 
 
-MAX_WORKERS = 8
-
-
 def run_worker(args: argparse.Namespace) -> int:
     """A worker of app.front: an App on 127.0.0.1, its port on stdout, until stdin closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the front's to handle
-    lessons = LessonLauncher(args.lessons_host or "127.0.0.1", args.lessons_dir)
-    app = App(host="127.0.0.1", port=0, robot=args.robot, rate_hz=args.rate, lessons=lessons).start()
+    app = App(host="127.0.0.1", port=0, robot=args.robot, shared=args.shared, rate_hz=args.rate, lessons=LessonLinks()).start()
     assert app.server is not None
     print(f"{WORKER_READY}{app.server.get_port()}", flush=True)
     sys.stdin.read()
@@ -70,16 +79,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 1 <= workers <= 64:
         sys.stderr.write(f"vpp-app: error: --workers must be between 1 and 64, got {workers}\n")
         return 2
+    max_tabs = args.max_tabs or TABS_PER_WORKER * workers
+    if max_tabs < 1:
+        sys.stderr.write(f"vpp-app: error: --max-tabs must be at least 1, got {args.max_tabs}\n")
+        return 2
     try:
-        if workers == 1:
-            app: App | Front = App(host=args.host, port=args.port, robot=args.robot, shared=args.shared, rate_hz=args.rate).start()
-        else:
-            app = Front(args.host, args.port, workers, robot=args.robot, rate_hz=args.rate).start()
+        app = Front(
+            args.host, args.port, workers, robot=args.robot, rate_hz=args.rate, shared=args.shared, token=args.token, max_tabs=max_tabs
+        ).start()
     except (VppError, OSError) as exc:
         sys.stderr.write(f"vpp-app: error: {exc}\n")
         return 2
     mode = "one shared session" if args.shared else f"a session per tab, {workers} worker process{'es' if workers > 1 else ''}"
-    print(f"vpp-app: open {app.url}  ({mode}, robot {args.robot}; Ctrl-C to stop)", flush=True)
+    print(f"vpp-app: open {app.url}  ({mode}, robot {args.robot}, up to {max_tabs} tabs; Ctrl-C to stop)", flush=True)
     done = threading.Event()
 
     def on_signal(signum: int, frame: FrameType | None) -> None:

@@ -2,10 +2,18 @@
 
 The ticker is one thread that, RATE_HZ times a second, advances every
 session by the wall-clock time since its last advance (times its speed) and
-publishes its view. Pacing matters (shared/PERF.md): a loop that publishes
-as fast as it can starves viser's own thread. Sessions are created on
+publishes its view. Pacing matters: a loop that publishes as fast as it can
+starves viser's own thread of the interpreter. Sessions are created on
 connect and dropped on disconnect; a fault or a dead connection in one
-session never stops the others.
+session never stops the others, and a view that cannot be built says why in
+its tab.
+
+Fair share: the ticker measures what each session costs (seconds of ticker
+time per second of wall clock, were it run in real time). While the sum
+stays under BUDGET every session runs in real time; past it, the sessions
+that cost the most are slowed down until the sum fits (max-min fairness), so
+a tab that makes its own simulation expensive slows only itself. What a tab
+may send, and how fast, is app.guard's.
 """
 
 from __future__ import annotations
@@ -18,7 +26,8 @@ from typing import Any
 
 import viser
 
-from app.lessons_link import LessonLauncher
+from app import guard
+from app.lessons_link import LessonLauncher, LessonLinks
 from app.session import Session
 from app.view import View
 
@@ -26,6 +35,13 @@ RATE_HZ = 30.0
 """Scene and plot updates per second."""
 
 LABEL = "vpp · prescribed performance with vanishing vector fields"
+
+BUDGET = 0.6
+"""Share of the wall clock the ticker may spend on sessions before the most expensive ones are slowed."""
+MIN_FACTOR = 0.02
+"""Slowest a session is run by the fair share (times real time)."""
+COST_SMOOTHING = 0.2
+"""Weight of the newest tick in a session's cost estimate (an exponential moving average)."""
 
 log = logging.getLogger("vpp-app")
 
@@ -43,7 +59,7 @@ class App:
         robot: str = "paper",
         shared: bool = False,
         rate_hz: float = RATE_HZ,
-        lessons: LessonLauncher | None = None,
+        lessons: LessonLauncher | LessonLinks | None = None,
     ) -> None:
         self.host, self.port, self.robot, self.shared = host, int(port), robot, bool(shared)
         self.lessons = lessons if lessons is not None else LessonLauncher(host)
@@ -55,12 +71,15 @@ class App:
         self.server: viser.ViserServer | None = None
         self.ticks = 0
         self.tick_seconds = 0.0  # wall time spent inside ticks (load figure)
+        self.cost: dict[Any, float] = {}  # key -> ticker seconds per wall second at real time (estimated)
+        self.factor: dict[Any, float] = {}  # key -> times real time the fair share allows now
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
         Session(self.robot)  # fail early on a bad robot name, and warm the robot cache
         server = viser.ViserServer(host=self.host, port=self.port, label=LABEL, verbose=False)
         self.server = server
+        guard.guard(server)
         server.initial_camera.position = (1.5, -1.1, 1.1)
         server.initial_camera.look_at = (0.25, 0.25, 0.35)
         server.initial_camera.up = (0.0, 0.0, 1.0)
@@ -79,6 +98,7 @@ class App:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
         if self.server is not None:
+            guard.unguard(self.server)
             self.server.stop()
         with self._views_lock:
             self.views.clear()
@@ -104,12 +124,15 @@ class App:
     def _connect(self, client: viser.ClientHandle) -> None:
         try:
             self._add_view(client.client_id, client, Session(self.robot))
-        except Exception:  # a tab that closed while being built
-            log.exception("building the view of client %s failed", client.client_id)
+        except Exception as exc:  # a tab that closed while being built, or a view that cannot be built
+            log.error("building the view of client %s failed: %s: %s", client.client_id, type(exc).__name__, str(exc)[:300])
+            tell(client, "building this page's simulation failed", exc)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._views_lock:
             self.views.pop(client.client_id, None)
+        self.cost.pop(client.client_id, None)
+        self.factor.pop(client.client_id, None)
 
     # ------------------------------------------------------------------ ticker
     def _run(self) -> None:
@@ -118,8 +141,10 @@ class App:
             t0 = time.perf_counter()
             with self._views_lock:
                 views = list(self.views.items())
+            factors = fair_share({key: self.cost.get(key, 0.0) for key, _ in views}, BUDGET)
+            self.factor = factors
             for key, view in views:
-                self._tick(key, view)
+                self._tick(key, view, factors[key])
             self.ticks += 1
             self.tick_seconds += time.perf_counter() - t0
             next_tick += self.period
@@ -129,14 +154,54 @@ class App:
                 delay = 0.0
             self._stop.wait(delay)
 
-    def _tick(self, key: Any, view: View) -> None:
+    def _tick(self, key: Any, view: View, factor: float = 1.0) -> None:
         now = time.perf_counter()
+        wall = now - view.last_advance
         try:
-            fault = view.session.advance(now - view.last_advance)
+            fault = view.session.advance(wall * factor)
             view.last_advance = now
             view.publish(fault)
-        except Exception:
-            log.exception("session %s failed; dropping its view", key)
+        except Exception as exc:
+            log.error("session %s failed; dropping its view: %s: %s", key, type(exc).__name__, str(exc)[:300])
             with self._views_lock:
                 if self.views.get(key) is view and key != "shared":
                     self.views.pop(key, None)
+            tell(view.scope, "this page's simulation stopped", exc)
+            return
+        spent = time.perf_counter() - now
+        if wall > 0.0:
+            sample = spent / (min(wall, 0.1) * max(factor, MIN_FACTOR))
+            self.cost[key] = (1.0 - COST_SMOOTHING) * self.cost.get(key, sample) + COST_SMOOTHING * sample
+
+
+def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
+    """Speed factor per session (1 = real time) so that the factored costs sum to at most ``budget``.
+
+    Max-min fairness: sessions costing less than an equal share of what is left run in real time;
+    the others all get the same cost cap (water filling).
+    """
+    factors = dict.fromkeys(cost, 1.0)
+    if sum(cost.values()) <= budget:
+        return factors
+    left, order = budget, sorted(cost, key=cost.__getitem__)
+    for i, key in enumerate(order):
+        share = left / (len(order) - i)
+        if cost[key] <= share:
+            left -= cost[key]
+            continue
+        for k in order[i:]:
+            factors[k] = max(MIN_FACTOR, share / cost[k])
+        break
+    return factors
+
+
+def tell(scope: Any, what: str, exc: BaseException) -> None:
+    """Say in the page (a note in the panel and a notification) why its view is gone or was never built."""
+    text = f"{what}: {type(exc).__name__}: {str(exc)[:300]}"
+    clients = [scope] if hasattr(scope, "client_id") else list(scope.get_clients().values())
+    try:
+        scope.gui.add_markdown(f"**{text}**  \nReload the page to start a new session.")
+        for client in clients:
+            client.add_notification("the simulation stopped", text, auto_close_seconds=None, color="red")
+    except Exception:  # the tab is gone
+        pass

@@ -25,6 +25,8 @@ def unit(name: str, v: object) -> Vec3:
     n = math.sqrt(x * x + y * y + z * z)
     if n == 0.0:
         raise InvalidParameter(f"{name} must be a non-zero direction, got (0, 0, 0)")
+    if not math.isfinite(n):  # components near the float limit: |v| overflows and v/|v| would be (0, 0, 0)
+        raise InvalidParameter(f"{name} is too large to normalise (|{name}| overflows), got ({x:g}, {y:g}, {z:g})")
     return (x / n, y / n, z / n)
 
 

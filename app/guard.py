@@ -1,0 +1,275 @@
+"""What a tab may send, and how fast: the message layer between a tab's websocket and viser's callbacks.
+
+viser dispatches every message a tab sends: any property of any widget
+(``{"update_cb": ...}`` as well as ``{"value": ...}``), any value type (a
+failed cast logs a traceback that quotes the value), as fast as the socket
+delivers. The guard replaces viser's per-connection read loop
+(``viser.infra._infra._message_consumer``, viser 1.1) for the servers the app
+registers, and lets through only what the tab's own widgets can send:
+
+- a message is at most MAX_MESSAGE_BYTES long (websockets closes the sender's
+  connection past it; the page never sends more than a few kB);
+- a tab reads at most RATE messages a second (bursts of BURST): past it the
+  guard stops reading its socket, so the sender waits and nobody else does;
+- a widget update is ``{"value": v}`` for a widget of this tab (or, shared,
+  of the server) that is visible and enabled, with ``v`` of the widget's own
+  type: a finite number in the widget's bounds, one of a dropdown's options,
+  a short string, a tuple of the right length, ``True`` for a click;
+- updates of one widget (and camera and gizmo moves) are coalesced: at most
+  one per COALESCE_S is dispatched, the latest value always arrives;
+- a button is clicked at most once per CLICK_EVERY_S; more clicks are dropped;
+- anything else is refused: a bounded log line (LOG_BURST per tab, then
+  one per LOG_EVERY_S) and, for a widget value, a notification in the tab.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import viser
+from viser import _messages
+from viser.infra import _infra
+
+MAX_MESSAGE_BYTES = 64 * 1024
+RATE = 200.0
+"""Messages a tab may send per second, sustained [1/s]."""
+BURST = 400.0
+COALESCE_S = 1.0 / 30.0
+"""Shortest interval between two dispatched updates of one widget (one frame of the default rate) [s]."""
+CLICK_EVERY_S = 0.2
+"""Shortest interval between two accepted clicks of one button [s]."""
+MAX_TEXT = 1000
+"""Longest string a tab may send as a value [characters]."""
+LOG_BURST, LOG_EVERY_S = 5, 10.0
+NOTIFY_EVERY_S = 1.0
+SHORT = 60
+"""Characters of a refused value quoted in a log line or a notification."""
+
+ALLOWED = (
+    _messages.ViewerCameraMessage,
+    _messages.GuiUpdateMessage,
+    _messages.GuiButtonHoldMessage,
+    _messages.TransformControlsUpdateMessage,
+    _messages.TransformControlsDragStartMessage,
+    _messages.TransformControlsDragEndMessage,
+    _messages.SceneNodeClickMessage,
+    _messages.ScenePointerMessage,
+)
+"""Message types a tab of the app may send (the app asks for no renders, uploads or local storage)."""
+COALESCED = (_messages.ViewerCameraMessage, _messages.TransformControlsUpdateMessage)
+
+log = logging.getLogger("vpp-app")
+
+_viser_consumer = _infra._message_consumer
+_servers: list[viser.ViserServer] = []
+_lock = threading.Lock()
+
+
+def guard(server: viser.ViserServer) -> None:
+    """Put ``server``'s tabs under the guard (from their next connection on)."""
+    with _lock:
+        _infra._message_consumer = _guarded_consumer  # type: ignore[assignment]
+        if server not in _servers:
+            _servers.append(server)
+
+
+def unguard(server: viser.ViserServer) -> None:
+    with _lock:
+        if server in _servers:
+            _servers.remove(server)
+
+
+def short(value: Any) -> str:
+    """A bounded description of a value (type and the start of its repr)."""
+    text = repr(value) if not isinstance(value, (str, bytes)) or len(value) < SHORT else repr(value[:SHORT]) + "..."
+    return f"{type(value).__name__} {text[: SHORT + 10]}"
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def check_value(handle: Any, value: Any) -> str | None:
+    """Why a tab may not set ``handle`` to ``value`` (None: it may)."""
+    impl, props = handle._impl, handle._impl.props
+    label = getattr(props, "label", "widget")
+    if impl.removed or not getattr(props, "visible", True):
+        return f"{label} is not on the page"
+    if getattr(props, "disabled", False):
+        return f"{label} is disabled"
+    current = impl.value
+    if impl.is_button:
+        return None if value is True else f"a click is True, got {short(value)}"
+    if isinstance(current, bool):
+        return None if isinstance(value, bool) else f"{label} takes true or false, got {short(value)}"
+    if _number(current):
+        if not _number(value):
+            return f"{label} takes a number, got {short(value)}"
+        if not math.isfinite(value):
+            return f"{label} must be a finite number, got {value}"
+        lo, hi = getattr(props, "min", None), getattr(props, "max", None)
+        if _number(lo) and _number(hi) and not lo <= value <= hi:
+            return f"{label} must be between {lo:g} and {hi:g}, got {value:g}"
+        return None
+    if isinstance(current, str):
+        if not isinstance(value, str) or len(value) > MAX_TEXT:
+            return f"{label} takes a string of at most {MAX_TEXT} characters, got {short(value)}"
+        options = getattr(props, "options", None)
+        if options is not None and value not in options:
+            return f"{label} has no option {short(value)}"
+        return None
+    if isinstance(current, tuple):
+        if not isinstance(value, (list, tuple)) or len(value) != len(current):
+            return f"{label} takes {len(current)} values, got {short(value)}"
+        if not all(_number(v) and math.isfinite(v) for v in value):
+            return f"{label} takes {len(current)} finite numbers, got {short(value)}"
+        return None
+    return f"{label} takes no value from a tab"
+
+
+class _Bucket:
+    """A token bucket: ``take()`` returns how long to wait before the next message [s]."""
+
+    def __init__(self, rate: float, burst: float) -> None:
+        self.rate, self.burst, self.tokens, self.t = rate, burst, burst, time.monotonic()
+
+    def take(self) -> float:
+        now = time.monotonic()
+        self.tokens = min(self.burst, self.tokens + (now - self.t) * self.rate)
+        self.t = now
+        self.tokens -= 1.0
+        return 0.0 if self.tokens >= 0.0 else -self.tokens / self.rate
+
+
+class Tab:
+    """The guard of one connection: what it has sent, what waits to be dispatched."""
+
+    def __init__(self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None]) -> None:
+        self.server, self.client_id, self.dispatch = server, client_id, dispatch
+        self.bucket = _Bucket(RATE, BURST)
+        self.last: dict[str, float] = {}  # key -> monotonic time of the last dispatch
+        self.pending: dict[str, Any] = {}  # key -> newest message not yet dispatched
+        self.timers: dict[str, asyncio.TimerHandle] = {}
+        self.logged, self.log_t, self.notify_t = 0, 0.0, 0.0
+        self.refused = 0
+
+    # ------------------------------------------------------------------ refusals
+    def refuse(self, why: str, notify: bool = False) -> None:
+        self.refused += 1
+        now = time.monotonic()
+        if self.logged < LOG_BURST or now - self.log_t >= LOG_EVERY_S:
+            self.logged += 1
+            self.log_t = now
+            log.warning("tab %s: refused %s (%d refused so far)", self.client_id, why[:200], self.refused)
+        if notify and now - self.notify_t >= NOTIFY_EVERY_S:
+            self.notify_t = now
+            client = self.server._connected_clients.get(self.client_id)
+            if client is not None:
+                client.add_notification("value refused", why[:200], auto_close_seconds=8.0, color="red")
+
+    # ------------------------------------------------------------------ checks
+    def _handle(self, uuid: str) -> Any:
+        client = self.server._connected_clients.get(self.client_id)
+        for gui in (client.gui if client is not None else None, self.server.gui):
+            handle = None if gui is None else gui._gui_input_handle_from_uuid.get(uuid)
+            if handle is not None:
+                return handle
+        return None
+
+    def take(self, message: Any) -> None:
+        """Dispatch, coalesce, or refuse one decoded message."""
+        if not isinstance(message, ALLOWED):
+            return self.refuse(f"a {type(message).__name__} (the app takes none)")
+        if isinstance(message, _messages.GuiUpdateMessage):
+            updates = message.updates
+            if not isinstance(updates, dict) or list(updates) != ["value"]:
+                keys = list(updates) if isinstance(updates, dict) else updates
+                return self.refuse(f"an update of {short(keys)} (a tab sets only values)")
+            handle = self._handle(message.uuid)
+            if handle is None:
+                return self.refuse(f"an update of unknown widget {short(message.uuid)}")
+            why = check_value(handle, updates["value"])
+            if why is not None:
+                return self.refuse(why, notify=True)
+            if handle._impl.is_button:
+                return self._click(message)
+            return self._coalesce(f"gui:{message.uuid}", message)
+        if isinstance(message, COALESCED):
+            return self._coalesce(f"{type(message).__name__}:{getattr(message, 'uuid', '')}", message)
+        self.dispatch(message)
+
+    def _click(self, message: Any) -> None:
+        now = time.monotonic()
+        key = f"click:{message.uuid}"
+        if now - self.last.get(key, -math.inf) < CLICK_EVERY_S:
+            self.refused += 1  # a click too soon after the last: dropped (a person cannot click this fast)
+            return
+        self.last[key] = now
+        self.dispatch(message)
+
+    def _coalesce(self, key: str, message: Any) -> None:
+        now = time.monotonic()
+        wait = self.last.get(key, -math.inf) + COALESCE_S - now
+        if wait <= 0.0 and key not in self.pending:
+            self.last[key] = now
+            self.dispatch(message)
+            return
+        self.pending[key] = message
+        if key not in self.timers:
+            self.timers[key] = asyncio.get_running_loop().call_later(max(wait, 0.0), self._flush, key)
+
+    def _flush(self, key: str) -> None:
+        self.timers.pop(key, None)
+        message = self.pending.pop(key, None)
+        if message is not None:
+            self.last[key] = time.monotonic()
+            self.dispatch(message)
+
+    def close(self) -> None:
+        for timer in self.timers.values():
+            timer.cancel()
+        self.timers.clear()
+        self.pending.clear()
+
+
+def _owner(websocket: Any) -> tuple[viser.ViserServer, int] | None:
+    with _lock:
+        servers = list(_servers)
+    for server in servers:
+        for client_id, connection in list(server._websock_server._live_connections.items()):
+            if connection is websocket:
+                return server, int(client_id)
+    return None
+
+
+async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None], message_class: Any) -> None:
+    owner = _owner(websocket)
+    if owner is None:  # a viser server the app did not register: viser's own loop
+        return await _viser_consumer(websocket, handle_message, message_class)
+    websocket.protocol.max_message_size = MAX_MESSAGE_BYTES
+    tab = Tab(owner[0], owner[1], handle_message)
+    try:
+        while True:
+            raw = await websocket.recv()
+            wait = tab.bucket.take()
+            if wait > 0.0:
+                await asyncio.sleep(wait)  # stop reading: the sender waits, nobody else
+            if not isinstance(raw, bytes):
+                tab.refuse("a text frame (viser speaks binary); closing the connection")
+                await websocket.close(1003, "binary messages only")
+                return
+            try:
+                message = message_class.deserialize(raw)
+            except Exception as exc:  # not viser's format: this connection only is closed
+                tab.refuse(f"a malformed message ({type(exc).__name__}); closing the connection")
+                await websocket.close(1007, "malformed message")
+                return
+            tab.take(message)
+    finally:
+        tab.close()

@@ -1,0 +1,167 @@
+"""Scripted tabs: websocket clients that speak viser's protocol as the page does (tests and benchmarks).
+
+A :class:`ScriptedTab` connects (the viser version as subprotocol, one
+camera message, as the browser does), decodes every frame it receives,
+remembers each widget's uuid by its label, the notifications it is shown,
+and the simulated time the status line prints (``t = **1.23 s**``), and can
+send what a page sends (a click, a value) or what a forged page could.
+:class:`TabThread` runs one in a thread of its own for synchronous tests.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import re
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import msgspec.msgpack
+import viser
+import websockets
+import websockets.asyncio.client
+import zstandard
+from viser import _messages
+
+CAMERA = _messages.ViewerCameraMessage(
+    wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.5, -1.1, 1.1), fov=1.0, near=0.01, far=100.0,
+    image_height=720, image_width=1280, look_at=(0.25, 0.25, 0.35), up_direction=(0.0, 0.0, 1.0),
+)  # fmt: skip
+SIM_T = re.compile(r"t = \*\*(-?[0-9.]+) s\*\*")
+_DZ = zstandard.ZstdDecompressor()
+
+
+def decode(raw: bytes) -> list[dict[str, Any]]:
+    """viser's wire format: [u64 size][u64 zsize][zstd msgpack][8-aligned raw buffers] -> its messages."""
+    n = int.from_bytes(raw[:8], "little")
+    m = int.from_bytes(raw[8:16], "little")
+    return list(msgspec.msgpack.decode(_DZ.decompress(raw[16 : 16 + m], max_output_size=n))["messages"])
+
+
+def encode(message: dict[str, Any]) -> bytes:
+    """One client-to-server message (a dict with "type"), as the page encodes it."""
+    return msgspec.msgpack.encode(message)
+
+
+def click(uuid: str) -> bytes:
+    return encode({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": True}})
+
+
+def update(uuid: str, **updates: Any) -> bytes:
+    return encode({"type": "GuiUpdateMessage", "uuid": uuid, "updates": updates})
+
+
+class ScriptedTab:
+    def __init__(self, url: str, headers: dict[str, str] | None = None) -> None:
+        self.url, self.headers = url, headers or {}
+        self.uuid: dict[str, str] = {}  # widget label -> uuid (the first widget of that label)
+        self.values: dict[str, Any] = {}  # uuid -> last value sent by the server
+        self.notifications: list[tuple[str, str]] = []
+        self.markdown: list[str] = []
+        self.sim: list[tuple[float, float]] = []  # (wall clock, simulated t shown)
+        self.received = 0
+        self.closed: str | None = None
+        self.ws: Any = None
+
+    async def run(self, stop: asyncio.Event, ready: Callable[[], None] | None = None) -> None:
+        try:
+            async with websockets.asyncio.client.connect(
+                self.url,
+                subprotocols=[websockets.Subprotocol(f"viser-v{viser.__version__}")],
+                max_size=None,
+                compression=None,
+                additional_headers=self.headers,
+                open_timeout=30,
+            ) as ws:
+                self.ws = ws
+                await ws.send(encode(CAMERA.as_serializable_dict()))
+                if ready is not None:
+                    ready()
+                while not stop.is_set():
+                    try:
+                        raw = await asyncio.wait_for(ws.recv(), timeout=0.2)
+                    except asyncio.TimeoutError:
+                        continue
+                    assert isinstance(raw, bytes)
+                    self.take(raw, time.monotonic())
+        except websockets.exceptions.ConnectionClosed as exc:
+            self.closed = f"closed {exc.rcvd.code if exc.rcvd else '?'}"
+        except Exception as exc:
+            self.closed = f"{type(exc).__name__}: {exc}"
+        else:
+            self.closed = "stopped"
+
+    def take(self, raw: bytes, now: float) -> None:
+        self.received += len(raw)
+        for msg in decode(raw):
+            kind, props = msg.get("type", ""), msg.get("props") or {}
+            if kind.startswith("Gui") and "label" in props and "uuid" in msg:
+                self.uuid.setdefault(str(props["label"]), msg["uuid"])
+            if "value" in msg and "uuid" in msg:
+                self.values[msg["uuid"]] = msg["value"]
+            if kind == "NotificationShowMessage":
+                self.notifications.append((str(props.get("title", "")), str(props.get("body", ""))))
+            texts = [props.get("_markdown")] if kind == "GuiMarkdownMessage" else []
+            if kind == "GuiUpdateMessage":
+                texts.append((msg.get("updates") or {}).get("_markdown"))
+                if "value" in (msg.get("updates") or {}):
+                    self.values[msg["uuid"]] = msg["updates"]["value"]
+            for text in texts:
+                if isinstance(text, str) and text:
+                    self.markdown.append(text)
+                    found = SIM_T.search(text)
+                    if found:
+                        self.sim.append((now, float(found.group(1))))
+
+    def rate(self, since: float, until: float = float("inf")) -> float:
+        """Simulated seconds shown per wall second between two wall-clock instants (nan if too few samples)."""
+        pts = [(w, t) for w, t in self.sim if since <= w <= until]
+        if len(pts) < 2 or pts[-1][0] <= pts[0][0]:
+            return float("nan")
+        return (pts[-1][1] - pts[0][1]) / (pts[-1][0] - pts[0][0])
+
+
+class TabThread:
+    """A ScriptedTab on an event loop of its own thread; ``send`` from any thread."""
+
+    def __init__(self, url: str, headers: dict[str, str] | None = None) -> None:
+        self.tab = ScriptedTab(url, headers)
+        self.loop = asyncio.new_event_loop()
+        self._stop: asyncio.Event | None = None
+        self._ready = threading.Event()
+        self.thread = threading.Thread(target=self._main, daemon=True)
+
+    def _main(self) -> None:
+        asyncio.set_event_loop(self.loop)
+        self._stop = asyncio.Event()
+        self.loop.run_until_complete(self.tab.run(self._stop, self._ready.set))
+        self._ready.set()
+
+    def start(self, timeout: float = 30.0) -> TabThread:
+        self.thread.start()
+        self._ready.wait(timeout)
+        return self
+
+    def wait_for(self, cond: Callable[[ScriptedTab], Any], timeout: float = 30.0, what: str = "condition") -> Any:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            v = cond(self.tab)
+            if v:
+                return v
+            if self.tab.closed is not None:
+                raise AssertionError(f"the tab's connection ended ({self.tab.closed}) waiting for {what}")
+            time.sleep(0.05)
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def send(self, *raws: bytes) -> None:
+        async def go() -> None:
+            for raw in raws:
+                await self.tab.ws.send(raw)
+
+        asyncio.run_coroutine_threadsafe(go(), self.loop).result(timeout=60)
+
+    def stop(self) -> None:
+        if self._stop is not None:
+            self.loop.call_soon_threadsafe(self._stop.set)
+        self.thread.join(timeout=10)
