@@ -165,3 +165,28 @@ class TabThread:
         if self._stop is not None:
             self.loop.call_soon_threadsafe(self._stop.set)
         self.thread.join(timeout=10)
+
+
+async def _flood(url: str, label: str, n: int) -> None:
+    """Connect, wait for the widget ``label``, send n forged clicks (or values) as fast as the socket takes them."""
+    tab, stop = ScriptedTab(url), asyncio.Event()
+    reader = asyncio.create_task(tab.run(stop))
+    while label not in tab.uuid:
+        if tab.closed is not None:
+            raise SystemExit(f"connection ended: {tab.closed}")
+        await asyncio.sleep(0.05)
+    print("flooding", flush=True)
+    raw = click(tab.uuid[label])
+    for _ in range(n):
+        await tab.ws.send(raw)
+    print("sent", flush=True)
+    await reader
+
+
+if __name__ == "__main__":
+    import sys
+
+    if len(sys.argv) == 5 and sys.argv[1] == "flood":
+        asyncio.run(_flood(sys.argv[2], sys.argv[3], int(sys.argv[4])))
+    else:
+        raise SystemExit("usage: python tests/tabs.py flood WS_URL LABEL N")

@@ -1,0 +1,354 @@
+"""What a tab may send to the app (app.guard) and what the others see meanwhile: forged, malformed, oversized,
+too fast. Scripted websocket tabs (tests/tabs.py) speak viser's protocol to an in-process App.
+
+The floods' timings are benchmarks (benchmarks/flood.py); here only the bystander check the issue asks
+for: a tab on the same worker keeps >= 0.95x real time while another floods it with forged clicks.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import free_port
+from tabs import TabThread, click, encode, update
+
+from app import guard
+from app.server import App, fair_share
+from vpp.disturbances import Pulse, SpringObstacle
+from vpp.errors import InvalidParameter
+
+HERE = Path(__file__).resolve().parent
+
+
+@pytest.fixture(scope="module")
+def app() -> Iterator[App]:
+    a = App(port=free_port()).start()
+    try:
+        yield a
+    finally:
+        a.stop()
+
+
+@pytest.fixture(scope="module")
+def shared() -> Iterator[App]:
+    a = App(port=free_port(), shared=True).start()
+    try:
+        yield a
+    finally:
+        a.stop()
+
+
+def ws_url(a: App) -> str:
+    assert a.server is not None
+    return f"ws://127.0.0.1:{a.server.get_port()}"
+
+
+def open_tab(a: App) -> tuple[TabThread, Any]:
+    """A scripted tab with its widgets received; (tab, its session) (session None in shared mode)."""
+    before = set(a.sessions)
+    tab = TabThread(ws_url(a)).start()
+    tab.wait_for(lambda t: "Spring obstacle" in t.uuid and "speed" in t.uuid, what="the panel")
+    if a.shared:
+        return tab, a.sessions["shared"]
+    deadline = time.monotonic() + 20
+    while not set(a.sessions) - before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (key,) = set(a.sessions) - before
+    return tab, a.sessions[key]
+
+
+def settle(seconds: float = 0.4) -> None:
+    time.sleep(seconds)
+
+
+# ----------------------------------------------------------------------------- only values, of the widget's type
+def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: App, caplog: pytest.LogCaptureFixture) -> None:
+    tab, s = open_tab(app)
+    try:
+        speed = tab.tab.uuid["speed"]
+        with caplog.at_level(logging.WARNING, logger="vpp-app"):
+            tab.send(update(speed, update_cb=[], sync_cb=None))
+            tab.send(update(speed, value=0.5, min=-1e9))  # a value with a forged bound: refused as a whole
+            settle()
+        assert s.speed == 1.0
+        assert "a tab sets only values" in caplog.text
+        tab.send(update(speed, value=0.5))
+        settle()
+        assert s.speed == 0.5  # the widget still works
+    finally:
+        tab.stop()
+
+
+def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App) -> None:
+    """--shared: a forged {"update_cb": ...} used to make the shared slider ignore every tab until restart."""
+    a, s = open_tab(shared)
+    b, _ = open_tab(shared)
+    try:
+        speed = a.tab.uuid["speed"]
+        a.send(update(speed, update_cb=[], _impl=None))
+        settle()
+        b.send(update(speed, value=1.5))
+        settle()
+        assert s.speed == 1.5
+    finally:
+        a.stop()
+        b.stop()
+
+
+@pytest.mark.parametrize(
+    "value, why",
+    [
+        ("fast", "takes a number"),
+        ([1.0, 2.0], "takes a number"),
+        (None, "takes a number"),
+        (float("nan"), "finite"),
+        (float("inf"), "finite"),
+        (-float("inf"), "finite"),
+        (1e308, "between"),
+    ],
+)
+def test_a_bad_slider_value_is_refused_with_a_notification(app: App, value: Any, why: str) -> None:
+    tab, s = open_tab(app)
+    try:
+        tab.send(update(tab.tab.uuid["speed"], value=value))
+        notes = tab.wait_for(lambda t: [n for n in t.notifications if "refused" in n[0]], 10, "a refusal notification")
+        assert why in notes[0][1]
+        assert s.speed == 1.0
+    finally:
+        tab.stop()
+
+
+def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
+    tab, s = open_tab(app)
+    try:
+        u = tab.tab.uuid
+        target, robot = s.target, s.robot_name
+        tab.send(update(u["target p_df [m]"], value=[0.1, 0.2]))  # two of three
+        settle(1.1)
+        tab.send(update(u["robot"], value="a robot that does not exist"))  # not one of the dropdown's options
+        settle(1.1)
+        tab.send(update(u["Spring obstacle"], value="yes"))  # a click is True
+        settle()
+        assert s.target == target and s.robot_name == robot
+        assert not any(isinstance(d, SpringObstacle) for d in s.sim.disturbances)
+        bodies = " | ".join(b for _, b in tab.tab.notifications)
+        assert "takes 3 values" in bodies and "has no option" in bodies
+    finally:
+        tab.stop()
+
+
+def test_a_disabled_widget_takes_no_value(app: App) -> None:
+    """The delay slider is disabled unless the switched impedance is chosen: a forged update is refused."""
+    tab, s = open_tab(app)
+    try:
+        delay = s.delay
+        tab.send(update(tab.tab.uuid["delay"], value=0.3))
+        tab.wait_for(lambda t: any("disabled" in b for _, b in t.notifications), 10, "the refusal")
+        assert s.delay == delay
+    finally:
+        tab.stop()
+
+
+def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
+    a, sa = open_tab(app)
+    b, sb = open_tab(app)
+    try:
+        assert a.tab.uuid["speed"] != b.tab.uuid["speed"]
+        b.send(update(a.tab.uuid["speed"], value=0.3))  # B forges A's widget
+        settle()
+        assert sa.speed == 1.0 and sb.speed == 1.0
+        a.send(update(a.tab.uuid["speed"], value=0.3))
+        settle()
+        assert sa.speed == 0.3 and sb.speed == 1.0  # tabs are isolated
+    finally:
+        a.stop()
+        b.stop()
+
+
+def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
+    """(1e308, 1e308, 1e308) has an infinite norm: normalised it was (0, 0, 0), a push accepted silently."""
+    with pytest.raises(InvalidParameter, match="too large"):
+        from vpp.disturbances import unit
+
+        unit("direction", (1e308, 1e308, 1e308))
+    tab, s = open_tab(app)
+    try:
+        tab.send(update(tab.tab.uuid["pulse direction"], value=[1e308, 1e308, 1e308]))
+        settle()
+        tab.send(click(tab.tab.uuid["Push along direction"]))
+        tab.wait_for(lambda t: any("too large" in b for _, b in t.notifications), 10, "the refusal")
+        assert not any(isinstance(d, Pulse) for d in s.sim.disturbances)
+    finally:
+        tab.stop()
+
+
+# ----------------------------------------------------------------------------- what a refusal costs
+def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCaptureFixture) -> None:
+    """A string of 60 kB (under the size limit) as a slider value, 50 times: a few short lines, not 3 MB of log."""
+    tab, _ = open_tab(app)
+    try:
+        with caplog.at_level(logging.INFO):
+            tab.send(*[update(tab.tab.uuid["speed"], value="x" * 60_000)] * 50)
+            settle(1.0)
+        text = caplog.text
+        assert "refused" in text
+        assert len(text) < 50 * 400  # at most a few hundred bytes per refusal, and most are not logged
+        assert len([r for r in caplog.records if "refused" in r.getMessage()]) <= guard.LOG_BURST + 1
+    finally:
+        tab.stop()
+
+
+def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
+    a, _ = open_tab(app)
+    b, sb = open_tab(app)
+    try:
+        a.send(update(a.tab.uuid["speed"], value="x" * (guard.MAX_MESSAGE_BYTES + 1)))
+        a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
+        assert "1009" in str(a.tab.closed)
+        t0 = sb.t
+        settle(0.5)
+        assert sb.t > t0  # the other tab's session runs on
+        b.send(update(b.tab.uuid["speed"], value=0.5))
+        settle()
+        assert sb.speed == 0.5
+    finally:
+        a.stop()
+        b.stop()
+
+
+def test_malformed_msgpack_closes_only_its_sender(app: App) -> None:
+    a, _ = open_tab(app)
+    b, sb = open_tab(app)
+    try:
+        a.send(b"\xc1\xff not msgpack")
+        a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
+        t0 = sb.t
+        settle(0.5)
+        assert sb.t > t0
+    finally:
+        a.stop()
+        b.stop()
+
+
+def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
+    tab, s = open_tab(app)
+    try:
+        tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
+        tab.send(update(tab.tab.uuid["speed"], value=0.5))
+        settle()
+        assert s.speed == 0.5 and tab.tab.closed is None
+    finally:
+        tab.stop()
+
+
+# ----------------------------------------------------------------------------- how fast
+def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
+    """500 forged obstacle clicks at once add about one obstacle per CLICK_EVERY_S; 200 slider values end at the last."""
+    tab, s = open_tab(app)
+    try:
+        t0 = time.monotonic()
+        tab.send(*[click(tab.tab.uuid["Spring obstacle"])] * 500)
+        speeds = [0.1 + 0.001 * i for i in range(200)] + [0.7]
+        tab.send(*[update(tab.tab.uuid["speed"], value=v) for v in speeds])
+        tab.wait_for(lambda t: s.speed == 0.7, 30, "the last speed")
+        elapsed = time.monotonic() - t0
+        n = sum(isinstance(d, SpringObstacle) for d in s.sim.disturbances)
+        assert 1 <= n <= elapsed / guard.CLICK_EVERY_S + 2
+    finally:
+        tab.stop()
+
+
+def test_fair_share_slows_only_the_sessions_over_their_share() -> None:
+    """Max-min fairness: under the budget nobody is slowed; over it, the cheap run at 1x and the costly share what is left."""
+    assert fair_share({"a": 0.1, "b": 0.2}, 0.6) == {"a": 1.0, "b": 1.0}
+    f = fair_share({"a": 0.1, "b": 0.1, "hog": 5.0}, 0.6)
+    assert f["a"] == 1.0 and f["b"] == 1.0
+    assert f["hog"] == pytest.approx(0.4 / 5.0)
+    f = fair_share({"a": 0.1, "h1": 1.0, "h2": 2.0}, 0.6)
+    assert f["a"] == 1.0
+    assert f["h1"] * 1.0 == pytest.approx(0.25) and f["h2"] * 2.0 == pytest.approx(0.25)  # equal caps
+    assert 0.1 + f["h1"] * 1.0 + f["h2"] * 2.0 == pytest.approx(0.6)
+
+
+def test_a_bystander_keeps_real_time_while_another_tab_floods_forged_clicks(app: App) -> None:
+    """The issue's attack: 10,000 forged "Spring obstacle" clicks from one tab (another process). The other tab on
+    this App (same process, same ticker) keeps >= 0.95x real time over the 8 s after the flood starts (measured)."""
+    bystander, s = open_tab(app)
+    forger = None
+    try:
+        settle(1.0)
+        forger = subprocess.Popen(
+            [sys.executable, str(HERE / "tabs.py"), "flood", ws_url(app), "Spring obstacle", "10000"],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        assert forger.stdout is not None
+        assert forger.stdout.readline().startswith("flooding")
+        w0, t0 = time.perf_counter(), s.t
+        time.sleep(8.0)
+        w1, t1 = time.perf_counter(), s.t
+        ratio = (t1 - t0) / (w1 - w0)
+        assert ratio >= 0.95, f"the bystander ran at {ratio:.3f}x real time during the flood"
+    finally:
+        if forger is not None:
+            forger.kill()
+            forger.wait()
+        bystander.stop()
+
+
+# ----------------------------------------------------------------------------- HTTP and sockets
+def test_no_file_leaks_through_path_traversal(app: App) -> None:
+    assert app.server is not None
+    port = app.server.get_port()
+    for path in ("/../../../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "/..%2f..%2fetc/passwd", "/..\\..\\etc\\passwd"):
+        with socket.create_connection(("127.0.0.1", port), timeout=5) as c:
+            c.sendall(f"GET {path} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+            answer = c.recv(65536)
+        assert b"root:" not in answer
+        assert answer.startswith(b"HTTP/1.1 404") or answer.startswith(b"HTTP/1.1 400"), answer[:40]
+
+
+def test_idle_sockets_do_not_block_a_real_tab(app: App) -> None:
+    assert app.server is not None
+    idle = [socket.create_connection(("127.0.0.1", app.server.get_port()), timeout=5) for _ in range(200)]
+    try:
+        tab, s = open_tab(app)
+        t0 = s.t
+        settle(0.5)
+        assert s.t > t0
+        tab.stop()
+    finally:
+        for c in idle:
+            c.close()
+
+
+def test_connect_churn_frees_the_sessions(app: App) -> None:
+    before = len(app.sessions)
+    for _ in range(30):
+        tab = TabThread(ws_url(app)).start()
+        tab.wait_for(lambda t: t.received > 0, 20, "the first frame")
+        tab.stop()
+    deadline = time.monotonic() + 10
+    while len(app.sessions) > before and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert len(app.sessions) == before
+
+
+def test_the_page_itself_is_served(app: App) -> None:
+    assert app.server is not None
+    with urllib.request.urlopen(f"http://127.0.0.1:{app.server.get_port()}/", timeout=10) as r:
+        assert r.status == 200 and b"<html" in r.read(2000).lower()
+    with pytest.raises(urllib.error.HTTPError):
+        urllib.request.urlopen(f"http://127.0.0.1:{app.server.get_port()}/no-such-file.js", timeout=10)
+    assert math.isfinite(app.period)
