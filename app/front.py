@@ -157,6 +157,13 @@ async def _pipe(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> N
         writer.close()
 
 
+async def _connect(port: int) -> tuple[asyncio.StreamReader, asyncio.StreamWriter] | None:
+    try:
+        return await asyncio.open_connection("127.0.0.1", port)
+    except OSError:
+        return None
+
+
 class Front:
     """The listening port, its workers and the lesson pages. ``start`` returns once every worker listens."""
 
@@ -240,6 +247,7 @@ class Front:
     def _supervise(self) -> None:
         """Replace a dead worker by a new one (this thread starts it, so it too dies with the front)."""
         while not self._stopping.wait(SUPERVISE_S):
+            self.lessons.reap()  # a lesson page that died is started again on its next request
             for i, w in enumerate(list(self.workers)):
                 if w.alive or self._stopping.is_set():
                     continue
@@ -336,21 +344,26 @@ class Front:
         if self._full() and (req.is_websocket or req.path in ("/", "/index.html")):
             text = f"All {self.max_tabs} places of this demonstrator are taken. Try again in a minute, or ask for another server."
             return await self._answer(writer, page("503 Service Unavailable", "This server is full", text, "Retry-After: 30\r\n"))
-        alive = [w for w in self.workers if w.alive]
-        if not alive:
-            text = "The simulation processes are restarting. Reload this page in a few seconds."
-            return await self._answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
         is_tab = req.is_websocket
-        worker = min(alive, key=lambda w: w.tabs) if is_tab else alive[next(self._rr) % len(alive)]
-        worker.tabs += is_tab  # counted before any await: tabs connecting together must see each other
-        task = asyncio.current_task()
-        assert task is not None
-        worker.pumps.add(task)
-        try:
-            await self._relay(head, reader, writer, worker.port)
-        finally:
-            worker.tabs -= is_tab
-            worker.pumps.discard(task)
+        tried: set[int] = set()
+        while True:  # a worker that died and is not yet replaced refuses the connection: try the next
+            alive = [w for w in self.workers if w.alive and w.proc.pid not in tried]
+            if not alive:
+                text = "The simulation processes are restarting. Reload this page in a few seconds."
+                return await self._answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
+            worker = min(alive, key=lambda w: w.tabs) if is_tab else alive[next(self._rr) % len(alive)]
+            worker.tabs += is_tab  # counted before any await: tabs connecting together must see each other
+            task = asyncio.current_task()
+            assert task is not None
+            worker.pumps.add(task)
+            try:
+                upstream = await _connect(worker.port)
+                if upstream is not None:
+                    return await self._relay(head, reader, writer, upstream)
+            finally:
+                worker.tabs -= is_tab
+                worker.pumps.discard(task)
+            tried.add(worker.proc.pid)
 
     async def _lesson(
         self, n: int, rest: str | None, req: Request, head: bytes, reader: asyncio.StreamReader, writer: asyncio.StreamWriter
@@ -359,26 +372,36 @@ class Front:
             return await self._answer(writer, page("404 Not Found", "No such lesson", f"There is no lesson {n}."))
         if rest is None and not req.is_websocket:  # /lessons/3 -> /lessons/3/
             return await self._answer(writer, page("301 Moved Permanently", "Moved", "", f"Location: {ROUTE}{n}/\r\n"))
-        try:
-            port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
-        except (RuntimeError, OSError) as exc:
-            return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n}: {exc}"))
+        upstream = None
+        for _ in range(5):  # a page killed a moment ago may still hold its port for a few milliseconds
+            try:
+                port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
+            except (RuntimeError, OSError) as exc:
+                return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n}: {exc}"))
+            upstream = await _connect(port)
+            if upstream is not None:
+                break
+            await asyncio.sleep(0.2)
+        if upstream is None:
+            return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n} does not answer."))
         query = urllib.parse.urlsplit(req.target).query
         target = (rest or "/") + (f"?{query}" if query else "")
         task = asyncio.current_task()
         assert task is not None
         self._lesson_pumps.add(task)
         try:
-            await self._relay(with_target(head, target), reader, writer, port)
+            await self._relay(with_target(head, target), reader, writer, upstream)
         finally:
             self._lesson_pumps.discard(task)
 
-    async def _relay(self, head: bytes, reader: asyncio.StreamReader, writer: asyncio.StreamWriter, port: int) -> None:
-        try:
-            up_reader, up_writer = await asyncio.open_connection("127.0.0.1", port)
-        except OSError:
-            writer.close()
-            return
+    async def _relay(
+        self,
+        head: bytes,
+        reader: asyncio.StreamReader,
+        writer: asyncio.StreamWriter,
+        upstream: tuple[asyncio.StreamReader, asyncio.StreamWriter],
+    ) -> None:
+        up_reader, up_writer = upstream
         try:
             up_writer.write(head)
             await asyncio.gather(_pipe(reader, up_writer), _pipe(up_reader, writer))

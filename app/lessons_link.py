@@ -114,7 +114,8 @@ class LessonLauncher:
         self.registry = Path(registry) if registry is not None else Path(tempfile.mkdtemp(prefix="vpp-lessons-"))
         self.registry.mkdir(parents=True, exist_ok=True)
         self._procs: list[subprocess.Popen[bytes]] = []
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # one lesson start at a time
+        self._plock = threading.Lock()  # the list of started pages
 
     def url(self, port: int) -> str:
         return f"http://{display_host(self.host)}:{port}"
@@ -140,7 +141,8 @@ class LessonLauncher:
             port = _free_port(self.host)
             cmd = [sys.executable, "-m", str(self.lessons[n]["module"]), "--host", self.host, "--port", str(port)]
             proc = spawn(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            self._procs.append(proc)
+            with self._plock:
+                self._procs.append(proc)
             deadline = time.monotonic() + START_TIMEOUT_S
             while not listening(self.host, port):
                 if proc.poll() is not None:
@@ -151,6 +153,12 @@ class LessonLauncher:
                 time.sleep(0.1)
             record.write_text(str(port))
             return port
+
+    def reap(self) -> int:
+        """Forget the pages that exited (collecting their exit status); how many still run."""
+        with self._plock:
+            self._procs = [p for p in self._procs if p.poll() is None]
+            return len(self._procs)
 
     def stop(self) -> None:
         """Stop the lesson pages this launcher started (their ports are free when it returns)."""
@@ -181,7 +189,7 @@ class LessonLinks(LessonLauncher):
         self.lessons = {int(str(c["number"])): dict(c) for c in catalog()}
         self._own_registry = False
         self._procs = []
-        self._lock = threading.Lock()
+        self._lock, self._plock = threading.Lock(), threading.Lock()
 
     def open(self, n: int) -> str:
         if n not in self.lessons:

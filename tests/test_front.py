@@ -1,0 +1,293 @@
+"""The app's one port (app.front): token, health, lesson pages routed, the tab limit, supervised workers,
+and nothing left behind after any process of the app is killed.
+
+A Front starts real worker processes (``python -m app --worker``); scripted tabs (tests/tabs.py) speak
+viser's protocol through it.
+"""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from conftest import free_port, port_is_free
+from tabs import TabThread, click
+
+from app.front import Front
+
+ROOT = Path(__file__).resolve().parents[1]
+TOKEN = "s3cret-classroom"
+COOKIE = {"Cookie": f"vpp_token={TOKEN}"}
+
+
+@pytest.fixture(scope="module")
+def front() -> Iterator[Front]:
+    f = Front("127.0.0.1", free_port(), 2, token=TOKEN, max_tabs=3).start()
+    try:
+        yield f
+    finally:
+        f.stop()
+
+
+def get(port: int, path: str, headers: dict[str, str] | None = None) -> tuple[int, dict[str, str], bytes]:
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=90)
+    try:
+        c.request("GET", path, headers=headers or {})
+        r = c.getresponse()
+        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
+    finally:
+        c.close()
+
+
+def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None) -> TabThread:
+    """A scripted tab whose session is seen to run (its status line's simulated time advances)."""
+    tab = TabThread(f"ws://127.0.0.1:{port}{path}", headers if headers is not None else COOKIE).start()
+    tab.wait_for(lambda t: len(t.sim) >= 2 and t.sim[-1][1] > t.sim[0][1], 60, "the session's time to advance")
+    return tab
+
+
+def wait_until(cond, timeout: float, what: str):  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = cond()
+        if v:
+            return v
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+# ----------------------------------------------------------------------------- token and health
+def test_health_answers_without_the_token(front: Front) -> None:
+    status, _, body = get(front.port, "/healthz")
+    assert status == 200
+    assert json.loads(body)["workers"] == 2
+
+
+def test_without_the_token_a_plain_403_page(front: Front) -> None:
+    for path in ("/", "/index.html", "/lessons/3/", "/?token=wrong"):
+        status, headers, body = get(front.port, path)
+        assert status == 403, path
+        assert b"token" in body and "set-cookie" not in headers
+    tab = TabThread(f"ws://127.0.0.1:{front.port}/", {}).start()
+    tab.wait_for(lambda t: t.closed, 20, "the refused websocket")
+    assert "403" in str(tab.tab.closed)
+    tab.stop()
+
+
+def test_the_token_once_in_the_query_then_the_cookie(front: Front) -> None:
+    status, headers, _ = get(front.port, f"/?token={TOKEN}")
+    assert status == 303 and headers["location"] == "/"
+    assert headers["set-cookie"].startswith(f"vpp_token={TOKEN}") and "HttpOnly" in headers["set-cookie"]
+    status, _, body = get(front.port, "/", COOKIE)
+    assert status == 200 and b"<html" in body[:500].lower()
+    assert front.url.endswith(f"/?token={TOKEN}")
+    tab = live_tab(front.port)
+    tab.stop()
+
+
+def test_the_printed_address_carries_the_token() -> None:
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--token", "abc"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        assert f"http://127.0.0.1:{port}/?token=abc" in line
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    assert port_is_free(port)
+
+
+# ----------------------------------------------------------------------------- lessons through the one port
+def test_a_lesson_page_and_its_websocket_are_served_under_lessons_n(front: Front) -> None:
+    assert get(front.port, "/lessons/99/", COOKIE)[0] == 404
+    status, headers, _ = get(front.port, "/lessons/2", COOKIE)
+    assert status == 301 and headers["location"] == "/lessons/2/"
+    status, _, body = get(front.port, "/lessons/2/", COOKIE)  # starts the page (once)
+    assert status == 200 and b"<html" in body[:500].lower()
+    tab = TabThread(f"ws://127.0.0.1:{front.port}/lessons/2/", COOKIE).start()
+    try:
+        tab.wait_for(lambda t: any("barrier" in m.lower() for m in t.markdown), 60, "the lesson's text")
+    finally:
+        tab.stop()
+    assert sum(1 for p in front.lessons._procs if p.poll() is None) == 1
+
+
+def test_the_lessons_menu_links_to_the_one_port(front: Front) -> None:
+    tab = live_tab(front.port)
+    try:
+        tab.send(click(tab.tab.uuid["Open lesson"]))
+        link = tab.wait_for(lambda t: [m for m in t.markdown if "/lessons/1/" in m], 20, "the lesson link")
+        assert "http" not in link[0]  # a path on the page's own address, not another port
+    finally:
+        tab.stop()
+
+
+# ----------------------------------------------------------------------------- the tab limit
+def test_past_max_tabs_a_server_is_full_page_and_the_others_run_on(front: Front) -> None:
+    tabs = [live_tab(front.port) for _ in range(3)]
+    try:
+        status, _, body = get(front.port, "/", COOKIE)
+        assert status == 503 and b"full" in body
+        extra = TabThread(f"ws://127.0.0.1:{front.port}/", COOKIE).start()
+        extra.wait_for(lambda t: t.closed, 20, "the refused websocket")
+        assert "503" in str(extra.tab.closed)
+        extra.stop()
+        t = tabs[0].tab.sim[-1][1]
+        tabs[0].wait_for(lambda tab: tab.sim[-1][1] > t + 0.5, 10, "the first tab to run on")
+    finally:
+        for tab in tabs:
+            tab.stop()
+    wait_until(lambda: get(front.port, "/", COOKIE)[0] == 200, 10, "a place to free")
+
+
+# ----------------------------------------------------------------------------- supervision
+def test_a_killed_worker_is_restarted_within_seconds(front: Front) -> None:
+    old = front.workers[0].proc.pid
+    n = len(front.restarts)
+    os.kill(old, signal.SIGKILL)
+    wait_until(lambda: len(front.restarts) > n, 60, "the restart")
+    seconds = front.restarts[-1][0]
+    assert front.workers[0].proc.pid != old and front.workers[0].alive
+    assert seconds < 30.0, f"restart took {seconds:.1f} s"
+    print(f"worker restarted {seconds:.2f} s after its death was seen")
+    tabs = [live_tab(front.port) for _ in range(2)]  # both workers serve tabs again
+    try:
+        assert sorted(front.tabs()) == [1, 1]
+    finally:
+        for tab in tabs:
+            tab.stop()
+
+
+# ----------------------------------------------------------------------------- nothing left behind
+def children(pid: int) -> set[int]:
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    kids = [int(c) for c in f.read().split()]
+                out.update(kids)
+                todo.extend(kids)
+        except OSError:
+            pass
+    return out
+
+
+def running(pid: int) -> bool:
+    """True iff pid is a live process (a zombie waiting for its parent to collect it is not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def listening_ports(pids: set[int]) -> set[int]:
+    """TCP ports in LISTEN state owned by these processes (from /proc/net/tcp and their fds)."""
+    inodes: set[str] = set()
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if target.startswith("socket:["):
+                    inodes.add(target[8:-1])
+        except OSError:
+            pass
+    ports = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as f:
+            for line in f.readlines()[1:]:
+                cols = line.split()
+                if cols[3] == "0A" and cols[9] in inodes:
+                    ports.add(int(cols[1].rsplit(":", 1)[1], 16))
+    return ports
+
+
+def listening_ports_of_anyone(ports: set[int]) -> set[int]:
+    """Those of ``ports`` on which some socket of this machine listens (a connection in TIME_WAIT does not count)."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as f:
+            for line in f.readlines()[1:]:
+                cols = line.split()
+                port = int(cols[1].rsplit(":", 1)[1], 16)
+                if cols[3] == "0A" and port in ports:
+                    found.add(port)
+    return found
+
+
+@pytest.fixture()
+def running_app() -> Iterator[tuple[subprocess.Popen[str], int]]:
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "--port", str(port), "--workers", "2"], cwd=ROOT, stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None
+    assert "vpp-app: open" in proc.stdout.readline()
+    assert get(port, "/lessons/1/")[0] == 200  # a lesson page runs too
+    try:
+        yield proc, port
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+
+
+def kinds(front_pid: int) -> dict[str, set[int]]:
+    """The live processes under the front, by kind (from their command lines)."""
+    out: dict[str, set[int]] = {"worker": set(), "lesson": set(), "other": set()}
+    for pid in children(front_pid):
+        if not running(pid):
+            continue
+        with open(f"/proc/{pid}/cmdline") as f:
+            cmd = f.read().split("\0")
+        kind = "worker" if "--worker" in cmd else "lesson" if any(c.startswith("lessons.") for c in cmd) else "other"
+        out[kind].add(pid)
+    return out
+
+
+@pytest.mark.parametrize("victim", ["lesson", "worker", "front", "front-sigterm"])
+def test_killing_any_process_of_the_app_leaves_nothing_behind(running_app: tuple[subprocess.Popen[str], int], victim: str) -> None:
+    """kill -9 of a lesson page or a worker: the front runs on (a worker is replaced, a lesson restarts on its next
+    request); kill -9 (or SIGTERM) of the front: no process it started and no port it listened on is left."""
+    proc, port = running_app
+    before = kinds(proc.pid)
+    assert len(before["worker"]) == 2 and len(before["lesson"]) == 1, before
+    everything = {proc.pid} | before["worker"] | before["lesson"]
+    ports = listening_ports(everything)
+    assert port in ports and len(ports) >= 4  # the front, two workers, one lesson page
+    if victim in ("lesson", "worker"):
+        (pid,) = sorted(before[victim])[:1]
+        os.kill(pid, signal.SIGKILL)
+        wait_until(lambda: not running(pid), 10, "the victim to die")
+        if victim == "worker":
+            wait_until(lambda: len(kinds(proc.pid)["worker"]) == 2 and get(port, "/healthz")[0] == 200, 60, "a new worker")
+        else:
+            wait_until(lambda: not kinds(proc.pid)["lesson"], 10, "the dead page to be collected")
+            assert get(port, "/lessons/1/")[0] == 200  # started again
+        after = kinds(proc.pid)
+        assert len(after["worker"]) == 2 and len(after["lesson"]) == 1 and not after["other"]
+        assert pid not in after[victim]
+        print(f"kill -9 {victim}: {len(after['worker'])} workers, {len(after['lesson'])} lesson page, front alive")
+        return
+    proc.send_signal(signal.SIGTERM if victim == "front-sigterm" else signal.SIGKILL)
+    proc.wait(timeout=30)
+    wait_until(lambda: not any(running(p) for p in everything), 15, "every process of the app to end")
+    left_ports = listening_ports_of_anyone(ports)
+    assert not left_ports, f"ports still listening: {left_ports}"
+    print(f"{victim}: 0 of {len(everything)} processes and 0 of {len(ports)} listening ports left")
