@@ -1,7 +1,21 @@
-# The live demonstrator: vpp-app on port 8080 (http://localhost:8080 once mapped, e.g. docker run -p 8080:8080 IMAGE).
+# The live demonstrator: vpp-app on port 8080 (docker run -p 8080:8080 IMAGE). On a shared network give it a
+# token (docker run -e VPP_TOKEN=some-secret ...) and open the address it prints. Several replicas behind a
+# load balancer: deploy/ (HAProxy and a compose file).
 FROM python:3.11-slim
+ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
 WORKDIR /src
-COPY . .
-RUN pip install --no-cache-dir .
+COPY pyproject.toml README.md ./
+COPY vpp ./vpp
+COPY app ./app
+COPY lessons ./lessons
+# pip install brings the robots' meshes (example-robot-data) and their readers (pycollada for the UR5's COLLADA
+# files); the second line fails the build if either robot cannot be loaded and drawn
+RUN pip install . \
+ && python -c "import collada, trimesh; from app.session import Session; [Session(r) for r in ('paper', 'ur5')]"
+RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin vpp
+USER vpp
+WORKDIR /home/vpp
 EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \
+  CMD ["python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8080/healthz', timeout=4)"]
 CMD ["vpp-app", "--host", "0.0.0.0", "--port", "8080"]
