@@ -61,6 +61,7 @@ class ScriptedTab:
         self.markdown: list[str] = []
         self.sim: list[tuple[float, float]] = []  # (wall clock, simulated t shown)
         self.received = 0
+        self.frames: list[float] = []  # wall clock of each frame received
         self.closed: str | None = None
         self.ws: Any = None
 
@@ -94,6 +95,7 @@ class ScriptedTab:
 
     def take(self, raw: bytes, now: float) -> None:
         self.received += len(raw)
+        self.frames.append(now)
         for msg in decode(raw):
             kind, props = msg.get("type", ""), msg.get("props") or {}
             if kind.startswith("Gui") and "label" in props and "uuid" in msg:
@@ -113,6 +115,11 @@ class ScriptedTab:
                     found = SIM_T.search(text)
                     if found:
                         self.sim.append((now, float(found.group(1))))
+
+    def longest_gap(self, since: float, until: float = float("inf")) -> float:
+        """The longest wall-clock interval between two frames received in [since, until] [s]."""
+        ts = [t for t in self.frames if since <= t <= until]
+        return max((b - a for a, b in zip(ts, ts[1:], strict=False)), default=float("nan"))
 
     def rate(self, since: float, until: float = float("inf")) -> float:
         """Simulated seconds shown per wall second between two wall-clock instants (nan if too few samples)."""
@@ -167,8 +174,8 @@ class TabThread:
         self.thread.join(timeout=10)
 
 
-async def _flood(url: str, label: str, n: int) -> None:
-    """Connect, wait for the widget ``label``, send n forged clicks (or values) as fast as the socket takes them."""
+async def _flood(url: str, label: str, n: int, values: list[str] | None = None) -> None:
+    """Connect, wait for the widget ``label``, send n forged clicks (or n values, cycling) as fast as the socket takes them."""
     tab, stop = ScriptedTab(url), asyncio.Event()
     reader = asyncio.create_task(tab.run(stop))
     while label not in tab.uuid:
@@ -176,9 +183,9 @@ async def _flood(url: str, label: str, n: int) -> None:
             raise SystemExit(f"connection ended: {tab.closed}")
         await asyncio.sleep(0.05)
     print("flooding", flush=True)
-    raw = click(tab.uuid[label])
-    for _ in range(n):
-        await tab.ws.send(raw)
+    raws = [update(tab.uuid[label], value=v) for v in values] if values else [click(tab.uuid[label])]
+    for i in range(n):
+        await tab.ws.send(raws[i % len(raws)])
     print("sent", flush=True)
     await reader
 
@@ -186,7 +193,7 @@ async def _flood(url: str, label: str, n: int) -> None:
 if __name__ == "__main__":
     import sys
 
-    if len(sys.argv) == 5 and sys.argv[1] == "flood":
-        asyncio.run(_flood(sys.argv[2], sys.argv[3], int(sys.argv[4])))
+    if len(sys.argv) in (5, 6) and sys.argv[1] == "flood":
+        asyncio.run(_flood(sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5].split(",") if len(sys.argv) == 6 else None))
     else:
-        raise SystemExit("usage: python tests/tabs.py flood WS_URL LABEL N")
+        raise SystemExit("usage: python tests/tabs.py flood WS_URL LABEL N [VALUE,VALUE...]")

@@ -281,15 +281,17 @@ def test_fair_share_slows_only_the_sessions_over_their_share() -> None:
     assert 0.1 + f["h1"] * 1.0 + f["h2"] * 2.0 == pytest.approx(0.6)
 
 
-def test_a_bystander_keeps_real_time_while_another_tab_floods_forged_clicks(app: App) -> None:
-    """The issue's attack: 10,000 forged "Spring obstacle" clicks from one tab (another process). The other tab on
-    this App (same process, same ticker) keeps >= 0.95x real time over the 8 s after the flood starts (measured)."""
+@pytest.mark.parametrize("label, values", [("Spring obstacle", None), ("robot", "ur5,paper")])
+def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: str, values: str | None) -> None:
+    """The issue's attack: 10,000 forged "Spring obstacle" clicks from one tab (another process); and 10,000 robot
+    menu changes (a scene rebuild each). The other tab on this App (same process, same ticker) keeps >= 0.95x real
+    time over the 8 s after the flood starts (measured)."""
     bystander, s = open_tab(app)
     forger = None
     try:
         settle(1.0)
         forger = subprocess.Popen(
-            [sys.executable, str(HERE / "tabs.py"), "flood", ws_url(app), "Spring obstacle", "10000"],
+            [sys.executable, str(HERE / "tabs.py"), "flood", ws_url(app), label, "10000", *([values] if values else [])],
             stdout=subprocess.PIPE,
             text=True,
         )
