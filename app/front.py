@@ -23,127 +23,28 @@ kernel when the front dies, even by ``kill -9`` (app.lessons_link.spawn).
 from __future__ import annotations
 
 import asyncio
-import hmac
-import http.cookies
 import itertools
 import json
 import logging
 import re
 import subprocess
-import sys
 import threading
 import time
 import urllib.parse
-from dataclasses import dataclass, field
 
-from app.lessons_link import ROUTE, LessonLauncher, spawn
+from app.lessons_link import ROUTE, LessonLauncher
+from app.web import COOKIE, Request, authorised, page, parse_head, with_target
+from app.workers import Worker, start_worker
 
-WORKER_READY = "vpp-app worker port "
-"""Line a worker prints once it listens (followed by its port)."""
 MAX_PORT_TRIES = 100
 """As viser: if --port is taken, the next free one up to this many."""
-WORKER_START_S = 120.0
-"""How long a worker may take to listen."""
 SUPERVISE_S = 0.2
 """How often the supervisor looks at the workers [s]."""
-COOKIE = "vpp_token"
 HEAD_TIMEOUT_S = 30.0
 _CHUNK = 1 << 16
 _LESSON = re.compile(r"^" + re.escape(ROUTE) + r"(\d+)(/.*)?$")
 
 log = logging.getLogger("vpp-app")
-
-
-@dataclass
-class Worker:
-    proc: subprocess.Popen[str]
-    port: int
-    tabs: int = 0
-    pumps: set[asyncio.Task[None]] = field(default_factory=set)
-    started: float = field(default_factory=time.monotonic)
-
-    @property
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-
-def start_worker(robot: str, rate: float, shared: bool = False) -> Worker:
-    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front closes it or dies."""
-    cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)] + (["--shared"] if shared else [])
-    proc = spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    assert proc.stdout is not None
-    timer = threading.Timer(WORKER_START_S, proc.kill)
-    timer.start()
-    try:
-        for line in proc.stdout:
-            if line.startswith(WORKER_READY):
-                threading.Thread(target=proc.stdout.read, daemon=True).start()  # drain the rest
-                return Worker(proc, int(line[len(WORKER_READY) :]))
-    finally:
-        timer.cancel()
-    proc.wait()
-    raise OSError(f"vpp-app worker exited with {proc.returncode} before listening")
-
-
-def page(status: str, title: str, text: str, headers: str = "") -> bytes:
-    """A complete HTTP/1.1 answer with a small HTML page; the connection closes after it."""
-    body = (
-        f'<!doctype html><html><head><meta charset="utf-8"><title>{title}</title></head>'
-        f'<body style="font-family:sans-serif;max-width:40em;margin:3em auto"><h1>{title}</h1><p>{text}</p></body></html>'
-    ).encode()
-    return (
-        f"HTTP/1.1 {status}\r\nContent-Type: text/html; charset=utf-8\r\nContent-Length: {len(body)}\r\n"
-        f"Cache-Control: no-store\r\nConnection: close\r\n{headers}\r\n"
-    ).encode() + body
-
-
-@dataclass
-class Request:
-    method: str
-    target: str
-    version: str
-    headers: dict[str, str]
-
-    @property
-    def path(self) -> str:
-        return urllib.parse.urlsplit(self.target).path
-
-    @property
-    def query(self) -> dict[str, list[str]]:
-        return urllib.parse.parse_qs(urllib.parse.urlsplit(self.target).query)
-
-    @property
-    def is_websocket(self) -> bool:
-        return self.headers.get("upgrade", "").lower() == "websocket"
-
-    def cookie(self, name: str) -> str | None:
-        jar = http.cookies.SimpleCookie()
-        try:
-            jar.load(self.headers.get("cookie", ""))
-        except http.cookies.CookieError:
-            return None
-        return jar[name].value if name in jar else None
-
-
-def parse_head(head: bytes) -> Request | None:
-    try:
-        lines = head.decode("latin-1").split("\r\n")
-        method, target, version = lines[0].split(" ")
-    except (UnicodeDecodeError, ValueError):
-        return None
-    headers: dict[str, str] = {}
-    for line in lines[1:]:
-        if ":" in line:
-            k, v = line.split(":", 1)
-            headers[k.strip().lower()] = v.strip()
-    return Request(method, target, version, headers)
-
-
-def with_target(head: bytes, target: str) -> bytes:
-    """The request head with its request-line target replaced."""
-    first, rest = head.split(b"\r\n", 1)
-    method, _, version = first.split(b" ")
-    return b" ".join((method, target.encode("latin-1"), version)) + b"\r\n" + rest
 
 
 async def _pipe(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
@@ -300,17 +201,6 @@ class Front:
         if self._server is not None:
             await self._server.wait_closed()
 
-    def _authorised(self, req: Request) -> tuple[bool, bool]:
-        """(allowed, came with the token in the query: answer with the cookie)."""
-        if self.token is None:
-            return True, False
-        expected = self.token.encode()
-        for given in req.query.get("token", []):
-            if hmac.compare_digest(given.encode(), expected):
-                return True, True
-        cookie = req.cookie(COOKIE)
-        return cookie is not None and hmac.compare_digest(cookie.encode(), expected), False
-
     def _full(self) -> bool:
         return self.max_tabs is not None and sum(w.tabs for w in self.workers if w.alive) >= self.max_tabs
 
@@ -329,7 +219,7 @@ class Front:
             status = "200 OK" if alive else "503 Service Unavailable"
             answer = f"HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {len(body)}\r\nConnection: close\r\n\r\n"
             return await self._answer(writer, (answer + body).encode())
-        allowed, with_query = self._authorised(req)
+        allowed, with_query = authorised(req, self.token)
         if not allowed:
             text = "This demonstrator needs its address with the token (<code>?token=...</code>); ask whoever started it."
             return await self._answer(writer, page("403 Forbidden", "Forbidden", text))

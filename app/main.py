@@ -20,9 +20,10 @@ import threading
 from collections.abc import Sequence
 from types import FrameType
 
-from app.front import WORKER_READY, Front
+from app.front import Front
 from app.lessons_link import LessonLinks
 from app.server import RATE_HZ, App
+from app.workers import WORKER_READY
 from vpp.errors import VppError
 from vpp.robot import robot_names
 

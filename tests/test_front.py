@@ -291,3 +291,38 @@ def test_killing_any_process_of_the_app_leaves_nothing_behind(running_app: tuple
     left_ports = listening_ports_of_anyone(ports)
     assert not left_ports, f"ports still listening: {left_ports}"
     print(f"{victim}: 0 of {len(everything)} processes and 0 of {len(ports)} listening ports left")
+
+
+# ----------------------------------------------------------------------------- in a real browser
+def test_chromium_opens_the_printed_address_then_a_lesson_page_on_the_same_port(browser: object, front: Front) -> None:
+    """The token once in the address, then the cookie: the app's page, then /lessons/2/ (text and live widgets)."""
+    ctx = browser.new_context(viewport={"width": 1366, "height": 768})  # type: ignore[attr-defined]
+    try:
+        page = ctx.new_page()
+        page.goto(front.url)
+        assert page.url.rstrip("/").endswith(str(front.port))  # the token left the address bar
+        page.get_by_role("button", name="Push +x").wait_for(timeout=90_000)
+        page.goto(f"http://127.0.0.1:{front.port}/lessons/2/")
+        page.get_by_text("barrier", exact=False).first.wait_for(timeout=90_000)
+        page.wait_for_selector("canvas", timeout=90_000)
+        shut_out = browser.new_context()  # type: ignore[attr-defined]
+        try:
+            p2 = shut_out.new_page()
+            answer = p2.goto(f"http://127.0.0.1:{front.port}/lessons/2/")
+            assert answer is not None and answer.status == 403
+        finally:
+            shut_out.close()
+    finally:
+        ctx.close()
+
+
+def test_idle_sockets_on_the_front_do_not_block_a_real_tab(front: Front) -> None:
+    import socket
+
+    idle = [socket.create_connection(("127.0.0.1", front.port), timeout=5) for _ in range(200)]
+    try:
+        tab = live_tab(front.port)
+        tab.stop()
+    finally:
+        for c in idle:
+            c.close()

@@ -1,0 +1,52 @@
+"""The front's worker processes: ``python -m app --worker``, each an App on a port of its own.
+
+A worker prints WORKER_READY and its port once it listens, and stops when its stdin closes (the front
+closes it to stop it) or when the front dies (the kernel kills it: app.lessons_link.spawn).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+from app.lessons_link import spawn
+
+WORKER_READY = "vpp-app worker port "
+"""Line a worker prints once it listens (followed by its port)."""
+WORKER_START_S = 120.0
+"""How long a worker may take to listen."""
+
+
+@dataclass
+class Worker:
+    proc: subprocess.Popen[str]
+    port: int
+    tabs: int = 0
+    pumps: set[asyncio.Task[None]] = field(default_factory=set)
+    started: float = field(default_factory=time.monotonic)
+
+    @property
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+
+def start_worker(robot: str, rate: float, shared: bool = False) -> Worker:
+    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front closes it or dies."""
+    cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)] + (["--shared"] if shared else [])
+    proc = spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    timer = threading.Timer(WORKER_START_S, proc.kill)
+    timer.start()
+    try:
+        for line in proc.stdout:
+            if line.startswith(WORKER_READY):
+                threading.Thread(target=proc.stdout.read, daemon=True).start()  # drain the rest
+                return Worker(proc, int(line[len(WORKER_READY) :]))
+    finally:
+        timer.cancel()
+    proc.wait()
+    raise OSError(f"vpp-app worker exited with {proc.returncode} before listening")
