@@ -19,9 +19,7 @@ registers, and lets through only what the tab's own widgets can send:
   one per COALESCE_S is dispatched, the latest value always arrives;
 - a button is clicked at most once per CLICK_EVERY_S; more clicks are dropped;
 - anything else is refused: a bounded log line (LOG_BURST per tab, then
-  one per LOG_EVERY_S) and, for a widget value, a notification in the tab;
-- the server may also say how long a tab should wait (app.server: while the
-  tab's session is in debt of ticker time): its socket is not read meanwhile.
+  one per LOG_EVERY_S) and, for a widget value, a notification in the tab.
 """
 
 from __future__ import annotations
@@ -68,31 +66,23 @@ COALESCED = (_messages.ViewerCameraMessage, _messages.TransformControlsUpdateMes
 
 log = logging.getLogger("vpp-app")
 
-MAX_WAIT_S = 5.0
-"""Longest single pause in reading a tab that the server asks for [s]."""
-
 _viser_consumer = _infra._message_consumer
-_servers: dict[viser.ViserServer, Callable[[int], float]] = {}
+_servers: list[viser.ViserServer] = []
 _lock = threading.Lock()
 
 
-def _no_wait(client_id: int) -> float:
-    return 0.0
-
-
-def guard(server: viser.ViserServer, wait_for: Callable[[int], float] = _no_wait) -> None:
-    """Put ``server``'s tabs under the guard (from their next connection on).
-
-    ``wait_for(client_id)``: how long to leave that tab's socket unread before its next message [s].
-    """
+def guard(server: viser.ViserServer) -> None:
+    """Put ``server``'s tabs under the guard (from their next connection on)."""
     with _lock:
         _infra._message_consumer = _guarded_consumer  # type: ignore[assignment]
-        _servers[server] = wait_for
+        if server not in _servers:
+            _servers.append(server)
 
 
 def unguard(server: viser.ViserServer) -> None:
     with _lock:
-        _servers.pop(server, None)
+        if server in _servers:
+            _servers.remove(server)
 
 
 def short(value: Any) -> str:
@@ -160,10 +150,8 @@ class _Bucket:
 class Tab:
     """The guard of one connection: what it has sent, what waits to be dispatched."""
 
-    def __init__(
-        self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None], wait_for: Callable[[int], float] = _no_wait
-    ) -> None:
-        self.server, self.client_id, self.dispatch, self.wait_for = server, client_id, dispatch, wait_for
+    def __init__(self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None]) -> None:
+        self.server, self.client_id, self.dispatch = server, client_id, dispatch
         self.bucket = _Bucket(RATE, BURST)
         self.last: dict[str, float] = {}  # key -> monotonic time of the last dispatch
         self.pending: dict[str, Any] = {}  # key -> newest message not yet dispatched
@@ -250,13 +238,13 @@ class Tab:
         self.pending.clear()
 
 
-def _owner(websocket: Any) -> tuple[viser.ViserServer, int, Callable[[int], float]] | None:
+def _owner(websocket: Any) -> tuple[viser.ViserServer, int] | None:
     with _lock:
-        servers = list(_servers.items())
-    for server, wait_for in servers:
+        servers = list(_servers)
+    for server in servers:
         for client_id, connection in list(server._websock_server._live_connections.items()):
             if connection is websocket:
-                return server, int(client_id), wait_for
+                return server, int(client_id)
     return None
 
 
@@ -265,11 +253,11 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
     if owner is None:  # a viser server the app did not register: viser's own loop
         return await _viser_consumer(websocket, handle_message, message_class)
     websocket.protocol.max_message_size = MAX_MESSAGE_BYTES
-    tab = Tab(owner[0], owner[1], handle_message, owner[2])
+    tab = Tab(owner[0], owner[1], handle_message)
     try:
         while True:
             raw = await websocket.recv()
-            wait = max(tab.bucket.take(), min(tab.wait_for(tab.client_id), MAX_WAIT_S))
+            wait = tab.bucket.take()
             if wait > 0.0:
                 await asyncio.sleep(wait)  # stop reading: the sender waits, nobody else
             if not isinstance(raw, bytes):

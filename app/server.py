@@ -8,15 +8,16 @@ connect and dropped on disconnect; a fault or a dead connection in one
 session never stops the others, and a view that cannot be built says why in
 its tab.
 
-Fair share: the ticker measures what each session costs (seconds of ticker
-time per second of wall clock, were it run in real time). While the sum
-stays under BUDGET every session runs in real time; past it, the sessions
-that cost the most are slowed down until the sum fits (max-min fairness), so
-a tab that makes its own simulation expensive slows only itself. Each
-session also keeps an account of the ticker time it used beyond an equal
-share of BUDGET (its debt); app.guard stops reading a tab's messages until
-its session's debt is repaid, so a tab cannot queue one expensive action
-(a robot rebuild) after another. A session the ticker reached late (another
+Fair share: the ticker measures what each session costs (CPU seconds of the
+ticker thread per second of wall clock, were it run in real time: stepping
+and publishing, a scene rebuild included; CPU time, so that waiting for the
+interpreter lock or for a core does not count as cost). While the sum stays under BUDGET
+every session runs in real time; past it, the sessions that cost the most
+get a speed factor f < 1 (max-min fairness: the cheap ones keep real time,
+the others share what is left equally) and are ticked on a fraction f of
+the ticks only, advancing f times the wall clock. So a tab that makes its
+own session expensive (a robot rebuilt on every frame) slows itself and its
+frames, not its neighbours. A session the ticker reached late (another
 session's tick took long) catches up, up to CATCH_UP_S. What a tab may
 send, and how fast, is app.guard's.
 """
@@ -41,16 +42,15 @@ RATE_HZ = 30.0
 
 LABEL = "vpp · prescribed performance with vanishing vector fields"
 
-BUDGET = 0.6
-"""Share of the wall clock the ticker may spend on sessions before the most expensive ones are slowed."""
+BUDGET = 0.8
+"""Share of the wall clock the ticker may spend on sessions before the most expensive ones are slowed
+(the rest is for viser's own thread, which sends the frames)."""
 MIN_FACTOR = 0.02
 """Slowest a session is run by the fair share (times real time)."""
 COST_SMOOTHING = 0.2
 """Weight of the newest tick in a session's cost estimate (an exponential moving average)."""
 CATCH_UP_S = 1.0
 """Longest wall-clock gap a session in real time catches up on in one tick [s]."""
-DEBT_FLOOR_S = -0.5
-"""Ticker time a session may bank by costing less than its share [s] (a burst it may spend at once)."""
 
 log = logging.getLogger("vpp-app")
 
@@ -82,14 +82,14 @@ class App:
         self.tick_seconds = 0.0  # wall time spent inside ticks (load figure)
         self.cost: dict[Any, float] = {}  # key -> ticker seconds per wall second at real time (estimated)
         self.factor: dict[Any, float] = {}  # key -> times real time the fair share allows now
-        self.debt: dict[Any, float] = {}  # key -> ticker seconds used beyond its equal share of BUDGET
+        self._credit: dict[Any, float] = {}  # key -> ticks owed to a slowed session (it is ticked at 1)
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
         Session(self.robot)  # fail early on a bad robot name, and warm the robot cache
         server = viser.ViserServer(host=self.host, port=self.port, label=LABEL, verbose=False)
         self.server = server
-        guard.guard(server, self.wait_for)
+        guard.guard(server)
         server.initial_camera.position = (1.5, -1.1, 1.1)
         server.initial_camera.look_at = (0.25, 0.25, 0.35)
         server.initial_camera.up = (0.0, 0.0, 1.0)
@@ -143,13 +143,7 @@ class App:
             self.views.pop(client.client_id, None)
         self.cost.pop(client.client_id, None)
         self.factor.pop(client.client_id, None)
-        self.debt.pop(client.client_id, None)
-
-    def wait_for(self, client_id: int) -> float:
-        """How long the guard should wait before reading this tab's next message: its session's debt, repaid at its share [s]."""
-        key = "shared" if self.shared else client_id
-        debt = self.debt.get(key, 0.0)
-        return 0.0 if debt <= 0.0 else debt / (BUDGET / max(1, len(self.views)))
+        self._credit.pop(client.client_id, None)
 
     # ------------------------------------------------------------------ ticker
     def _run(self) -> None:
@@ -160,10 +154,14 @@ class App:
                 views = list(self.views.items())
             factors = fair_share({key: self.cost.get(key, 0.0) for key, _ in views}, BUDGET)
             self.factor = factors
-            allowance = BUDGET * self.period / max(1, len(views))
             for key, view in views:
-                spent = self._tick(key, view, factors[key])
-                self.debt[key] = max(DEBT_FLOOR_S, self.debt.get(key, 0.0) + spent - allowance)
+                f = factors[key]
+                if f < 1.0:  # slowed: ticked on a fraction f of the ticks
+                    credit = self._credit.get(key, 0.0) + f
+                    self._credit[key] = credit - 1.0 if credit >= 1.0 else credit
+                    if credit < 1.0:
+                        continue
+                self._tick(key, view, f)
             self.ticks += 1
             self.tick_seconds += time.perf_counter() - t0
             next_tick += self.period
@@ -173,12 +171,12 @@ class App:
                 delay = 0.0
             self._stop.wait(delay)
 
-    def _tick(self, key: Any, view: View, factor: float = 1.0) -> float:
-        """Advance and publish one session; the ticker time it took [s]."""
-        now = time.perf_counter()
+    def _tick(self, key: Any, view: View, factor: float = 1.0) -> None:
+        """Advance one session by factor times the wall clock since its last advance (at most CATCH_UP_S), and publish it."""
+        now, cpu0 = time.perf_counter(), time.thread_time()
         wall = now - view.last_advance
         try:
-            left = min(wall, CATCH_UP_S) * factor if factor >= 1.0 else wall * factor
+            left = min(wall, CATCH_UP_S) if factor >= 1.0 else wall * factor
             fault = None
             while fault is None:  # the session advances at most MAX_FRAME_S per call
                 fault = view.session.advance(min(left, MAX_FRAME_S))
@@ -193,12 +191,12 @@ class App:
                 if self.views.get(key) is view and key != "shared":
                     self.views.pop(key, None)
             tell(view.scope, "this page's simulation stopped", exc)
-            return time.perf_counter() - now
-        spent = time.perf_counter() - now
-        if wall > 0.0:
-            sample = spent / (min(wall, CATCH_UP_S) * max(factor, MIN_FACTOR))
+            return
+        spent = time.thread_time() - cpu0
+        advanced = min(wall, CATCH_UP_S) if factor >= 1.0 else wall * factor  # wall-clock seconds of its real time
+        if advanced > 0.0:
+            sample = spent / advanced  # what it would cost per wall second in real time
             self.cost[key] = (1.0 - COST_SMOOTHING) * self.cost.get(key, sample) + COST_SMOOTHING * sample
-        return spent
 
 
 def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:

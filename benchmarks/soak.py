@@ -9,6 +9,8 @@ over the interval (simulated seconds its status line advanced per wall second). 
 process's growth between the first sample after --warmup and the last. Measured figures.
 
 Usage: python benchmarks/soak.py [--tabs 10] [--minutes 15] [--every 30] [--warmup 60] [--json] [-- APP ARGS]
+       python benchmarks/soak.py --url ws://HOST:PORT/ [--pid PID]   (an app already running: through a
+       load balancer, or another version; --pid: its front, for the memory figures)
 """
 
 from __future__ import annotations
@@ -46,6 +48,8 @@ def kind(pid: int, front: int) -> str:
 def sample(front: int) -> dict[str, dict[str, float]]:
     """{"front:pid" | "worker:pid" | ...: {"rss_mb", "fds"}} for every live process of the app."""
     out: dict[str, dict[str, float]] = {}
+    if not front:
+        return out
     for pid in descendants(front):
         try:
             with open(f"/proc/{pid}/status") as f:
@@ -98,13 +102,18 @@ async def soak(url: str, front: int, args: argparse.Namespace) -> int:
             "minute": round((now - t_start) / 60.0, 2),
             "slowest_tab_rtf": round(worst, 3),
             "closed_tabs": sum(1 for t in tabs if t.closed),
+            "machine_load_1min": round(os.getloadavg()[0], 2),  # other work on this machine slows every tab
             "processes": procs,
         }
         if args.json:
             print(json.dumps(row), flush=True)
         else:
             mem = "  ".join(f"{k.split(':')[0]} {v['rss_mb']:.0f} MB/{v['fds']:.0f} fds" for k, v in sorted(procs.items()))
-            print(f"{row['minute']:6.2f} min | slowest tab {worst:.3f}x real time | closed {row['closed_tabs']} | {mem}", flush=True)
+            print(
+                f"{row['minute']:6.2f} min | slowest tab {worst:.3f}x real time | closed {row['closed_tabs']} | "
+                f"load {row['machine_load_1min']:.1f} | {mem}",
+                flush=True,
+            )
         next_sample = now + args.every
     stop.set()
     await asyncio.gather(*tasks, return_exceptions=True)
@@ -137,8 +146,12 @@ def main() -> int:
     ap.add_argument("--warmup", type=float, default=60.0, help="seconds before the growth baseline")
     ap.add_argument("--push", type=float, default=10.0, help="seconds between two pushes of one tab")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--url", default=None, help="soak an app already running at this websocket address")
+    ap.add_argument("--pid", type=int, default=0, help="with --url: the pid of its front (memory and fds figures)")
     ap.add_argument("app_args", nargs="*", help="extra arguments for the app (after --)")
     args = ap.parse_args()
+    if args.url:
+        return asyncio.run(soak(args.url, args.pid, args))
     port = free_port()
     proc = start_app(port, ["--max-tabs", str(max(100, 2 * args.tabs)), *args.app_args])
     try:
