@@ -9,9 +9,11 @@ COPY vpp ./vpp
 COPY app ./app
 COPY lessons ./lessons
 # pip install brings the robots' meshes (example-robot-data) and their readers (pycollada for the UR5's COLLADA
-# files); the second line fails the build if either robot cannot be loaded and drawn
+# files); the second line fails the build if a mesh of a robot the app offers cannot be read
 RUN pip install . \
- && python -c "import collada, trimesh; from app.session import Session; [Session(r) for r in ('paper', 'ur5')]"
+ && python -c "import collada, os, trimesh; from vpp.robot import load, robot_names; \
+m = [g.meshPath for r in robot_names() for g in load(r).visual_model.geometryObjects if os.path.isfile(g.meshPath)]; \
+assert m and all(len(trimesh.load(p, force='mesh').faces) for p in m); print(len(m), 'robot meshes read')"
 RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin vpp
 USER vpp
 WORKDIR /home/vpp

@@ -248,8 +248,8 @@ class Front:
             worker.pumps.add(task)
             try:
                 upstream = await _connect(worker.port)
-                if upstream is not None:
-                    return await self._relay(head, reader, writer, upstream)
+                if upstream is not None and await self._relay(head, reader, writer, upstream):
+                    return None
             finally:
                 worker.tabs -= is_tab
                 worker.pumps.discard(task)
@@ -262,27 +262,24 @@ class Front:
             return await self._answer(writer, page("404 Not Found", "No such lesson", f"There is no lesson {n}."))
         if rest is None and not req.is_websocket:  # /lessons/3 -> /lessons/3/
             return await self._answer(writer, page("301 Moved Permanently", "Moved", "", f"Location: {ROUTE}{n}/\r\n"))
-        upstream = None
-        for _ in range(5):  # a page killed a moment ago may still hold its port for a few milliseconds
-            try:
-                port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
-            except (RuntimeError, OSError) as exc:
-                return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n}: {exc}"))
-            upstream = await _connect(port)
-            if upstream is not None:
-                break
-            await asyncio.sleep(0.2)
-        if upstream is None:
-            return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n} does not answer."))
         query = urllib.parse.urlsplit(req.target).query
         target = (rest or "/") + (f"?{query}" if query else "")
         task = asyncio.current_task()
         assert task is not None
         self._lesson_pumps.add(task)
         try:
-            await self._relay(with_target(head, target), reader, writer, upstream)
+            for _ in range(5):  # a page killed a moment ago may still hold its port for a few milliseconds
+                try:
+                    port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
+                except (RuntimeError, OSError) as exc:
+                    return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n}: {exc}"))
+                upstream = await _connect(port)
+                if upstream is not None and await self._relay(with_target(head, target), reader, writer, upstream):
+                    return None
+                await asyncio.sleep(0.2)
         finally:
             self._lesson_pumps.discard(task)
+        return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n} does not answer."))
 
     async def _relay(
         self,
@@ -290,16 +287,32 @@ class Front:
         reader: asyncio.StreamReader,
         writer: asyncio.StreamWriter,
         upstream: tuple[asyncio.StreamReader, asyncio.StreamWriter],
-    ) -> None:
+    ) -> bool:
+        """Send the head upstream, then copy both ways. False (nothing sent to the client yet) if upstream closed
+        without answering (a process dying under the connection): the caller may try elsewhere.
+
+        The client's further bytes are copied once the answer starts (the pages send GETs, and a websocket
+        sends nothing before its 101).
+        """
         up_reader, up_writer = upstream
         try:
             up_writer.write(head)
+            await up_writer.drain()
+            first = await up_reader.read(_CHUNK)
+        except (ConnectionError, OSError):
+            first = b""
+        if not first:
+            up_writer.close()
+            return False
+        try:
+            writer.write(first)
             await asyncio.gather(_pipe(reader, up_writer), _pipe(up_reader, writer))
         except asyncio.CancelledError:
             pass
         finally:
             writer.close()
             up_writer.close()
+        return True
 
     async def _answer(self, writer: asyncio.StreamWriter, data: bytes) -> None:
         try:

@@ -12,7 +12,10 @@ since that signal follows the thread that forked).
 
 Under ``vpp-app`` the front owns the launcher and serves lesson n's page
 under ``/lessons/n/`` of the app's one port; the workers' menus only link
-there (:class:`LessonLinks`).
+there (:class:`LessonLinks`). A page is started as
+``python -m app.lessons_link lessons.lNN_name --host H --port P``: the
+lesson's own main, with its viser server under app.guard (what a tab may
+send, and how fast), as the app's.
 """
 
 from __future__ import annotations
@@ -116,6 +119,7 @@ class LessonLauncher:
         self._procs: list[subprocess.Popen[bytes]] = []
         self._lock = threading.Lock()  # one lesson start at a time
         self._plock = threading.Lock()  # the list of started pages
+        self._started: dict[int, subprocess.Popen[bytes]] = {}  # lesson -> the page this launcher started
 
     def url(self, port: int) -> str:
         return f"http://{display_host(self.host)}:{port}"
@@ -134,15 +138,17 @@ class LessonLauncher:
         with self._lock, open(self.registry / "lock", "a") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
             record = self.registry / f"lesson-{n}.port"
-            if record.exists():
+            mine = self._started.get(n)
+            if record.exists() and (mine is None or mine.poll() is None):  # a page that exited may hold its port a moment
                 port = int(record.read_text() or 0)
                 if port and listening(self.host, port):
                     return port
             port = _free_port(self.host)
-            cmd = [sys.executable, "-m", str(self.lessons[n]["module"]), "--host", self.host, "--port", str(port)]
+            cmd = [sys.executable, "-m", "app.lessons_link", str(self.lessons[n]["module"]), "--host", self.host, "--port", str(port)]
             proc = spawn(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             with self._plock:
                 self._procs.append(proc)
+                self._started[n] = proc
             deadline = time.monotonic() + START_TIMEOUT_S
             while not listening(self.host, port):
                 if proc.poll() is not None:
@@ -190,6 +196,7 @@ class LessonLinks(LessonLauncher):
         self._own_registry = False
         self._procs = []
         self._lock, self._plock = threading.Lock(), threading.Lock()
+        self._started = {}
 
     def open(self, n: int) -> str:
         if n not in self.lessons:
@@ -201,3 +208,30 @@ class LessonLinks(LessonLauncher):
 
     def stop(self) -> None:
         pass
+
+
+def run_guarded(argv: list[str]) -> int:
+    """``python -m app.lessons_link MODULE ARGS...``: run lesson MODULE's main with every viser server it makes guarded."""
+    import runpy
+
+    import viser
+
+    from app import guard
+
+    init = viser.ViserServer.__init__
+
+    def guarded_init(self: viser.ViserServer, *args: Any, **kwargs: Any) -> None:
+        init(self, *args, **kwargs)
+        guard.guard(self)
+
+    viser.ViserServer.__init__ = guarded_init  # type: ignore[method-assign]
+    module, sys.argv = argv[0], argv
+    try:
+        runpy.run_module(module, run_name="__main__", alter_sys=True)
+    except SystemExit as exc:
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(run_guarded(sys.argv[1:]))

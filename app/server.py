@@ -80,7 +80,7 @@ class App:
         self.server: viser.ViserServer | None = None
         self.ticks = 0
         self.tick_seconds = 0.0  # wall time spent inside ticks (load figure)
-        self.cost: dict[Any, float] = {}  # key -> ticker seconds per wall second at real time (estimated)
+        self.cost: dict[Any, float] = {}  # key -> ticker CPU seconds per wall second at real time (estimated)
         self.factor: dict[Any, float] = {}  # key -> times real time the fair share allows now
         self._credit: dict[Any, float] = {}  # key -> ticks owed to a slowed session (it is ticked at 1)
 
@@ -176,7 +176,7 @@ class App:
         now, cpu0 = time.perf_counter(), time.thread_time()
         wall = now - view.last_advance
         try:
-            left = min(wall, CATCH_UP_S) if factor >= 1.0 else wall * factor
+            left = min(wall * min(factor, 1.0), CATCH_UP_S)
             fault = None
             while fault is None:  # the session advances at most MAX_FRAME_S per call
                 fault = view.session.advance(min(left, MAX_FRAME_S))
@@ -193,10 +193,11 @@ class App:
             tell(view.scope, "this page's simulation stopped", exc)
             return
         spent = time.thread_time() - cpu0
-        advanced = min(wall, CATCH_UP_S) if factor >= 1.0 else wall * factor  # wall-clock seconds of its real time
-        if advanced > 0.0:
-            sample = spent / advanced  # what it would cost per wall second in real time
-            self.cost[key] = (1.0 - COST_SMOOTHING) * self.cost.get(key, sample) + COST_SMOOTHING * sample
+        # per wall second of the real time it was given; a tick costs at least one period (a tick just after
+        # the session was made must not look like an infinite cost)
+        advanced = max(min(wall * min(factor, 1.0), CATCH_UP_S), self.period)
+        sample = spent / advanced
+        self.cost[key] = (1.0 - COST_SMOOTHING) * self.cost.get(key, 0.0) + COST_SMOOTHING * sample
 
 
 def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 from conftest import free_port, port_is_free
-from tabs import TabThread, click
+from tabs import TabThread, click, update
 
 from app.front import Front
 
@@ -124,6 +124,17 @@ def test_a_lesson_page_and_its_websocket_are_served_under_lessons_n(front: Front
     finally:
         tab.stop()
     assert sum(1 for p in front.lessons._procs if p.poll() is None) == 1
+
+
+def test_a_lesson_page_is_guarded_like_the_app(front: Front) -> None:
+    """A lesson page is shared by the whole class: a forged value there is refused (app.guard), with a notification."""
+    tab = TabThread(f"ws://127.0.0.1:{front.port}/lessons/2/", COOKIE).start()
+    try:
+        tab.wait_for(lambda t: "pulse FE [N]" in t.uuid, 90, "the lesson's widgets")
+        tab.send(update(tab.tab.uuid["pulse FE [N]"], value="a lot"))
+        tab.wait_for(lambda t: any("takes a number" in b for _, b in t.notifications), 20, "the refusal")
+    finally:
+        tab.stop()
 
 
 def test_the_lessons_menu_links_to_the_one_port(front: Front) -> None:

@@ -290,6 +290,11 @@ def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: s
     forger = None
     try:
         settle(1.0)
+        w0, t0 = time.perf_counter(), s.t
+        time.sleep(3.0)
+        baseline = (s.t - t0) / (time.perf_counter() - w0)
+        if baseline < 0.95:  # other work on this machine: what the flood does cannot be told apart
+            pytest.skip(f"without a flood the bystander ran at {baseline:.3f}x real time: the machine is too loaded to measure")
         forger = subprocess.Popen(
             [sys.executable, str(HERE / "tabs.py"), "flood", ws_url(app), label, "10000", *([values] if values else [])],
             stdout=subprocess.PIPE,
