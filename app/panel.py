@@ -1,4 +1,11 @@
-"""The control panel of one view: folders of sliders, dropdowns and buttons wired to a Session.
+"""The control panel of one view, and the docked panel of plots beside the scene.
+
+Layout (viser's docked panels): the control panel is docked right with the
+common path on top (run, Push, scenario, controller and comparison, k, ks,
+Kv, ρ∞); the rarely used settings are in tabs below it (funnel, pushes,
+task, record, lessons). The plots are a panel of their own docked left, so
+the scene, x(t), V(x) and the Push buttons are all on screen at once. On a
+phone viser shows both as sections of its bottom sheet.
 
 Every edit goes through :meth:`Panel._bind`: the session applies it (vpp
 validates it); a refused value is reported in a notification and the widget
@@ -14,7 +21,9 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from app.lessons_link import LessonLauncher
-from app.session import CONTROLLERS, STEP_S, Session
+from app.plots import Plots
+from app.scenarios import SCENARIO_LABELS
+from app.session import COMPARE_WITH, CONTROLLERS, LABELS, Session
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.performance import Performance
@@ -29,8 +38,8 @@ GAIN_SLIDERS = {
     "kv": ("Kv", 1.0, 200.0, 1.0, "damping gain Kv [N s/m] of (32)"),
 }
 FUNNEL_SLIDERS = {
-    "rho0": ("ρ0", 0.002, 0.1, 0.001, "ρ(0) [m] of (3); must exceed ρ∞"),
     "rho_inf": ("ρ∞", 0.0002, 0.01, 0.0001, "steady funnel half-width ρ∞ [m] of (3)"),
+    "rho0": ("ρ0", 0.002, 0.1, 0.001, "ρ(0) [m] of (3); must exceed ρ∞"),
     "l": ("l", 1.0, 100.0, 1.0, "funnel decay rate l [1/s] of (3)"),
 }
 PUSHES = {
@@ -41,6 +50,10 @@ PUSHES = {
     "+z": (0.0, 0.0, 1.0),
     "−z": (0.0, 0.0, -1.0),
 }
+CONTROL_WIDTH = 330
+"""Width of the docked control panel [px]."""
+PLOTS_WIDTH = 420
+"""Width of the docked plots panel [px]."""
 
 
 def _keyword(setter: Callable[..., Any], name: str) -> Callable[[Any], Any]:
@@ -72,69 +85,71 @@ class Panel:
         self._quiet = threading.local()
         g0, f0 = VPPGains(), Performance()
 
-        with gui.add_folder("Simulation"):
-            self.play = gui.add_button("Pause", hint="pause / resume the simulation")
-            self.play.on_click(lambda e: self._toggle_play())
-            step = gui.add_button("Step", hint=f"advance {STEP_S * 1e3:g} ms of simulated time")
-            step.on_click(lambda e: self._fault(session.step_once()))
-            reset = gui.add_button("Reset", hint="back to t = 0 at the start pose")
-            reset.on_click(lambda e: session.reset())
-            self.speed = gui.add_slider("speed", min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
-            self._bind(self.speed, session.set_speed)
-            self.loop = gui.add_checkbox("loop trajectory", initial_value=session.loop, hint="out and back forever (restarts the run)")
-            self._bind(self.loop, session.set_loop)
-            self.status = gui.add_markdown("")
+        gui.main_panel.dock_right()
+        gui.main_panel.set_width(CONTROL_WIDTH)
+        self.plots_panel = gui.add_panel()
+        self.plots_tab = self.plots_panel.add_tab("Plots")
+        with self.plots_tab:
+            self.plots = Plots(gui, None)
+            self.response = gui.add_markdown("", order=3.0)
+            self.readout = gui.add_markdown("", order=6.0)
+        self.plots_panel.dock_left()
+        self.plots_panel.set_width(PLOTS_WIDTH)
 
-        with gui.add_folder("Controller"):
-            self.controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value="VPP (proposed)")
-            self.delay = gui.add_slider("delay", min=0.0, max=0.5, step=0.001, initial_value=session.delay, disabled=True,
-                                        hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
-            self._bind(self.controller, self._set_controller)
-            self._bind(self.delay, lambda v: session.set_controller(session.controller_name, v))
-            for name, (label, lo, hi, step_, hint) in GAIN_SLIDERS.items():
-                s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=getattr(g0, name), hint=hint)
-                self._bind(s, _keyword(session.set_gains, name))
-                setattr(self, f"gain_{name}", s)
+        # ---------------------------------------------------------- common path, on top
+        self.status = gui.add_markdown("")
+        self.run = gui.add_button_group("run", ("Pause", "Step", "Reset"), hint="pause / resume, advance 10 ms, back to t = 0")
+        self.run.on_click(lambda e: self._run_button(e.target.value))
+        self.push = gui.add_button_group("Push", tuple(PUSHES), hint="the tanh pulse along that axis, now (to every arm)")
+        self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
+        self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
+        self._bind(self.amplitude, lambda v: setattr(session, "pulse_amplitude", float(v)))
+        self.scenario = gui.add_dropdown("scenario", tuple(SCENARIO_LABELS), hint="the paper's experiments: restart and run one")
+        self.scenario_run = gui.add_button("Run scenario", hint="restart the run and perform the experiment at the paper's instants")
+        self.scenario_run.on_click(lambda e: self._run_scenario(e.client))
+        self.caption = gui.add_markdown("")
+        self.controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value="VPP (proposed)")
+        self._bind(self.controller, self._set_controller)
+        self.compare = gui.add_checkbox("Compare", initial_value=False, hint="a second, translucent arm runs another law beside it")
+        self.compare_with = gui.add_dropdown("compare with", tuple(COMPARE_WITH), initial_value="stiff impedance")
+        self._bind(self.compare, lambda v: self._set_compare())
+        self._bind(self.compare_with, lambda v: self._set_compare())
+        for name, (label, lo, hi, step_, hint) in GAIN_SLIDERS.items():
+            s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=getattr(g0, name), hint=hint)
+            self._bind(s, _keyword(session.set_gains, name))
+            setattr(self, f"gain_{name}", s)
+        self._funnel_slider(gui, "rho_inf", f0)
 
-        with gui.add_folder("Funnel ρ(t)"):
-            for name, (label, lo, hi, step_, hint) in FUNNEL_SLIDERS.items():
-                s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=getattr(f0, name), hint=hint)
-                self._bind(s, _keyword(session.set_performance, name))
-                setattr(self, f"funnel_{name}", s)
-
-        with gui.add_folder("Robot and task"):
+        # ---------------------------------------------------------- rarely used, in tabs
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Funnel"):
+            self._funnel_slider(gui, "rho0", f0)
+            self._funnel_slider(gui, "l", f0)
+        with tabs.add_tab("Push"):
+            self.width = gui.add_slider("pulse duration [s]", min=0.02, max=1.0, step=0.01, initial_value=session.pulse_width)
+            self._bind(self.width, lambda v: setattr(session, "pulse_width", float(v)))
+            self.direction = gui.add_vector3("pulse direction", initial_value=(1.0, 1.0, 1.0), step=0.1)
+            along = gui.add_button("Push along direction")
+            along.on_click(lambda e: self._guarded("push", lambda: session.push(self.direction.value), e.client))
+            obstacle = gui.add_button("Spring obstacle", hint="1000 N/m for 0.5 s across the desired motion, from now")
+            obstacle.on_click(lambda e: self._guarded("obstacle", session.add_obstacle, e.client))
+            self.stiffness = gui.add_slider("drag stiffness [N/m]", min=10.0, max=2000.0, step=10.0, initial_value=session.drag_stiffness,
+                                            hint="drag the gizmo at the end effector: a spring pulls the arm")  # fmt: skip
+            self._bind(self.stiffness, lambda v: setattr(session, "drag_stiffness", float(v)))
+        with tabs.add_tab("Task"):
             self.robot = gui.add_dropdown("robot", tuple(robot_names()), initial_value=session.robot_name)
             self.target = gui.add_vector3("target p_df [m]", initial_value=session.target, step=0.001,
                                           hint="end of the quintic (restarts the run); refused if out of reach")  # fmt: skip
             self._bind(self.robot, self._set_robot)
             self._bind(self.target, session.set_target)
-
-        with gui.add_folder("Push"):
-            self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
-            self._bind(self.amplitude, lambda v: setattr(session, "pulse_amplitude", float(v)))
-            self.width = gui.add_slider("pulse duration [s]", min=0.02, max=1.0, step=0.01, initial_value=session.pulse_width)
-            self._bind(self.width, lambda v: setattr(session, "pulse_width", float(v)))
-            for label, direction in PUSHES.items():
-                b = gui.add_button(f"Push {label}", hint=f"the tanh pulse along {label}, now")
-                b.on_click(lambda e, d=direction: self._guarded("push", lambda: session.push(d), e.client))
-            self.direction = gui.add_vector3("pulse direction", initial_value=(1.0, 1.0, 1.0), step=0.1)
-            along = gui.add_button("Push along direction")
-            along.on_click(lambda e: self._guarded("push", lambda: session.push(self.direction.value), e.client))
-            obstacle = gui.add_button("Spring obstacle", hint="1000 N/m for 0.5 s across the desired motion, from now (SPEC §3)")
-            obstacle.on_click(lambda e: self._guarded("obstacle", session.add_obstacle, e.client))
-            self.stiffness = gui.add_slider("drag stiffness [N/m]", min=10.0, max=2000.0, step=10.0, initial_value=session.drag_stiffness,
-                                            hint="drag the gizmo at the end effector: a spring pulls the arm")  # fmt: skip
-            self._bind(self.stiffness, lambda v: setattr(session, "drag_stiffness", float(v)))
-
-        with gui.add_folder("Theory"):
-            self.readout = gui.add_markdown("")
-
-        with gui.add_folder("Plots"):
-            from app.plots import Plots
-
-            self.plots = Plots(gui)
-
-        with gui.add_folder("Record"):
+            self.loop = gui.add_checkbox("loop trajectory", initial_value=session.loop, hint="out and back forever (restarts the run)")
+            self._bind(self.loop, session.set_loop)
+            self.speed = gui.add_slider("speed", min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
+            self._bind(self.speed, session.set_speed)
+            self.delay = gui.add_slider("delay", min=0.0, max=0.5, step=0.001, initial_value=session.delay,
+                                        hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
+            self._bind(self.delay, lambda v: session.set_controller(session.controller_name, v))
+        with tabs.add_tab("Record"):
             csv = gui.add_button("Download CSV", hint="the last 30 s at 100 Hz")
             csv.on_click(lambda e: download(e.client, "vpp-session.csv", session.csv()))
             self.timeline = gui.add_slider("timeline [s]", min=0.0, max=1.0, step=0.01, initial_value=1.0, disabled=True,
@@ -143,7 +158,7 @@ class Panel:
 
         self.lessons = lessons
         if lessons is not None:
-            with gui.add_folder("Lessons", expand_by_default=False):
+            with tabs.add_tab("Lessons"):
                 gui.add_markdown(
                     "The paper's theorems step by step, each lesson a page of its own "
                     "(text, live widgets, and a headless check):  \n"
@@ -153,6 +168,12 @@ class Panel:
                 self.lesson_open = gui.add_button("Open lesson", hint="start the lesson's page (once) and show its link")
                 self.lesson_link = gui.add_markdown("")
                 self.lesson_open.on_click(lambda e: self._open_lesson(e.client))
+
+    def _funnel_slider(self, gui: Any, name: str, f0: Performance) -> None:
+        label, lo, hi, step_, hint = FUNNEL_SLIDERS[name]
+        s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=getattr(f0, name), hint=hint)
+        self._bind(s, _keyword(self.session.set_performance, name))
+        setattr(self, f"funnel_{name}", s)
 
     def _open_lesson(self, client: Any) -> None:
         """Start the chosen lesson's page in the background; show its link when it listens."""
@@ -216,21 +237,48 @@ class Panel:
             self._notify("simulation reset", message, None)
 
     # ------------------------------------------------------------------ callbacks with side effects on widgets
+    def _run_button(self, which: str) -> None:
+        s = self.session
+        if which == "Step":
+            self._fault(s.step_once())
+        elif which == "Reset":
+            s.reset()
+        else:
+            self._toggle_play()
+
     def _toggle_play(self) -> None:
         s = self.session
         s.set_playing(not s.playing)
-        self.play.label = "Pause" if s.playing else "Play"
-        self.timeline.disabled = s.playing
-        span = s.ring.span()
-        if not s.playing and span is not None:
-            with self.quiet():
-                self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
-                self.timeline.value = span[1]
+        self.show_playing()
+
+    def show_playing(self) -> None:
+        """The run buttons and the timeline follow the session's playing state (a scenario pauses by itself)."""
+        s = self.session
+        want = ("Pause" if s.playing else "Play", "Step", "Reset")
+        if tuple(self.run.options) != want:
+            self.run.options = want
+            self.timeline.disabled = s.playing
+            span = s.ring.span()
+            if not s.playing and span is not None:
+                with self.quiet():
+                    self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
+                    self.timeline.value = span[1]
+
+    def _run_scenario(self, client: Any) -> None:
+        name = SCENARIO_LABELS[str(self.scenario.value)]
+        if self._guarded("scenario", lambda: self.session.run_scenario(name), client):
+            self.show_playing()
 
     def _set_controller(self, label: str) -> None:
-        name = CONTROLLERS[label]
-        self.session.set_controller(name)
-        self.delay.disabled = name != "switched"
+        self.session.set_controller(CONTROLLERS[label])
+
+    def _set_compare(self) -> None:
+        self.session.set_compare(COMPARE_WITH[str(self.compare_with.value)] if self.compare.value else None)
+
+    def rebuild_plots(self, twin: str | None) -> None:
+        """The plots with (or without) the comparison's dashed series."""
+        with self.plots_tab:
+            self.plots.build(twin)
 
     def _set_robot(self, name: str) -> None:
         self.session.set_robot(name)
@@ -238,6 +286,12 @@ class Panel:
             self.target.value = self.session.target
 
     # ------------------------------------------------------------------ per frame (called by the view)
-    def show_status(self, t: float, playing: bool, speed: float, controller: str) -> None:
+    def show_status(self, t: float, playing: bool, speed: float, controller: str, compare: str | None) -> None:
         state = "playing" if playing else "paused"
-        self.status.content = f"t = **{t:.2f} s** · {state} · {speed:g}× · {controller}"
+        vs = f" vs {LABELS[compare]}" if compare else ""
+        self.status.content = f"t = **{t:.2f} s** · {state} · {speed:g}× · {LABELS[controller]}{vs}"
+
+    def show_caption(self, scenario: Any) -> None:
+        text = "" if scenario is None else f"_{scenario.caption}_" + (f"  \n{scenario.result}" if scenario.result else "")
+        if self.caption.content != text:
+            self.caption.content = text

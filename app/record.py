@@ -3,7 +3,7 @@
 One row per recorded control instant (every ``DECIMATION``-th control step):
 time, joint angles, end-effector and desired positions, rho, the total Fc,
 the torques, and Fc split by source (pulse, obstacle, drag). Fc is the force
-the robot exerts on the environment (SPEC §2); the force *on* the robot is -Fc.
+the robot exerts on the environment (vpp.disturbances); the force *on* the robot is -Fc.
 Derived quantities (e = p - pd, x = e / rho, the mode) are computed on read.
 """
 
@@ -100,17 +100,20 @@ class Ring:
         return rows[max(i, 0)].copy()
 
     def window(self, t_end: float, length: float, max_points: int) -> Window:
-        """Rows with t_end - length <= t <= t_end, thinned to at most ``max_points`` (the newest row kept)."""
+        """Rows with t_end - length <= t <= t_end, thinned to at most ``max_points`` (see :func:`thin`)."""
         rows = self.rows()
         t = rows[:, T]
         lo = int(np.searchsorted(t, t_end - length, side="left"))
         hi = int(np.searchsorted(t, t_end, side="right"))
-        rows = rows[lo:hi]
-        n = rows.shape[0]
-        if n > max_points:
-            stride = -(-n // max_points)
-            rows = rows[(n - 1) % stride :: stride]
-        return derive(rows)
+        return derive(thin(rows[lo:hi], max_points))
+
+    def sample(self, ts: NDArray[np.float64]) -> Window:
+        """For each time of ts, the newest row at or before it (the oldest row before the ring's start)."""
+        rows = self.rows()
+        if rows.shape[0] == 0:
+            return derive(np.zeros((0, NCOL)))
+        i = np.searchsorted(rows[:, T], ts, side="right") - 1
+        return derive(rows[np.clip(i, 0, rows.shape[0] - 1)])
 
     def csv(self) -> bytes:
         """The whole ring as CSV text (a units comment line, a header, one line per row)."""
@@ -121,6 +124,25 @@ class Ring:
         buf.write(",".join(CSV_HEADER) + "\n")
         np.savetxt(buf, table, delimiter=",", fmt="%.9g")
         return buf.getvalue().encode()
+
+
+def thin(rows: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:
+    """At most ``max_points`` rows: the rows in stretches of equal count, from each the one of largest max_i |x_i|.
+
+    The newest row is always kept (it is the live instant), and a short peak
+    (a 0.1 s pulse in a 5 s window) is not stepped over as a fixed stride would.
+    """
+    n = rows.shape[0]
+    if n <= max_points:
+        return rows
+    stride = -(-(n - 1) // (max_points - 1))
+    body = rows[: n - 1]
+    m = body.shape[0] // stride * stride
+    head = body[body.shape[0] - m :]  # whole stretches, ending just before the newest row
+    rho = head[:, RHO : RHO + 1]
+    x = np.abs(head[:, P : P + 3] - head[:, PD : PD + 3]) / np.where(rho > 0.0, rho, np.inf)
+    pick = np.argmax(x.max(axis=1).reshape(-1, stride), axis=1) + np.arange(0, m, stride)
+    return np.vstack([head[pick], rows[-1:]])
 
 
 def derive(rows: NDArray[np.float64]) -> Window:

@@ -1,34 +1,44 @@
-"""The 3D scene of one view: the arm (Pinocchio's ViserVisualizer), the desired path and point,
-the performance region, the force arrows and the drag gizmo.
+"""The 3D scene of one view: the arm (Pinocchio's ViserVisualizer), the desired path and point, the
+magnified funnel, the force arrows, a trail of the end effector, the drag gizmo, and, while
+comparing, a second translucent arm.
 
-The performance region is the box |p_i - pd_i| < rho(t) around the desired
-point (half-size rho per axis), green in the nominal mode and red once any
-axis is in contact reaction (|x_i| >= 1). Each force on the end effector
-(-Fc of each source: pulse, obstacle, drag) is an arrow of FORCE_SCALE m/N
-with its magnitude in N written at the tip.
+The funnel is the box |e_i| < rho(t) around the desired point, drawn
+``magnify`` times larger (its factor written beside it, "funnel ×50"), with a
+dot at pd + magnify·e for each arm: the dot is inside the box exactly when
+the arm is in the nominal mode. Box colour and the label's text both say the
+mode. Each force on an end effector (-Fc of each source: pulse, obstacle,
+drag) is an arrow of FORCE_SCALE m/N with its magnitude in N at the tip.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
+import trimesh
 from numpy.typing import NDArray
 from pinocchio.visualize import ViserVisualizer
 
 from app import record as R
 from vpp.robot import Robot
 
-FORCE_SCALE = 0.005
+FORCE_SCALE = 0.006
 """Arrow length per newton [m/N]."""
 MIN_FORCE = 0.05
 """Forces below this are not drawn [N]."""
 NOMINAL_RGB = (40, 170, 90)
 CONTACT_RGB = (220, 50, 50)
+TWIN_RGBA = (0.35, 0.45, 0.95, 0.35)
 FORCES = (("pulse", R.F_PULSE, (230, 120, 20)), ("obstacle", R.F_OBSTACLE, (140, 60, 200)), ("drag", R.F_DRAG, (30, 120, 230)))
-
+FUNNEL_SIDE = 0.1
+"""Side of the drawn funnel box at rho = rho_inf [m]: sets the magnification (rounded to 1, 2, 5 x 10^n)."""
+TRAIL_S = 1.0
+"""Length of the end-effector trail [s]."""
+TRAIL_EVERY = 6
+"""Frames between two updates of the trail."""
 
 POSE_TOL = 1e-5
 """Pose changes below this (m, or quaternion components) are not sent."""
@@ -40,17 +50,49 @@ def _moved(a: list[float], b: list[float], tol: float) -> bool:
     return any(abs(x - y) > tol for x, y in zip(a, b, strict=True))
 
 
+def magnification(rho_inf: float) -> float:
+    """The 1-2-5 number nearest below FUNNEL_SIDE / (2 rho_inf) (at least 1)."""
+    raw = FUNNEL_SIDE / (2.0 * rho_inf)
+    if raw <= 1.0:
+        return 1.0
+    decade = 10.0 ** math.floor(math.log10(raw))
+    return max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= raw)
+
+
+def framing(robot: Robot, path: NDArray[np.float64]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(camera position, look-at) showing the arm at its start pose and the desired path."""
+    q = robot.ik(robot.spec.start)
+    pin.forwardKinematics(robot.model, robot.data, q)
+    joints = np.array([m.translation for m in robot.data.oMi])
+    pts = np.vstack([joints, path, np.zeros((1, 3))])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(0.25, 0.5 * float(np.linalg.norm(hi - lo)))
+    direction = np.array([1.0, -1.3, 0.75])
+    eye = centre + 2.7 * radius * direction / np.linalg.norm(direction)
+    return tuple(eye.tolist()), tuple(centre.tolist())
+
+
 class ScopedVisualizer(ViserVisualizer):
     """Pinocchio's ViserVisualizer drawing into one scope: a ViserServer (shared) or a ClientHandle (one tab).
 
     ViserVisualizer only uses ``viewer.scene``; its initViewer insists on a
-    ViserServer, so this one takes anything with a scene.
+    ViserServer, so this one takes anything with a scene. A colour override
+    applies to mesh files of every format (Pinocchio's ignores it for .dae,
+    the UR5's), so the comparison arm is translucent on every robot.
     """
 
     def initViewer(self, viewer: Any = None, **_: Any) -> None:  # noqa: N802 - Pinocchio's name
         self.viewer = viewer
         self.frames: dict[str, Any] = {}
         self._poses: dict[str, tuple[list[float], list[float]]] = {}
+
+    def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
+        if color is None:
+            return super()._add_mesh_from_path(name, mesh_path, color, scale)
+        mesh = trimesh.load_scene(mesh_path).to_mesh()
+        mesh.apply_scale(scale)
+        return self.viewer.scene.add_mesh_simple(name, mesh.vertices, mesh.faces, color=color[:3], opacity=color[3])
 
     def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
         """As Pinocchio's, for the visual model, but a pose is sent only when it changed.
@@ -76,8 +118,43 @@ class ScopedVisualizer(ViserVisualizer):
             self._poses[name] = (last_pos, last_wxyz)
 
 
+class Arrows:
+    """The force arrows of one arm (one per source), each labelled with its magnitude in N."""
+
+    def __init__(self, scene: Any, root: str, tag: str = "", light: bool = False) -> None:
+        self.tag = tag
+        self.arrows, self.labels, self._shown = {}, {}, {}
+        for name, _, rgb in FORCES:
+            colour = tuple(int(c + (255 - c) * 0.5) for c in rgb) if light else rgb
+            self.arrows[name] = scene.add_arrows(
+                f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.008, head_radius=0.02, head_length=0.035, visible=False
+            )
+            self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1)
+            self._shown[name] = False
+
+    def update(self, row: NDArray[np.float64]) -> None:
+        p = row[R.P : R.P + 3]
+        for name, col, _ in FORCES:
+            f = -row[col : col + 3]  # the force on the robot
+            mag = float(np.linalg.norm(f))
+            show = mag >= MIN_FORCE
+            if show:
+                tip = p + FORCE_SCALE * f
+                self.arrows[name].points = np.array([[p, tip]], dtype=np.float32)
+                self.labels[name].position = tip
+                self.labels[name].text = f"{self.tag}{name} {mag:.1f} N"
+            if show != self._shown[name]:
+                self.arrows[name].visible = show
+                self.labels[name].visible = show
+                self._shown[name] = show
+
+    def remove(self) -> None:
+        for h in (*self.arrows.values(), *self.labels.values()):
+            h.remove()
+
+
 class SceneView:
-    """Scene nodes of one view and their update from a recorded row."""
+    """Scene nodes of one view and their update from recorded rows."""
 
     def __init__(self, scope: Any, on_drag: Callable[[NDArray[np.float64] | None], None]) -> None:
         self.scope = scope
@@ -85,49 +162,70 @@ class SceneView:
         self._on_drag = on_drag
         self._dragging = False
         self._q: list[float] | None = None
+        self._tq: list[float] | None = None
         self._pd: list[float] | None = None
         self._frame = 0
-        self._rho = -1.0
+        self._box = (-1.0, -1.0)  # (rho, magnify) drawn
+        self._label = ""
         self._contact: bool | None = None
-        self._shown: dict[str, bool] = {}
         self.vis: ScopedVisualizer | None = None
+        self.twin: ScopedVisualizer | None = None
+        self.twin_label = ""
         self.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, 0.0))
         self.desired = self.scene.add_frame("/desired", show_axes=False)
-        self.scene.add_icosphere("/desired/point", radius=0.012, color=(250, 200, 0))
+        self.scene.add_icosphere("/desired/point", radius=0.008, color=(250, 200, 0))
         self.funnel = self.scene.add_box(
-            "/desired/funnel", color=NOMINAL_RGB, dimensions=(0.04, 0.04, 0.04), opacity=0.35, cast_shadow=False
+            "/desired/funnel", color=NOMINAL_RGB, dimensions=(0.04, 0.04, 0.04), opacity=0.3, cast_shadow=False
         )
-        self.arrows = {}
-        self.labels = {}
-        for name, _, rgb in FORCES:
-            self.arrows[name] = self.scene.add_arrows(
-                f"/forces/{name}", np.zeros((1, 2, 3)), rgb, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
-            )
-            self.labels[name] = self.scene.add_label(f"/forces/{name}_label", text="", visible=False)
-            self._shown[name] = False
+        self.dot = self.scene.add_icosphere("/desired/error", radius=0.007, color=(20, 20, 20))
+        self.twin_dot = self.scene.add_icosphere("/desired/error_twin", radius=0.007, color=(90, 110, 240), visible=False)
+        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-left", font_screen_scale=1.1)
+        self.forces = Arrows(self.scene, "/forces")
+        self.twin_forces: Arrows | None = None
+        self.trail = self.scene.add_line_segments(
+            "/trail", np.zeros((1, 2, 3), dtype=np.float32), (60, 60, 60), thickness=2.5, thickness_units="screen"
+        )
         self.gizmo = self.scene.add_transform_controls("/drag", scale=0.15, disable_rotations=True, depth_test=False)
         self.gizmo.on_update(self._gizmo_moved)
-        self.path = None
+        self.path: Any = None
 
     # ------------------------------------------------------------------ robot and path
-    def load_robot(self, robot: Robot, path: NDArray[np.float64]) -> None:
-        """(Re)build the arm's nodes and the desired path (after a robot or task change)."""
-        if self.vis is not None:  # removing the roots removes their children
-            self.vis.visualRootFrame.remove()
-            self.vis.collisionRootFrame.remove()
-            self.vis.framesRootFrame.remove()
+    def load_robot(self, robot: Robot, path: NDArray[np.float64], twin: str | None = None) -> None:
+        """(Re)build the arm's nodes (and the comparison arm's, labelled ``twin``) and the desired path."""
+        for vis in (self.vis, self.twin):
+            if vis is not None:  # removing the roots removes their children
+                vis.visualRootFrame.remove()
+                vis.collisionRootFrame.remove()
+                vis.framesRootFrame.remove()
+        if self.twin_forces is not None:
+            self.twin_forces.remove()
+            self.twin_forces = None
         self.vis = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)
         self.vis.initViewer(self.scope)
         self.vis.loadViewerModel(rootNodeName="/robot")
-        self._q = None
-        self._pd = None
+        self.twin = None
+        self.twin_label = twin or ""
+        if twin is not None:
+            self.twin = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)
+            self.twin.initViewer(self.scope)
+            self.twin.loadViewerModel(rootNodeName="/twin", visual_color=list(TWIN_RGBA))
+            self.twin_forces = Arrows(self.scene, "/twin_forces", tag=f"{twin}: ", light=True)
+        self.twin_dot.visible = twin is not None
+        self._q = self._tq = self._pd = None
+        self._label = ""
         if self.path is not None:
             self.path.remove()
         self.path = self.scene.add_spline_catmull_rom("/path", points=path, color=(250, 200, 0), thickness=2.0, thickness_units="screen")
 
     # ------------------------------------------------------------------ per frame
-    def update(self, row: NDArray[np.float64]) -> None:
-        """Show the state of one recorded row."""
+    def update(
+        self,
+        row: NDArray[np.float64],
+        rho_inf: float,
+        twin_row: NDArray[np.float64] | None = None,
+        trail: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Show the state of one recorded row (and the comparison's at the same instant)."""
         assert self.vis is not None
         q = row[R.Q : R.Q + 3].tolist()
         if q != self._q:
@@ -139,27 +237,37 @@ class SceneView:
         if self._pd is None or _moved(pd, self._pd, POSE_TOL):
             self.desired.position = pd
             self._pd = pd
-        if abs(rho - self._rho) > 1e-6:
-            self.funnel.dimensions = (2 * rho, 2 * rho, 2 * rho)
-            self._rho = rho
-        contact = bool(np.any(np.abs(p - pd) >= rho))
+        mag = magnification(rho_inf)
+        if abs(rho - self._box[0]) > 1e-6 or mag != self._box[1]:
+            half = rho * mag
+            self.funnel.dimensions = (2 * half, 2 * half, 2 * half)
+            self.funnel_label.position = (half, -half, half)
+            self._box = (rho, mag)
+        e = p - np.asarray(pd)
+        self.dot.position = tuple((mag * e).tolist())
+        contact = bool(np.any(np.abs(e) >= rho))
+        modes = [("", contact)]
+        if twin_row is not None and self.twin is not None:
+            tq = twin_row[R.Q : R.Q + 3].tolist()
+            if tq != self._tq:
+                self.twin.display(np.asarray(tq))
+                self._tq = tq
+            te = twin_row[R.P : R.P + 3] - twin_row[R.PD : R.PD + 3]
+            self.twin_dot.position = tuple((mag * te).tolist())
+            modes.append((f"{self.twin_label}: ", bool(np.any(np.abs(te) >= twin_row[R.RHO]))))
+            if self.twin_forces is not None:
+                self.twin_forces.update(twin_row)
         if contact != self._contact:
             self.funnel.color = CONTACT_RGB if contact else NOMINAL_RGB
             self._contact = contact
-        for name, col, _ in FORCES:
-            f = -row[col : col + 3]  # the force on the robot
-            mag = float(np.linalg.norm(f))
-            show = mag >= MIN_FORCE
-            if show:
-                tip = p + FORCE_SCALE * f
-                self.arrows[name].points = np.array([[p, tip]], dtype=np.float32)
-                self.labels[name].position = tip
-                self.labels[name].text = f"{name} {mag:.1f} N"
-            if show != self._shown[name]:
-                self.arrows[name].visible = show
-                self.labels[name].visible = show
-                self._shown[name] = show
+        label = f"funnel ×{mag:g} · " + " · ".join(f"{tag}{'CONTACT REACTION' if c else 'nominal'}" for tag, c in modes)
+        if label != self._label:
+            self.funnel_label.text = label
+            self._label = label
+        self.forces.update(row)
         self._frame += 1
+        if trail is not None and self._frame % TRAIL_EVERY == 0 and trail.shape[0] >= 2:
+            self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
         if not self._dragging and self._frame % GIZMO_EVERY == 0:
             self.gizmo.position = p
 

@@ -1,37 +1,41 @@
 """One live simulation and everything a person can do to it (no viser here).
 
-A :class:`Session` wraps a :class:`vpp.Simulation` with the settings the page
-edits (controller, gains, funnel, task, pulse), steps it against the wall
-clock, records it into a :class:`~app.record.Ring`, and turns every fault of
-the simulation into a message plus a reset. All control math is vpp's.
+A :class:`Session` runs the chosen law as a :class:`~app.lane.Lane` (a
+:class:`vpp.Simulation` and its recording) and, while "Compare" is on, a
+second lane running another law on the same task; it steps them against the
+wall clock (the second one follows the first in simulated time, each at its
+own control rate), gives every disturbance to both, and turns every fault of
+a simulation into a message plus a reset. All control math is vpp's.
 
 Rules for edits: controller, gains and funnel apply live (``dataclasses.replace``
 on vpp's frozen parameter types, which validate themselves); task changes
-(robot, target, loop) restart the run at t = 0. A refused edit raises
-:class:`vpp.InvalidParameter` (or another :class:`vpp.VppError`) and leaves the
-session as it was.
+(robot, target, loop, compare, scenario) restart the run at t = 0. A refused
+edit raises :class:`vpp.InvalidParameter` (or another :class:`vpp.VppError`)
+and leaves the session as it was.
 """
 
 from __future__ import annotations
 
-import copy
 import math
 import threading
 from dataclasses import replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from app.record import RECORD_HZ, Ring
-from vpp.controllers import STIFF, VPPGains, make_controller
-from vpp.disturbances import Pulse, SpringObstacle, UserSpring, unit
+from app import record as R
+from app.lane import VPP_FAMILY, Lane, control_rate, fresh_robot
+from app.record import Ring
+from app.scenarios import ScenarioRun
+from vpp.controllers import VPPGains, make_controller
+from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
+from vpp.experiments import paper_obstacle
 from vpp.performance import Performance
-from vpp.robot import Robot, load
-from vpp.sampling import impedance_sampling_ratio
-from vpp.simulation import SimConfig, Simulation
 from vpp.trajectory import Quintic
+
+__all__ = ["CONTROLLERS", "COMPARE_WITH", "Session", "control_rate", "fresh_robot", "VPP_FAMILY"]
 
 CONTROLLERS: dict[str, str] = {
     "VPP (proposed)": "vpp",
@@ -42,14 +46,10 @@ CONTROLLERS: dict[str, str] = {
 }
 """Dropdown label -> vpp.make_controller name."""
 
-VPP_FAMILY = ("vpp", "ppc")
-"""Controllers that take VPPGains (and to which Theorem 1 applies: vpp)."""
+COMPARE_WITH = {label: name for label, name in CONTROLLERS.items() if name != "vpp"}
+"""The laws the comparison lane offers."""
 
-CONTROL_RATES = (1000.0, 2000.0, 5000.0, 10000.0)
-"""Control rates tried in order for the stiff impedance laws [Hz]."""
-
-ZOH_STABLE_RATIO = 1.5
-"""Largest Kd dt / lambda_min(Mp) accepted (a 1-step ZOH loop is unstable above 2)."""
+LABELS = {name: label for label, name in CONTROLLERS.items()}
 
 MAX_FRAME_S = 0.1
 """Longest wall-clock gap integrated in one advance [s]; beyond it the simulation slows down."""
@@ -58,34 +58,15 @@ STEP_S = 0.01
 """Simulated time of the single-step button [s]."""
 
 TRAJECTORY_T = 3.0
-"""Duration of one leg of the quintic [s] (SPEC §3)."""
-
-OBSTACLE = {"duration": 0.5, "stiffness": 1000.0}
-"""The spring obstacle of SPEC §3: 0.5 s, K_env = 1000 N/m."""
-
-_robots: dict[str, Robot] = {}
-_robots_lock = threading.Lock()
+"""Duration of one leg of the quintic [s] (the paper's)."""
 
 
-def fresh_robot(name: str) -> Robot:
-    """A Robot of its own (own Pinocchio data) sharing the read-only models of one cached load."""
-    with _robots_lock:
-        proto = _robots.get(name)
-        if proto is None:
-            proto = _robots[name] = load(name)
-    r = copy.copy(proto)
-    r.data = proto.model.createData()
-    return r
+class Since(NamedTuple):
+    """One law's response since the last disturbance began: peak |Fc| [N] and largest |e| [m]."""
 
-
-def control_rate(name: str, robot_name: str) -> float:
-    """1 kHz, or the first rate of CONTROL_RATES at which the stiff impedance's ZOH loop is stable."""
-    if name not in ("impedance", "switched"):
-        return CONTROL_RATES[0]
-    for rate in CONTROL_RATES:
-        if impedance_sampling_ratio(fresh_robot(robot_name), STIFF.kd, 1.0 / rate) < ZOH_STABLE_RATIO:
-            return rate
-    return CONTROL_RATES[-1]
+    law: str
+    peak_force: float
+    max_error: float
 
 
 class Session:
@@ -99,6 +80,7 @@ class Session:
         self.gains = VPPGains()
         self.performance = Performance()
         self.controller_name = "vpp"
+        self.compare: str | None = None  # the comparison lane's law, None: off
         self.delay = 0.2
         self.loop = bool(loop)
         self.speed = 1.0
@@ -107,11 +89,12 @@ class Session:
         self.pulse_width = 0.1  # [s]
         self.drag_stiffness = 200.0  # [N/m]
         self.scrub_t: float | None = None
-        self.ring = Ring()
         self.faults: list[str] = []
-        self.revision = 0  # bumped when the task (robot, trajectory) is rebuilt
-        self._carry = 0.0
-        self._drag: UserSpring | None = None
+        self.revision = 0  # bumped when the task (robot, trajectory, lanes) is rebuilt
+        self.scenario: ScenarioRun | None = None
+        self.last_disturbance_t: float | None = None
+        self._drags: list[tuple[Lane, UserSpring]] = []
+        self.twin: Lane | None = None
         self._build(robot, None)
 
     # ------------------------------------------------------------------ build
@@ -121,31 +104,47 @@ class Session:
         pf = spec.target if target is None else check_vector3("target", target)
         if target is not None:
             robot.ik(pf)  # UnreachableTarget / SingularConfiguration: refused
-        trajectory = Quintic(spec.desired_start, pf, TRAJECTORY_T, loop=self.loop)
-        rate = control_rate(self.controller_name, robot_name)
-        controller = make_controller(self.controller_name, self.gains, self.delay)
-        self.sim = Simulation(robot, controller, self.performance, trajectory, config=SimConfig(control_dt=1.0 / rate), record=True)
+        self.trajectory = Quintic(spec.desired_start, pf, TRAJECTORY_T, loop=self.loop)
+        self.lane = Lane(robot_name, self.controller_name, self.gains, self.delay, self.performance, self.trajectory)
+        self.twin = self._twin(robot_name)
         self.robot_name = robot_name
         self.target = pf
         self._restart()
         self.revision += 1
 
-    def _restart(self) -> None:
-        self.sim.reset()
-        self.sim.history.clear()
-        self.ring.clear()
-        self._carry = 0.0
-        self._drag = None
+    def _twin(self, robot_name: str) -> Lane | None:
+        if self.compare is None:
+            return None
+        return Lane(robot_name, self.compare, self.gains, self.delay, self.performance, self.trajectory)
+
+    def _restart(self, scenario: ScenarioRun | None = None) -> None:
+        for lane in self.lanes:
+            lane.restart()
+        self._drags = []
         self.scrub_t = None
-        self._record_now()
+        self.last_disturbance_t = None
+        self.scenario = scenario
+
+    @property
+    def lanes(self) -> list[Lane]:
+        return [self.lane] if self.twin is None else [self.lane, self.twin]
+
+    @property
+    def sim(self) -> Any:
+        """The chosen law's vpp.Simulation."""
+        return self.lane.sim
+
+    @property
+    def ring(self) -> Ring:
+        return self.lane.ring
 
     @property
     def control_hz(self) -> float:
-        return 1.0 / self.sim.config.control_dt
+        return self.lane.control_hz
 
     @property
     def t(self) -> float:
-        return self.sim.t
+        return float(self.lane.sim.t)
 
     # ------------------------------------------------------------------ stepping
     def advance(self, wall_dt: float) -> str | None:
@@ -153,60 +152,33 @@ class Session:
         with self.lock:
             if not self.playing:
                 return None
-            want = min(max(wall_dt, 0.0), MAX_FRAME_S) * self.speed + self._carry
-            dt = self.sim.config.control_dt
-            n = int(want / dt + 1e-6)  # no step lost to rounding
-            self._carry = want - n * dt
-            return self._step(n)
+            return self._step(self.lane.steps_for(min(max(wall_dt, 0.0), MAX_FRAME_S) * self.speed))
 
     def step_once(self) -> str | None:
         """Advance STEP_S of simulated time (the single-step button), playing or not."""
         with self.lock:
             self.scrub_t = None
-            return self._step(int(round(STEP_S / self.sim.config.control_dt)))
+            return self._step(int(round(STEP_S / self.lane.sim.config.control_dt)))
 
     def _step(self, n: int) -> str | None:
+        if self.scenario is not None:
+            n = self.scenario.clamp(self.lane, n)
         if n <= 0:
             return None
-        sim = self.sim
-        k0 = sim.k
+        lane = self.lane
         try:
-            sim.step(n)
+            lane.step(n)
+            if self.twin is not None:
+                lane = self.twin
+                lane.step(lane.steps_to(self.lane.sim.t))
         except VppError as exc:
-            self._drain(k0)
-            message = f"{type(exc).__name__} at t = {sim.t:.3f} s: {exc}"
+            message = f"{LABELS[lane.controller_name]}: {type(exc).__name__} at t = {lane.sim.t:.3f} s: {exc}"
             self.faults.append(message)
             self._restart()
             return message
-        self._drain(k0)
+        if self.scenario is not None:
+            self.scenario.after_step(self)
         return None
-
-    def _drain(self, k0: int) -> None:
-        """Move the simulation's per-step records into the ring, one every 1/RECORD_HZ s."""
-        recs = self.sim.history
-        self.sim.history = []
-        every = max(1, int(round(self.control_hz / RECORD_HZ)))
-        first = (-k0) % every
-        for rec in recs[first::every]:
-            self.ring.push(self._row(rec))
-
-    def _record_now(self) -> None:
-        """Record the current state (after a restart: the t = 0 row)."""
-        s = self.sim.latest  # after a reset: probed at the current state
-        self.ring.push(self._row((s.t, np.asarray(s.q), None, s.p, s.pd, s.rho, s.s, s.fc, s.u)))
-
-    def _row(self, rec: tuple[Any, ...]) -> list[float]:
-        t, q, _v, p, pd, rho, _s, fc, u = rec
-        by_kind = {Pulse: [0.0, 0.0, 0.0], SpringObstacle: [0.0, 0.0, 0.0], UserSpring: [0.0, 0.0, 0.0]}
-        for d in self.sim.disturbances:
-            acc = by_kind.get(type(d))
-            if acc is not None:
-                # the drag spring has no damping, so the velocity is not needed
-                f = d.force(t, p, [0.0, 0.0, 0.0])
-                acc[0] += f[0]
-                acc[1] += f[1]
-                acc[2] += f[2]
-        return [t, *q.tolist(), *p, *pd, rho, *fc, *u, *by_kind[Pulse], *by_kind[SpringObstacle], *by_kind[UserSpring]]
 
     # ------------------------------------------------------------------ controller, gains, funnel (live)
     def set_gains(self, **changes: float) -> VPPGains:
@@ -214,8 +186,8 @@ class Session:
         with self.lock:
             gains = replace(self.gains, **changes)
             self.gains = gains
-            if self.controller_name in VPP_FAMILY:
-                self.sim.set_gains(gains)
+            for lane in self.lanes:
+                lane.set_gains(gains)
             return gains
 
     def set_performance(self, **changes: float) -> Performance:
@@ -223,7 +195,8 @@ class Session:
         with self.lock:
             perf = replace(self.performance, **changes)
             self.performance = perf
-            self.sim.set_performance(perf)
+            for lane in self.lanes:
+                lane.sim.set_performance(perf)
             return perf
 
     def set_controller(self, name: str, delay: float | None = None) -> None:
@@ -231,21 +204,23 @@ class Session:
         with self.lock:
             if delay is not None:
                 delay = check_finite("delay", delay)
-            controller = make_controller(name, self.gains, self.delay if delay is None else delay)
+            d = self.delay if delay is None else delay
+            make_controller(name, self.gains, d)  # refuse before changing anything
+            self.lane.set_controller(name, self.gains, d)
             self.controller_name = name
-            if delay is not None:
-                self.delay = delay
-            self.sim.set_controller(controller)
-            self._set_rate(control_rate(name, self.robot_name))
+            self.delay = d
+            if self.twin is not None and self.twin.controller_name == "switched":
+                self.twin.set_controller("switched", self.gains, d)
 
-    def _set_rate(self, rate: float) -> None:
-        """Change the control period keeping the simulated time (t = k dt)."""
-        sim = self.sim
-        if rate == self.control_hz:
-            return
-        t = sim.t
-        sim.config = replace(sim.config, control_dt=1.0 / rate)
-        sim.k = int(round(t * rate))
+    def set_compare(self, name: str | None) -> None:
+        """Run a second law (a make_controller name) beside the chosen one, or stop (None); restarts the run."""
+        with self.lock:
+            if name is not None:
+                make_controller(name, self.gains, self.delay)
+            self.compare = name
+            self.twin = self._twin(self.robot_name)
+            self._restart()
+            self.revision += 1
 
     # ------------------------------------------------------------------ task (restarts)
     def set_robot(self, name: str) -> None:
@@ -266,38 +241,58 @@ class Session:
         with self.lock:
             self._restart()
 
-    # ------------------------------------------------------------------ disturbances
+    def run_scenario(self, name: str) -> ScenarioRun:
+        """Restart and perform one of the paper's experiments (app.scenarios.SCENARIO_LABELS) on every lane."""
+        with self.lock:
+            run = ScenarioRun(name)
+            self._restart(run)
+            run.start(self)
+            self.playing = True
+            return run
+
+    # ------------------------------------------------------------------ disturbances (to every lane)
+    def disturb(self, d: Disturbance, start: float) -> None:
+        """Give d (a copy each) to every lane; ``start``: when it begins (the readout's 'since')."""
+        for lane in self.lanes:
+            lane.add(d)
+        self.last_disturbance_t = start
+        self.scrub_t = None
+
     def push(self, direction: Any, amplitude: float | None = None, width: float | None = None) -> Pulse:
         """Inject the tanh pulse now, pushing the end effector along ``direction`` (so Fc = -A n)."""
         with self.lock:
             n = unit("direction", direction)
             a = check_finite("amplitude", self.pulse_amplitude if amplitude is None else amplitude)
             w = check_positive("width", self.pulse_width if width is None else width)
-            pulse = Pulse.now(self.sim.t, amplitude=a, direction=(-n[0], -n[1], -n[2]), width=w)
-            self.sim.add_disturbance(pulse)
-            self.scrub_t = None
+            pulse = Pulse.now(self.t, amplitude=a, direction=(-n[0], -n[1], -n[2]), width=w)
+            self.disturb(pulse, self.t)
             return pulse
 
     def add_obstacle(self) -> SpringObstacle:
-        """The spring obstacle of SPEC §3, appearing now where the end effector is, across the desired motion."""
+        """The paper's spring obstacle (vpp.experiments), appearing now where each arm is, across the desired motion."""
         with self.lock:
-            t = self.sim.t
-            vd = self.sim.trajectory(t)[1]
+            t = self.t
+            vd = self.trajectory(t)[1]
             speed = math.sqrt(vd[0] ** 2 + vd[1] ** 2 + vd[2] ** 2)
-            normal = tuple(c / speed for c in vd) if speed > 1e-9 else self.sim.trajectory.direction
-            obstacle = SpringObstacle(normal=normal, t_contact=t, **OBSTACLE)  # type: ignore[arg-type]
-            self.sim.add_disturbance(obstacle)
+            normal = (vd[0] / speed, vd[1] / speed, vd[2] / speed) if speed > 1e-9 else self.trajectory.direction
+            obstacle = replace(paper_obstacle(self.lane.sim.robot), normal=normal, t_contact=t)
+            self.disturb(obstacle, t)
             return obstacle
 
     def drag(self, anchor: Any | None) -> None:
-        """Pull the end effector toward ``anchor`` with a spring of drag_stiffness (None: let go)."""
+        """Pull each end effector toward ``anchor`` with a spring of drag_stiffness (None: let go)."""
         with self.lock:
-            if self._drag is not None:
-                self.sim.remove_disturbance(self._drag)
-                self._drag = None
-            if anchor is not None:
-                self._drag = UserSpring(anchor=check_vector3("anchor", anchor), stiffness=self.drag_stiffness)
-                self.sim.add_disturbance(self._drag)
+            spring = None if anchor is None else UserSpring(anchor=check_vector3("anchor", anchor), stiffness=self.drag_stiffness)
+            starting = not self._drags
+            for lane, d in self._drags:
+                lane.sim.remove_disturbance(d)
+            self._drags = []
+            if spring is not None:
+                self._drags = [(lane, spring) for lane in self.lanes]
+                for lane in self.lanes:
+                    lane.sim.add_disturbance(spring)  # stateless: one object for every lane
+                if starting:
+                    self.last_disturbance_t = self.t
 
     # ------------------------------------------------------------------ simple settings
     def set_speed(self, speed: float) -> None:
@@ -311,7 +306,7 @@ class Session:
         with self.lock:
             self.playing = bool(playing)
             self.scrub_t = None
-            self._carry = 0.0
+            self.lane.carry = 0.0
 
     def scrub(self, t: float | None) -> None:
         """Show the recorded instant t (only while paused); None shows the latest."""
@@ -319,20 +314,40 @@ class Session:
             self.scrub_t = None if (t is None or self.playing) else float(t)
 
     # ------------------------------------------------------------------ reading
-    def shown_row(self) -> NDArray[np.float64]:
-        """The ring row the page shows: the scrubbed instant while paused, else the newest."""
+    def shown_row(self, lane: Lane | None = None) -> NDArray[np.float64]:
+        """The ring row the page shows: the scrubbed instant while paused, else the newest (of ``lane``, default the chosen law's)."""
         with self.lock:
-            row = self.ring.at(self.scrub_t) if self.scrub_t is not None else self.ring.last()
+            ring = (lane or self.lane).ring
+            if self.scrub_t is not None:
+                row = ring.at(self.scrub_t)
+            elif lane is None or lane is self.lane:
+                row = ring.last()
+            else:
+                row = ring.at(self.lane.ring.last()[R.T])  # type: ignore[index]
             assert row is not None  # a restart records the t = 0 row
             return row
+
+    def since_disturbance(self) -> list[Since]:
+        """For each lane: peak |Fc| and largest |e| since the last disturbance began (empty if none yet)."""
+        with self.lock:
+            t0 = self.last_disturbance_t
+            if t0 is None:
+                return []
+            out = []
+            for lane in self.lanes:
+                w = lane.ring.window(lane.sim.t, lane.sim.t - t0, 10**6)
+                f = np.linalg.norm(w.rows[:, R.FC : R.FC + 3], axis=1)
+                e = np.linalg.norm(w.e, axis=1)
+                out.append(Since(LABELS[lane.controller_name], float(f.max(initial=0.0)), float(e.max(initial=0.0))))
+            return out
 
     def path(self, n: int = 60) -> NDArray[np.float64]:
         """Points of the desired path p_d over one leg (n, 3)."""
         with self.lock:
-            traj = self.sim.trajectory
+            traj = self.trajectory
             ts = np.linspace(0.0, traj.T, n)
             return np.array([traj(float(t))[0] for t in ts])
 
     def csv(self) -> bytes:
         with self.lock:
-            return self.ring.csv()
+            return self.lane.ring.csv()

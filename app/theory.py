@@ -1,24 +1,39 @@
-"""The live theory readout and the potential plot, every number from vpp (Section II, Theorem 1).
+"""The live theory readout and the potential plot, every number from vpp (Section II, Theorems 1 and 2).
 
 The robot's disturbance on each axis is read as Delta_i = |Fc_i| / Kv: in the
 closed loop (33) a steady force Fc gives s = -Kv^-1 Fc, and s enters the
-error dynamics as the d of (1). So Theorem 1's bound Delta <= h_M k (17)
-predicts a steady force limit of Kv h_M k = Kv pi k / 4.
+error dynamics as the d of (1). Three force levels are kept apart and named:
+
+* proven: vpp.theorem2.proven_force_level, from (41) with the range of the
+  eigenvalues of Mp over the poses of the task (a sufficient condition);
+* estimated: Kv h_M k = Kv pi k / 4, Theorem 1's bound (17) read through the
+  steady-state s = -Kv^-1 Fc (an approximation, not a sufficient condition);
+* measured: the peak |Fc| the simulation recorded since the last disturbance.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import importlib
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from vpp import sampling as _sampling
 from vpp.controllers import VPPGains
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
 from vpp.performance import Performance
 from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, vpp_sampling_ratio
 from vpp.transformation import V
+
+_theorem2: Any
+try:  # vpp/theorem2.py (force levels, being written on main); until it lands the proven level is not shown
+    _theorem2 = importlib.import_module("vpp.theorem2")
+except ImportError:  # pragma: no cover - depends on the branch
+    _theorem2 = None
+_zoh_stability: Any = getattr(_sampling, "zoh_stability", None)  # issue 11; until it lands, the older sampling ratio
 
 X_RANGE = 1.5
 """The potential plot spans x in [-X_RANGE, X_RANGE]."""
@@ -30,10 +45,25 @@ class Theory(NamedTuple):
     """What Theorem 1 and Remark 1 say for the current gains, funnel and force."""
 
     bound: float  # h_M k [m/s]
-    force_limit: float  # Kv h_M k [N]
+    force_limit: float  # Kv h_M k [N], estimated
     delta: float  # max_i |Fc_i| / Kv [m/s]
     d0: InvariantSet | None  # None: Delta > h_M k, no invariant set
     rho0_min: float | None  # Remark 1: |e(0)| / varsigma2 [m]
+
+
+def force_level_estimate(gains: VPPGains) -> float:
+    """Kv pi k / 4 [N] (estimated): vpp.theorem2's once it is there."""
+    if _theorem2 is not None:
+        return float(_theorem2.force_level_estimate(gains))
+    return gains.kv * max_disturbance(gains.k)
+
+
+def proven_force_level(gains: VPPGains, robot: Any, trajectory: Any = None) -> float | None:
+    """vpp.theorem2's proven level [N] for the task's poses, None while vpp.theorem2 is not there."""
+    if _theorem2 is None:
+        return None
+    lam_min, lam_max = _theorem2.mp_eigen_range(robot, trajectory)
+    return float(_theorem2.proven_force_level(gains, lam_min, lam_max))
 
 
 def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
@@ -44,15 +74,48 @@ def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
         rho0_min: float | None = min_rho0(e0, delta, gains.k)
     except NoInvariantSet:
         d0, rho0_min = None, None
-    return Theory(max_disturbance(gains.k), gains.kv * max_disturbance(gains.k), delta, d0, rho0_min)
+    return Theory(max_disturbance(gains.k), force_level_estimate(gains), delta, d0, rho0_min)
 
 
-def readout_markdown(th: Theory, gains: VPPGains, perf: Performance, controller: str, x: NDArray[np.float64], control_hz: float) -> str:
-    """The readout panel: Theorem 1, Remark 1 and the mode of each axis."""
+def sampling_warning(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any = None) -> str | None:
+    """A warning line when the zero-order-hold loop is unstable or near it, else None."""
+    if _zoh_stability is not None and robot is not None:
+        st = _zoh_stability(controller, robot, gains=gains, performance=perf, control_rate=control_hz)
+        if not st.stable:
+            return (
+                f"⚠ sampled-data loop **unstable** at {control_hz / 1000:g} kHz (spectral radius {st.spectral_radius:.3f} > 1): "
+                "lower k or raise ρ∞"
+            )
+        return None
+    if controller not in ("vpp", "ppc"):
+        return None
+    ratio = vpp_sampling_ratio(gains, perf, 1.0 / control_hz)
+    if ratio < SAMPLING_WARN:
+        return None
+    return (
+        f"⚠ k·h′(0)·dt/ρ∞ = **{ratio:.2f}**: at the sampled-data limit (≈ {SAMPLING_LIMIT:g}) the loop "
+        "oscillates out of the funnel; lower k or raise ρ∞"
+    )
+
+
+def readout_markdown(
+    th: Theory,
+    gains: VPPGains,
+    perf: Performance,
+    controller: str,
+    x: NDArray[np.float64],
+    control_hz: float,
+    proven: float | None = None,
+    robot: Any = None,
+) -> str:
+    """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis."""
     lines = [
-        f"**Theorem 1** (17): Δ ≤ h_M·k = π·{gains.k:.3g}/4 = **{th.bound:.4g} m/s**",
-        f"Steady force limit ≈ Kv·πk/4 = **{th.force_limit:.3g} N**",
-        f"Now: Δ = max|Fc|/Kv = {th.delta:.3g} m/s",
+        "**Force levels** on the end effector:",
+        f"- proven (Theorem 2, (41), over the task's poses): **{proven:.3g} N**"
+        if proven is not None
+        else "- proven (Theorem 2): not available in this build",
+        f"- estimated Kv·πk/4 = **{th.force_limit:.3g} N** (an approximation, not a sufficient condition)",
+        f"**Theorem 1** (17): Δ ≤ h_M·k = π·{gains.k:.3g}/4 = **{th.bound:.4g} m/s**; now Δ = max|Fc|/Kv = {th.delta:.3g} m/s",
     ]
     if th.d0 is None:
         lines.append("ℓ, ς2: **no invariant set** (Δ > h_M·k): contact reaction")
@@ -65,21 +128,28 @@ def readout_markdown(th: Theory, gains: VPPGains, perf: Performance, controller:
         lines.append(
             f"Remark 1: ρ0 = {perf.rho0 * 1e3:.3g} mm {'≥' if ok else '<'} |e(0)|/ς2 = {th.rho0_min * 1e3:.3g} mm {'✓' if ok else '✗'}"
         )
-    modes = ", ".join(
-        f"{a}: {'**contact reaction**' if abs(v) >= 1.0 else 'nominal'} ({abs(v):.2f})" for a, v in zip("xyz", x, strict=True)
-    )
-    lines.append(f"Mode |x|: {modes}")
     if controller != "vpp":
-        lines.append(f"_Theorem 1 is about the VPP law; running {controller}._")
+        lines.append(f"_Theorems 1 and 2 are about the VPP law; running {controller}._")
     lines.append(f"Control {control_hz / 1000:g} kHz, zero-order hold")
-    if controller in ("vpp", "ppc"):
-        ratio = vpp_sampling_ratio(gains, perf, 1.0 / control_hz)
-        if ratio >= SAMPLING_WARN:
-            lines.append(
-                f"⚠ k·h′(0)·dt/ρ∞ = **{ratio:.2f}**: at the sampled-data limit (≈ {SAMPLING_LIMIT:g}) the loop "
-                "oscillates out of the funnel; lower k or raise ρ∞"
-            )
+    warning = sampling_warning(controller, gains, perf, control_hz, robot)
+    if warning is not None:
+        lines.append(warning)
     return "  \n".join(lines)
+
+
+def mode_markdown(x: NDArray[np.float64]) -> str:
+    """Per axis: nominal or contact reaction, with |x_i|."""
+    return "Mode: " + ", ".join(
+        f"{a} {'**contact reaction**' if abs(v) >= 1.0 else 'nominal'} ({abs(v):.2f})" for a, v in zip("xyz", x, strict=True)
+    )
+
+
+def response_markdown(rows: Sequence[tuple[str, float, float]], since: float | None) -> str:
+    """Measured: per law, the peak |Fc| and the largest |e| since the last disturbance began."""
+    if since is None or not rows:
+        return "_Push, or run a scenario: the peak force and the largest error of each law show here (measured)._"
+    head = f"Since the last disturbance (t = {since:.2f} s), measured:  \n"
+    return head + "  \n".join(f"**{law}**: peak |Fc| **{f:.1f} N**, largest |e| **{e * 1e3:.2f} mm**" for law, f, e in rows)
 
 
 def potential_series(x: NDArray[np.float64], d0: InvariantSet | None) -> tuple[NDArray[np.float64], ...]:

@@ -3,7 +3,9 @@
 A scope is a ViserServer (``--shared``: every tab sees the same nodes and
 widgets) or one ClientHandle (the default: a tab of its own). ``publish`` is
 called by the server's ticker after the session advanced; it reads the
-session under its lock and sends only what changed.
+session under its lock and sends only what changed: the scene every tick
+(when the shown instant moved), the time plots every PLOT_EVERY ticks, V(x)
+when the live x moved by more than a pixel, the text every READOUT_EVERY ticks.
 """
 
 from __future__ import annotations
@@ -17,12 +19,14 @@ from app import record as R
 from app.lessons_link import LessonLauncher
 from app.panel import Panel
 from app.plots import POINTS, WINDOW_S
-from app.scene import SceneView
-from app.session import Session
-from app.theory import readout_markdown, theory
+from app.scene import TRAIL_S, SceneView, framing
+from app.session import LABELS, Session
+from app.theory import mode_markdown, proven_force_level, readout_markdown, response_markdown, theory
 
 X_TOL = 2e-3
 """Moves of the live x_i below this are not redrawn on the V(x) plot (a pixel or less)."""
+PLOT_EVERY = 3
+"""Ticks between two updates of the time plots (10 Hz at 30 Hz)."""
 READOUT_EVERY = 6
 """Ticks between two updates of the status and theory text (5 Hz at 30 Hz)."""
 
@@ -30,7 +34,7 @@ READOUT_EVERY = 6
 def initial_error(session: Session) -> float:
     """|e(0)| of the task: the largest offset between the start pose and the start of the desired path [m]."""
     spec = session.sim.robot.spec
-    return max(abs(a - b) for a, b in zip(spec.start, session.sim.trajectory(0.0)[0], strict=True))
+    return max(abs(a - b) for a, b in zip(spec.start, session.trajectory(0.0)[0], strict=True))
 
 
 class View:
@@ -46,7 +50,11 @@ class View:
         self._shown_t: float | None = None
         self._tick = 0
         self._potential: tuple[np.ndarray, float | None] | None = None  # (x, varsigma2) last drawn on V(x)
+        self._proven: tuple[Any, float | None] | None = None  # (key, level)
+        self._texts: dict[str, str] = {}
+        self._framed: str | None = None  # the robot the camera was framed on
         self.frames = 0  # published frames (for the benchmark and tests)
+        self.plot_frames = 0
         self.last_advance = time.perf_counter()  # wall clock of the session's last advance
 
     # ------------------------------------------------------------------ scope helpers
@@ -68,41 +76,87 @@ class View:
         except Exception as exc:  # a bad gizmo pose must not kill the callback thread
             self.notify("drag: refused", str(exc))
 
+    def _frame_camera(self, robot: Any, path: Any) -> None:
+        eye, centre = framing(robot, path)
+        cams = [self.scope.camera] if hasattr(self.scope, "camera") else [c.camera for c in self.server.get_clients().values()]
+        if not hasattr(self.scope, "camera"):
+            self.server.initial_camera.position, self.server.initial_camera.look_at = eye, centre
+        for cam in cams:
+            cam.up_direction = (0.0, 0.0, 1.0)
+            cam.position, cam.look_at = eye, centre
+
+    def _text(self, key: str, handle: Any, content: str) -> None:
+        """Send a markdown only when its text changed."""
+        if self._texts.get(key) != content:
+            handle.content = content
+            self._texts[key] = content
+
+    def _proven_level(self, s: Session) -> float | None:
+        key = (s.revision, s.gains)
+        if self._proven is None or self._proven[0] != key:
+            self._proven = (key, proven_force_level(s.gains, s.sim.robot, s.trajectory))
+        return self._proven[1]
+
     # ------------------------------------------------------------------ per tick
     def publish(self, fault: str | None) -> None:
-        """Send the frame: scene and plots when the shown instant changed, text every READOUT_EVERY ticks."""
+        """Send the frame: scene when the shown instant changed, plots at PLOT_EVERY, text at READOUT_EVERY."""
         s = self.session
         if fault is not None:
             self.notify("simulation reset", fault)
+        self._tick += 1
         with s.lock:
             rebuilt = s.revision != self._revision
             if rebuilt:
                 robot, path, revision = s.sim.robot, s.path(), s.revision
+            twin = s.twin
             row = s.shown_row()
+            twin_row = s.shown_row(twin) if twin is not None else None
             t = float(row[R.T])
             changed = rebuilt or t != self._shown_t
-            window = s.ring.window(t, WINDOW_S, POINTS) if changed else None
+            plot = changed and (rebuilt or self._tick % PLOT_EVERY == 0)
+            window = s.ring.window(t, WINDOW_S, POINTS) if plot else None
+            twin_window = twin.ring.sample(window.t) if (window is not None and twin is not None) else None
+            trail = s.ring.window(t, TRAIL_S, 40).rows[:, R.P : R.P + 3] if changed else None
             gains, perf, controller = s.gains, s.performance, s.controller_name
             playing, speed, control_hz = s.playing, s.speed, s.control_hz
+            text = self._tick % READOUT_EVERY == 0 or rebuilt
+            since = s.since_disturbance() if text else []
+            since_t, scenario, compare = s.last_disturbance_t, s.scenario, s.compare
             e0 = initial_error(s)
-        self._tick += 1
         fc = row[R.FC : R.FC + 3]
         th = theory(gains, fc, e0)
         x = (row[R.P : R.P + 3] - row[R.PD : R.PD + 3]) / row[R.RHO]
         with self.scope.atomic():
             if rebuilt:
-                self.scene.load_robot(robot, path)
+                twin_label = LABELS[twin.controller_name] if twin is not None else None
+                self.scene.load_robot(robot, path, twin_label)
+                if twin_label != self.panel.plots.twin:
+                    self.panel.rebuild_plots(twin_label)
+                if robot.spec.name != self._framed:
+                    self._frame_camera(robot, path)
+                    self._framed = robot.spec.name
                 self._revision = revision
+                self._potential = None
             if changed:
-                assert window is not None
-                self.scene.update(row)
-                self.panel.plots.update(window, th.force_limit)
-                varsigma2 = None if th.d0 is None else th.d0.varsigma2
-                if rebuilt or self._potential is None or varsigma2 != self._potential[1] or np.max(np.abs(x - self._potential[0])) > X_TOL:
-                    self.panel.plots.update_potential(x, th.d0)
-                    self._potential = (x, varsigma2)
+                self.scene.update(row, perf.rho_inf, twin_row, trail)
                 self._shown_t = t
                 self.frames += 1
-            if self._tick % READOUT_EVERY == 0 or rebuilt:
-                self.panel.show_status(t, playing, speed, controller)
-                self.panel.readout.content = readout_markdown(th, gains, perf, controller, np.asarray(x), control_hz)
+            if window is not None:
+                self.panel.plots.update(window, th.force_limit, twin_window)
+                self.plot_frames += 1
+            if changed:
+                varsigma2 = None if th.d0 is None else th.d0.varsigma2
+                if self._potential is None or varsigma2 != self._potential[1] or np.max(np.abs(x - self._potential[0])) > X_TOL:
+                    self.panel.plots.update_potential(x, th.d0)
+                    self._potential = (x, varsigma2)
+            if text:
+                self.panel.show_status(t, playing, speed, controller, compare)
+                self.panel.show_playing()
+                self.panel.show_caption(scenario)
+                proven = self._proven_level(s) if controller == "vpp" else None
+                self._text("response", self.panel.response, mode_markdown(x) + "  \n" + response_markdown(since, since_t))
+                self._text(
+                    "readout",
+                    self.panel.readout,
+                    readout_markdown(th, gains, perf, controller, np.asarray(x), control_hz, proven, robot=s.sim.robot),
+                )

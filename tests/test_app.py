@@ -18,7 +18,7 @@ from app import record as R
 from app.main import build_parser, main
 from app.server import App
 from app.session import CONTROLLERS, Session, control_rate
-from app.theory import X_RANGE, potential_series, readout_markdown, theory
+from app.theory import X_RANGE, mode_markdown, potential_series, readout_markdown, theory
 from vpp.controllers import VPPGains
 from vpp.disturbances import UserSpring
 from vpp.errors import InvalidParameter, UnreachableTarget
@@ -49,6 +49,18 @@ def test_ring_keeps_the_newest_rows_in_order() -> None:
     assert ring.span() == (3.0, 7.0)
     assert ring.at(5.5)[R.T] == 5.0
     assert ring.at(-1.0)[R.T] == 3.0
+
+
+def test_thinning_keeps_a_short_peak() -> None:
+    """A one-row spike of x in 5 s at 100 Hz survives thinning to 120 points (a fixed stride would step over it)."""
+    ring = R.Ring(capacity=1000)
+    for i in range(501):
+        row = [i * 0.01] + [0.0] * (R.NCOL - 1)
+        row[R.RHO] = 1e-3
+        row[R.P] = 5e-3 if i == 250 else 0.0
+        ring.push(row)
+    w = ring.window(5.0, 5.0, 120)
+    assert len(w.t) <= 120 and np.abs(w.x).max() == pytest.approx(5.0)
 
 
 def test_window_thins_but_keeps_the_newest_row() -> None:
@@ -220,6 +232,115 @@ def test_scrubbing_shows_a_recorded_instant_while_paused() -> None:
     assert s.shown_row()[R.T] == pytest.approx(s.t, abs=0.011)
 
 
+# ----------------------------------------------------------------------------- comparison
+def test_compare_runs_a_second_law_on_the_same_task_at_its_own_rate() -> None:
+    """Compare with the stiff impedance: a second vpp.Simulation at 2 kHz, in step with VPP's 1 kHz in simulated time."""
+    s = Session()
+    run_for(s, 0.5)
+    s.set_compare("impedance")
+    assert s.t == 0.0  # switching the comparison restarts the run
+    assert s.twin is not None and s.twin.sim is not s.sim
+    assert (s.control_hz, s.twin.control_hz) == (1000.0, 2000.0)
+    run_for(s, 1.0)
+    assert s.twin.sim.t == pytest.approx(s.t, abs=1e-9)
+    assert s.twin.ring.last()[R.T] == pytest.approx(s.ring.last()[R.T])
+    s.set_compare(None)
+    assert s.twin is None and s.lanes == [s.lane]
+
+
+def test_every_disturbance_reaches_both_arms() -> None:
+    """A push, the spring obstacle and the drag spring act on both laws; the readout's 'since' figures are measured per law."""
+    s = Session()
+    s.set_compare("impedance")
+    run_for(s, 0.5)
+    s.push((1.0, 0.0, 0.0))
+    run_for(s, 0.5)
+    since = s.since_disturbance()
+    assert [x.law for x in since] == ["VPP (proposed)", "stiff impedance"]
+    for lane in s.lanes:  # the same 40 N pulse on each
+        w = lane.ring.window(lane.sim.t, 0.5, 10_000)
+        assert (-w.rows[:, R.F_PULSE]).max() == pytest.approx(40.0, rel=0.01)
+    vpp_, stiff = since
+    assert vpp_.max_error > 10 * stiff.max_error  # VPP yields, the stiff impedance holds (Fig. 5 vs Fig. 6)
+    run_for(s, 0.5)
+    s.add_obstacle()
+    run_for(s, 0.4)
+    for lane in s.lanes:
+        f = lane.ring.window(lane.sim.t, 0.4, 10_000).rows[:, R.F_OBSTACLE : R.F_OBSTACLE + 3]
+        assert np.linalg.norm(f, axis=1).max() > 0.1
+    p = s.shown_row()[R.P : R.P + 3]
+    s.drag(p + np.array([0.0, 0.0, 0.05]))
+    run_for(s, 0.2)
+    assert all(any(isinstance(d, UserSpring) for d in lane.sim.disturbances) for lane in s.lanes)
+    s.drag(None)
+    assert not any(isinstance(d, UserSpring) for lane in s.lanes for d in lane.sim.disturbances)
+
+
+# ----------------------------------------------------------------------------- scenarios
+def _x_max(s: Session, lane: int = 0) -> float:
+    ln = s.lanes[lane]
+    return float(np.abs(ln.ring.window(ln.sim.t, ln.sim.t, 100_000).x).max())
+
+
+def test_fig4_keeps_the_nominal_mode_and_fig5_leaves_it_and_returns() -> None:
+    """The paper's Fig. 4 (10 N) stays inside the funnel; Fig. 5 (40 N) goes into contact reaction, then back. Both pause at 3 s."""
+    s = Session()
+    run_for(s, 0.7)
+    s.run_scenario("fig4")
+    assert s.t == 0.0 and s.scenario is not None and "10 N" in s.scenario.caption
+    run_for(s, 3.5)
+    assert s.t == pytest.approx(3.0) and not s.playing
+    assert _x_max(s) < 1.0
+    assert np.abs(s.ring.window(3.0, 3.0, 10_000).rows[:, R.F_PULSE : R.F_PULSE + 3]).max() == pytest.approx(10.0, rel=0.01)
+    s.run_scenario("fig5")
+    assert s.playing
+    run_for(s, 3.5)
+    w = s.ring.window(3.0, 3.0, 100_000)
+    out = w.mode.any(axis=1)
+    assert out.any() and not out[-1]  # left the funnel, and back inside by 3 s
+    assert w.t[np.flatnonzero(out)[0]] >= 0.95  # not before the pulse
+
+
+def test_fig7_puts_the_spring_obstacle_on_the_motion_at_1_s() -> None:
+    s = Session()
+    s.set_compare("switched")
+    s.run_scenario("fig7")
+    run_for(s, 3.5)
+    for lane in s.lanes:
+        w = lane.ring.window(3.0, 3.0, 100_000)
+        f = np.linalg.norm(w.rows[:, R.F_OBSTACLE : R.F_OBSTACLE + 3], axis=1)
+        assert f[w.t < 1.0].max() == 0.0 and f.max() > 1.0
+    assert len(s.since_disturbance()) == 2 and s.last_disturbance_t == pytest.approx(1.0)
+
+
+def test_the_threshold_ramp_stops_at_the_first_pulse_that_leaves_the_funnel() -> None:
+    """The live ramp: pulses 1 N apart; it reports the first one after which some |x_i| >= 1, and no pulse follows it."""
+    from app.scenarios import RAMP
+
+    s = Session()
+    run = s.run_scenario("ramp")
+    for _ in range(30 * 40):
+        s.advance(1 / 30)
+        if not s.playing:
+            break
+    assert run.result is not None and "VPP (proposed)" in run.result
+    w = s.ring.window(s.t, s.t, 100_000)
+    first_out = float(w.t[np.flatnonzero(w.mode.any(axis=1))[0]])
+    k = RAMP.index_at(first_out)
+    assert k is not None and f"**{RAMP.amplitude(k):g} N**" in run.result
+    before = w.t < RAMP.pulse(k).start - 0.05
+    assert not w.mode[before].any()  # every earlier pulse kept the nominal mode
+    assert 5.0 < RAMP.amplitude(k) < 40.0  # near the paper's ~12 N (vpp.experiments.threshold bisects it offline)
+    pulses = np.abs(w.rows[:, R.F_PULSE])
+    assert pulses[w.t > RAMP.pulse(k).end + 0.2].max() < 0.01  # the ramp stopped
+
+
+def test_an_unknown_scenario_is_refused() -> None:
+    s = Session()
+    with pytest.raises(InvalidParameter):
+        s.run_scenario("fig99")
+
+
 # ----------------------------------------------------------------------------- theory
 def test_readout_numbers_are_theorem_1s() -> None:
     """h_M k = pi k / 4 (17); the force limit Kv pi k / 4 = 9.42 N with the paper's gains (Kv = 30, k = 0.4)."""
@@ -230,7 +351,9 @@ def test_readout_numbers_are_theorem_1s() -> None:
     assert th.delta == pytest.approx(3.0 / 30.0)
     assert th.d0 == invariant_set(0.1, 0.4)
     text = readout_markdown(th, g, Performance(), "vpp", np.array([0.2, 1.3, 0.0]), 1000.0)
-    assert "9.42 N" in text and "contact reaction" in text and "✓" in text
+    assert "9.42 N" in text and "✓" in text
+    assert "estimated" in text and "not a sufficient condition" in text  # issue 11: the estimate is named as such
+    assert "contact reaction" in mode_markdown(np.array([0.2, 1.3, 0.0]))
     assert theory(g, np.array([20.0, 0.0, 0.0]), 1e-3).d0 is None  # 20 N / 30 > pi 0.4 / 4
     assert "sampled-data limit" not in text
     fast = VPPGains(k=0.8)  # k h'(0) dt / rho_inf = 1.97 at 1 kHz: the loop oscillates out of the funnel

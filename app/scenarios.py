@@ -1,0 +1,139 @@
+"""The "Scenario" control: the paper's experiments in one click, performed live on a session.
+
+Each scenario restarts the run and gives every lane (the chosen law and the
+comparison) the disturbances of vpp.scenarios at the paper's instants. The
+fixed ones pause at the end of the paper's run so the plots hold the whole
+experiment; the threshold ramp (vpp.scenarios.Ramp) adds one pulse after the
+other until the chosen law leaves its funnel, then reports that pulse's
+amplitude. The caption is one line saying what to watch.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vpp.errors import InvalidParameter
+from vpp.experiments import paper_obstacle, paper_pulse
+from vpp.scenarios import PULSE_N, SCENARIOS, Ramp, scenario_disturbances, scenario_duration
+
+if TYPE_CHECKING:
+    from app.lane import Lane
+    from app.session import Session
+
+RAMP = Ramp()
+"""The live threshold ramp."""
+
+AFTER_EXIT_S = 1.0
+"""The ramp pauses this long after the first pulse that left the funnel [s] (its return is on the plots)."""
+
+
+def _pulse_caption(name: str) -> str:
+    p = paper_pulse(PULSE_N[name])
+    watch = (
+        "x stays inside ±1: nominal mode, the arm is stiff"
+        if name == "fig4"
+        else "x leaves ±1 (contact reaction: the arm yields), then comes back inside the funnel"
+    )
+    return f"{PULSE_N[name]:g} N pulse along x at t = {p.start:g} s for {p.width:g} s: watch {watch}."
+
+
+def _obstacle_caption() -> str:
+    from vpp.robot import load
+
+    o = paper_obstacle(load("paper"))
+    return (
+        f"spring obstacle {o.stiffness:g} N/m across the motion from t = {o.t_contact:g} s for {o.duration:g} s: "
+        "watch |F| and x: VPP yields once |x| reaches 1 instead of pushing harder."
+    )
+
+
+SCENARIO_LABELS = {
+    "Fig. 4: 10 N pulse (nominal)": "fig4",
+    "Fig. 5: 40 N pulse (contact reaction)": "fig5",
+    "Fig. 7: spring obstacle": "fig7",
+    "find the threshold (pulse ramp)": "ramp",
+}
+"""Dropdown label -> scenario name (vpp.scenarios.SCENARIOS, or the ramp)."""
+
+
+def caption(name: str) -> str:
+    if name in PULSE_N:
+        return _pulse_caption(name)
+    if name == "fig7":
+        return _obstacle_caption()
+    if name == "ramp":
+        return (
+            f"pulses along x, {RAMP.start:g} N then {RAMP.step:g} N more every {RAMP.period:g} s from t = {RAMP.first:g} s: "
+            "stops at the first one that leaves the funnel."
+        )
+    raise InvalidParameter(f"unknown scenario {name!r}; choose one of {', '.join((*SCENARIOS, 'ramp'))}")
+
+
+class ScenarioRun:
+    """One scenario in progress on a session (driven by Session._step)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.caption = caption(name)  # refuses an unknown name
+        self.result: str | None = None
+        self.pause_at: float | None = None
+        self._next = 0  # the ramp's next pulse
+        self._checked = 0.0  # the ramp has looked for contact reaction up to this time
+        self._exits: dict[int, int | None] = {}  # lane index -> pulse index of its first exit
+
+    def start(self, session: Session) -> None:
+        if self.name == "ramp":
+            return
+        for d in scenario_disturbances(self.name, session.lane.sim.robot, session.trajectory):
+            session.disturb(d, float(getattr(d, "start", getattr(d, "t_contact", 0.0))))
+        self.pause_at = scenario_duration(self.name)
+
+    def clamp(self, lane: Lane, n: int) -> int:
+        """Steps of n that stay before the pause (then the session pauses)."""
+        if self.pause_at is None:
+            return n
+        return max(0, min(n, lane.steps_to(self.pause_at)))
+
+    def after_step(self, session: Session) -> None:
+        t = session.t
+        if self.name == "ramp" and self.result is None:
+            self._ramp(session, t)
+        if self.pause_at is not None and t >= self.pause_at - 1e-9:
+            session.playing = False
+            self.pause_at = None
+
+    def _ramp(self, session: Session, t: float) -> None:
+        lanes = session.lanes
+        for i, lane in enumerate(lanes):
+            if i in self._exits:
+                continue
+            w = lane.ring.window(t, t - self._checked, 10**6)
+            hit = np.flatnonzero(w.mode.any(axis=1) & (w.t > self._checked))
+            if hit.size:
+                self._exits[i] = RAMP.index_at(float(w.t[hit[0]]))
+        self._checked = t
+        if 0 in self._exits:
+            self._finish(session)
+            return
+        if self._next >= RAMP.count:
+            self.result = f"no pulse up to {RAMP.amplitude(RAMP.count - 1):g} N left the funnel"
+            return
+        pulse = RAMP.pulse(self._next)
+        if t >= pulse.start - 0.1:  # added a little ahead: the pulse's smooth rise begins before its start
+            session.disturb(pulse, pulse.start)
+            self._next += 1
+
+    def _finish(self, session: Session) -> None:
+        from app.session import LABELS
+
+        def said(i: int, label: str) -> str:
+            k = self._exits.get(i)
+            if k is None:
+                return f"{label}: none of the pulses up to {RAMP.amplitude(self._next - 1):g} N"
+            return f"{label}: **{RAMP.amplitude(k):g} N** (t = {RAMP.pulse(k).start:.2f} s)"
+
+        parts = [said(i, LABELS[lane.controller_name]) for i, lane in enumerate(session.lanes)]
+        self.result = "first pulse that left the funnel — " + "; ".join(parts)
+        self.pause_at = session.t + AFTER_EXIT_S
