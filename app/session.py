@@ -14,7 +14,6 @@ session as it was.
 
 from __future__ import annotations
 
-import copy
 import math
 import threading
 from dataclasses import replace
@@ -24,9 +23,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.record import RECORD_HZ, Ring
-from vpp.controllers import STIFF, VPPGains, make_controller
+from vpp.controllers import STIFF, VPPGains
 from vpp.disturbances import Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
+from vpp.laws import make_controller
 from vpp.performance import Performance
 from vpp.robot import Robot, load
 from vpp.sampling import impedance_sampling_ratio
@@ -73,9 +73,7 @@ def fresh_robot(name: str) -> Robot:
         proto = _robots.get(name)
         if proto is None:
             proto = _robots[name] = load(name)
-    r = copy.copy(proto)
-    r.data = proto.model.createData()
-    return r
+    return proto.clone()
 
 
 def control_rate(name: str, robot_name: str) -> float:
@@ -132,7 +130,6 @@ class Session:
 
     def _restart(self) -> None:
         self.sim.reset()
-        self.sim.history.clear()
         self.ring.clear()
         self._carry = 0.0
         self._drag = None
@@ -169,7 +166,7 @@ class Session:
         if n <= 0:
             return None
         sim = self.sim
-        k0 = sim.k
+        k0 = sim.steps
         try:
             sim.step(n)
         except VppError as exc:
@@ -183,8 +180,7 @@ class Session:
 
     def _drain(self, k0: int) -> None:
         """Move the simulation's per-step records into the ring, one every 1/RECORD_HZ s."""
-        recs = self.sim.history
-        self.sim.history = []
+        recs = self.sim.drain()
         every = max(1, int(round(self.control_hz / RECORD_HZ)))
         first = (-k0) % every
         for rec in recs[first::every]:
@@ -192,8 +188,7 @@ class Session:
 
     def _record_now(self) -> None:
         """Record the current state (after a restart: the t = 0 row)."""
-        s = self.sim.latest  # after a reset: probed at the current state
-        self.ring.push(self._row((s.t, np.asarray(s.q), None, s.p, s.pd, s.rho, s.s, s.fc, s.u)))
+        self.ring.push(self._row(self.sim.latest_record))
 
     def _row(self, rec: tuple[Any, ...]) -> list[float]:
         t, q, _v, p, pd, rho, _s, fc, u = rec
@@ -243,9 +238,7 @@ class Session:
         sim = self.sim
         if rate == self.control_hz:
             return
-        t = sim.t
-        sim.config = replace(sim.config, control_dt=1.0 / rate)
-        sim.k = int(round(t * rate))
+        sim.set_control_rate(rate)
 
     # ------------------------------------------------------------------ task (restarts)
     def set_robot(self, name: str) -> None:

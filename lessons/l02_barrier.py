@@ -8,9 +8,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from lessons._page import Claims, Page, lesson_main
-from vpp.controllers import VPPGains, make_controller
+from vpp.controllers import VPPGains
 from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import paper_pulse, pulse_metrics
+from vpp.laws import make_controller
 from vpp.robot import Robot, load
 from vpp.simulation import RunResult, SimConfig, Simulation
 from vpp.transformation import C_H, PPC_SLOPE, h, h_prime, ppc_epsilon
@@ -35,12 +36,11 @@ def attempt(controller: str, amplitude: float, rate_hz: float, robot: Robot, dur
     n = int(round(duration / dt))
     try:
         sim.step(n)
-        sim._probe()
-        assert sim._last is not None
-        sim.history.append(sim._last)
+        records = [*sim.drain(), sim.probe()]
     except (FunnelViolation, SimulationDiverged) as exc:
         failure = f"{type(exc).__name__}: {exc}"
-    return sim.history_arrays(), failure
+        records = sim.drain()
+    return RunResult.from_records(records, wall_s=float("nan")), failure
 
 
 def check() -> list[str]:

@@ -8,9 +8,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from lessons._page import Claims, Page, lesson_main
-from vpp.controllers import STIFF, VPPGains, make_controller
+from vpp.controllers import STIFF, VPPGains
 from vpp.disturbances import SpringObstacle
 from vpp.experiments import pulse_experiment, wall_experiment
+from vpp.laws import make_controller
 from vpp.robot import load
 from vpp.simulation import SimConfig, paper_trajectory, run
 from vpp.transformation import C_H

@@ -19,9 +19,9 @@ from vpp.controllers import (
     SwitchedGains,
     SwitchedImpedance,
     VPPGains,
-    make_controller,
 )
 from vpp.errors import FunnelViolation, InvalidParameter
+from vpp.laws import LAWS, law, make_controller
 from vpp.performance import Performance
 from vpp.robot import load
 from vpp.transformation import h, h_prime
@@ -121,3 +121,13 @@ def test_make_controller_names() -> None:
     assert make_controller("impedance").gains is STIFF
     assert make_controller("compliant").gains is COMPLIANT
     assert make_controller("switched", delay=0.001).gains.delay == 0.001
+
+
+def test_the_registry_names_every_law_once_and_builds_its_class() -> None:
+    assert list(LAWS) == ["vpp", "impedance", "compliant", "switched", "ppc"]
+    for name, entry in LAWS.items():
+        c = make_controller(name, VPPGains(k=0.5), delay=0.01)
+        assert type(c) is entry.cls and isinstance(c.gains, entry.gains_type)
+        assert entry.takes_vpp_gains == (c.gains == VPPGains(k=0.5))
+    assert [n for n, e in LAWS.items() if e.theorem1] == ["vpp"]
+    assert law("stiff") is LAWS["impedance"]

@@ -65,7 +65,7 @@ def test_energy_identity_36_along_a_pulse_run(amplitude: float) -> None:
 def test_stepping_api_gains_disturbances_reset() -> None:
     sim = Simulation(ROBOT)
     sim.step(100)
-    assert sim.k == 100 and sim.t == pytest.approx(0.1)
+    assert sim.steps == 100 and sim.t == pytest.approx(0.1)
     first = sim.latest
     assert first.t == pytest.approx(0.099) and first.nominal and first.s is not None
     # gains change mid-run and act at once
@@ -79,7 +79,7 @@ def test_stepping_api_gains_disturbances_reset() -> None:
     assert sim.latest.fc[0] > 30.0 and not sim.latest.nominal
     assert sim.contact_onset is not None
     sim.reset()
-    assert sim.k == 0 and sim.disturbances == [] and sim.contact_onset is None
+    assert sim.steps == 0 and len(sim.disturbances) == 0 and sim.contact_onset is None
     assert np.allclose(sim.q, ROBOT.ik(ROBOT.spec.start))
 
 
@@ -138,7 +138,7 @@ def test_singular_start_raises_clearly() -> None:
     sim = Simulation(ROBOT, q0=[0.7, 0.5, 1e-6])
     with pytest.raises(SingularConfiguration, match="near-singular"):
         sim.step(1)
-    assert sim.k == 0 and np.all(np.isfinite(sim.q))
+    assert sim.steps == 0 and np.all(np.isfinite(sim.q))
 
 
 def test_user_spring_out_of_reach_holds_the_arm_at_the_workspace_edge() -> None:
@@ -161,3 +161,53 @@ def test_bad_configuration_values() -> None:
         Pulse(amplitude=1.0, direction=(0.0, 0.0, 0.0))
     with pytest.raises(InvalidParameter, match="anchor"):
         UserSpring(anchor=(0.0, float("inf"), 0.0))
+
+
+def test_drain_hands_over_each_record_once_in_order() -> None:
+    sim = Simulation(ROBOT, record=True)
+    sim.step(5)
+    first = sim.drain()
+    assert [r.t for r in first] == pytest.approx([0.0, 0.001, 0.002, 0.003, 0.004])
+    assert sim.drain() == []
+    sim.step(2)
+    assert [r.t for r in sim.drain()] == pytest.approx([0.005, 0.006])
+    assert sim.latest_record.t == pytest.approx(0.006)
+
+
+def test_set_control_rate_keeps_the_time_and_changes_the_period() -> None:
+    sim = Simulation(ROBOT)
+    sim.step(300)
+    sim.set_control_rate(2000.0)
+    assert sim.t == pytest.approx(0.3) and sim.config.control_dt == pytest.approx(5e-4)
+    sim.step(2)
+    assert sim.t == pytest.approx(0.301)
+    with pytest.raises(InvalidParameter):
+        sim.set_control_rate(float("nan"))
+
+
+def test_a_clone_has_its_own_pinocchio_data() -> None:
+    twin = ROBOT.clone()
+    assert twin.model is ROBOT.model and twin.data is not ROBOT.data
+    q = ROBOT.ik(ROBOT.spec.start)
+    p = ROBOT.fk(q)
+    twin.fk(q + 0.3)  # writes the twin's data only
+    assert np.allclose(ROBOT.data.oMf[ROBOT.frame_id].translation, p)
+
+
+def test_disturbances_add_their_forces_and_drop_the_finished() -> None:
+    from vpp.disturbances import Disturbances
+
+    pulse = Pulse(10.0, (1.0, 0.0, 0.0), start=0.0, width=0.1)
+    spring = UserSpring(anchor=(0.0, 0.0, 0.0), stiffness=100.0)
+    d = Disturbances([pulse])
+    assert not d.needs_state
+    d.add(spring)
+    assert d.needs_state and len(d) == 2
+    p, v = [0.1, 0.0, 0.0], [0.0, 0.0, 0.0]
+    total = d.force(0.05, p, v)
+    assert total == pytest.approx([pulse.force(0.05, p, v)[0] + 10.0, 0.0, 0.0])
+    assert d.force_of(UserSpring, 0.05, p, v) == pytest.approx([10.0, 0.0, 0.0])
+    d.prune(5.0)
+    assert list(d) == [spring]
+    d.remove(spring)
+    assert not d and not d.needs_state

@@ -7,9 +7,14 @@ Modules, one idea of the paper each:
   scalar           the scalar system (1) under control (14)
   robot            Pinocchio models; operational-space terms (26)-(30); IK
   controllers      VPP (31)-(32), impedance, switched impedance, classical PPC
-  disturbances     tanh pulse, spring obstacle, user spring, sums
+  laws             the registry of the laws (name, class, gains, Theorem 1 or not)
+  disturbances     tanh pulse, spring obstacle, user spring; their sum
   trajectory       the quintic desired trajectory of Section IV
+  integrators      Runge-Kutta(-Nystroem) tables of the plant integration
+  records          per-instant records, samples and run time series
   simulation       stepping object and run(); ZOH control, RK3 plant on ABA
+  theorem2         Theorem 2 on the robot: the force levels proven / estimated, stiffness
+  sampling         sampled-data (zero-order hold) limits of the laws
   experiments      Section IV: pulse, threshold, obstacle
 """
 
@@ -23,9 +28,8 @@ from vpp.controllers import (
     SwitchedGains,
     SwitchedImpedance,
     VPPGains,
-    make_controller,
 )
-from vpp.disturbances import Pulse, SpringObstacle, Sum, UserSpring
+from vpp.disturbances import Disturbances, Pulse, SpringObstacle, UserSpring
 from vpp.errors import (
     FunnelViolation,
     InvalidParameter,
@@ -35,7 +39,9 @@ from vpp.errors import (
     UnreachableTarget,
     VppError,
 )
+from vpp.laws import LAWS, Law, law, make_controller
 from vpp.performance import Performance
+from vpp.records import Record
 from vpp.robot import Robot, load
 from vpp.simulation import RunResult, Sample, SimConfig, Simulation, run
 from vpp.trajectory import Quintic
@@ -44,6 +50,10 @@ __version__ = "0.1.0"
 
 __all__ = [
     "COMPLIANT",
+    "LAWS",
+    "Disturbances",
+    "Law",
+    "Record",
     "STIFF",
     "VPP",
     "ClassicalPPC",
@@ -63,13 +73,13 @@ __all__ = [
     "SimulationDiverged",
     "SingularConfiguration",
     "SpringObstacle",
-    "Sum",
     "SwitchedGains",
     "SwitchedImpedance",
     "UnreachableTarget",
     "UserSpring",
     "VPPGains",
     "VppError",
+    "law",
     "load",
     "make_controller",
     "run",

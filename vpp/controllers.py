@@ -1,7 +1,7 @@
 """Controllers with one interface: VPP (31)-(32), impedance, switched impedance, classical PPC.
 
 Every law here is model based and evaluated in the joint-space form of
-SPEC §2, which gives the same torques as the operational-space form but never
+docs/model.md §2, which gives the same torques as the operational-space form but never
 forms Mp or Cp:
 
     q_r' = J^-1 p_r',   q_r'' = J^-1 (p_r'' - J' q_r'),
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar, Protocol
+from typing import Any, ClassVar, Protocol
 
 from vpp.errors import FunnelViolation, InvalidParameter, check_nonnegative, check_positive
 from vpp.robot import Kinematics
@@ -123,6 +123,7 @@ class Controller(Protocol):
 
     name: ClassVar[str]
     label: ClassVar[str]
+    gains: Any  # a frozen dataclass of the law's gains, replaceable mid-run
 
     def torque(
         self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
@@ -211,7 +212,7 @@ class ClassicalPPC(VPP):
 
 @dataclass
 class Impedance:
-    """Impedance with fixed gains: up = Mp p_d'' + Cp p_d' + Gp - Kd e' - Kp e (SPEC §3)."""
+    """Impedance with fixed gains: up = Mp p_d'' + Cp p_d' + Gp - Kd e' - Kp e (docs/model.md §3)."""
 
     gains: ImpedanceGains = STIFF
     name: ClassVar[str] = "impedance"
@@ -254,29 +255,6 @@ class SwitchedImpedance:
         self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
     ) -> tuple[list[float], list[float] | None]:
         return _impedance_torque(self.active_gains(t, contact_onset), kin, ref), None
-
-
-CONTROLLERS = ("vpp", "impedance", "compliant", "switched", "ppc")
-
-
-def make_controller(
-    name: str,
-    vpp_gains: VPPGains | None = None,
-    delay: float = 0.2,
-) -> VPP | ClassicalPPC | Impedance | SwitchedImpedance:
-    """Controller by name: 'vpp', 'impedance' (stiff), 'compliant', 'switched' (delay s), 'ppc'."""
-    g = vpp_gains if vpp_gains is not None else VPPGains()
-    if name == "vpp":
-        return VPP(g)
-    if name == "ppc":
-        return ClassicalPPC(g)
-    if name in ("impedance", "stiff"):
-        return Impedance(STIFF)
-    if name == "compliant":
-        return Impedance(COMPLIANT)
-    if name == "switched":
-        return SwitchedImpedance(SwitchedGains(delay=delay))
-    raise InvalidParameter(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
 
 
 def is_finite3(v: list[float]) -> bool:

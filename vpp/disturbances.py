@@ -1,4 +1,4 @@
-"""Disturbance forces Fc on the end effector (Section IV; SPEC §2-§3).
+"""Disturbance forces Fc on the end effector (Section IV; docs/model.md §2-§3).
 
 Sign: Fc is the force the robot exerts on the environment; the environment
 pushes the robot with -Fc, so the joint-space plant is
@@ -10,8 +10,8 @@ whether it is ``finished`` (can be dropped).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from typing import Protocol
 
 from vpp.errors import InvalidParameter, check_finite, check_nonnegative, check_positive, check_vector3
@@ -106,7 +106,7 @@ class Pulse:
 
 @dataclass
 class SpringObstacle:
-    """A spring obstacle appearing at t_contact where the end effector is (SPEC §3).
+    """A spring obstacle appearing at t_contact where the end effector is (docs/model.md §3).
 
     For t_contact <= t <= t_contact + duration the robot exerts
     Fc = K max(0, (p - p_c) . n) n, with p_c = p(t_contact) latched at the first
@@ -193,35 +193,63 @@ class UserSpring:
         return None
 
 
-@dataclass
-class Sum:
-    """The sum of several disturbances (forces add; engaged if any is)."""
+class Disturbances:
+    """The disturbances acting on one simulation: their forces add, Fc = sum_j Fc_j (the one place they are summed).
 
-    parts: list[Disturbance] = field(default_factory=list)
+    ``needs_state`` is True iff some member's force depends on the end-effector state; members that
+    are ``finished`` are dropped by :meth:`prune`. Iterates over its members.
+    """
 
-    @classmethod
-    def of(cls, items: Iterable[Disturbance]) -> Sum:
-        return cls(list(items))
+    def __init__(self, items: Iterable[Disturbance] = ()) -> None:
+        self._items: list[Disturbance] = list(items)
+        self.needs_state = any(d.needs_state for d in self._items)
 
-    @property
-    def needs_state(self) -> bool:
-        return any(d.needs_state for d in self.parts)
+    def __iter__(self) -> Iterator[Disturbance]:
+        return iter(self._items)
 
-    def force(self, t: float, p: list[float], v: list[float]) -> Vec3:
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __bool__(self) -> bool:
+        return bool(self._items)
+
+    def __contains__(self, d: object) -> bool:
+        return d in self._items
+
+    def add(self, d: Disturbance) -> None:
+        self._items.append(d)
+        self.needs_state = self.needs_state or d.needs_state
+
+    def remove(self, d: Disturbance) -> None:
+        """Drop ``d`` if present."""
+        if d in self._items:
+            self._items.remove(d)
+            self.needs_state = any(x.needs_state for x in self._items)
+
+    def prune(self, t: float) -> None:
+        """Drop the members that are finished at time t."""
+        if any(d.finished(t) for d in self._items):
+            self._items[:] = [d for d in self._items if not d.finished(t)]
+            self.needs_state = any(x.needs_state for x in self._items)
+
+    def force(self, t: float, p: list[float] | None, v: list[float] | None) -> list[float]:
+        """Fc at time t for the end-effector position p and velocity v (None allowed when not ``needs_state``)."""
         fx = fy = fz = 0.0
-        for d in self.parts:
-            f = d.force(t, p, v)
+        for d in self._items:
+            f = d.force(t, p, v)  # type: ignore[arg-type]
             fx += f[0]
             fy += f[1]
             fz += f[2]
-        return (fx, fy, fz)
+        return [fx, fy, fz]
+
+    def force_of(self, kind: type, t: float, p: list[float], v: list[float]) -> list[float]:
+        """The part of Fc due to the members of one type (e.g. the pulses alone)."""
+        return Disturbances(d for d in self._items if isinstance(d, kind)).force(t, p, v)
 
     def engaged(self, t: float) -> bool:
-        return any(d.engaged(t) for d in self.parts)
-
-    def finished(self, t: float) -> bool:
-        return all(d.finished(t) for d in self.parts)
+        """True iff some member is engaged (in contact, for an ideal contact detector)."""
+        return any(d.engaged(t) for d in self._items)
 
     def on_control_step(self, t: float, p: list[float]) -> None:
-        for d in self.parts:
+        for d in self._items:
             d.on_control_step(t, p)

@@ -1,9 +1,9 @@
-"""The paper's Section IV experiments (SPEC §3) and the numbers they are judged by.
+"""The paper's Section IV experiments (docs/model.md §3) and the numbers they are judged by.
 
 * pulse: the tanh pulse of amplitude FE along one axis; apparent stiffness
   K_stiff = FE / max_t |e_axis(t)| over t >= pulse start (Fig. 4-6).
 * threshold: the largest FE keeping the nominal mode (|x_i| < 1 throughout), by bisection.
-* wall: the spring obstacle of SPEC §3 against VPP / impedance / switched impedance (Fig. 7).
+* wall: the spring obstacle of docs/model.md §3 against VPP / impedance / switched impedance (Fig. 7).
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vpp.controllers import VPPGains, make_controller
-from vpp.disturbances import AXES, Pulse, SpringObstacle
+from vpp.controllers import VPPGains
+from vpp.disturbances import AXES, Pulse, SpringObstacle, Vec3
 from vpp.errors import InvalidParameter, check_finite, check_positive
+from vpp.laws import make_controller
 from vpp.performance import Performance
 from vpp.robot import Robot, load
 from vpp.simulation import RunResult, SimConfig, paper_trajectory, run
@@ -56,7 +57,7 @@ def _robot(robot: Robot | str) -> Robot:
 
 
 def paper_pulse(amplitude: float, axis: str = "x") -> Pulse:
-    """SPEC §3 pulse: FE/2 [tanh(100(t - 0.95)) - tanh(100(t - 1.05))] along the axis."""
+    """docs/model.md §3 pulse: FE/2 [tanh(100(t - 0.95)) - tanh(100(t - 1.05))] along the axis."""
     if axis not in AXES:
         raise InvalidParameter(f"axis must be one of x, y, z, got {axis!r}")
     return Pulse(amplitude=check_finite("amplitude", amplitude), direction=AXES[axis], start=0.95, width=0.1)
@@ -175,9 +176,38 @@ class WallMetrics:
         return {"peak_force_n": self.peak_force_n, "max_abs_error_m": self.max_abs_error_m, "final_error_m": self.final_error_m}
 
 
-def paper_obstacle(robot: Robot) -> SpringObstacle:
-    """SPEC §3 obstacle: appears at t_c = 1 s where the end effector is, blocks the motion direction, K = 1000 N/m, 0.5 s."""
-    return SpringObstacle(normal=paper_trajectory(robot).direction, t_contact=1.0, duration=0.5, stiffness=1000.0)
+OBSTACLE_STIFFNESS = 1000.0
+"""K_env of the paper's spring obstacle [N/m]."""
+OBSTACLE_DURATION = 0.5
+"""How long the paper's obstacle stays [s]."""
+
+
+def paper_obstacle(robot: Robot, t_contact: float = 1.0, normal: Vec3 | None = None) -> SpringObstacle:
+    """The spring obstacle of docs/model.md §3: appears at t_contact where the end effector is, K = 1000 N/m, for 0.5 s.
+
+    It blocks ``normal``, by default the direction of the robot's task (the paper's obstacle: t_contact = 1 s).
+    """
+    n = normal if normal is not None else paper_trajectory(robot).direction
+    return SpringObstacle(normal=n, t_contact=t_contact, duration=OBSTACLE_DURATION, stiffness=OBSTACLE_STIFFNESS)
+
+
+@dataclass(frozen=True)
+class WallCase:
+    """One law of the obstacle comparison (Fig. 7): a registry name, its switching delay [s], a key and a label."""
+
+    controller: str
+    delay: float
+    key: str
+    label: str
+
+
+WALL_CASES = (
+    WallCase("vpp", 0.2, "vpp", "VPP"),
+    WallCase("impedance", 0.2, "impedance", "stiff impedance"),
+    WallCase("switched", 0.001, "switched_1ms", "switched (0.001 s)"),
+    WallCase("switched", 0.2, "switched_200ms", "switched (0.2 s)"),
+)
+"""The four laws of the paper's Fig. 7, in the paper's order."""
 
 
 def wall_experiment(

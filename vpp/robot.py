@@ -14,6 +14,7 @@ This is the only module that touches Pinocchio's model and data.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -87,7 +88,7 @@ def _condition_2(J: NDArray[np.float64]) -> float:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """How to build a named robot and its default task (SPEC §3 for 'paper')."""
+    """How to build a named robot and its default task (docs/model.md §3 for 'paper')."""
 
     name: str
     build: Callable[[], tuple[Any, Any, Any]]  # -> (model, collision_model, visual_model)
@@ -101,7 +102,7 @@ class RobotSpec:
 
     @property
     def desired_start(self) -> Vec3:
-        """p_d0 = p_e(0) - 1 mm on each axis, so e(0) = 1 mm (SPEC §3)."""
+        """p_d0 = p_e(0) - 1 mm on each axis, so e(0) = 1 mm (docs/model.md §3)."""
         return (self.start[0] - 0.001, self.start[1] - 0.001, self.start[2] - 0.001)
 
 
@@ -230,6 +231,17 @@ class Robot:
         """q'' = ABA(q, v, tau) of H q'' + C q' + G = tau."""
         return pin.aba(self.model, self.data, q, v, tau)
 
+    def acceleration(self, q: Sequence[float], v: Sequence[float], tau: Sequence[float]) -> list[float]:
+        """q'' of H q'' + C q' + G = tau (Pinocchio's ABA) for plain floats in and out (the plant's hot path)."""
+        return pin.aba(self.model, self.data, np.array(q), np.array(v), np.array(tau)).tolist()  # type: ignore[no-any-return]
+
+    def clone(self) -> Robot:
+        """The same robot with Pinocchio data of its own (the models are shared read-only): one per simulation or thread."""
+        other = copy.copy(self)
+        other.data = self.model.createData()
+        other._zero3 = np.zeros(3)
+        return other
+
     # ---------------------------------------------------------------- numpy API
     def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """End-effector position p_e(q) in the world frame [m]."""
@@ -327,7 +339,7 @@ class Robot:
 
 
 def load(name: str = "paper", max_condition: float = DEFAULT_MAX_CONDITION) -> Robot:
-    """Build the named robot: 'paper' (SPEC §3) or 'ur5' (wrist locked)."""
+    """Build the named robot: 'paper' (docs/model.md §3) or 'ur5' (wrist locked)."""
     spec = ROBOTS.get(name)
     if spec is None:
         raise InvalidParameter(f"unknown robot {name!r}; choose one of {', '.join(robot_names())}")

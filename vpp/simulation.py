@@ -1,15 +1,16 @@
-"""Simulation of the arm under a controller (SPEC §4).
+"""Simulation of the arm under a controller (docs/model.md §4).
 
 The controller runs at a fixed control rate (default 1 kHz) with zero-order
 hold; the plant H q'' + C q' + G = u - J^T Fc is integrated with Pinocchio's
-ABA in ``substeps`` steps of the chosen integrator per control period. With
-``continuous=True`` the controller is re-evaluated at every integration
-stage instead (the reference for figures and for the energy identity (36)).
+ABA in ``substeps`` steps of the chosen integrator (:mod:`vpp.integrators`)
+per control period. With ``continuous=True`` the controller is re-evaluated at
+every integration stage instead (the reference for figures and for the energy
+identity (36)).
 
 Two ways in:
 
 * :class:`Simulation`, a stepping object an interactive app drives
-  (``step``, ``set_gains``, ``add_disturbance``, ``latest``);
+  (``step``, ``set_gains``, ``add_disturbance``, ``latest``, ``drain``);
 * :func:`run`, which returns the time series of a whole run for scripts.
 """
 
@@ -19,26 +20,30 @@ import copy
 import math
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
-import pinocchio as pin
-from numpy.typing import NDArray
 
-from vpp.controllers import VPP, ClassicalPPC, Impedance, SwitchedImpedance, VPPGains, make_controller
-from vpp.disturbances import Disturbance
+from vpp.controllers import Controller, VPPGains
+from vpp.disturbances import Disturbance, Disturbances
 from vpp.errors import InvalidParameter, SimulationDiverged, check_positive
+from vpp.integrators import STEPS, TABLEAUS
+from vpp.laws import make_controller
 from vpp.performance import Performance
+from vpp.records import Record, RunResult, Sample
 from vpp.robot import Kinematics, Robot, load
 from vpp.trajectory import Quintic
 
-AnyController = VPP | ClassicalPPC | Impedance | SwitchedImpedance
+__all__ = ["INTEGRATORS", "Record", "RunResult", "Sample", "SimConfig", "Simulation", "paper_trajectory", "run"]
 
-INTEGRATORS = ("euler", "midpoint", "rk3", "rk4")
+INTEGRATORS = tuple(TABLEAUS)
 
 MAX_JOINT_SPEED = 1.0e3
 """|q'| above this [rad/s] counts as divergence."""
+
+PRUNE_EVERY = 64
+"""Finished disturbances are dropped every this many control steps."""
 
 
 @dataclass(frozen=True)
@@ -65,45 +70,33 @@ class SimConfig:
         if self.integrator not in INTEGRATORS:
             raise InvalidParameter(f"integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
 
+    @property
+    def plant_dt(self) -> float:
+        """The integration step control_dt / substeps [s]."""
+        return self.control_dt / self.substeps
+
     def finer(self, factor: int = 10) -> SimConfig:
         """The same control, with a plant step ``factor`` times finer."""
         return SimConfig(self.control_dt, self.substeps * factor, self.integrator, self.continuous)
 
 
-class Sample(NamedTuple):
-    """The state of a simulation at one control instant (all per axis where it applies)."""
-
-    t: float
-    q: list[float]
-    v: list[float]
-    p: list[float]
-    pd: list[float]
-    e: list[float]
-    rho: float
-    x: list[float]
-    s: list[float] | None
-    fc: list[float]
-    u: list[float]
-    mode: tuple[bool, bool, bool]  # True = contact reaction (|x_i| >= 1)
-
-    @property
-    def nominal(self) -> bool:
-        return not any(self.mode)
-
-
 def paper_trajectory(robot: Robot, loop: bool = False, T: float = 3.0) -> Quintic:
-    """SPEC §3: quintic from p_d0 = p_e(0) - 1 mm to p_df in T = 3 s."""
+    """The task of docs/model.md §3: quintic from p_d0 = p_e(0) - 1 mm to p_df in T = 3 s."""
     spec = robot.spec
     return Quintic(spec.desired_start, spec.target, T, loop=loop)
 
 
 class Simulation:
-    """A steppable simulation of one robot, one controller and any disturbances."""
+    """A steppable simulation of one robot, one controller and any disturbances.
+
+    ``steps`` counts control periods since the last reset (t = steps * control_dt). With ``record=True``
+    every control instant is kept as a :class:`Record`; :meth:`drain` hands them over.
+    """
 
     def __init__(
         self,
         robot: Robot | str = "paper",
-        controller: AnyController | None = None,
+        controller: Controller | None = None,
         performance: Performance | None = None,
         trajectory: Quintic | None = None,
         disturbances: Iterable[Disturbance] = (),
@@ -112,10 +105,10 @@ class Simulation:
         record: bool = False,
     ) -> None:
         self.robot = load(robot) if isinstance(robot, str) else robot
-        self.controller: AnyController = controller if controller is not None else VPP()
+        self.controller: Controller = controller if controller is not None else make_controller("vpp")
         self.performance = performance if performance is not None else Performance()
         self.trajectory = trajectory if trajectory is not None else paper_trajectory(self.robot)
-        self.config = config if config is not None else SimConfig()
+        self._config = config if config is not None else SimConfig()
         self._q0 = np.asarray(q0, dtype=float) if q0 is not None else self.robot.ik(self.robot.spec.start)
         if self._q0.shape != (3,) or not np.all(np.isfinite(self._q0)):
             raise InvalidParameter(f"q0 must be 3 finite joint angles, got {q0!r}")
@@ -132,28 +125,45 @@ class Simulation:
             self._q0 = np.asarray(q0, dtype=float)
         self.q = self._q0.copy()
         self.v = np.zeros(3)
-        self.k = 0
+        self.steps = 0
         # the first run uses the caller's objects (so they can be inspected); every reset starts from pristine copies
-        self.disturbances: list[Disturbance] = list(self._initial_disturbances) if self._fresh else [copy.copy(d) for d in self._templates]
+        self.disturbances = Disturbances(self._initial_disturbances if self._fresh else [copy.copy(d) for d in self._templates])
         self._fresh = False
         self.contact_onset: float | None = None
-        self.history: list[tuple[Any, ...]] = []
-        self._last: tuple[Any, ...] | None = None
-        self._kin: Kinematics | None = None
+        self._history: list[Record] = []
+        self._last: Record | None = None
+
+    @property
+    def config(self) -> SimConfig:
+        return self._config
 
     @property
     def t(self) -> float:
-        """Current time k * control_dt [s]."""
-        return self.k * self.config.control_dt
+        """Current time steps * control_dt [s]."""
+        return self.steps * self._config.control_dt
+
+    @property
+    def control_rate(self) -> float:
+        """1 / control_dt [Hz]."""
+        return 1.0 / self._config.control_dt
+
+    def set_control_rate(self, rate_hz: float) -> None:
+        """Change the control rate from now on, keeping the simulated time (to within one new period)."""
+        rate = check_positive("control rate", rate_hz)
+        if rate == self.control_rate:
+            return
+        t = self.t
+        self._config = replace(self._config, control_dt=1.0 / rate)
+        self.steps = int(round(t * rate))
 
     def set_gains(self, gains: Any) -> None:
         """Replace the controller's gains mid-run (type checked by the controller's dataclass)."""
         expected = type(self.controller.gains)
         if not isinstance(gains, expected):
             raise InvalidParameter(f"{self.controller.name} needs {expected.__name__}, got {type(gains).__name__}")
-        self.controller.gains = gains  # type: ignore[assignment]
+        self.controller.gains = gains
 
-    def set_controller(self, controller: AnyController) -> None:
+    def set_controller(self, controller: Controller) -> None:
         self.controller = controller
 
     def set_performance(self, performance: Performance) -> None:
@@ -161,79 +171,65 @@ class Simulation:
 
     def add_disturbance(self, d: Disturbance) -> None:
         """Add a disturbance from now on (e.g. ``Pulse.now(sim.t, ...)``)."""
-        self.disturbances.append(d)
+        self.disturbances.add(d)
 
     def remove_disturbance(self, d: Disturbance) -> None:
-        if d in self.disturbances:
-            self.disturbances.remove(d)
+        self.disturbances.remove(d)
 
-    # ------------------------------------------------------------------ forces
-    def _force(self, t: float, p: list[float], v: list[float]) -> list[float]:
-        """Total Fc at time t for the end-effector position p and velocity v."""
-        fx = fy = fz = 0.0
-        for d in self.disturbances:
-            f = d.force(t, p, v)
-            fx += f[0]
-            fy += f[1]
-            fz += f[2]
-        return [fx, fy, fz]
+    def drain(self) -> list[Record]:
+        """The records kept since the last drain (``record=True``), oldest first; the simulation forgets them."""
+        out, self._history = self._history, []
+        return out
 
-    def _make_stage(self) -> Any:
-        """Build accel(t, q, v, u, kin) -> q'' = ABA(q, v, u - J^T Fc) (plain floats in and out).
+    # ------------------------------------------------------------------ plant
+    def _plant(self) -> tuple[Any, list[Any]]:
+        """(accel, held): accel(t, q, v, stage) -> q'' = ABA(q, v, u - J^T Fc) with u held over the control period.
 
-        ``kin`` is given for the stage at the control instant (its terms are
-        reused); otherwise the end-effector position and Jacobian are computed
-        only if a disturbance needs them or pushes. With ``continuous`` the
-        controller is re-evaluated at every stage.
+        ``held`` = [u, kin, Fc, fresh] is set at each control instant: while ``fresh``, stage 0 reuses the
+        instant's kinematics and force. Otherwise the end-effector state is computed only if a disturbance
+        needs it, and J only if a force acts. With ``continuous`` the controller is re-evaluated at every stage.
         """
         robot = self.robot
-        m, d = robot.model, robot.data
-        aba = pin.aba
-        arr = np.array
-        disturbances = self.disturbances
-        continuous = self.config.continuous
+        dist = self.disturbances
+        continuous = self._config.continuous
+        held: list[Any] = [None, None, None, False]
+        aba = robot.acceleration
         pos_jac = robot.position_and_jacobian
+        arr = np.array
 
-        def accel(
-            t: float, q: list[float], v: list[float], u: list[float], kin: Kinematics | None, fc: list[float] | None = None
-        ) -> list[float]:
-            qa = arr(q)
-            va = arr(v)
-            if continuous and kin is None:
-                kin = robot.kinematics(qa, va)
-                u = self._control(t, kin)[0]
-            if not disturbances:
-                return aba(m, d, qa, va, arr(u)).tolist()  # type: ignore[no-any-return]
-            p = J = pdot = None
-            if kin is not None:
-                p, J, pdot = kin.p, kin.J, kin.p_dot
-            if fc is not None:
-                fx, fy, fz = fc
+        def accel(t: float, q: list[float], v: list[float], stage: int) -> list[float]:
+            J = None
+            tau = held[0]
+            if held[3]:
+                held[3] = False
+                f, J = held[2], held[1].J
             else:
-                fx = fy = fz = 0.0
-                for dist in disturbances:
-                    if dist.needs_state and p is None:
-                        p, J = pos_jac(qa)
-                        pdot = [J[i][0] * v[0] + J[i][1] * v[1] + J[i][2] * v[2] for i in range(3)]
-                    f = dist.force(t, p, pdot)  # type: ignore[arg-type]
-                    fx += f[0]
-                    fy += f[1]
-                    fz += f[2]
+                p = pdot = None
+                if continuous:
+                    k = robot.kinematics(arr(q), arr(v))
+                    tau = self._control(t, k)[0]
+                    p, J, pdot = k.p, k.J, k.p_dot
+                elif dist.needs_state:
+                    p, J = pos_jac(arr(q))
+                    pdot = [J[i][0] * v[0] + J[i][1] * v[1] + J[i][2] * v[2] for i in range(3)]
+                f = dist.force(t, p, pdot) if dist else held[2]
+            fx, fy, fz = f
             if fx == 0.0 and fy == 0.0 and fz == 0.0:
-                return aba(m, d, qa, va, arr(u)).tolist()  # type: ignore[no-any-return]
+                return aba(q, v, tau)
             if J is None:
-                J = pos_jac(qa)[1]
+                J = pos_jac(arr(q))[1]
             J0, J1, J2 = J
-            tau = arr(
+            return aba(
+                q,
+                v,
                 [
-                    u[0] - (J0[0] * fx + J1[0] * fy + J2[0] * fz),
-                    u[1] - (J0[1] * fx + J1[1] * fy + J2[1] * fz),
-                    u[2] - (J0[2] * fx + J1[2] * fy + J2[2] * fz),
-                ]
+                    tau[0] - (J0[0] * fx + J1[0] * fy + J2[0] * fz),
+                    tau[1] - (J0[1] * fx + J1[1] * fy + J2[1] * fz),
+                    tau[2] - (J0[2] * fx + J1[2] * fy + J2[2] * fz),
+                ],
             )
-            return aba(m, d, qa, va, tau).tolist()  # type: ignore[no-any-return]
 
-        return accel
+        return accel, held
 
     # ------------------------------------------------------------------ control
     def _control(self, t: float, kin: Kinematics) -> tuple[list[float], list[float] | None, list[float], float]:
@@ -242,177 +238,72 @@ class Simulation:
         u, s = self.controller.torque(t, kin, (pd, vd, ad), (rho, alpha, alpha_dot), self.contact_onset)
         return u, s, pd, rho
 
+    def _measure(self, t: float, kin: Kinematics) -> Record:
+        """Control and contact force at a control instant, kept as the latest record."""
+        u, s, pd, rho = self._control(t, kin)
+        fc = self.disturbances.force(t, kin.p, kin.p_dot) if self.disturbances else [0.0, 0.0, 0.0]
+        rec = Record(t, self.q, self.v, kin.p, pd, rho, s, fc, u)
+        self._last = rec
+        return rec
+
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
         """Advance n control periods. On an error the state stays at the last good step."""
-        cfg = self.config
+        cfg = self._config
         dt = cfg.control_dt
         nsub = cfg.substeps
-        h = dt / nsub
-        hh = 0.5 * h
-        h6 = h / 6.0
+        plant_dt = cfg.plant_dt
+        integrate = STEPS[cfg.integrator]
         robot = self.robot
-        integrator = cfg.integrator
-        accel = self._make_stage()  # holds self.disturbances (pruned in place below)
+        dist = self.disturbances
+        accel, held = self._plant()
         for _ in range(n):
-            t = self.k * dt
+            t = self.steps * dt
             kin = robot.kinematics(self.q, self.v)
-            p = kin.p
-            if self.disturbances:
-                for d in self.disturbances:
-                    d.on_control_step(t, p)
-                    if self.contact_onset is None and d.engaged(t):
-                        self.contact_onset = t
-            u, fc, rec = self._measure(t, kin)
+            if dist:
+                dist.on_control_step(t, kin.p)
+                if self.contact_onset is None and dist.engaged(t):
+                    self.contact_onset = t
+            rec = self._measure(t, kin)
             if self.record:
-                self.history.append(rec)
-            # plant: nsub steps of the integrator, u held (zero-order hold)
-            q0, q1, q2 = self.q.tolist()
-            v0, v1, v2 = self.v.tolist()
-            k0: Kinematics | None = kin
-            f0: list[float] | None = fc
-            for j in range(nsub):
-                ts = t + j * h
-                if integrator == "rk4":
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
-                    qb = [q0 + hh * v0, q1 + hh * v1, q2 + hh * v2]
-                    vb = [v0 + hh * a[0], v1 + hh * a[1], v2 + hh * a[2]]
-                    b = accel(ts + hh, qb, vb, u, None)
-                    qc = [q0 + hh * vb[0], q1 + hh * vb[1], q2 + hh * vb[2]]
-                    vc = [v0 + hh * b[0], v1 + hh * b[1], v2 + hh * b[2]]
-                    c = accel(ts + hh, qc, vc, u, None)
-                    qd = [q0 + h * vc[0], q1 + h * vc[1], q2 + h * vc[2]]
-                    vd = [v0 + h * c[0], v1 + h * c[1], v2 + h * c[2]]
-                    d_ = accel(ts + h, qd, vd, u, None)
-                    q0 += h6 * (v0 + 2.0 * (vb[0] + vc[0]) + vd[0])
-                    q1 += h6 * (v1 + 2.0 * (vb[1] + vc[1]) + vd[1])
-                    q2 += h6 * (v2 + 2.0 * (vb[2] + vc[2]) + vd[2])
-                    v0 += h6 * (a[0] + 2.0 * (b[0] + c[0]) + d_[0])
-                    v1 += h6 * (a[1] + 2.0 * (b[1] + c[1]) + d_[1])
-                    v2 += h6 * (a[2] + 2.0 * (b[2] + c[2]) + d_[2])
-                elif integrator == "rk3":
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
-                    qb = [q0 + hh * v0, q1 + hh * v1, q2 + hh * v2]
-                    vb = [v0 + hh * a[0], v1 + hh * a[1], v2 + hh * a[2]]
-                    b = accel(ts + hh, qb, vb, u, None)
-                    qc = [q0 + h * (2.0 * vb[0] - v0), q1 + h * (2.0 * vb[1] - v1), q2 + h * (2.0 * vb[2] - v2)]
-                    vc = [v0 + h * (2.0 * b[0] - a[0]), v1 + h * (2.0 * b[1] - a[1]), v2 + h * (2.0 * b[2] - a[2])]
-                    c = accel(ts + h, qc, vc, u, None)
-                    q0 += h6 * (v0 + 4.0 * vb[0] + vc[0])
-                    q1 += h6 * (v1 + 4.0 * vb[1] + vc[1])
-                    q2 += h6 * (v2 + 4.0 * vb[2] + vc[2])
-                    v0 += h6 * (a[0] + 4.0 * b[0] + c[0])
-                    v1 += h6 * (a[1] + 4.0 * b[1] + c[1])
-                    v2 += h6 * (a[2] + 4.0 * b[2] + c[2])
-                elif integrator == "midpoint":
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
-                    vb = [v0 + hh * a[0], v1 + hh * a[1], v2 + hh * a[2]]
-                    b = accel(ts + hh, [q0 + hh * v0, q1 + hh * v1, q2 + hh * v2], vb, u, None)
-                    q0 += h * vb[0]
-                    q1 += h * vb[1]
-                    q2 += h * vb[2]
-                    v0 += h * b[0]
-                    v1 += h * b[1]
-                    v2 += h * b[2]
-                else:  # semi-implicit Euler
-                    a = accel(ts, [q0, q1, q2], [v0, v1, v2], u, k0, f0)
-                    v0 += h * a[0]
-                    v1 += h * a[1]
-                    v2 += h * a[2]
-                    q0 += h * v0
-                    q1 += h * v1
-                    q2 += h * v2
-                k0 = f0 = None
-            if not (math.isfinite(q0 + q1 + q2) and abs(v0) < MAX_JOINT_SPEED and abs(v1) < MAX_JOINT_SPEED and abs(v2) < MAX_JOINT_SPEED):
-                raise SimulationDiverged(f"simulation diverged at t={t:.4f} s (q={[q0, q1, q2]}, q'={[v0, v1, v2]})")
-            self.q = np.array([q0, q1, q2])
-            self.v = np.array([v0, v1, v2])
-            self.k += 1
-            if self.disturbances and (self.k & 63) == 0:
-                tn = self.k * dt
-                self.disturbances[:] = [d for d in self.disturbances if not d.finished(tn)]
+                self._history.append(rec)
+            held[:] = rec.u, kin, rec.fc, True
+            q, v = self.q.tolist(), self.v.tolist()
+            for j in range(nsub):  # u held: zero-order hold
+                q, v = integrate(accel, t + j * plant_dt, plant_dt, q, v)
+            if not (math.isfinite(q[0] + q[1] + q[2]) and max(abs(v[0]), abs(v[1]), abs(v[2])) < MAX_JOINT_SPEED):
+                raise SimulationDiverged(f"simulation diverged at t={t:.4f} s (q={q}, q'={v})")
+            self.q = np.array(q)
+            self.v = np.array(v)
+            self.steps += 1
+            if dist and self.steps % PRUNE_EVERY == 0:
+                dist.prune(self.steps * dt)
 
     @property
     def latest(self) -> Sample:
-        """The sample of the last control step (computes one at the current state if none yet)."""
-        if self._last is None:
-            self._probe()
-        assert self._last is not None
-        return self._sample(self._last)
-
-    def _probe(self) -> None:
-        """A sample at the current state, without stepping."""
-        self._measure(self.t, self.robot.kinematics(self.q, self.v))
-
-    def _measure(self, t: float, kin: Kinematics) -> tuple[list[float], list[float], tuple[Any, ...]]:
-        """Control and contact force at a control instant, kept as the latest sample. Returns (u, Fc, sample record)."""
-        u, s, pd, rho = self._control(t, kin)
-        fc = self._force(t, kin.p, kin.p_dot) if self.disturbances else [0.0, 0.0, 0.0]
-        rec = (t, self.q, self.v, kin.p, pd, rho, s, fc, u)
-        self._last = rec
-        self._kin = kin
-        return u, fc, rec
-
-    @staticmethod
-    def _sample(rec: tuple[Any, ...]) -> Sample:
-        t, q, v, p, pd, rho, s, fc, u = rec
-        e = [p[i] - pd[i] for i in range(3)]
-        x = [ei / rho for ei in e]
-        mode = (abs(x[0]) >= 1.0, abs(x[1]) >= 1.0, abs(x[2]) >= 1.0)
-        return Sample(t, q.tolist(), v.tolist(), list(p), list(pd), e, rho, x, s, list(fc), list(u), mode)
-
-    def history_arrays(self) -> RunResult:
-        """The recorded history (``record=True``) as arrays."""
-        return RunResult.from_records(self.history, wall_s=float("nan"))
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """Time series of one run, sampled at the control instants (N samples).
-
-    t (N,); q, qd, p, pd, e, x, s, fc, u (N, 3); rho (N,); mode (N, 3) bool,
-    True = contact reaction (|x_i| >= 1). s is NaN for laws without one.
-    """
-
-    t: NDArray[np.float64]
-    q: NDArray[np.float64]
-    qd: NDArray[np.float64]
-    p: NDArray[np.float64]
-    pd: NDArray[np.float64]
-    e: NDArray[np.float64]
-    rho: NDArray[np.float64]
-    x: NDArray[np.float64]
-    s: NDArray[np.float64]
-    fc: NDArray[np.float64]
-    u: NDArray[np.float64]
-    mode: NDArray[np.bool_]
-    wall_s: float
-
-    @classmethod
-    def from_records(cls, recs: list[tuple[Any, ...]], wall_s: float) -> RunResult:
-        n = len(recs)
-        t = np.fromiter((r[0] for r in recs), float, n)
-        q = np.array([r[1] for r in recs], dtype=float).reshape(n, 3)
-        qd = np.array([r[2] for r in recs], dtype=float).reshape(n, 3)
-        p = np.array([r[3] for r in recs], dtype=float).reshape(n, 3)
-        pd = np.array([r[4] for r in recs], dtype=float).reshape(n, 3)
-        rho = np.fromiter((r[5] for r in recs), float, n)
-        s = np.array([r[6] if r[6] is not None else (math.nan,) * 3 for r in recs], dtype=float).reshape(n, 3)
-        fc = np.array([r[7] for r in recs], dtype=float).reshape(n, 3)
-        u = np.array([r[8] for r in recs], dtype=float).reshape(n, 3)
-        e = p - pd
-        x = e / rho[:, None]
-        return cls(t, q, qd, p, pd, e, rho, x, s, fc, u, np.abs(x) >= 1.0, wall_s)
+        """The sample of the last control step (computed at the current state if none yet)."""
+        return Sample.of(self.latest_record)
 
     @property
-    def steps(self) -> int:
-        return int(self.t.size - 1)
+    def latest_record(self) -> Record:
+        """The record of the last control step (computed at the current state if none yet)."""
+        if self._last is None:
+            return self.probe()
+        return self._last
+
+    def probe(self) -> Record:
+        """The record at the current state, without stepping (it becomes the latest)."""
+        return self._measure(self.t, self.robot.kinematics(self.q, self.v))
+
+    def history_arrays(self) -> RunResult:
+        """The records not yet drained (``record=True``) as arrays."""
+        return RunResult.from_records(self._history, wall_s=float("nan"))
 
 
 def run(
     duration: float = 3.0,
     robot: Robot | str = "paper",
-    controller: AnyController | str | None = None,
+    controller: Controller | str | None = None,
     gains: VPPGains | None = None,
     performance: Performance | None = None,
     disturbances: Iterable[Disturbance] = (),
@@ -428,8 +319,4 @@ def run(
     t0 = time.perf_counter()
     sim.step(n)
     wall = time.perf_counter() - t0
-    sim._last = None
-    sim._probe()
-    assert sim._last is not None
-    sim.history.append(sim._last)
-    return RunResult.from_records(sim.history, wall_s=wall)
+    return RunResult.from_records([*sim.drain(), sim.probe()], wall_s=wall)

@@ -1,0 +1,91 @@
+"""The registry of control laws: one entry per law, used by the CLI, the app, the figures and the lessons.
+
+Each :class:`Law` says what the law is (name, label, class, gains type), whether
+the paper's theory covers it (Theorem 1 applies to the VPP law (31)-(32) only),
+and which control rate it needs under zero-order hold (:func:`control_rate`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from vpp.controllers import (
+    COMPLIANT,
+    STIFF,
+    VPP,
+    ClassicalPPC,
+    Controller,
+    Impedance,
+    ImpedanceGains,
+    SwitchedGains,
+    SwitchedImpedance,
+    VPPGains,
+)
+from vpp.errors import InvalidParameter, check_nonnegative
+
+CONTROL_RATES = (1000.0, 2000.0, 5000.0, 10000.0)
+"""Control rates [Hz] a law may be given, tried in order by :func:`control_rate`."""
+
+
+@dataclass(frozen=True)
+class Law:
+    """A control law of the comparison.
+
+    name:            the registry key (CLI ``--controller``, app state)
+    label:           what a menu shows
+    cls:             the controller class
+    gains_type:      the type of its ``gains``
+    theorem1:        True iff Theorem 1 (and Theorem 2's force levels) are about this law
+    takes_vpp_gains: True iff it is built from the VPP gains (k, ks, Kv) the user edits
+    build:           (vpp gains, switching delay [s]) -> a fresh controller
+    """
+
+    name: str
+    label: str
+    cls: type
+    gains_type: type
+    theorem1: bool
+    takes_vpp_gains: bool
+    build: Callable[[VPPGains, float], Controller]
+
+    @property
+    def impedance_gains(self) -> ImpedanceGains | None:
+        """The impedance that limits the sampled loop (the stiff one for the switched law), or None for the VPP family."""
+        return {"impedance": STIFF, "switched": STIFF, "compliant": COMPLIANT}.get(self.name)
+
+
+LAWS: dict[str, Law] = {
+    law.name: law
+    for law in (
+        Law("vpp", "VPP (proposed)", VPP, VPPGains, True, True, lambda g, d: VPP(g)),
+        Law("impedance", "stiff impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(STIFF)),
+        Law("compliant", "compliant impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(COMPLIANT)),
+        Law(
+            "switched",
+            "switched impedance",
+            SwitchedImpedance,
+            SwitchedGains,
+            False,
+            False,
+            lambda g, d: SwitchedImpedance(SwitchedGains(delay=check_nonnegative("delay", d))),
+        ),
+        Law("ppc", "classical PPC", ClassicalPPC, VPPGains, False, True, lambda g, d: ClassicalPPC(g)),
+    )
+}
+"""Every law, in menu order."""
+
+ALIASES = {"stiff": "impedance"}
+
+
+def law(name: str) -> Law:
+    """The law of that name (InvalidParameter naming the choices otherwise)."""
+    entry = LAWS.get(ALIASES.get(name, name))
+    if entry is None:
+        raise InvalidParameter(f"unknown controller {name!r}; choose one of {', '.join(LAWS)}")
+    return entry
+
+
+def make_controller(name: str, vpp_gains: VPPGains | None = None, delay: float = 0.2) -> Controller:
+    """A fresh controller by name: 'vpp', 'impedance' (stiff), 'compliant', 'switched' (delay s), 'ppc'."""
+    return law(name).build(vpp_gains if vpp_gains is not None else VPPGains(), delay)
