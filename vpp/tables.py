@@ -1,6 +1,6 @@
 """Column tables and their CSV form: the one CSV writer of the project (figures and the app's recording).
 
-A table is a dict of equal-length 1-D arrays, column name -> values. Its CSV is
+A table is a dict of equal-length 1-D arrays, column name -> values. Its CSV (RFC 4180, CRLF line ends) is
 optional ``# comment`` lines, a header row of column names, then one row per
 sample with every value written to ``PRECISION`` significant digits (NaN as 'nan').
 """
@@ -30,8 +30,8 @@ def csv_text(table: Table, comments: tuple[str, ...] = ()) -> str:
         raise InvalidParameter(f"table columns must have equal lengths, got {sorted(sizes)}")
     buf = io.StringIO()
     for line in comments:
-        buf.write(f"# {line}\n")
-    w = csv.writer(buf, lineterminator="\n")
+        buf.write(f"# {line}\r\n")
+    w = csv.writer(buf)  # RFC 4180 line ends (CRLF)
     w.writerow(cols)
     data = np.column_stack([np.asarray(table[c], dtype=float) for c in cols]) if cols else np.empty((0, 0))
     fmt = f".{PRECISION}g"
