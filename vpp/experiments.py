@@ -17,7 +17,7 @@ import numpy as np
 from vpp.controllers import VPPGains
 from vpp.disturbances import AXES, Pulse, SpringObstacle, Vec3
 from vpp.errors import InvalidParameter, check_finite, check_positive
-from vpp.laws import make_controller
+from vpp.laws import law, make_controller
 from vpp.performance import Performance
 from vpp.robot import Robot, load
 from vpp.simulation import RunResult, SimConfig, paper_trajectory, run
@@ -227,7 +227,7 @@ def wall_experiment(
     return (
         WallMetrics(
             controller=controller,
-            delay=delay if controller == "switched" else None,
+            delay=delay if law(controller).switches else None,
             peak_force_n=float(force.max()),
             max_abs_error_m=float(err.max()),
             final_error_m=float(err[-1]),

@@ -39,6 +39,8 @@ class Law:
     theorem1:        True iff Theorem 1 (and Theorem 2's force levels) are about this law
     takes_vpp_gains: True iff it is built from the VPP gains (k, ks, Kv) the user edits
     build:           (vpp gains, switching delay [s]) -> a fresh controller
+    impedance:       the impedance whose damping mode limits the sampled loop (the stiff one for the switched
+                     law), None for the VPP family
     """
 
     name: str
@@ -48,19 +50,20 @@ class Law:
     theorem1: bool
     takes_vpp_gains: bool
     build: Callable[[VPPGains, float], Controller]
+    impedance: ImpedanceGains | None = None
 
     @property
-    def impedance_gains(self) -> ImpedanceGains | None:
-        """The impedance that limits the sampled loop (the stiff one for the switched law), or None for the VPP family."""
-        return {"impedance": STIFF, "switched": STIFF, "compliant": COMPLIANT}.get(self.name)
+    def switches(self) -> bool:
+        """True iff the law switches gains after a contact (it takes a switching delay)."""
+        return self.gains_type is SwitchedGains
 
 
 LAWS: dict[str, Law] = {
     law.name: law
     for law in (
         Law("vpp", "VPP (proposed)", VPP, VPPGains, True, True, lambda g, d: VPP(g)),
-        Law("impedance", "stiff impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(STIFF)),
-        Law("compliant", "compliant impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(COMPLIANT)),
+        Law("impedance", "stiff impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(STIFF), STIFF),
+        Law("compliant", "compliant impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(COMPLIANT), COMPLIANT),
         Law(
             "switched",
             "switched impedance",
@@ -69,6 +72,7 @@ LAWS: dict[str, Law] = {
             False,
             False,
             lambda g, d: SwitchedImpedance(SwitchedGains(delay=check_nonnegative("delay", d))),
+            STIFF,
         ),
         Law("ppc", "classical PPC", ClassicalPPC, VPPGains, False, True, lambda g, d: ClassicalPPC(g)),
     )

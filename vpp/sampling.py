@@ -51,7 +51,7 @@ def control_rate(name: str, robot: Robot, gains: VPPGains | None = None, perform
     the VPP family by its field mode (accepted below SAMPLING_WARN). The fastest rate if none is.
     """
     entry = law(name)
-    imp = entry.impedance_gains
+    imp = entry.impedance
     for rate in CONTROL_RATES:
         dt = 1.0 / rate
         if imp is not None:
