@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from vpp.disturbances import Pulse
+from vpp.integrators import TABLEAUS
 from vpp.simulation import SimConfig, Simulation
 
 
@@ -30,7 +31,7 @@ def bare_pinocchio_us(sim: Simulation, n: int = 20000) -> float:
     q, v = sim.q.copy(), sim.v.copy() + 0.1
     tau = np.zeros(3)
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    stages = {"euler": 1, "midpoint": 2, "rk3": 3, "rk4": 4}[sim.config.integrator] * sim.config.substeps
+    stages = TABLEAUS[sim.config.integrator].stages * sim.config.substeps
     best = float("inf")
     for _ in range(5):
         t0 = time.perf_counter()
