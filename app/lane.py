@@ -9,32 +9,23 @@ from __future__ import annotations
 
 import copy
 import threading
-from dataclasses import replace
 from typing import Any
 
-import numpy as np
-
 from app.record import RECORD_HZ, Ring
-from vpp.controllers import STIFF, VPPGains, make_controller
+from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring
+from vpp.laws import law, make_controller
 from vpp.performance import Performance
+from vpp.records import Record
 from vpp.robot import Robot, load
-from vpp.sampling import impedance_sampling_ratio
+from vpp.sampling import control_rate as _control_rate
 from vpp.simulation import SimConfig, Simulation
 from vpp.trajectory import Quintic
 
-VPP_FAMILY = ("vpp", "ppc")
-"""Controllers that take VPPGains (and to which Theorem 1 applies: vpp)."""
-
-CONTROL_RATES = (1000.0, 2000.0, 5000.0, 10000.0)
-"""Control rates tried in order for the stiff impedance laws [Hz]."""
-
-ZOH_STABLE_RATIO = 1.5
-"""Largest Kd dt / lambda_min(Mp) accepted (a 1-step ZOH loop is unstable above 2)."""
-
 _robots: dict[str, Robot] = {}
 _robots_lock = threading.Lock()
-_rates: dict[tuple[str, str], float] = {}
+_rates: dict[tuple[Any, ...], float] = {}
+_RATES_KEPT = 256
 
 
 def fresh_robot(name: str) -> Robot:
@@ -43,37 +34,31 @@ def fresh_robot(name: str) -> Robot:
         proto = _robots.get(name)
         if proto is None:
             proto = _robots[name] = load(name)
-    r = copy.copy(proto)
-    r.data = proto.model.createData()
-    return r
+    return proto.clone()
 
 
-def control_rate(name: str, robot_name: str) -> float:
-    """1 kHz, or the first rate of CONTROL_RATES at which the stiff impedance's ZOH loop is stable."""
-    if name not in ("impedance", "switched"):
-        return CONTROL_RATES[0]
-    key = (name, robot_name)
-    if key not in _rates:
-        rate = CONTROL_RATES[-1]
-        for r in CONTROL_RATES:
-            if impedance_sampling_ratio(fresh_robot(robot_name), STIFF.kd, 1.0 / r) < ZOH_STABLE_RATIO:
-                rate = r
-                break
+def control_rate(name: str, robot_name: str, gains: VPPGains | None = None, performance: Performance | None = None) -> float:
+    """vpp.sampling.control_rate for the named robot (remembered: the impedance laws' check solves an IK)."""
+    key = (name, robot_name, gains if law(name).takes_vpp_gains else None, performance if law(name).takes_vpp_gains else None)
+    rate = _rates.get(key)
+    if rate is None:
+        rate = _control_rate(name, fresh_robot(robot_name), gains, performance)
+        if len(_rates) >= _RATES_KEPT:
+            _rates.clear()
         _rates[key] = rate
-    return _rates[key]
+    return rate
 
 
-def _row(sim: Simulation, rec: tuple[Any, ...]) -> list[float]:
+KINDS = (Pulse, SpringObstacle, UserSpring)
+"""The disturbance kinds recorded apart (columns F_PULSE, F_OBSTACLE, F_DRAG of app.record)."""
+
+
+def _row(sim: Simulation, rec: Record) -> list[float]:
     t, q, _v, p, pd, rho, _s, fc, u = rec
-    by_kind = {Pulse: [0.0, 0.0, 0.0], SpringObstacle: [0.0, 0.0, 0.0], UserSpring: [0.0, 0.0, 0.0]}
-    for d in sim.disturbances:
-        acc = by_kind.get(type(d))
-        if acc is not None:
-            f = d.force(t, p, [0.0, 0.0, 0.0])  # the drag spring has no damping, so the velocity is not needed
-            acc[0] += f[0]
-            acc[1] += f[1]
-            acc[2] += f[2]
-    return [t, *q.tolist(), *p, *pd, rho, *fc, *u, *by_kind[Pulse], *by_kind[SpringObstacle], *by_kind[UserSpring]]
+    split: list[float] = []
+    for kind in KINDS:  # the drag spring has no damping, so the velocity is not needed
+        split += sim.disturbances.force_of(kind, t, p, [0.0, 0.0, 0.0]) if sim.disturbances else [0.0, 0.0, 0.0]
+    return [t, *q.tolist(), *p, *pd, rho, *fc, *u, *split]
 
 
 class Lane:
@@ -84,39 +69,50 @@ class Lane:
     ) -> None:
         self.robot_name = robot_name
         self.controller_name = controller
-        rate = control_rate(controller, robot_name)
-        law = make_controller(controller, gains, delay)
-        self.sim = Simulation(fresh_robot(robot_name), law, performance, trajectory, config=SimConfig(control_dt=1.0 / rate), record=True)
+        self.gains, self.performance = gains, performance
+        rate = control_rate(controller, robot_name, gains, performance)
+        controller_ = make_controller(controller, gains, delay)
+        self.sim = Simulation(
+            fresh_robot(robot_name), controller_, performance, trajectory, config=SimConfig(control_dt=1.0 / rate), record=True
+        )
         self.ring = Ring()
         self.carry = 0.0
         self.restart()
 
     @property
     def control_hz(self) -> float:
-        return 1.0 / self.sim.config.control_dt
+        return float(self.sim.control_rate)
+
+    @property
+    def label(self) -> str:
+        return law(self.controller_name).label
 
     def restart(self) -> None:
         self.sim.reset()
-        self.sim.history.clear()
+        self.sim.drain()
         self.ring.clear()
         self.carry = 0.0
-        s = self.sim.latest  # after a reset: probed at the current state
-        self.ring.push(_row(self.sim, (s.t, np.asarray(s.q), None, s.p, s.pd, s.rho, s.s, s.fc, s.u)))
+        self.ring.push(_row(self.sim, self.sim.latest_record))  # after a reset: probed at the current state
 
     def set_controller(self, name: str, gains: VPPGains, delay: float) -> None:
-        """Switch the law; the control rate follows (see control_rate), the simulated time is kept."""
-        law = make_controller(name, gains, delay)
+        """Switch the law; the control rate follows (vpp.sampling.control_rate), the simulated time is kept."""
+        self.sim.set_controller(make_controller(name, gains, delay))
         self.controller_name = name
-        self.sim.set_controller(law)
-        rate = control_rate(name, self.robot_name)
-        if rate != self.control_hz:
-            t = self.sim.t
-            self.sim.config = replace(self.sim.config, control_dt=1.0 / rate)
-            self.sim.k = int(round(t * rate))
+        self._follow_rate()
 
     def set_gains(self, gains: VPPGains) -> None:
-        if self.controller_name in VPP_FAMILY:
+        self.gains = gains
+        if law(self.controller_name).takes_vpp_gains:
             self.sim.set_gains(gains)
+            self._follow_rate()
+
+    def set_performance(self, performance: Performance) -> None:
+        self.performance = performance
+        self.sim.set_performance(performance)
+        self._follow_rate()
+
+    def _follow_rate(self) -> None:
+        self.sim.set_control_rate(control_rate(self.controller_name, self.robot_name, self.gains, self.performance))
 
     def add(self, d: Disturbance) -> Disturbance:
         """Add a copy of d (a copy of its own per lane) and return it."""
@@ -126,7 +122,7 @@ class Lane:
 
     def steps_for(self, want: float) -> int:
         """Control steps covering ``want`` seconds plus the carry (the remainder is carried on)."""
-        dt = self.sim.config.control_dt
+        dt = 1.0 / self.sim.control_rate
         want += self.carry
         n = int(want / dt + 1e-6)  # no step lost to rounding
         self.carry = want - n * dt
@@ -134,13 +130,13 @@ class Lane:
 
     def steps_to(self, t: float) -> int:
         """Control steps to reach simulated time t (a lane following another one)."""
-        return max(0, int(round((t - self.sim.t) / self.sim.config.control_dt)))
+        return max(0, int(round((t - self.sim.t) * self.sim.control_rate)))
 
     def step(self, n: int) -> None:
         """n control steps, recorded; a VppError propagates (the state is the last good step, recorded)."""
         if n <= 0:
             return
-        k0 = self.sim.k
+        k0 = self.sim.steps
         try:
             self.sim.step(n)
         finally:
@@ -148,8 +144,7 @@ class Lane:
 
     def _drain(self, k0: int) -> None:
         """Move the simulation's per-step records into the ring, one every 1/RECORD_HZ s."""
-        recs = self.sim.history
-        self.sim.history = []
+        recs = self.sim.drain()
         every = max(1, int(round(self.control_hz / RECORD_HZ)))
         first = (-k0) % every
         for rec in recs[first::every]:

@@ -25,26 +25,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app import record as R
-from app.lane import VPP_FAMILY, Lane, control_rate, fresh_robot
+from app.lane import Lane, control_rate, fresh_robot
 from app.record import Ring
 from app.scenarios import ScenarioRun
-from vpp.controllers import VPPGains, make_controller
+from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
 from vpp.experiments import paper_obstacle
+from vpp.laws import LAWS, make_controller
 from vpp.performance import Performance
 from vpp.trajectory import Quintic
 
-__all__ = ["CONTROLLERS", "COMPARE_WITH", "Session", "control_rate", "fresh_robot", "VPP_FAMILY"]
+__all__ = ["CONTROLLERS", "COMPARE_WITH", "Session", "control_rate", "fresh_robot"]
 
-CONTROLLERS: dict[str, str] = {
-    "VPP (proposed)": "vpp",
-    "stiff impedance": "impedance",
-    "compliant impedance": "compliant",
-    "switched impedance": "switched",
-    "classical PPC": "ppc",
-}
-"""Dropdown label -> vpp.make_controller name."""
+CONTROLLERS: dict[str, str] = {entry.label: name for name, entry in LAWS.items()}
+"""Dropdown label -> vpp.laws name, in the registry's menu order."""
 
 COMPARE_WITH = {label: name for label, name in CONTROLLERS.items() if name != "vpp"}
 """The laws the comparison lane offers."""
@@ -158,7 +153,7 @@ class Session:
         """Advance STEP_S of simulated time (the single-step button), playing or not."""
         with self.lock:
             self.scrub_t = None
-            return self._step(int(round(STEP_S / self.lane.sim.config.control_dt)))
+            return self._step(int(round(STEP_S * self.lane.sim.control_rate)))
 
     def _step(self, n: int) -> str | None:
         if self.scenario is not None:
@@ -196,7 +191,7 @@ class Session:
             perf = replace(self.performance, **changes)
             self.performance = perf
             for lane in self.lanes:
-                lane.sim.set_performance(perf)
+                lane.set_performance(perf)
             return perf
 
     def set_controller(self, name: str, delay: float | None = None) -> None:
@@ -209,7 +204,7 @@ class Session:
             self.lane.set_controller(name, self.gains, d)
             self.controller_name = name
             self.delay = d
-            if self.twin is not None and self.twin.controller_name == "switched":
+            if self.twin is not None and LAWS[self.twin.controller_name].switches:
                 self.twin.set_controller("switched", self.gains, d)
 
     def set_compare(self, name: str | None) -> None:
@@ -275,7 +270,7 @@ class Session:
             vd = self.trajectory(t)[1]
             speed = math.sqrt(vd[0] ** 2 + vd[1] ** 2 + vd[2] ** 2)
             normal = (vd[0] / speed, vd[1] / speed, vd[2] / speed) if speed > 1e-9 else self.trajectory.direction
-            obstacle = replace(paper_obstacle(self.lane.sim.robot), normal=normal, t_contact=t)
+            obstacle = paper_obstacle(self.lane.sim.robot, t_contact=t, normal=normal)
             self.disturb(obstacle, t)
             return obstacle
 

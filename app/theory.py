@@ -13,7 +13,6 @@ error dynamics as the d of (1). Three force levels are kept apart and named:
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -26,13 +25,9 @@ from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
 from vpp.performance import Performance
 from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, vpp_sampling_ratio
+from vpp.theorem2 import force_level_estimate, proven_force_level, velocity_disturbance
 from vpp.transformation import V
 
-_theorem2: Any
-try:  # vpp/theorem2.py (force levels, being written on main); until it lands the proven level is not shown
-    _theorem2 = importlib.import_module("vpp.theorem2")
-except ImportError:  # pragma: no cover - depends on the branch
-    _theorem2 = None
 _zoh_stability: Any = getattr(_sampling, "zoh_stability", None)  # issue 11; until it lands, the older sampling ratio
 
 X_RANGE = 1.5
@@ -51,24 +46,14 @@ class Theory(NamedTuple):
     rho0_min: float | None  # Remark 1: |e(0)| / varsigma2 [m]
 
 
-def force_level_estimate(gains: VPPGains) -> float:
-    """Kv pi k / 4 [N] (estimated): vpp.theorem2's once it is there."""
-    if _theorem2 is not None:
-        return float(_theorem2.force_level_estimate(gains))
-    return gains.kv * max_disturbance(gains.k)
-
-
-def proven_force_level(gains: VPPGains, robot: Any, trajectory: Any = None) -> float | None:
-    """vpp.theorem2's proven level [N] for the task's poses, None while vpp.theorem2 is not there."""
-    if _theorem2 is None:
-        return None
-    lam_min, lam_max = _theorem2.mp_eigen_range(robot, trajectory)
-    return float(_theorem2.proven_force_level(gains, lam_min, lam_max))
+def proven_level(gains: VPPGains, eigen_range: tuple[float, float]) -> float:
+    """vpp.theorem2's proven force level [N] for the range (lam_min, lam_max) of Mp over the task's poses."""
+    return float(proven_force_level(gains, *eigen_range))
 
 
 def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
     """Theorem 1 for the force fc (3,) [N] with the VPP gains, and Remark 1 for the initial error |e(0)| = e0 [m]."""
-    delta = float(np.max(np.abs(fc))) / gains.kv
+    delta = velocity_disturbance(fc, gains)
     try:
         d0: InvariantSet | None = invariant_set(delta, gains.k)
         rho0_min: float | None = min_rho0(e0, delta, gains.k)
@@ -113,7 +98,7 @@ def readout_markdown(
         "**Force levels** on the end effector:",
         f"- proven (Theorem 2, (41), over the task's poses): **{proven:.3g} N**"
         if proven is not None
-        else "- proven (Theorem 2): not available in this build",
+        else "- proven (Theorem 2): about the VPP law only",
         f"- estimated Kv·πk/4 = **{th.force_limit:.3g} N** (an approximation, not a sufficient condition)",
         f"**Theorem 1** (17): Δ ≤ h_M·k = π·{gains.k:.3g}/4 = **{th.bound:.4g} m/s**; now Δ = max|Fc|/Kv = {th.delta:.3g} m/s",
     ]

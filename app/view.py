@@ -21,7 +21,9 @@ from app.panel import Panel
 from app.plots import POINTS, WINDOW_S
 from app.scene import TRAIL_S, SceneView, framing
 from app.session import LABELS, Session
-from app.theory import mode_markdown, proven_force_level, readout_markdown, response_markdown, theory
+from app.theory import mode_markdown, proven_level, readout_markdown, response_markdown, theory
+from vpp import theorem2
+from vpp.laws import LAWS
 
 X_TOL = 2e-3
 """Moves of the live x_i below this are not redrawn on the V(x) plot (a pixel or less)."""
@@ -32,9 +34,8 @@ READOUT_EVERY = 6
 
 
 def initial_error(session: Session) -> float:
-    """|e(0)| of the task: the largest offset between the start pose and the start of the desired path [m]."""
-    spec = session.sim.robot.spec
-    return max(abs(a - b) for a, b in zip(spec.start, session.trajectory(0.0)[0], strict=True))
+    """|e(0)| of the task: the largest offset between the start pose and the start of the desired path [m] (vpp.theorem2)."""
+    return float(np.max(np.abs(theorem2.initial_error(session.sim.robot, session.trajectory))))
 
 
 class View:
@@ -50,7 +51,7 @@ class View:
         self._shown_t: float | None = None
         self._tick = 0
         self._potential: tuple[np.ndarray, float | None] | None = None  # (x, varsigma2) last drawn on V(x)
-        self._proven: tuple[Any, float | None] | None = None  # (key, level)
+        self._eigen: tuple[int, tuple[float, float], float] | None = None  # (task revision, Mp eigenvalue range, |e(0)|)
         self._texts: dict[str, str] = {}
         self._framed: str | None = None  # the robot the camera was framed on
         self.frames = 0  # published frames (for the benchmark and tests)
@@ -91,11 +92,11 @@ class View:
             handle.content = content
             self._texts[key] = content
 
-    def _proven_level(self, s: Session) -> float | None:
-        key = (s.revision, s.gains)
-        if self._proven is None or self._proven[0] != key:
-            self._proven = (key, proven_force_level(s.gains, s.sim.robot, s.trajectory))
-        return self._proven[1]
+    def _proven_level(self, s: Session) -> float:
+        """Theorem 2's proven level for the task's poses (the eigenvalue range is computed once per task)."""
+        if self._eigen is None or self._eigen[0] != s.revision:
+            self._eigen = (s.revision, theorem2.mp_eigen_range(s.sim.robot, s.trajectory), initial_error(s))
+        return proven_level(s.gains, self._eigen[1])
 
     # ------------------------------------------------------------------ per tick
     def publish(self, fault: str | None) -> None:
@@ -122,7 +123,9 @@ class View:
             text = self._tick % READOUT_EVERY == 0 or rebuilt
             since = s.since_disturbance() if text else []
             since_t, scenario, compare = s.last_disturbance_t, s.scenario, s.compare
-            e0 = initial_error(s)
+            proven = self._proven_level(s)
+            assert self._eigen is not None
+            e0 = self._eigen[2]
         fc = row[R.FC : R.FC + 3]
         th = theory(gains, fc, e0)
         x = (row[R.P : R.P + 3] - row[R.PD : R.PD + 3]) / row[R.RHO]
@@ -153,10 +156,11 @@ class View:
                 self.panel.show_status(t, playing, speed, controller, compare)
                 self.panel.show_playing()
                 self.panel.show_caption(scenario)
-                proven = self._proven_level(s) if controller == "vpp" else None
                 self._text("response", self.panel.response, mode_markdown(x) + "  \n" + response_markdown(since, since_t))
                 self._text(
                     "readout",
                     self.panel.readout,
-                    readout_markdown(th, gains, perf, controller, np.asarray(x), control_hz, proven, robot=s.sim.robot),
+                    readout_markdown(
+                        th, gains, perf, controller, np.asarray(x), control_hz, proven if LAWS[controller].theorem1 else None, s.sim.robot
+                    ),
                 )

@@ -42,10 +42,8 @@ def scenario_disturbances(name: str, robot: Robot, trajectory: Quintic | None = 
     if name in PULSE_N:
         return [paper_pulse(PULSE_N[name], "x")]
     if name == "fig7":
-        obstacle = paper_obstacle(robot)
-        if trajectory is not None and any(trajectory.direction):
-            obstacle = replace(obstacle, normal=trajectory.direction)
-        return [obstacle]
+        normal = trajectory.direction if trajectory is not None and any(trajectory.direction) else None
+        return [paper_obstacle(robot, normal=normal)]
     raise InvalidParameter(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
 
 
