@@ -55,6 +55,19 @@ def _f32(*arrays: NDArray[np.float64]) -> tuple[NDArray[np.float32], ...]:
     return tuple(np.ascontiguousarray(a, dtype=_F32) for a in arrays)
 
 
+def send(handle: Any, arrays: tuple[NDArray[np.float64], ...]) -> None:
+    """Replace a uPlot's data, sent as float32 (half the bytes of float64).
+
+    viser 1.1.1's ``data`` setter casts to float64 (its props type), but its
+    wire format carries any dtype and the client builds the matching typed
+    array, which uPlot takes as is; so the update is queued here directly, and
+    the handle's own copy is kept in step for ``handle.data``.
+    """
+    data = _f32(*arrays)
+    handle._impl.props.data = data
+    handle._queue_update("data", data)
+
+
 class Plots:
     """The uPlot handles of one view, built into the current GUI container."""
 
@@ -121,9 +134,9 @@ class Plots:
             xs += tuple(tw.x.T)
             es += tuple((tw.e * 1e3).T)
             fs += (np.linalg.norm(tw.rows[:, R.FC : R.FC + 3], axis=1),)
-        self.x.data = _f32(*xs)
-        self.e.data = _f32(*es)
-        self.f.data = _f32(*fs)
+        send(self.x, xs)
+        send(self.e, es)
+        send(self.f, fs)
 
     def update_potential(self, x: NDArray[np.float64], d0: InvariantSet | None) -> None:
-        self.v.data = _f32(*potential_series(x, d0))
+        send(self.v, potential_series(x, d0))

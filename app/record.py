@@ -9,11 +9,12 @@ Derived quantities (e = p - pd, x = e / rho, the mode) are computed on read.
 
 from __future__ import annotations
 
-import io
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+from vpp.tables import csv_text
 
 RECORD_HZ = 100.0
 """Rows per simulated second."""
@@ -37,7 +38,7 @@ NCOL = len(COLUMNS)
 
 CSV_HEADER = COLUMNS + [f"e_{a}" for a in "xyz"] + [f"x_{a}" for a in "xyz"] + [f"contact_{a}" for a in "xyz"]
 CSV_UNITS = (
-    "# units: t [s], q [rad], p/pd/e/rho [m], fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
+    "units: t [s], q [rad], p/pd/e/rho [m], fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
 )
 
 
@@ -116,14 +117,10 @@ class Ring:
         return derive(rows[np.clip(i, 0, rows.shape[0] - 1)])
 
     def csv(self) -> bytes:
-        """The whole ring as CSV text (a units comment line, a header, one line per row)."""
+        """The whole ring as CSV (vpp.tables: a units comment line, a header, one line per row)."""
         w = derive(self.rows())
         table = np.hstack([w.rows, w.e, w.x, w.mode.astype(float)])
-        buf = io.StringIO()
-        buf.write(CSV_UNITS + "\n")
-        buf.write(",".join(CSV_HEADER) + "\n")
-        np.savetxt(buf, table, delimiter=",", fmt="%.9g")
-        return buf.getvalue().encode()
+        return csv_text(dict(zip(CSV_HEADER, table.T, strict=True)), comments=(CSV_UNITS,)).encode()
 
 
 def thin(rows: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:

@@ -37,6 +37,8 @@ FUNNEL_SIDE = 0.1
 """Side of the drawn funnel box at rho = rho_inf [m]: sets the magnification (rounded to 1, 2, 5 x 10^n)."""
 TRAIL_S = 1.0
 """Length of the end-effector trail [s]."""
+TRAIL_POINTS = 20
+"""Points of the trail."""
 TRAIL_EVERY = 6
 """Frames between two updates of the trail."""
 
@@ -168,6 +170,7 @@ class SceneView:
         self._box = (-1.0, -1.0)  # (rho, magnify) drawn
         self._label = ""
         self._contact: bool | None = None
+        self._sent: dict[int, list[float]] = {}  # id(handle) -> last position sent
         self.vis: ScopedVisualizer | None = None
         self.twin: ScopedVisualizer | None = None
         self.twin_label = ""
@@ -244,7 +247,7 @@ class SceneView:
             self.funnel_label.position = (half, -half, half)
             self._box = (rho, mag)
         e = p - np.asarray(pd)
-        self.dot.position = tuple((mag * e).tolist())
+        self._move(self.dot, (mag * e).tolist())
         contact = bool(np.any(np.abs(e) >= rho))
         modes = [("", contact)]
         if twin_row is not None and self.twin is not None:
@@ -253,14 +256,15 @@ class SceneView:
                 self.twin.display(np.asarray(tq))
                 self._tq = tq
             te = twin_row[R.P : R.P + 3] - twin_row[R.PD : R.PD + 3]
-            self.twin_dot.position = tuple((mag * te).tolist())
+            self._move(self.twin_dot, (mag * te).tolist())
             modes.append((f"{self.twin_label}: ", bool(np.any(np.abs(te) >= twin_row[R.RHO]))))
+            modes[0] = ("this arm: ", contact)
             if self.twin_forces is not None:
                 self.twin_forces.update(twin_row)
         if contact != self._contact:
             self.funnel.color = CONTACT_RGB if contact else NOMINAL_RGB
             self._contact = contact
-        label = f"funnel ×{mag:g} · " + " · ".join(f"{tag}{'CONTACT REACTION' if c else 'nominal'}" for tag, c in modes)
+        label = f"funnel ×{mag:g}\n" + "\n".join(f"{tag}{'CONTACT REACTION' if c else 'nominal'}" for tag, c in modes)
         if label != self._label:
             self.funnel_label.text = label
             self._label = label
@@ -270,6 +274,13 @@ class SceneView:
             self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
         if not self._dragging and self._frame % GIZMO_EVERY == 0:
             self.gizmo.position = p
+
+    def _move(self, handle: Any, position: list[float]) -> None:
+        """Set a node's position unless it moved less than POSE_TOL since it was last sent."""
+        last = self._sent.get(id(handle))
+        if last is None or _moved(position, last, POSE_TOL):
+            handle.position = tuple(position)
+            self._sent[id(handle)] = position
 
     # ------------------------------------------------------------------ drag to push
     def _gizmo_moved(self, event: Any) -> None:

@@ -19,7 +19,7 @@ from app import record as R
 from app.lessons_link import LessonLauncher
 from app.panel import Panel
 from app.plots import POINTS, WINDOW_S
-from app.scene import TRAIL_S, SceneView, framing
+from app.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
 from app.session import LABELS, Session
 from app.theory import mode_markdown, proven_level, readout_markdown, response_markdown, theory
 from vpp import theorem2
@@ -117,7 +117,7 @@ class View:
             plot = changed and (rebuilt or self._tick % PLOT_EVERY == 0)
             window = s.ring.window(t, WINDOW_S, POINTS) if plot else None
             twin_window = twin.ring.sample(window.t) if (window is not None and twin is not None) else None
-            trail = s.ring.window(t, TRAIL_S, 40).rows[:, R.P : R.P + 3] if changed else None
+            trail = s.ring.window(t, TRAIL_S, TRAIL_POINTS).rows[:, R.P : R.P + 3] if changed else None
             gains, perf, controller = s.gains, s.performance, s.controller_name
             playing, speed, control_hz = s.playing, s.speed, s.control_hz
             text = self._tick % READOUT_EVERY == 0 or rebuilt

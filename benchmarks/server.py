@@ -5,19 +5,21 @@ websocket clients that speak viser's protocol (as the browser does: the
 viser version as subprotocol, one camera message, then read every frame).
 Each client decodes what it receives and counts, over the measurement window:
 
-  - scene Hz: frames carrying a pose update of the desired point (/desired),
+  - scene Hz: websocket frames carrying a scene pose update (SetPosition / SetOrientation),
   - plot Hz:  frames carrying new data for the x_i(t) plot,
   - sim/real: simulated time advanced (the last time of the x_i(t) plot data)
-              per wall-clock second.
+              per wall-clock second,
+  - kB/s:     wire bytes: each websocket frame's payload plus its frame header
+              (viser's server sends uncompressed frames, so this is what a browser gets).
 
 Also prints the app's CPU use (cores, from /proc: the process and its worker
-processes) and the bytes
-each client receives per second. Browsers are not used here: on this machine
-each Chromium renders WebGL in software and would measure itself.
+processes). Browsers are not used here: on this machine each Chromium renders
+WebGL in software and would measure itself.
 
-Required (issue 3): 10 sessions, each >= 0.95x real time with >= 25 Hz updates.
+Required (issue 9, a class on one laptop): 30 sessions, every one >= 0.99x real time
+with >= 25 scene frames/s, and the median client <= 100 kB/s.
 
-Usage: python benchmarks/server.py [--sessions 1,5,10,20,30] [--seconds 8] [--warmup 3] [--json]
+Usage: python benchmarks/server.py [--sessions 10,20,30,40] [--seconds 8] [--warmup 3] [--json] [-- app args]
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import websockets.asyncio.client
 import zstandard
 from viser import _messages
 
-REQUIRED_SESSIONS, REQUIRED_RATIO, REQUIRED_HZ = 10, 0.95, 25.0
+REQUIRED_SESSIONS, REQUIRED_RATIO, REQUIRED_HZ, REQUIRED_KB = 30, 0.99, 25.0, 100.0
 X_PLOT_TITLE = "modulated error"  # start of the x_i(t) plot's title (app/plots.py)
 _DZ = zstandard.ZstdDecompressor()
 _CAMERA = _messages.ViewerCameraMessage(
@@ -61,6 +63,11 @@ def decode(raw: bytes) -> tuple[list[dict[str, Any]], list[memoryview]]:
         buffers.append(view[off : off + length])
         off += length
     return body["messages"], buffers
+
+
+def wire_bytes(payload: int) -> int:
+    """Bytes of one unmasked (server to client) websocket frame of this payload (RFC 6455 §5.2)."""
+    return payload + 2 + (2 if payload > 125 else 0) + (6 if payload > 65535 else 0)
 
 
 @dataclass
@@ -84,7 +91,7 @@ class Client:
             kind = msg.get("type")
             if kind == "GuiUplotMessage" and str(msg["props"].get("title") or "").startswith(X_PLOT_TITLE):
                 self.x_plot = msg["uuid"]
-            elif kind == "SetPositionMessage" and msg.get("name") == "/desired":
+            elif kind in ("SetPositionMessage", "SetOrientationMessage"):
                 scene = True
             elif kind == "GuiUpdateMessage" and msg.get("uuid") == self.x_plot and "data" in msg.get("updates", {}):
                 plot = True
@@ -95,7 +102,7 @@ class Client:
         if measuring:
             self.scene_frames += scene
             self.plot_frames += plot
-            self.received += len(raw)
+            self.received += wire_bytes(len(raw))
 
     def figures(self) -> dict[str, float]:
         span = self.stop - self.start
@@ -171,8 +178,11 @@ async def measure(url: str, pid: int, n: int, warmup: float, seconds: float) -> 
     await asyncio.sleep(1.0)  # let the server free the sessions before the next N
     figs = [c.figures() for c in clients]
     errors = [c.error for c in clients if c.error]
-    ok = not errors and all(
-        f["sim_per_real"] >= REQUIRED_RATIO and f["scene_hz"] >= REQUIRED_HZ and f["plot_hz"] >= REQUIRED_HZ for f in figs
+    kbs = [f["kB_per_s"] for f in figs]
+    ok = (
+        not errors
+        and all(f["sim_per_real"] >= REQUIRED_RATIO and f["scene_hz"] >= REQUIRED_HZ for f in figs)
+        and statistics.median(kbs) <= REQUIRED_KB
     )
     return {
         "sessions": n,
@@ -180,7 +190,9 @@ async def measure(url: str, pid: int, n: int, warmup: float, seconds: float) -> 
         "sim_per_real": [round(f["sim_per_real"], 3) for f in figs],
         "scene_hz": [round(f["scene_hz"], 1) for f in figs],
         "plot_hz": [round(f["plot_hz"], 1) for f in figs],
-        "kB_per_s_per_client": round(statistics.mean(f["kB_per_s"] for f in figs), 1),
+        "kB_per_s_per_client": round(statistics.mean(kbs), 1),
+        "kB_per_s_median": round(statistics.median(kbs), 1),
+        "kB_per_s_max": round(max(kbs), 1),
         "errors": errors,
         "meets_requirement": ok,
     }
@@ -209,7 +221,7 @@ def start_app(port: int, extra: list[str]) -> subprocess.Popen[bytes]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sessions", default="1,5,10,20,30", help="comma-separated session counts")
+    ap.add_argument("--sessions", default="10,20,30,40", help="comma-separated session counts")
     ap.add_argument("--seconds", type=float, default=8.0, help="measurement window per count [s]")
     ap.add_argument("--warmup", type=float, default=3.0, help="time after connecting before measuring [s]")
     ap.add_argument("--json", action="store_true", help="one JSON object per count")
@@ -232,9 +244,9 @@ def main() -> int:
                 f"{n:3d} sessions: sim/real min {min(sr):.3f} median {statistics.median(sr):.3f} | "
                 f"scene Hz min {min(sh):.1f} median {statistics.median(sh):.1f} | "
                 f"plot Hz min {min(ph):.1f} median {statistics.median(ph):.1f} | "
-                f"app {r['server_cores']:.2f} cores | {r['kB_per_s_per_client']:.0f} kB/s per client"
+                f"app {r['server_cores']:.2f} cores | kB/s per client median {r['kB_per_s_median']:.0f} max {r['kB_per_s_max']:.0f}"
                 + (f" | {len(r['errors'])} client errors: {r['errors'][0]}" if r["errors"] else "")
-                + ("  [meets >=0.95x, >=25 Hz]" if r["meets_requirement"] else ""),
+                + (f"  [meets >={REQUIRED_RATIO}x, >={REQUIRED_HZ:g} Hz, <={REQUIRED_KB:g} kB/s]" if r["meets_requirement"] else ""),
                 flush=True,
             )
     finally:
