@@ -102,15 +102,23 @@ class Ring:
 
     def window(self, t_end: float, length: float, max_points: int) -> Window:
         """Rows with t_end - length <= t <= t_end, thinned to at most ``max_points`` (see :func:`thin`)."""
-        rows = self.rows()
+        rows = self._recent(t_end, length)
         t = rows[:, T]
         lo = int(np.searchsorted(t, t_end - length, side="left"))
         hi = int(np.searchsorted(t, t_end, side="right"))
         return derive(thin(rows[lo:hi], max_points))
 
+    def _recent(self, t_end: float, length: float) -> NDArray[np.float64]:
+        """The newest rows enough to cover [t_end - length, t_end] when t_end is recent (else all rows)."""
+        last = self.last()
+        if last is None:
+            return self.rows()
+        n = int((last[T] - t_end + length) * RECORD_HZ * 1.25) + 4  # rows are RECORD_HZ apart in time
+        return self.rows(n)
+
     def sample(self, ts: NDArray[np.float64]) -> Window:
         """For each time of ts, the newest row at or before it (the oldest row before the ring's start)."""
-        rows = self.rows()
+        rows = self._recent(float(ts[-1]), float(ts[-1] - ts[0])) if len(ts) else self.rows()
         if rows.shape[0] == 0:
             return derive(np.zeros((0, NCOL)))
         i = np.searchsorted(rows[:, T], ts, side="right") - 1

@@ -129,9 +129,11 @@ class ScenarioRun:
         from app.session import LABELS
 
         def said(i: int, label: str) -> str:
-            k = self._exits.get(i)
-            if k is None:
+            if i not in self._exits:
                 return f"{label}: none of the pulses up to {RAMP.amplitude(self._next - 1):g} N"
+            k = self._exits[i]
+            if k is None:
+                return f"{label}: left the funnel before the first pulse (the motion alone)"
             return f"{label}: **{RAMP.amplitude(k):g} N** (t = {RAMP.pulse(k).start:.2f} s)"
 
         parts = [said(i, LABELS[lane.controller_name]) for i, lane in enumerate(session.lanes)]

@@ -21,6 +21,7 @@ import pinocchio as pin
 import trimesh
 from numpy.typing import NDArray
 from pinocchio.visualize import ViserVisualizer
+from viser import _messages
 
 from app import record as R
 from vpp.robot import Robot
@@ -50,6 +51,25 @@ GIZMO_EVERY = 3
 
 def _moved(a: list[float], b: list[float], tol: float) -> bool:
     return any(abs(x - y) > tol for x, y in zip(a, b, strict=True))
+
+
+def send_position(handle: Any, position: list[float]) -> None:
+    """Set a scene node's position, the caller having checked that it moved.
+
+    viser's setter compares with np.allclose first, which costs more than the
+    message at 30 poses a tick; this does what the setter does after that
+    check (keep the handle's own copy, queue a SetPositionMessage).
+    """
+    impl = handle._impl
+    impl.position[:] = position
+    impl.api._queue_scene_message(_messages.SetPositionMessage(impl.name, (position[0], position[1], position[2])))
+
+
+def send_wxyz(handle: Any, wxyz: list[float]) -> None:
+    """As :func:`send_position`, for the orientation (a unit quaternion w, x, y, z)."""
+    impl = handle._impl
+    impl.wxyz[:] = wxyz
+    impl.api._queue_scene_message(_messages.SetOrientationMessage(impl.name, (wxyz[0], wxyz[1], wxyz[2], wxyz[3])))
 
 
 def magnification(rho_inf: float) -> float:
@@ -114,9 +134,11 @@ class ScopedVisualizer(ViserVisualizer):
             frame = self.frames[name]
             last_pos, last_wxyz = self._poses.get(name, (None, None))
             if last_pos is None or _moved(pos, last_pos, POSE_TOL):
-                frame.position = last_pos = pos
+                send_position(frame, pos)
+                last_pos = pos
             if last_wxyz is None or _moved(wxyz, last_wxyz, POSE_TOL):
-                frame.wxyz = last_wxyz = wxyz
+                send_wxyz(frame, wxyz)
+                last_wxyz = wxyz
             self._poses[name] = (last_pos, last_wxyz)
 
 
@@ -238,7 +260,7 @@ class SceneView:
         pd = row[R.PD : R.PD + 3].tolist()
         rho = float(row[R.RHO])
         if self._pd is None or _moved(pd, self._pd, POSE_TOL):
-            self.desired.position = pd
+            send_position(self.desired, pd)
             self._pd = pd
         mag = magnification(rho_inf)
         if abs(rho - self._box[0]) > 1e-6 or mag != self._box[1]:
@@ -279,7 +301,7 @@ class SceneView:
         """Set a node's position unless it moved less than POSE_TOL since it was last sent."""
         last = self._sent.get(id(handle))
         if last is None or _moved(position, last, POSE_TOL):
-            handle.position = tuple(position)
+            send_position(handle, position)
             self._sent[id(handle)] = position
 
     # ------------------------------------------------------------------ drag to push
