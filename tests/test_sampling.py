@@ -1,0 +1,171 @@
+"""The sampled-data rule: the spectral radius of the linearised zero-order-hold loop, validated against simulation.
+
+Each grid point runs the paper's task with no push for 6 s (the arm holds its
+final pose for the last 3 s). A loop is "simulated unstable" if the error is
+still growing at the end (max|x| over the last 0.5 s above 1e-4, while every
+stable run has decayed to roundoff). Where the growth is measurable at the final
+pose, the measured growth per control period must equal the predicted radius there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
+from vpp.errors import InvalidParameter, SimulationDiverged, SingularConfiguration
+from vpp.robot import load
+from vpp.sampling import control_rate, stability_report, task_poses, zoh_map, zoh_stability
+from vpp.simulation import RunResult, SimConfig, run
+
+ROBOT = load("paper")
+DURATION = 6.0
+GRID = [(kv, hz, k) for kv in (15.0, 30.0, 60.0) for hz in (500.0, 1000.0, 2000.0) for k in (0.3, 0.4, 0.7, 0.75, 0.8, 1.5)]
+
+
+def simulate(controller: str, hz: float, gains: VPPGains | None = None) -> RunResult | None:
+    """The run, or None if it diverged (joint speeds beyond 1e3 rad/s, or a singular pose: unstable, out of the funnel)."""
+    config = SimConfig(control_dt=1.0 / hz, substeps=max(1, int(round(1000.0 / hz))))
+    try:
+        return run(DURATION, ROBOT, controller, gains=gains, config=config)
+    except (SimulationDiverged, SingularConfiguration):  # an unstable loop can also swing the arm into a singularity
+        return None
+
+
+def grows(res: RunResult, scale: float) -> bool:
+    """The error is not decaying: at the end it is above 1e-4 of ``scale`` (a stable loop decays to roundoff)."""
+    return float(np.max(np.abs(res.e[res.t >= DURATION - 0.5]))) > 1e-4 * scale
+
+
+def growth_per_period(res: RunResult, hz: float, scale: float) -> float | None:
+    """exp(slope of ln max|e|) per period at the final pose (t >= 3.2 s), over 50 ms windows where 1e-9 < |e|/scale < 1e-4."""
+    t0 = 3.2
+    m = res.t >= t0
+    t, e = res.t[m], np.max(np.abs(res.e[m]), axis=1) / scale
+    n = int(round(0.05 * hz))
+    w = t.size // n
+    if w < 3:
+        return None
+    tw = t[: w * n].reshape(w, n)[:, 0]
+    ew = e[: w * n].reshape(w, n).max(axis=1)
+    i_min = int(np.argmin(ew))  # decaying before it, growing after it (an unstable loop grows from roundoff)
+    part = slice(i_min, None) if ew[-1] > 10.0 * ew[i_min] else slice(0, i_min + 1)
+    tw, ew = tw[part], ew[part]
+    keep = (ew > 1e-9) & (ew < 1e-4)
+    if keep.sum() < 4:
+        return None
+    slope = np.polyfit(tw[keep], np.log(ew[keep]), 1)[0]
+    return float(math.exp(slope / hz))
+
+
+def vpp_row(kv: float, hz: float, k: float) -> dict[str, object]:
+    g = VPPGains(k=k, kv=kv)
+    st = zoh_stability("vpp", ROBOT, g, control_rate=hz)
+    final = zoh_stability("vpp", ROBOT, g, control_rate=hz, q=task_poses(ROBOT)[-1])
+    res = simulate("vpp", hz, g)
+    if res is None:
+        return {
+            "kv": kv,
+            "hz": hz,
+            "k": k,
+            "radius": st.spectral_radius,
+            "radius_final": final.spectral_radius,
+            "predicted_stable": st.stable,
+            "simulated_stable": False,
+            "left_funnel": True,
+            "max_x": math.inf,
+            "growth": None,
+        }
+    after = res.t >= 0.5
+    return {
+        "kv": kv,
+        "hz": hz,
+        "k": k,
+        "radius": st.spectral_radius,
+        "radius_final": final.spectral_radius,
+        "predicted_stable": st.stable,
+        "simulated_stable": not grows(res, 1e-3),
+        "left_funnel": bool(np.any(res.mode[after])),
+        "max_x": float(np.max(np.abs(res.x[after]))),
+        "growth": growth_per_period(res, hz, 1e-3),
+    }
+
+
+@pytest.mark.parametrize(("kv", "hz", "k"), GRID)
+def test_prediction_matches_simulation(kv: float, hz: float, k: float) -> None:
+    """Predicted stable (spectral radius < 1) iff the simulated error decays; measured growth = predicted radius at the final pose."""
+    row = vpp_row(kv, hz, k)
+    assert row["predicted_stable"] == row["simulated_stable"], row
+    if row["growth"] is not None:
+        assert row["growth"] == pytest.approx(row["radius_final"], abs=2e-3), row
+    if row["predicted_stable"]:
+        assert not row["left_funnel"], row
+
+
+def test_the_issue_examples() -> None:
+    """k = 0.4 at 500 Hz leaves the funnel with no push; k = 0.7 at 1 kHz does not; k = 0.8 at 1 kHz does."""
+    for k, hz, leaves in ((0.4, 500.0, True), (0.7, 1000.0, False), (0.8, 1000.0, True)):
+        row = vpp_row(30.0, hz, k)
+        assert row["left_funnel"] == leaves and row["predicted_stable"] == (not leaves), row
+
+
+def test_impedance_prediction_matches_simulation() -> None:
+    """The paper's stiff impedance: unstable at 1 kHz, stable at 2 kHz; the compliant one stable at 1 kHz; the simulation agrees."""
+    cases = (("impedance", 1000.0, False), ("impedance", 2000.0, True), ("compliant", 1000.0, True))
+    for name, hz, stable in cases:
+        st = zoh_stability(name, ROBOT, control_rate=hz)
+        assert st.stable == stable, st
+        res = simulate(name, hz)
+        assert (res is not None and not grows(res, 1e-3)) == stable, (name, hz)
+    assert zoh_stability("switched", ROBOT, control_rate=1000.0).spectral_radius == zoh_stability("impedance", ROBOT).spectral_radius
+
+
+def test_decoupled_model_equals_the_full_one() -> None:
+    """With equal gains per axis the 6-state map has the eigenvalues of three 2-state loops, one per eigenvalue of Mp."""
+    g = VPPGains()
+    a = g.ks + g.k * math.pi**2 / 4 / 1e-3
+    dt = 1e-3
+    q = task_poses(ROBOT)[10]
+    lams = np.linalg.eigvalsh(ROBOT.Mp(q))
+    scalar = []
+    for lam in lams:
+        b = g.kv / lam
+        scalar.extend(np.linalg.eigvals(zoh_map(np.array([[-a * b]]), np.array([[-(a + b)]]), dt)))
+    full = zoh_stability("vpp", ROBOT, g, q=q).spectral_radius
+    assert max(abs(z) for z in scalar) == pytest.approx(full, rel=1e-12)
+
+
+def test_radius_tends_to_one_from_below_as_the_rate_grows() -> None:
+    """Continuous-time limit: the slowest pole exp(-dt min(a, Kv/lam_max)) -> 1."""
+    radii = [zoh_stability("vpp", ROBOT, control_rate=hz).spectral_radius for hz in (1e3, 1e4, 1e5)]
+    assert radii[0] < radii[1] < radii[2] < 1.0
+
+
+def test_control_rate_and_report_and_bad_input() -> None:
+    assert control_rate("vpp", ROBOT) == 1000.0
+    assert control_rate("impedance", ROBOT) == 2000.0
+    assert control_rate("vpp", ROBOT, VPPGains(k=0.8)) == 2000.0
+    data, text = stability_report(zoh_stability("impedance", ROBOT))
+    assert data["stable"] is False and data["spectral_radius"] > 1.0 and "UNSTABLE" in text
+    with pytest.raises(InvalidParameter, match="unknown law"):
+        zoh_stability("pid", ROBOT)
+    with pytest.raises(InvalidParameter, match="takes VPPGains"):
+        zoh_stability("vpp", ROBOT, STIFF)
+    with pytest.raises(InvalidParameter, match="takes ImpedanceGains"):
+        zoh_stability("impedance", ROBOT, VPPGains())
+    with pytest.raises(InvalidParameter):
+        zoh_stability("vpp", ROBOT, control_rate=0.0)
+    assert zoh_stability("compliant", ROBOT, ImpedanceGains(kp=COMPLIANT.kp, kd=COMPLIANT.kd)).stable
+
+
+if __name__ == "__main__":  # the validation table
+    for kv, hz, k in GRID:
+        r = vpp_row(kv, hz, k)
+        gr = f"{r['growth']:.4f}" if r["growth"] is not None else "-"
+        print(
+            f"Kv={kv:4.0f} {hz:5.0f} Hz k={k:4.2f}: radius {r['radius']:.4f} (final pose {r['radius_final']:.4f}) "
+            f"pred {'stable' if r['predicted_stable'] else 'UNSTABLE'}; sim {'stable' if r['simulated_stable'] else 'UNSTABLE'}"
+            f" growth/period {gr}, max|x| = {r['max_x']:.3g}{' LEFT' if r['left_funnel'] else ''}"
+        )
