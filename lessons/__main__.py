@@ -1,13 +1,16 @@
-"""``python -m lessons --list | --check-all | NN [--port P] [--host H]``."""
+"""``python -m lessons --list | --check-all | --update-numbers | NN [--port P] [--host H]``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
 
 from lessons import LESSONS, load
 from lessons._page import lesson_main, run_check
+from lessons._text import fill
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -15,12 +18,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--list", action="store_true", help="list the lessons")
     group.add_argument("--check-all", action="store_true", help="run every lesson's check")
+    group.add_argument("--update-numbers", action="store_true", help="run every check and rewrite the numbers its text quotes")
     group.add_argument("number", nargs="?", type=int, help="open lesson NN's page (or check it with --check)")
     args, rest = parser.parse_known_args(argv)
     if args.list:
         for n, name in LESSONS:
             m = load(n)
             print(f"{n:02d}  {m.TITLE:<36s} python -m lessons.{name}")
+        return 0
+    if args.update_numbers:
+        for n, _ in LESSONS:
+            m = load(n)
+            path = resources.files("lessons").joinpath(m.MARKDOWN)
+            text = path.read_text(encoding="utf-8")
+            new = fill(text, m.check().values)
+            if new != text:
+                Path(str(path)).write_text(new, encoding="utf-8")
+                print(f"lesson {n:02d}: numbers updated in {m.MARKDOWN}")
         return 0
     if args.check_all:
         failed = [n for n, _ in LESSONS if run_check(load(n)) != 0]

@@ -20,23 +20,39 @@ from typing import Any
 
 import numpy as np
 import viser
+import viser.uplot as uplot
+
+from lessons._text import render_html
 
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#7f7f7f")
 MAX_POINTS = 600
-"""Plots are downsampled to at most this many points (bandwidth, see PERF.md)."""
+"""Plots are downsampled to at most this many points (each update is sent to every browser)."""
 
 
 class CheckFailed(AssertionError):
     """A lesson's claim did not hold; the message says which and by how much."""
 
 
+class Lines(list[str]):
+    """What a check returns: its claims, one line each, and ``values``: the measured numbers its text quotes."""
+
+    values: dict[str, str]
+
+
 class Claims:
-    """Collects the numerical claims of one lesson's check: ``claim(ok, text)``, then ``done()``."""
+    """Collects the numerical claims of one lesson's check: ``claim(ok, text)``, ``value(key, v, fmt)``, then ``done()``."""
 
     def __init__(self, lesson: str) -> None:
         self.lesson = lesson
         self.lines: list[str] = []
         self.failures: list[str] = []
+        self.values: dict[str, str] = {}
+
+    def value(self, key: str, v: float, fmt: str = "{:.2f}") -> str:
+        """Record a measured number under ``key`` (the text quotes it as ``N<!--=key-->``); returns it formatted."""
+        text = fmt.format(v)
+        self.values[key] = text
+        return text
 
     def claim(self, ok: object, text: str) -> bool:
         ok = bool(ok)
@@ -48,10 +64,12 @@ class Claims:
     def note(self, text: str) -> None:
         self.lines.append("      " + text)
 
-    def done(self) -> list[str]:
+    def done(self) -> Lines:
         if self.failures:
             raise CheckFailed(f"{self.lesson}: {len(self.failures)} claim(s) failed:\n  " + "\n  ".join(self.failures))
-        return self.lines
+        out = Lines(self.lines)
+        out.values = dict(self.values)
+        return out
 
 
 def markdown_text(module: ModuleType) -> str:
@@ -67,17 +85,17 @@ class Plot:
     """A uPlot chart in the control panel; ``update(x, *ys)`` replaces its data (downsampled)."""
 
     def __init__(self, server: viser.ViserServer, title: str, labels: Sequence[str], x_label: str = "t [s]", height: int = 220) -> None:
-        series: list[Any] = [{"label": x_label}]
+        series = [uplot.Series(label=x_label)]
         for i, lab in enumerate(labels):
-            series.append({"label": lab, "stroke": COLORS[i % len(COLORS)], "width": 1.5})
+            series.append(uplot.Series(label=lab, stroke=COLORS[i % len(COLORS)], width=1.5))
         self.n = len(labels)
         empty = tuple(np.zeros(2) for _ in range(self.n + 1))
         self.handle = server.gui.add_uplot(
             data=empty,
             series=tuple(series),
             title=title,
-            scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
-            legend={"show": True},
+            scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
+            legend=uplot.Legend(show=True),
             aspect=1.6,
             height=height,
         )
@@ -96,7 +114,7 @@ class Plot:
         vals = np.concatenate(finite) if finite else np.zeros(0)
         lo, hi = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 1.0)
         pad = 0.05 * (hi - lo) if hi > lo else max(1e-12, 0.05 * abs(hi)) + 1e-12
-        self.handle.scales = {"x": {"time": False, "auto": True}, "y": {"auto": False, "range": (lo - pad, hi + pad)}}
+        self.handle.scales = {"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=False, range=(lo - pad, hi + pad))}
         self.handle.data = tuple(data)
 
 
@@ -206,7 +224,7 @@ class Page:
         self.server.gui.set_panel_label(f"Lesson {module.NUMBER}: {module.TITLE}")
         self.text_panel = self.server.gui.add_panel()
         with self.text_panel.add_tab(f"Lesson {module.NUMBER}"):
-            self.text = self.server.gui.add_markdown(markdown_text(module))
+            self.text = self.server.gui.add_html(render_html(markdown_text(module)))
         self.text_panel.dock_left()
         self.text_panel.set_width(480)
         self.server.gui.main_panel.dock_right()

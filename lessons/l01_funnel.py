@@ -1,4 +1,4 @@
-"""Lesson 1 — The funnel: prescribed performance rho(t), the modulated error x = e/rho, nominal vs contact reaction (SPEC §1)."""
+"""Lesson 1 — The funnel: prescribed performance rho(t), the modulated error x = e/rho, nominal vs contact reaction."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from lessons._page import Claims, Page, lesson_main
+from lessons._theorem2 import initial_error
 from vpp.errors import InvalidParameter
-from vpp.experiments import pulse_experiment
+from vpp.experiments import paper_pulse, pulse_experiment, threshold
 from vpp.performance import Performance
 from vpp.robot import load
 
@@ -37,16 +38,41 @@ def check() -> list[str]:
         c.claim(True, "a growing funnel (rho_inf >= rho0) is rejected with InvalidParameter")
 
     robot = load("paper")
+    e0 = initial_error(robot)
     m10, r10 = pulse_experiment(10.0, robot=robot)
-    err = float(np.max(np.abs(r10.x - r10.e / r10.rho[:, None])))
-    c.claim(err == 0.0, f"x = e / rho along the 10 N run (max deviation {err:.1e})")
-    c.claim(abs(r10.x[0, 0] - 0.05) < 1e-9, f"x(0) = e(0)/rho0 = 1 mm / 20 mm = {r10.x[0, 0]:.4f}")
-    c.claim(m10.nominal and max(m10.max_abs_x) < 1.0, f"10 N pulse: nominal throughout, max|x| = {max(m10.max_abs_x):.3f} < 1")
+    c.claim(
+        bool(np.allclose(r10.e[0], e0, atol=1e-12)),
+        f"the run starts off the path by the task's initial error: e(0) = {1e3 * r10.e[0, 0]:.3f} mm per axis (measured p(0) - p_d(0))",
+    )
+    c.value("x0", float(e0[0]) / perf.rho0, "{:.2f}")
+    inside = bool(np.all(np.abs(r10.e) < r10.rho[:, None]))
+    c.claim(m10.nominal and inside, f"10 N pulse: |e_i(t)| < rho(t) at every sample, max|x| = {max(m10.max_abs_x):.3f} < 1")
+    c.value("x10", max(m10.max_abs_x), "{:.2f}")
+    after = r10.t >= paper_pulse(10.0).start
+    c.value("e10_um", 1e6 * float(np.max(np.abs(r10.e[after, 0]))), "{:.0f}")
     m40, r40 = pulse_experiment(40.0, robot=robot)
-    c.claim(not m40.nominal and m40.max_abs_x[0] > 1.0, f"40 N pulse: contact reaction, max|x_x| = {m40.max_abs_x[0]:.1f} > 1")
+    e40 = 1e3 * m40.max_abs_error_m[0]
+    c.claim(
+        not m40.nominal and m40.max_abs_x[0] > 1.0,
+        f"40 N pulse: contact reaction, max|x_x| = {m40.max_abs_x[0]:.1f} > 1, max|e_x| = {e40:.1f} mm",
+    )
+    c.value("x40", m40.max_abs_x[0], "{:.0f}")
+    c.value("e40_mm", e40, "{:.0f}")
     back = m40.back_to_nominal_s
     back_txt = f"{back:.3f} s" if back is not None else "never"
     c.claim(back is not None and 0.0 < back < 1.5 and not bool(r40.mode[-1].any()), f"... and back to nominal {back_txt} after the pulse")
+    c.value("back40", back if back is not None else float("nan"), "{:.2f}")
+    th = threshold(robot=robot, tol=0.05).threshold_n
+    c.claim(10.0 < th < 12.0, f"measured threshold (bisection): nominal up to {th:.2f} N")
+    c.value("threshold", th, "{:.2f}")
+    loose = Performance(rho_inf=5e-3)
+    m11, _ = pulse_experiment(11.0, robot=robot, performance=loose)
+    m12, _ = pulse_experiment(12.0, robot=robot, performance=loose)
+    m11_tight, _ = pulse_experiment(11.0, robot=robot)
+    c.claim(
+        m11.nominal and not m12.nominal and not m11_tight.nominal,
+        "rho_inf = 5 mm: 11 N stays nominal (it leaves with rho_inf = 1 mm), 12 N does not: the threshold hardly moves",
+    )
     return c.done()
 
 
@@ -76,9 +102,12 @@ def build(page: Page) -> None:
             mode = "**contact reaction**, not back in the funnel by the end of the run"
         else:
             mode = f"**contact reaction**, back to nominal {m.back_to_nominal_s:.3f} s after the pulse"
+        after = res.t >= paper_pulse(float(amp.value)).start
+        push_e = 1e3 * float(np.max(np.abs(res.e[after, 0])))
+        push_x = float(np.max(np.abs(res.x[after, 0])))
         readout.content = (
-            f"FE = {amp.value:.1f} N: {mode}; max|x_x| = {m.max_abs_x[0]:.2f}, "
-            f"max|e_x| = {1e3 * m.max_abs_error_m[0]:.2f} mm (x clipped to +-5 in the plot)"
+            f"FE = {amp.value:.1f} N: {mode}; the push moves the arm by max|e_x| = {push_e:.2f} mm, "
+            f"max|x_x| = {push_x:.2f} (from t = 0.95 s on; x clipped to +-5 in the plot)"
         )
         arm.play(res.t, res.q)
 

@@ -1,4 +1,4 @@
-"""Lesson 2 — Why not a barrier: the classical log transformation of prescribed performance, and how it fails."""
+"""Lesson 2 — Why not a barrier: the log-barrier version of this law (classical PPC), how it fails, and the sampled-data rule."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ from vpp.controllers import VPPGains, make_controller
 from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import paper_pulse, pulse_metrics
 from vpp.robot import Robot, load
+from vpp.sampling import zoh_stability
 from vpp.simulation import RunResult, SimConfig, Simulation
-from vpp.transformation import C_H, PPC_SLOPE, h, h_prime, ppc_epsilon
+from vpp.transformation import h, ppc_epsilon
 
 NUMBER = 2
 TITLE = "Why not a barrier"
@@ -43,73 +44,121 @@ def attempt(controller: str, amplitude: float, rate_hz: float, robot: Robot, dur
     return sim.history_arrays(), failure
 
 
+def barrier_slopes(robot: Robot, x: float) -> tuple[float, float]:
+    """The two controllers' reference velocities at one state with |x_i| = x on every axis, relative to the path's:
+    (|p_r' - p_d'| of VPP, of the log-barrier version), measured through the library's controllers."""
+    q = robot.ik(robot.spec.start)
+    kin = robot.kinematics(q, np.zeros(3))
+    rho = 1e-3
+    e = x * rho
+    ref = ([p - e for p in kin.p], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    funnel = (rho, 0.0, 0.0)
+    g = VPPGains()
+    out = []
+    for law in ("vpp", "ppc"):
+        prd, _ = make_controller(law, g).reference(kin, ref, funnel)  # type: ignore[union-attr]
+        out.append(float(np.max(np.abs(prd))))
+    return out[0], out[1]
+
+
+def torque_jump(res: RunResult) -> tuple[float, float, float, bool]:
+    """(t, |u| before, |u| after) at the largest one-sample change of |u|, and whether |x_i| crossed 1 there."""
+    un = np.linalg.norm(res.u, axis=1)
+    j = int(np.argmax(np.abs(np.diff(un))))
+    crossed = bool(np.any(res.mode[j] != res.mode[j + 1]))
+    return float(res.t[j]), float(un[j]), float(un[j + 1]), crossed
+
+
 def check() -> list[str]:
     c = Claims("lesson 2")
-    # the transformation: eps'(0) = h'(0), eps -> inf at the boundary, undefined outside
-    d = 1e-6
-    slope = float((ppc_epsilon(d) - ppc_epsilon(-d)) / (2 * d))
+    robot = load("paper")
+    # the barrier, measured through the library: same action as the field near x = 0, unbounded near the edge
+    v_small, p_small = barrier_slopes(robot, 0.01)
     c.claim(
-        abs(slope - C_H) < 1e-6 and abs(float(h_prime(0.0)) - C_H) < 1e-12, f"eps'(0) = h'(0) = pi^2/4 = {C_H:.6f} (eps'(0) = {slope:.6f})"
+        abs(p_small / v_small - 1.0) < 1e-3, f"near x = 0 both laws command the same velocity (|x| = 0.01: ratio {p_small / v_small:.5f})"
     )
-    near = [float(ppc_epsilon(1.0 - 10.0**-n)) for n in (2, 4, 8, 12)]
-    c.claim(
-        all(b > a + 5.0 for a, b in zip(near, near[1:], strict=False)),
-        f"eps(1 - 10^-n) for n = 2, 4, 8, 12: {', '.join(f'{v:.1f}' for v in near)} (grows without bound)",
-    )
-    c.claim(
-        PPC_SLOPE / (1.0 - (1.0 - 1e-9) ** 2) > 1e8,
-        "eps'(x) = (pi^2/4)/(1 - x^2) exceeds 1e8 at 1 - x = 1e-9: infinite control gain at the boundary",
-    )
+    c.value("ratio_small", p_small / v_small, "{:.5f}")
+    v_edge, p_edge = barrier_slopes(robot, 1.0 - 1e-6)
+    c.claim(p_edge > 5.0 * v_edge, f"at |x| = 1 - 1e-6 the barrier commands {p_edge / v_edge:.1f}x the field's velocity")
+    c.value("ratio_edge", p_edge / v_edge, "{:.1f}")
+    d = 1e-9
+    xe = 1.0 - 1e-6
+    slope = float((ppc_epsilon(xe + d) - ppc_epsilon(xe - d)) / (2 * d))
+    c.claim(slope > 1e5, f"eps'(1 - 1e-6) = {slope:.2e} by finite differences of the library's eps: the gain grows without bound")
+    c.value("slope_edge", slope, "{:.1e}")
     outside = ppc_epsilon(np.array([1.0, -1.0, 1.5, -3.0]))
     c.claim(bool(np.all(np.isnan(outside))), "eps is undefined (NaN) for |x| >= 1")
     hx = h(np.linspace(-3.0, 3.0, 6001))
     c.claim(bool(np.all(np.isfinite(hx)) and np.max(np.abs(hx)) <= np.pi / 4 + 1e-15), "h is defined everywhere and |h| <= pi/4")
 
-    robot = load("paper")
     vpp40, f1 = attempt("vpp", 40.0, 1000, robot)
     ppc40, f2 = attempt("ppc", 40.0, 1000, robot)
     if c.claim(f1 is None and f2 is None, f"40 N at 1 kHz: both laws run to the end ({f1 or f2 or 'no error'})"):
-        u_vpp = float(np.max(np.abs(vpp40.u)))
-        u_ppc = float(np.max(np.abs(ppc40.u)))
+        u_vpp = float(np.max(np.linalg.norm(vpp40.u, axis=1)))
+        u_ppc = float(np.max(np.linalg.norm(ppc40.u, axis=1)))
         x_ppc = float(np.max(np.abs(ppc40.x)))
-        c.claim(x_ppc < 1.0, f"... PPC keeps the 40 N pulse inside its funnel, max|x| = {x_ppc:.3f}")
-        c.claim(u_ppc > 3.0 * u_vpp, f"... at a price: peak joint torque PPC {u_ppc:.0f} N m vs VPP {u_vpp:.0f} N m ({u_ppc / u_vpp:.1f}x)")
+        x_vpp = float(np.max(np.abs(vpp40.x)))
+        c.claim(x_ppc < 1.0, f"... the barrier keeps the 40 N pulse inside its funnel, max|x| = {x_ppc:.3f}")
+        c.claim(u_ppc > 3.0 * u_vpp, f"... at a price: peak |u| barrier {u_ppc:.0f} N m vs VPP {u_vpp:.0f} N m ({u_ppc / u_vpp:.1f}x)")
+        c.value("x40_ppc", x_ppc, "{:.2f}")
+        c.value("x40_vpp", x_vpp, "{:.0f}")
+        c.value("u40_ppc", u_ppc, "{:.0f}")
+        c.value("u40_vpp", u_vpp, "{:.0f}")
+        tj, ub, ua, crossed = torque_jump(vpp40)
+        c.claim(
+            crossed and ub > 3.0 * ua,
+            f"VPP's torque jumps where |x_i| crosses 1: |u| {ub:.0f} -> {ua:.0f} N m within one sample at t = {tj:.3f} s",
+        )
+        c.value("jump_before", ub, "{:.0f}")
+        c.value("jump_after", ua, "{:.0f}")
+        c.value("jump_t", tj, "{:.3f}")
     ppc60, f3 = attempt("ppc", 60.0, 1000, robot)
-    c.claim(f3 is not None and f3.startswith("FunnelViolation"), f"60 N at 1 kHz: PPC raises FunnelViolation at t = {ppc60.t[-1]:.3f} s")
+    c.claim(
+        f3 is not None and f3.startswith("FunnelViolation"), f"60 N at 1 kHz: the barrier raises FunnelViolation at t = {ppc60.t[-1]:.3f} s"
+    )
+    c.value("t60_ppc", float(ppc60.t[-1]), "{:.3f}")
     vpp60, f4 = attempt("vpp", 60.0, 1000, robot)
     m60 = pulse_metrics(vpp60, paper_pulse(60.0), "x") if f4 is None else None
+    back60 = m60.back_to_nominal_s if m60 and m60.back_to_nominal_s else float("nan")
     c.claim(
         m60 is not None and not m60.nominal and m60.back_to_nominal_s is not None,
-        f"60 N at 1 kHz: VPP yields (max|x_x| = {m60.max_abs_x[0] if m60 else float('nan'):.0f}) and returns to nominal"
-        f" {m60.back_to_nominal_s if m60 and m60.back_to_nominal_s else float('nan'):.2f} s after the pulse",
+        f"60 N at 1 kHz: VPP yields (max|x_x| = {m60.max_abs_x[0] if m60 else float('nan'):.0f})"
+        f" and returns to nominal {back60:.2f} s after the pulse",
     )
-    # the funnel's own loop gain: near x = 0 both laws give x' ~ -(ks + k h'(0) / rho) x; at rho_inf = 1 mm that is ~1000 1/s
-    g = VPPGains()
-    gain = g.ks + g.k * C_H / 1e-3
-    c.note(
-        f"loop gain near x = 0 at rho_inf: ks + k h'(0)/rho_inf = {gain:.0f} 1/s,"
-        f" so dt * gain = {gain * 2e-3:.2f} at 500 Hz, {gain * 1e-3:.2f} at 1 kHz"
+    c.value("back60", back60, "{:.2f}")
+    # the sampled loop: its spectral radius predicts the rate at which both laws lose the funnel
+    rad = {hz: zoh_stability("vpp", robot, control_rate=float(hz)) for hz in (1000, 500, 100, 50)}
+    c.claim(
+        rad[1000].stable and not rad[500].stable,
+        f"linearised 1-period map: spectral radius {rad[1000].spectral_radius:.3f} at 1 kHz (stable),"
+        f" {rad[500].spectral_radius:.2f} at 500 Hz",
     )
+    for hz in (1000, 500, 100, 50):
+        c.value(f"rad{hz}", rad[hz].spectral_radius, "{:.3f}" if hz == 1000 else "{:.2f}")
+    c.value("funnel_rate", rad[1000].funnel_rate, "{:.0f}")
+    c.value("adt500", rad[500].funnel_rate / 500.0, "{:.2f}")
+    c.value("velocity_rate", rad[1000].velocity_rate, "{:.0f}")
     for hz in (500, 100):
         ppc_s, fp = attempt("ppc", 0.0, hz, robot)
         c.claim(
             fp is not None and fp.startswith("FunnelViolation"),
-            f"no pulse, {hz} Hz control: PPC raises FunnelViolation at t = {ppc_s.t[-1]:.2f} s",
+            f"no pulse, {hz} Hz control: the barrier raises FunnelViolation at t = {ppc_s.t[-1]:.2f} s",
         )
+        c.value(f"t{hz}_ppc", float(ppc_s.t[-1]), "{:.2f}")
         vpp_s, fv = attempt("vpp", 0.0, hz, robot)
         e_s = float(np.max(np.abs(vpp_s.e))) if fv is None else float("nan")
         c.claim(
-            fv is None and e_s < 0.2,
-            f"no pulse, {hz} Hz control: VPP runs to the end with bounded error, max|e| = {1e3 * e_s:.0f} mm"
-            " (it leaves the funnel, it does not fail)",
+            fv is None and e_s < 0.2 and bool(vpp_s.mode.any()),
+            f"no pulse, {hz} Hz control: VPP leaves the funnel but runs to the end with bounded error, max|e| = {1e3 * e_s:.0f} mm",
         )
+        c.value(f"e{hz}_vpp", 1e3 * e_s, "{:.0f}")
     vpp50, f7 = attempt("vpp", 0.0, 50, robot)
-    lam = float(np.linalg.eigvalsh(robot.Mp(robot.ik(robot.spec.start)))[0])
     c.claim(
         f7 is not None and f7.startswith("SimulationDiverged"),
-        f"no pulse, 50 Hz control: VPP diverges too at t = {vpp50.t[-1]:.2f} s (Kv dt / lambda_min(Mp) = {g.kv * 0.02 / lam:.1f} > 2:"
-        " no transformation rescues a loop sampled that slowly)",
+        f"no pulse, 50 Hz control: VPP diverges too at t = {vpp50.t[-1]:.2f} s (radius {rad[50].spectral_radius:.1f}; velocity loop"
+        f" Kv/lambda_min = {rad[50].velocity_rate:.0f} 1/s against 50 Hz)",
     )
+    c.value("t50_vpp", float(vpp50.t[-1]), "{:.2f}")
     return c.done()
 
 
@@ -117,7 +166,7 @@ def build(page: Page) -> None:
     robot = load("paper")
     gui = page.gui
     with page.folder("The two transformations (k = 0.4)"):
-        p_t = page.plot("k h(x) (VPP) vs k eps(x) (classical PPC, clipped at +-3)", ["k h(x)", "k eps(x)"], x_label="x")
+        p_t = page.plot("k h(x) (VPP) vs k eps(x) (log barrier, clipped at +-3)", ["k h(x)", "k eps(x)"], x_label="x")
     xs = np.linspace(-1.5, 1.5, 601)
     eps = 0.4 * ppc_epsilon(np.where(np.abs(xs) < 1.0, xs, 0.0))
     eps = np.where(np.abs(xs) < 1.0, np.clip(eps, -3.0, 3.0), np.nan)
@@ -126,8 +175,8 @@ def build(page: Page) -> None:
         amp = gui.add_slider("pulse FE [N]", min=0.0, max=100.0, step=1.0, initial_value=40.0)
         rate = gui.add_dropdown("control rate [Hz]", tuple(str(r) for r in RATES_HZ), initial_value="1000")
         readout = page.readout()
-    p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "PPC"])
-    p_u = page.plot("|u| joint torque [N m]", ["VPP", "PPC"])
+    p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "log barrier"])
+    p_u = page.plot("|u| joint torque [N m]", ["VPP", "log barrier"])
 
     def update() -> None:
         hz = float(rate.value)
@@ -142,8 +191,13 @@ def build(page: Page) -> None:
 
         p_x.update(t, pad(np.clip(vpp.x[:, 0], -3, 3)), pad(np.clip(ppc.x[:, 0], -3, 3)))
         p_u.update(t, pad(np.linalg.norm(vpp.u, axis=1)), pad(np.linalg.norm(ppc.u, axis=1)))
-        lines = []
-        for name, res, fail in (("VPP", vpp, fv), ("PPC", ppc, fp)):
+        st = zoh_stability("vpp", robot, control_rate=hz)
+        lines = [
+            f"sampled loop at {hz:.0f} Hz: spectral radius **{st.spectral_radius:.3f}** ("
+            + ("stable" if st.stable else "**unstable**: the funnel cannot hold")
+            + ")"
+        ]
+        for name, res, fail in (("VPP", vpp, fv), ("log barrier", ppc, fp)):
             if fail:
                 lines.append(f"- **{name}** stopped at t = {res.t[-1]:.3f} s — {fail.split(':')[0]}")
             else:

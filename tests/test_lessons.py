@@ -19,13 +19,33 @@ from conftest import free_port, port_is_free  # noqa: E402
 
 from lessons import LESSONS, catalog, load, modules  # noqa: E402
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page  # noqa: E402
+from lessons._text import marked, stale, unmarked_decimals  # noqa: E402
+
+SECTIONS = ("## The picture", "## The live experiment", "## Exercises", "## Recap", "Proven, estimated, measured", "<details>")
 
 
 @pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
-def test_lesson_check_holds(number: int) -> None:
-    """Lesson N's check asserts its claims numerically (raises CheckFailed with the failing claims otherwise)."""
-    lines = load(number).check()
+def test_lesson_check_holds_and_its_text_quotes_what_it_measured(number: int) -> None:
+    """Lesson N's check asserts its claims (CheckFailed otherwise), and every number its text quotes is what the check measured.
+
+    Stale numbers: run ``python -m lessons --update-numbers``.
+    """
+    module = load(number)
+    lines = module.check()
     assert lines and all(line.startswith(("ok", " ")) for line in lines)
+    text = markdown_text(module)
+    assert marked(text), f"lesson {number} quotes no measured number"
+    assert stale(text, lines.values) == [], f"lesson {number}: stale numbers (python -m lessons --update-numbers)"
+
+
+@pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
+def test_every_decimal_in_a_text_is_generated_and_the_lesson_has_its_parts(number: int) -> None:
+    """A decimal in the prose is a result and carries its marker; inputs live in math. Each lesson has the parts of a lesson."""
+    text = markdown_text(load(number))
+    assert unmarked_decimals(text) == []
+    for part in SECTIONS:
+        assert part in text, f"lesson {number} lacks {part!r}"
+    assert "SPEC" not in text and "PERF.md" not in text and "shared/" not in text
 
 
 def test_every_lesson_has_text_title_and_entry_points() -> None:
@@ -35,7 +55,7 @@ def test_every_lesson_has_text_title_and_entry_points() -> None:
         assert module.NUMBER == number and module.__name__ == f"lessons.{name}"
         text = markdown_text(module)
         assert text.startswith(f"# Lesson {number} — {module.TITLE}")
-        assert "## Try this" in text and f"python -m lessons.{name} --check" in text
+        assert f"python -m lessons.{name} --check" in text
         assert module.MARKDOWN in index and f"lessons.{name}" in index
         for fn in ("check", "build", "main"):
             assert callable(getattr(module, fn))
