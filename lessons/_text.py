@@ -20,7 +20,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-NUMBER = re.compile(r"(−?-?[0-9][0-9.]*(?:e[−-]?[0-9]+)?)<!--=(\w+)-->")
+NUMBER = re.compile(r"(−?-?[0-9][0-9.]*(?:e[+−-]?[0-9]+)?)<!--=(\w+)-->")
 """A quoted number and its key."""
 
 ROOT = Path(__file__).resolve().parents[1]

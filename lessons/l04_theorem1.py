@@ -44,6 +44,7 @@ def check() -> list[str]:
         worst < 1e-9,
         f"(24) varsigma1 = ell, varsigma2 = 1 - ell, ell = arcsin(4 Delta/(pi k))/pi match the numerical roots (max deviation {worst:.1e})",
     )
+    c.value("roots_dev", worst, "{:.0e}")
     c.claim(
         invariant_set(max_disturbance(0.4), 0.4).varsigma2 == 0.5,
         "at Delta = pi k / 4 the set shrinks to |x| <= 1/2 (varsigma1 = varsigma2 = 1/2)",
@@ -73,6 +74,8 @@ def check() -> list[str]:
         worst_excess < 1e-6,
         f"D0 is invariant: {runs} runs from |x(0)| = varsigma2, max_t |x| - varsigma2 = {worst_excess:.1e} (k in 0.1..1, Delta <= pi k/4)",
     )
+    c.value("runs", runs, "{:d}")
+    c.value("excess", max(worst_excess, 0.0), "{:.0e}")
     # escape: a constant disturbance above pi k / 4 pushes x out of D
     escapes = []
     for k in (0.1, 0.4, 1.0):
@@ -84,6 +87,12 @@ def check() -> list[str]:
         all(math.isfinite(t) for t in escapes),
         "Delta = 1.1 pi k/4 (constant): x leaves D at t = " + ", ".join(f"{t:.3f} s" for t in escapes) + " for k = 0.1, 0.4, 1",
     )
+    for kk, te in zip(("01", "04", "1"), escapes, strict=True):
+        c.value(f"escape_{kk}", te, "{:.3f}")
+    s04 = invariant_set(0.2, 0.4)
+    c.value("s1_02", s04.varsigma1, "{:.4f}")
+    c.value("s2_02", s04.varsigma2, "{:.4f}")
+    c.value("dmax04", max_disturbance(0.4), "{:.3f}")
     return c.done()
 
 

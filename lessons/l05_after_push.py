@@ -22,7 +22,7 @@ MARKDOWN = "05_after_push.md"
 
 K = 0.4
 PERF = Performance()
-T0, TE = 0.3, 0.4  # the scalar push: d = D on [T0, TE), 0 otherwise
+T0, TE = 0.3, 0.4  # the scalar push: d = A on [T0, TE), 0 otherwise
 
 
 def push(amplitude: float, t0: float = T0, te: float = TE) -> Callable[[float], float]:
@@ -71,15 +71,21 @@ def check() -> list[str]:
     c.claim(
         worst_dt < 1e-3,
         "Remark 2: return time = ln|x(te)|/ks: "
-        + "; ".join(f"D={a:g}, ks={k:g}: {m * 1e3:.1f} vs {p * 1e3:.1f} ms" for a, k, _, m, p in cases)
+        + "; ".join(f"A={a:g}, ks={k:g}: {m * 1e3:.1f} vs {p * 1e3:.1f} ms" for a, k, _, m, p in cases)
         + f" (max deviation {worst_dt * 1e3:.2f} ms)",
     )
-    c.claim(worst_iss <= 1e-9, "ISS in contact reaction: |x(t)| <= max(1, D / (ks rho_inf)) throughout")
+    c.value("dt_ms", worst_dt * 1e3, "{:.1f}")
+    c.value("shape", worst_shape, "{:.0e}")
+    c.claim(worst_iss <= 1e-9, "ISS in contact reaction: |x(t)| <= max(1, A / (ks rho_inf)) throughout")
+    _, x_small, _, _ = after_push(0.3, 5.0)
+    c.claim(abs(x_small) < 1.0, f"a push A = 0.3 m/s <= pi k/4 stays in the funnel: |x(te)| = {abs(x_small):.2f}")
     # Remark 1: choosing rho0 for a start e(0) under a disturbance bound Delta
     e0, delta = 0.01, 0.25
     s2 = invariant_set(delta, K).varsigma2
     r0 = min_rho0(e0, delta, K)
     c.claim(abs(r0 - e0 / s2) < 1e-15, f"Remark 1: rho0 >= |e(0)|/varsigma2 = {1e3 * e0:.0f} mm / {s2:.4f} = {1e3 * r0:.2f} mm")
+    c.value("s2", s2, "{:.4f}")
+    c.value("r0_mm", 1e3 * r0, "{:.2f}")
     good = simulate_scalar(lambda t: delta, e0, 1.0, Performance(rho0=r0, rho_inf=1e-3, l=20.0), k=K, ks=5.0, n_out=1001)
     c.claim(
         float(np.max(np.abs(good.x))) <= s2 + 1e-9,
@@ -90,6 +96,7 @@ def check() -> list[str]:
         float(np.max(np.abs(bad.x))) >= 1.0,
         f"... while rho0 = 1.001 |e(0)| (inside, but outside D0) leaves the funnel: max|x| = {np.max(np.abs(bad.x)):.1f}",
     )
+    c.value("bad_x", float(np.max(np.abs(bad.x))), "{:.0f}")
     # the robot: the same law per axis; s lags the reference, so the formula is approximate there
     metrics, res = pulse_experiment(40.0)
     pulse = paper_pulse(40.0)
@@ -102,14 +109,18 @@ def check() -> list[str]:
         f"robot, 40 N pulse: |x_x(te)| = {x_te:.1f}, predicted ln|x(te)|/ks = {t_pred:.3f} s,"
         f" measured {back if back is not None else math.nan:.3f} s (within 15 %)",
     )
+    c.value("x_te", x_te, "{:.1f}")
+    c.value("t_pred", t_pred, "{:.3f}")
+    c.value("t_meas", back if back is not None else math.nan, "{:.3f}")
+    c.value("lag_pct", 100.0 * ((back or math.nan) / t_pred - 1.0), "{:.0f}")
     return c.done()
 
 
 def build(page: Page) -> None:
     gui = page.gui
     robot = load("paper")
-    with page.folder("Scalar system: a push d = D for 0.3 <= t < te"):
-        amp = gui.add_slider("D", min=0.0, max=3.0, step=0.05, initial_value=1.0)
+    with page.folder("Scalar system: a push d = A for 0.3 <= t < te"):
+        amp = gui.add_slider("A [m/s]", min=0.0, max=3.0, step=0.05, initial_value=1.0)
         te_s = gui.add_slider("te [s]", min=0.32, max=0.6, step=0.01, initial_value=0.4)
         ks_s = gui.add_slider("ks [1/s]", min=1.0, max=20.0, step=0.5, initial_value=5.0)
         readout = page.readout()
@@ -132,7 +143,7 @@ def build(page: Page) -> None:
         else:
             pred = np.full(run.t.size, np.nan)
             readout.content = (
-                f"|x(te)| = {abs(x_te):.2f} < 1: the push did not leave the funnel (D <= pi k/4 = {math.pi * K / 4:.3f} holds it)"
+                f"|x(te)| = {abs(x_te):.2f} < 1: the push did not leave the funnel (A <= pi k/4 = {math.pi * K / 4:.3f} m/s holds it)"
             )
         p_s.update(run.t, lnx, pred, np.zeros(run.t.size))
 

@@ -37,11 +37,14 @@ def check() -> list[str]:
     for i in idx:
         q, v, u, fc = res.q[i], res.qd[i], res.u[i], res.fc[i]
         Mp, Cp, Gp, J = robot.Mp(q), robot.Cp(q, v), robot.Gp(q), robot.jacobian(q)
-        H = robot.mass_matrix(q)
         sym = max(sym, float(np.linalg.norm(Mp - Mp.T) / np.linalg.norm(Mp)))
         lam = np.linalg.eigvalsh(0.5 * (Mp + Mp.T))
         lam_min, lam_max = min(lam_min, float(lam[0])), max(lam_max, float(lam[-1]))
-        mp_err = max(mp_err, float(np.linalg.norm(Mp - np.linalg.inv(J @ np.linalg.inv(H) @ J.T)) / np.linalg.norm(Mp)))
+        # (26) measured: push the end effector at rest with a unit force along each axis (gravity held by u = G);
+        # the forward dynamics (ABA) gives p'' = J q'', and Mp p'' = -F must hold for every F
+        for f in np.eye(3):
+            qdd_f = robot.forward_dynamics(q, np.zeros(3), robot.gravity(q) - J.T @ f)
+            mp_err = max(mp_err, float(np.linalg.norm(Mp @ (J @ qdd_f) + f)))
         Md = mp_dot(robot, q, v)
         skew2 = max(skew2, skew_residual(Md - 2.0 * Cp))
         skew1 = min(skew1, skew_residual(Md - Cp))
@@ -52,10 +55,18 @@ def check() -> list[str]:
         up = np.linalg.solve(J.T, u)
         model_err = max(model_err, float(np.linalg.norm(lhs - up) / np.linalg.norm(up)))
     n = idx.size
-    c.claim(mp_err < 1e-12, f"(26) Mp = (J H^-1 J^T)^-1 (relative deviation {mp_err:.1e})")
+    c.claim(
+        mp_err < 1e-9,
+        f"(26) Mp is the apparent mass: a unit force on the end effector at rest accelerates it by Mp^-1 F (ABA; deviation {mp_err:.1e} N)",
+    )
     c.claim(
         model_err < 1e-9, f"(25) Mp p'' + Cp p' + Gp + Fc = up = J^-T u at {n} instants of the run (relative deviation {model_err:.1e})"
     )
+    c.value("n_instants", n, "{:d}")
+    c.value("lam_min", lam_min, "{:.3f}")
+    c.value("lam_max", lam_max, "{:.2f}")
+    c.value("skew1", skew1, "{:.2f}")
+    c.value("skew2", skew2, "{:.0e}")
     c.claim(
         sym < 1e-12 and lam_min > 0.0, f"Mp is symmetric positive definite: eigenvalues in [{lam_min:.3f}, {lam_max:.3f}] kg along the run"
     )

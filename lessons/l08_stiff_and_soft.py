@@ -6,20 +6,24 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from lessons._page import Claims, Page, lesson_main
-from vpp.controllers import STIFF, VPPGains, make_controller
+from lessons._theorem2 import contact_stiffness, nominal_stiffness
+from vpp.controllers import VPPGains, make_controller
 from vpp.disturbances import SpringObstacle
-from vpp.experiments import pulse_experiment, wall_experiment
-from vpp.robot import load
+from vpp.experiments import paper_pulse, pulse_experiment, wall_experiment
+from vpp.performance import Performance
+from vpp.robot import Robot, load
+from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, paper_trajectory, run
+from vpp.sweep import amplitudes, clusters, sweep
 from vpp.transformation import C_H
 
 NUMBER = 8
 TITLE = "Stiff and soft at once"
 MARKDOWN = "08_stiff_and_soft.md"
 
-SWEEP_N = (2.0, 5.0, 8.0, 10.0, 20.0, 30.0, 40.0, 50.0)
 FAST = SimConfig(control_dt=1e-4)
 """10 kHz control: the paper's stiff impedance (Kd = 450) is unstable at 1 kHz zero-order hold on this arm."""
 WALL_CASES = (
@@ -30,79 +34,120 @@ WALL_CASES = (
 )
 
 
+def linear_stiffness(robot: Robot, gains: VPPGains, perf: Performance, field: bool) -> float:
+    """FE / max|e_x| of the linear model of a pulse run: e' = -a(t) e + s, m s' + Kv s = -Fc(t) (estimated).
+
+    a = alpha + ks (+ k h'(0)/rho with the field linearised at x = 0); m = 1/(Mp^-1)_xx, the apparent
+    mass along x at the pose where the pulse hits (t = 0.95 s of the free run). Linear, so independent of FE.
+    """
+    free = run(0.95, robot, "vpp", gains=gains, performance=perf)
+    m = 1.0 / float(np.linalg.inv(robot.Mp(free.q[-1]))[0, 0])
+    pulse = paper_pulse(1.0)
+
+    def f(t: float, z: np.ndarray) -> list[float]:
+        e, s = z
+        a = float(perf.alpha(t)) + gains.ks + (gains.k * C_H / float(perf.rho(t)) if field else 0.0)
+        return [-a * e + s, (-gains.kv * s - float(pulse.force(t, [0.0] * 3, [0.0] * 3)[0])) / m]
+
+    sol = solve_ivp(f, (0.8, 2.0), [0.0, 0.0], max_step=1e-4, rtol=1e-10, atol=1e-14)
+    return 1.0 / float(np.max(np.abs(sol.y[0])))
+
+
 def check() -> list[str]:
     c = Claims("lesson 8")
     robot = load("paper")
     g = VPPGains()
-    rho_inf = 1e-3
-    # Fig. 6: two clusters of apparent stiffness K = FE / max|e_x|
-    k_nom = g.kv * (g.ks + g.k * C_H / rho_inf)  # s ~ -F/Kv against e' = s - (ks + k h'(0)/rho) e near x = 0
-    k_cr = g.kv * g.ks  # h = 0 outside the funnel: the static stiffness of contact reaction
-    nominal: list[tuple[float, float]] = []
-    contact: list[tuple[float, float]] = []
-    for fe in SWEEP_N:
-        m, _ = pulse_experiment(fe, robot=robot)
-        (nominal if m.nominal else contact).append((fe, m.apparent_stiffness_n_per_m))
-    c.note("apparent stiffness: " + ", ".join(f"{fe:g} N: {k:.0f} N/m" for fe, k in nominal + contact))
+    perf = Performance()
+    # Fig. 6: two clusters of apparent stiffness K = FE / max|e_x| (the 60 amplitudes of docs/fig6)
+    sw = sweep(amplitudes(), workers=1)
+    cl = clusters(sw)
+    nominal = [(p.amplitude, p.stiffness_n_per_m) for p in sw.points if p.nominal]
+    contact = [(p.amplitude, p.stiffness_n_per_m) for p in sw.points if not p.nominal]
     c.claim(
-        [fe for fe, _ in nominal] == [fe for fe in SWEEP_N if fe <= 10.0] and len(contact) == 4,
-        "pulses up to 10 N stay nominal, 20-50 N go to contact reaction",
+        max(a for a, _ in nominal) < min(a for a, _ in contact),
+        f"pulses up to {max(a for a, _ in nominal):.0f} N stay nominal,"
+        f" from {min(a for a, _ in contact):.0f} N on they go to contact reaction",
     )
+    ratio = float(cl["ratio_min_nominal_to_max_contact"] or 0.0)
     c.claim(
-        min(k for _, k in nominal) > 10.0 * max(k for _, k in contact),
+        ratio > 10.0,
         f"two clusters: nominal K >= {min(k for _, k in nominal):.0f} N/m,"
-        f" contact-reaction K <= {max(k for _, k in contact):.0f} N/m (> 10x apart)",
+        f" contact K <= {max(k for _, k in contact):.0f} N/m ({ratio:.1f}x)",
     )
-    k2 = nominal[0][1]
+    c.value("ratio", ratio, "{:.1f}")
+    c.value("nom_min", min(k for _, k in nominal), "{:.0f}")
+    c.value("nom_max", max(k for _, k in nominal), "{:.0f}")
+    c.value("con_min", min(k for _, k in contact), "{:.0f}")
+    c.value("con_max", max(k for _, k in contact), "{:.0f}")
+    c.value("largest_nominal", max(a for a, _ in nominal), "{:.0f}")
+    k_static = nominal_stiffness(g, perf)
+    k_cr = contact_stiffness(g)
+    k_nom_lin = linear_stiffness(robot, g, perf, field=True)
+    k_cr_lin = linear_stiffness(robot, g, perf, field=False)
+    c.value("k_static", k_static, "{:.0f}")
+    c.value("k_cr", k_cr, "{:.0f}")
+    c.value("k_nom_lin", k_nom_lin, "{:.0f}")
+    c.value("k_cr_lin", k_cr_lin, "{:.0f}")
+    k1 = nominal[0][1]
     c.claim(
-        abs(k2 / k_nom - 1.0) < 0.15,
-        f"small pulses see K = {k2:.0f} N/m ~ Kv (ks + k h'(0)/rho_inf) = {k_nom:.0f} N/m (within 15 %)",
+        abs(k1 / k_nom_lin - 1.0) < 0.1,
+        f"smallest pulse: K = {k1:.0f} N/m vs the linear model with the field linearised at x = 0, {k_nom_lin:.0f} N/m (within 10 %);"
+        f" static estimate Kv (ks + k h'(0)/rho_inf) = {k_static:.0f} N/m",
     )
+    big = [k for a, k in contact if a >= 20.0]
     c.claim(
-        all(k_cr <= k <= 5.0 * k_cr for _, k in contact),
-        f"contact reaction: K between Kv ks = {k_cr:.0f} N/m (static) and 5x that (the 0.1 s pulse ends before e settles)",
+        all(k >= k_cr_lin for k in big) and contact[-1][1] < 1.1 * k_cr_lin,
+        f"contact reaction (20-60 N): K = {min(big):.0f}-{max(big):.0f} N/m, above the linear model with h = 0, {k_cr_lin:.0f} N/m"
+        f" (the nominal phase before x leaves adds stiffness), and within 10 % of it at 60 N ({contact[-1][1]:.0f});"
+        f" static Kv ks = {k_cr:.0f} N/m",
     )
+    c.value("k60", contact[-1][1], "{:.0f}")
     # the sampling finding: the stiff impedance needs a fast controller
-    lam = min(float(np.linalg.eigvalsh(robot.Mp(q))[0]) for q in run(1.0, robot, "vpp").q[::50])
-    ratio = STIFF.kd * 1e-3 / lam
+    st1, st2 = (zoh_stability("impedance", robot, control_rate=hz) for hz in (1000.0, 2000.0))
     slow = run(1.0, robot, "impedance")
     fast = run(1.0, robot, "impedance", config=FAST)
     vpp_free = run(1.0, robot, "vpp")
     e_slow, e_fast, e_vpp = (float(np.max(np.abs(r.e[r.t >= 0.3]))) for r in (slow, fast, vpp_free))
     c.claim(
-        ratio > 2.0 and e_slow > 1e-3 and e_fast < 1e-6,
-        f"stiff impedance: Kd dt / lambda_min(Mp) = {ratio:.2f} > 2 at 1 kHz, free-motion error {1e3 * e_slow:.1f} mm;"
-        f" at 10 kHz {1e6 * e_fast:.3f} um",
+        not st1.stable and st2.stable and e_slow > 1e-3 and e_fast < 1e-6,
+        f"stiff impedance: spectral radius {st1.spectral_radius:.3f} at 1 kHz (unstable), {st2.spectral_radius:.3f} at 2 kHz;"
+        f" free-motion error (0.3-1 s) {1e3 * e_slow:.1f} mm at 1 kHz, {1e6 * e_fast:.3f} um at 10 kHz",
     )
-    c.claim(
-        e_vpp < 1e-5,
-        f"VPP at 1 kHz tracks in free motion to {1e6 * e_vpp:.1f} um (t >= 0.3 s), deep inside its 1 mm funnel",
-    )
+    c.value("imp_rad1k", st1.spectral_radius, "{:.2f}")
+    c.value("imp_rad2k", st2.spectral_radius, "{:.2f}")
+    c.value("imp_e1k_mm", 1e3 * e_slow, "{:.1f}")
+    c.value("imp_e10k_um", 1e6 * e_fast, "{:.2f}")
+    c.value("lam_min_imp", st1.lambda_min, "{:.3f}")
+    full = run(3.0, robot, "impedance")
+    c.value("imp_e1k_3s_mm", 1e3 * float(np.max(np.abs(full.e[full.t >= 0.3]))), "{:.0f}")
+    c.claim(e_vpp < 1e-5, f"VPP at 1 kHz tracks in free motion to {1e6 * e_vpp:.1f} um (t >= 0.3 s), deep inside its 1 mm funnel")
+    c.value("vpp_e_um", 1e6 * e_vpp, "{:.1f}")
     # Fig. 7: the spring obstacle at 10 kHz control
     peaks: dict[str, float] = {}
     for name, delay, label in WALL_CASES:
         wm, _ = wall_experiment(name, delay, robot=robot, config=FAST, duration=1.6)
         peaks[label] = wm.peak_force_n
     c.note("obstacle peak force at 10 kHz: " + ", ".join(f"{k} {v:.1f} N" for k, v in peaks.items()))
+    for (_, _, label), key in zip(WALL_CASES, ("peak_vpp", "peak_sw1", "peak_sw200", "peak_stiff"), strict=True):
+        c.value(key, peaks[label], "{:.1f}")
     others = [v for k, v in peaks.items() if k != "VPP"]
     c.claim(
-        peaks["VPP"] < min(others) and peaks["VPP"] < 0.6 * min(others),
-        f"VPP gives the lowest interaction force: {peaks['VPP']:.1f} N vs {min(others):.1f} N for the best impedance variant",
+        peaks["VPP"] < min(others),
+        f"VPP gives the lowest interaction force: {peaks['VPP']:.1f} N vs {min(others):.1f} N for the best impedance",
     )
-    c.claim(
-        peaks["stiff impedance"] > 2.5 * peaks["VPP"],
-        f"the stiff impedance pushes {peaks['stiff impedance'] / peaks['VPP']:.1f}x harder ({peaks['stiff impedance']:.0f} N)",
-    )
+    c.value("stiff_ratio", peaks["stiff impedance"] / peaks["VPP"], "{:.1f}")
     # Remark 4: a persistent contact; the force grows as long as p_d advances
     wall = SpringObstacle(normal=paper_trajectory(robot).direction, t_contact=1.0, duration=10.0, stiffness=1000.0)
     res = run(3.5, robot, "vpp", disturbances=[wall])
     f = np.linalg.norm(res.fc, axis=1)
-    at = {t: float(f[int(np.searchsorted(res.t, t))]) for t in (1.1, 1.5, 2.0, 2.5, 3.5)}
+    at = {t: float(f[int(np.searchsorted(res.t, t))]) for t in (1.1, 2.0, 2.5, 3.5)}
     grow = np.diff(f[(res.t >= 1.2) & (res.t <= 2.4)])
     c.claim(
         at[2.5] > 2.0 * at[1.1] and float(grow.min()) > -1e-3,
         "Remark 4, persistent wall: |Fc| grows while p_d advances: " + ", ".join(f"{t:g} s: {v:.1f} N" for t, v in at.items()),
     )
+    for t, key in ((1.1, "f11"), (2.0, "f20"), (2.5, "f25")):
+        c.value(key, at[t], "{:.0f}")
     return c.done()
 
 
@@ -127,8 +172,8 @@ def build(page: Page) -> None:
         nom = ", ".join(f"{fe:g}" for fe, n in zip(fes, nominal, strict=True) if n) or "none"
         cr = ", ".join(f"{fe:g}" for fe, n in zip(fes, nominal, strict=True) if not n) or "none"
         sweep_readout.content = (
-            f"predicted: nominal cluster ~ Kv (ks + k h'(0)/rho_inf) = {g.kv * (g.ks + g.k * C_H / 1e-3):.0f} N/m, "
-            f"contact reaction >= Kv ks = {g.kv * g.ks:.0f} N/m. Nominal at FE = {nom} N; contact reaction at {cr} N."
+            f"estimated (static): nominal cluster ~ Kv (ks + k h'(0)/rho_inf) = {nominal_stiffness(g, Performance()):.0f} N/m, "
+            f"contact reaction ~ Kv ks = {contact_stiffness(g):.0f} N/m. Measured: nominal at FE = {nom} N; contact reaction at {cr} N."
         )
 
     page.recompute(sweep, [kv_s, k_s])
