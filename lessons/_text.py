@@ -60,7 +60,7 @@ def _math(tex: str, display: bool) -> str:
     try:
         return str(convert(tex, display="block" if display else "inline"))
     except Exception:  # a formula latex2mathml cannot parse: show its source, never break the page
-        return f"<code>{html.escape(tex)}</code>"
+        return f'<code class="math-error">{html.escape(tex)}</code>'
 
 
 def _image(src: str) -> str | None:

@@ -205,7 +205,8 @@ def build(page: Page) -> None:
             forces.append(f)
             errors.append(np.log10(np.maximum(1e3 * e, 1e-6)))
             lines.append(
-                f"- {label}: peak |Fc| = **{f.max():.1f} N**, free-motion max|e| (0.3-1 s) = {1e3 * e[(t >= 0.3) & (t < 1.0)].max():.4f} mm"
+                f"- {label}: peak |Fc| = **{f.max():.1f} N**, free-motion max|e_i| (0.3-1 s) ="
+                f" {1e3 * np.abs(res.e[sl][(t >= 0.3) & (t < 1.0)]).max():.4f} mm"
             )
             if name == "vpp":
                 arm.play(res.t[:: max(1, sl.step or 1)], res.q[:: max(1, sl.step or 1)])

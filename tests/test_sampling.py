@@ -17,7 +17,7 @@ import pytest
 from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
 from vpp.errors import InvalidParameter, SimulationDiverged, SingularConfiguration
 from vpp.robot import load
-from vpp.sampling import control_rate, stability_report, task_poses, zoh_map, zoh_stability
+from vpp.sampling import control_rate, stability_command, stability_report, task_poses, zoh_map, zoh_stability
 from vpp.simulation import RunResult, SimConfig, run
 
 ROBOT = load("paper")
@@ -141,6 +141,18 @@ def test_radius_tends_to_one_from_below_as_the_rate_grows() -> None:
     """Continuous-time limit: the slowest pole exp(-dt min(a, Kv/lam_max)) -> 1."""
     radii = [zoh_stability("vpp", ROBOT, control_rate=hz).spectral_radius for hz in (1e3, 1e4, 1e5)]
     assert radii[0] < radii[1] < radii[2] < 1.0
+
+
+def test_stability_command_json_contract() -> None:
+    """What `vpp stability --json` prints: at least spectral_radius and stable (stable keys)."""
+    data, text = stability_command("vpp", 1000.0, ROBOT, k=0.8)
+    assert set(data) >= {"spectral_radius", "stable", "control_rate", "law"} and data["stable"] is False
+    data, _ = stability_command("impedance", 2000.0, ROBOT)
+    assert data["stable"] is True and data["law"] == "impedance"
+    data, _ = stability_command("compliant", 1000.0, ROBOT, kd=400.0)
+    assert data["spectral_radius"] == zoh_stability("compliant", ROBOT, ImpedanceGains(kp=COMPLIANT.kp, kd=400.0)).spectral_radius
+    with pytest.raises(InvalidParameter):
+        stability_command("vpp", 1000.0, ROBOT, k=-1.0)
 
 
 def test_control_rate_and_report_and_bad_input() -> None:

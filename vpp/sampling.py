@@ -187,6 +187,33 @@ def stability_report(st: Stability) -> tuple[dict[str, object], str]:
     return st.as_json(), text
 
 
+def stability_command(
+    controller: str = "vpp",
+    control_rate: float = 1000.0,
+    robot: Robot | None = None,
+    k: float | None = None,
+    ks: float | None = None,
+    kv: float | None = None,
+    kp: float | None = None,
+    kd: float | None = None,
+) -> tuple[dict[str, object], str]:
+    """``vpp stability [--controller NAME] [--control-rate HZ] [--k --ks --kv | --kp --kd] --json``: (JSON dict, text).
+
+    Gains not given keep the law's defaults (the paper's VPP gains; STIFF for 'impedance', COMPLIANT for 'compliant').
+    """
+    from vpp.robot import load
+
+    rob = robot if robot is not None else load("paper")
+    gains: VPPGains | ImpedanceGains | None = None
+    if controller in ("vpp", "ppc"):
+        d = VPPGains()
+        gains = VPPGains(k=d.k if k is None else k, ks=d.ks if ks is None else ks, kv=d.kv if kv is None else kv)
+    elif controller in ("impedance", "compliant") and (kp is not None or kd is not None):
+        d2 = STIFF if controller == "impedance" else COMPLIANT
+        gains = ImpedanceGains(kp=d2.kp if kp is None else kp, kd=d2.kd if kd is None else kd)
+    return stability_report(zoh_stability(controller, rob, gains, control_rate=control_rate))
+
+
 # ------------------------------------------------------------------ the old one-mode ratios (still used by app/ and the CLI)
 def vpp_sampling_ratio(gains: VPPGains, performance: Performance, control_dt: float) -> float:
     """k h'(0) dt / rho_inf: the funnel loop's rate times the control period (one mode only; see zoh_stability)."""
