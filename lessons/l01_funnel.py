@@ -8,11 +8,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from lessons._page import Claims, Page, lesson_main
-from lessons._theorem2 import initial_error
 from vpp.errors import InvalidParameter
 from vpp.experiments import paper_pulse, pulse_experiment, threshold
 from vpp.performance import Performance
 from vpp.robot import load
+from vpp.theorem2 import initial_error
 
 NUMBER = 1
 TITLE = "The funnel"

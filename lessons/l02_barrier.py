@@ -8,9 +8,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from lessons._page import Claims, Page, lesson_main
-from vpp.controllers import VPPGains, make_controller
+from vpp.controllers import VPPGains
 from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import paper_pulse, pulse_metrics
+from vpp.laws import make_controller
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
 from vpp.simulation import RunResult, SimConfig, Simulation
@@ -36,12 +37,11 @@ def attempt(controller: str, amplitude: float, rate_hz: float, robot: Robot, dur
     n = int(round(duration / dt))
     try:
         sim.step(n)
-        sim._probe()
-        assert sim._last is not None
-        sim.history.append(sim._last)
+        records = [*sim.drain(), sim.probe()]
     except (FunnelViolation, SimulationDiverged) as exc:
         failure = f"{type(exc).__name__}: {exc}"
-    return sim.history_arrays(), failure
+        records = sim.drain()
+    return RunResult.from_records(records, wall_s=float("nan")), failure
 
 
 def barrier_slopes(robot: Robot, x: float) -> tuple[float, float]:
@@ -56,7 +56,7 @@ def barrier_slopes(robot: Robot, x: float) -> tuple[float, float]:
     g = VPPGains()
     out = []
     for law in ("vpp", "ppc"):
-        prd, _ = make_controller(law, g).reference(kin, ref, funnel)  # type: ignore[union-attr]
+        prd, _ = make_controller(law, g).reference(kin, ref, funnel)  # type: ignore[attr-defined]
         out.append(float(np.max(np.abs(prd))))
     return out[0], out[1]
 
@@ -112,20 +112,30 @@ def check() -> list[str]:
         c.value("jump_before", ub, "{:.0f}")
         c.value("jump_after", ua, "{:.0f}")
         c.value("jump_t", tj, "{:.3f}")
-    ppc60, f3 = attempt("ppc", 60.0, 1000, robot)
+    # a sweep of pushes: the sampled barrier loop fails erratically near the edge; the field never does
+    sweep_n = [float(a) for a in range(30, 82, 2)]
+    fails, u_peak, vpp_back = [], [], []
+    for a in sweep_n:
+        res_p, fp_ = attempt("ppc", a, 1000, robot)
+        if fp_ is not None:
+            fails.append(a)
+        else:
+            u_peak.append(float(np.max(np.linalg.norm(res_p.u, axis=1))))
+        res_v, fv_ = attempt("vpp", a, 1000, robot)
+        mv = pulse_metrics(res_v, paper_pulse(a), "x") if fv_ is None else None
+        vpp_back.append(mv is not None and mv.back_to_nominal_s is not None)
+    survivors_above = [a for a in sweep_n if fails and a > fails[0] and a not in fails]
     c.claim(
-        f3 is not None and f3.startswith("FunnelViolation"), f"60 N at 1 kHz: the barrier raises FunnelViolation at t = {ppc60.t[-1]:.3f} s"
+        bool(fails) and all(vpp_back),
+        f"pushes of 30-80 N (step 2 N) at 1 kHz: the barrier raises FunnelViolation at {len(fails)} of {len(sweep_n)}"
+        f" (first at {fails[0] if fails else float('nan'):.0f} N; above it {len(survivors_above)} still survive: erratic);"
+        " VPP runs every one and returns to nominal",
     )
-    c.value("t60_ppc", float(ppc60.t[-1]), "{:.3f}")
-    vpp60, f4 = attempt("vpp", 60.0, 1000, robot)
-    m60 = pulse_metrics(vpp60, paper_pulse(60.0), "x") if f4 is None else None
-    back60 = m60.back_to_nominal_s if m60 and m60.back_to_nominal_s else float("nan")
-    c.claim(
-        m60 is not None and not m60.nominal and m60.back_to_nominal_s is not None,
-        f"60 N at 1 kHz: VPP yields (max|x_x| = {m60.max_abs_x[0] if m60 else float('nan'):.0f})"
-        f" and returns to nominal {back60:.2f} s after the pulse",
-    )
-    c.value("back60", back60, "{:.2f}")
+    c.note("barrier failures at " + ", ".join(f"{a:.0f}" for a in fails) + " N")
+    c.value("n_fail", len(fails), "{:d}")
+    c.value("n_sweep", len(sweep_n), "{:d}")
+    c.value("first_fail", fails[0] if fails else float("nan"), "{:.0f}")
+    c.value("n_survive_above", len(survivors_above), "{:d}")
     # the sampled loop: its spectral radius predicts the rate at which both laws lose the funnel
     rad = {hz: zoh_stability("vpp", robot, control_rate=float(hz)) for hz in (1000, 500, 100, 50)}
     c.claim(

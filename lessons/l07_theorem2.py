@@ -9,13 +9,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from lessons._page import Claims, Page, lesson_main
-from lessons._theorem2 import force_level_estimate, mp_eigen_range, proven_force_level, theorem1_applies
 from vpp.controllers import VPPGains
 from vpp.experiments import paper_pulse, pulse_experiment, threshold
 from vpp.invariant_set import max_disturbance
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
 from vpp.simulation import RunResult, SimConfig, run
+from vpp.theorem2 import force_level_estimate, mp_eigen_range, proven_force_level, theorem1_applies
 
 NUMBER = 7
 TITLE = "Theorem 2"

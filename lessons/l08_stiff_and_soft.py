@@ -9,15 +9,16 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from lessons._page import Claims, Page, lesson_main
-from lessons._theorem2 import contact_stiffness, nominal_stiffness
-from vpp.controllers import VPPGains, make_controller
+from vpp.controllers import VPPGains
 from vpp.disturbances import SpringObstacle
 from vpp.experiments import paper_pulse, pulse_experiment, wall_experiment
+from vpp.laws import make_controller
 from vpp.performance import Performance
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, paper_trajectory, run
 from vpp.sweep import amplitudes, clusters, sweep
+from vpp.theorem2 import contact_stiffness, nominal_stiffness
 from vpp.transformation import C_H
 
 NUMBER = 8

@@ -227,13 +227,13 @@ def impedance_sampling_ratio(robot: Robot, kd: float, control_dt: float, q: np.n
     return check_positive("kd", kd) * check_positive("control_dt", control_dt) / lam
 
 
-RATES = (1000.0, 2000.0, 5000.0, 10000.0)
-"""Control rates :func:`control_rate` tries, in order [Hz]."""
-
-
 def control_rate(name: str, robot: Robot, gains: VPPGains | ImpedanceGains | None = None, performance: Performance | None = None) -> float:
-    """The first of RATES at which the law's linearised zero-order-hold loop is stable (the fastest if none is)."""
-    for rate in RATES:
-        if zoh_stability(name, robot, gains, performance, rate).stable:
+    """The control rate a law needs: the first of vpp.laws.CONTROL_RATES at which its linearised
+    zero-order-hold loop (:func:`zoh_stability`) is stable; the fastest if none is."""
+    from vpp.laws import CONTROL_RATES, law
+
+    key = law(name).name
+    for rate in CONTROL_RATES:
+        if zoh_stability(key, robot, gains, performance, rate).stable:
             return rate
-    return RATES[-1]
+    return CONTROL_RATES[-1]
