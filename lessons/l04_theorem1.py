@@ -20,7 +20,7 @@ TITLE = "Theorem 1"
 MARKDOWN = "04_theorem1.md"
 
 KS = 5.0
-PERF = Performance()  # rho0 = 20 mm, rho_inf = 1 mm, l = 20 1/s
+FUNNEL = Performance()  # rho0 = 20 mm, rho_inf = 1 mm, l = 20 1/s
 
 DISTURBANCES: dict[str, Callable[[float], Callable[[float], float]]] = {
     "constant +Delta (worst case)": lambda delta: lambda t: delta,
@@ -67,7 +67,7 @@ def check() -> list[str]:
             delta = frac * max_disturbance(k)
             s2 = invariant_set(delta, k).varsigma2
             for make in DISTURBANCES.values():
-                run = simulate_scalar(make(delta), s2 * PERF.rho0, 0.6, PERF, k=k, ks=KS, n_out=601)  # rho(0.6 s) ~ rho_inf
+                run = simulate_scalar(make(delta), s2 * FUNNEL.rho0, 0.6, FUNNEL, k=k, ks=KS, n_out=601)  # rho(0.6 s) ~ rho_inf
                 worst_excess = max(worst_excess, float(np.max(np.abs(run.x))) - s2)
                 runs += 1
     c.claim(
@@ -80,7 +80,7 @@ def check() -> list[str]:
     escapes = []
     for k in (0.1, 0.4, 1.0):
         delta = 1.1 * max_disturbance(k)
-        run = simulate_scalar(DISTURBANCES["constant +Delta (worst case)"](delta), 0.0, 2.0, PERF, k=k, ks=KS, n_out=2001)
+        run = simulate_scalar(DISTURBANCES["constant +Delta (worst case)"](delta), 0.0, 2.0, FUNNEL, k=k, ks=KS, n_out=2001)
         out = np.flatnonzero(np.abs(run.x) >= 1.0)
         escapes.append(float(run.t[out[0]]) if out.size else math.nan)
     c.claim(
@@ -123,7 +123,7 @@ def build(page: Page) -> None:
         except NoInvariantSet:
             s = None
         x0 = s.varsigma2 if s is not None else 0.99
-        run = simulate_scalar(DISTURBANCES[shape.value](delta), x0 * PERF.rho0, 1.5, PERF, k=k, ks=KS, n_out=751)
+        run = simulate_scalar(DISTURBANCES[shape.value](delta), x0 * FUNNEL.rho0, 1.5, FUNNEL, k=k, ks=KS, n_out=751)
         p_x.update(run.t, run.x, np.full(run.t.size, s.varsigma2 if s else np.nan), np.ones(run.t.size))
         if s is not None:
             d0.visible = True

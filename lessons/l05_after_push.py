@@ -21,7 +21,7 @@ TITLE = "After the push"
 MARKDOWN = "05_after_push.md"
 
 K = 0.4
-PERF = Performance()
+FUNNEL = Performance()
 T0, TE = 0.3, 0.4  # the scalar push: d = A on [T0, TE), 0 otherwise
 
 
@@ -31,9 +31,9 @@ def push(amplitude: float, t0: float = T0, te: float = TE) -> Callable[[float], 
 
 def after_push(amplitude: float, ks: float, te: float = TE) -> tuple[ScalarRun, float, float, float]:
     """Scalar run with a rectangular push; (run, x(te), measured return time, predicted ln|x(te)|/ks)."""
-    t_end = te + 0.3 + math.log(1.0 + amplitude / (ks * PERF.rho_inf)) / ks
+    t_end = te + 0.3 + math.log(1.0 + amplitude / (ks * FUNNEL.rho_inf)) / ks
     n = int(round(t_end / 2e-4)) + 1  # output every 0.2 ms
-    run = simulate_scalar(push(amplitude, T0, te), 0.0, t_end, PERF, k=K, ks=ks, max_step=1e-3, n_out=n)
+    run = simulate_scalar(push(amplitude, T0, te), 0.0, t_end, FUNNEL, k=K, ks=ks, max_step=1e-3, n_out=n)
     i_te = int(np.searchsorted(run.t, te - 1e-12))
     x_te = float(run.x[i_te])
     after = np.flatnonzero((run.t > te) & (np.abs(run.x) < 1.0))
@@ -59,7 +59,7 @@ def check() -> list[str]:
             decay = (run.t >= t1) & (np.abs(run.x) >= 1.0)
             pred = x1 * np.exp(-ks * (run.t[decay] - t1))
             worst_shape = max(worst_shape, float(np.max(np.abs(run.x[decay] / pred - 1.0))))
-            worst_iss = max(worst_iss, float(np.max(np.abs(run.x))) - max(1.0, amplitude / (ks * PERF.rho_inf)))
+            worst_iss = max(worst_iss, float(np.max(np.abs(run.x))) - max(1.0, amplitude / (ks * FUNNEL.rho_inf)))
     c.claim(
         all(abs(x) >= 1.0 for _, _, x, _, _ in cases),
         "every push leaves the funnel: |x(te)| = " + ", ".join(f"{x:.0f}" for _, _, x, _, _ in cases),
@@ -128,8 +128,8 @@ def build(page: Page) -> None:
 
     def update_scalar() -> None:
         a, te, ks = float(amp.value), float(te_s.value), float(ks_s.value)
-        t_end = te + 0.3 + math.log(1.0 + a / (ks * PERF.rho_inf)) / ks
-        run = simulate_scalar(push(a, T0, te), 0.0, t_end, PERF, k=K, ks=ks, max_step=1e-3, n_out=int(t_end / 1e-3) + 1)
+        t_end = te + 0.3 + math.log(1.0 + a / (ks * FUNNEL.rho_inf)) / ks
+        run = simulate_scalar(push(a, T0, te), 0.0, t_end, FUNNEL, k=K, ks=ks, max_step=1e-3, n_out=int(t_end / 1e-3) + 1)
         i = int(np.searchsorted(run.t, te - 1e-12))
         x_te = float(run.x[i])
         lnx = np.log(np.maximum(np.abs(run.x), 1e-6))
