@@ -47,6 +47,7 @@ def check() -> list[str]:
     err = float(np.max(np.abs(h(xi) - fd / 2)))
     c.claim(err < 1e-8, f"(9) h = (1/2) dV/dx by finite differences (max deviation {err:.1e})")
     c.value("fd_err", err, "{:.0e}")
+    c.value("h_over_x", float(h(1e-4)) / 1e-4, "{:.4f}")
     c.value("h_M", hmax, "{:.3f}")
     c.value("h099", float(h(0.99)), "{:.3f}")
     c.value("n_points", xr.size, "{:d}")

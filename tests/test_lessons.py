@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import socket
 import subprocess
 import sys
@@ -46,6 +47,10 @@ def test_every_decimal_in_a_text_is_generated_and_the_lesson_has_its_parts(numbe
     for part in SECTIONS:
         assert part in text, f"lesson {number} lacks {part!r}"
     assert "SPEC" not in text and "PERF.md" not in text and "shared/" not in text
+    exercises = text.split("## Exercises", 1)[1].split("<details>", 1)[0]
+    assert 2 <= len(re.findall(r"^\d\. ", exercises, flags=re.M)) <= 4, f"lesson {number}: 2-4 numbered exercises"
+    answers = text.split("## Exercises", 1)[1].split("## Recap", 1)[0]
+    assert "<details><summary>Answers</summary>" in answers and marked(answers), f"lesson {number}: answers"
 
 
 def test_every_lesson_has_text_title_and_entry_points() -> None:
