@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from vpp.integrators import STEPS, TABLEAUS, Tableau, rkn_step
+from vpp.errors import InvalidParameter
+from vpp.integrators import STEPS, TABLEAUS, Tableau, rk_step
 
 ORDERS = {"euler": 1, "midpoint": 2, "rk3": 3, "rk4": 4}
 
@@ -47,21 +48,16 @@ def test_each_table_converges_with_its_order(name: str, reference: np.ndarray) -
 def test_generated_step_equals_the_plain_loop_over_the_table(name: str) -> None:
     q, v = [0.1, 0.2, -0.3], [1.0, -2.0, 0.5]
     fast = STEPS[name](pendulum, 0.4, 1e-2, q, v)
-    slow = rkn_step(TABLEAUS[name], pendulum, 0.4, 1e-2, q, v)
+    slow = rk_step(TABLEAUS[name], pendulum, 0.4, 1e-2, q, v)
     assert np.allclose(fast, slow, rtol=1e-14, atol=1e-15)
 
 
-def test_tables_are_consistent() -> None:
-    """Order conditions: sum b = 1 for all; sum bbar = 1/2 and c_i = sum_j a_ij for the RK tables of order >= 2.
-
-    Semi-implicit Euler (bbar = 1) is first order: q1 = q0 + h v1 = q0 + h v0 + h^2 A.
-    """
+def test_tables_are_consistent_and_bad_tables_are_refused() -> None:
+    """sum b = 1 and the row sums c; a table that is not lower triangular or not consistent is refused."""
     for tab in TABLEAUS.values():
-        assert sum(tab.b) == pytest.approx(1.0)
-        assert all(len(tab.a[i]) == i and len(tab.abar[i]) == i for i in range(tab.stages))
-    assert TABLEAUS["euler"].bbar == (1.0,)
-    for name in ("midpoint", "rk3", "rk4"):
-        tab = TABLEAUS[name]
-        assert sum(tab.bbar) == pytest.approx(0.5)
-        assert all(c == pytest.approx(sum(row)) for c, row in zip(tab.c, tab.a, strict=True))
-    assert isinstance(TABLEAUS["rk3"], Tableau)
+        assert sum(tab.b) == pytest.approx(1.0) and len(tab.c) == tab.stages
+    assert TABLEAUS["rk3"].c == (0.0, 0.5, 1.0) and TABLEAUS["rk4"].c == (0.0, 0.5, 0.5, 1.0)
+    with pytest.raises(InvalidParameter, match="sum to 1"):
+        Tableau("bad", a=((), (1.0,)), weights=(1.0, 1.0))
+    with pytest.raises(InvalidParameter, match="lower triangular"):
+        Tableau("bad", a=((0.5,), ()), weights=(0.5, 0.5))

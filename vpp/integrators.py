@@ -1,17 +1,18 @@
-"""Fixed-step integrators of the plant q'' = f(t, q, q') as Runge-Kutta-Nystroem tables.
+"""Fixed-step integrators of the plant q'' = f(t, q, q') as Butcher tables.
 
-An explicit Runge-Kutta method applied to the second-order system (q, v)' = (v, f)
-is a Runge-Kutta-Nystroem (RKN) method in which only the accelerations A_i are
-stage derivatives:
+An explicit Runge-Kutta method (a, b, c) applied to the second-order system
+(q, v)' = (v, f) has the stages
 
-    V_i = v0 + h sum_j a_ij A_j,            Q_i = q0 + c_i h v0 + h^2 sum_j abar_ij A_j,
-    A_i = f(t0 + c_i h, Q_i, V_i),
-    v1  = v0 + h sum_i b_i A_i,             q1  = q0 + h v0 + h^2 sum_i bbar_i A_i,
+    Q_i = q0 + h sum_j a_ij V_j,      V_i = v0 + h sum_j a_ij A_j,      A_i = f(t0 + c_i h, Q_i, V_i),
+    q1  = q0 + h sum_i b_i V_i,       v1  = v0 + h sum_i b_i A_i,
 
-with abar = a a and bbar = b a for a method (a, b, c) of the first-order form.
+with c_i = sum_j a_ij. The weights are kept as integers over a common
+denominator (RK3: b = (1, 4, 1) / 6), which is how the step is evaluated.
 Semi-implicit (symplectic) Euler, v1 = v0 + h A(q0, v0), q1 = q0 + h v1, is the
-one-stage RKN table b = bbar = 1. All arithmetic is on plain floats of a 3-DOF
-arm (numpy on 3-vectors costs more than the whole step).
+one-stage table b = (1) with the position update taking the new velocity
+(``symplectic``). All arithmetic is on plain floats of a 3-DOF arm (numpy on
+3-vectors costs more than the whole step); the step of every table is generated
+from the table, unrolled, with its zero coefficients left out.
 
 Accuracy on the paper's pulse runs against a 10x finer step (measured; the test
 suite checks the default to 1 %): semi-implicit Euler 28 %, midpoint 5 %, Kutta's
@@ -23,87 +24,86 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from vpp.errors import InvalidParameter
+
 Accel = Callable[[float, list[float], list[float], int], list[float]]
 """f(t, q, v, stage) -> q''; ``stage`` is the stage index (0: the first, at t0, q0, v0)."""
+
+Step = Callable[[Accel, float, float, list[float], list[float]], tuple[list[float], list[float]]]
+"""step(f, t0, h, q, v) -> (q1, v1)."""
 
 
 @dataclass(frozen=True)
 class Tableau:
-    """An explicit RKN table (see the module docstring): c (s,), a and abar strictly lower triangular (s, s), b, bbar (s,)."""
+    """An explicit Butcher table: a strictly lower triangular (row i has i entries), b = weights / denominator."""
 
     name: str
-    c: tuple[float, ...]
     a: tuple[tuple[float, ...], ...]
-    abar: tuple[tuple[float, ...], ...]
-    b: tuple[float, ...]
-    bbar: tuple[float, ...]
+    weights: tuple[float, ...]
+    denominator: float = 1.0
+    symplectic: bool = False
+
+    def __post_init__(self) -> None:
+        if len(self.a) != len(self.weights) or any(len(row) != i for i, row in enumerate(self.a)):
+            raise InvalidParameter(f"table {self.name!r}: a must be strictly lower triangular with one row per weight")
+        if abs(sum(self.weights) - self.denominator) > 1e-12 * self.denominator:
+            raise InvalidParameter(f"table {self.name!r}: the weights must sum to 1 (consistency)")
 
     @property
     def stages(self) -> int:
-        return len(self.c)
+        return len(self.weights)
 
-    @classmethod
-    def from_rk(cls, name: str, a: tuple[tuple[float, ...], ...], b: tuple[float, ...]) -> Tableau:
-        """The RKN form of an explicit RK method (a, b) of the first-order form; c_i = sum_j a_ij."""
-        s = len(b)
-        full = [[a[i][j] if j < len(a[i]) else 0.0 for j in range(s)] for i in range(s)]
-        a2 = [[sum(full[i][m] * full[m][j] for m in range(s)) for j in range(s)] for i in range(s)]
-        ba = [sum(b[m] * full[m][j] for m in range(s)) for j in range(s)]
-        return cls(
-            name,
-            c=tuple(sum(row) for row in full),
-            a=tuple(tuple(full[i][:i]) for i in range(s)),
-            abar=tuple(tuple(a2[i][:i]) for i in range(s)),
-            b=tuple(b),
-            bbar=tuple(ba),
-        )
+    @property
+    def b(self) -> tuple[float, ...]:
+        return tuple(w / self.denominator for w in self.weights)
+
+    @property
+    def c(self) -> tuple[float, ...]:
+        return tuple(sum(row) for row in self.a)
 
 
 TABLEAUS: dict[str, Tableau] = {
-    "euler": Tableau("euler", c=(0.0,), a=((),), abar=((),), b=(1.0,), bbar=(1.0,)),
-    "midpoint": Tableau.from_rk("midpoint", ((), (0.5,)), (0.0, 1.0)),
-    "rk3": Tableau.from_rk("rk3", ((), (0.5,), (-1.0, 2.0)), (1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0)),
-    "rk4": Tableau.from_rk("rk4", ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)),
+    "euler": Tableau("euler", a=((),), weights=(1.0,), symplectic=True),
+    "midpoint": Tableau("midpoint", a=((), (0.5,)), weights=(0.0, 1.0)),
+    "rk3": Tableau("rk3", a=((), (0.5,), (-1.0, 2.0)), weights=(1.0, 4.0, 1.0), denominator=6.0),
+    "rk4": Tableau("rk4", a=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), weights=(1.0, 2.0, 2.0, 1.0), denominator=6.0),
 }
 """'euler' is semi-implicit Euler; 'midpoint' RK2; 'rk3' Kutta's third order; 'rk4' the classical method."""
 
 
-def _term(coef: float, name: str) -> str:
-    return f" + {coef!r} * {name}"
+def _combination(coefficients: tuple[float, ...], names: list[str]) -> str:
+    """'c0 * n0 + c1 * n1 ...' with the zero coefficients left out (None if all are zero)."""
+    return " + ".join(f"{c!r} * {n}" for c, n in zip(coefficients, names, strict=False) if c != 0.0)
 
 
 def _source(tab: Tableau) -> str:
-    """Python source of one step of ``tab``, unrolled on the three coordinates with the zero coefficients left out."""
-    lines = ["def step(f, t0, h, q, v):", "    q0, q1, q2 = q", "    v0, v1, v2 = v", "    hh = h * h"]
-    for i, ci in enumerate(tab.c):
-        if i == 0:
-            lines.append("    A0 = f(t0, q, v, 0)")
-            continue
-        qs, vs = [], []
-        for c in range(3):
-            qt = f"q{c}" + (_term(ci, f"h * v{c}") if ci else "")
-            qt += "".join(_term(ab, f"hh * A{j}[{c}]") for j, ab in enumerate(tab.abar[i]) if ab)
-            vt = f"v{c}" + "".join(_term(a, f"h * A{j}[{c}]") for j, a in enumerate(tab.a[i]) if a)
-            qs.append(qt)
-            vs.append(vt)
-        lines.append(f"    A{i} = f(t0 + {ci!r} * h, [{', '.join(qs)}], [{', '.join(vs)}], {i})")
-    qn = [f"q{c} + h * v{c}" + "".join(_term(bb, f"hh * A{i}[{c}]") for i, bb in enumerate(tab.bbar) if bb) for c in range(3)]
-    vn = [f"v{c}" + "".join(_term(b, f"h * A{i}[{c}]") for i, b in enumerate(tab.b) if b) for c in range(3)]
-    lines.append(f"    return [{', '.join(qn)}], [{', '.join(vn)}]")
+    """Python source of one step of ``tab`` on three coordinates (see :func:`compile_step`)."""
+    lines = ["def step(f, t0, h, q, v):", "    q0, q1, q2 = q", "    v0, v1, v2 = v", "    V0 = v", "    A0 = f(t0, q, v, 0)"]
+    for i in range(1, tab.stages):
+        row = tab.a[i]
+        qs = [f"q{c} + h * ({_combination(row, [f'V{j}[{c}]' for j in range(i)])})" for c in range(3)]
+        vs = [f"v{c} + h * ({_combination(row, [f'A{j}[{c}]' for j in range(i)])})" for c in range(3)]
+        lines.append(f"    V{i} = [{', '.join(vs)}]")
+        lines.append(f"    A{i} = f(t0 + {tab.c[i]!r} * h, [{', '.join(qs)}], V{i}, {i})")
+    hb = f"(h / {tab.denominator!r})" if tab.denominator != 1.0 else "h"
+    vn = [f"v{c} + {hb} * ({_combination(tab.weights, [f'A{i}[{c}]' for i in range(tab.stages)])})" for c in range(3)]
+    if tab.symplectic:
+        lines.append(f"    w = [{', '.join(vn)}]")
+        lines.append("    return [q0 + h * w[0], q1 + h * w[1], q2 + h * w[2]], w")
+    else:
+        qn = [f"q{c} + {hb} * ({_combination(tab.weights, [f'V{i}[{c}]' for i in range(tab.stages)])})" for c in range(3)]
+        lines.append(f"    return [{', '.join(qn)}], [{', '.join(vn)}]")
     return "\n".join(lines) + "\n"
-
-
-Step = Callable[[Accel, float, float, list[float], list[float]], tuple[list[float], list[float]]]
 
 
 def compile_step(tab: Tableau) -> Step:
     """step(f, t0, h, q, v) -> (q1, v1): one step of size h of the table from (q, v) at t0.
 
-    The function is generated from the table (unrolled, zero coefficients skipped): the same arithmetic as a
-    loop over the table, without the loop's cost, which on a 3-DOF arm is comparable to the dynamics itself.
+    Generated from the table: the same arithmetic as a loop over the table, without the loop's
+    cost, which on a 3-DOF arm is comparable to the dynamics itself.
     """
     namespace: dict[str, object] = {}
-    exec(compile(_source(tab), f"<rkn {tab.name}>", "exec"), namespace)  # noqa: S102 - source built from our own tables
+    exec(compile(_source(tab), f"<{tab.name} step>", "exec"), namespace)  # source built from our own tables
     return namespace["step"]  # type: ignore[return-value]
 
 
@@ -111,41 +111,17 @@ STEPS: dict[str, Step] = {name: compile_step(tab) for name, tab in TABLEAUS.item
 """The step function of every table, by name."""
 
 
-def rkn_step(tab: Tableau, f: Accel, t0: float, h: float, q: list[float], v: list[float]) -> tuple[list[float], list[float]]:
-    """One step of size h of any table from (q, v) at t0 (the plain loop; :data:`STEPS` holds the fast versions)."""
-    q0, q1, q2 = q
-    v0, v1, v2 = v
-    hh = h * h
-    acc: list[list[float]] = []
-    for i, ci in enumerate(tab.c):
-        if i == 0:
-            A = f(t0, q, v, 0)
-        else:
-            qa, qb, qc = q0 + ci * h * v0, q1 + ci * h * v1, q2 + ci * h * v2
-            va, vb, vc = v0, v1, v2
-            for aij, abij, Aj in zip(tab.a[i], tab.abar[i], acc, strict=True):
-                if aij != 0.0:
-                    w = h * aij
-                    va += w * Aj[0]
-                    vb += w * Aj[1]
-                    vc += w * Aj[2]
-                if abij != 0.0:
-                    w = hh * abij
-                    qa += w * Aj[0]
-                    qb += w * Aj[1]
-                    qc += w * Aj[2]
-            A = f(t0 + ci * h, [qa, qb, qc], [va, vb, vc], i)
-        acc.append(A)
-    for bi, bbi, Ai in zip(tab.b, tab.bbar, acc, strict=True):
-        if bi != 0.0:
-            w = h * bi
-            v0 += w * Ai[0]
-            v1 += w * Ai[1]
-            v2 += w * Ai[2]
-        if bbi != 0.0:
-            w = hh * bbi
-            q0 += w * Ai[0]
-            q1 += w * Ai[1]
-            q2 += w * Ai[2]
-    # q1 = q0 + h v0 + h^2 sum bbar_i A_i: the h v0 term uses the step's initial velocity
-    return [q0 + h * v[0], q1 + h * v[1], q2 + h * v[2]], [v0, v1, v2]
+def rk_step(tab: Tableau, f: Accel, t0: float, h: float, q: list[float], v: list[float]) -> tuple[list[float], list[float]]:
+    """One step of any table by a plain loop over it (the reference :data:`STEPS` is tested against)."""
+    Vs: list[list[float]] = []
+    As: list[list[float]] = []
+    for i, row in enumerate(tab.a):
+        Q = [q[c] + h * sum(a * Vs[j][c] for j, a in enumerate(row)) for c in range(3)]
+        V = [v[c] + h * sum(a * As[j][c] for j, a in enumerate(row)) for c in range(3)]
+        Vs.append(V)
+        As.append(f(t0 + tab.c[i] * h, Q, V, i))
+    b = tab.b
+    v1 = [v[c] + h * sum(bi * A[c] for bi, A in zip(b, As, strict=True)) for c in range(3)]
+    if tab.symplectic:
+        return [q[c] + h * v1[c] for c in range(3)], v1
+    return [q[c] + h * sum(bi * V[c] for bi, V in zip(b, Vs, strict=True)) for c in range(3)], v1
