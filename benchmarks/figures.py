@@ -18,8 +18,8 @@ import statistics
 import tempfile
 import time
 
-from vpp.figures import FigureOptions, make_figures
-from vpp.sweep import amplitudes, sweep
+from vpp.reproduce import FigureOptions, make_figures
+from vpp.reproduce.sweep import amplitudes, sweep
 
 
 def main() -> None:
@@ -46,7 +46,7 @@ def main() -> None:
     for _ in range(a.repeats):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            make_figures(a.out or tmp, FigureOptions(), progress=False)
+            make_figures(a.out or tmp, FigureOptions())
             figures_s.append(time.perf_counter() - t0)
     res = {
         "cpu_count": os.cpu_count(),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -82,8 +83,6 @@ def test_bad_arguments_one_line_exit_2(argv: list[str], needle: str) -> None:
 
 def test_readme_shows_the_generated_reproduction_section() -> None:
     """The README's figures block is docs/README_SECTION.md verbatim (generated from docs/summary.json)."""
-    from pathlib import Path
-
     root = Path(__file__).resolve().parents[1]
     readme = (root / "README.md").read_text(encoding="utf-8")
     start, end = readme.index("<!-- figures:start"), readme.index("<!-- figures:end -->")
@@ -105,3 +104,67 @@ def test_sampling_limit_warnings() -> None:
     assert (
         impedance_sampling_ratio(load("paper"), STIFF.kd, 1e-3) > SAMPLING_LIMIT > impedance_sampling_ratio(load("paper"), STIFF.kd, 1e-4)
     )
+
+
+def _imports(path: Path) -> set[str]:
+    """The vpp modules a source file imports, at top level or inside functions."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("vpp")}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("vpp"):
+            out |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}  # `from vpp import cli` imports vpp.cli
+    return out
+
+
+def test_no_import_cycle_in_vpp() -> None:
+    """The module graph of vpp/ (a package's __init__ counted as the package) has no cycle."""
+    root = Path(__file__).resolve().parents[1]
+    graph: dict[str, set[str]] = {}
+    for path in (root / "vpp").rglob("*.py"):
+        parts = path.relative_to(root).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        graph[name] = _imports(path)
+    for name in graph:  # importing a submodule runs its package's __init__ first: not an edge of the module's own
+        graph[name] = {m for m in graph[name] if m in graph and m != name and not name.startswith(m + ".")}
+    state: dict[str, int] = {}
+
+    def visit(n: str, stack: list[str]) -> None:
+        state[n] = 1
+        for m in sorted(graph[n]):
+            if state.get(m) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*stack[stack.index(m) :], m]))
+            if m not in state:
+                visit(m, [*stack, m])
+        state[n] = 2
+
+    for n in sorted(graph):
+        if n not in state:
+            visit(n, [n])
+
+
+def test_every_subcommand_is_a_module_with_register() -> None:
+    """`vpp --help` lists exactly the modules of SUBCOMMANDS, in order; each binds its own run()."""
+    from vpp.cli.main import SUBCOMMANDS, build_parser
+
+    names = [m.__name__.rsplit(".", 1)[1] for m in SUBCOMMANDS]
+    assert names == ["pulse", "threshold", "wall", "figures", "sweep"]
+    parser = build_parser()
+    for m, name in zip(SUBCOMMANDS, names, strict=True):
+        argv = [name, "--out", "x"] if name == "figures" else [name, "--amplitude", "1"] if name == "pulse" else [name]
+        assert parser.parse_args(argv).run is m.run
+
+
+def test_console_script_and_module_entry_point() -> None:
+    """pyproject's `vpp = "vpp.cli:main"` resolves, and `python -m vpp --help` works."""
+    import vpp.cli
+
+    root = Path(__file__).resolve().parents[1]
+    (line,) = [ln for ln in (root / "pyproject.toml").read_text(encoding="utf-8").splitlines() if ln.startswith("vpp = ")]
+    module, func = line.split("=", 1)[1].strip().strip('"').split(":")
+    assert module == "vpp.cli" and getattr(vpp.cli, func) is main
+    p = subprocess.run([sys.executable, "-m", "vpp", "--help"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "figures" in p.stdout and "sweep" in p.stdout

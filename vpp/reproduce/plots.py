@@ -1,4 +1,4 @@
-"""Matplotlib (Agg) figures of Section IV, each drawn from one table that is also written as CSV.
+"""Matplotlib (Agg) figures of Section IV, each drawn from one table (:mod:`vpp.reproduce.tables`) that is also its CSV.
 
 A table is ``dict[column name -> 1-D array]``. Every data curve is drawn from
 two columns of its table, and carries ``gid = "<table>.csv:<x column>:<y column>"``,
@@ -8,7 +8,6 @@ Reference lines (±1, ±varsigma2, thresholds) are constants quoted in summary.j
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Any
 
@@ -21,26 +20,7 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-Table = dict[str, np.ndarray]
-
-
-def write_csv(path: Path, table: Table) -> None:
-    """One header row of column names, then one row per sample (``repr``-exact floats, NaN as 'nan')."""
-    cols = list(table)
-    n = len(table[cols[0]])
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for i in range(n):
-            w.writerow([format(float(table[c][i]), ".10g") for c in cols])
-
-
-def read_csv(path: Path) -> Table:
-    """Inverse of :func:`write_csv`."""
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    head, body = rows[0], rows[1:]
-    return {c: np.array([float(r[j]) for r in body]) for j, c in enumerate(head)}
+from vpp.reproduce.tables import Table  # noqa: E402
 
 
 def _curve(ax: Axes, table_name: str, table: Table, xcol: str, ycol: str, **kw: Any) -> None:
