@@ -163,7 +163,9 @@ def test_console_script_and_module_entry_point() -> None:
     import vpp.cli
 
     root = Path(__file__).resolve().parents[1]
-    (line,) = [ln for ln in (root / "pyproject.toml").read_text(encoding="utf-8").splitlines() if ln.startswith("vpp = ")]
+    text = (root / "pyproject.toml").read_text(encoding="utf-8")
+    scripts = text[text.index("[project.scripts]") :].split("\n[", 1)[0]
+    (line,) = [ln for ln in scripts.splitlines() if ln.startswith("vpp = ")]
     module, func = line.split("=", 1)[1].strip().strip('"').split(":")
     assert module == "vpp.cli" and getattr(vpp.cli, func) is main
     p = subprocess.run([sys.executable, "-m", "vpp", "--help"], capture_output=True, text=True, timeout=120)

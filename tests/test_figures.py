@@ -24,7 +24,7 @@ from vpp.reproduce import claims as claims_module
 from vpp.reproduce.claims import claims
 from vpp.reproduce.report import readme_section, reproduction_markdown, splice_readme, table_rows
 from vpp.reproduce.sweep import sweep
-from vpp.reproduce.tables import csv_text, read_csv
+from vpp.tables import read_csv
 
 REDUCED = ["--amplitudes", "4", "--wall-rate", "2000", "--threshold-tol", "1", "--json"]
 DOCS = Path(__file__).resolve().parent.parent / "docs"
@@ -258,12 +258,6 @@ def test_progress_bar_draws_only_when_enabled() -> None:
     assert not progress.wanted(json_output=True, stream=Tty())
     assert not progress.wanted(no_progress=True, stream=Tty())
     assert not progress.wanted(stream=io.StringIO())
-
-
-def test_csv_has_one_precision() -> None:
-    """One writer: ten significant digits, NaN as 'nan', read back by read_csv."""
-    text = csv_text({"a": np.array([1.0 / 3.0, math.nan]), "b": np.array([2.0, 1e-12])})
-    assert text.splitlines() == ["a,b", "0.3333333333,2", "nan,1e-12"]
 
 
 @pytest.mark.skipif(not (DOCS / "summary.json").is_file(), reason="docs/ not generated")

@@ -8,8 +8,8 @@ from typing import Any
 
 from vpp.cli.options import add_axis, add_command, add_model_options, emit, model_setup
 from vpp.experiments import threshold
-from vpp.reproduce._theorem2 import force_level_estimate  # TODO(merge): from vpp.theorem2
 from vpp.robot import load
+from vpp.theorem2 import force_level_estimate
 
 TOL_N = 0.05
 

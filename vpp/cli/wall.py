@@ -7,30 +7,34 @@ import sys
 from typing import Any
 
 from vpp.cli.options import add_command, add_model_options, emit, float_arg, model_setup
-from vpp.controllers import STIFF
 from vpp.errors import InvalidParameter
-from vpp.experiments import wall_experiment
+from vpp.experiments import WALL_CASES, wall_experiment
+from vpp.laws import law
 from vpp.robot import load
 from vpp.sampling import SAMPLING_LIMIT, impedance_sampling_ratio
 
 DEFAULT_DELAY_S = 0.2
+CONTROLLERS = list(dict.fromkeys(w.controller for w in WALL_CASES))
+"""The laws of the obstacle comparison (vpp, impedance, switched)."""
 
 
 def run(a: argparse.Namespace) -> int:
     gains, perf, cfg = model_setup(a)
-    if a.delay is not None and a.controller != "switched":
+    entry = law(a.controller)
+    if a.delay is not None and not entry.switches:
         raise InvalidParameter("--delay applies only to --controller switched")
     delay = DEFAULT_DELAY_S if a.delay is None else a.delay
     robot = load(a.robot)
-    if a.controller in ("impedance", "switched"):
-        ratio = impedance_sampling_ratio(robot, STIFF.kd, cfg.control_dt)
+    if entry.impedance is not None:
+        kd = entry.impedance.kd
+        ratio = impedance_sampling_ratio(robot, kd, cfg.control_dt)
         if ratio >= SAMPLING_LIMIT:
             sys.stderr.write(
-                f"vpp: warning: stiff impedance (Kd={STIFF.kd:g}) exceeds the ZOH stability limit at {a.control_rate:g} Hz "
+                f"vpp: warning: stiff impedance (Kd={kd:g}) exceeds the ZOH stability limit at {a.control_rate:g} Hz "
                 f"(Kd dt / lambda_min(Mp) = {ratio:.2f} >= 2); try --control-rate 10000\n"
             )
     m, _ = wall_experiment(a.controller, delay, robot, gains, perf, cfg)
-    name = a.controller + (f" (delay {delay:g} s)" if a.controller == "switched" else "")
+    name = a.controller + (f" (delay {delay:g} s)" if entry.switches else "")
     text = "\n".join(
         [
             f"spring obstacle (1000 N/m, 1.0-1.5 s) against {name} on robot {a.robot}, control {a.control_rate:g} Hz",
@@ -44,8 +48,7 @@ def run(a: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     p = add_command(sub, "wall", "the spring-obstacle experiment (Fig. 7)", run)
-    # TODO(merge): choices from the controller registry (vpp.laws) once it is on main
-    p.add_argument("--controller", choices=["vpp", "impedance", "switched"], default="vpp")
+    p.add_argument("--controller", choices=CONTROLLERS, default="vpp")
     p.add_argument(
         "--delay", type=float_arg(0.0), default=None, help=f"switching delay [s] for --controller switched (default {DEFAULT_DELAY_S:g})"
     )

@@ -15,9 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vpp.controllers import VPPGains
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import invariant_set
 from vpp.simulation import RunResult
+from vpp.theorem2 import theorem1_applies
 
 
 @dataclass(frozen=True)
@@ -29,14 +31,14 @@ class Certificate:
     certified: bool
 
 
-def certificate(res: RunResult, k: float) -> Certificate:
-    """The a-posteriori check of one run of the VPP law with field gain ``k``."""
+def certificate(res: RunResult, gains: VPPGains) -> Certificate:
+    """The a-posteriori check of one run of the VPP law with these gains (:func:`vpp.theorem2.theorem1_applies`, and the start in D0)."""
     deltas = np.max(np.abs(res.s), axis=0)
     x0 = np.abs(res.x[0])
-    ok = True
+    ok = theorem1_applies(res.s, gains)
     for delta, start in zip(deltas, x0, strict=True):
         try:
-            ok = ok and bool(start <= invariant_set(float(delta), k).varsigma2)
+            ok = ok and bool(start <= invariant_set(float(delta), gains.k).varsigma2)
         except NoInvariantSet:
             ok = False
     return Certificate(_vec3(deltas), _vec3(x0), ok)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from vpp.experiments import WALL_CASES
 from vpp.reproduce.summary import Claim, Summary
 
 THRESHOLD_REL_TOL = 0.25
@@ -19,7 +20,7 @@ THRESHOLD_REL_TOL = 0.25
 K_RATIO_TARGET, K_RATIO_REL_TOL = 2.0, 0.25
 """'regulated by k': doubling k should roughly double the threshold (ratio within 25 % of 2)."""
 CLUSTER_RATIO_MIN = 10.0
-LABELS = {"vpp": "VPP", "impedance": "stiff impedance", "switched_1ms": "switched (0.001 s)", "switched_200ms": "switched (0.2 s)"}
+LABELS = {w.key: w.label for w in WALL_CASES}
 TRACKING_FRACTION = 0.01
 """'perfect tracking' in free motion: |e| below 1 % of rho_inf after the funnel transient."""
 

@@ -19,7 +19,8 @@ from vpp.reproduce.jobs import FigureOptions, section_iv_jobs
 from vpp.reproduce.measure import measure
 from vpp.reproduce.report import reproduction_markdown
 from vpp.reproduce.summary import Summary
-from vpp.reproduce.tables import Table, tables, write_csv
+from vpp.reproduce.tables import tables
+from vpp.tables import Table, write_csv
 from vpp.transformation import H_M
 
 FILES = (

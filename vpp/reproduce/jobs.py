@@ -22,19 +22,16 @@ import numpy as np
 
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter
-from vpp.experiments import PulseMetrics, Threshold, WallMetrics, pulse_experiment, threshold, wall_experiment
+from vpp.experiments import WALL_CASES, PulseMetrics, Threshold, WallMetrics, pulse_experiment, threshold, wall_experiment
 from vpp.performance import Performance
-from vpp.reproduce._theorem2 import force_level_estimate  # TODO(merge): from vpp.theorem2
 from vpp.reproduce.certificate import certificate
 from vpp.reproduce.pool import DEFAULT_WORKERS, Job, cached_robot
 from vpp.reproduce.sweep import amplitudes, sweep_jobs
 from vpp.simulation import RunResult, SimConfig, run
+from vpp.theorem2 import force_level_estimate
 
 TRANSIENT_S = 0.5
 """Free-motion tracking is compared after this time, when rho(t) is within 0.1 % of rho_inf."""
-WALLS = (("vpp", 0.2, "vpp"), ("impedance", 0.2, "impedance"), ("switched", 0.001, "switched_1ms"), ("switched", 0.2, "switched_200ms"))
-"""The four laws of Fig. 7: (controller, switching delay [s], summary key)."""
-# TODO(merge): WALLS from vpp.experiments.WALL_CASES once it is on main.
 
 
 @dataclass(frozen=True)
@@ -105,7 +102,7 @@ def certified_level_job(axis: str, robot: str, gains: VPPGains, perf: Performanc
         nonlocal runs, certified, nominal
         m, res = pulse_experiment(amplitude, axis, rob, gains, perf, cfg)
         runs += 1
-        c = certificate(res, gains.k).certified
+        c = certificate(res, gains).certified
         certified += c
         nominal += c and m.nominal
         return c
@@ -162,11 +159,17 @@ def section_iv_jobs(o: FigureOptions) -> tuple[list[Job], list[str], dict[str, s
         [(threshold_job, (o.axis, o.robot, g, o.performance, o.wall_config, o.threshold_tol, True)) for g in (o.gains, g2)],
         [f"threshold k={o.gains.k:g} (fast rate)", f"threshold k={g2.k:g} (fast rate)"],
     )
-    add("wall", [(wall_job, (c, d, *common, o.wall_config)) for c, d, _ in WALLS], [f"obstacle {n}" for _, _, n in WALLS])
+    add(
+        "wall", [(wall_job, (w.controller, w.delay, *common, o.wall_config)) for w in WALL_CASES], [f"obstacle {w.key}" for w in WALL_CASES]
+    )
     add("free", [(free_job, (c, *common, o.wall_config)) for c in ("vpp", "impedance")], ["free vpp", "free impedance"])
     add("threshold", [(threshold_job, (o.axis, *common, o.config, o.threshold_tol))], [f"threshold k={o.gains.k:g}"])
     add("certified", [(certified_level_job, (o.axis, *common, o.config, o.threshold_tol))], ["a-posteriori level"])
-    add("wall_base", [(wall_job, (c, d, *common, o.config)) for c, d, _ in WALLS], [f"obstacle {n} (base rate)" for _, _, n in WALLS])
+    add(
+        "wall_base",
+        [(wall_job, (w.controller, w.delay, *common, o.config)) for w in WALL_CASES],
+        [f"obstacle {w.key} (base rate)" for w in WALL_CASES],
+    )
     add("pulse", [(pulse_job, (a, o.axis, *common, o.config)) for a in (10.0, 40.0)], ["pulse 10 N", "pulse 40 N"])
     add("k2_base", [(pulse_job, (0.0, o.axis, o.robot, g2, o.performance, o.config))], [f"no pulse, k={g2.k:g}"])
     amps = amplitudes(o.n_amplitudes, *o.amplitude_range)

@@ -12,11 +12,10 @@ import numpy as np
 
 from vpp.controllers import STIFF
 from vpp.errors import NoInvariantSet
-from vpp.experiments import PulseMetrics, Threshold, WallMetrics
+from vpp.experiments import WALL_CASES, PulseMetrics, Threshold, WallMetrics
 from vpp.invariant_set import invariant_set
-from vpp.reproduce import _theorem2 as th2  # TODO(merge): vpp.theorem2
 from vpp.reproduce.certificate import certificate
-from vpp.reproduce.jobs import TRANSIENT_S, WALLS, CertifiedLevel, FigureOptions, section_iv_jobs
+from vpp.reproduce.jobs import TRANSIENT_S, CertifiedLevel, FigureOptions, section_iv_jobs
 from vpp.reproduce.pool import cached_robot, run_jobs
 from vpp.reproduce.summary import (
     APosteriori,
@@ -37,6 +36,7 @@ from vpp.reproduce.summary import (
 from vpp.reproduce.sweep import Sweep, SweepPoint, clusters
 from vpp.sampling import impedance_sampling_ratio
 from vpp.simulation import RunResult, SimConfig
+from vpp.theorem2 import force_level_estimate, mp_eigen_range, proven_force_level
 
 PAPER_THRESHOLD_N = 12.0
 """'nominal performance is achieved for disturbances up to approximately 12 N' (Section IV)."""
@@ -76,8 +76,8 @@ def _threshold(th: Threshold, k: float, cfg: SimConfig) -> ThresholdSummary:
 
 def _walls(results: list[Any], cfg: SimConfig) -> WallSummary:
     rows = {
-        name: WallRow(r[0].peak_force_n, r[0].max_abs_error_m, r[0].final_error_m, r[0].delay)
-        for (_, _, name), r in zip(WALLS, results, strict=True)
+        w.key: WallRow(r[0].peak_force_n, r[0].max_abs_error_m, r[0].final_error_m, r[0].delay)
+        for w, r in zip(WALL_CASES, results, strict=True)
     }
     return WallSummary(_rate(cfg), rows)
 
@@ -107,10 +107,10 @@ def _k2_base(o: FigureOptions, m: PulseMetrics) -> K2BaseRate:
 
 
 def _theorem1(o: FigureOptions, points: list[SweepPoint], res10: RunResult, res40: RunResult, level: CertifiedLevel) -> Theorem1:
-    lam_min, lam_max = th2.mp_eigen_range(cached_robot(o.robot))
+    lam_min, lam_max = mp_eigen_range(cached_robot(o.robot))
     g, g2 = o.gains, o.gains_k2
     cert = [p.certified for p in points]
-    c10, c40 = certificate(res10, g.k), certificate(res40, g.k)
+    c10, c40 = certificate(res10, g), certificate(res40, g)
     pulses = [(c10.certified, not bool(res10.mode.any())), (c40.certified, not bool(res40.mode.any()))]
     post = APosteriori(
         rule=A_POSTERIORI_RULE,
@@ -125,11 +125,11 @@ def _theorem1(o: FigureOptions, points: list[SweepPoint], res10: RunResult, res4
         level_runs=level.runs,
     )
     return Theorem1(
-        estimate_n=th2.force_level_estimate(g),
-        estimate_k2_n=th2.force_level_estimate(g2),
+        estimate_n=force_level_estimate(g),
+        estimate_k2_n=force_level_estimate(g2),
         formula="Kv * pi * k / 4",
-        proven_n=th2.proven_force_level(g, lam_min, lam_max),
-        proven_k2_n=th2.proven_force_level(g2, lam_min, lam_max),
+        proven_n=proven_force_level(g, lam_min, lam_max),
+        proven_k2_n=proven_force_level(g2, lam_min, lam_max),
         proven_formula="kv * pi * k / (8 * sqrt(lambda_max / lambda_min)), lambda: eigenvalues of Mp along the task",
         mp_lambda_min_kg=lam_min,
         mp_lambda_max_kg=lam_max,

@@ -1,4 +1,4 @@
-"""Matplotlib (Agg) figures of Section IV, each drawn from one table (:mod:`vpp.reproduce.tables`) that is also its CSV.
+"""Matplotlib (Agg) figures of Section IV, each drawn from one table that is also its CSV.
 
 A table is ``dict[column name -> 1-D array]``. Every data curve is drawn from
 two columns of its table, and carries ``gid = "<table>.csv:<x column>:<y column>"``,
@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from vpp.reproduce.tables import Table  # noqa: E402
+from vpp.tables import Table  # noqa: E402
 
 
 def _curve(ax: Axes, table_name: str, table: Table, xcol: str, ycol: str, **kw: Any) -> None:

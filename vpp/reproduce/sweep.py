@@ -44,7 +44,7 @@ def pulse_point(amplitude: float, axis: str, robot: str, gains: VPPGains, perfor
     """The pulse run of amplitude FE reduced to its Fig. 6 numbers (a pool job)."""
     m, res = pulse_experiment(amplitude, axis, cached_robot(robot), gains, performance, config)
     i = "xyz".index(axis)
-    c = certificate(res, gains.k)
+    c = certificate(res, gains)
     return SweepPoint(
         float(amplitude), m.apparent_stiffness_n_per_m, m.nominal, m.max_abs_x[i], m.max_abs_error_m[i], max(c.max_abs_s), c.certified
     )

@@ -1,49 +1,19 @@
-"""The table behind every figure, and the one CSV format of the project.
+"""The table behind every figure of ``vpp figures``.
 
-A table is ``dict[column name -> 1-D array]``. Each figure of ``vpp figures`` is
-drawn from one table, and the CSV file of the same name is that table, column
-for column (:mod:`vpp.reproduce.plots` tags every curve with its columns).
+Each figure is drawn from one table (:mod:`vpp.tables`), and the CSV file of the
+same name is that table, column for column, written by :func:`vpp.tables.write_csv`
+(:mod:`vpp.reproduce.plots` tags every curve with its columns).
 """
 
 from __future__ import annotations
 
-import csv
-import io
-from pathlib import Path
-
 import numpy as np
 
-from vpp.reproduce.jobs import WALLS
+from vpp.experiments import WALL_CASES
 from vpp.reproduce.measure import Raw
 from vpp.reproduce.summary import Summary
+from vpp.tables import Table
 from vpp.transformation import V, h
-
-Table = dict[str, np.ndarray]
-CSV_FORMAT = ".10g"
-"""Ten significant digits for every number written as CSV (NaN as 'nan')."""
-
-
-def csv_text(table: Table) -> str:
-    """One header row of column names, then one row per sample."""
-    cols = list(table)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for i in range(len(table[cols[0]]) if cols else 0):
-        w.writerow([format(float(table[c][i]), CSV_FORMAT) for c in cols])
-    return buf.getvalue()
-
-
-def write_csv(path: Path, table: Table) -> None:
-    Path(path).write_text(csv_text(table), encoding="utf-8")
-
-
-def read_csv(path: Path) -> Table:
-    """Inverse of :func:`write_csv`."""
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    head, body = rows[0], rows[1:]
-    return {c: np.array([float(r[j]) for r in body]) for j, c in enumerate(head)}
 
 
 def tables(summary: Summary, raw: Raw) -> dict[str, Table]:
@@ -72,7 +42,7 @@ def tables(summary: Summary, raw: Raw) -> dict[str, Table]:
         "stiffness_contact_n_per_m": np.where(nominal, np.nan, k_stiff),
     }
     t = raw.wall[0][1]
-    out["fig7"] = {"t_s": t, **{f"fc_{name}_n": r[2] for (_, _, name), r in zip(WALLS, raw.wall, strict=True)}}
+    out["fig7"] = {"t_s": t, **{f"fc_{w.key}_n": r[2] for w, r in zip(WALL_CASES, raw.wall, strict=True)}}
     r10, r40 = raw.res10, raw.res40
     out["funnel"] = {"t_s": r10.t, **{f"x{j + 1}_10n": r10.x[:, j] for j in range(3)}, **{f"x{j + 1}_40n": r40.x[:, j] for j in range(3)}}
     x = np.linspace(-1.5, 1.5, 601)
