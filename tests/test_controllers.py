@@ -66,7 +66,7 @@ def test_vpp_joint_form_equals_operational_law_32(dq, v, t, err) -> None:  # typ
 @settings(max_examples=20, deadline=None)
 @given(dq=st.tuples(small, small, small), v=st.tuples(small, small, small))
 def test_impedance_joint_form_equals_operational_law(dq, v) -> None:  # type: ignore[no-untyped-def]
-    """u = J^T up with up = Mp p_d'' + Cp p_d' + Gp - Kd e' - Kp e (SPEC §3)."""
+    """u = J^T up with up = Mp p_d'' + Cp p_d' + Gp - Kd e' - Kp e (docs/model.md §3)."""
     q, v, kin = _state(dq, v)
     p = np.array(kin.p)
     pd, vd, ad = p - 0.003, np.array([0.05, -0.02, 0.01]), np.array([0.3, 0.1, -0.2])

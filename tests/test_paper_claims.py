@@ -1,16 +1,16 @@
-"""The paper's Section IV claims, measured on the SPEC §3 set-up (1 kHz ZOH control unless said)."""
+"""The paper's Section IV claims, measured on the set-up of docs/model.md §3 (1 kHz ZOH control unless said)."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
 
 from vpp.controllers import VPPGains
-from vpp.experiments import pulse_experiment, threshold, wall_experiment
+from vpp.experiments import Threshold, pulse_experiment, threshold, wall_experiment
+from vpp.reproduce.certificate import certificate
 from vpp.robot import load
 from vpp.simulation import SimConfig, run
+from vpp.theorem2 import mp_eigen_range, proven_force_level
 
 ROBOT = load("paper")
 PAPER_THRESHOLD_N = 12.0  # "nominal performance is achieved for disturbances up to approximately 12 N"
@@ -39,18 +39,29 @@ def test_fig6_two_stiffness_clusters(pulses) -> None:  # type: ignore[no-untyped
     assert pulses[10.0].apparent_stiffness_n_per_m > 10.0 * pulses[40.0].apparent_stiffness_n_per_m
 
 
-def test_threshold_near_the_papers_12N() -> None:
-    """'approximately 12 N': measured by bisection to 0.05 N; accepted within +-25 % of 12 N.
+@pytest.fixture(scope="module")
+def measured_threshold() -> Threshold:
+    return threshold(robot=ROBOT)
 
-    Measured here: 10.72 N (11 % below the paper). Theorem 1's estimate
-    Kv pi k / 4 = 9.42 N (steady state, s ~ Fc / Kv) lies below it, as a
-    conservative bound should.
-    """
-    th = threshold(robot=ROBOT)
+
+def test_threshold_near_the_papers_12N(measured_threshold: Threshold) -> None:
+    """'approximately 12 N': measured by bisection to 0.05 N; accepted within +-25 % of 12 N (measured: 10.72 N)."""
+    th = measured_threshold
     assert th.bracket_n[1] - th.bracket_n[0] <= 0.05
     assert 0.75 * PAPER_THRESHOLD_N <= th.threshold_n <= 1.25 * PAPER_THRESHOLD_N
+
+
+def test_theorem2_proven_level_is_sufficient_and_the_check_agrees_with_the_runs(measured_threshold: Threshold) -> None:
+    """Theorem 2's proven level (41) lies below the measured threshold, and a pulse of that size is nominal and
+    certified a posteriori (max|s_i| <= pi k / 4); the first pulse above the threshold leaves the funnel and the
+    check does not certify it (a sufficient condition must never certify a run that left)."""
     g = VPPGains()
-    assert th.threshold_n >= g.kv * math.pi * g.k / 4
+    proven = proven_force_level(g, *mp_eigen_range(ROBOT))
+    assert 0.0 < proven <= measured_threshold.threshold_n
+    m, res = pulse_experiment(proven, robot=ROBOT)
+    assert m.nominal and certificate(res, g).certified
+    m, res = pulse_experiment(measured_threshold.bracket_n[1], robot=ROBOT)
+    assert not m.nominal and not certificate(res, g).certified
 
 
 def test_threshold_is_tuned_by_k() -> None:

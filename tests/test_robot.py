@@ -102,7 +102,7 @@ def test_inv3_matches_numpy(vals: list[float]) -> None:
 
 
 def test_paper_arm_matches_spec() -> None:
-    """SPEC §3: masses 1 kg, l2 = l3 = 0.5 m, joint 1 about z at the origin; pe(0) by IK, elbow up, q1 in the first quadrant."""
+    """docs/model.md §3: masses 1 kg, l2 = l3 = 0.5 m, joint 1 about z at the origin; pe(0) by IK, elbow up, q1 in the first quadrant."""
     r = ROBOTS["paper"]
     assert [r.model.inertias[i].mass for i in range(1, 4)] == pytest.approx([1.0, 1.0, 1.0])
     assert np.allclose(r.fk([0.0, 0.0, 0.0]), [1.0, 0.0, 0.0])  # stretched along x: l2 + l3

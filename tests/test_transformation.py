@@ -106,7 +106,7 @@ def test_h_prime_by_finite_differences(x: float) -> None:
 
 
 def test_h_continuous_at_boundary_but_h_prime_jumps() -> None:
-    """h is continuous at +-1; h' jumps from -pi^2/4 to 0 (SPEC §1)."""
+    """h is continuous at +-1; h' jumps from -pi^2/4 to 0 (docs/model.md §1)."""
     for b in (1.0, -1.0):
         assert abs(float(h(b - math.copysign(1e-9, b)))) < 1e-8
         assert float(h(b)) == 0.0

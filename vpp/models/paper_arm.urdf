@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  The 3-DOF spatial arm of the paper's Section IV (SPEC.md §3).
+  The 3-DOF spatial arm of the paper's Section IV (docs/model.md §3).
   Joint 1: revolute about the world z axis at the origin (l1 = 0).
   Joints 2, 3: revolute about the link-local -y axis (horizontal pitch; a
   positive angle lifts the link), links along their local x axis,
