@@ -13,6 +13,7 @@ Modules, in the order the data flows:
   tables       the table behind each figure; the CSV writer
   plots        the matplotlib figures
   figures      make_figures: all of the above into one directory
+  __main__     python -m vpp.reproduce SUMMARY [--readme README.md]: the README section
 """
 
 from vpp.reproduce.figures import FILES, make_figures

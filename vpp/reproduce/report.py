@@ -3,7 +3,7 @@
 Nothing here measures anything: every number is formatted from the summary
 (or derived from its numbers by the formula named next to it).
 
-``python -m vpp.reproduce.report docs/summary.json [--readme README.md]`` writes
+``python -m vpp.reproduce docs/summary.json [--readme README.md]`` (:func:`main`) writes
 docs/README_SECTION.md next to the summary and, with ``--readme``, replaces the
 README's block between the ``figures:start`` / ``figures:end`` markers by it.
 """
@@ -66,7 +66,7 @@ def force_levels(s: Summary) -> list[str]:
         )
     else:
         transient = f"(40)'s transient term √(λM/λm)‖s(0)‖ = {bound0:.3f} m/s is below πk/4 = {limit:.3f} m/s from the start."
-    level = "no amplitude" if a.level_n is None else f"every pulse up to {a.level_n:.2f} N (bisection, {a.level_runs} runs)"
+    level = "no pulse" if a.level_n is None else f"pulses up to {a.level_n:.2f} N (the boundary by bisection, {a.level_runs} runs)"
     n_cert = sum(a.sweep_certified)
     return [
         "## Theorem 2's force level: proven, estimated, measured",
@@ -191,7 +191,7 @@ def splice_readme(readme: str, section: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m vpp.reproduce.report", description="render README_SECTION.md from summary.json")
+    ap = argparse.ArgumentParser(prog="python -m vpp.reproduce", description="render README_SECTION.md from summary.json")
     ap.add_argument("summary")
     ap.add_argument("--readme", default=None, help="also replace this README's generated block")
     a = ap.parse_args(argv)
@@ -201,7 +201,3 @@ def main(argv: list[str] | None = None) -> int:
         readme = Path(a.readme)
         readme.write_text(splice_readme(readme.read_text(encoding="utf-8"), section), encoding="utf-8")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
