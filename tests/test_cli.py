@@ -147,15 +147,17 @@ def test_no_import_cycle_in_vpp() -> None:
 
 
 def test_every_subcommand_is_a_module_with_register() -> None:
-    """`vpp --help` lists exactly the modules of SUBCOMMANDS, in order; each binds its own run()."""
+    """Each module of SUBCOMMANDS registers one subcommand of its own name, bound to its own run()."""
+    import argparse
+
     from vpp.cli.main import SUBCOMMANDS, build_parser
 
     names = [m.__name__.rsplit(".", 1)[1] for m in SUBCOMMANDS]
-    assert names == ["pulse", "threshold", "wall", "figures", "sweep"]
-    parser = build_parser()
+    assert {"pulse", "threshold", "wall", "figures", "sweep"} <= set(names)
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    assert list(sub.choices) == names
     for m, name in zip(SUBCOMMANDS, names, strict=True):
-        argv = [name, "--out", "x"] if name == "figures" else [name, "--amplitude", "1"] if name == "pulse" else [name]
-        assert parser.parse_args(argv).run is m.run
+        assert sub.choices[name].get_default("run") is m.run
 
 
 def test_console_script_and_module_entry_point() -> None:

@@ -16,6 +16,9 @@ Modules, one idea of the paper each:
   theorem2         Theorem 2 on the robot: the force levels proven / estimated, stiffness
   sampling         sampled-data (zero-order hold) limits of the laws
   experiments      Section IV: pulse, threshold, obstacle
+  tables           column tables and the one CSV format
+  reproduce/       vpp figures: Section IV on one process pool, typed summary, claims, report, plots
+  cli/             the vpp command, one module per subcommand
 """
 
 from vpp.controllers import (

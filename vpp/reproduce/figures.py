@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from vpp.controllers import STIFF
+from vpp.invariant_set import max_disturbance
 from vpp.reproduce import progress
 from vpp.reproduce.claims import claims
 from vpp.reproduce.jobs import FigureOptions, section_iv_jobs
@@ -92,7 +93,7 @@ def _plots(out: Path, s: Summary, tabs: dict[str, Table], step: Callable[[int], 
     s2 = {"10n": p10.varsigma2, "40n": p40.varsigma2}
     deltas = {"10n": p10.delta_m_per_s, "40n": p40.delta_m_per_s}
     title_f = f"Modulated errors against the funnel and Theorem 1's $D_0$ ({gains}, {rate})"
-    fp.save(fp.funnel_figure(tabs["funnel"], s2, deltas, g.k, title_f), out / "funnel.png")
+    fp.save(fp.funnel_figure(tabs["funnel"], s2, deltas, max_disturbance(g.k), title_f), out / "funnel.png")
     step(1)
     title_p = rf"Fig. 3 of the paper: $k$ = {g.k:g}, $\Delta$ = max$|s_x|$ of the 10 N run = {p10.delta_m_per_s:.3f} m/s"
     fp.save(

@@ -63,7 +63,8 @@ class FigureOptions:
 
 @dataclass(frozen=True)
 class CertifiedLevel:
-    """Largest pulse the a-posteriori check certifies, by bisection; ``all_nominal``: every certified run was nominal."""
+    """Largest pulse the a-posteriori check certifies (bisection; None if not even 0 N), and how many of the
+    certified runs of the bisection were nominal (all of them, if Theorem 1 holds)."""
 
     level_n: float | None
     bracket_n: tuple[float, float] | None

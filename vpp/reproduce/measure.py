@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ from vpp.reproduce.summary import (
     WallSummary,
 )
 from vpp.reproduce.sweep import Sweep, SweepPoint, clusters
-from vpp.sampling import impedance_sampling_ratio
+from vpp.sampling import impedance_sampling_ratio, vpp_sampling_ratio
 from vpp.simulation import RunResult, SimConfig
 from vpp.theorem2 import force_level_estimate, mp_eigen_range, proven_force_level
 
@@ -95,8 +94,8 @@ def _wall_base(o: FigureOptions, results: list[Any]) -> WallSummary:
 
 
 def _k2_base(o: FigureOptions, m: PulseMetrics) -> K2BaseRate:
-    k2, dt = o.gains_k2.k, o.config.control_dt
-    ratio = k2 * (math.pi**2 / 4) / o.performance.rho_inf * dt
+    k2 = o.gains_k2.k
+    ratio = vpp_sampling_ratio(o.gains_k2, o.performance, o.config.control_dt)
     outcome = "stays nominal" if m.nominal else "leaves the funnel (max |x| = " + format(max(m.max_abs_x), ".3g") + ")"
     note = (
         f"With k = {k2:g} and no disturbance at all, the {_rate(o.config):g} Hz ZOH loop {outcome}: "

@@ -103,7 +103,7 @@ def wall_figure(table: Table, title: str, t_contact: float, duration: float) -> 
     return fig
 
 
-def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict[str, float], k: float, title: str) -> Figure:
+def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict[str, float], delta_max: float, title: str) -> Figure:
     """Modulated errors x_i = e_i / rho against the funnel ±1 and the invariant-set bound ±varsigma2 (Theorem 1)."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, tag, force in ((axes[0], "10n", "10 N"), (axes[1], "40n", "40 N")):
@@ -117,7 +117,7 @@ def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict
             ax.axhline(s2, color="tab:blue", ls="--", lw=1)
             ax.axhline(-s2, color="tab:blue", ls="--", lw=1, label=rf"$\pm\varsigma_2$ = ±{s2:.3f} ($\Delta$ = max$|s_x|$ = {d:.3f} m/s)")
         else:
-            ax.plot([], [], " ", label=rf"no $D_0$: $\Delta$ = max$|s_x|$ = {d:.3f} > $\pi k/4$ = {np.pi * k / 4:.3f}")
+            ax.plot([], [], " ", label=rf"no $D_0$: $\Delta$ = max$|s_x|$ = {d:.3f} > $\pi k/4$ = {delta_max:.3f}")
         if tag == "40n":
             ax.set_yscale("symlog", linthresh=1.0)
         ax.set_title(f"$F_E$ = {force}" + (" (symmetric log scale beyond ±1)" if tag == "40n" else ""), fontsize=9)

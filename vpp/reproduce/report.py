@@ -15,6 +15,7 @@ import json
 import math
 from pathlib import Path
 
+from vpp.invariant_set import max_disturbance
 from vpp.reproduce.claims import LABELS
 from vpp.reproduce.summary import InvariantSetCheck, Summary
 
@@ -42,7 +43,7 @@ def _passed(s: Summary) -> tuple[int, int]:
 
 def _d0(inv: InvariantSetCheck, k: float) -> str:
     if not inv.exists:
-        return f"Δ = max|s| = {inv.delta_m_per_s:.3f} m/s exceeds πk/4 = {math.pi * k / 4:.3f}: no invariant set"
+        return f"Δ = max|s| = {inv.delta_m_per_s:.3f} m/s exceeds πk/4 = {max_disturbance(k):.3f}: no invariant set"
     inside = "inside" if inv.inside_d0 else "outside"
     return (
         f"Δ = max|s| = {inv.delta_m_per_s:.3f} m/s, ς1 = {inv.varsigma1:.3f}, ς2 = {inv.varsigma2:.3f}; "
@@ -55,7 +56,7 @@ def force_levels(s: Summary) -> list[str]:
     t, g = s.theorem1, s.setup.gains
     a = t.a_posteriori
     ratio = math.sqrt(t.mp_lambda_max_kg / t.mp_lambda_min_kg)
-    limit = math.pi * g.k / 4
+    limit = max_disturbance(g.k)
     bound0 = ratio * t.s0_norm_m_per_s
     rate = g.kv / (2 * t.mp_lambda_max_kg)
     if bound0 > limit:
