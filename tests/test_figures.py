@@ -12,6 +12,7 @@ import dataclasses
 import io
 import json
 import math
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -244,7 +245,9 @@ def test_progress_bar_draws_only_when_enabled() -> None:
         for i in range(3):
             progress.on_done(bar, ["a", "b", "c"])(i)
     assert off.getvalue() == ""
+    threads = threading.active_count()
     with progress.bar(2, "job", enabled=True, stream=on) as bar:
+        assert threading.active_count() == threads  # no tqdm monitor thread: the pool can still fork
         done = progress.on_done(bar, ["a", "b"])
         done(0)
         done(1)

@@ -20,9 +20,16 @@ def wanted(json_output: bool = False, no_progress: bool = False, stream: TextIO 
     return not json_output and not no_progress and callable(isatty) and bool(isatty())
 
 
+class Bar(tqdm):  # type: ignore[type-arg]
+    """tqdm without its monitor thread: a second thread would make the pool fall back from 'fork' to a slower
+    start method (:func:`vpp.reproduce.pool._context`), and the bar is updated often enough not to need it."""
+
+    monitor_interval = 0
+
+
 def bar(total: int, label: str, enabled: bool, stream: TextIO | None = None) -> tqdm:
     """A tqdm bar of ``total`` units labelled ``label``; a disabled bar writes nothing."""
-    return tqdm(total=total, desc=label, file=sys.stderr if stream is None else stream, disable=not enabled, leave=True, unit="run")
+    return Bar(total=total, desc=label, file=sys.stderr if stream is None else stream, disable=not enabled, leave=True, unit="run")
 
 
 def on_done(progress: tqdm, notes: Sequence[str]) -> Callable[[int], None]:
