@@ -41,7 +41,7 @@ def run(a: argparse.Namespace) -> int:
     data: dict[str, Any] = {
         "out": str(a.out),
         "files": list(FILES),
-        "claims": [c for c in s.to_json()["claims"]],
+        "claims": s.to_json()["claims"],
         "passed": n_pass,
         "total": len(rows),
         "wall_s": s.total_wall_s,
