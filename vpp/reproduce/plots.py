@@ -1,4 +1,4 @@
-"""Matplotlib (Agg) figures of Section IV, each drawn from one table that is also written as CSV.
+"""Matplotlib (Agg) figures of Section IV, each drawn from one table that is also its CSV.
 
 A table is ``dict[column name -> 1-D array]``. Every data curve is drawn from
 two columns of its table, and carries ``gid = "<table>.csv:<x column>:<y column>"``,
@@ -8,7 +8,6 @@ Reference lines (±1, ±varsigma2, thresholds) are constants quoted in summary.j
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Any
 
@@ -21,26 +20,7 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-Table = dict[str, np.ndarray]
-
-
-def write_csv(path: Path, table: Table) -> None:
-    """One header row of column names, then one row per sample (``repr``-exact floats, NaN as 'nan')."""
-    cols = list(table)
-    n = len(table[cols[0]])
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for i in range(n):
-            w.writerow([format(float(table[c][i]), ".10g") for c in cols])
-
-
-def read_csv(path: Path) -> Table:
-    """Inverse of :func:`write_csv`."""
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    head, body = rows[0], rows[1:]
-    return {c: np.array([float(r[j]) for r in body]) for j, c in enumerate(head)}
+from vpp.tables import Table  # noqa: E402
 
 
 def _curve(ax: Axes, table_name: str, table: Table, xcol: str, ycol: str, **kw: Any) -> None:
@@ -123,7 +103,7 @@ def wall_figure(table: Table, title: str, t_contact: float, duration: float) -> 
     return fig
 
 
-def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict[str, float], k: float, title: str) -> Figure:
+def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict[str, float], delta_max: float, title: str) -> Figure:
     """Modulated errors x_i = e_i / rho against the funnel ±1 and the invariant-set bound ±varsigma2 (Theorem 1)."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, tag, force in ((axes[0], "10n", "10 N"), (axes[1], "40n", "40 N")):
@@ -137,7 +117,7 @@ def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict
             ax.axhline(s2, color="tab:blue", ls="--", lw=1)
             ax.axhline(-s2, color="tab:blue", ls="--", lw=1, label=rf"$\pm\varsigma_2$ = ±{s2:.3f} ($\Delta$ = max$|s_x|$ = {d:.3f} m/s)")
         else:
-            ax.plot([], [], " ", label=rf"no $D_0$: $\Delta$ = max$|s_x|$ = {d:.3f} > $\pi k/4$ = {np.pi * k / 4:.3f}")
+            ax.plot([], [], " ", label=rf"no $D_0$: $\Delta$ = max$|s_x|$ = {d:.3f} > $\pi k/4$ = {delta_max:.3f}")
         if tag == "40n":
             ax.set_yscale("symlog", linthresh=1.0)
         ax.set_title(f"$F_E$ = {force}" + (" (symmetric log scale beyond ±1)" if tag == "40n" else ""), fontsize=9)
