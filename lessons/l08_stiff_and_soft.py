@@ -14,10 +14,10 @@ from vpp.disturbances import SpringObstacle
 from vpp.experiments import paper_pulse, pulse_experiment, wall_experiment
 from vpp.laws import make_controller
 from vpp.performance import Performance
+from vpp.reproduce.sweep import amplitudes, clusters, sweep
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, paper_trajectory, run
-from vpp.sweep import amplitudes, clusters, sweep
 from vpp.theorem2 import contact_stiffness, nominal_stiffness
 from vpp.transformation import C_H
 
@@ -69,7 +69,7 @@ def check() -> list[str]:
         f"pulses up to {max(a for a, _ in nominal):.0f} N stay nominal,"
         f" from {min(a for a, _ in contact):.0f} N on they go to contact reaction",
     )
-    ratio = float(cl["ratio_min_nominal_to_max_contact"] or 0.0)
+    ratio = float(cl.ratio_min_nominal_to_max_contact or 0.0)
     c.claim(
         ratio > 10.0,
         f"two clusters: nominal K >= {min(k for _, k in nominal):.0f} N/m,"

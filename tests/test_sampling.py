@@ -155,6 +155,29 @@ def test_stability_command_json_contract() -> None:
         stability_command("vpp", 1000.0, ROBOT, k=-1.0)
 
 
+def test_cli_stability_subcommand() -> None:
+    """`vpp stability --controller NAME --control-rate HZ [gains] --json` prints spectral_radius and stable; bad input exits 2."""
+    import json
+    import subprocess
+    import sys
+
+    def vpp(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "vpp", "stability", *args], capture_output=True, text=True, timeout=120)
+
+    done = vpp("--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["stable"] is True and data["spectral_radius"] == pytest.approx(zoh_stability("vpp", ROBOT).spectral_radius)
+    done = vpp("--controller", "impedance", "--control-rate", "1000", "--json")
+    assert json.loads(done.stdout)["stable"] is False
+    done = vpp("--k", "0.8")
+    assert done.returncode == 0 and "UNSTABLE" in done.stdout
+    bad = vpp("--controller", "pid")
+    assert bad.returncode == 2 and "invalid choice" in bad.stderr
+    bad = vpp("--kv", "-3")
+    assert bad.returncode == 2 and "error" in bad.stderr
+
+
 def test_control_rate_and_report_and_bad_input() -> None:
     assert control_rate("vpp", ROBOT) == 1000.0
     assert control_rate("impedance", ROBOT) == 2000.0

@@ -179,10 +179,14 @@ def zoh_stability(
 def stability_report(st: Stability) -> tuple[dict[str, object], str]:
     """(the JSON dict, the text) that ``vpp stability`` prints."""
     verdict = "stable" if st.stable else "UNSTABLE"
+    loops = (
+        f"funnel loop a = {st.funnel_rate:.0f} 1/s, velocity loop Kv/lambda up to {st.velocity_rate:.0f} 1/s"
+        if st.law in ("vpp", "ppc")
+        else f"damping loop Kd/lambda up to {st.velocity_rate:.0f} 1/s"
+    )
     text = (
         f"{st.law} at {st.control_rate:g} Hz (zero-order hold, linearised about the nominal state): "
-        f"spectral radius {st.spectral_radius:.4f} -> {verdict}"
-        f"\n  funnel loop a = {st.funnel_rate:.0f} 1/s, velocity loop {st.velocity_rate:.0f} 1/s, lambda_min(Mp) = {st.lambda_min:.3f} kg"
+        f"spectral radius {st.spectral_radius:.4f} -> {verdict}\n  {loops}, lambda_min(Mp) = {st.lambda_min:.3f} kg"
     )
     return st.as_json(), text
 
@@ -196,6 +200,7 @@ def stability_command(
     kv: float | None = None,
     kp: float | None = None,
     kd: float | None = None,
+    performance: Performance | None = None,
 ) -> tuple[dict[str, object], str]:
     """``vpp stability [--controller NAME] [--control-rate HZ] [--k --ks --kv | --kp --kd] --json``: (JSON dict, text).
 
@@ -211,7 +216,7 @@ def stability_command(
     elif controller in ("impedance", "compliant") and (kp is not None or kd is not None):
         d2 = STIFF if controller == "impedance" else COMPLIANT
         gains = ImpedanceGains(kp=d2.kp if kp is None else kp, kd=d2.kd if kd is None else kd)
-    return stability_report(zoh_stability(controller, rob, gains, control_rate=control_rate))
+    return stability_report(zoh_stability(controller, rob, gains, performance, control_rate))
 
 
 # ------------------------------------------------------------------ the old one-mode ratios (still used by app/ and the CLI)
