@@ -14,7 +14,7 @@ from lessons._text import fill
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lessons", description="The vpp lessons.")
+    parser = argparse.ArgumentParser(prog="python -m lessons", description="The vpp lessons.", allow_abbrev=False)
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--list", action="store_true", help="list the lessons")
     group.add_argument("--check-all", action="store_true", help="run every lesson's check")

@@ -95,6 +95,8 @@ def test_cli_check_and_list_in_a_subprocess() -> None:
     listed = subprocess.run([sys.executable, "-m", "lessons", "--list"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert listed.returncode == 0, listed.stderr
     assert all(f"lessons.{name}" in listed.stdout for _, name in LESSONS)
+    by_number = subprocess.run([sys.executable, "-m", "lessons", "3", "--check"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert by_number.returncode == 0 and "all claims hold" in by_number.stdout, by_number.stderr
     bad = subprocess.run([sys.executable, "-m", "lessons", "42"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "no lesson 42" in bad.stderr
 
