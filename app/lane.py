@@ -39,10 +39,11 @@ def fresh_robot(name: str) -> Robot:
 
 def control_rate(name: str, robot_name: str, gains: VPPGains | None = None, performance: Performance | None = None) -> float:
     """vpp.sampling.control_rate for the named robot (remembered: the impedance laws' check solves an IK)."""
-    key = (name, robot_name, gains if law(name).takes_vpp_gains else None, performance if law(name).takes_vpp_gains else None)
+    own = law(name).takes_vpp_gains  # the impedance laws have gains of their own
+    key = (name, robot_name, gains if own else None, performance if own else None)
     rate = _rates.get(key)
     if rate is None:
-        rate = _control_rate(name, fresh_robot(robot_name), gains, performance)
+        rate = _control_rate(name, fresh_robot(robot_name), gains if own else None, performance if own else None)
         if len(_rates) >= _RATES_KEPT:
             _rates.clear()
         _rates[key] = rate

@@ -196,6 +196,7 @@ class SceneView:
         self.vis: ScopedVisualizer | None = None
         self.twin: ScopedVisualizer | None = None
         self.twin_label = ""
+        self.main_label = ""
         self.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, 0.0))
         self.desired = self.scene.add_frame("/desired", show_axes=False)
         self.scene.add_icosphere("/desired/point", radius=0.008, color=(250, 200, 0))
@@ -215,8 +216,9 @@ class SceneView:
         self.path: Any = None
 
     # ------------------------------------------------------------------ robot and path
-    def load_robot(self, robot: Robot, path: NDArray[np.float64], twin: str | None = None) -> None:
-        """(Re)build the arm's nodes (and the comparison arm's, labelled ``twin``) and the desired path."""
+    def load_robot(self, robot: Robot, path: NDArray[np.float64], twin: str | None = None, main: str = "") -> None:
+        """(Re)build the arm's nodes (law ``main``, and the comparison arm's, law ``twin``) and the desired path."""
+        self.main_label = main
         for vis in (self.vis, self.twin):
             if vis is not None:  # removing the roots removes their children
                 vis.visualRootFrame.remove()
@@ -279,8 +281,8 @@ class SceneView:
                 self._tq = tq
             te = twin_row[R.P : R.P + 3] - twin_row[R.PD : R.PD + 3]
             self._move(self.twin_dot, (mag * te).tolist())
-            modes.append((f"{self.twin_label}: ", bool(np.any(np.abs(te) >= twin_row[R.RHO]))))
-            modes[0] = ("this arm: ", contact)
+            modes.append((f"{self.twin_label} (translucent): ", bool(np.any(np.abs(te) >= twin_row[R.RHO]))))
+            modes[0] = (f"{self.main_label} (solid): ", contact)
             if self.twin_forces is not None:
                 self.twin_forces.update(twin_row)
         if contact != self._contact:

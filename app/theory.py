@@ -19,16 +19,14 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from vpp import sampling as _sampling
 from vpp.controllers import VPPGains
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
+from vpp.laws import LAWS
 from vpp.performance import Performance
-from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, vpp_sampling_ratio
+from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, Stability, vpp_sampling_ratio, zoh_stability
 from vpp.theorem2 import force_level_estimate, proven_force_level, velocity_disturbance
 from vpp.transformation import V
-
-_zoh_stability: Any = getattr(_sampling, "zoh_stability", None)  # issue 11; until it lands, the older sampling ratio
 
 X_RANGE = 1.5
 """The potential plot spans x in [-X_RANGE, X_RANGE]."""
@@ -62,24 +60,41 @@ def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
     return Theory(max_disturbance(gains.k), force_level_estimate(gains), delta, d0, rho0_min)
 
 
-def sampling_warning(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any = None) -> str | None:
-    """A warning line when the zero-order-hold loop is unstable or near it, else None."""
-    if _zoh_stability is not None and robot is not None:
-        st = _zoh_stability(controller, robot, gains=gains, performance=perf, control_rate=control_hz)
-        if not st.stable:
-            return (
-                f"⚠ sampled-data loop **unstable** at {control_hz / 1000:g} kHz (spectral radius {st.spectral_radius:.3f} > 1): "
-                "lower k or raise ρ∞"
-            )
-        return None
-    if controller not in ("vpp", "ppc"):
-        return None
-    ratio = vpp_sampling_ratio(gains, perf, 1.0 / control_hz)
-    if ratio < SAMPLING_WARN:
-        return None
+_stability: dict[tuple[Any, ...], Stability] = {}
+_STABILITY_KEPT = 256
+
+
+def stability(controller: str, robot: Any, gains: VPPGains, perf: Performance, control_hz: float) -> Stability:
+    """vpp.sampling.zoh_stability of the running loop (remembered: it linearises over the task's poses)."""
+    own = LAWS[controller].takes_vpp_gains  # the impedance laws have gains of their own
+    key = (controller, robot.spec.name, gains if own else None, perf if own else None, control_hz)
+    st = _stability.get(key)
+    if st is None:
+        st = zoh_stability(controller, robot, gains if own else None, perf if own else None, control_hz)
+        if len(_stability) >= _STABILITY_KEPT:
+            _stability.clear()
+        _stability[key] = st
+    return st
+
+
+def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any = None) -> str:
+    """The control rate and what vpp.sampling says of the sampled loop there (a warning if it is unstable)."""
+    head = f"Control {control_hz / 1000:g} kHz, zero-order hold"
+    if robot is None:  # no robot: the VPP field's own ratio only
+        if not LAWS[controller].takes_vpp_gains:
+            return head
+        ratio = vpp_sampling_ratio(gains, perf, 1.0 / control_hz)
+        if ratio < SAMPLING_WARN:
+            return head
+        return (
+            f"{head}  \n⚠ k·h′(0)·dt/ρ∞ = **{ratio:.2f}**: at the sampled-data limit (≈ {SAMPLING_LIMIT:g}) the loop "
+            "oscillates out of the funnel; lower k or raise ρ∞"
+        )
+    st = stability(controller, robot, gains, perf, control_hz)
+    if st.stable:
+        return f"{head}: linearised loop spectral radius {st.spectral_radius:.3f} < 1, stable (vpp.sampling)"
     return (
-        f"⚠ k·h′(0)·dt/ρ∞ = **{ratio:.2f}**: at the sampled-data limit (≈ {SAMPLING_LIMIT:g}) the loop "
-        "oscillates out of the funnel; lower k or raise ρ∞"
+        f"{head}  \n⚠ linearised loop spectral radius **{st.spectral_radius:.3f} > 1: unstable** at this rate; lower k or Kv, or raise ρ∞"
     )
 
 
@@ -113,12 +128,9 @@ def readout_markdown(
         lines.append(
             f"Remark 1: ρ0 = {perf.rho0 * 1e3:.3g} mm {'≥' if ok else '<'} |e(0)|/ς2 = {th.rho0_min * 1e3:.3g} mm {'✓' if ok else '✗'}"
         )
-    if controller != "vpp":
-        lines.append(f"_Theorems 1 and 2 are about the VPP law; running {controller}._")
-    lines.append(f"Control {control_hz / 1000:g} kHz, zero-order hold")
-    warning = sampling_warning(controller, gains, perf, control_hz, robot)
-    if warning is not None:
-        lines.append(warning)
+    if not LAWS[controller].theorem1:
+        lines.append(f"_Theorems 1 and 2 are about the VPP law; running {LAWS[controller].label}._")
+    lines.append(sampling_line(controller, gains, perf, control_hz, robot))
     return "  \n".join(lines)
 
 

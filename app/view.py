@@ -132,7 +132,7 @@ class View:
         with self.scope.atomic():
             if rebuilt:
                 twin_label = LABELS[twin.controller_name] if twin is not None else None
-                self.scene.load_robot(robot, path, twin_label)
+                self.scene.load_robot(robot, path, twin_label, LABELS[controller])
                 if twin_label != self.panel.plots.twin:
                     self.panel.rebuild_plots(twin_label)
                 if robot.spec.name != self._framed:
@@ -141,6 +141,7 @@ class View:
                 self._revision = revision
                 self._potential = None
             if changed:
+                self.scene.main_label = LABELS[controller]
                 self.scene.update(row, perf.rho_inf, twin_row, trail)
                 self._shown_t = t
                 self.frames += 1

@@ -359,6 +359,10 @@ def test_readout_numbers_are_theorem_1s() -> None:
     fast = VPPGains(k=0.8)  # k h'(0) dt / rho_inf = 1.97 at 1 kHz: the loop oscillates out of the funnel
     warned = readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0)
     assert "sampled-data limit" in warned and "1.97" in warned
+    # with the robot, the line is vpp.sampling's linearised loop: k = 0.8 at 1 kHz is unstable there too
+    paper = Session().sim.robot
+    assert "unstable" in readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0, 1.3, paper)
+    assert "< 1, stable" in readout_markdown(th, g, Performance(), "vpp", np.zeros(3), 1000.0, 1.3, paper)
 
 
 def test_potential_series_shades_d0_and_marks_each_axis() -> None:
