@@ -83,8 +83,11 @@ class Ring:
         """The newest ``n`` rows (all if None), oldest first (a copy)."""
         size = len(self)
         n = size if n is None else max(0, min(int(n), size))
-        idx = np.arange(self._n - n, self._n) % self.capacity
-        return self._a[idx]
+        end = self._n % self.capacity if self._n else 0
+        start = end - n
+        if start >= 0:
+            return self._a[start:end].copy()
+        return np.concatenate([self._a[start:], self._a[:end]])
 
     def span(self) -> tuple[float, float] | None:
         """(oldest t, newest t) or None if empty."""
@@ -115,6 +118,14 @@ class Ring:
             return self.rows()
         n = int((last[T] - t_end + length) * RECORD_HZ * 1.25) + 4  # rows are RECORD_HZ apart in time
         return self.rows(n)
+
+    def trail(self, t_end: float, length: float, points: int) -> NDArray[np.float64]:
+        """End-effector positions (points, 3) over [t_end - length, t_end], evenly thinned, the newest last."""
+        rows = self._recent(t_end, length)
+        t = rows[:, T]
+        rows = rows[int(np.searchsorted(t, t_end - length, side="left")) : int(np.searchsorted(t, t_end, side="right"))]
+        stride = max(1, -(-rows.shape[0] // points))
+        return rows[(rows.shape[0] - 1) % stride :: stride, P : P + 3] if rows.shape[0] else rows[:, P : P + 3]
 
     def sample(self, ts: NDArray[np.float64]) -> Window:
         """For each time of ts, the newest row at or before it (the oldest row before the ring's start)."""

@@ -294,10 +294,14 @@ class SceneView:
             self._label = label
         self.forces.update(row)
         self._frame += 1
-        if trail is not None and self._frame % TRAIL_EVERY == 0 and trail.shape[0] >= 2:
+        if trail is not None and trail.shape[0] >= 2:
             self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
         if not self._dragging and self._frame % GIZMO_EVERY == 0:
             self.gizmo.position = p
+
+    def wants_trail(self) -> bool:
+        """True on the frames that redraw the trail (every TRAIL_EVERY)."""
+        return (self._frame + 1) % TRAIL_EVERY == 0
 
     def _move(self, handle: Any, position: list[float]) -> None:
         """Set a node's position unless it moved less than POSE_TOL since it was last sent."""

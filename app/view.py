@@ -117,7 +117,7 @@ class View:
             plot = changed and (rebuilt or self._tick % PLOT_EVERY == 0)
             window = s.ring.window(t, WINDOW_S, POINTS) if plot else None
             twin_window = twin.ring.sample(window.t) if (window is not None and twin is not None) else None
-            trail = s.ring.window(t, TRAIL_S, TRAIL_POINTS).rows[:, R.P : R.P + 3] if changed else None
+            trail = s.ring.trail(t, TRAIL_S, TRAIL_POINTS) if changed and self.scene.wants_trail() else None
             gains, perf, controller = s.gains, s.performance, s.controller_name
             playing, speed, control_hz = s.playing, s.speed, s.control_hz
             text = self._tick % READOUT_EVERY == 0 or rebuilt
