@@ -33,9 +33,12 @@ MIN_FORCE = 0.05
 NOMINAL_RGB = (40, 170, 90)
 CONTACT_RGB = (220, 50, 50)
 TWIN_RGBA = (0.35, 0.45, 0.95, 0.35)
-FORCES = (("pulse", R.F_PULSE, (230, 120, 20)), ("obstacle", R.F_OBSTACLE, (140, 60, 200)), ("drag", R.F_DRAG, (30, 120, 230)))
+FORCES = (("pulse", R.F_PULSE, (220, 0, 150)), ("obstacle", R.F_OBSTACLE, (0, 150, 140)), ("drag", R.F_DRAG, (70, 70, 70)))
+"""(name, record column, colour): colours apart from the arms' own (the paper arm is blue and orange)."""
 FUNNEL_SIDE = 0.1
 """Side of the drawn funnel box at rho = rho_inf [m]: sets the magnification (rounded to 1, 2, 5 x 10^n)."""
+DOT_CLIP = 3.0
+"""The error dots stay within ±DOT_CLIP ρ per axis (three boxes' half-widths; the x plot is clipped alike)."""
 TRAIL_S = 1.0
 """Length of the end-effector trail [s]."""
 TRAIL_POINTS = 20
@@ -151,7 +154,7 @@ class Arrows:
         for name, _, rgb in FORCES:
             colour = tuple(int(c + (255 - c) * 0.5) for c in rgb) if light else rgb
             self.arrows[name] = scene.add_arrows(
-                f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.008, head_radius=0.02, head_length=0.035, visible=False
+                f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
             )
             self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1)
             self._shown[name] = False
@@ -205,7 +208,7 @@ class SceneView:
         )
         self.dot = self.scene.add_icosphere("/desired/error", radius=0.007, color=(20, 20, 20))
         self.twin_dot = self.scene.add_icosphere("/desired/error_twin", radius=0.007, color=(90, 110, 240), visible=False)
-        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-left", font_screen_scale=1.1)
+        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-right", font_screen_scale=1.0)
         self.forces = Arrows(self.scene, "/forces")
         self.twin_forces: Arrows | None = None
         self.trail = self.scene.add_line_segments(
@@ -268,10 +271,11 @@ class SceneView:
         if abs(rho - self._box[0]) > 1e-6 or mag != self._box[1]:
             half = rho * mag
             self.funnel.dimensions = (2 * half, 2 * half, 2 * half)
-            self.funnel_label.position = (half, -half, half)
+            self.funnel_label.position = (-half, -half, half)
             self._box = (rho, mag)
         e = p - np.asarray(pd)
-        self._move(self.dot, (mag * e).tolist())
+        clip = DOT_CLIP * rho
+        self._move(self.dot, (mag * np.clip(e, -clip, clip)).tolist())
         contact = bool(np.any(np.abs(e) >= rho))
         modes = [("", contact)]
         if twin_row is not None and self.twin is not None:
@@ -280,7 +284,7 @@ class SceneView:
                 self.twin.display(np.asarray(tq))
                 self._tq = tq
             te = twin_row[R.P : R.P + 3] - twin_row[R.PD : R.PD + 3]
-            self._move(self.twin_dot, (mag * te).tolist())
+            self._move(self.twin_dot, (mag * np.clip(te, -clip, clip)).tolist())
             modes.append((f"{self.twin_label} (translucent): ", bool(np.any(np.abs(te) >= twin_row[R.RHO]))))
             modes[0] = (f"{self.main_label} (solid): ", contact)
             if self.twin_forces is not None:

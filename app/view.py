@@ -49,6 +49,7 @@ class View:
         self.panel = Panel(scope.gui, session, self.notify, self.download, lessons)
         self._revision = -1
         self._shown_t: float | None = None
+        self._plotted_t: float | None = None
         self._tick = 0
         self._potential: tuple[np.ndarray, float | None] | None = None  # (x, varsigma2) last drawn on V(x)
         self._eigen: tuple[int, tuple[float, float], float] | None = None  # (task revision, Mp eigenvalue range, |e(0)|)
@@ -114,7 +115,8 @@ class View:
             twin_row = s.shown_row(twin) if twin is not None else None
             t = float(row[R.T])
             changed = rebuilt or t != self._shown_t
-            plot = changed and (rebuilt or self._tick % PLOT_EVERY == 0)
+            # the time plots at PLOT_EVERY, and at once for a paused (or scrubbed) instant not yet drawn
+            plot = (rebuilt or t != self._plotted_t) and (rebuilt or self._tick % PLOT_EVERY == 0 or not s.playing)
             window = s.ring.window(t, WINDOW_S, POINTS) if plot else None
             twin_window = twin.ring.sample(window.t) if (window is not None and twin is not None) else None
             trail = s.ring.trail(t, TRAIL_S, TRAIL_POINTS) if changed and self.scene.wants_trail() else None
@@ -147,6 +149,7 @@ class View:
                 self.frames += 1
             if window is not None:
                 self.panel.plots.update(window, th.force_limit, twin_window)
+                self._plotted_t = t
                 self.plot_frames += 1
             if changed:
                 varsigma2 = None if th.d0 is None else th.d0.varsigma2
