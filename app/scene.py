@@ -84,8 +84,11 @@ def magnification(rho_inf: float) -> float:
     return max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= raw)
 
 
-def framing(robot: Robot, path: NDArray[np.float64]) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(camera position, look-at) showing the arm at its start pose and the desired path."""
+def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(camera position, look-at) showing the arm at its start pose and the desired path.
+
+    ``portrait``: a phone, whose lower part the control sheet covers: farther, and the arm in the upper part.
+    """
     q = robot.ik(robot.spec.start)
     pin.forwardKinematics(robot.model, robot.data, q)
     joints = np.array([m.translation for m in robot.data.oMi])
@@ -94,7 +97,10 @@ def framing(robot: Robot, path: NDArray[np.float64]) -> tuple[tuple[float, ...],
     centre = 0.5 * (lo + hi)
     radius = max(0.25, 0.5 * float(np.linalg.norm(hi - lo)))
     direction = np.array([1.0, -1.3, 0.75])
-    eye = centre + 2.7 * radius * direction / np.linalg.norm(direction)
+    distance = (5.0 if portrait else 2.7) * radius
+    if portrait:
+        centre = centre - np.array([0.0, 0.0, 0.9 * radius])
+    eye = centre + distance * direction / np.linalg.norm(direction)
     return tuple(eye.tolist()), tuple(centre.tolist())
 
 

@@ -55,6 +55,7 @@ class View:
         self._eigen: tuple[int, tuple[float, float], float] | None = None  # (task revision, Mp eigenvalue range, |e(0)|)
         self._texts: dict[str, str] = {}
         self._framed: str | None = None  # the robot the camera was framed on
+        self._shape_known = False  # the tab's first camera report was seen
         self.frames = 0  # published frames (for the benchmark and tests)
         self.plot_frames = 0
         self.last_advance = time.perf_counter()  # wall clock of the session's last advance
@@ -78,8 +79,15 @@ class View:
         except Exception as exc:  # a bad gizmo pose must not kill the callback thread
             self.notify("drag: refused", str(exc))
 
+    def _portrait(self) -> bool | None:
+        """True for a tab narrower than tall (a phone), None until its first camera report (or in shared mode)."""
+        cam = getattr(self.scope, "camera", None)
+        if cam is None or cam._state.update_timestamp == 0.0:
+            return None
+        return bool(cam.image_width < cam.image_height)
+
     def _frame_camera(self, robot: Any, path: Any) -> None:
-        eye, centre = framing(robot, path)
+        eye, centre = framing(robot, path, portrait=bool(self._portrait()))
         cams = [self.scope.camera] if hasattr(self.scope, "camera") else [c.camera for c in self.server.get_clients().values()]
         if not hasattr(self.scope, "camera"):
             self.server.initial_camera.position, self.server.initial_camera.look_at = eye, centre
@@ -140,6 +148,10 @@ class View:
                 if robot.spec.name != self._framed:
                     self._frame_camera(robot, path)
                     self._framed = robot.spec.name
+            if not self._shape_known and self._portrait() is not None:  # the tab's shape is known: frame for it
+                self._shape_known = True
+                if self._portrait():
+                    self._frame_camera(s.sim.robot, s.path())
                 self._revision = revision
                 self._potential = None
             if changed:
