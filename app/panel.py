@@ -61,6 +61,13 @@ def _keyword(setter: Callable[..., Any], name: str) -> Callable[[Any], Any]:
     return lambda value: setter(**{name: value})
 
 
+def _choice(options: dict[str, str], label: str, what: str) -> str:
+    """options[label], or InvalidParameter naming the choices (a forged message can send any string)."""
+    if label not in options:
+        raise InvalidParameter(f"{what} must be one of {', '.join(options)}, got {label!r}")
+    return options[label]
+
+
 def _within(handle: Any, value: Any) -> Any:
     """The value, if inside the slider's own [min, max] (a browser cannot send more, a forged message can)."""
     lo, hi = getattr(handle, "min", None), getattr(handle, "max", None)
@@ -265,15 +272,15 @@ class Panel:
                     self.timeline.value = span[1]
 
     def _run_scenario(self, client: Any) -> None:
-        name = SCENARIO_LABELS[str(self.scenario.value)]
-        if self._guarded("scenario", lambda: self.session.run_scenario(name), client):
+        label = str(self.scenario.value)
+        if self._guarded("scenario", lambda: self.session.run_scenario(_choice(SCENARIO_LABELS, label, "scenario")), client):
             self.show_playing()
 
     def _set_controller(self, label: str) -> None:
-        self.session.set_controller(CONTROLLERS[label])
+        self.session.set_controller(_choice(CONTROLLERS, label, "controller"))
 
     def _set_compare(self) -> None:
-        self.session.set_compare(COMPARE_WITH[str(self.compare_with.value)] if self.compare.value else None)
+        self.session.set_compare(_choice(COMPARE_WITH, str(self.compare_with.value), "compare with") if self.compare.value else None)
 
     def rebuild_plots(self, twin: str | None) -> None:
         """The plots with (or without) the comparison's dashed series."""

@@ -432,3 +432,13 @@ def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
             b.stop()
         a.stop()
     assert not listening("127.0.0.1", port)
+
+
+def test_a_forged_menu_value_is_refused_with_the_choices() -> None:
+    """A dropdown value that is not one of its options (a forged message) is an InvalidParameter, not a KeyError."""
+    from app.panel import _choice
+    from app.session import COMPARE_WITH
+
+    assert _choice(CONTROLLERS, "classical PPC", "controller") == "ppc"
+    with pytest.raises(InvalidParameter, match="stiff impedance"):
+        _choice(COMPARE_WITH, "VPP (proposed)", "compare with")
