@@ -58,6 +58,7 @@ class View:
         self._shape_known = False  # the tab's first camera report was seen
         self.frames = 0  # published frames (for the benchmark and tests)
         self.plot_frames = 0
+        self.rebuilds = 0  # scene and plot rebuilds (robot, task, comparison changes)
         self.last_advance = time.perf_counter()  # wall clock of the session's last advance
 
     # ------------------------------------------------------------------ scope helpers
@@ -148,12 +149,13 @@ class View:
                 if robot.spec.name != self._framed:
                     self._frame_camera(robot, path)
                     self._framed = robot.spec.name
+                self._revision = revision
+                self._potential = None
+                self.rebuilds += 1
             if not self._shape_known and self._portrait() is not None:  # the tab's shape is known: frame for it
                 self._shape_known = True
                 if self._portrait():
                     self._frame_camera(s.sim.robot, s.path())
-                self._revision = revision
-                self._potential = None
             if changed:
                 self.scene.main_label = LABELS[controller]
                 self.scene.update(row, perf.rho_inf, twin_row, trail)

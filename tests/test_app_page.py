@@ -141,6 +141,10 @@ def test_compare_runs_a_second_arm_and_a_push_reaches_both(browser: Any, app: Ap
         wait_for(lambda: session.twin is not None, 10.0, "the comparison lane")
         wait_for(lambda: session.t > 0.5, 10.0, "the restarted run")
         plot(page, "(stiff impedance)").wait_for(timeout=10_000)  # the plots have the dashed series of the comparison
+        view = next(v for v in app.views.values() if v.session is session)
+        rebuilds, frames = view.rebuilds, view.frames
+        wait_for(lambda: view.frames > frames + 10, 10.0, "frames after the rebuild")
+        assert view.rebuilds == rebuilds  # the comparison was built once, not on every frame
         push_button(page, "+x").click()
         wait_for(lambda: len(session.since_disturbance()) == 2 and session.t > session.last_disturbance_t + 0.5, 10.0, "the push")  # type: ignore[operator]
         vpp_, stiff = session.since_disturbance()
