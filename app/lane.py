@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import copy
 import threading
-from typing import Any
+from typing import Any, NamedTuple
 
+import numpy as np
+
+from app import record as R
 from app.record import RECORD_HZ, Ring
 from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring
-from vpp.laws import law, make_controller
+from vpp.laws import LAWS, law, make_controller
 from vpp.performance import Performance
 from vpp.records import Record
 from vpp.robot import Robot, load
@@ -48,6 +51,23 @@ def control_rate(name: str, robot_name: str, gains: VPPGains | None = None, perf
             _rates.clear()
         _rates[key] = rate
     return rate
+
+
+CONTROLLERS: dict[str, str] = {entry.label: name for name, entry in LAWS.items()}
+"""Dropdown label -> vpp.laws name, in the registry's menu order."""
+
+COMPARE_WITH = {label: name for label, name in CONTROLLERS.items() if name != "vpp"}
+"""The laws the comparison lane offers."""
+
+LABELS = {name: label for label, name in CONTROLLERS.items()}
+
+
+class Since(NamedTuple):
+    """One law's response since the last disturbance began: peak |Fc| [N] and largest |e| [m]."""
+
+    law: str
+    peak_force: float
+    max_error: float
 
 
 KINDS = (Pulse, SpringObstacle, UserSpring)
@@ -114,6 +134,14 @@ class Lane:
 
     def _follow_rate(self) -> None:
         self.sim.set_control_rate(control_rate(self.controller_name, self.robot_name, self.gains, self.performance))
+
+    def since(self, t0: float) -> Since:
+        """Peak |Fc| and largest |e| recorded since t0 (measured)."""
+        t = self.sim.t
+        w = self.ring.window(t, t - t0, 10**6)
+        f = np.linalg.norm(w.rows[:, R.FC : R.FC + 3], axis=1)
+        e = np.linalg.norm(w.e, axis=1)
+        return Since(self.label, float(f.max(initial=0.0)), float(e.max(initial=0.0)))
 
     def add(self, d: Disturbance) -> Disturbance:
         """Add a copy of d (a copy of its own per lane) and return it."""

@@ -18,23 +18,15 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-import trimesh
 from numpy.typing import NDArray
-from pinocchio.visualize import ViserVisualizer
-from viser import _messages
 
 from app import record as R
+from app.arm import POSE_TOL, Arrows, ScopedVisualizer, moved, send_position
 from vpp.robot import Robot
 
-FORCE_SCALE = 0.006
-"""Arrow length per newton [m/N]."""
-MIN_FORCE = 0.05
-"""Forces below this are not drawn [N]."""
 NOMINAL_RGB = (40, 170, 90)
 CONTACT_RGB = (220, 50, 50)
 TWIN_RGBA = (0.35, 0.45, 0.95, 0.35)
-FORCES = (("pulse", R.F_PULSE, (220, 0, 150)), ("obstacle", R.F_OBSTACLE, (0, 150, 140)), ("drag", R.F_DRAG, (70, 70, 70)))
-"""(name, record column, colour): colours apart from the arms' own (the paper arm is blue and orange)."""
 FUNNEL_SIDE = 0.1
 """Side of the drawn funnel box at rho = rho_inf [m]: sets the magnification (rounded to 1, 2, 5 x 10^n)."""
 DOT_CLIP = 3.0
@@ -46,33 +38,8 @@ TRAIL_POINTS = 20
 TRAIL_EVERY = 6
 """Frames between two updates of the trail."""
 
-POSE_TOL = 1e-5
-"""Pose changes below this (m, or quaternion components) are not sent."""
 GIZMO_EVERY = 3
 """Frames between two moves of the drag gizmo to the end effector."""
-
-
-def _moved(a: list[float], b: list[float], tol: float) -> bool:
-    return any(abs(x - y) > tol for x, y in zip(a, b, strict=True))
-
-
-def send_position(handle: Any, position: list[float]) -> None:
-    """Set a scene node's position, the caller having checked that it moved.
-
-    viser's setter compares with np.allclose first, which costs more than the
-    message at 30 poses a tick; this does what the setter does after that
-    check (keep the handle's own copy, queue a SetPositionMessage).
-    """
-    impl = handle._impl
-    impl.position[:] = position
-    impl.api._queue_scene_message(_messages.SetPositionMessage(impl.name, (position[0], position[1], position[2])))
-
-
-def send_wxyz(handle: Any, wxyz: list[float]) -> None:
-    """As :func:`send_position`, for the orientation (a unit quaternion w, x, y, z)."""
-    impl = handle._impl
-    impl.wxyz[:] = wxyz
-    impl.api._queue_scene_message(_messages.SetOrientationMessage(impl.name, (wxyz[0], wxyz[1], wxyz[2], wxyz[3])))
 
 
 def magnification(rho_inf: float) -> float:
@@ -102,88 +69,6 @@ def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> 
         centre = centre - np.array([0.0, 0.0, 0.9 * radius])
     eye = centre + distance * direction / np.linalg.norm(direction)
     return tuple(eye.tolist()), tuple(centre.tolist())
-
-
-class ScopedVisualizer(ViserVisualizer):
-    """Pinocchio's ViserVisualizer drawing into one scope: a ViserServer (shared) or a ClientHandle (one tab).
-
-    ViserVisualizer only uses ``viewer.scene``; its initViewer insists on a
-    ViserServer, so this one takes anything with a scene. A colour override
-    applies to mesh files of every format (Pinocchio's ignores it for .dae,
-    the UR5's), so the comparison arm is translucent on every robot.
-    """
-
-    def initViewer(self, viewer: Any = None, **_: Any) -> None:  # noqa: N802 - Pinocchio's name
-        self.viewer = viewer
-        self.frames: dict[str, Any] = {}
-        self._poses: dict[str, tuple[list[float], list[float]]] = {}
-
-    def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
-        if color is None:
-            return super()._add_mesh_from_path(name, mesh_path, color, scale)
-        mesh = trimesh.load_scene(mesh_path).to_mesh()
-        mesh.apply_scale(scale)
-        return self.viewer.scene.add_mesh_simple(name, mesh.vertices, mesh.faces, color=color[:3], opacity=color[3])
-
-    def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
-        """As Pinocchio's, for the visual model, but a pose is sent only when it changed.
-
-        viser's own check (np.allclose on every set) costs more than the
-        message; a static base and a link turning about its own axis then cost nothing.
-        """
-        if geometry_type != pin.GeometryType.VISUAL:
-            return super().updatePlacements(geometry_type)
-        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
-        prefix = self.viewerRootNodeName + "/visual/"
-        for gid, geometry_object in enumerate(self.visual_model.geometryObjects):
-            M = self.visual_data.oMg[gid]
-            name = prefix + geometry_object.name
-            pos = M.translation.tolist()
-            wxyz = pin.Quaternion(M.rotation).coeffs()[[3, 0, 1, 2]].tolist()
-            frame = self.frames[name]
-            last_pos, last_wxyz = self._poses.get(name, (None, None))
-            if last_pos is None or _moved(pos, last_pos, POSE_TOL):
-                send_position(frame, pos)
-                last_pos = pos
-            if last_wxyz is None or _moved(wxyz, last_wxyz, POSE_TOL):
-                send_wxyz(frame, wxyz)
-                last_wxyz = wxyz
-            self._poses[name] = (last_pos, last_wxyz)
-
-
-class Arrows:
-    """The force arrows of one arm (one per source), each labelled with its magnitude in N."""
-
-    def __init__(self, scene: Any, root: str, tag: str = "", light: bool = False) -> None:
-        self.tag = tag
-        self.arrows, self.labels, self._shown = {}, {}, {}
-        for name, _, rgb in FORCES:
-            colour = tuple(int(c + (255 - c) * 0.5) for c in rgb) if light else rgb
-            self.arrows[name] = scene.add_arrows(
-                f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
-            )
-            self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1)
-            self._shown[name] = False
-
-    def update(self, row: NDArray[np.float64]) -> None:
-        p = row[R.P : R.P + 3]
-        for name, col, _ in FORCES:
-            f = -row[col : col + 3]  # the force on the robot
-            mag = float(np.linalg.norm(f))
-            show = mag >= MIN_FORCE
-            if show:
-                tip = p + FORCE_SCALE * f
-                self.arrows[name].points = np.array([[p, tip]], dtype=np.float32)
-                self.labels[name].position = tip
-                self.labels[name].text = f"{self.tag}{name} {mag:.1f} N"
-            if show != self._shown[name]:
-                self.arrows[name].visible = show
-                self.labels[name].visible = show
-                self._shown[name] = show
-
-    def remove(self) -> None:
-        for h in (*self.arrows.values(), *self.labels.values()):
-            h.remove()
 
 
 class SceneView:
@@ -270,7 +155,7 @@ class SceneView:
         p = row[R.P : R.P + 3]
         pd = row[R.PD : R.PD + 3].tolist()
         rho = float(row[R.RHO])
-        if self._pd is None or _moved(pd, self._pd, POSE_TOL):
+        if self._pd is None or moved(pd, self._pd, POSE_TOL):
             send_position(self.desired, pd)
             self._pd = pd
         mag = magnification(rho_inf)
@@ -316,7 +201,7 @@ class SceneView:
     def _move(self, handle: Any, position: list[float]) -> None:
         """Set a node's position unless it moved less than POSE_TOL since it was last sent."""
         last = self._sent.get(id(handle))
-        if last is None or _moved(position, last, POSE_TOL):
+        if last is None or moved(position, last, POSE_TOL):
             send_position(handle, position)
             self._sent[id(handle)] = position
 

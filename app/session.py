@@ -19,13 +19,13 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import replace
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from app import record as R
-from app.lane import Lane, control_rate, fresh_robot
+from app.lane import COMPARE_WITH, CONTROLLERS, LABELS, Lane, Since, control_rate, fresh_robot
 from app.record import Ring
 from app.scenarios import ScenarioRun
 from vpp.controllers import VPPGains
@@ -36,15 +36,7 @@ from vpp.laws import LAWS, make_controller
 from vpp.performance import Performance
 from vpp.trajectory import Quintic
 
-__all__ = ["CONTROLLERS", "COMPARE_WITH", "Session", "control_rate", "fresh_robot"]
-
-CONTROLLERS: dict[str, str] = {entry.label: name for name, entry in LAWS.items()}
-"""Dropdown label -> vpp.laws name, in the registry's menu order."""
-
-COMPARE_WITH = {label: name for label, name in CONTROLLERS.items() if name != "vpp"}
-"""The laws the comparison lane offers."""
-
-LABELS = {name: label for label, name in CONTROLLERS.items()}
+__all__ = ["CONTROLLERS", "COMPARE_WITH", "LABELS", "Session", "Since", "control_rate", "fresh_robot"]
 
 MAX_FRAME_S = 0.1
 """Longest wall-clock gap integrated in one advance [s]; beyond it the simulation slows down."""
@@ -54,14 +46,6 @@ STEP_S = 0.01
 
 TRAJECTORY_T = 3.0
 """Duration of one leg of the quintic [s] (the paper's)."""
-
-
-class Since(NamedTuple):
-    """One law's response since the last disturbance began: peak |Fc| [N] and largest |e| [m]."""
-
-    law: str
-    peak_force: float
-    max_error: float
 
 
 class Session:
@@ -326,15 +310,7 @@ class Session:
         """For each lane: peak |Fc| and largest |e| since the last disturbance began (empty if none yet)."""
         with self.lock:
             t0 = self.last_disturbance_t
-            if t0 is None:
-                return []
-            out = []
-            for lane in self.lanes:
-                w = lane.ring.window(lane.sim.t, lane.sim.t - t0, 10**6)
-                f = np.linalg.norm(w.rows[:, R.FC : R.FC + 3], axis=1)
-                e = np.linalg.norm(w.e, axis=1)
-                out.append(Since(LABELS[lane.controller_name], float(f.max(initial=0.0)), float(e.max(initial=0.0))))
-            return out
+            return [] if t0 is None else [lane.since(t0) for lane in self.lanes]
 
     def path(self, n: int = 60) -> NDArray[np.float64]:
         """Points of the desired path p_d over one leg (n, 3)."""
