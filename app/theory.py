@@ -24,7 +24,7 @@ from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
 from vpp.laws import LAWS
 from vpp.performance import Performance
-from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, Stability, vpp_sampling_ratio, zoh_stability
+from vpp.sampling import Stability, zoh_stability
 from vpp.theorem2 import force_level_estimate, proven_force_level, velocity_disturbance
 from vpp.transformation import V
 
@@ -77,19 +77,9 @@ def stability(controller: str, robot: Any, gains: VPPGains, perf: Performance, c
     return st
 
 
-def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any = None) -> str:
-    """The control rate and what vpp.sampling says of the sampled loop there (a warning if it is unstable)."""
+def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any) -> str:
+    """The control rate and what vpp.sampling.zoh_stability says of the sampled loop there (a warning if unstable)."""
     head = f"Control {control_hz / 1000:g} kHz, zero-order hold"
-    if robot is None:  # no robot: the VPP field's own ratio only
-        if not LAWS[controller].takes_vpp_gains:
-            return head
-        ratio = vpp_sampling_ratio(gains, perf, 1.0 / control_hz)
-        if ratio < SAMPLING_WARN:
-            return head
-        return (
-            f"{head}  \n⚠ k·h′(0)·dt/ρ∞ = **{ratio:.2f}**: at the sampled-data limit (≈ {SAMPLING_LIMIT:g}) the loop "
-            "oscillates out of the funnel; lower k or raise ρ∞"
-        )
     st = stability(controller, robot, gains, perf, control_hz)
     if st.stable:
         return f"{head}: linearised loop spectral radius {st.spectral_radius:.3f} < 1, stable (vpp.sampling)"
@@ -105,8 +95,8 @@ def readout_markdown(
     controller: str,
     x: NDArray[np.float64],
     control_hz: float,
-    proven: float | None = None,
-    robot: Any = None,
+    proven: float | None,
+    robot: Any,
 ) -> str:
     """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis."""
     lines = [

@@ -350,19 +350,17 @@ def test_readout_numbers_are_theorem_1s() -> None:
     assert th.force_limit == pytest.approx(30 * math.pi * 0.4 / 4)
     assert th.delta == pytest.approx(3.0 / 30.0)
     assert th.d0 == invariant_set(0.1, 0.4)
-    text = readout_markdown(th, g, Performance(), "vpp", np.array([0.2, 1.3, 0.0]), 1000.0)
-    assert "9.42 N" in text and "✓" in text
+    paper = Session().sim.robot
+    text = readout_markdown(th, g, Performance(), "vpp", np.array([0.2, 1.3, 0.0]), 1000.0, 1.3, paper)
+    assert "9.42 N" in text and "✓" in text and "1.3 N" in text
     assert "estimated" in text and "not a sufficient condition" in text  # issue 11: the estimate is named as such
     assert "contact reaction" in mode_markdown(np.array([0.2, 1.3, 0.0]))
     assert theory(g, np.array([20.0, 0.0, 0.0]), 1e-3).d0 is None  # 20 N / 30 > pi 0.4 / 4
-    assert "sampled-data limit" not in text
-    fast = VPPGains(k=0.8)  # k h'(0) dt / rho_inf = 1.97 at 1 kHz: the loop oscillates out of the funnel
-    warned = readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0)
-    assert "sampled-data limit" in warned and "1.97" in warned
-    # with the robot, the line is vpp.sampling's linearised loop: k = 0.8 at 1 kHz is unstable there too
-    paper = Session().sim.robot
-    assert "unstable" in readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0, 1.3, paper)
-    assert "< 1, stable" in readout_markdown(th, g, Performance(), "vpp", np.zeros(3), 1000.0, 1.3, paper)
+    # the sampled-data line is vpp.sampling.zoh_stability's: the paper's gains are stable at 1 kHz, k = 0.8 is not
+    assert "< 1, stable" in text
+    fast = VPPGains(k=0.8)
+    warned = readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0, 1.3, paper)
+    assert "unstable" in warned
 
 
 def test_potential_series_shades_d0_and_marks_each_axis() -> None:
