@@ -90,20 +90,21 @@ def test_readme_shows_the_generated_reproduction_section() -> None:
     assert block == (root / "docs" / "README_SECTION.md").read_text(encoding="utf-8").strip()
 
 
-def test_sampling_limit_warnings() -> None:
-    """k = 0.8 at 1 kHz sits at the VPP loop's sampled-data limit; the stiff impedance is past its own."""
-    p = subprocess.run([sys.executable, "-m", "vpp", "pulse", "--amplitude", "1", "--k", "0.8", "--json"], capture_output=True, text=True)
-    assert p.returncode == 0 and "sampled-data limit" in p.stderr
-    json.loads(p.stdout)  # stdout stays one JSON object
-    from vpp.controllers import STIFF, VPPGains
-    from vpp.performance import Performance
-    from vpp.robot import load
-    from vpp.sampling import SAMPLING_LIMIT, impedance_sampling_ratio, vpp_sampling_ratio
+def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "vpp", *argv], capture_output=True, text=True, timeout=120)
 
-    assert vpp_sampling_ratio(VPPGains(), Performance(), 1e-3) == pytest.approx(0.4 * 3.14159265**2 / 4 / 1e-3 * 1e-3, rel=1e-6)
-    assert (
-        impedance_sampling_ratio(load("paper"), STIFF.kd, 1e-3) > SAMPLING_LIMIT > impedance_sampling_ratio(load("paper"), STIFF.kd, 1e-4)
-    )
+
+def test_the_cli_warns_exactly_when_the_sampled_loop_is_unstable() -> None:
+    """The warning follows vpp.sampling's spectral radius: k = 0.8 at 1 kHz (1.14) and the stiff impedance at 1 kHz (1.32)
+    warn; the paper's k = 0.4 (0.988) and the stiff impedance at 10 kHz do not. stdout stays one JSON object."""
+    warned = _cli("pulse", "--amplitude", "1", "--k", "0.8", "--json")
+    assert warned.returncode == 0 and "unstable under zero-order hold at 1000 Hz" in warned.stderr and "1.143" in warned.stderr
+    json.loads(warned.stdout)
+    quiet = _cli("pulse", "--amplitude", "1", "--json")
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    stiff = _cli("wall", "--controller", "impedance", "--json")
+    assert "stiff impedance is unstable" in stiff.stderr and "1.315" in stiff.stderr
+    assert _cli("wall", "--controller", "impedance", "--control-rate", "10000", "--json").stderr == ""
 
 
 def _imports(path: Path) -> set[str]:

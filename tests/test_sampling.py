@@ -184,7 +184,7 @@ def test_control_rate_and_report_and_bad_input() -> None:
     assert control_rate("vpp", ROBOT, VPPGains(k=0.8)) == 2000.0
     data, text = stability_report(zoh_stability("impedance", ROBOT))
     assert data["stable"] is False and data["spectral_radius"] > 1.0 and "UNSTABLE" in text
-    with pytest.raises(InvalidParameter, match="unknown law"):
+    with pytest.raises(InvalidParameter, match="unknown controller"):
         zoh_stability("pid", ROBOT)
     with pytest.raises(InvalidParameter, match="takes VPPGains"):
         zoh_stability("vpp", ROBOT, STIFF)

@@ -36,11 +36,10 @@ from numpy.typing import NDArray
 
 from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
 from vpp.errors import InvalidParameter, check_positive
+from vpp.laws import CONTROL_RATES, law
 from vpp.performance import Performance
 from vpp.robot import Robot
 from vpp.transformation import C_H
-
-LAW_NAMES = ("vpp", "ppc", "impedance", "compliant", "switched")
 
 SAMPLING_LIMIT = 2.0
 """Kept for the old ratio helpers: rate * dt at which a one-step first-order loop loses stability."""
@@ -141,8 +140,7 @@ def zoh_stability(
     (default STIFF) and 'compliant' (default COMPLIANT); ignored for 'switched' (STIFF then COMPLIANT).
     q: one pose; by default the worst of the poses the paper's task visits.
     """
-    if name not in LAW_NAMES:
-        raise InvalidParameter(f"unknown law {name!r}; choose one of {', '.join(LAW_NAMES)}")
+    entry = law(name)  # InvalidParameter for an unknown name
     rate = check_positive("control_rate", control_rate)
     dt = 1.0 / rate
     poses = [np.asarray(q, dtype=float)] if q is not None else task_poses(robot)
@@ -153,7 +151,7 @@ def zoh_stability(
         mp = robot.Mp(qi)
         lam = float(np.linalg.eigvalsh(mp)[0])
         lam_min = min(lam_min, lam)
-        if name in ("vpp", "ppc"):
+        if entry.takes_vpp_gains:
             g = gains if gains is not None else VPPGains()
             if not isinstance(g, VPPGains):
                 raise InvalidParameter(f"law {name!r} takes VPPGains, got {type(g).__name__}")
@@ -161,11 +159,10 @@ def zoh_stability(
             blocks = [vpp_blocks(g, perf, mp)]
             vel = max(vel, g.kv / lam)
         else:
-            if name == "switched":
+            if entry.switches:
                 imps = [STIFF, COMPLIANT]
             else:
-                default = STIFF if name == "impedance" else COMPLIANT
-                gi = gains if gains is not None else default
+                gi = gains if gains is not None else entry.impedance
                 if not isinstance(gi, ImpedanceGains):
                     raise InvalidParameter(f"law {name!r} takes ImpedanceGains, got {type(gi).__name__}")
                 imps = [gi]
@@ -173,7 +170,7 @@ def zoh_stability(
             vel = max(vel, max(gi.kd for gi in imps) / lam)
         for b_e, b_v in blocks:
             radius = max(radius, spectral_radius(zoh_map(b_e, b_v, dt)))
-    return Stability(name, rate, radius, radius < 1.0, a, vel, lam_min)
+    return Stability(entry.name, rate, radius, radius < 1.0, a, vel, lam_min)
 
 
 def stability_report(st: Stability) -> tuple[dict[str, object], str]:
@@ -235,8 +232,6 @@ def impedance_sampling_ratio(robot: Robot, kd: float, control_dt: float, q: np.n
 def control_rate(name: str, robot: Robot, gains: VPPGains | ImpedanceGains | None = None, performance: Performance | None = None) -> float:
     """The control rate a law needs: the first of vpp.laws.CONTROL_RATES at which its linearised
     zero-order-hold loop (:func:`zoh_stability`) is stable; the fastest if none is."""
-    from vpp.laws import CONTROL_RATES, law
-
     key = law(name).name
     for rate in CONTROL_RATES:
         if zoh_stability(key, robot, gains, performance, rate).stable:

@@ -10,10 +10,11 @@ from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from vpp.controllers import VPPGains
+from vpp.laws import law
 from vpp.performance import Performance
 from vpp.reproduce import progress
-from vpp.robot import robot_names
-from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, vpp_sampling_ratio
+from vpp.robot import Robot, load, robot_names
+from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig
 
 EXIT_USAGE = 2
@@ -101,18 +102,29 @@ def add_pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (it is off anyway unless stderr is a terminal)")
 
 
-def model_setup(a: argparse.Namespace) -> tuple[VPPGains, Performance, SimConfig]:
-    """Gains, funnel and simulation config from the model options (validated; warns at the sampled-data limit)."""
+def model_setup(a: argparse.Namespace, law_name: str = "vpp") -> tuple[VPPGains, Performance, SimConfig]:
+    """Gains, funnel and simulation config from the model options (validated).
+
+    Warns on stderr if law ``law_name``'s sampled loop is unstable at --control-rate (:func:`warn_if_unstable`).
+    """
     gains = VPPGains(k=a.k, ks=a.ks, kv=a.kv)
     perf = Performance(rho0=a.rho0, rho_inf=a.rho_inf, l=a.l)
     cfg = SimConfig(control_dt=1.0 / a.control_rate)
-    ratio = vpp_sampling_ratio(gains, perf, cfg.control_dt)
-    if ratio >= SAMPLING_WARN:
-        sys.stderr.write(
-            f"vpp: warning: k h'(0) dt / rho_inf = {ratio:.2f} at {a.control_rate:g} Hz is at the sampled-data limit "
-            f"(~{SAMPLING_LIMIT:g}): the VPP loop may oscillate out of the funnel; lower k, raise rho_inf or --control-rate\n"
-        )
+    warn_if_unstable(law_name, load(a.robot), gains, perf, a.control_rate)
     return gains, perf, cfg
+
+
+def warn_if_unstable(name: str, robot: Robot, gains: VPPGains, perf: Performance, rate_hz: float) -> None:
+    """One warning line on stderr if law ``name``'s linearised zero-order-hold loop is unstable at ``rate_hz``."""
+    entry = law(name)
+    st = zoh_stability(entry.name, robot, gains if entry.takes_vpp_gains else entry.impedance, perf, rate_hz)
+    if not st.stable:
+        sys.stderr.write(
+            f"vpp: warning: {entry.label} is unstable under zero-order hold at {rate_hz:g} Hz on robot {robot.name} "
+            f"(spectral radius {st.spectral_radius:.3f} >= 1, see `vpp stability`); raise --control-rate"
+            + (" or lower k" if entry.takes_vpp_gains else "")
+            + "\n"
+        )
 
 
 def show_progress(a: argparse.Namespace) -> bool:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from vpp.cli.options import add_command, add_model_options, emit, float_arg, model_setup
@@ -11,7 +10,6 @@ from vpp.errors import InvalidParameter
 from vpp.experiments import WALL_CASES, wall_experiment
 from vpp.laws import law
 from vpp.robot import load
-from vpp.sampling import SAMPLING_LIMIT, impedance_sampling_ratio
 
 DEFAULT_DELAY_S = 0.2
 CONTROLLERS = list(dict.fromkeys(w.controller for w in WALL_CASES))
@@ -19,20 +17,12 @@ CONTROLLERS = list(dict.fromkeys(w.controller for w in WALL_CASES))
 
 
 def run(a: argparse.Namespace) -> int:
-    gains, perf, cfg = model_setup(a)
+    gains, perf, cfg = model_setup(a, a.controller)
     entry = law(a.controller)
     if a.delay is not None and not entry.switches:
         raise InvalidParameter("--delay applies only to --controller switched")
     delay = DEFAULT_DELAY_S if a.delay is None else a.delay
     robot = load(a.robot)
-    if entry.impedance is not None:
-        kd = entry.impedance.kd
-        ratio = impedance_sampling_ratio(robot, kd, cfg.control_dt)
-        if ratio >= SAMPLING_LIMIT:
-            sys.stderr.write(
-                f"vpp: warning: stiff impedance (Kd={kd:g}) exceeds the ZOH stability limit at {a.control_rate:g} Hz "
-                f"(Kd dt / lambda_min(Mp) = {ratio:.2f} >= 2); try --control-rate 10000\n"
-            )
     m, _ = wall_experiment(a.controller, delay, robot, gains, perf, cfg)
     name = a.controller + (f" (delay {delay:g} s)" if entry.switches else "")
     text = "\n".join(

@@ -33,7 +33,7 @@ from vpp.reproduce.summary import (
     WallSummary,
 )
 from vpp.reproduce.sweep import Sweep, SweepPoint, clusters
-from vpp.sampling import impedance_sampling_ratio, vpp_sampling_ratio
+from vpp.sampling import impedance_sampling_ratio, vpp_sampling_ratio, zoh_stability
 from vpp.simulation import RunResult, SimConfig
 from vpp.theorem2 import force_level_estimate, mp_eigen_range, proven_force_level
 
@@ -82,27 +82,31 @@ def _walls(results: list[Any], cfg: SimConfig) -> WallSummary:
 
 
 def _wall_base(o: FigureOptions, results: list[Any]) -> WallSummary:
-    ratio = impedance_sampling_ratio(cached_robot(o.robot), STIFF.kd, o.config.control_dt)
+    robot = cached_robot(o.robot)
+    ratio = impedance_sampling_ratio(robot, STIFF.kd, o.config.control_dt)
+    st = zoh_stability("impedance", robot, STIFF, control_rate=_rate(o.config))
     note = (
         f"At {_rate(o.config):g} Hz zero-order-hold control the stiff impedance (Kd = {STIFF.kd:g}) "
-        f"{'is discretely unstable' if ratio >= 2 else 'is within the ZOH stability limit'} on this arm "
-        f"(Kd dt / lambda_min(Mp) = {ratio:.2f}, unstable above 2); the Fig. 7 claims use the "
-        f"{_rate(o.wall_config):g} Hz runs."
+        f"{'is discretely unstable' if not st.stable else 'is stable'} on this arm: the spectral radius of its "
+        f"linearised sampled loop over the task's poses is {st.spectral_radius:.3f} (stable iff < 1; "
+        f"Kd dt / lambda_min(Mp) = {ratio:.2f}); the Fig. 7 claims use the {_rate(o.wall_config):g} Hz runs."
     )
     base = _walls(results, o.config)
-    return WallSummary(base.control_rate_hz, base.controllers, ratio, note)
+    return WallSummary(base.control_rate_hz, base.controllers, ratio, note, st.spectral_radius)
 
 
 def _k2_base(o: FigureOptions, m: PulseMetrics) -> K2BaseRate:
     k2 = o.gains_k2.k
     ratio = vpp_sampling_ratio(o.gains_k2, o.performance, o.config.control_dt)
-    outcome = "stays nominal" if m.nominal else "leaves the funnel (max |x| = " + format(max(m.max_abs_x), ".3g") + ")"
+    st = zoh_stability("vpp", cached_robot(o.robot), o.gains_k2, o.performance, _rate(o.config))
+    outcome = "stays nominal" if m.nominal else "leaves the funnel (max |x| >> 1: an unstable loop, its size is not meaningful)"
     note = (
         f"With k = {k2:g} and no disturbance at all, the {_rate(o.config):g} Hz ZOH loop {outcome}: "
-        f"the field's slope k h'(0) / rho_inf = k pi^2 / (4 rho_inf) times dt is {ratio:.2f} (about 2 is the discrete limit), "
+        f"the spectral radius of the linearised sampled loop is {st.spectral_radius:.3f} "
+        f"({'unstable' if not st.stable else 'stable'}; the field's slope alone gives k h'(0) dt / rho_inf = {ratio:.2f}), "
         f"so the thresholds compared across k use {_rate(o.wall_config):g} Hz control."
     )
-    return K2BaseRate(k2, _rate(o.config), m.max_abs_x, m.nominal, ratio, note)
+    return K2BaseRate(k2, _rate(o.config), m.max_abs_x, m.nominal, ratio, note, st.spectral_radius)
 
 
 def _theorem1(o: FigureOptions, points: list[SweepPoint], res10: RunResult, res40: RunResult, level: CertifiedLevel) -> Theorem1:

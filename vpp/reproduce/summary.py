@@ -91,6 +91,8 @@ class K2BaseRate:
     zero_pulse_nominal: bool
     field_stiffness_ratio: float
     note: str
+    spectral_radius: float | None = field(default=None, metadata=OPTIONAL)
+    """Of the linearised zero-order-hold loop (vpp.sampling.zoh_stability): the loop is stable iff it is < 1."""
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,8 @@ class WallSummary:
     controllers: dict[str, WallRow]
     stiff_stability_ratio: float | None = field(default=None, metadata=OPTIONAL)
     note: str | None = field(default=None, metadata=OPTIONAL)
+    stiff_spectral_radius: float | None = field(default=None, metadata=OPTIONAL)
+    """Of the stiff impedance's linearised zero-order-hold loop (vpp.sampling.zoh_stability): stable iff < 1."""
 
 
 @dataclass(frozen=True)
