@@ -186,6 +186,7 @@ async def measure(url: str, pid: int, n: int, warmup: float, seconds: float) -> 
     )
     return {
         "sessions": n,
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "server_cores": round((cpu1 - cpu0) / seconds, 3),
         "sim_per_real": [round(f["sim_per_real"], 3) for f in figs],
         "scene_hz": [round(f["scene_hz"], 1) for f in figs],
@@ -228,6 +229,9 @@ def main() -> int:
     ap.add_argument("app_args", nargs="*", help="extra arguments for the app (after --)")
     args = ap.parse_args()
     port = free_port()
+    load = os.getloadavg()
+    if not args.json:  # the figures depend on what else runs on the machine: say it
+        print(f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} before the app starts", flush=True)
     proc = start_app(port, args.app_args)
     url = f"ws://127.0.0.1:{port}"
     failed = False
