@@ -3,17 +3,18 @@
 One row per recorded control instant (every ``DECIMATION``-th control step):
 time, joint angles, end-effector and desired positions, rho, the total Fc,
 the torques, and Fc split by source (pulse, obstacle, drag). Fc is the force
-the robot exerts on the environment (SPEC §2); the force *on* the robot is -Fc.
+the robot exerts on the environment (vpp.disturbances); the force *on* the robot is -Fc.
 Derived quantities (e = p - pd, x = e / rho, the mode) are computed on read.
 """
 
 from __future__ import annotations
 
-import io
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+from vpp.tables import csv_text
 
 RECORD_HZ = 100.0
 """Rows per simulated second."""
@@ -37,7 +38,7 @@ NCOL = len(COLUMNS)
 
 CSV_HEADER = COLUMNS + [f"e_{a}" for a in "xyz"] + [f"x_{a}" for a in "xyz"] + [f"contact_{a}" for a in "xyz"]
 CSV_UNITS = (
-    "# units: t [s], q [rad], p/pd/e/rho [m], fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
+    "units: t [s], q [rad], p/pd/e/rho [m], fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
 )
 
 
@@ -82,8 +83,11 @@ class Ring:
         """The newest ``n`` rows (all if None), oldest first (a copy)."""
         size = len(self)
         n = size if n is None else max(0, min(int(n), size))
-        idx = np.arange(self._n - n, self._n) % self.capacity
-        return self._a[idx]
+        end = self._n % self.capacity if self._n else 0
+        start = end - n
+        if start >= 0:
+            return self._a[start:end].copy()
+        return np.concatenate([self._a[start:], self._a[:end]])
 
     def span(self) -> tuple[float, float] | None:
         """(oldest t, newest t) or None if empty."""
@@ -100,27 +104,61 @@ class Ring:
         return rows[max(i, 0)].copy()
 
     def window(self, t_end: float, length: float, max_points: int) -> Window:
-        """Rows with t_end - length <= t <= t_end, thinned to at most ``max_points`` (the newest row kept)."""
-        rows = self.rows()
+        """Rows with t_end - length <= t <= t_end, thinned to at most ``max_points`` (see :func:`thin`)."""
+        rows = self._recent(t_end, length)
         t = rows[:, T]
         lo = int(np.searchsorted(t, t_end - length, side="left"))
         hi = int(np.searchsorted(t, t_end, side="right"))
-        rows = rows[lo:hi]
-        n = rows.shape[0]
-        if n > max_points:
-            stride = -(-n // max_points)
-            rows = rows[(n - 1) % stride :: stride]
-        return derive(rows)
+        return derive(thin(rows[lo:hi], max_points))
+
+    def _recent(self, t_end: float, length: float) -> NDArray[np.float64]:
+        """The newest rows enough to cover [t_end - length, t_end] when t_end is recent (else all rows)."""
+        last = self.last()
+        if last is None:
+            return self.rows()
+        n = int((last[T] - t_end + length) * RECORD_HZ * 1.25) + 4  # rows are RECORD_HZ apart in time
+        return self.rows(n)
+
+    def trail(self, t_end: float, length: float, points: int) -> NDArray[np.float64]:
+        """End-effector positions (points, 3) over [t_end - length, t_end], evenly thinned, the newest last."""
+        rows = self._recent(t_end, length)
+        t = rows[:, T]
+        rows = rows[int(np.searchsorted(t, t_end - length, side="left")) : int(np.searchsorted(t, t_end, side="right"))]
+        stride = max(1, -(-rows.shape[0] // points))
+        return rows[(rows.shape[0] - 1) % stride :: stride, P : P + 3] if rows.shape[0] else rows[:, P : P + 3]
+
+    def sample(self, ts: NDArray[np.float64]) -> Window:
+        """For each time of ts, the newest row at or before it (the oldest row before the ring's start)."""
+        rows = self._recent(float(ts[-1]), float(ts[-1] - ts[0])) if len(ts) else self.rows()
+        if rows.shape[0] == 0:
+            return derive(np.zeros((0, NCOL)))
+        i = np.searchsorted(rows[:, T], ts, side="right") - 1
+        return derive(rows[np.clip(i, 0, rows.shape[0] - 1)])
 
     def csv(self) -> bytes:
-        """The whole ring as CSV text (a units comment line, a header, one line per row)."""
+        """The whole ring as CSV (vpp.tables: a units comment line, a header, one line per row)."""
         w = derive(self.rows())
         table = np.hstack([w.rows, w.e, w.x, w.mode.astype(float)])
-        buf = io.StringIO()
-        buf.write(CSV_UNITS + "\n")
-        buf.write(",".join(CSV_HEADER) + "\n")
-        np.savetxt(buf, table, delimiter=",", fmt="%.9g")
-        return buf.getvalue().encode()
+        return csv_text(dict(zip(CSV_HEADER, table.T, strict=True)), comments=(CSV_UNITS,)).encode()
+
+
+def thin(rows: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:
+    """At most ``max_points`` rows: the rows in stretches of equal count, from each the one of largest max_i |x_i|.
+
+    The newest row is always kept (it is the live instant), and a short peak
+    (a 0.1 s pulse in a 5 s window) is not stepped over as a fixed stride would.
+    """
+    n = rows.shape[0]
+    if n <= max_points:
+        return rows
+    stride = -(-(n - 1) // (max_points - 1))
+    body = rows[: n - 1]
+    m = body.shape[0] // stride * stride
+    head = body[body.shape[0] - m :]  # whole stretches, ending just before the newest row
+    rho = head[:, RHO : RHO + 1]
+    x = np.abs(head[:, P : P + 3] - head[:, PD : PD + 3]) / np.where(rho > 0.0, rho, np.inf)
+    pick = np.argmax(x.max(axis=1).reshape(-1, stride), axis=1) + np.arange(0, m, stride)
+    return np.vstack([head[pick], rows[-1:]])
 
 
 def derive(rows: NDArray[np.float64]) -> Window:

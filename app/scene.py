@@ -1,83 +1,78 @@
-"""The 3D scene of one view: the arm (Pinocchio's ViserVisualizer), the desired path and point,
-the performance region, the force arrows and the drag gizmo.
+"""The 3D scene of one view: the arm (Pinocchio's ViserVisualizer), the desired path and point, the
+magnified funnel, the force arrows, a trail of the end effector, the drag gizmo, and, while
+comparing, a second translucent arm.
 
-The performance region is the box |p_i - pd_i| < rho(t) around the desired
-point (half-size rho per axis), green in the nominal mode and red once any
-axis is in contact reaction (|x_i| >= 1). Each force on the end effector
-(-Fc of each source: pulse, obstacle, drag) is an arrow of FORCE_SCALE m/N
-with its magnitude in N written at the tip.
+The funnel is the box |e_i| < rho(t) around the desired point, drawn
+``magnify`` times larger (its factor written beside it, "funnel ×50"), with a
+dot at pd + magnify·e for each arm: the dot is inside the box exactly when
+the arm is in the nominal mode. Box colour and the label's text both say the
+mode. Each force on an end effector (-Fc of each source: pulse, obstacle,
+drag) is an arrow of FORCE_SCALE m/N with its magnitude in N at the tip.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from pinocchio.visualize import ViserVisualizer
 
 from app import record as R
+from app.arm import POSE_TOL, Arrows, ScopedVisualizer, moved, send_position
 from vpp.robot import Robot
 
-FORCE_SCALE = 0.005
-"""Arrow length per newton [m/N]."""
-MIN_FORCE = 0.05
-"""Forces below this are not drawn [N]."""
 NOMINAL_RGB = (40, 170, 90)
 CONTACT_RGB = (220, 50, 50)
-FORCES = (("pulse", R.F_PULSE, (230, 120, 20)), ("obstacle", R.F_OBSTACLE, (140, 60, 200)), ("drag", R.F_DRAG, (30, 120, 230)))
+TWIN_RGBA = (0.35, 0.45, 0.95, 0.35)
+FUNNEL_SIDE = 0.1
+"""Side of the drawn funnel box at rho = rho_inf [m]: sets the magnification (rounded to 1, 2, 5 x 10^n)."""
+DOT_CLIP = 3.0
+"""The error dots stay within ±DOT_CLIP ρ per axis (three boxes' half-widths; the x plot is clipped alike)."""
+TRAIL_S = 1.0
+"""Length of the end-effector trail [s]."""
+TRAIL_POINTS = 20
+"""Points of the trail."""
+TRAIL_EVERY = 6
+"""Frames between two updates of the trail."""
 
-
-POSE_TOL = 1e-5
-"""Pose changes below this (m, or quaternion components) are not sent."""
 GIZMO_EVERY = 3
 """Frames between two moves of the drag gizmo to the end effector."""
 
 
-def _moved(a: list[float], b: list[float], tol: float) -> bool:
-    return any(abs(x - y) > tol for x, y in zip(a, b, strict=True))
+def magnification(rho_inf: float) -> float:
+    """The 1-2-5 number nearest below FUNNEL_SIDE / (2 rho_inf) (at least 1)."""
+    raw = FUNNEL_SIDE / (2.0 * rho_inf)
+    if raw <= 1.0:
+        return 1.0
+    decade = 10.0 ** math.floor(math.log10(raw))
+    return max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= raw)
 
 
-class ScopedVisualizer(ViserVisualizer):
-    """Pinocchio's ViserVisualizer drawing into one scope: a ViserServer (shared) or a ClientHandle (one tab).
+def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(camera position, look-at) showing the arm at its start pose and the desired path.
 
-    ViserVisualizer only uses ``viewer.scene``; its initViewer insists on a
-    ViserServer, so this one takes anything with a scene.
+    ``portrait``: a phone, whose lower part the control sheet covers: farther, and the arm in the upper part.
     """
-
-    def initViewer(self, viewer: Any = None, **_: Any) -> None:  # noqa: N802 - Pinocchio's name
-        self.viewer = viewer
-        self.frames: dict[str, Any] = {}
-        self._poses: dict[str, tuple[list[float], list[float]]] = {}
-
-    def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
-        """As Pinocchio's, for the visual model, but a pose is sent only when it changed.
-
-        viser's own check (np.allclose on every set) costs more than the
-        message; a static base and a link turning about its own axis then cost nothing.
-        """
-        if geometry_type != pin.GeometryType.VISUAL:
-            return super().updatePlacements(geometry_type)
-        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
-        prefix = self.viewerRootNodeName + "/visual/"
-        for gid, geometry_object in enumerate(self.visual_model.geometryObjects):
-            M = self.visual_data.oMg[gid]
-            name = prefix + geometry_object.name
-            pos = M.translation.tolist()
-            wxyz = pin.Quaternion(M.rotation).coeffs()[[3, 0, 1, 2]].tolist()
-            frame = self.frames[name]
-            last_pos, last_wxyz = self._poses.get(name, (None, None))
-            if last_pos is None or _moved(pos, last_pos, POSE_TOL):
-                frame.position = last_pos = pos
-            if last_wxyz is None or _moved(wxyz, last_wxyz, POSE_TOL):
-                frame.wxyz = last_wxyz = wxyz
-            self._poses[name] = (last_pos, last_wxyz)
+    q = robot.ik(robot.spec.start)
+    pin.forwardKinematics(robot.model, robot.data, q)
+    joints = np.array([m.translation for m in robot.data.oMi])
+    pts = np.vstack([joints, path, np.zeros((1, 3))])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(0.25, 0.5 * float(np.linalg.norm(hi - lo)))
+    direction = np.array([1.0, -1.3, 0.75])
+    distance = (5.0 if portrait else 2.7) * radius
+    if portrait:
+        centre = centre - np.array([0.0, 0.0, 0.9 * radius])
+    eye = centre + distance * direction / np.linalg.norm(direction)
+    return tuple(eye.tolist()), tuple(centre.tolist())
 
 
 class SceneView:
-    """Scene nodes of one view and their update from a recorded row."""
+    """Scene nodes of one view and their update from recorded rows."""
 
     def __init__(self, scope: Any, on_drag: Callable[[NDArray[np.float64] | None], None]) -> None:
         self.scope = scope
@@ -85,49 +80,73 @@ class SceneView:
         self._on_drag = on_drag
         self._dragging = False
         self._q: list[float] | None = None
+        self._tq: list[float] | None = None
         self._pd: list[float] | None = None
         self._frame = 0
-        self._rho = -1.0
+        self._box = (-1.0, -1.0)  # (rho, magnify) drawn
+        self._label = ""
         self._contact: bool | None = None
-        self._shown: dict[str, bool] = {}
+        self._sent: dict[int, list[float]] = {}  # id(handle) -> last position sent
         self.vis: ScopedVisualizer | None = None
+        self.twin: ScopedVisualizer | None = None
+        self.twin_label = ""
+        self.main_label = ""
         self.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, 0.0))
         self.desired = self.scene.add_frame("/desired", show_axes=False)
-        self.scene.add_icosphere("/desired/point", radius=0.012, color=(250, 200, 0))
+        self.scene.add_icosphere("/desired/point", radius=0.008, color=(250, 200, 0))
         self.funnel = self.scene.add_box(
-            "/desired/funnel", color=NOMINAL_RGB, dimensions=(0.04, 0.04, 0.04), opacity=0.35, cast_shadow=False
+            "/desired/funnel", color=NOMINAL_RGB, dimensions=(0.04, 0.04, 0.04), opacity=0.3, cast_shadow=False
         )
-        self.arrows = {}
-        self.labels = {}
-        for name, _, rgb in FORCES:
-            self.arrows[name] = self.scene.add_arrows(
-                f"/forces/{name}", np.zeros((1, 2, 3)), rgb, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
-            )
-            self.labels[name] = self.scene.add_label(f"/forces/{name}_label", text="", visible=False)
-            self._shown[name] = False
+        self.dot = self.scene.add_icosphere("/desired/error", radius=0.007, color=(20, 20, 20))
+        self.twin_dot = self.scene.add_icosphere("/desired/error_twin", radius=0.007, color=(90, 110, 240), visible=False)
+        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-right", font_screen_scale=1.0)
+        self.forces = Arrows(self.scene, "/forces")
+        self.twin_forces: Arrows | None = None
+        self.trail = self.scene.add_line_segments(
+            "/trail", np.zeros((1, 2, 3), dtype=np.float32), (60, 60, 60), thickness=2.5, thickness_units="screen"
+        )
         self.gizmo = self.scene.add_transform_controls("/drag", scale=0.15, disable_rotations=True, depth_test=False)
         self.gizmo.on_update(self._gizmo_moved)
-        self.path = None
+        self.path: Any = None
 
     # ------------------------------------------------------------------ robot and path
-    def load_robot(self, robot: Robot, path: NDArray[np.float64]) -> None:
-        """(Re)build the arm's nodes and the desired path (after a robot or task change)."""
-        if self.vis is not None:  # removing the roots removes their children
-            self.vis.visualRootFrame.remove()
-            self.vis.collisionRootFrame.remove()
-            self.vis.framesRootFrame.remove()
+    def load_robot(self, robot: Robot, path: NDArray[np.float64], twin: str | None = None, main: str = "") -> None:
+        """(Re)build the arm's nodes (law ``main``, and the comparison arm's, law ``twin``) and the desired path."""
+        self.main_label = main
+        for vis in (self.vis, self.twin):
+            if vis is not None:  # removing the roots removes their children
+                vis.visualRootFrame.remove()
+                vis.collisionRootFrame.remove()
+                vis.framesRootFrame.remove()
+        if self.twin_forces is not None:
+            self.twin_forces.remove()
+            self.twin_forces = None
         self.vis = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)
         self.vis.initViewer(self.scope)
         self.vis.loadViewerModel(rootNodeName="/robot")
-        self._q = None
-        self._pd = None
+        self.twin = None
+        self.twin_label = twin or ""
+        if twin is not None:
+            self.twin = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)
+            self.twin.initViewer(self.scope)
+            self.twin.loadViewerModel(rootNodeName="/twin", visual_color=list(TWIN_RGBA))
+            self.twin_forces = Arrows(self.scene, "/twin_forces", tag=f"{twin}: ", light=True)
+        self.twin_dot.visible = twin is not None
+        self._q = self._tq = self._pd = None
+        self._label = ""
         if self.path is not None:
             self.path.remove()
         self.path = self.scene.add_spline_catmull_rom("/path", points=path, color=(250, 200, 0), thickness=2.0, thickness_units="screen")
 
     # ------------------------------------------------------------------ per frame
-    def update(self, row: NDArray[np.float64]) -> None:
-        """Show the state of one recorded row."""
+    def update(
+        self,
+        row: NDArray[np.float64],
+        rho_inf: float,
+        twin_row: NDArray[np.float64] | None = None,
+        trail: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Show the state of one recorded row (and the comparison's at the same instant)."""
         assert self.vis is not None
         q = row[R.Q : R.Q + 3].tolist()
         if q != self._q:
@@ -136,32 +155,55 @@ class SceneView:
         p = row[R.P : R.P + 3]
         pd = row[R.PD : R.PD + 3].tolist()
         rho = float(row[R.RHO])
-        if self._pd is None or _moved(pd, self._pd, POSE_TOL):
-            self.desired.position = pd
+        if self._pd is None or moved(pd, self._pd, POSE_TOL):
+            send_position(self.desired, pd)
             self._pd = pd
-        if abs(rho - self._rho) > 1e-6:
-            self.funnel.dimensions = (2 * rho, 2 * rho, 2 * rho)
-            self._rho = rho
-        contact = bool(np.any(np.abs(p - pd) >= rho))
+        mag = magnification(rho_inf)
+        if abs(rho - self._box[0]) > 1e-6 or mag != self._box[1]:
+            half = rho * mag
+            self.funnel.dimensions = (2 * half, 2 * half, 2 * half)
+            self.funnel_label.position = (-half, -half, half)
+            self._box = (rho, mag)
+        e = p - np.asarray(pd)
+        clip = DOT_CLIP * rho
+        self._move(self.dot, (mag * np.clip(e, -clip, clip)).tolist())
+        contact = bool(np.any(np.abs(e) >= rho))
+        modes = [("", contact)]
+        if twin_row is not None and self.twin is not None:
+            tq = twin_row[R.Q : R.Q + 3].tolist()
+            if tq != self._tq:
+                self.twin.display(np.asarray(tq))
+                self._tq = tq
+            te = twin_row[R.P : R.P + 3] - twin_row[R.PD : R.PD + 3]
+            self._move(self.twin_dot, (mag * np.clip(te, -clip, clip)).tolist())
+            modes.append((f"{self.twin_label} (translucent): ", bool(np.any(np.abs(te) >= twin_row[R.RHO]))))
+            modes[0] = (f"{self.main_label} (solid): ", contact)
+            if self.twin_forces is not None:
+                self.twin_forces.update(twin_row)
         if contact != self._contact:
             self.funnel.color = CONTACT_RGB if contact else NOMINAL_RGB
             self._contact = contact
-        for name, col, _ in FORCES:
-            f = -row[col : col + 3]  # the force on the robot
-            mag = float(np.linalg.norm(f))
-            show = mag >= MIN_FORCE
-            if show:
-                tip = p + FORCE_SCALE * f
-                self.arrows[name].points = np.array([[p, tip]], dtype=np.float32)
-                self.labels[name].position = tip
-                self.labels[name].text = f"{name} {mag:.1f} N"
-            if show != self._shown[name]:
-                self.arrows[name].visible = show
-                self.labels[name].visible = show
-                self._shown[name] = show
+        label = f"funnel ×{mag:g}\n" + "\n".join(f"{tag}{'CONTACT REACTION' if c else 'nominal'}" for tag, c in modes)
+        if label != self._label:
+            self.funnel_label.text = label
+            self._label = label
+        self.forces.update(row)
         self._frame += 1
+        if trail is not None and trail.shape[0] >= 2:
+            self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
         if not self._dragging and self._frame % GIZMO_EVERY == 0:
             self.gizmo.position = p
+
+    def wants_trail(self) -> bool:
+        """True on the frames that redraw the trail (every TRAIL_EVERY)."""
+        return (self._frame + 1) % TRAIL_EVERY == 0
+
+    def _move(self, handle: Any, position: list[float]) -> None:
+        """Set a node's position unless it moved less than POSE_TOL since it was last sent."""
+        last = self._sent.get(id(handle))
+        if last is None or moved(position, last, POSE_TOL):
+            send_position(handle, position)
+            self._sent[id(handle)] = position
 
     # ------------------------------------------------------------------ drag to push
     def _gizmo_moved(self, event: Any) -> None:

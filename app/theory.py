@@ -1,14 +1,20 @@
-"""The live theory readout and the potential plot, every number from vpp (Section II, Theorem 1).
+"""The live theory readout and the potential plot, every number from vpp (Section II, Theorems 1 and 2).
 
 The robot's disturbance on each axis is read as Delta_i = |Fc_i| / Kv: in the
 closed loop (33) a steady force Fc gives s = -Kv^-1 Fc, and s enters the
-error dynamics as the d of (1). So Theorem 1's bound Delta <= h_M k (17)
-predicts a steady force limit of Kv h_M k = Kv pi k / 4.
+error dynamics as the d of (1). Three force levels are kept apart and named:
+
+* proven: vpp.theorem2.proven_force_level, from (41) with the range of the
+  eigenvalues of Mp over the poses of the task (a sufficient condition);
+* estimated: Kv h_M k = Kv pi k / 4, Theorem 1's bound (17) read through the
+  steady-state s = -Kv^-1 Fc (an approximation, not a sufficient condition);
+* measured: the peak |Fc| the simulation recorded since the last disturbance.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,8 +22,10 @@ from numpy.typing import NDArray
 from vpp.controllers import VPPGains
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
+from vpp.laws import LAWS
 from vpp.performance import Performance
-from vpp.sampling import SAMPLING_LIMIT, SAMPLING_WARN, vpp_sampling_ratio
+from vpp.sampling import Stability, zoh_stability
+from vpp.theorem2 import force_level_estimate, proven_force_level, velocity_disturbance
 from vpp.transformation import V
 
 X_RANGE = 1.5
@@ -30,29 +38,74 @@ class Theory(NamedTuple):
     """What Theorem 1 and Remark 1 say for the current gains, funnel and force."""
 
     bound: float  # h_M k [m/s]
-    force_limit: float  # Kv h_M k [N]
+    force_limit: float  # Kv h_M k [N], estimated
     delta: float  # max_i |Fc_i| / Kv [m/s]
     d0: InvariantSet | None  # None: Delta > h_M k, no invariant set
     rho0_min: float | None  # Remark 1: |e(0)| / varsigma2 [m]
 
 
+def proven_level(gains: VPPGains, eigen_range: tuple[float, float]) -> float:
+    """vpp.theorem2's proven force level [N] for the range (lam_min, lam_max) of Mp over the task's poses."""
+    return float(proven_force_level(gains, *eigen_range))
+
+
 def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
     """Theorem 1 for the force fc (3,) [N] with the VPP gains, and Remark 1 for the initial error |e(0)| = e0 [m]."""
-    delta = float(np.max(np.abs(fc))) / gains.kv
+    delta = velocity_disturbance(fc, gains)
     try:
         d0: InvariantSet | None = invariant_set(delta, gains.k)
         rho0_min: float | None = min_rho0(e0, delta, gains.k)
     except NoInvariantSet:
         d0, rho0_min = None, None
-    return Theory(max_disturbance(gains.k), gains.kv * max_disturbance(gains.k), delta, d0, rho0_min)
+    return Theory(max_disturbance(gains.k), force_level_estimate(gains), delta, d0, rho0_min)
 
 
-def readout_markdown(th: Theory, gains: VPPGains, perf: Performance, controller: str, x: NDArray[np.float64], control_hz: float) -> str:
-    """The readout panel: Theorem 1, Remark 1 and the mode of each axis."""
+_stability: dict[tuple[Any, ...], Stability] = {}
+_STABILITY_KEPT = 256
+
+
+def stability(controller: str, robot: Any, gains: VPPGains, perf: Performance, control_hz: float) -> Stability:
+    """vpp.sampling.zoh_stability of the running loop (remembered: it linearises over the task's poses)."""
+    own = LAWS[controller].takes_vpp_gains  # the impedance laws have gains of their own
+    key = (controller, robot.spec.name, gains if own else None, perf if own else None, control_hz)
+    st = _stability.get(key)
+    if st is None:
+        st = zoh_stability(controller, robot, gains if own else None, perf if own else None, control_hz)
+        if len(_stability) >= _STABILITY_KEPT:
+            _stability.clear()
+        _stability[key] = st
+    return st
+
+
+def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any) -> str:
+    """The control rate and what vpp.sampling.zoh_stability says of the sampled loop there (a warning if unstable)."""
+    head = f"Control {control_hz / 1000:g} kHz, zero-order hold"
+    st = stability(controller, robot, gains, perf, control_hz)
+    if st.stable:
+        return f"{head}: linearised loop spectral radius {st.spectral_radius:.3f} < 1, stable (vpp.sampling)"
+    return (
+        f"{head}  \n⚠ linearised loop spectral radius **{st.spectral_radius:.3f} > 1: unstable** at this rate; lower k or Kv, or raise ρ∞"
+    )
+
+
+def readout_markdown(
+    th: Theory,
+    gains: VPPGains,
+    perf: Performance,
+    controller: str,
+    x: NDArray[np.float64],
+    control_hz: float,
+    proven: float | None,
+    robot: Any,
+) -> str:
+    """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis."""
     lines = [
-        f"**Theorem 1** (17): Δ ≤ h_M·k = π·{gains.k:.3g}/4 = **{th.bound:.4g} m/s**",
-        f"Steady force limit ≈ Kv·πk/4 = **{th.force_limit:.3g} N**",
-        f"Now: Δ = max|Fc|/Kv = {th.delta:.3g} m/s",
+        "**Force levels** on the end effector:",
+        f"- proven (Theorem 2, (41), over the task's poses): **{proven:.3g} N**"
+        if proven is not None
+        else "- proven (Theorem 2): about the VPP law only",
+        f"- estimated Kv·πk/4 = **{th.force_limit:.3g} N** (an approximation, not a sufficient condition)",
+        f"**Theorem 1** (17): Δ ≤ h_M·k = π·{gains.k:.3g}/4 = **{th.bound:.4g} m/s**; now Δ = max|Fc|/Kv = {th.delta:.3g} m/s",
     ]
     if th.d0 is None:
         lines.append("ℓ, ς2: **no invariant set** (Δ > h_M·k): contact reaction")
@@ -65,21 +118,25 @@ def readout_markdown(th: Theory, gains: VPPGains, perf: Performance, controller:
         lines.append(
             f"Remark 1: ρ0 = {perf.rho0 * 1e3:.3g} mm {'≥' if ok else '<'} |e(0)|/ς2 = {th.rho0_min * 1e3:.3g} mm {'✓' if ok else '✗'}"
         )
-    modes = ", ".join(
-        f"{a}: {'**contact reaction**' if abs(v) >= 1.0 else 'nominal'} ({abs(v):.2f})" for a, v in zip("xyz", x, strict=True)
-    )
-    lines.append(f"Mode |x|: {modes}")
-    if controller != "vpp":
-        lines.append(f"_Theorem 1 is about the VPP law; running {controller}._")
-    lines.append(f"Control {control_hz / 1000:g} kHz, zero-order hold")
-    if controller in ("vpp", "ppc"):
-        ratio = vpp_sampling_ratio(gains, perf, 1.0 / control_hz)
-        if ratio >= SAMPLING_WARN:
-            lines.append(
-                f"⚠ k·h′(0)·dt/ρ∞ = **{ratio:.2f}**: at the sampled-data limit (≈ {SAMPLING_LIMIT:g}) the loop "
-                "oscillates out of the funnel; lower k or raise ρ∞"
-            )
+    if not LAWS[controller].theorem1:
+        lines.append(f"_Theorems 1 and 2 are about the VPP law; running {LAWS[controller].label}._")
+    lines.append(sampling_line(controller, gains, perf, control_hz, robot))
     return "  \n".join(lines)
+
+
+def mode_markdown(x: NDArray[np.float64]) -> str:
+    """Per axis: nominal or contact reaction, with |x_i|."""
+    return "Mode: " + ", ".join(
+        f"{a} {'**contact reaction**' if abs(v) >= 1.0 else 'nominal'} ({abs(v):.2f})" for a, v in zip("xyz", x, strict=True)
+    )
+
+
+def response_markdown(rows: Sequence[tuple[str, float, float]], since: float | None) -> str:
+    """Measured: per law, the peak |Fc| and the largest |e| since the last disturbance began."""
+    if since is None or not rows:
+        return "_Push, or run a scenario: the peak force and the largest error of each law show here (measured)._"
+    head = f"Since the last disturbance (t = {since:.2f} s), measured:  \n"
+    return head + "  \n".join(f"**{law}**: peak |Fc| **{f:.1f} N**, largest |e| **{e * 1e3:.2f} mm**" for law, f, e in rows)
 
 
 def potential_series(x: NDArray[np.float64], d0: InvariantSet | None) -> tuple[NDArray[np.float64], ...]:

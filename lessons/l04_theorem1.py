@@ -20,7 +20,7 @@ TITLE = "Theorem 1"
 MARKDOWN = "04_theorem1.md"
 
 KS = 5.0
-PERF = Performance()  # rho0 = 20 mm, rho_inf = 1 mm, l = 20 1/s
+FUNNEL = Performance()  # rho0 = 20 mm, rho_inf = 1 mm, l = 20 1/s
 
 DISTURBANCES: dict[str, Callable[[float], Callable[[float], float]]] = {
     "constant +Delta (worst case)": lambda delta: lambda t: delta,
@@ -44,6 +44,7 @@ def check() -> list[str]:
         worst < 1e-9,
         f"(24) varsigma1 = ell, varsigma2 = 1 - ell, ell = arcsin(4 Delta/(pi k))/pi match the numerical roots (max deviation {worst:.1e})",
     )
+    c.value("roots_dev", worst, "{:.0e}")
     c.claim(
         invariant_set(max_disturbance(0.4), 0.4).varsigma2 == 0.5,
         "at Delta = pi k / 4 the set shrinks to |x| <= 1/2 (varsigma1 = varsigma2 = 1/2)",
@@ -66,24 +67,32 @@ def check() -> list[str]:
             delta = frac * max_disturbance(k)
             s2 = invariant_set(delta, k).varsigma2
             for make in DISTURBANCES.values():
-                run = simulate_scalar(make(delta), s2 * PERF.rho0, 0.6, PERF, k=k, ks=KS, n_out=601)  # rho(0.6 s) ~ rho_inf
+                run = simulate_scalar(make(delta), s2 * FUNNEL.rho0, 0.6, FUNNEL, k=k, ks=KS, n_out=601)  # rho(0.6 s) ~ rho_inf
                 worst_excess = max(worst_excess, float(np.max(np.abs(run.x))) - s2)
                 runs += 1
     c.claim(
         worst_excess < 1e-6,
         f"D0 is invariant: {runs} runs from |x(0)| = varsigma2, max_t |x| - varsigma2 = {worst_excess:.1e} (k in 0.1..1, Delta <= pi k/4)",
     )
+    c.value("runs", runs, "{:d}")
+    c.value("excess", max(worst_excess, 0.0), "{:.0e}")
     # escape: a constant disturbance above pi k / 4 pushes x out of D
     escapes = []
     for k in (0.1, 0.4, 1.0):
         delta = 1.1 * max_disturbance(k)
-        run = simulate_scalar(DISTURBANCES["constant +Delta (worst case)"](delta), 0.0, 2.0, PERF, k=k, ks=KS, n_out=2001)
+        run = simulate_scalar(DISTURBANCES["constant +Delta (worst case)"](delta), 0.0, 2.0, FUNNEL, k=k, ks=KS, n_out=2001)
         out = np.flatnonzero(np.abs(run.x) >= 1.0)
         escapes.append(float(run.t[out[0]]) if out.size else math.nan)
     c.claim(
         all(math.isfinite(t) for t in escapes),
         "Delta = 1.1 pi k/4 (constant): x leaves D at t = " + ", ".join(f"{t:.3f} s" for t in escapes) + " for k = 0.1, 0.4, 1",
     )
+    for kk, te in zip(("01", "04", "1"), escapes, strict=True):
+        c.value(f"escape_{kk}", te, "{:.3f}")
+    s04 = invariant_set(0.2, 0.4)
+    c.value("s1_02", s04.varsigma1, "{:.4f}")
+    c.value("s2_02", s04.varsigma2, "{:.4f}")
+    c.value("dmax04", max_disturbance(0.4), "{:.3f}")
     return c.done()
 
 
@@ -114,7 +123,7 @@ def build(page: Page) -> None:
         except NoInvariantSet:
             s = None
         x0 = s.varsigma2 if s is not None else 0.99
-        run = simulate_scalar(DISTURBANCES[shape.value](delta), x0 * PERF.rho0, 1.5, PERF, k=k, ks=KS, n_out=751)
+        run = simulate_scalar(DISTURBANCES[shape.value](delta), x0 * FUNNEL.rho0, 1.5, FUNNEL, k=k, ks=KS, n_out=751)
         p_x.update(run.t, run.x, np.full(run.t.size, s.varsigma2 if s else np.nan), np.ones(run.t.size))
         if s is not None:
             d0.visible = True

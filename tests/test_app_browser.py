@@ -43,18 +43,28 @@ def wait_for(cond: Callable[[], Any], timeout: float = 20.0, what: str = "condit
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
-def open_page(browser: Any, app: App) -> tuple[Any, Any, Session]:
+def open_page(browser: Any, app: App, width: int = 1400, height: int = 900, phone: bool = False) -> tuple[Any, Any, Session]:
     """A new tab on the app; returns (context, page, its session) once the session runs."""
     before = set(app.sessions)
-    ctx = browser.new_context(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+    ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True, is_mobile=phone, has_touch=phone)
     page = ctx.new_page()
     page.goto(app.url)
     page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
     (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
     session = app.sessions[key]
-    page.get_by_role("button", name="Push +x").wait_for(timeout=LOAD_S * 1000)
+    push_button(page, "+x").wait_for(timeout=LOAD_S * 1000)
     wait_for(lambda: session.t > 0.2, 20.0, "the session to run")
     return ctx, page, session
+
+
+def push_button(page: Any, axis: str) -> Any:
+    """The Push button of one axis (a button of the "Push" group)."""
+    return page.get_by_role("button", name=axis, exact=True).first
+
+
+def open_tab(page: Any, name: str) -> None:
+    """Show one tab of the control panel's folded settings (Funnel, Push, Task, Record, Lessons)."""
+    page.get_by_role("tab", name=name, exact=True).first.click()
 
 
 def slider_id(page: Any, label: str) -> str:
@@ -108,7 +118,7 @@ def test_a_push_button_drives_x_out_of_the_funnel_and_back(browser: Any, app: Ap
         set_number(page, "pulse amplitude [N]", 60)
         wait_for(lambda: session.pulse_amplitude == 60.0, 10.0, "the amplitude to reach the session")
         t0 = session.t
-        page.get_by_role("button", name="Push +x").click()
+        push_button(page, "+x").click()
         wait_for(lambda: np.abs(x_since(session, t0).x).max() > 1.0, 10.0, "|x| > 1 after the push")
         w = x_since(session, t0)
         assert w.mode.any(axis=1).any() and not w.mode[0].any()  # the mode changed: nominal -> contact reaction
@@ -133,6 +143,7 @@ def test_a_refused_value_is_notified_and_the_last_good_one_kept(browser: Any, ap
     """rho_inf >= rho0 makes no funnel: refused with a visible notification, the slider goes back."""
     ctx, page, session = open_page(browser, app)
     try:
+        open_tab(page, "Funnel")
         set_number(page, "ρ0", 0.003)
         wait_for(lambda: session.performance.rho0 == pytest.approx(0.003), 10.0, "rho0 = 3 mm")
         set_number(page, "ρ∞", 0.005)
@@ -152,7 +163,7 @@ def test_two_pages_have_independent_sessions(browser: Any, app: App) -> None:
         press_slider(page_a, "k", "ArrowRight", 10)
         wait_for(lambda: abs(a.gains.k - 0.5) < 1e-9, 10.0, "k = 0.5 on page A")
         t0 = b.t
-        page_a.get_by_role("button", name="Push +x").click()
+        push_button(page_a, "+x").click()
         wait_for(lambda: np.abs(x_since(a, t0).x).max() > 1.0, 10.0, "A pushed out of its funnel")
         time.sleep(0.5)
         assert b.gains.k == pytest.approx(0.4)
@@ -167,14 +178,14 @@ def test_closing_one_page_mid_run_leaves_the_other_running(browser: Any, app: Ap
     ctx_b, page_b, b = open_page(browser, app)
     try:
         n = len(app.sessions)
-        page_a.get_by_role("button", name="Push −y").click()  # mid-update: a pulse in flight
+        push_button(page_a, "−y").click()  # mid-update: a pulse in flight
         ctx_a.close()
         wait_for(lambda: len(app.sessions) == n - 1, 20.0, "the closed tab's session to be freed")
         assert all(s is not a for s in app.sessions.values())
         t0, w0 = b.t, time.time()
         time.sleep(1.5)
         assert b.t - t0 > 0.8 * (time.time() - w0)  # still real time
-        assert page_b.get_by_role("button", name="Push +x").is_visible()
+        assert push_button(page_b, "+x").is_visible()
     finally:
         ctx_b.close()
 
@@ -182,6 +193,7 @@ def test_closing_one_page_mid_run_leaves_the_other_running(browser: Any, app: Ap
 def test_download_csv_gives_the_recording(browser: Any, app: App) -> None:
     ctx, page, session = open_page(browser, app)
     try:
+        open_tab(page, "Record")
         with page.expect_download(timeout=20_000) as info:
             page.get_by_role("button", name="Download CSV").click()
         text = open(info.value.path()).read()
@@ -213,7 +225,7 @@ def open_shared(browser: Any, app: App) -> tuple[Any, Any, None]:
     ctx = browser.new_context(viewport={"width": 1400, "height": 900})
     page = ctx.new_page()
     page.goto(app.url)
-    page.get_by_role("button", name="Push +x").wait_for(timeout=LOAD_S * 1000)
+    push_button(page, "+x").wait_for(timeout=LOAD_S * 1000)
     return ctx, page, None
 
 
@@ -251,7 +263,7 @@ def test_workers_behind_one_port_each_take_a_tab(browser: Any) -> None:
         pages = [ctx.new_page(), ctx.new_page()]
         for page in pages:
             page.goto(front.url)
-            page.get_by_role("button", name="Push +x").wait_for(timeout=LOAD_S * 1000)
+            push_button(page, "+x").wait_for(timeout=LOAD_S * 1000)
         wait_for(lambda: front.tabs() == [1, 1], 20.0, "one tab per worker")
         pages[0].close()
         wait_for(lambda: sorted(front.tabs()) == [0, 1], 20.0, "the closed tab to leave its worker")
@@ -268,7 +280,7 @@ def test_lessons_menu_opens_a_lesson_page(browser: Any, app: App) -> None:
     """The app links the lessons: 'Open lesson' starts lesson 1's page and shows its link, which serves the lesson."""
     ctx, page, _ = open_page(browser, app)
     try:
-        page.get_by_text("Lessons", exact=True).click()  # the folder starts collapsed
+        open_tab(page, "Lessons")
         page.get_by_role("button", name="Open lesson").click()
         link = page.locator('a[href^="http://127.0.0.1:"]').first
         link.wait_for(timeout=LOAD_S * 1000)

@@ -19,9 +19,9 @@ from vpp.controllers import (
     SwitchedGains,
     SwitchedImpedance,
     VPPGains,
-    make_controller,
 )
 from vpp.errors import FunnelViolation, InvalidParameter
+from vpp.laws import LAWS, law, make_controller
 from vpp.performance import Performance
 from vpp.robot import load
 from vpp.transformation import h, h_prime
@@ -66,7 +66,7 @@ def test_vpp_joint_form_equals_operational_law_32(dq, v, t, err) -> None:  # typ
 @settings(max_examples=20, deadline=None)
 @given(dq=st.tuples(small, small, small), v=st.tuples(small, small, small))
 def test_impedance_joint_form_equals_operational_law(dq, v) -> None:  # type: ignore[no-untyped-def]
-    """u = J^T up with up = Mp p_d'' + Cp p_d' + Gp - Kd e' - Kp e (SPEC §3)."""
+    """u = J^T up with up = Mp p_d'' + Cp p_d' + Gp - Kd e' - Kp e (docs/model.md §3)."""
     q, v, kin = _state(dq, v)
     p = np.array(kin.p)
     pd, vd, ad = p - 0.003, np.array([0.05, -0.02, 0.01]), np.array([0.3, 0.1, -0.2])
@@ -121,3 +121,13 @@ def test_make_controller_names() -> None:
     assert make_controller("impedance").gains is STIFF
     assert make_controller("compliant").gains is COMPLIANT
     assert make_controller("switched", delay=0.001).gains.delay == 0.001
+
+
+def test_the_registry_names_every_law_once_and_builds_its_class() -> None:
+    assert list(LAWS) == ["vpp", "impedance", "compliant", "switched", "ppc"]
+    for name, entry in LAWS.items():
+        c = make_controller(name, VPPGains(k=0.5), delay=0.01)
+        assert type(c) is entry.cls and isinstance(c.gains, entry.gains_type)
+        assert entry.takes_vpp_gains == (c.gains == VPPGains(k=0.5))
+    assert [n for n, e in LAWS.items() if e.theorem1] == ["vpp"]
+    assert law("stiff") is LAWS["impedance"]
