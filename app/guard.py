@@ -14,7 +14,8 @@ registers, and lets through only what the tab's own widgets can send:
 - a widget update is ``{"value": v}`` for a widget of this tab (or, shared,
   of the server) that is visible and enabled, with ``v`` of the widget's own
   type: a finite number in the widget's bounds, one of a dropdown's options,
-  a short string, a tuple of the right length, ``True`` for a click;
+  a short string, a tuple of the right length, ``True`` for a click (one
+  of the options for a button group);
 - updates of one widget (and camera and gizmo moves) are coalesced: at most
   one per COALESCE_S is dispatched, the latest value always arrives;
 - a button is clicked at most once per CLICK_EVERY_S; more clicks are dropped;
@@ -104,7 +105,10 @@ def check_value(handle: Any, value: Any) -> str | None:
     if getattr(props, "disabled", False):
         return f"{label} is disabled"
     current = impl.value
-    if impl.is_button:
+    if impl.is_button:  # a button (True), or one of a button group's options
+        options = getattr(props, "options", None)
+        if options is not None:
+            return None if isinstance(value, str) and value in options else f"{label} has no button {short(value)}"
         return None if value is True else f"a click is True, got {short(value)}"
     if isinstance(current, bool):
         return None if isinstance(value, bool) else f"{label} takes true or false, got {short(value)}"
@@ -206,7 +210,7 @@ class Tab:
 
     def _click(self, message: Any) -> None:
         now = time.monotonic()
-        key = f"click:{message.uuid}"
+        key = f"click:{message.uuid}:{message.updates['value']}"  # each button of a group is a button
         if now - self.last.get(key, -math.inf) < CLICK_EVERY_S:
             self.refused += 1  # a click too soon after the last: dropped (a person cannot click this fast)
             return

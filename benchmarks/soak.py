@@ -2,7 +2,7 @@
 
 Starts ``python -m app`` (the front and its workers; extra app arguments after ``--``), opens --tabs
 scripted websocket tabs (tests/tabs.py, viser's protocol as the page speaks it) and keeps them busy as
-people would: each clicks "Push +x" every --push seconds (staggered) and one tab in turn moves its
+people would: each clicks the push "+x" every --push seconds (staggered) and one tab in turn moves its
 pulse amplitude slider. Every --every seconds it prints, for every process of the app (front, workers, lesson
 pages), the resident memory (VmRSS) and the open file descriptors, and the slowest tab's real-time factor
 over the interval (simulated seconds its status line advanced per wall second). At the end: each
@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from server import descendants, free_port, start_app  # noqa: E402
-from tabs import ScriptedTab, click, update  # noqa: E402
+from tabs import ScriptedTab, update  # noqa: E402
 
 
 def kind(pid: int, front: int) -> str:
@@ -68,7 +68,7 @@ async def soak(url: str, front: int, args: argparse.Namespace) -> int:
     stop = asyncio.Event()
     tabs = [ScriptedTab(url) for _ in range(args.tabs)]
     tasks = [asyncio.create_task(t.run(stop)) for t in tabs]
-    while not all(t.sim and "Push +x" in t.uuid for t in tabs):
+    while not all(t.sim and "Push" in t.uuid for t in tabs):
         if any(t.closed for t in tabs):
             raise SystemExit(f"a tab could not connect: {[t.closed for t in tabs if t.closed]}")
         await asyncio.sleep(0.1)
@@ -83,7 +83,7 @@ async def soak(url: str, front: int, args: argparse.Namespace) -> int:
         tab = tabs[i % len(tabs)]
         i += 1
         if tab.closed is None and tab.ws is not None:
-            await tab.ws.send(click(tab.uuid["Push +x"]))
+            await tab.ws.send(update(tab.uuid["Push"], value="+x"))
             if i % len(tabs) == 0:
                 amplitude = (40.0, 35.0)[(i // len(tabs)) % 2]  # a slider that does not change the clock
                 await tab.ws.send(update(tab.uuid["pulse amplitude [N]"], value=amplitude))

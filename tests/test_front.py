@@ -312,7 +312,7 @@ def test_chromium_opens_the_printed_address_then_a_lesson_page_on_the_same_port(
         page = ctx.new_page()
         page.goto(front.url)
         assert page.url.rstrip("/").endswith(str(front.port))  # the token left the address bar
-        page.get_by_role("button", name="Push +x").wait_for(timeout=90_000)
+        page.get_by_role("button", name="+x", exact=True).wait_for(timeout=90_000)
         page.goto(f"http://127.0.0.1:{front.port}/lessons/2/")
         page.get_by_text("barrier", exact=False).first.wait_for(timeout=90_000)
         page.wait_for_selector("canvas", timeout=90_000)

@@ -149,13 +149,12 @@ def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
 
 
 def test_a_disabled_widget_takes_no_value(app: App) -> None:
-    """The delay slider is disabled unless the switched impedance is chosen: a forged update is refused."""
+    """The timeline slider is disabled while the run plays: a forged update is refused."""
     tab, s = open_tab(app)
     try:
-        delay = s.delay
-        tab.send(update(tab.tab.uuid["delay"], value=0.3))
+        tab.send(update(tab.tab.uuid["timeline [s]"], value=0.5))
         tab.wait_for(lambda t: any("disabled" in b for _, b in t.notifications), 10, "the refusal")
-        assert s.delay == delay
+        assert s.scrub_t is None
     finally:
         tab.stop()
 

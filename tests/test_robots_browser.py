@@ -56,7 +56,7 @@ def shown_t(page: Any) -> float | None:
 @pytest.mark.parametrize("robot", robot_names())
 def test_every_robot_is_drawn_runs_and_takes_a_push_in_chromium(browser: Any, app: App, robot: str) -> None:
     """Chosen in the page's robot menu (the UR5 used to freeze the tab): all its visual geometries are in the
-    tab's scene, the page's clock advances, and "Push +x" puts the pulse force on the end effector."""
+    tab's scene, the page's clock advances, and the push "+x" puts the pulse force on the end effector."""
     before = set(app.sessions)
     ctx = browser.new_context(viewport={"width": 1366, "height": 768})
     try:
@@ -65,8 +65,9 @@ def test_every_robot_is_drawn_runs_and_takes_a_push_in_chromium(browser: Any, ap
         page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
         (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
         view = app.views[key]
-        page.get_by_role("button", name="Push +x").wait_for(timeout=LOAD_S * 1000)
+        page.get_by_role("button", name="+x", exact=True).wait_for(timeout=LOAD_S * 1000)
         if view.session.robot_name != robot:
+            page.get_by_role("tab", name="Task").click()
             select = page.locator('label:text-is("robot")').first.get_attribute("for")
             page.locator(f'[id="{select}"]').click()
             page.get_by_role("option", name=robot, exact=True).click()
@@ -82,7 +83,7 @@ def test_every_robot_is_drawn_runs_and_takes_a_push_in_chromium(browser: Any, ap
         wait_for(lambda: (shown_t(page) or 0.0) > t0 + 0.5, LOAD_S, "the page's clock to advance")
         assert key in app.views, "the view was dropped (its build failed)"
         t_push = view.session.t
-        page.get_by_role("button", name="Push +x").click()
+        page.get_by_role("button", name="+x", exact=True).click()
 
         def pushed() -> bool:
             with view.session.lock:
