@@ -8,7 +8,7 @@ start of the flood, as a mean and as the lowest of 2 s windows; the longest wall
 frames it received says how long its page stood still. Measured figures, on this machine, with its load.
 
 Floods (none: the baseline, the noise of this machine; then what the issue's attack sent, and the other buttons and widgets of the page):
-  obstacle, push, reset, lesson: N forged clicks of "Spring obstacle", Push "+x", "Reset", "Open lesson";
+  obstacle, push, reset, lesson: N forged clicks of "Spring obstacle", Push "+x", run "Reset", "Open lesson";
   speed: N slider values; robot: N robot-menu changes (paper/ur5: a rebuild each);
   camera: N camera moves; junk: N refused values (a string for a slider); forged: N updates of an
   internal property; big: N/100 messages of 60 kB.
@@ -41,11 +41,13 @@ def messages(kind: str, tab: ScriptedTab, n: int) -> list[bytes]:
     u = tab.uuid
     if kind == "none":  # the baseline: the same two tabs, no flood
         return []
-    clicks = {"obstacle": "Spring obstacle", "reset": "Reset", "lesson": "Open lesson"}
+    clicks = {"obstacle": "Spring obstacle", "lesson": "Open lesson"}
     if kind in clicks:
         return [click(u[clicks[kind]])] * n
     if kind == "push":  # the "+x" button of the Push group
         return [update(u["Push"], value="+x")] * n
+    if kind == "reset":  # the "Reset" button of the run group
+        return [update(u["run"], value="Reset")] * n
     if kind == "speed":
         return [update(u["speed"], value=0.5 + (i % 2)) for i in range(n)]
     if kind == "robot":
