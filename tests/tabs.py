@@ -29,14 +29,21 @@ CAMERA = _messages.ViewerCameraMessage(
     image_height=720, image_width=1280, look_at=(0.25, 0.25, 0.35), up_direction=(0.0, 0.0, 1.0),
 )  # fmt: skip
 SIM_T = re.compile(r"t = \*\*(-?[0-9.]+) s\*\*")
-_DZ = zstandard.ZstdDecompressor()
+_LOCAL = threading.local()  # a ZstdDecompressor must not be shared by threads (concurrent use corrupts its output)
+
+
+def _decompressor() -> zstandard.ZstdDecompressor:
+    dz = getattr(_LOCAL, "dz", None)
+    if dz is None:
+        dz = _LOCAL.dz = zstandard.ZstdDecompressor()
+    return dz
 
 
 def decode(raw: bytes) -> list[dict[str, Any]]:
     """viser's wire format: [u64 size][u64 zsize][zstd msgpack][8-aligned raw buffers] -> its messages."""
     n = int.from_bytes(raw[:8], "little")
     m = int.from_bytes(raw[8:16], "little")
-    return list(msgspec.msgpack.decode(_DZ.decompress(raw[16 : 16 + m], max_output_size=n))["messages"])
+    return list(msgspec.msgpack.decode(_decompressor().decompress(raw[16 : 16 + m], max_output_size=n))["messages"])
 
 
 def encode(message: dict[str, Any]) -> bytes:
