@@ -72,26 +72,33 @@ TABLEAUS: dict[str, Tableau] = {
 
 
 def _combination(coefficients: tuple[float, ...], names: list[str]) -> str:
-    """'c0 * n0 + c1 * n1 ...' with the zero coefficients left out (None if all are zero)."""
-    return " + ".join(f"{c!r} * {n}" for c, n in zip(coefficients, names, strict=False) if c != 0.0)
+    """'c0 * n0 + c1 * n1 ...' with the zero coefficients left out and the unit ones unwritten (1.0 * x == x exactly)."""
+    return " + ".join(n if c == 1.0 else f"{c!r} * {n}" for c, n in zip(coefficients, names, strict=False) if c != 0.0)
 
 
 def _source(tab: Tableau) -> str:
     """Python source of one step of ``tab`` on three coordinates (see :func:`compile_step`)."""
-    lines = ["def step(f, t0, h, q, v):", "    q0, q1, q2 = q", "    v0, v1, v2 = v", "    V0 = v", "    A0 = f(t0, q, v, 0)"]
+    lines = ["def step(f, t0, h, q, v):", "    q0, q1, q2 = q", "    v0, v1, v2 = v", "    A0 = f(t0, q, v, 0)"]
+
+    def vel(j: int, c: int) -> str:  # stage j's velocity, coordinate c (stage 0's is v itself)
+        return f"v{c}" if j == 0 else f"V{j}[{c}]"
+
     for i in range(1, tab.stages):
         row = tab.a[i]
-        qs = [f"q{c} + h * ({_combination(row, [f'V{j}[{c}]' for j in range(i)])})" for c in range(3)]
+        qs = [f"q{c} + h * ({_combination(row, [vel(j, c) for j in range(i)])})" for c in range(3)]
         vs = [f"v{c} + h * ({_combination(row, [f'A{j}[{c}]' for j in range(i)])})" for c in range(3)]
         lines.append(f"    V{i} = [{', '.join(vs)}]")
         lines.append(f"    A{i} = f(t0 + {tab.c[i]!r} * h, [{', '.join(qs)}], V{i}, {i})")
-    hb = f"(h / {tab.denominator!r})" if tab.denominator != 1.0 else "h"
+    hb = "h"
+    if tab.denominator != 1.0:
+        lines.append(f"    hb = h / {tab.denominator!r}")
+        hb = "hb"
     vn = [f"v{c} + {hb} * ({_combination(tab.weights, [f'A{i}[{c}]' for i in range(tab.stages)])})" for c in range(3)]
     if tab.symplectic:
         lines.append(f"    w = [{', '.join(vn)}]")
         lines.append("    return [q0 + h * w[0], q1 + h * w[1], q2 + h * w[2]], w")
     else:
-        qn = [f"q{c} + {hb} * ({_combination(tab.weights, [f'V{i}[{c}]' for i in range(tab.stages)])})" for c in range(3)]
+        qn = [f"q{c} + {hb} * ({_combination(tab.weights, [vel(i, c) for i in range(tab.stages)])})" for c in range(3)]
         lines.append(f"    return [{', '.join(qn)}], [{', '.join(vn)}]")
     return "\n".join(lines) + "\n"
 
