@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import os
 import socket
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
 
@@ -55,3 +57,26 @@ def browser() -> Iterator[object]:
             yield b
         finally:
             b.close()
+
+
+def wait_for(cond: Callable[[], Any], timeout: float = 20.0, what: str = "condition") -> Any:
+    """Poll ``cond`` until it returns a true value (returned) or ``timeout`` s pass (AssertionError naming ``what``)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = cond()
+        if v:
+            return v
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def app() -> Iterator[Any]:
+    """One worker of the live app (app.server.App) on a free loopback port, stopped after the module."""
+    from app.server import App
+
+    a = App(port=free_port()).start()
+    try:
+        yield a
+    finally:
+        a.stop()

@@ -10,37 +10,17 @@ from __future__ import annotations
 import io
 import socket
 import time
-from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 import pytest
-from conftest import free_port
+from conftest import free_port, wait_for
 
 from app import record as R
 from app.server import App
 from app.session import Session
 
 LOAD_S = 60.0
-
-
-@pytest.fixture(scope="module")
-def app() -> Iterator[App]:
-    a = App(port=free_port()).start()
-    try:
-        yield a
-    finally:
-        a.stop()
-
-
-def wait_for(cond: Callable[[], Any], timeout: float = 20.0, what: str = "condition") -> Any:
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 def open_page(browser: Any, app: App, width: int = 1400, height: int = 900, phone: bool = False) -> tuple[Any, Any, Session]:

@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import io
 import re
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 import pytest
-from conftest import free_port
 from test_app_browser import LOAD_S, open_page, push_button, wait_for
 
 from app import record as R
@@ -45,15 +43,6 @@ TABBED = {  # control label -> the tab it is folded in (None: always shown)
 }
 BUTTONS = {"Pause": None, "Step": None, "Reset": None, "+x": None, "−z": None, "Run scenario": None,
            "Spring obstacle": "Push", "Push along direction": "Push", "Download CSV": "Record"}  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def app() -> Iterator[App]:
-    a = App(port=free_port()).start()
-    try:
-        yield a
-    finally:
-        a.stop()
 
 
 def inside(box: dict[str, float] | None, width: int, height: int) -> bool:

@@ -13,12 +13,11 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import free_port, port_is_free
+from conftest import free_port, port_is_free, wait_for
 from tabs import TabThread, click, update
 
 from app.front import Front
@@ -54,14 +53,7 @@ def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None) 
     return tab
 
 
-def wait_until(cond, timeout: float, what: str):  # type: ignore[no-untyped-def]
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+wait_until = wait_for  # the suite's one poller (conftest)
 
 
 # ----------------------------------------------------------------------------- token and health

@@ -32,15 +32,6 @@ HERE = Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope="module")
-def app() -> Iterator[App]:
-    a = App(port=free_port()).start()
-    try:
-        yield a
-    finally:
-        a.stop()
-
-
-@pytest.fixture(scope="module")
 def shared() -> Iterator[App]:
     a = App(port=free_port(), shared=True).start()
     try:

@@ -6,14 +6,12 @@ The UR5's meshes are COLLADA files: this is what fails on an install without pyc
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from conftest import free_port
+from conftest import free_port, wait_for
 from tabs import TabThread
 
 import app.server as server_module
@@ -23,25 +21,6 @@ from vpp.robot import robot_names
 
 LOAD_S = 90.0
 SHOTS = Path("/tmp/vpp-screenshots")
-
-
-def wait_for(cond: Callable[[], Any], timeout: float, what: str) -> Any:
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-
-
-@pytest.fixture(scope="module")
-def app() -> Iterator[App]:
-    a = App(port=free_port()).start()
-    try:
-        yield a
-    finally:
-        a.stop()
 
 
 def shown_t(page: Any) -> float | None:
