@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -223,15 +224,43 @@ def listening_ports(pids: set[int]) -> set[int]:
 
 def listening_ports_of_anyone(ports: set[int]) -> set[int]:
     """Those of ``ports`` on which some socket of this machine listens (a connection in TIME_WAIT does not count)."""
-    found = set()
+    return set(_listeners(ports))
+
+
+def _listeners(ports: set[int]) -> dict[int, str]:
+    """port -> socket inode, for the listening sockets of this machine on ``ports``."""
+    found = {}
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
         with open(table) as f:
             for line in f.readlines()[1:]:
                 cols = line.split()
                 port = int(cols[1].rsplit(":", 1)[1], 16)
                 if cols[3] == "0A" and port in ports:
-                    found.add(port)
+                    found[port] = cols[9]
     return found
+
+
+def owners(ports: set[int]) -> str:
+    """Who listens on ``ports``: 'port: pid (command line)' for each, to tell a leak from a stranger reusing the number."""
+    inodes = {ino: port for port, ino in _listeners(ports).items()}
+    out = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            fds = os.listdir(f"/proc/{pid}/fd")
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmd = f.read().replace(b"\0", b" ").decode(errors="replace")[:120]
+        except OSError:
+            continue
+        links = set()
+        for fd in fds:
+            try:
+                links.add(os.readlink(f"/proc/{pid}/fd/{fd}"))
+            except OSError:  # closed meanwhile
+                pass
+        for ino, port in inodes.items():
+            if f"socket:[{ino}]" in links:
+                out.append(f"{port}: pid {pid} ({cmd})")
+    return "; ".join(out) or "owner not found"
 
 
 @pytest.fixture()
@@ -291,8 +320,11 @@ def test_killing_any_process_of_the_app_leaves_nothing_behind(running_app: tuple
     proc.send_signal(signal.SIGTERM if victim == "front-sigterm" else signal.SIGKILL)
     proc.wait(timeout=30)
     wait_until(lambda: not any(running(p) for p in everything), 15, "every process of the app to end")
-    left_ports = listening_ports_of_anyone(ports)
-    assert not left_ports, f"ports still listening: {left_ports}"
+    # a socket outlives its last process by the kernel's teardown; a process that survived would hold it for good
+    deadline = time.monotonic() + 10.0
+    while (left_ports := listening_ports_of_anyone(ports)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not left_ports, f"ports still listening 10 s after every process ended: {left_ports}, by {owners(left_ports)}"
     print(f"{victim}: 0 of {len(everything)} processes and 0 of {len(ports)} listening ports left")
 
 
