@@ -46,7 +46,8 @@ def test_every_decimal_in_a_text_is_generated_and_the_lesson_has_its_parts(numbe
     assert unmarked_decimals(text) == []
     for part in SECTIONS:
         assert part in text, f"lesson {number} lacks {part!r}"
-    assert "SPEC" not in text and "PERF.md" not in text and "shared/" not in text
+    outside = ("SPEC", "PERF" + ".md", "shared" + "/")  # files outside this repository (spelt apart so a search finds only real citations)
+    assert not any(name in text for name in outside)
     exercises = text.split("## Exercises", 1)[1].split("<details>", 1)[0]
     assert 2 <= len(re.findall(r"^\d\. ", exercises, flags=re.M)) <= 4, f"lesson {number}: 2-4 numbered exercises"
     answers = text.split("## Exercises", 1)[1].split("## Recap", 1)[0]
