@@ -141,35 +141,46 @@ class App:
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._views_lock:
             self.views.pop(client.client_id, None)
-        self.cost.pop(client.client_id, None)
-        self.factor.pop(client.client_id, None)
-        self._credit.pop(client.client_id, None)
+        # its cost and credit are forgotten by the ticker, the one thread that writes them (a pop here
+        # could change a dict the ticker is iterating)
 
     # ------------------------------------------------------------------ ticker
     def _run(self) -> None:
         next_tick = time.perf_counter()
         while not self._stop.is_set():
             t0 = time.perf_counter()
-            with self._views_lock:
-                views = list(self.views.items())
-            factors = fair_share({key: self.cost.get(key, 0.0) for key, _ in views}, BUDGET)
-            self.factor = factors
-            for key, view in views:
-                f = factors[key]
-                if f < 1.0:  # slowed: ticked on a fraction f of the ticks
-                    credit = self._credit.get(key, 0.0) + f
-                    self._credit[key] = credit - 1.0 if credit >= 1.0 else credit
-                    if credit < 1.0:
-                        continue
-                self._tick(key, view, f)
+            try:
+                self._tick_all()
+            except Exception:  # the ticker must outlive any one fault: every tab of this process depends on it
+                log.exception("a tick failed; the ticker goes on")
             self.ticks += 1
             self.tick_seconds += time.perf_counter() - t0
             next_tick += self.period
-            delay = next_tick - time.perf_counter()
-            if delay < 0.0:  # overloaded: skip the missed ticks, do not burst
-                next_tick = time.perf_counter()
-                delay = 0.0
-            self._stop.wait(delay)
+            now = time.perf_counter()
+            if next_tick < now - self.period:  # more than a tick behind: skip the missed ticks, do not burst
+                next_tick = now
+            # a tick that ran late is followed by the next one at once (the grid is kept), so an
+            # occasional slow tick (a rebuild, a core taken by another process) costs no frame
+            self._stop.wait(max(next_tick - now, 0.0))
+
+    def _tick_all(self) -> None:
+        """One tick: every session advanced and published, at the speed the fair share allows it."""
+        with self._views_lock:
+            views = list(self.views.items())
+        if len(self.cost) > len(views) or len(self._credit) > len(views):  # a tab closed: forget it
+            live = {key for key, _ in views}
+            self.cost = {k: c for k, c in self.cost.items() if k in live}
+            self._credit = {k: c for k, c in self._credit.items() if k in live}
+        factors = fair_share({key: self.cost.get(key, 0.0) for key, _ in views}, BUDGET)
+        self.factor = factors
+        for key, view in views:
+            f = factors[key]
+            if f < 1.0:  # slowed: ticked on a fraction f of the ticks
+                credit = self._credit.get(key, 0.0) + f
+                self._credit[key] = credit - 1.0 if credit >= 1.0 else credit
+                if credit < 1.0:
+                    continue
+            self._tick(key, view, f)
 
     def _tick(self, key: Any, view: View, factor: float = 1.0) -> None:
         """Advance one session by factor times the wall clock since its last advance (at most CATCH_UP_S), and publish it."""

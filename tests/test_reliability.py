@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import time
+import types
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -20,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import free_port
+from conftest import free_port, wait_for
 from tabs import TabThread, click, encode, update
 
 from app import guard
@@ -257,6 +258,38 @@ def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
         assert 1 <= n <= elapsed / guard.CLICK_EVERY_S + 2
     finally:
         tab.stop()
+
+
+def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
+    """A tab that closes mid-tick (its disconnect callback runs while the ticker is between two sessions) must not
+    stop the ticker: every other tab of the process depends on it. Reproduced deterministically: the first
+    session's publish closes the second one's view inside the tick."""
+    tab1, s1 = open_tab(app)
+    tab2, s2 = open_tab(app)
+    try:
+        key1 = next(k for k, v in app.views.items() if v.session is s1)
+        key2 = next(k for k, v in app.views.items() if v.session is s2)
+        keys = list(app.views)
+        assert keys.index(key1) < keys.index(key2)  # the tick reaches s1 first
+        view1 = app.views[key1]
+        publish = view1.publish
+        closed = []
+
+        def publish_and_close(fault: Any) -> None:
+            if not closed:
+                closed.append(True)
+                app._disconnect(types.SimpleNamespace(client_id=key2))  # type: ignore[arg-type]
+            publish(fault)
+
+        view1.publish = publish_and_close  # type: ignore[method-assign]
+        wait_for(lambda: closed, what="the mid-tick close")
+        t0, ticks0 = s1.t, app.ticks
+        time.sleep(1.0)
+        assert app._thread is not None and app._thread.is_alive(), "the ticker died"
+        assert app.ticks > ticks0 + 10 and s1.t > t0 + 0.5, (app.ticks - ticks0, s1.t - t0)
+    finally:
+        tab1.stop()
+        tab2.stop()
 
 
 def test_fair_share_slows_only_the_sessions_over_their_share() -> None:
