@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import coal
 import numpy as np
 import pinocchio as pin
 import trimesh
@@ -61,7 +62,33 @@ class ScopedVisualizer(ViserVisualizer):
     def initViewer(self, viewer: Any = None, **_: Any) -> None:  # noqa: N802 - Pinocchio's name
         self.viewer = viewer
         self.frames: dict[str, Any] = {}
-        self._poses: dict[str, tuple[list[float], list[float]]] = {}
+        self._joints: dict[int, list[Any]] = {}  # joint index -> [its node, last position sent, last wxyz sent]
+
+    def loadViewerGeometryObject(self, geometry_object: Any, prefix: str = "", color: Any = None) -> None:  # noqa: N802
+        """As Pinocchio's, but a visual geometry hangs under a node of its joint, at its fixed placement on it.
+
+        Per frame only the joints' poses are then sent (the paper arm: 3 moving nodes, not 5 of its 6
+        geometries; the UR5: 3, not 6), each a viser message of its own.
+        """
+        if prefix != self.visualRootNodeName:
+            return super().loadViewerGeometryObject(geometry_object, prefix, color)
+        j = int(geometry_object.parentJoint)
+        if j not in self._joints:
+            self._joints[j] = [self.viewer.scene.add_frame(f"{prefix}/joint{j}", show_axes=False), None, None]
+        name, geom, M = f"{prefix}/joint{j}/{geometry_object.name}", geometry_object.geometry, geometry_object.placement
+        if isinstance(geom, (coal.Sphere, coal.Box)):
+            # seen in Chromium: viser's icosphere kept at its joint (a local pose sent with its creation lost), the
+            # paper arm's end-effector sphere hidden in the elbow's; so primitives are meshes already placed on the joint
+            sphere = isinstance(geom, coal.Sphere)
+            shape = trimesh.creation.icosphere(3, geom.radius) if sphere else trimesh.creation.box(2.0 * geom.halfSide)
+            shape.apply_transform(M.homogeneous)
+            rgba = color or geometry_object.meshColor
+            self.frames[name] = self.viewer.scene.add_mesh_simple(name, shape.vertices, shape.faces, color=rgba[:3], opacity=rgba[3])
+            return
+        super().loadViewerGeometryObject(geometry_object, f"{prefix}/joint{j}", color)
+        x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()  # the placement of the geometry on its joint
+        node = self.frames[name]
+        node.position, node.wxyz = M.translation.tolist(), (w, x, y, z)
 
     def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
         if color is None:
@@ -71,29 +98,25 @@ class ScopedVisualizer(ViserVisualizer):
         return self.viewer.scene.add_mesh_simple(name, mesh.vertices, mesh.faces, color=color[:3], opacity=color[3])
 
     def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
-        """As Pinocchio's, for the visual model, but a pose is sent only when it changed.
+        """The visual model: each joint's node to its pose (``display`` ran the forward kinematics), sent only when it moved.
 
-        viser's own check (np.allclose on every set) costs more than the
-        message; a static base and a link turning about its own axis then cost nothing.
+        viser's own check (np.allclose on every set) costs more than the message; the fixed base and a
+        joint turning about an axis through its origin then cost nothing.
         """
         if geometry_type != pin.GeometryType.VISUAL:
             return super().updatePlacements(geometry_type)
-        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
-        prefix = self.viewerRootNodeName + "/visual/"
-        for gid, geometry_object in enumerate(self.visual_model.geometryObjects):
-            M = self.visual_data.oMg[gid]
-            name = prefix + geometry_object.name
+        oMi = self.data.oMi
+        for j, node in self._joints.items():
+            M = oMi[j]
             pos = M.translation.tolist()
-            wxyz = pin.Quaternion(M.rotation).coeffs()[[3, 0, 1, 2]].tolist()
-            frame = self.frames[name]
-            last_pos, last_wxyz = self._poses.get(name, (None, None))
-            if last_pos is None or moved(pos, last_pos, POSE_TOL):
-                send_position(frame, pos)
-                last_pos = pos
-            if last_wxyz is None or moved(wxyz, last_wxyz, POSE_TOL):
-                send_wxyz(frame, wxyz)
-                last_wxyz = wxyz
-            self._poses[name] = (last_pos, last_wxyz)
+            x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
+            wxyz = [w, x, y, z]
+            if node[1] is None or moved(pos, node[1], POSE_TOL):
+                send_position(node[0], pos)
+                node[1] = pos
+            if node[2] is None or moved(wxyz, node[2], POSE_TOL):
+                send_wxyz(node[0], wxyz)
+                node[2] = wxyz
 
 
 class Arrows:

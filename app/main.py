@@ -13,6 +13,7 @@ started.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import signal
 import sys
@@ -63,6 +64,9 @@ def run_worker(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the front's to handle
     app = App(host="127.0.0.1", port=0, robot=args.robot, shared=args.shared, rate_hz=args.rate, lessons=LessonLinks()).start()
     assert app.server is not None
+    # What is loaded by now (modules, models, the server) lives as long as the process: kept out of the
+    # cyclic collector, whose full passes over it stalled the ticker for tens of ms (a dropped frame in every tab).
+    gc.freeze()
     print(f"{WORKER_READY}{app.server.get_port()}", flush=True)
     sys.stdin.read()
     app.stop()

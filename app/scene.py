@@ -192,7 +192,7 @@ class SceneView:
         if trail is not None and trail.shape[0] >= 2:
             self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
         if not self._dragging and self._frame % GIZMO_EVERY == 0:
-            self.gizmo.position = p
+            self._move(self.gizmo, p.tolist())
 
     def wants_trail(self) -> bool:
         """True on the frames that redraw the trail (every TRAIL_EVERY)."""
@@ -209,6 +209,7 @@ class SceneView:
     def _gizmo_moved(self, event: Any) -> None:
         if event.phase == "end":
             self._dragging = False
+            self._sent.pop(id(self.gizmo), None)  # where the hand left it: sent again to the arm's next position
             self._on_drag(None)
         else:
             self._dragging = True

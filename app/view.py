@@ -21,7 +21,7 @@ from app.panel import Panel
 from app.plots import POINTS, WINDOW_S
 from app.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
 from app.session import LABELS, Session
-from app.theory import mode_markdown, proven_level, readout_markdown, response_markdown, theory
+from app.theory import Theory, mode_markdown, proven_level, readout_markdown, response_markdown, theory
 from vpp import theorem2
 from vpp.laws import LAWS
 
@@ -54,6 +54,7 @@ class View:
         self._potential: tuple[np.ndarray, float | None] | None = None  # (x, varsigma2) last drawn on V(x)
         self._eigen: tuple[int, tuple[float, float], float] | None = None  # (task revision, Mp eigenvalue range, |e(0)|)
         self._texts: dict[str, str] = {}
+        self._theory: tuple[tuple[Any, ...], Theory] | None = None  # (gains, Fc, |e(0)|) and what vpp said of it
         self._framed: str | None = None  # the robot the camera was framed on
         self._shape_known = False  # the tab's first camera report was seen
         self.frames = 0  # published frames (for the benchmark and tests)
@@ -138,7 +139,10 @@ class View:
             assert self._eigen is not None
             e0 = self._eigen[2]
         fc = row[R.FC : R.FC + 3]
-        th = theory(gains, fc, e0)
+        key = (gains, fc[0], fc[1], fc[2], e0)
+        if self._theory is None or self._theory[0] != key:  # the same while no force acts
+            self._theory = (key, theory(gains, fc, e0))
+        th = self._theory[1]
         x = (row[R.P : R.P + 3] - row[R.PD : R.PD + 3]) / row[R.RHO]
         with self.scope.atomic():
             if rebuilt:

@@ -440,3 +440,44 @@ def test_a_forged_menu_value_is_refused_with_the_choices() -> None:
     assert _choice(CONTROLLERS, "classical PPC", "controller") == "ppc"
     with pytest.raises(InvalidParameter, match="stiff impedance"):
         _choice(COMPARE_WITH, "VPP (proposed)", "compare with")
+
+
+@pytest.mark.parametrize("robot", ["paper", "ur5"])
+def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) -> None:
+    """The scene moves one node per joint; each part hangs under its joint's node, at its placement on the joint
+    (a local pose, or for viser's primitives the vertices themselves). Composed as the browser composes them,
+    every part's world pose is Pinocchio's oMg, at two moving configurations (only moved joints are re-sent)."""
+    import coal
+    import pinocchio as pin
+    import viser
+
+    from app.scene import SceneView
+
+    def se3(handle: object) -> pin.SE3:
+        w, x, y, z = handle.wxyz  # type: ignore[attr-defined]
+        return pin.SE3(pin.Quaternion(w, x, y, z).matrix(), np.asarray(handle.position, dtype=float))  # type: ignore[attr-defined]
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        s = Session(robot)
+        view = SceneView(server, on_drag=lambda anchor: None)
+        view.load_robot(s.sim.robot, s.path())
+        vis = view.vis
+        assert vis is not None
+        data = pin.GeometryData(vis.visual_model)
+        for dq in ([0.3, -0.2, 0.25], [0.3, 0.1, -0.4]):
+            vis.display(s.sim.q + np.array(dq))
+            pin.updateGeometryPlacements(vis.model, vis.data, vis.visual_model, data)
+            for gid, g in enumerate(vis.visual_model.geometryObjects):
+                joint = se3(vis._joints[int(g.parentJoint)][0])
+                part = vis.frames[f"/robot/visual/joint{g.parentJoint}/{g.name}"]
+                want = data.oMg[gid]
+                if isinstance(g.geometry, (coal.Sphere, coal.Box)):  # centred shapes, drawn already placed on the joint
+                    centre = (joint * se3(part)).act(np.asarray(part.vertices, dtype=float).mean(axis=0))
+                    np.testing.assert_allclose(centre, want.translation, atol=1e-6, err_msg=g.name)
+                    continue
+                got = joint * se3(part)
+                np.testing.assert_allclose(got.translation, want.translation, atol=1e-6, err_msg=g.name)
+                np.testing.assert_allclose(got.rotation, want.rotation, atol=1e-6, err_msg=g.name)
+    finally:
+        server.stop()
