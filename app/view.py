@@ -10,6 +10,7 @@ when the live x moved by more than a pixel, the text every READOUT_EVERY ticks.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -105,9 +106,14 @@ class View:
 
     def _proven_level(self, s: Session) -> float:
         """Theorem 2's proven level for the task's poses (the eigenvalue range is computed once per task)."""
+        self._task(s)
+        assert self._eigen is not None
+        return proven_level(s.gains, self._eigen[1])
+
+    def _task(self, s: Session) -> None:
+        """The task's Mp eigenvalue range and |e(0)|, computed again only when the task was rebuilt."""
         if self._eigen is None or self._eigen[0] != s.revision:
             self._eigen = (s.revision, theorem2.mp_eigen_range(s.sim.robot, s.trajectory), initial_error(s))
-        return proven_level(s.gains, self._eigen[1])
 
     # ------------------------------------------------------------------ per tick
     def publish(self, fault: str | None) -> None:
@@ -135,7 +141,8 @@ class View:
             text = self._tick % READOUT_EVERY == 0 or rebuilt
             since = s.since_disturbance() if text else []
             since_t, scenario, compare = s.last_disturbance_t, s.scenario, s.compare
-            proven = self._proven_level(s)
+            self._task(s)
+            proven = self._proven_level(s) if text else math.nan  # only the readout shows it
             assert self._eigen is not None
             e0 = self._eigen[2]
         fc = row[R.FC : R.FC + 3]

@@ -199,6 +199,20 @@ async def measure(url: str, pid: int, n: int, warmup: float, seconds: float) -> 
     }
 
 
+def step_us() -> float:
+    """This machine's speed now: us per control step of the default simulation (best of 3 x 1000 steps, one core).
+
+    The figures above scale with it; a shared (virtual) machine can be twice as slow one minute as the next."""
+    from vpp.simulation import Simulation
+
+    sim, best = Simulation(), float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        sim.step(1000)
+        best = min(best, (time.perf_counter() - t0) / 1000 * 1e6)
+    return best
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -231,7 +245,11 @@ def main() -> int:
     port = free_port()
     load = os.getloadavg()
     if not args.json:  # the figures depend on what else runs on the machine: say it
-        print(f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} before the app starts", flush=True)
+        print(
+            f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} before the app starts, "
+            f"{step_us():.1f} us per simulation step",
+            flush=True,
+        )
     proc = start_app(port, args.app_args)
     url = f"ws://127.0.0.1:{port}"
     failed = False
@@ -254,6 +272,8 @@ def main() -> int:
                 flush=True,
             )
     finally:
+        if not args.json:
+            print(f"machine after the runs: {step_us():.1f} us per simulation step", flush=True)
         proc.terminate()
         try:
             proc.wait(timeout=10)
