@@ -104,6 +104,18 @@ class ScenarioRun:
             session.playing = False
             self.pause_at = None
 
+    def faulted(self, session: Session, lane: int, t: float) -> ScenarioRun | None:
+        """Lane ``lane`` (0: the chosen law) failed at time t (classical PPC leaving its funnel); returns what
+        the page keeps of this run once the session is reset: the ramp's result if it is one, else nothing."""
+        if self.name != "ramp" or self.result is not None:
+            return None
+        self._exits.setdefault(lane, RAMP.index_at(t))
+        if lane == 0:
+            self._finish(session, failed=True)
+            self.pause_at = None  # the session restarts at t = 0, the result kept on the page
+            return self
+        return None
+
     def _ramp(self, session: Session, t: float) -> None:
         lanes = session.lanes
         for i, lane in enumerate(lanes):
@@ -125,7 +137,7 @@ class ScenarioRun:
             session.disturb(pulse, pulse.start)
             self._next += 1
 
-    def _finish(self, session: Session) -> None:
+    def _finish(self, session: Session, failed: bool = False) -> None:
         from app.session import LABELS
 
         def said(i: int, label: str) -> str:
@@ -134,7 +146,9 @@ class ScenarioRun:
             k = self._exits[i]
             if k is None:
                 return f"{label}: left the funnel before the first pulse (the motion alone)"
-            return f"{label}: **{RAMP.amplitude(k):g} N** (t = {RAMP.pulse(k).start:.2f} s)"
+            stopped = (i == 0 and failed) or (i == 1 and session.twin_fault is not None)
+            how = " — its law is undefined outside the funnel, so that run stopped" if stopped else ""
+            return f"{label}: **{RAMP.amplitude(k):g} N** (t = {RAMP.pulse(k).start:.2f} s){how}"
 
         parts = [said(i, LABELS[lane.controller_name]) for i, lane in enumerate(session.lanes)]
         self.result = "first pulse that left the funnel — " + "; ".join(parts)

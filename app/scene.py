@@ -51,6 +51,10 @@ def magnification(rho_inf: float) -> float:
     return max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= raw)
 
 
+def _mode(contact: bool) -> str:
+    return "CONTACT REACTION" if contact else "nominal"
+
+
 def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(camera position, look-at) showing the arm at its start pose and the desired path.
 
@@ -90,6 +94,7 @@ class SceneView:
         self.vis: ScopedVisualizer | None = None
         self.twin: ScopedVisualizer | None = None
         self.twin_label = ""
+        self.twin_stopped = False  # the comparison's law failed (classical PPC out of its funnel): its arm holds its last pose
         self.main_label = ""
         self.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, 0.0))
         self.desired = self.scene.add_frame("/desired", show_axes=False)
@@ -168,7 +173,7 @@ class SceneView:
         clip = DOT_CLIP * rho
         self._move(self.dot, (mag * np.clip(e, -clip, clip)).tolist())
         contact = bool(np.any(np.abs(e) >= rho))
-        modes = [("", contact)]
+        modes = [("", _mode(contact))]
         if twin_row is not None and self.twin is not None:
             tq = twin_row[R.Q : R.Q + 3].tolist()
             if tq != self._tq:
@@ -176,14 +181,15 @@ class SceneView:
                 self._tq = tq
             te = twin_row[R.P : R.P + 3] - twin_row[R.PD : R.PD + 3]
             self._move(self.twin_dot, (mag * np.clip(te, -clip, clip)).tolist())
-            modes.append((f"{self.twin_label} (translucent): ", bool(np.any(np.abs(te) >= twin_row[R.RHO]))))
-            modes[0] = (f"{self.main_label} (solid): ", contact)
+            twin_mode = "STOPPED (its law failed)" if self.twin_stopped else _mode(bool(np.any(np.abs(te) >= twin_row[R.RHO])))
+            modes.append((f"{self.twin_label} (translucent): ", twin_mode))
+            modes[0] = (f"{self.main_label} (solid): ", _mode(contact))
             if self.twin_forces is not None:
                 self.twin_forces.update(twin_row)
         if contact != self._contact:
             self.funnel.color = CONTACT_RGB if contact else NOMINAL_RGB
             self._contact = contact
-        label = f"funnel ×{mag:g}\n" + "\n".join(f"{tag}{'CONTACT REACTION' if c else 'nominal'}" for tag, c in modes)
+        label = f"funnel ×{mag:g}\n" + "\n".join(f"{tag}{mode}" for tag, mode in modes)
         if label != self._label:
             self.funnel_label.text = label
             self._label = label

@@ -74,6 +74,7 @@ class Session:
         self.last_disturbance_t: float | None = None
         self._drags: list[tuple[Lane, UserSpring]] = []
         self.twin: Lane | None = None
+        self.twin_fault: str | None = None  # why the comparison lane stopped (its law failed), None while it runs
         self._build(robot, None)
 
     # ------------------------------------------------------------------ build
@@ -99,6 +100,7 @@ class Session:
     def _restart(self, scenario: ScenarioRun | None = None) -> None:
         for lane in self.lanes:
             lane.restart()
+        self.twin_fault = None
         self._drags = []
         self.scrub_t = None
         self.last_disturbance_t = None
@@ -147,17 +149,27 @@ class Session:
         lane = self.lane
         try:
             lane.step(n)
-            if self.twin is not None:
-                lane = self.twin
-                lane.step(lane.steps_to(self.lane.sim.t))
         except VppError as exc:
-            message = f"{LABELS[lane.controller_name]}: {type(exc).__name__} at t = {lane.sim.t:.3f} s: {exc}"
-            self.faults.append(message)
-            self._restart()
+            message = self._fault(lane, exc)
+            kept = self.scenario.faulted(self, 0, lane.sim.t) if self.scenario is not None else None
+            self._restart(kept)  # a finished ramp keeps its result on the page
             return message
+        twin = self.twin
+        if twin is not None and self.twin_fault is None:
+            try:
+                twin.step(twin.steps_to(lane.sim.t))
+            except VppError as exc:  # the comparison stops where its law failed; the chosen law runs on
+                self.twin_fault = self._fault(twin, exc)
+                if self.scenario is not None:
+                    self.scenario.faulted(self, 1, twin.sim.t)
         if self.scenario is not None:
             self.scenario.after_step(self)
         return None
+
+    def _fault(self, lane: Lane, exc: VppError) -> str:
+        message = f"{LABELS[lane.controller_name]}: {type(exc).__name__} at t = {lane.sim.t:.3f} s: {exc}"
+        self.faults.append(message)
+        return message
 
     # ------------------------------------------------------------------ controller, gains, funnel (live)
     def set_gains(self, **changes: float) -> VPPGains:

@@ -55,6 +55,7 @@ class View:
         self._potential: tuple[np.ndarray, float | None] | None = None  # (x, varsigma2) last drawn on V(x)
         self._eigen: tuple[int, tuple[float, float], float] | None = None  # (task revision, Mp eigenvalue range, |e(0)|)
         self._texts: dict[str, str] = {}
+        self._twin_fault: str | None = None  # the comparison's failure last shown
         self._theory: tuple[tuple[Any, ...], Theory] | None = None  # (gains, Fc, |e(0)|) and what vpp said of it
         self._framed: str | None = None  # the robot the camera was framed on
         self._shape_known = False  # the tab's first camera report was seen
@@ -140,7 +141,7 @@ class View:
             playing, speed, control_hz = s.playing, s.speed, s.control_hz
             text = self._tick % READOUT_EVERY == 0 or rebuilt
             since = s.since_disturbance() if text else []
-            since_t, scenario, compare = s.last_disturbance_t, s.scenario, s.compare
+            since_t, scenario, compare, twin_fault = s.last_disturbance_t, s.scenario, s.compare, s.twin_fault
             self._task(s)
             proven = self._proven_level(s) if text else math.nan  # only the readout shows it
             assert self._eigen is not None
@@ -167,6 +168,11 @@ class View:
                 self._shape_known = True
                 if self._portrait():
                     self._frame_camera(s.sim.robot, s.path())
+            if twin_fault != self._twin_fault:  # the comparison's law failed, or a restart cleared it
+                if twin_fault is not None:
+                    self.notify("comparison stopped", twin_fault)
+                self._twin_fault = twin_fault
+                self.scene.twin_stopped = twin_fault is not None
             if changed:
                 self.scene.main_label = LABELS[controller]
                 self.scene.update(row, perf.rho_inf, twin_row, trail)
@@ -185,7 +191,8 @@ class View:
                 self.panel.show_status(t, playing, speed, controller, compare)
                 self.panel.show_playing()
                 self.panel.show_caption(scenario)
-                self._text("response", self.panel.response, mode_markdown(x) + "  \n" + response_markdown(since, since_t))
+                stopped = f"  \n**The comparison stopped**: {twin_fault}" if twin_fault else ""
+                self._text("response", self.panel.response, mode_markdown(x) + "  \n" + response_markdown(since, since_t) + stopped)
                 self._text(
                     "readout",
                     self.panel.readout,

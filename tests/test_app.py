@@ -335,6 +335,54 @@ def test_the_threshold_ramp_stops_at_the_first_pulse_that_leaves_the_funnel() ->
     assert pulses[w.t > RAMP.pulse(k).end + 0.2].max() < 0.01  # the ramp stopped
 
 
+def test_a_comparison_law_that_fails_stops_alone_and_the_chosen_law_runs_on() -> None:
+    """Classical PPC as the comparison, pushed at 100 N: its law becomes undefined (FunnelViolation). Its lane stops
+    where it failed and says why; the chosen law (VPP) is not reset; a reset starts both again, in step."""
+    s = Session()
+    s.set_compare("ppc")
+    run_for(s, 0.5)
+    s.push((1.0, 0.0, 0.0), amplitude=100.0)
+    assert run_for(s, 1.5) == []  # no reset of the session
+    assert s.twin is not None and s.twin_fault is not None and "FunnelViolation" in s.twin_fault
+    assert s.faults == [s.twin_fault]
+    assert s.t == pytest.approx(2.0, abs=0.05)  # VPP ran on
+    assert s.twin.sim.t < 1.0  # the comparison stopped where its law failed
+    assert len(s.since_disturbance()) == 2
+    s.reset()
+    assert s.twin_fault is None
+    run_for(s, 0.2)
+    assert s.twin.sim.t == pytest.approx(s.t, abs=2e-3)
+
+
+def test_the_ramp_reports_the_pulse_at_which_classical_ppc_fails() -> None:
+    """With classical PPC the first pulse out of the funnel is a FunnelViolation: the run resets, and the ramp's
+    result (the pulse's amplitude, and why that run stopped) stays on the page."""
+    import re
+
+    from app.scenarios import RAMP
+
+    s = Session()
+    s.set_controller("ppc")
+    run = s.run_scenario("ramp")
+    faults = []
+    for _ in range(30 * 120):
+        message = s.advance(1 / 30)
+        if message is not None:
+            faults.append(message)
+            break
+    assert len(faults) == 1 and "FunnelViolation" in faults[0]
+    assert s.scenario is run and run.result is not None
+    assert "classical PPC" in run.result and "undefined outside the funnel" in run.result
+    found = re.search(r"\*\*([0-9.]+) N\*\*", run.result)
+    failed_at = re.search(r"at t = ([0-9.]+) s", faults[0])
+    assert found is not None and failed_at is not None
+    k = RAMP.index_at(float(failed_at.group(1)))
+    assert k is not None and float(found.group(1)) == RAMP.amplitude(k)
+    assert RAMP.amplitude(k) > 40.0  # it holds the 40 N pulse (test_classical_ppc_leaving_its_funnel_is_reported_and_resets)
+    run_for(s, 1.0)  # the session goes on from t = 0, the result kept
+    assert s.scenario is run and s.t < 1.1
+
+
 def test_an_unknown_scenario_is_refused() -> None:
     s = Session()
     with pytest.raises(InvalidParameter):
