@@ -157,7 +157,7 @@ class Panel:
                                         hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
             self._bind(self.delay, lambda v: session.set_controller(session.controller_name, v))
         with tabs.add_tab("Record"):
-            csv = gui.add_button("Download CSV", hint="the last 30 s at 100 Hz")
+            csv = gui.add_button("Download CSV", hint="the last 30 s at 100 Hz; with Compare on, the comparison beside it (cmp_ columns)")
             csv.on_click(lambda e: download(e.client, "vpp-session.csv", session.csv()))
             self.timeline = gui.add_slider("timeline [s]", min=0.0, max=1.0, step=0.01, initial_value=1.0, disabled=True,
                                            hint="pause, then scrub the last 30 s")  # fmt: skip

@@ -135,11 +135,23 @@ class Ring:
         i = np.searchsorted(rows[:, T], ts, side="right") - 1
         return derive(rows[np.clip(i, 0, rows.shape[0] - 1)])
 
-    def csv(self) -> bytes:
-        """The whole ring as CSV (vpp.tables: a units comment line, a header, one line per row)."""
+    def csv(self, law: str = "", other: tuple[str, Ring] | None = None) -> bytes:
+        """The whole ring as CSV (vpp.tables: comment lines, a header, one line per row).
+
+        ``other`` = (its law, its ring): a comparison lane, its columns (prefixed ``cmp_``) sampled at this
+        ring's times (its newest row at or before each)."""
         w = derive(self.rows())
-        table = np.hstack([w.rows, w.e, w.x, w.mode.astype(float)])
-        return csv_text(dict(zip(CSV_HEADER, table.T, strict=True)), comments=(CSV_UNITS,)).encode()
+        columns = dict(zip(CSV_HEADER, _table(w).T, strict=True))
+        comments = [CSV_UNITS, *([f"law: {law}"] if law else [])]
+        if other is not None and w.rows.shape[0]:
+            columns |= {f"cmp_{name}": col for name, col in zip(CSV_HEADER, _table(other[1].sample(w.t)).T, strict=True)}
+            comments.append(f"cmp_ columns: the comparison, {other[0]}, at the same instants")
+        return csv_text(columns, comments=tuple(comments)).encode()
+
+
+def _table(w: Window) -> NDArray[np.float64]:
+    """A window's rows with e, x and the mode (as 0/1) beside them: the columns of CSV_HEADER."""
+    return np.hstack([w.rows, w.e, w.x, w.mode.astype(float)])
 
 
 def thin(rows: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:

@@ -332,5 +332,7 @@ class Session:
             return np.array([traj(float(t))[0] for t in ts])
 
     def csv(self) -> bytes:
+        """The recording of the chosen law, and the comparison's beside it (cmp_ columns) while it runs."""
         with self.lock:
-            return self.lane.ring.csv()
+            twin = None if self.twin is None else (self.twin.label, self.twin.ring)
+            return self.lane.ring.csv(self.lane.label, twin)

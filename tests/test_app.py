@@ -77,13 +77,35 @@ def test_csv_has_one_header_name_per_column() -> None:
     s = Session()
     run_for(s, 0.5)
     lines = s.csv().decode().splitlines()
-    assert lines[0].startswith("# units")
-    header = lines[1].split(",")
+    assert lines[0].startswith("# units") and lines[1] == "# law: VPP (proposed)"
+    header = lines[2].split(",")
     assert header == R.CSV_HEADER
-    first = [float(v) for v in lines[2].split(",")]
+    first = [float(v) for v in lines[3].split(",")]
     assert len(first) == len(header)
     assert first[0] == 0.0  # the t = 0 row
-    assert len(lines) - 2 == len(s.ring)
+    assert len(lines) - 3 == len(s.ring)
+
+
+def test_csv_of_a_comparison_holds_both_laws_at_the_same_instants(tmp_path: pathlib.Path) -> None:
+    """With Compare on, the download has the comparison's columns (cmp_) beside the chosen law's, read back with
+    vpp.tables: after a 40 N push VPP yields (its error many times the stiff impedance's, 40 N / Kp = 1.6 mm)."""
+    from vpp.tables import read_csv
+
+    s = Session()
+    s.set_compare("impedance")
+    run_for(s, 0.5)
+    s.push((1.0, 0.0, 0.0), amplitude=40.0)
+    run_for(s, 1.0)
+    path = tmp_path / "session.csv"
+    path.write_bytes(s.csv())
+    table = read_csv(path)
+    assert set(table) == {*R.CSV_HEADER, *(f"cmp_{c}" for c in R.CSV_HEADER)}
+    t, t_cmp = np.asarray(table["t"]), np.asarray(table["cmp_t"])
+    assert np.all(t_cmp <= t + 1e-12) and np.all(t - t_cmp < 2.0 / R.RECORD_HZ)
+    x = np.abs(np.asarray(table["x_x"]))
+    x_cmp = np.abs(np.asarray(table["cmp_x_x"]))
+    assert x.max() > 10.0 * x_cmp.max() and x_cmp.max() < 2.0
+    assert "the comparison, stiff impedance" in path.read_text().splitlines()[2]
 
 
 # ----------------------------------------------------------------------------- real time and the run
