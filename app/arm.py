@@ -4,6 +4,8 @@ sent only when they changed.
 
 from __future__ import annotations
 
+import functools
+import io
 import math
 from typing import Any
 
@@ -50,6 +52,31 @@ def send_wxyz(handle: Any, wxyz: list[float]) -> None:
     impl.api._queue_scene_message(_messages.SetOrientationMessage(impl.name, (wxyz[0], wxyz[1], wxyz[2], wxyz[3])))
 
 
+@functools.lru_cache(maxsize=64)
+def _glb(path: str, scale: tuple[float, ...]) -> bytes:
+    """A mesh file, scaled, as the GLB viser sends (parsing a UR5 .dae costs ~0.1 s: once, not per tab)."""
+    scene = trimesh.load_scene(path)
+    scene.apply_scale(np.asarray(scale))
+    with io.BytesIO() as buffer:
+        scene.export(buffer, file_type="glb")
+        return buffer.getvalue()
+
+
+@functools.lru_cache(maxsize=64)
+def _triangles(path: str, scale: tuple[float, ...]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """A mesh file, scaled, as one triangle mesh (vertices, faces), for a one-colour (translucent) arm."""
+    mesh = trimesh.load_scene(path).to_mesh()
+    mesh.apply_scale(np.asarray(scale))
+    return np.asarray(mesh.vertices), np.asarray(mesh.faces)
+
+
+def warm_meshes(visual_model: Any) -> None:
+    """Read a robot's mesh files into the cache now (at start-up, not in the first tab's connect)."""
+    for g in visual_model.geometryObjects:
+        if g.meshPath and not isinstance(g.geometry, (coal.Sphere, coal.Box, coal.Cylinder)):
+            _glb(g.meshPath, tuple(np.ravel(g.meshScale).tolist()))
+
+
 class ScopedVisualizer(ViserVisualizer):
     """Pinocchio's ViserVisualizer drawing into one scope: a ViserServer (shared) or a ClientHandle (one tab).
 
@@ -91,11 +118,11 @@ class ScopedVisualizer(ViserVisualizer):
         node.position, node.wxyz = M.translation.tolist(), (w, x, y, z)
 
     def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
+        """As Pinocchio's (the file's own materials, or one colour), from meshes read once per process."""
         if color is None:
-            return super()._add_mesh_from_path(name, mesh_path, color, scale)
-        mesh = trimesh.load_scene(mesh_path).to_mesh()
-        mesh.apply_scale(scale)
-        return self.viewer.scene.add_mesh_simple(name, mesh.vertices, mesh.faces, color=color[:3], opacity=color[3])
+            return self.viewer.scene.add_glb(name, glb_data=_glb(mesh_path, tuple(np.ravel(scale).tolist())))
+        vertices, faces = _triangles(mesh_path, tuple(np.ravel(scale).tolist()))
+        return self.viewer.scene.add_mesh_simple(name, vertices, faces, color=color[:3], opacity=color[3])
 
     def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
         """The visual model: each joint's node to its pose (``display`` ran the forward kinematics), sent only when it moved.

@@ -33,6 +33,7 @@ from typing import Any
 import viser
 
 from app import guard
+from app.arm import warm_meshes
 from app.lessons_link import LessonLauncher, LessonLinks
 from app.session import MAX_FRAME_S, Session
 from app.view import View
@@ -86,7 +87,7 @@ class App:
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
-        Session(self.robot)  # fail early on a bad robot name, and warm the robot cache
+        warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
         server = viser.ViserServer(host=self.host, port=self.port, label=LABEL, verbose=False)
         self.server = server
         guard.guard(server)

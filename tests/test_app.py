@@ -551,3 +551,23 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
                 np.testing.assert_allclose(got.rotation, want.rotation, atol=1e-6, err_msg=g.name)
     finally:
         server.stop()
+
+
+def test_mesh_files_are_read_once_per_process() -> None:
+    """A tab's UR5 (and a comparison arm) are built from meshes read once: a second build reads no file."""
+    import viser
+
+    from app import arm
+    from app.scene import SceneView
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        s = Session("ur5")
+        SceneView(server, on_drag=lambda anchor: None).load_robot(s.sim.robot, s.path(), twin="stiff impedance")
+        glb, tri = arm._glb.cache_info().misses, arm._triangles.cache_info().misses
+        files = {g.meshPath for g in s.sim.robot.visual_model.geometryObjects if g.meshPath.endswith(".dae")}
+        assert 0 < len(files) and glb <= len(files) and tri <= len(files)
+        SceneView(server, on_drag=lambda anchor: None).load_robot(s.sim.robot, s.path(), twin="stiff impedance")
+        assert (arm._glb.cache_info().misses, arm._triangles.cache_info().misses) == (glb, tri)
+    finally:
+        server.stop()
