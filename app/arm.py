@@ -160,12 +160,13 @@ class Arrows:
             self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1)
             self._shown[name] = False
 
-    def update(self, row: NDArray[np.float64]) -> None:
+    def update(self, row: NDArray[np.float64], shown: bool = True) -> None:
+        """Each force of the row as an arrow at the end effector (none if not ``shown``)."""
         p = row[R.P : R.P + 3]
         for name, col, _ in FORCES:
             f = -row[col : col + 3]  # the force on the robot
             mag = math.hypot(f[0], f[1], f[2])
-            show = mag >= MIN_FORCE
+            show = shown and mag >= MIN_FORCE
             if show:
                 tip = p + FORCE_SCALE * f
                 self.arrows[name].points = np.array([[p, tip]], dtype=np.float32)

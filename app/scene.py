@@ -184,8 +184,8 @@ class SceneView:
             twin_mode = "STOPPED (its law failed)" if self.twin_stopped else _mode(bool(np.any(np.abs(te) >= twin_row[R.RHO])))
             modes.append((f"{self.twin_label} (translucent): ", twin_mode))
             modes[0] = (f"{self.main_label} (solid): ", _mode(contact))
-            if self.twin_forces is not None:
-                self.twin_forces.update(twin_row)
+            if self.twin_forces is not None:  # a stopped law feels no force any more: no arrow frozen on its arm
+                self.twin_forces.update(twin_row, shown=not self.twin_stopped)
         if contact != self._contact:
             self.funnel.color = CONTACT_RGB if contact else NOMINAL_RGB
             self._contact = contact
