@@ -178,7 +178,8 @@ def test_download_csv_gives_the_recording(browser: Any, app: App) -> None:
             page.get_by_role("button", name="Download CSV").click()
         text = open(info.value.path()).read()
         lines = text.splitlines()
-        assert lines[0].startswith("# units") and lines[1].split(",") == R.CSV_HEADER
+        assert lines[0].startswith("# units") and lines[1] == "# law: VPP (proposed)"
+        assert lines[2].split(",") == R.CSV_HEADER
         assert len(lines) > 10
     finally:
         ctx.close()
