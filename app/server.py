@@ -135,6 +135,11 @@ class App:
     def _connect(self, client: viser.ClientHandle) -> None:
         try:
             self._add_view(client.client_id, client, Session(self.robot))
+            # A tab that closed while its view was being built: its disconnect callback found no view to drop.
+            # viser forgets a client before it calls the disconnect callbacks, so checking after the add is enough.
+            assert self.server is not None
+            if client.client_id not in self.server.get_clients():
+                self._disconnect(client)
         except Exception as exc:  # a tab that closed while being built, or a view that cannot be built
             log.error("building the view of client %s failed: %s: %s", client.client_id, type(exc).__name__, str(exc)[:300])
             tell(client, "building this page's simulation failed", exc)

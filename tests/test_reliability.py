@@ -363,6 +363,31 @@ def test_idle_sockets_do_not_block_a_real_tab(app: App) -> None:
             c.close()
 
 
+def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -> None:
+    """The connect callback builds the view while the tab may already be gone (its disconnect callback then
+    finds nothing to drop): replayed deterministically, the tab closes inside the build. No session is left."""
+    before = set(app.sessions)
+    add = app._add_view
+    seen: list[Any] = []
+
+    def add_after_the_tab_closed(key: Any, scope: Any, session: Any) -> None:
+        seen.append(key)
+        tab.stop()
+        assert app.server is not None
+        wait_for(lambda: key not in app.server.get_clients(), 10.0, "the server forgetting the tab")
+        add(key, scope, session)
+
+    app._add_view = add_after_the_tab_closed  # type: ignore[method-assign]
+    try:
+        tab = TabThread(ws_url(app)).start()
+        wait_for(lambda: seen, 20.0, "the connect callback")
+        time.sleep(0.5)
+        assert set(app.sessions) == before, "the closed tab's session was kept (and ticked forever)"
+    finally:
+        app._add_view = add  # type: ignore[method-assign]
+        tab.stop()
+
+
 def test_connect_churn_frees_the_sessions(app: App) -> None:
     before = len(app.sessions)
     for _ in range(30):
