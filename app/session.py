@@ -4,8 +4,10 @@ A :class:`Session` runs the chosen law as a :class:`~app.lane.Lane` (a
 :class:`vpp.Simulation` and its recording) and, while "Compare" is on, a
 second lane running another law on the same task; it steps them against the
 wall clock (the second one follows the first in simulated time, each at its
-own control rate), gives every disturbance to both, and turns every fault of
-a simulation into a message plus a reset. All control math is vpp's.
+own control rate), gives every disturbance to both, and turns a fault of the
+chosen law's simulation into a message plus a reset; a fault of the comparison
+stops that lane alone (``twin_fault`` says why) until the next restart. All
+control math is vpp's.
 
 Rules for edits: controller, gains and funnel apply live (``dataclasses.replace``
 on vpp's frozen parameter types, which validate themselves); task changes
