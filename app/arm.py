@@ -15,6 +15,7 @@ import pinocchio as pin
 import trimesh
 from numpy.typing import NDArray
 from pinocchio.visualize import ViserVisualizer
+from pinocchio.visualize.viser_visualizer import MESH_TYPES
 from viser import _messages
 
 from app import record as R
@@ -70,11 +71,17 @@ def _triangles(path: str, scale: tuple[float, ...]) -> tuple[NDArray[np.float64]
     return np.asarray(mesh.vertices), np.asarray(mesh.faces)
 
 
+def _scale(scale: Any) -> tuple[float, ...]:
+    """A mesh scale as a cache key."""
+    return tuple(np.ravel(scale).tolist())
+
+
 def warm_meshes(visual_model: Any) -> None:
-    """Read a robot's mesh files into the cache now (at start-up, not in the first tab's connect)."""
+    """Read a robot's mesh files into the cache now (at start-up, not in the first tab's connect): the geometries
+    that Pinocchio's visualizer loads from a file (its MESH_TYPES, and a convex hull that has a file)."""
     for g in visual_model.geometryObjects:
-        if g.meshPath and not isinstance(g.geometry, (coal.Sphere, coal.Box, coal.Cylinder)):
-            _glb(g.meshPath, tuple(np.ravel(g.meshScale).tolist()))
+        if isinstance(g.geometry, MESH_TYPES) or (isinstance(g.geometry, coal.Convex) and g.meshPath):
+            _glb(g.meshPath, _scale(g.meshScale))
 
 
 class ScopedVisualizer(ViserVisualizer):
@@ -120,8 +127,8 @@ class ScopedVisualizer(ViserVisualizer):
     def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
         """As Pinocchio's (the file's own materials, or one colour), from meshes read once per process."""
         if color is None:
-            return self.viewer.scene.add_glb(name, glb_data=_glb(mesh_path, tuple(np.ravel(scale).tolist())))
-        vertices, faces = _triangles(mesh_path, tuple(np.ravel(scale).tolist()))
+            return self.viewer.scene.add_glb(name, glb_data=_glb(mesh_path, _scale(scale)))
+        vertices, faces = _triangles(mesh_path, _scale(scale))
         return self.viewer.scene.add_mesh_simple(name, vertices, faces, color=color[:3], opacity=color[3])
 
     def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name

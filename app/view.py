@@ -105,12 +105,6 @@ class View:
             handle.content = content
             self._texts[key] = content
 
-    def _proven_level(self, s: Session) -> float:
-        """Theorem 2's proven level for the task's poses (the eigenvalue range is computed once per task)."""
-        self._task(s)
-        assert self._eigen is not None
-        return proven_level(s.gains, self._eigen[1])
-
     def _task(self, s: Session) -> None:
         """The task's Mp eigenvalue range and |e(0)|, computed again only when the task was rebuilt."""
         if self._eigen is None or self._eigen[0] != s.revision:
@@ -143,9 +137,10 @@ class View:
             since = s.since_disturbance() if text else []
             since_t, scenario, compare, twin_fault = s.last_disturbance_t, s.scenario, s.compare, s.twin_fault
             self._task(s)
-            proven = self._proven_level(s) if text else math.nan  # only the readout shows it
             assert self._eigen is not None
             e0 = self._eigen[2]
+            # Theorem 2's proven level for the task's poses: only the readout shows it
+            proven = proven_level(gains, self._eigen[1]) if text else math.nan
         fc = row[R.FC : R.FC + 3]
         key = (gains, fc[0], fc[1], fc[2], e0)
         if self._theory is None or self._theory[0] != key:  # the same while no force acts
