@@ -109,19 +109,10 @@ class ScopedVisualizer(ViserVisualizer):
         j = int(geometry_object.parentJoint)
         if j not in self._joints:
             self._joints[j] = [self.viewer.scene.add_frame(f"{prefix}/joint{j}", show_axes=False), None, None]
-        name, geom, M = f"{prefix}/joint{j}/{geometry_object.name}", geometry_object.geometry, geometry_object.placement
-        if isinstance(geom, (coal.Sphere, coal.Box)):
-            # seen in Chromium: viser's icosphere kept at its joint (a local pose sent with its creation lost), the
-            # paper arm's end-effector sphere hidden in the elbow's; so primitives are meshes already placed on the joint
-            sphere = isinstance(geom, coal.Sphere)
-            shape = trimesh.creation.icosphere(3, geom.radius) if sphere else trimesh.creation.box(2.0 * geom.halfSide)
-            shape.apply_transform(M.homogeneous)
-            rgba = color or geometry_object.meshColor
-            self.frames[name] = self.viewer.scene.add_mesh_simple(name, shape.vertices, shape.faces, color=rgba[:3], opacity=rgba[3])
-            return
         super().loadViewerGeometryObject(geometry_object, f"{prefix}/joint{j}", color)
-        x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()  # the placement of the geometry on its joint
-        node = self.frames[name]
+        M = geometry_object.placement  # of the geometry on its joint
+        x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
+        node = self.frames[f"{prefix}/joint{j}/{geometry_object.name}"]
         node.position, node.wxyz = M.translation.tolist(), (w, x, y, z)
 
     def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:

@@ -514,10 +514,9 @@ def test_a_forged_menu_value_is_refused_with_the_choices() -> None:
 
 @pytest.mark.parametrize("robot", ["paper", "ur5"])
 def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) -> None:
-    """The scene moves one node per joint; each part hangs under its joint's node, at its placement on the joint
-    (a local pose, or for viser's primitives the vertices themselves). Composed as the browser composes them,
-    every part's world pose is Pinocchio's oMg, at two moving configurations (only moved joints are re-sent)."""
-    import coal
+    """The scene moves one node per joint; each part hangs under its joint's node, at its placement on the joint.
+    Composed as the browser composes them, every part's world pose is Pinocchio's oMg, at two moving
+    configurations (only moved joints are re-sent)."""
     import pinocchio as pin
     import viser
 
@@ -542,10 +541,6 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
                 joint = se3(vis._joints[int(g.parentJoint)][0])
                 part = vis.frames[f"/robot/visual/joint{g.parentJoint}/{g.name}"]
                 want = data.oMg[gid]
-                if isinstance(g.geometry, (coal.Sphere, coal.Box)):  # centred shapes, drawn already placed on the joint
-                    centre = (joint * se3(part)).act(np.asarray(part.vertices, dtype=float).mean(axis=0))
-                    np.testing.assert_allclose(centre, want.translation, atol=1e-6, err_msg=g.name)
-                    continue
                 got = joint * se3(part)
                 np.testing.assert_allclose(got.translation, want.translation, atol=1e-6, err_msg=g.name)
                 np.testing.assert_allclose(got.rotation, want.rotation, atol=1e-6, err_msg=g.name)
