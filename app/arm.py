@@ -114,13 +114,18 @@ class ScopedVisualizer(ViserVisualizer):
         x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
         node = self.frames[f"{prefix}/joint{j}/{geometry_object.name}"]
         node.position, node.wxyz = M.translation.tolist(), (w, x, y, z)
+        if getattr(node, "opacity", None) == 1.0:
+            # Pinocchio passes every colour's alpha; viser draws any part given an opacity in the transparent
+            # pass, sorted by distance, where the translucent funnel box drawn first hid the end-effector
+            # sphere inside it in some poses. An opaque part is drawn as opaque.
+            node.opacity = None
 
     def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
         """As Pinocchio's (the file's own materials, or one colour), from meshes read once per process."""
         if color is None:
             return self.viewer.scene.add_glb(name, glb_data=_glb(mesh_path, _scale(scale)))
         vertices, faces = _triangles(mesh_path, _scale(scale))
-        return self.viewer.scene.add_mesh_simple(name, vertices, faces, color=color[:3], opacity=color[3])
+        return self.viewer.scene.add_mesh_simple(name, vertices, faces, color=color[:3], opacity=color[3] if color[3] < 1.0 else None)
 
     def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
         """The visual model: each joint's node to its pose (``display`` ran the forward kinematics), sent only when it moved.

@@ -548,6 +548,32 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
         server.stop()
 
 
+@pytest.mark.parametrize("robot", ["paper", "ur5"])
+def test_the_arm_is_drawn_opaque_and_the_comparison_arm_translucent(robot: str) -> None:
+    """viser draws any part given an opacity in its sorted transparent pass, where the translucent funnel box hid
+    the end-effector sphere inside it in some poses (seen in Chromium): the arm's parts carry no opacity, the
+    comparison arm's carry its alpha."""
+    import viser
+
+    from app.scene import TWIN_RGBA, SceneView
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        s = Session(robot)
+        view = SceneView(server, on_drag=lambda anchor: None)
+        view.load_robot(s.sim.robot, s.path(), twin="stiff impedance")
+        assert view.vis is not None and view.twin is not None
+        for vis, want in ((view.vis, None), (view.twin, TWIN_RGBA[3])):
+            parts = [
+                vis.frames[f"{root}/joint{g.parentJoint}/{g.name}"]
+                for g in vis.visual_model.geometryObjects
+                for root in [vis.visualRootNodeName]
+            ]
+            assert [getattr(part, "opacity", None) for part in parts] == [want] * len(parts)
+    finally:
+        server.stop()
+
+
 def test_mesh_files_are_read_once_per_process() -> None:
     """A tab's UR5 (and a comparison arm) are built from meshes read once: a second build reads no file."""
     import viser
