@@ -564,11 +564,8 @@ def test_the_arm_is_drawn_opaque_and_the_comparison_arm_translucent(robot: str) 
         view.load_robot(s.sim.robot, s.path(), twin="stiff impedance")
         assert view.vis is not None and view.twin is not None
         for vis, want in ((view.vis, None), (view.twin, TWIN_RGBA[3])):
-            parts = [
-                vis.frames[f"{root}/joint{g.parentJoint}/{g.name}"]
-                for g in vis.visual_model.geometryObjects
-                for root in [vis.visualRootNodeName]
-            ]
+            root = vis.visualRootNodeName
+            parts = [vis.frames[f"{root}/joint{g.parentJoint}/{g.name}"] for g in vis.visual_model.geometryObjects]
             assert [getattr(part, "opacity", None) for part in parts] == [want] * len(parts)
     finally:
         server.stop()
