@@ -89,32 +89,28 @@ class SwitchedGains:
 # ----------------------------------------------------------------------------- shared law
 def model_based_torque(kin: Kinematics, pr_d: list[float], pr_dd: list[float], f_fb: list[float]) -> list[float]:
     """u = H q_r'' + C q_r' + G - J^T f_fb with q_r' = J^-1 p_r', q_r'' = J^-1 (p_r'' - J' q_r')."""
-    Ji, Jd, H, C, G, J = kin.J_inv, kin.J_dot, kin.H, kin.C, kin.G, kin.J
+    (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = kin.J_inv
+    (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = kin.J_dot
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = kin.J
     a0, a1, a2 = pr_d
-    qr0 = Ji[0][0] * a0 + Ji[0][1] * a1 + Ji[0][2] * a2
-    qr1 = Ji[1][0] * a0 + Ji[1][1] * a1 + Ji[1][2] * a2
-    qr2 = Ji[2][0] * a0 + Ji[2][1] * a1 + Ji[2][2] * a2
-    b0 = pr_dd[0] - (Jd[0][0] * qr0 + Jd[0][1] * qr1 + Jd[0][2] * qr2)
-    b1 = pr_dd[1] - (Jd[1][0] * qr0 + Jd[1][1] * qr1 + Jd[1][2] * qr2)
-    b2 = pr_dd[2] - (Jd[2][0] * qr0 + Jd[2][1] * qr1 + Jd[2][2] * qr2)
-    qa0 = Ji[0][0] * b0 + Ji[0][1] * b1 + Ji[0][2] * b2
-    qa1 = Ji[1][0] * b0 + Ji[1][1] * b1 + Ji[1][2] * b2
-    qa2 = Ji[2][0] * b0 + Ji[2][1] * b1 + Ji[2][2] * b2
+    qr0 = i00 * a0 + i01 * a1 + i02 * a2
+    qr1 = i10 * a0 + i11 * a1 + i12 * a2
+    qr2 = i20 * a0 + i21 * a1 + i22 * a2
+    b0 = pr_dd[0] - (d00 * qr0 + d01 * qr1 + d02 * qr2)
+    b1 = pr_dd[1] - (d10 * qr0 + d11 * qr1 + d12 * qr2)
+    b2 = pr_dd[2] - (d20 * qr0 + d21 * qr1 + d22 * qr2)
+    qa0 = i00 * b0 + i01 * b1 + i02 * b2
+    qa1 = i10 * b0 + i11 * b1 + i12 * b2
+    qa2 = i20 * b0 + i21 * b1 + i22 * b2
     f0, f1, f2 = f_fb
-    u = []
-    for i in range(3):
-        Hi, Ci = H[i], C[i]
-        u.append(
-            Hi[0] * qa0
-            + Hi[1] * qa1
-            + Hi[2] * qa2
-            + Ci[0] * qr0
-            + Ci[1] * qr1
-            + Ci[2] * qr2
-            + G[i]
-            - (J[0][i] * f0 + J[1][i] * f1 + J[2][i] * f2)
-        )
-    return u
+    (h00, h01, h02), (h10, h11, h12), (h20, h21, h22) = kin.H
+    (c00, c01, c02), (c10, c11, c12), (c20, c21, c22) = kin.C
+    g0, g1, g2 = kin.G
+    return [
+        h00 * qa0 + h01 * qa1 + h02 * qa2 + c00 * qr0 + c01 * qr1 + c02 * qr2 + g0 - (j00 * f0 + j10 * f1 + j20 * f2),
+        h10 * qa0 + h11 * qa1 + h12 * qa2 + c10 * qr0 + c11 * qr1 + c12 * qr2 + g1 - (j01 * f0 + j11 * f1 + j21 * f2),
+        h20 * qa0 + h21 * qa1 + h22 * qa2 + c20 * qr0 + c21 * qr1 + c22 * qr2 + g2 - (j02 * f0 + j12 * f1 + j22 * f2),
+    ]
 
 
 # ----------------------------------------------------------------------------- interface

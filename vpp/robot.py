@@ -109,19 +109,19 @@ class Robot:
         """
         m, d, f = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
-        J = pin.getFrameJacobian(m, d, f, _LWA)[:3].tolist()
-        Jd = pin.getFrameJacobianTimeVariation(m, d, f, _LWA)[:3].tolist()
+        J = pin.getFrameJacobian(m, d, f, _LWA).tolist()[:3]  # the rows of the translation (a list slice costs less than an array's)
+        Jd = pin.getFrameJacobianTimeVariation(m, d, f, _LWA).tolist()[:3]
         p = pin.updateFramePlacement(m, d, f).translation.tolist()
         H = pin.crba(m, d, q).tolist()
         C = pin.computeCoriolisMatrix(m, d, q, v).tolist()
         G = pin.computeGeneralizedGravity(m, d, q).tolist()
         Ji, det = inv3(J)
-        fro = 0.0
-        fri = 0.0
-        for i in range(3):
-            ri, rii = J[i], Ji[i]
-            fro += ri[0] * ri[0] + ri[1] * ri[1] + ri[2] * ri[2]
-            fri += rii[0] * rii[0] + rii[1] * rii[1] + rii[2] * rii[2]
+        J0, J1, J2 = J
+        K0, K1, K2 = Ji
+        fro = (J0[0] * J0[0] + J0[1] * J0[1] + J0[2] * J0[2]) + (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2])
+        fro += J2[0] * J2[0] + J2[1] * J2[1] + J2[2] * J2[2]
+        fri = (K0[0] * K0[0] + K0[1] * K0[1] + K0[2] * K0[2]) + (K1[0] * K1[0] + K1[1] * K1[1] + K1[2] * K1[2])
+        fri += K2[0] * K2[0] + K2[1] * K2[1] + K2[2] * K2[2]
         cond = math.sqrt(fro * fri) if det != 0.0 else math.inf
         if not cond <= self.max_condition:
             raise SingularConfiguration(
@@ -129,7 +129,6 @@ class Robot:
                 f"condition number {cond:.3g} > {self.max_condition:.3g}"
             )
         v0, v1, v2 = v.tolist()
-        J0, J1, J2 = J
         pd = [
             J0[0] * v0 + J0[1] * v1 + J0[2] * v2,
             J1[0] * v0 + J1[1] * v1 + J1[2] * v2,
@@ -140,7 +139,7 @@ class Robot:
     def position_and_jacobian(self, q: NDArray[np.float64]) -> tuple[list[float], list[list[float]]]:
         """End-effector position and translational Jacobian (rows) at q, plain floats."""
         m, d, f = self.model, self.data, self.frame_id
-        J = pin.computeFrameJacobian(m, d, q, f, _LWA)[:3].tolist()
+        J = pin.computeFrameJacobian(m, d, q, f, _LWA).tolist()[:3]
         return d.oMf[f].translation.tolist(), J
 
     def forward_dynamics(self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -148,8 +147,12 @@ class Robot:
         return pin.aba(self.model, self.data, q, v, tau)
 
     def acceleration(self, q: Sequence[float], v: Sequence[float], tau: Sequence[float]) -> list[float]:
-        """q'' of H q'' + C q' + G = tau (Pinocchio's ABA) for plain floats in and out (the plant's hot path)."""
-        return pin.aba(self.model, self.data, np.array(q), np.array(v), np.array(tau)).tolist()  # type: ignore[no-any-return]
+        """q'' of H q'' + C q' + G = tau (Pinocchio's ABA): plain floats (or float arrays, taken as they are) in, floats out.
+
+        The plant's hot path: three times per step of the default integrator.
+        """
+        asarray = np.asarray
+        return pin.aba(self.model, self.data, asarray(q), asarray(v), asarray(tau)).tolist()  # type: ignore[no-any-return]
 
     def clone(self) -> Robot:
         """The same robot with Pinocchio data of its own (the models are shared read-only): one per simulation or thread."""

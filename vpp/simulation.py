@@ -185,14 +185,15 @@ class Simulation:
     def _plant(self) -> tuple[Any, list[Any]]:
         """(accel, held): accel(t, q, v, stage) -> q'' = ABA(q, v, u - J^T Fc) with u held over the control period.
 
-        ``held`` = [u, kin, Fc, fresh] is set at each control instant: while ``fresh``, stage 0 reuses the
-        instant's kinematics and force. Otherwise the end-effector state is computed only if a disturbance
-        needs it, and J only if a force acts. With ``continuous`` the controller is re-evaluated at every stage.
+        ``held`` = [u, kin, Fc, fresh, q, v, active] is set at each control instant: while ``fresh``, stage 0
+        reuses the instant's kinematics, force and state arrays (q, v). ``active``: some disturbance is
+        present this period. Otherwise the end-effector state is computed only if a disturbance needs it,
+        and J only if a force acts. With ``continuous`` the controller is re-evaluated at every stage.
         """
         robot = self.robot
         dist = self.disturbances
         continuous = self._config.continuous
-        held: list[Any] = [None, None, None, False]
+        held: list[Any] = [None, None, None, False, None, None, False]
         aba = robot.acceleration
         pos_jac = robot.position_and_jacobian
         arr = np.array
@@ -203,16 +204,17 @@ class Simulation:
             if held[3]:
                 held[3] = False
                 f, J = held[2], held[1].J
+                q, v = held[4], held[5]  # the same values, already arrays
             else:
                 p = pdot = None
                 if continuous:
                     k = robot.kinematics(arr(q), arr(v))
                     tau = self._control(t, k)[0]
                     p, J, pdot = k.p, k.J, k.p_dot
-                elif dist.needs_state:
+                elif held[6] and dist.needs_state:
                     p, J = pos_jac(arr(q))
                     pdot = [J[i][0] * v[0] + J[i][1] * v[1] + J[i][2] * v[2] for i in range(3)]
-                f = dist.force(t, p, pdot) if dist else held[2]
+                f = dist.force(t, p, pdot) if held[6] else held[2]
             fx, fy, fz = f
             if fx == 0.0 and fy == 0.0 and fz == 0.0:
                 return aba(q, v, tau)
@@ -238,10 +240,12 @@ class Simulation:
         u, s = self.controller.torque(t, kin, (pd, vd, ad), (rho, alpha, alpha_dot), self.contact_onset)
         return u, s, pd, rho
 
-    def _measure(self, t: float, kin: Kinematics) -> Record:
-        """Control and contact force at a control instant, kept as the latest record."""
+    def _measure(self, t: float, kin: Kinematics, disturbed: bool | None = None) -> Record:
+        """Control and contact force at a control instant, kept as the latest record (``disturbed``: some disturbance is present)."""
         u, s, pd, rho = self._control(t, kin)
-        fc = self.disturbances.force(t, kin.p, kin.p_dot) if self.disturbances else [0.0, 0.0, 0.0]
+        if disturbed is None:
+            disturbed = bool(self.disturbances)
+        fc = self.disturbances.force(t, kin.p, kin.p_dot) if disturbed else [0.0, 0.0, 0.0]
         rec = Record(t, self.q, self.v, kin.p, pd, rho, s, fc, u)
         self._last = rec
         return rec
@@ -257,26 +261,32 @@ class Simulation:
         robot = self.robot
         dist = self.disturbances
         accel, held = self._plant()
+        record = self.record
+        history = self._history
+        finite = math.isfinite
+        array = np.array
+        qa, va = self.q, self.v
+        q, v = qa.tolist(), va.tolist()
         for _ in range(n):
             t = self.steps * dt
-            kin = robot.kinematics(self.q, self.v)
-            if dist:
+            kin = robot.kinematics(qa, va)
+            active = bool(dist)
+            if active:
                 dist.on_control_step(t, kin.p)
                 if self.contact_onset is None and dist.engaged(t):
                     self.contact_onset = t
-            rec = self._measure(t, kin)
-            if self.record:
-                self._history.append(rec)
-            held[:] = rec.u, kin, rec.fc, True
-            q, v = self.q.tolist(), self.v.tolist()
+            rec = self._measure(t, kin, active)
+            if record:
+                history.append(rec)
+            held[:] = rec.u, kin, rec.fc, True, qa, va, active
             for j in range(nsub):  # u held: zero-order hold
                 q, v = integrate(accel, t + j * plant_dt, plant_dt, q, v)
-            if not (math.isfinite(q[0] + q[1] + q[2]) and max(abs(v[0]), abs(v[1]), abs(v[2])) < MAX_JOINT_SPEED):
+            if not (finite(q[0] + q[1] + q[2]) and max(abs(v[0]), abs(v[1]), abs(v[2])) < MAX_JOINT_SPEED):
                 raise SimulationDiverged(f"simulation diverged at t={t:.4f} s (q={q}, q'={v})")
-            self.q = np.array(q)
-            self.v = np.array(v)
+            self.q = qa = array(q)
+            self.v = va = array(v)
             self.steps += 1
-            if dist and self.steps % PRUNE_EVERY == 0:
+            if active and self.steps % PRUNE_EVERY == 0:
                 dist.prune(self.steps * dt)
 
     @property
