@@ -96,23 +96,29 @@ class ScopedVisualizer(ViserVisualizer):
     def initViewer(self, viewer: Any = None, **_: Any) -> None:  # noqa: N802 - Pinocchio's name
         self.viewer = viewer
         self.frames: dict[str, Any] = {}
-        self._joints: dict[int, list[Any]] = {}  # joint index -> [its node, last position sent, last wxyz sent]
+        self._joints: dict[int, list[Any]] = {}  # joint index -> [its node, its name, last position sent, last wxyz sent]
+
+    def _joint_node(self, j: int, prefix: str) -> str:
+        """The name of joint j's node, a child of its parent joint's node (made first, if need be); the universe's is a child of ``prefix``."""
+        if j not in self._joints:
+            name = f"{prefix if j == 0 else self._joint_node(int(self.model.parents[j]), prefix)}/joint{j}"
+            self._joints[j] = [self.viewer.scene.add_frame(name, show_axes=False), name, None, None]
+        return str(self._joints[j][1])
 
     def loadViewerGeometryObject(self, geometry_object: Any, prefix: str = "", color: Any = None) -> None:  # noqa: N802
         """As Pinocchio's, but a visual geometry hangs under a node of its joint, at its fixed placement on it.
 
-        Per frame only the joints' poses are then sent (the paper arm: 3 moving nodes, not 5 of its 6
-        geometries; the UR5: 3, not 6), each a viser message of its own.
+        The joints' nodes are nested as the kinematic tree is: each one is posed relative to its parent
+        joint (Pinocchio's liMi). Per frame only what moved is then sent: a revolute joint's rotation, its
+        position on its parent being fixed (the paper arm and the UR5: 3 messages, not 5 or 6 world poses).
         """
         if prefix != self.visualRootNodeName:
             return super().loadViewerGeometryObject(geometry_object, prefix, color)
-        j = int(geometry_object.parentJoint)
-        if j not in self._joints:
-            self._joints[j] = [self.viewer.scene.add_frame(f"{prefix}/joint{j}", show_axes=False), None, None]
-        super().loadViewerGeometryObject(geometry_object, f"{prefix}/joint{j}", color)
+        parent = self._joint_node(int(geometry_object.parentJoint), prefix)
+        super().loadViewerGeometryObject(geometry_object, parent, color)
         M = geometry_object.placement  # of the geometry on its joint
         x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
-        node = self.frames[f"{prefix}/joint{j}/{geometry_object.name}"]
+        node = self.frames[f"{parent}/{geometry_object.name}"]
         node.position, node.wxyz = M.translation.tolist(), (w, x, y, z)
         if getattr(node, "opacity", None) == 1.0:
             # Pinocchio passes every colour's alpha; viser draws any part given an opacity in the transparent
@@ -128,25 +134,26 @@ class ScopedVisualizer(ViserVisualizer):
         return self.viewer.scene.add_mesh_simple(name, vertices, faces, color=color[:3], opacity=color[3] if color[3] < 1.0 else None)
 
     def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
-        """The visual model: each joint's node to its pose (``display`` ran the forward kinematics), sent only when it moved.
+        """The visual model: each joint's node to its pose on its parent joint (``display`` ran the forward
+        kinematics, which sets liMi), sent only when it moved.
 
-        viser's own check (np.allclose on every set) costs more than the message; the fixed base and a
-        joint turning about an axis through its origin then cost nothing.
+        viser's own check (np.allclose on every set) costs more than the message; a fixed joint placement
+        (the position of a revolute joint) then costs nothing after the first frame.
         """
         if geometry_type != pin.GeometryType.VISUAL:
             return super().updatePlacements(geometry_type)
-        oMi = self.data.oMi
+        liMi = self.data.liMi
         for j, node in self._joints.items():
-            M = oMi[j]
+            M = liMi[j]
             pos = M.translation.tolist()
             x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
             wxyz = [w, x, y, z]
-            if node[1] is None or moved(pos, node[1], POSE_TOL):
+            if node[2] is None or moved(pos, node[2], POSE_TOL):
                 send_position(node[0], pos)
-                node[1] = pos
-            if node[2] is None or moved(wxyz, node[2], POSE_TOL):
+                node[2] = pos
+            if node[3] is None or moved(wxyz, node[3], POSE_TOL):
                 send_wxyz(node[0], wxyz)
-                node[2] = wxyz
+                node[3] = wxyz
 
 
 class Arrows:

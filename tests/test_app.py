@@ -514,11 +514,16 @@ def test_a_forged_menu_value_is_refused_with_the_choices() -> None:
 
 @pytest.mark.parametrize("robot", ["paper", "ur5"])
 def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) -> None:
-    """The scene moves one node per joint; each part hangs under its joint's node, at its placement on the joint.
-    Composed as the browser composes them, every part's world pose is Pinocchio's oMg, at two moving
-    configurations (only moved joints are re-sent)."""
+    """The scene moves one node per joint, nested as the kinematic tree; each part hangs under its joint's node,
+    at its placement on the joint. Composed along the node names as the browser composes them (a node
+    "/a/b" is posed in "/a"), every part's world pose is Pinocchio's oMg, at two moving configurations
+    (only what moved is re-sent); the joints' positions on their parents are sent once."""
+    from unittest.mock import patch
+
     import pinocchio as pin
     import viser
+
+    import app.arm
 
     from app.scene import SceneView
 
@@ -533,17 +538,34 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
         view.load_robot(s.sim.robot, s.path())
         vis = view.vis
         assert vis is not None
+        nodes = {name: handle for handle, name, *_ in vis._joints.values()} | vis.frames
+        for root in ("/robot", "/robot/visual"):  # the visualizer's own roots: not moved
+            assert root not in nodes or se3(nodes[root]).isIdentity()
+
+        def world(name: str) -> pin.SE3:
+            parts = name.split("/")
+            M = pin.SE3.Identity()
+            for k in range(2, len(parts) + 1):
+                prefix = "/".join(parts[:k])
+                if prefix in nodes:
+                    M = M * se3(nodes[prefix])
+            return M
+
         data = pin.GeometryData(vis.visual_model)
+        sent = []
         for dq in ([0.3, -0.2, 0.25], [0.3, 0.1, -0.4]):
-            vis.display(s.sim.q + np.array(dq))
+            with patch("app.arm.send_position", wraps=app.arm.send_position) as positions:
+                vis.display(s.sim.q + np.array(dq))
+            sent.append(positions.call_count)
             pin.updateGeometryPlacements(vis.model, vis.data, vis.visual_model, data)
             for gid, g in enumerate(vis.visual_model.geometryObjects):
-                joint = se3(vis._joints[int(g.parentJoint)][0])
-                part = vis.frames[f"/robot/visual/joint{g.parentJoint}/{g.name}"]
+                part = [name for name in vis.frames if name.endswith(f"/joint{g.parentJoint}/{g.name}")]
+                assert len(part) == 1, (g.name, part)
                 want = data.oMg[gid]
-                got = joint * se3(part)
+                got = world(part[0])
                 np.testing.assert_allclose(got.translation, want.translation, atol=1e-6, err_msg=g.name)
                 np.testing.assert_allclose(got.rotation, want.rotation, atol=1e-6, err_msg=g.name)
+        assert sent[1] == 0, "a revolute joint's position on its parent does not move"
     finally:
         server.stop()
 
@@ -565,7 +587,8 @@ def test_the_arm_is_drawn_opaque_and_the_comparison_arm_translucent(robot: str) 
         assert view.vis is not None and view.twin is not None
         for vis, want in ((view.vis, None), (view.twin, TWIN_RGBA[3])):
             root = vis.visualRootNodeName
-            parts = [vis.frames[f"{root}/joint{g.parentJoint}/{g.name}"] for g in vis.visual_model.geometryObjects]
+            parts = [vis.frames[name] for name in vis.frames if name.startswith(f"{root}/")]
+            assert len(parts) == len(vis.visual_model.geometryObjects)
             assert [getattr(part, "opacity", None) for part in parts] == [want] * len(parts)
     finally:
         server.stop()
