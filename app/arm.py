@@ -99,7 +99,7 @@ class ScopedVisualizer(ViserVisualizer):
         self._joints: dict[int, list[Any]] = {}  # joint index -> [its node, its name, last position sent, last wxyz sent]
 
     def _joint_node(self, j: int, prefix: str) -> str:
-        """The name of joint j's node, a child of its parent joint's node (made first, if need be); the universe's is a child of ``prefix``."""
+        """The name of joint j's node, a child of its parent joint's node (made first if need be; the universe's: of prefix)."""
         if j not in self._joints:
             name = f"{prefix if j == 0 else self._joint_node(int(self.model.parents[j]), prefix)}/joint{j}"
             self._joints[j] = [self.viewer.scene.add_frame(name, show_axes=False), name, None, None]

@@ -524,7 +524,6 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
     import viser
 
     import app.arm
-
     from app.scene import SceneView
 
     def se3(handle: object) -> pin.SE3:
