@@ -31,7 +31,17 @@ POSE_TOL = 1e-5
 
 
 def moved(a: list[float], b: list[float], tol: float) -> bool:
-    return any(abs(x - y) > tol for x, y in zip(a, b, strict=True))
+    """Some component differs by more than tol (a loop: a generator in any() costs twice as much here)."""
+    for x, y in zip(a, b, strict=True):
+        if abs(x - y) > tol:
+            return True
+    return False
+
+
+def _turns_in_place(joint: Any) -> bool:
+    """A revolute joint (Pinocchio's JointModelR*: RX, RY, RZ, unaligned, unbounded): it turns about an axis
+    through its origin, so its placement on its parent (liMi) keeps its translation."""
+    return bool(joint.shortname().startswith(("JointModelR", "JointModelRevolute")))
 
 
 def send_position(handle: Any, position: list[float]) -> None:
@@ -96,13 +106,19 @@ class ScopedVisualizer(ViserVisualizer):
     def initViewer(self, viewer: Any = None, **_: Any) -> None:  # noqa: N802 - Pinocchio's name
         self.viewer = viewer
         self.frames: dict[str, Any] = {}
-        self._joints: dict[int, list[Any]] = {}  # joint index -> [its node, its name, last position sent, last wxyz sent]
+        # joint index -> [its node, its name, last position sent, last wxyz sent, its position on its parent is fixed]
+        self._joints: dict[int, list[Any]] = {}
 
     def _joint_node(self, j: int, prefix: str) -> str:
         """The name of joint j's node, a child of its parent joint's node (made first if need be; the universe's: of prefix)."""
         if j not in self._joints:
             name = f"{prefix if j == 0 else self._joint_node(int(self.model.parents[j]), prefix)}/joint{j}"
-            self._joints[j] = [self.viewer.scene.add_frame(name, show_axes=False), name, None, None]
+            handle = self.viewer.scene.add_frame(name, show_axes=False)
+            fixed = j == 0 or _turns_in_place(self.model.joints[j])  # the universe does not move
+            pos = self.model.jointPlacements[j].translation.tolist() if fixed else None
+            if pos is not None:  # where it stays on its parent
+                handle.position = pos
+            self._joints[j] = [handle, name, pos, None, fixed]
         return str(self._joints[j][1])
 
     def loadViewerGeometryObject(self, geometry_object: Any, prefix: str = "", color: Any = None) -> None:  # noqa: N802
@@ -144,13 +160,16 @@ class ScopedVisualizer(ViserVisualizer):
             return super().updatePlacements(geometry_type)
         liMi = self.data.liMi
         for j, node in self._joints.items():
+            if j == 0:  # the universe's node: posed when made
+                continue
             M = liMi[j]
-            pos = M.translation.tolist()
+            if not node[4]:  # a joint that turns in place keeps the position it was given when made
+                pos = M.translation.tolist()
+                if node[2] is None or moved(pos, node[2], POSE_TOL):
+                    send_position(node[0], pos)
+                    node[2] = pos
             x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
             wxyz = [w, x, y, z]
-            if node[2] is None or moved(pos, node[2], POSE_TOL):
-                send_position(node[0], pos)
-                node[2] = pos
             if node[3] is None or moved(wxyz, node[3], POSE_TOL):
                 send_wxyz(node[0], wxyz)
                 node[3] = wxyz
