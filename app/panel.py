@@ -282,6 +282,16 @@ class Panel:
     def _set_compare(self) -> None:
         self.session.set_compare(_choice(COMPARE_WITH, str(self.compare_with.value), "compare with") if self.compare.value else None)
 
+    def show_compare(self, compare: str | None) -> None:
+        """The Compare checkbox and its dropdown follow the session (a comparison switched on or off by another
+        tab of a shared session, or from code), without acting on it."""
+        on = compare is not None
+        with self.quiet():
+            if bool(self.compare.value) != on:
+                self.compare.value = on
+            if compare is not None and self.compare_with.value != LABELS[compare]:
+                self.compare_with.value = LABELS[compare]
+
     def rebuild_plots(self, twin: str | None) -> None:
         """The plots with (or without) the comparison's dashed series."""
         with self.plots_tab:

@@ -153,6 +153,7 @@ class View:
                 self.scene.load_robot(robot, path, twin_label, LABELS[controller])
                 if twin_label != self.panel.plots.twin:
                     self.panel.rebuild_plots(twin_label)
+                self.panel.show_compare(compare)
                 if robot.spec.name != self._framed:
                     self._frame_camera(robot, path)
                     self._framed = robot.spec.name

@@ -611,3 +611,29 @@ def test_mesh_files_are_read_once_per_process() -> None:
         assert (arm._glb.cache_info().misses, arm._triangles.cache_info().misses) == (glb, tri)
     finally:
         server.stop()
+
+
+def test_the_compare_widgets_follow_a_comparison_switched_from_elsewhere() -> None:
+    """A comparison switched on (or off) not by this panel's checkbox (another tab of a shared session, a script):
+    the next frame ticks (or unticks) Compare and shows the law in "compare with", without restarting the run again."""
+    import viser
+
+    from app.session import LABELS
+    from app.view import View
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        s = Session("paper")
+        view = View(server, s, server)
+        view.publish(None)
+        assert view.panel.compare.value is False
+        s.set_compare("switched")
+        revision = s.revision
+        view.publish(None)
+        assert view.panel.compare.value is True and view.panel.compare_with.value == LABELS["switched"]
+        assert s.revision == revision and s.compare == "switched"  # shown, not acted on
+        s.set_compare(None)
+        view.publish(None)
+        assert view.panel.compare.value is False and s.twin is None
+    finally:
+        server.stop()
