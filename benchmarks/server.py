@@ -19,7 +19,11 @@ WebGL in software and would measure itself.
 Required (issue 9, a class on one laptop): 30 sessions, every one >= 0.99x real time
 with >= 25 scene frames/s, and the median client <= 100 kB/s.
 
-Usage: python benchmarks/server.py [--sessions 10,20,30,40] [--seconds 8] [--warmup 3] [--json] [-- app args]
+With ``--repeat K`` the whole sweep runs K times, each with a fresh app, and the
+last lines tally, for each N, in how many of the K runs every target was met:
+on a shared (virtual) machine one run says little.
+
+Usage: python benchmarks/server.py [--sessions 10,20,30,40] [--seconds 8] [--warmup 3] [--repeat 1] [--json] [-- app args]
 """
 
 from __future__ import annotations
@@ -239,27 +243,46 @@ def main() -> int:
     ap.add_argument("--sessions", default="10,20,30,40", help="comma-separated session counts")
     ap.add_argument("--seconds", type=float, default=8.0, help="measurement window per count [s]")
     ap.add_argument("--warmup", type=float, default=3.0, help="time after connecting before measuring [s]")
-    ap.add_argument("--json", action="store_true", help="one JSON object per count")
+    ap.add_argument("--repeat", type=int, default=1, help="run the sweep this many times, each with a fresh app, and tally")
+    ap.add_argument("--json", action="store_true", help="one JSON object per count (with its run's number under --repeat)")
     ap.add_argument("app_args", nargs="*", help="extra arguments for the app (after --)")
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error("--repeat must be at least 1")
+    counts = [int(x) for x in args.sessions.split(",")]
+    met = dict.fromkeys(counts, 0)
+    failed = False
+    for run in range(args.repeat):
+        results = sweep(counts, args, run)
+        for r in results:
+            met[r["sessions"]] += bool(r["meets_requirement"])
+            failed |= r["sessions"] == REQUIRED_SESSIONS and not r["meets_requirement"]
+    if args.repeat > 1 and not args.json:
+        for n in counts:
+            print(f"{n:3d} sessions met every target in {met[n]} of {args.repeat} runs", flush=True)
+    return 1 if failed else 0
+
+
+def sweep(counts: list[int], args: argparse.Namespace, run: int) -> list[dict[str, Any]]:
+    """One sweep over the session counts, with an app of its own; prints and returns each count's figures."""
     port = free_port()
     load = os.getloadavg()
     if not args.json:  # the figures depend on what else runs on the machine: say it
         print(
+            f"{'' if args.repeat == 1 else f'run {run + 1} of {args.repeat}: '}"
             f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} before the app starts, "
             f"{step_us():.1f} us per simulation step",
             flush=True,
         )
     proc = start_app(port, args.app_args)
     url = f"ws://127.0.0.1:{port}"
-    failed = False
+    results = []
     try:
-        for n in (int(s) for s in args.sessions.split(",")):
+        for n in counts:
             r = asyncio.run(measure(url, proc.pid, n, args.warmup, args.seconds))
-            if n == REQUIRED_SESSIONS and not r["meets_requirement"]:
-                failed = True
+            results.append(r)
             if args.json:
-                print(json.dumps(r), flush=True)
+                print(json.dumps(r | ({"run": run + 1} if args.repeat > 1 else {})), flush=True)
                 continue
             sr, sh, ph = r["sim_per_real"], r["scene_hz"], r["plot_hz"]
             print(
@@ -279,7 +302,7 @@ def main() -> int:
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
-    return 1 if failed else 0
+    return results
 
 
 if __name__ == "__main__":
