@@ -131,12 +131,20 @@ def mode_markdown(x: NDArray[np.float64]) -> str:
     )
 
 
-def response_markdown(rows: Sequence[tuple[str, float, float]], since: float | None) -> str:
-    """Measured: per law, the peak |Fc| and the largest |e| since the last disturbance began."""
+def response_markdown(rows: Sequence[tuple[str, float, float]], since: float | None, stopped: dict[str, float] | None = None) -> str:
+    """Measured: per law, the peak |Fc| and the largest |e| since the last disturbance began.
+
+    ``stopped``: law -> the time its run stopped (a comparison whose law failed); its figures end there, and say so.
+    """
     if since is None or not rows:
         return "_Push, or run a scenario: the peak force and the largest error of each law show here (measured)._"
+    stopped = stopped or {}
     head = f"Since the last disturbance (t = {since:.2f} s), measured:  \n"
-    return head + "  \n".join(f"**{law}**: peak |Fc| **{f:.1f} N**, largest |e| **{e * 1e3:.2f} mm**" for law, f, e in rows)
+    return head + "  \n".join(
+        f"**{law}**: peak |Fc| **{f:.1f} N**, largest |e| **{e * 1e3:.2f} mm**"
+        + (f" _(until its law failed at t = {stopped[law]:.2f} s)_" if law in stopped else "")
+        for law, f, e in rows
+    )
 
 
 def potential_series(x: NDArray[np.float64], d0: InvariantSet | None) -> tuple[NDArray[np.float64], ...]:

@@ -136,6 +136,7 @@ class View:
             text = self._tick % READOUT_EVERY == 0 or rebuilt
             since = s.since_disturbance() if text else []
             since_t, scenario, compare, twin_fault = s.last_disturbance_t, s.scenario, s.compare, s.twin_fault
+            stopped = {} if twin is None or twin_fault is None else {twin.label: float(twin.sim.t)}  # where its figures end
             self._task(s)
             assert self._eigen is not None
             e0 = self._eigen[2]
@@ -187,8 +188,8 @@ class View:
                 self.panel.show_status(t, playing, speed, controller, compare)
                 self.panel.show_playing()
                 self.panel.show_caption(scenario)
-                stopped = f"  \n**The comparison stopped**: {twin_fault}" if twin_fault else ""
-                self._text("response", self.panel.response, mode_markdown(x) + "  \n" + response_markdown(since, since_t) + stopped)
+                why = f"  \n**The comparison stopped**: {twin_fault}" if twin_fault else ""
+                self._text("response", self.panel.response, mode_markdown(x) + "  \n" + response_markdown(since, since_t, stopped) + why)
                 self._text(
                     "readout",
                     self.panel.readout,

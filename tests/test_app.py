@@ -637,3 +637,30 @@ def test_the_compare_widgets_follow_a_comparison_switched_from_elsewhere() -> No
         assert view.panel.compare.value is False and s.twin is None
     finally:
         server.stop()
+
+
+def test_the_figures_of_a_comparison_that_stopped_say_where_they_end() -> None:
+    """Classical PPC as the comparison fails under a 100 N push: the readout's peak |Fc| and largest |e| of that law
+    cover its run until it stopped, and its line says when (the lane's own time); the chosen law's line does not."""
+    import viser
+
+    from app.view import READOUT_EVERY, View
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        s = Session()
+        view = View(server, s, server)
+        s.set_compare("ppc")
+        run_for(s, 0.5)
+        s.push((1.0, 0.0, 0.0), amplitude=100.0)
+        run_for(s, 1.0)
+        assert s.twin is not None and s.twin_fault is not None
+        for _ in range(READOUT_EVERY):
+            view.publish(None)
+        lines = str(view.panel.response.content).split("  \n")
+        ppc = [line for line in lines if line.startswith(f"**{s.twin.label}**")]
+        vpp_ = [line for line in lines if line.startswith(f"**{s.lane.label}**")]
+        assert len(ppc) == 1 and len(vpp_) == 1
+        assert f"until its law failed at t = {s.twin.sim.t:.2f} s" in ppc[0] and "until" not in vpp_[0]
+    finally:
+        server.stop()
