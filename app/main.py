@@ -29,7 +29,7 @@ from vpp.errors import VppError
 from vpp.robot import robot_names
 
 MAX_WORKERS = 8
-TABS_PER_WORKER = 15
+TABS_PER_WORKER = 10
 """Default tabs per worker for --max-tabs: the load benchmarks/server.py requires one process to keep in real time."""
 
 
