@@ -126,7 +126,7 @@ class ScopedVisualizer(ViserVisualizer):
 
         The joints' nodes are nested as the kinematic tree is: each one is posed relative to its parent
         joint (Pinocchio's liMi). Per frame only what moved is then sent: a revolute joint's rotation, its
-        position on its parent being fixed (the paper arm and the UR5: 3 messages, not 5 or 6 world poses).
+        position on its parent being fixed (the paper arm and the UR5: at most 3 messages, not 5 or 6 world poses).
         """
         if prefix != self.visualRootNodeName:
             return super().loadViewerGeometryObject(geometry_object, prefix, color)
