@@ -13,8 +13,10 @@ Each client decodes what it receives and counts, over the measurement window:
               (viser's server sends uncompressed frames, so this is what a browser gets).
 
 Also prints the app's CPU use (cores, from /proc: the process and its worker
-processes). Browsers are not used here: on this machine each Chromium renders
-WebGL in software and would measure itself.
+processes) and the scripted clients' own (this process: on the same machine,
+they take cores that a class's own laptops would not). Browsers are not used
+here: on this machine each Chromium renders WebGL in software and would
+measure itself.
 
 Required (issue 9, a class on one laptop): 30 sessions, every one >= 0.99x real time
 with >= 25 scene frames/s, and the median client <= 100 kB/s.
@@ -174,9 +176,9 @@ async def measure(url: str, pid: int, n: int, warmup: float, seconds: float) -> 
         c.start, c.stop = t0 + warmup, t0 + warmup + seconds
     tasks = [asyncio.create_task(run_client(url, c, done)) for c in clients]
     await asyncio.sleep(warmup)
-    cpu0 = cpu_seconds(pid)
+    cpu0, own0 = cpu_seconds(pid), time.process_time()
     await asyncio.sleep(seconds)
-    cpu1 = cpu_seconds(pid)
+    cpu1, own1 = cpu_seconds(pid), time.process_time()
     done.set()
     await asyncio.gather(*tasks)
     await asyncio.sleep(1.0)  # let the server free the sessions before the next N
@@ -192,6 +194,7 @@ async def measure(url: str, pid: int, n: int, warmup: float, seconds: float) -> 
         "sessions": n,
         "load_average_1min": round(os.getloadavg()[0], 2),
         "server_cores": round((cpu1 - cpu0) / seconds, 3),
+        "client_cores": round((own1 - own0) / seconds, 3),
         "sim_per_real": [round(f["sim_per_real"], 3) for f in figs],
         "scene_hz": [round(f["scene_hz"], 1) for f in figs],
         "plot_hz": [round(f["plot_hz"], 1) for f in figs],
@@ -289,7 +292,8 @@ def sweep(counts: list[int], args: argparse.Namespace, run: int) -> list[dict[st
                 f"{n:3d} sessions: sim/real min {min(sr):.3f} median {statistics.median(sr):.3f} | "
                 f"scene Hz min {min(sh):.1f} median {statistics.median(sh):.1f} | "
                 f"plot Hz min {min(ph):.1f} median {statistics.median(ph):.1f} | "
-                f"app {r['server_cores']:.2f} cores | kB/s per client median {r['kB_per_s_median']:.0f} max {r['kB_per_s_max']:.0f}"
+                f"app {r['server_cores']:.2f} cores (clients {r['client_cores']:.2f}) | "
+                f"kB/s per client median {r['kB_per_s_median']:.0f} max {r['kB_per_s_max']:.0f}"
                 + (f" | {len(r['errors'])} client errors: {r['errors'][0]}" if r["errors"] else "")
                 + (f"  [meets >={REQUIRED_RATIO}x, >={REQUIRED_HZ:g} Hz, <={REQUIRED_KB:g} kB/s]" if r["meets_requirement"] else ""),
                 flush=True,
