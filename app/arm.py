@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import io
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import coal
@@ -39,9 +40,19 @@ def moved(a: list[float], b: list[float], tol: float) -> bool:
 
 
 def _turns_in_place(joint: Any) -> bool:
-    """A revolute joint (Pinocchio's JointModelR*: RX, RY, RZ, unaligned, unbounded): it turns about an axis
-    through its origin, so its placement on its parent (liMi) keeps its translation."""
-    return bool(joint.shortname().startswith(("JointModelR", "JointModelRevolute")))
+    """A revolute joint (Pinocchio's JointModelR*: RX, RY, RZ, RevoluteUnaligned, the unbounded ones): it turns
+    about an axis through its origin, so its placement on its parent (liMi) keeps its translation."""
+    return bool(joint.shortname().startswith("JointModelR"))
+
+
+@dataclass(slots=True)
+class _Joint:
+    """A joint's scene node and what was last sent of its pose on its parent joint."""
+
+    node: Any
+    fixed: bool  # a revolute joint (or the universe): its position on its parent never changes
+    position: list[float] | None = None
+    wxyz: list[float] | None = None
 
 
 def send_position(handle: Any, position: list[float]) -> None:
@@ -106,20 +117,18 @@ class ScopedVisualizer(ViserVisualizer):
     def initViewer(self, viewer: Any = None, **_: Any) -> None:  # noqa: N802 - Pinocchio's name
         self.viewer = viewer
         self.frames: dict[str, Any] = {}
-        # joint index -> [its node, its name, last position sent, last wxyz sent, its position on its parent is fixed]
-        self._joints: dict[int, list[Any]] = {}
+        self._joints: dict[int, _Joint] = {}  # joint index -> its node
 
     def _joint_node(self, j: int, prefix: str) -> str:
         """The name of joint j's node, a child of its parent joint's node (made first if need be; the universe's: of prefix)."""
         if j not in self._joints:
             name = f"{prefix if j == 0 else self._joint_node(int(self.model.parents[j]), prefix)}/joint{j}"
-            handle = self.viewer.scene.add_frame(name, show_axes=False)
-            fixed = j == 0 or _turns_in_place(self.model.joints[j])  # the universe does not move
-            pos = self.model.jointPlacements[j].translation.tolist() if fixed else None
-            if pos is not None:  # where it stays on its parent
-                handle.position = pos
-            self._joints[j] = [handle, name, pos, None, fixed]
-        return str(self._joints[j][1])
+            joint = _Joint(self.viewer.scene.add_frame(name, show_axes=False), j == 0 or _turns_in_place(self.model.joints[j]))
+            if joint.fixed:  # where it stays on its parent (the universe does not move)
+                joint.position = self.model.jointPlacements[j].translation.tolist()
+                joint.node.position = joint.position
+            self._joints[j] = joint
+        return str(self._joints[j].node.name)
 
     def loadViewerGeometryObject(self, geometry_object: Any, prefix: str = "", color: Any = None) -> None:  # noqa: N802
         """As Pinocchio's, but a visual geometry hangs under a node of its joint, at its fixed placement on it.
@@ -147,7 +156,8 @@ class ScopedVisualizer(ViserVisualizer):
         if color is None:
             return self.viewer.scene.add_glb(name, glb_data=_glb(mesh_path, _scale(scale)))
         vertices, faces = _triangles(mesh_path, _scale(scale))
-        return self.viewer.scene.add_mesh_simple(name, vertices, faces, color=color[:3], opacity=color[3] if color[3] < 1.0 else None)
+        # an alpha of 1 is dropped by loadViewerGeometryObject, as for every part
+        return self.viewer.scene.add_mesh_simple(name, vertices, faces, color=color[:3], opacity=color[3])
 
     def updatePlacements(self, geometry_type: Any) -> None:  # noqa: N802 - Pinocchio's name
         """The visual model: each joint's node to its pose on its parent joint (``display`` ran the forward
@@ -159,20 +169,20 @@ class ScopedVisualizer(ViserVisualizer):
         if geometry_type != pin.GeometryType.VISUAL:
             return super().updatePlacements(geometry_type)
         liMi = self.data.liMi
-        for j, node in self._joints.items():
+        for j, joint in self._joints.items():
             if j == 0:  # the universe's node: posed when made
                 continue
             M = liMi[j]
-            if not node[4]:  # a joint that turns in place keeps the position it was given when made
+            if not joint.fixed:  # a joint that turns in place keeps the position it was given when made
                 pos = M.translation.tolist()
-                if node[2] is None or moved(pos, node[2], POSE_TOL):
-                    send_position(node[0], pos)
-                    node[2] = pos
+                if joint.position is None or moved(pos, joint.position, POSE_TOL):
+                    send_position(joint.node, pos)
+                    joint.position = pos
             x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
             wxyz = [w, x, y, z]
-            if node[3] is None or moved(wxyz, node[3], POSE_TOL):
-                send_wxyz(node[0], wxyz)
-                node[3] = wxyz
+            if joint.wxyz is None or moved(wxyz, joint.wxyz, POSE_TOL):
+                send_wxyz(joint.node, wxyz)
+                joint.wxyz = wxyz
 
 
 class Arrows:

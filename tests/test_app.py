@@ -537,7 +537,7 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
         view.load_robot(s.sim.robot, s.path())
         vis = view.vis
         assert vis is not None
-        nodes = {name: handle for handle, name, *_ in vis._joints.values()} | vis.frames
+        nodes = {joint.node.name: joint.node for joint in vis._joints.values()} | vis.frames
         for root in ("/robot", "/robot/visual"):  # the visualizer's own roots: not moved
             assert root not in nodes or se3(nodes[root]).isIdentity()
 

@@ -240,11 +240,9 @@ class Simulation:
         u, s = self.controller.torque(t, kin, (pd, vd, ad), (rho, alpha, alpha_dot), self.contact_onset)
         return u, s, pd, rho
 
-    def _measure(self, t: float, kin: Kinematics, disturbed: bool | None = None) -> Record:
+    def _measure(self, t: float, kin: Kinematics, disturbed: bool) -> Record:
         """Control and contact force at a control instant, kept as the latest record (``disturbed``: some disturbance is present)."""
         u, s, pd, rho = self._control(t, kin)
-        if disturbed is None:
-            disturbed = bool(self.disturbances)
         fc = self.disturbances.force(t, kin.p, kin.p_dot) if disturbed else [0.0, 0.0, 0.0]
         rec = Record(t, self.q, self.v, kin.p, pd, rho, s, fc, u)
         self._last = rec
@@ -303,7 +301,7 @@ class Simulation:
 
     def probe(self) -> Record:
         """The record at the current state, without stepping (it becomes the latest)."""
-        return self._measure(self.t, self.robot.kinematics(self.q, self.v))
+        return self._measure(self.t, self.robot.kinematics(self.q, self.v), bool(self.disturbances))
 
     def history_arrays(self) -> RunResult:
         """The records not yet drained (``record=True``) as arrays."""
