@@ -180,6 +180,12 @@ class TabThread:
             self.loop.call_soon_threadsafe(self._stop.set)
         self.thread.join(timeout=10)
 
+    def __enter__(self) -> TabThread:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
 
 async def _flood(url: str, label: str, n: int, values: list[str] | None = None) -> None:
     """Connect, wait for the widget ``label``, send n forged clicks (or n values, cycling) as fast as the socket takes them."""

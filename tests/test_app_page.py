@@ -65,7 +65,7 @@ def test_scene_x_plot_v_plot_and_push_are_on_screen_at_load(browser: Any, app: A
 
     w, h = size
     ctx, page, session = open_page(browser, app, w, h)
-    try:
+    with ctx:
         plot(page, X_TITLE).wait_for(timeout=LOAD_S * 1000)
         boxes = {
             "x(t) plot": plot(page, X_TITLE).bounding_box(),
@@ -92,15 +92,13 @@ def test_scene_x_plot_v_plot_and_push_are_on_screen_at_load(browser: Any, app: A
         xp = img[int(x_box["y"]) : int(x_box["y"] + x_box["height"]), int(x_box["x"]) : int(x_box["x"] + x_box["width"])]
         red = (xp[..., 0] > 150) & (xp[..., 1] < 100) & (xp[..., 2] < 100)
         assert red.sum() > 20, "the x_x curve (red) is not drawn in the x(t) plot"
-    finally:
-        ctx.close()
 
 
 def test_a_phone_reaches_every_control(browser: Any, app: App) -> None:
     """390x844 (viser's mobile bottom sheet): each control can be brought inside the viewport, tabs opened as needed."""
     w, h = 390, 844
     ctx, page, session = open_page(browser, app, w, h, phone=True)
-    try:
+    with ctx:
         for name, tab in [*TABBED.items(), *BUTTONS.items()]:
             if tab is not None:
                 tab_el = page.get_by_role("tab", name=tab, exact=True).first
@@ -118,14 +116,12 @@ def test_a_phone_reaches_every_control(browser: Any, app: App) -> None:
         x = plot(page, X_TITLE)
         x.scroll_into_view_if_needed(timeout=30_000)
         assert inside(x.bounding_box(), w, h)
-    finally:
-        ctx.close()
 
 
 def test_compare_runs_a_second_arm_and_a_push_reaches_both(browser: Any, app: App) -> None:
     """Compare with the stiff impedance, push 40 N: both lanes feel it; VPP yields (|e| tens of mm), the stiff law holds."""
     ctx, page, session = open_page(browser, app)
-    try:
+    with ctx:
         page.locator('label:text-is("Compare")').first.click()
         wait_for(lambda: session.twin is not None, 10.0, "the comparison lane")
         wait_for(lambda: session.t > 0.5, 10.0, "the restarted run")
@@ -140,14 +136,12 @@ def test_compare_runs_a_second_arm_and_a_push_reaches_both(browser: Any, app: Ap
         assert vpp_.peak_force == pytest.approx(40.0, rel=0.02) and stiff.peak_force == pytest.approx(40.0, rel=0.02)
         assert vpp_.max_error > 10 * stiff.max_error
         page.locator("p").filter(has_text="peak |Fc|").filter(has_text="stiff impedance").first.wait_for(timeout=20_000)
-    finally:
-        ctx.close()
 
 
 def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) -> None:
     """Scenario Fig. 5: the run restarts, the 40 N pulse comes at 0.95 s, the caption says what to watch, the run pauses at 3 s."""
     ctx, page, session = open_page(browser, app)
-    try:
+    with ctx:
         page.locator('label:text-is("scenario")').first.click()
         page.get_by_role("option", name="Fig. 5: 40 N pulse (contact reaction)").click()
         page.get_by_role("button", name="Run scenario").click()
@@ -158,5 +152,3 @@ def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) 
         w = session.ring.window(3.0, 3.0, 100_000)
         assert w.mode.any() and np.abs(w.rows[:, R.F_PULSE]).max() == pytest.approx(40.0, rel=0.01)
         page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=10_000)
-    finally:
-        ctx.close()

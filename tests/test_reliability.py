@@ -7,6 +7,7 @@ for: a tab on the same worker keeps >= 0.95x real time while another floods it w
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import socket
@@ -46,18 +47,20 @@ def ws_url(a: App) -> str:
     return f"ws://127.0.0.1:{a.server.get_port()}"
 
 
-def open_tab(a: App) -> tuple[TabThread, Any]:
-    """A scripted tab with its widgets received; (tab, its session) (session None in shared mode)."""
+@contextlib.contextmanager
+def opened_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
+    """A scripted tab with its widgets received, closed on leaving: (tab, its session) (the shared one with --shared)."""
     before = set(a.sessions)
-    tab = TabThread(ws_url(a)).start()
-    tab.wait_for(lambda t: "Spring obstacle" in t.uuid and "speed" in t.uuid, what="the panel")
-    if a.shared:
-        return tab, a.sessions["shared"]
-    deadline = time.monotonic() + 20
-    while not set(a.sessions) - before and time.monotonic() < deadline:
-        time.sleep(0.05)
-    (key,) = set(a.sessions) - before
-    return tab, a.sessions[key]
+    with TabThread(ws_url(a)).start() as tab:
+        tab.wait_for(lambda t: "Spring obstacle" in t.uuid and "speed" in t.uuid, what="the panel")
+        if a.shared:
+            yield tab, a.sessions["shared"]
+            return
+        deadline = time.monotonic() + 20
+        while not set(a.sessions) - before and time.monotonic() < deadline:
+            time.sleep(0.05)
+        (key,) = set(a.sessions) - before
+        yield tab, a.sessions[key]
 
 
 def settle(seconds: float = 0.4) -> None:
@@ -66,8 +69,7 @@ def settle(seconds: float = 0.4) -> None:
 
 # ----------------------------------------------------------------------------- only values, of the widget's type
 def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: App, caplog: pytest.LogCaptureFixture) -> None:
-    tab, s = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, s):
         speed = tab.tab.uuid["speed"]
         with caplog.at_level(logging.WARNING, logger="vpp-app"):
             tab.send(update(speed, update_cb=[], sync_cb=None))
@@ -78,24 +80,17 @@ def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: A
         tab.send(update(speed, value=0.5))
         settle()
         assert s.speed == 0.5  # the widget still works
-    finally:
-        tab.stop()
 
 
 def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App) -> None:
     """--shared: a forged {"update_cb": ...} used to make the shared slider ignore every tab until restart."""
-    a, s = open_tab(shared)
-    b, _ = open_tab(shared)
-    try:
+    with opened_tab(shared) as (a, s), opened_tab(shared) as (b, _):
         speed = a.tab.uuid["speed"]
         a.send(update(speed, update_cb=[], _impl=None))
         settle()
         b.send(update(speed, value=1.5))
         settle()
         assert s.speed == 1.5
-    finally:
-        a.stop()
-        b.stop()
 
 
 @pytest.mark.parametrize(
@@ -111,19 +106,15 @@ def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App
     ],
 )
 def test_a_bad_slider_value_is_refused_with_a_notification(app: App, value: Any, why: str) -> None:
-    tab, s = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid["speed"], value=value))
         notes = tab.wait_for(lambda t: [n for n in t.notifications if "refused" in n[0]], 10, "a refusal notification")
         assert why in notes[0][1]
         assert s.speed == 1.0
-    finally:
-        tab.stop()
 
 
 def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
-    tab, s = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, s):
         u = tab.tab.uuid
         target, robot = s.target, s.robot_name
         tab.send(update(u["target p_df [m]"], value=[0.1, 0.2]))  # two of three
@@ -136,25 +127,18 @@ def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
         assert not any(isinstance(d, SpringObstacle) for d in s.sim.disturbances)
         bodies = " | ".join(b for _, b in tab.tab.notifications)
         assert "takes 3 values" in bodies and "has no option" in bodies
-    finally:
-        tab.stop()
 
 
 def test_a_disabled_widget_takes_no_value(app: App) -> None:
     """The timeline slider is disabled while the run plays: a forged update is refused."""
-    tab, s = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid["timeline [s]"], value=0.5))
         tab.wait_for(lambda t: any("disabled" in b for _, b in t.notifications), 10, "the refusal")
         assert s.scrub_t is None
-    finally:
-        tab.stop()
 
 
 def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
-    a, sa = open_tab(app)
-    b, sb = open_tab(app)
-    try:
+    with opened_tab(app) as (a, sa), opened_tab(app) as (b, sb):
         assert a.tab.uuid["speed"] != b.tab.uuid["speed"]
         b.send(update(a.tab.uuid["speed"], value=0.3))  # B forges A's widget
         settle()
@@ -162,9 +146,6 @@ def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
         a.send(update(a.tab.uuid["speed"], value=0.3))
         settle()
         assert sa.speed == 0.3 and sb.speed == 1.0  # tabs are isolated
-    finally:
-        a.stop()
-        b.stop()
 
 
 def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
@@ -173,22 +154,18 @@ def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
         from vpp.disturbances import unit
 
         unit("direction", (1e308, 1e308, 1e308))
-    tab, s = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid["pulse direction"], value=[1e308, 1e308, 1e308]))
         settle()
         tab.send(click(tab.tab.uuid["Push along direction"]))
         tab.wait_for(lambda t: any("too large" in b for _, b in t.notifications), 10, "the refusal")
         assert not any(isinstance(d, Pulse) for d in s.sim.disturbances)
-    finally:
-        tab.stop()
 
 
 # ----------------------------------------------------------------------------- what a refusal costs
 def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCaptureFixture) -> None:
     """A string of 60 kB (under the size limit) as a slider value, 50 times: a few short lines, not 3 MB of log."""
-    tab, _ = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, _):
         with caplog.at_level(logging.INFO):
             tab.send(*[update(tab.tab.uuid["speed"], value="x" * 60_000)] * 50)
             settle(1.0)
@@ -196,14 +173,10 @@ def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCa
         assert "refused" in text
         assert len(text) < 50 * 400  # at most a few hundred bytes per refusal, and most are not logged
         assert len([r for r in caplog.records if "refused" in r.getMessage()]) <= guard.LOG_BURST + 1
-    finally:
-        tab.stop()
 
 
 def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
-    a, _ = open_tab(app)
-    b, sb = open_tab(app)
-    try:
+    with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
         a.send(update(a.tab.uuid["speed"], value="x" * (guard.MAX_MESSAGE_BYTES + 1)))
         a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
         assert "1009" in str(a.tab.closed)
@@ -213,41 +186,29 @@ def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
         b.send(update(b.tab.uuid["speed"], value=0.5))
         settle()
         assert sb.speed == 0.5
-    finally:
-        a.stop()
-        b.stop()
 
 
 def test_malformed_msgpack_closes_only_its_sender(app: App) -> None:
-    a, _ = open_tab(app)
-    b, sb = open_tab(app)
-    try:
+    with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
         a.send(b"\xc1\xff not msgpack")
         a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
         t0 = sb.t
         settle(0.5)
         assert sb.t > t0
-    finally:
-        a.stop()
-        b.stop()
 
 
 def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
-    tab, s = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, s):
         tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
         tab.send(update(tab.tab.uuid["speed"], value=0.5))
         settle()
         assert s.speed == 0.5 and tab.tab.closed is None
-    finally:
-        tab.stop()
 
 
 # ----------------------------------------------------------------------------- how fast
 def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
     """500 forged obstacle clicks at once add about one obstacle per CLICK_EVERY_S; 200 slider values end at the last."""
-    tab, s = open_tab(app)
-    try:
+    with opened_tab(app) as (tab, s):
         t0 = time.monotonic()
         tab.send(*[click(tab.tab.uuid["Spring obstacle"])] * 500)
         speeds = [0.1 + 0.001 * i for i in range(200)] + [0.7]
@@ -256,17 +217,13 @@ def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
         elapsed = time.monotonic() - t0
         n = sum(isinstance(d, SpringObstacle) for d in s.sim.disturbances)
         assert 1 <= n <= elapsed / guard.CLICK_EVERY_S + 2
-    finally:
-        tab.stop()
 
 
 def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
     """A tab that closes mid-tick (its disconnect callback runs while the ticker is between two sessions) must not
     stop the ticker: every other tab of the process depends on it. Reproduced deterministically: the first
     session's publish closes the second one's view inside the tick."""
-    tab1, s1 = open_tab(app)
-    tab2, s2 = open_tab(app)
-    try:
+    with opened_tab(app) as (tab1, s1), opened_tab(app) as (tab2, s2):
         key1 = next(k for k, v in app.views.items() if v.session is s1)
         key2 = next(k for k, v in app.views.items() if v.session is s2)
         keys = list(app.views)
@@ -287,9 +244,6 @@ def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
         time.sleep(1.0)
         assert app._thread is not None and app._thread.is_alive(), "the ticker died"
         assert app.ticks > ticks0 + 10 and s1.t > t0 + 0.5, (app.ticks - ticks0, s1.t - t0)
-    finally:
-        tab1.stop()
-        tab2.stop()
 
 
 def test_fair_share_slows_only_the_sessions_over_their_share() -> None:
@@ -309,32 +263,31 @@ def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: s
     """The issue's attack: 10,000 forged "Spring obstacle" clicks from one tab (another process); and 10,000 robot
     menu changes (a scene rebuild each). The other tab on this App (same process, same ticker) keeps >= 0.95x real
     time over the 8 s after the flood starts (measured)."""
-    bystander, s = open_tab(app)
-    forger = None
-    try:
-        settle(1.0)
-        w0, t0 = time.perf_counter(), s.t
-        time.sleep(3.0)
-        baseline = (s.t - t0) / (time.perf_counter() - w0)
-        if baseline < 0.95:  # other work on this machine: what the flood does cannot be told apart
-            pytest.skip(f"without a flood the bystander ran at {baseline:.3f}x real time: the machine is too loaded to measure")
-        forger = subprocess.Popen(
-            [sys.executable, str(HERE / "tabs.py"), "flood", ws_url(app), label, "10000", *([values] if values else [])],
-            stdout=subprocess.PIPE,
-            text=True,
-        )
-        assert forger.stdout is not None
-        assert forger.stdout.readline().startswith("flooding")
-        w0, t0 = time.perf_counter(), s.t
-        time.sleep(8.0)
-        w1, t1 = time.perf_counter(), s.t
-        ratio = (t1 - t0) / (w1 - w0)
-        assert ratio >= 0.95, f"the bystander ran at {ratio:.3f}x real time during the flood"
-    finally:
-        if forger is not None:
-            forger.kill()
-            forger.wait()
-        bystander.stop()
+    with opened_tab(app) as (bystander, s):
+        forger = None
+        try:
+            settle(1.0)
+            w0, t0 = time.perf_counter(), s.t
+            time.sleep(3.0)
+            baseline = (s.t - t0) / (time.perf_counter() - w0)
+            if baseline < 0.95:  # other work on this machine: what the flood does cannot be told apart
+                pytest.skip(f"without a flood the bystander ran at {baseline:.3f}x real time: the machine is too loaded to measure")
+            forger = subprocess.Popen(
+                [sys.executable, str(HERE / "tabs.py"), "flood", ws_url(app), label, "10000", *([values] if values else [])],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            assert forger.stdout is not None
+            assert forger.stdout.readline().startswith("flooding")
+            w0, t0 = time.perf_counter(), s.t
+            time.sleep(8.0)
+            w1, t1 = time.perf_counter(), s.t
+            ratio = (t1 - t0) / (w1 - w0)
+            assert ratio >= 0.95, f"the bystander ran at {ratio:.3f}x real time during the flood"
+        finally:
+            if forger is not None:
+                forger.kill()
+                forger.wait()
 
 
 # ----------------------------------------------------------------------------- HTTP and sockets
@@ -353,11 +306,10 @@ def test_idle_sockets_do_not_block_a_real_tab(app: App) -> None:
     assert app.server is not None
     idle = [socket.create_connection(("127.0.0.1", app.server.get_port()), timeout=5) for _ in range(200)]
     try:
-        tab, s = open_tab(app)
-        t0 = s.t
-        settle(0.5)
-        assert s.t > t0
-        tab.stop()
+        with opened_tab(app) as (_, s):
+            t0 = s.t
+            settle(0.5)
+            assert s.t > t0
     finally:
         for c in idle:
             c.close()
@@ -391,9 +343,8 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -
 def test_connect_churn_frees_the_sessions(app: App) -> None:
     before = len(app.sessions)
     for _ in range(30):
-        tab = TabThread(ws_url(app)).start()
-        tab.wait_for(lambda t: t.received > 0, 20, "the first frame")
-        tab.stop()
+        with TabThread(ws_url(app)).start() as tab:
+            tab.wait_for(lambda t: t.received > 0, 20, "the first frame")
     deadline = time.monotonic() + 10
     while len(app.sessions) > before and time.monotonic() < deadline:
         time.sleep(0.1)
