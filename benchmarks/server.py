@@ -25,6 +25,9 @@ With ``--repeat K`` the whole sweep runs K times, each with a fresh app, and the
 last lines tally, for each N, in how many of the K runs every target was met:
 on a shared (virtual) machine one run says little.
 
+The app is started with ``--max-tabs`` as large as all the counts together (unless the app arguments
+give one), so that its "server is full" page turns no scripted tab away.
+
 Usage: python benchmarks/server.py [--sessions 10,20,30,40] [--seconds 8] [--warmup 3] [--repeat 1] [--json] [-- app args]
 """
 
@@ -253,6 +256,8 @@ def main() -> int:
     if args.repeat < 1:
         ap.error("--repeat must be at least 1")
     counts = [int(x) for x in args.sessions.split(",")]
+    if not any(a == "--max-tabs" or a.startswith("--max-tabs=") for a in args.app_args):
+        args.app_args += ["--max-tabs", str(sum(counts))]  # the app's own limit is not what is measured: it turns no tab away
     met = dict.fromkeys(counts, 0)
     failed = False
     for run in range(args.repeat):
