@@ -111,23 +111,17 @@ def test_a_lesson_page_and_its_websocket_are_served_under_lessons_n(front: Front
     assert status == 301 and headers["location"] == "/lessons/2/"
     status, _, body = get(front.port, "/lessons/2/", COOKIE)  # starts the page (once)
     assert status == 200 and b"<html" in body[:500].lower()
-    tab = TabThread(f"ws://127.0.0.1:{front.port}/lessons/2/", COOKIE).start()
-    try:
+    with TabThread(f"ws://127.0.0.1:{front.port}/lessons/2/", COOKIE).start() as tab:
         tab.wait_for(lambda t: any("barrier" in m.lower() for m in t.markdown), 60, "the lesson's text")
-    finally:
-        tab.stop()
     assert sum(1 for p in front.lessons._procs if p.poll() is None) == 1
 
 
 def test_a_lesson_page_is_guarded_like_the_app(front: Front) -> None:
     """A lesson page is shared by the whole class: a forged value there is refused (app.guard), with a notification."""
-    tab = TabThread(f"ws://127.0.0.1:{front.port}/lessons/2/", COOKIE).start()
-    try:
+    with TabThread(f"ws://127.0.0.1:{front.port}/lessons/2/", COOKIE).start() as tab:
         tab.wait_for(lambda t: "pulse FE [N]" in t.uuid, 90, "the lesson's widgets")
         tab.send(update(tab.tab.uuid["pulse FE [N]"], value="a lot"))
         tab.wait_for(lambda t: any("takes a number" in b for _, b in t.notifications), 20, "the refusal")
-    finally:
-        tab.stop()
 
 
 def test_the_lessons_menu_links_to_the_one_port(front: Front) -> None:
