@@ -136,7 +136,8 @@ class View:
             text = self._tick % READOUT_EVERY == 0 or rebuilt
             since = s.since_disturbance() if text else []
             since_t, scenario, compare, twin_fault = s.last_disturbance_t, s.scenario, s.compare, s.twin_fault
-            stopped = {} if twin is None or twin_fault is None else {twin.label: float(twin.sim.t)}  # where its figures end
+            # where a failed comparison's figures end (read under the lock, shown with the readout)
+            stopped = {twin.label: float(twin.sim.t)} if text and twin is not None and twin_fault is not None else {}
             self._task(s)
             assert self._eigen is not None
             e0 = self._eigen[2]
