@@ -1,4 +1,4 @@
-"""``python -m lessons --list | --check-all | --update-numbers | NN [--port P] [--host H]``."""
+"""``python -m lessons --list | --check-all | --update-numbers | --figures | NN [--port P] [--host H]``."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 from lessons import LESSONS, load
 from lessons._page import lesson_main, run_check
-from lessons._text import fill
+from lessons._text import FIGURE_DIR, fill, write_figures
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -19,6 +19,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     group.add_argument("--list", action="store_true", help="list the lessons")
     group.add_argument("--check-all", action="store_true", help="run every lesson's check")
     group.add_argument("--update-numbers", action="store_true", help="run every check and rewrite the numbers its text quotes")
+    group.add_argument("--figures", action="store_true", help="write every lesson's figures() as PNG into docs/lessons/")
     group.add_argument("number", nargs="?", type=int, help="open lesson NN's page (or check it with --check)")
     args, rest = parser.parse_known_args(argv)
     if args.list:
@@ -35,6 +36,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             if new != text:
                 Path(str(path)).write_text(new, encoding="utf-8")
                 print(f"lesson {n:02d}: numbers updated in {m.MARKDOWN}")
+        return 0
+    if args.figures:
+        for n, _ in LESSONS:
+            for path in write_figures(load(n)):
+                print(f"lesson {n:02d}: {path.relative_to(FIGURE_DIR.parents[1])} ({path.stat().st_size // 1024} kB)")
         return 0
     if args.check_all:
         failed = [n for n, _ in LESSONS if run_check(load(n)) != 0]

@@ -3,8 +3,16 @@
 Every result a text quotes is written with a marker right after it,
 ``86.7<!--=x40_max-->``: GitHub shows the number (the HTML comment is invisible),
 and :func:`stale` compares each marked number with the value that the lesson's
-check measured under that key (``Claims.value``). ``python -m lessons --update-numbers``
+check measured under that key (``Claims.value``), within the precision the text
+gives it (:func:`agrees`: "10.72" must be within half a unit of its last digit,
+0.005, of the measured value), so a last-digit round-off difference between
+machines passes and a real change fails. ``python -m lessons --update-numbers``
 rewrites the texts from the checks; the test suite fails on any stale number.
+
+Figures: a lesson module may define ``figures() -> dict[str, matplotlib.figure.Figure]``
+(file name ``lNN_what.png`` -> a figure computed from the code); ``python -m lessons
+--figures`` writes them into ``docs/lessons/`` (:func:`write_figures`), and the text
+embeds them as ``![caption](../docs/lessons/lNN_what.png)``.
 
 The page renders the same Markdown with markdown-it-py; ``$...$`` and ``$$...$$``
 become MathML (latex2mathml), which Chromium displays natively.
@@ -14,6 +22,7 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 import re
 from collections.abc import Mapping
 from functools import lru_cache
@@ -43,14 +52,93 @@ def fill(text: str, values: Mapping[str, str]) -> str:
     return NUMBER.sub(sub, text)
 
 
-def stale(text: str, values: Mapping[str, str]) -> list[str]:
-    """Every marked number that differs from what the check measured (or that it does not measure)."""
+def _number(text: str) -> float:
+    return float(text.replace("\u2212", "-"))
+
+
+def unit(text: str) -> float:
+    """One unit of the last digit of a quoted number: "10.72" -> 0.01, "87" -> 1, "5e-07" -> 1e-07, "2.5e+03" -> 100."""
+    t = text.replace("\u2212", "-").lower()
+    mantissa, _, exponent = t.partition("e")
+    decimals = len(mantissa.split(".", 1)[1]) if "." in mantissa else 0
+    return float(10.0 ** (int(exponent or 0) - decimals))
+
+
+ROUND_OFF = 1e-6
+"""Relative allowance for the round-off between machines in :func:`agrees` (far below any quoted precision)."""
+
+
+def agrees(quoted: str, measured: str | float) -> bool:
+    """True if the quoted number is the measured value to the precision the quote gives it.
+
+    ``measured`` the raw value: |quoted - measured| <= unit(quoted)/2 (plus ROUND_OFF relative).
+    ``measured`` as formatted by the check (same format as the quote): the raw value is itself known only to half a unit,
+    so the two may differ by one unit of the last digit ("10.72" vs "10.73" agree, "10.72" vs "10.74" do not).
+    """
+    q = _number(quoted)
+    if isinstance(measured, str):
+        m = _number(measured)
+        tol = 0.5 * unit(quoted) + 0.5 * unit(measured)
+    else:
+        m = float(measured)
+        tol = 0.5 * unit(quoted)
+    if not (math.isfinite(q) and math.isfinite(m)):
+        return quoted == str(measured)
+    return abs(q - m) <= tol * (1.0 + 1e-9) + ROUND_OFF * abs(m)
+
+
+def stale(text: str, values: Mapping[str, str], raw: Mapping[str, float] | None = None) -> list[str]:
+    """Every marked number that disagrees with what the check measured (:func:`agrees`), or that it does not measure.
+
+    ``raw``: the unformatted values by key, where the check gives them (a tighter comparison); else the formatted ``values``.
+    """
     out = []
     for key, quoted in marked(text):
         if key not in values:
             out.append(f"{key}: quoted {quoted}, not measured by the check")
-        elif values[key] != quoted:
+        elif not agrees(quoted, raw[key] if raw is not None and key in raw else values[key]):
             out.append(f"{key}: quoted {quoted}, measured {values[key]}")
+    return out
+
+
+FIGURE_DIR = ROOT / "docs" / "lessons"
+"""Where ``python -m lessons --figures`` writes the lessons' figures (committed)."""
+
+IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
+"""A Markdown image; group 1 its path (relative to lessons/)."""
+
+FIGURE_DPI = 100
+
+
+def images(text: str) -> list[str]:
+    """The paths (relative to lessons/) of every image the text embeds, in order."""
+    return IMAGE.findall(text)
+
+
+def figure_names(text: str) -> list[str]:
+    """The file names of the images the text embeds from docs/lessons/ (the ones a lesson's figures() must make)."""
+    return [p.rsplit("/", 1)[-1] for p in images(text) if p.startswith("../docs/lessons/")]
+
+
+def write_figures(module: Any, directory: Path = FIGURE_DIR) -> list[Path]:
+    """Save every figure of ``module.figures()`` (if it defines one) as PNG in ``directory``; the paths written."""
+    make = getattr(module, "figures", None)
+    if make is None:
+        return []
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    directory.mkdir(parents=True, exist_ok=True)
+    out = []
+    for name, fig in make().items():
+        if not re.fullmatch(r"l\d\d_[\w-]+\.png", name):
+            raise ValueError(f"figure name {name!r}: expected lNN_what.png")
+        path = directory / name
+        fig.savefig(path, dpi=FIGURE_DPI, metadata={"Software": None})
+        plt.close(fig)
+        out.append(path)
     return out
 
 

@@ -20,7 +20,7 @@ from conftest import free_port, port_is_free  # noqa: E402
 
 from lessons import LESSONS, catalog, load, modules  # noqa: E402
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page  # noqa: E402
-from lessons._text import marked, stale, unmarked_decimals  # noqa: E402
+from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, stale, unit, unmarked_decimals, write_figures  # noqa: E402
 
 SECTIONS = ("## The picture", "## The live experiment", "## Exercises", "## Recap", "Proven, estimated, measured", "<details>")
 
@@ -36,7 +36,46 @@ def test_lesson_check_holds_and_its_text_quotes_what_it_measured(number: int) ->
     assert lines and all(line.startswith(("ok", " ")) for line in lines)
     text = markdown_text(module)
     assert marked(text), f"lesson {number} quotes no measured number"
-    assert stale(text, lines.values) == [], f"lesson {number}: stale numbers (python -m lessons --update-numbers)"
+    raw = getattr(lines, "raw", None)  # the unformatted values, where the checks give them
+    assert stale(text, lines.values, raw) == [], f"lesson {number}: stale numbers (python -m lessons --update-numbers)"
+
+
+def test_a_quoted_number_is_compared_within_the_precision_the_text_gives_it() -> None:
+    """ "10.72" matches a measured 10.7249 and a measured "10.73" (last-digit round-off), not 10.7252 or "10.74" (a real change)."""
+    assert unit("10.72") == pytest.approx(0.01) and unit("87") == 1.0 and unit("5e-07") == pytest.approx(1e-7)
+    assert unit("\u22120.5") == pytest.approx(0.1)
+    assert agrees("10.72", 10.7249) and agrees("10.72", 10.7151) and not agrees("10.72", 10.7252)
+    assert agrees("10.72", "10.73") and agrees("10.72", "10.71") and not agrees("10.72", "10.74")
+    assert agrees("87", 86.6) and not agrees("87", 86.4)
+    assert not agrees("1e-13", "5e-07")  # a round-off-level number quoted as a value: a bound belongs in the text instead
+    text = "x = 10.72<!--=a--> and 87<!--=b-->"
+    assert stale(text, {"a": "10.73", "b": "87"}) == []
+    assert stale(text, {"a": "10.74", "b": "87"}) == ["a: quoted 10.72, measured 10.74"]
+    assert stale(text, {"a": "10.73", "b": "87"}, {"a": 10.7252, "b": 87.0}) == ["a: quoted 10.72, measured 10.73"]
+
+
+@pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
+def test_every_image_a_lesson_shows_exists_and_its_figures_make_the_ones_it_references(number: int, tmp_path: Path) -> None:
+    """Every image a text embeds is a file of the repository; a lesson with figures() makes every docs/lessons/ PNG its text embeds.
+
+    The committed PNGs: ``python -m lessons --figures``; each below 150 kB. Every lesson shows at least one figure.
+    """
+    module = load(number)
+    text = markdown_text(module)
+    shown = images(text)
+    assert shown, f"lesson {number} shows no figure"
+    for src in shown:
+        path = (ROOT / "lessons" / src).resolve()
+        assert path.is_file(), f"lesson {number} embeds {src}, which is not in the repository"
+        assert path.stat().st_size < 150_000, f"{src}: {path.stat().st_size} bytes (keep lesson figures below 150 kB)"
+    wanted = figure_names(text)
+    if hasattr(module, "figures"):
+        made = {p.name for p in write_figures(module, tmp_path)}
+        assert set(wanted) <= made, f"lesson {number}: its text embeds {sorted(set(wanted) - made)}, which figures() does not make"
+        assert all(name.startswith(f"l{number:02d}_") for name in made)
+        assert all((FIGURE_DIR / name).is_file() for name in made), f"lesson {number}: run python -m lessons --figures and commit"
+    else:
+        assert wanted == [], f"lesson {number} embeds {wanted} from docs/lessons/ but defines no figures()"
 
 
 @pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])

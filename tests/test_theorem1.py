@@ -11,11 +11,14 @@ from hypothesis import strategies as st
 
 from vpp.errors import InvalidParameter, NoInvariantSet
 from vpp.invariant_set import (
+    balance,
     condition_17,
     ell,
     invariant_set,
     invariant_set_numeric,
+    invariant_set_with_ks,
     max_disturbance,
+    max_disturbance_with_ks,
     min_rho0,
     return_time,
 )
@@ -119,3 +122,46 @@ def test_remark_1_min_rho0() -> None:
     worst = min_rho0(0.001, max_disturbance(k), k)
     assert worst == pytest.approx(0.002)  # varsigma2 = 1/2 at the edge of (17)
     assert Performance().rho0 >= worst
+
+
+def test_balance_is_where_a_constant_disturbance_leaves_x() -> None:
+    """Under a constant d = Delta the run settles at the root of k h(x) + ks rho_inf x = Delta, not at varsigma1 (ks shifts it)."""
+    k, ks, perf = 0.4, 5.0, Performance()
+    for delta in (0.05, 0.2, 0.3):
+        r = simulate_scalar(lambda t, d=delta: d, 0.0, 2.0, perf, k=k, ks=ks, max_step=1e-3, n_out=201)
+        x_end = float(r.x[-1])
+        assert x_end == pytest.approx(balance(delta, k, ks, perf.rho_inf), abs=1e-7)
+        assert x_end < invariant_set(delta, k).varsigma1
+    assert balance(0.0, k, ks, 1e-3) == 0.0
+    assert balance(1.0, k, ks, 1e-3) == pytest.approx(1.0 / (ks * 1e-3))  # above Delta*: outside the funnel, h = 0
+    with pytest.raises(InvalidParameter):
+        balance(-0.1, k, ks, 1e-3)
+
+
+def test_the_limit_with_ks_is_above_pi_k_over_4_and_sharp() -> None:
+    """(17) is sufficient: with ks, a constant Delta up to Delta* = max(k h + ks rho_inf x) stays in D; just above it leaves."""
+    k, ks, perf = 0.4, 5.0, Performance()
+    star = max_disturbance_with_ks(k, ks, perf.rho_inf)
+    assert max_disturbance(k) < star < max_disturbance(k) + ks * perf.rho_inf
+    between = 0.5 * (max_disturbance(k) + star)
+    inside = simulate_scalar(lambda t: between, 0.0, 2.0, perf, k=k, ks=ks, max_step=5e-4, n_out=2001)
+    s = invariant_set_with_ks(between, k, ks, perf.rho_inf)
+    assert float(np.max(np.abs(inside.x))) <= s.varsigma2 + 1e-6 < 1.0
+    with pytest.raises(NoInvariantSet):
+        invariant_set(between, k)  # Theorem 1 says nothing there
+    out = simulate_scalar(lambda t: 1.01 * star, 0.0, 3.0, perf, k=k, ks=ks, max_step=5e-4, n_out=3001)
+    assert float(np.max(np.abs(out.x))) > 1.0
+    with pytest.raises(NoInvariantSet):
+        invariant_set_with_ks(1.01 * star, k, ks, perf.rho_inf)
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.floats(min_value=0.2, max_value=1.0), st.floats(min_value=0.1, max_value=0.999), st.integers(min_value=0, max_value=10_000))
+def test_the_set_with_ks_is_invariant(k: float, frac: float, seed: int) -> None:
+    """{|x| <= varsigma2} of k h(x) + ks rho_inf x = Delta is invariant under any |d| <= Delta (rho(t) >= rho_inf)."""
+    perf, ks = Performance(), 5.0
+    delta = frac * max_disturbance_with_ks(k, ks, perf.rho_inf)
+    s2 = invariant_set_with_ks(delta, k, ks, perf.rho_inf).varsigma2
+    for d in _disturbances(delta, seed):
+        r = simulate_scalar(d, s2 * perf.rho0, 1.0, perf, k=k, ks=ks, max_step=5e-4, n_out=2001)
+        assert float(np.max(np.abs(r.x))) <= s2 + 1e-6
