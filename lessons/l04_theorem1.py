@@ -30,6 +30,11 @@ DISTURBANCES: dict[str, Callable[[float], Callable[[float], float]]] = {
 }
 
 
+def constant(delta: float) -> Callable[[float], float]:
+    """d(t) = Delta."""
+    return lambda t: delta
+
+
 def crossing(t: np.ndarray, x: np.ndarray, level: float = 1.0) -> float:
     """The first time |x| reaches ``level``, interpolated linearly between the output samples (nan if never)."""
     ax = np.abs(x)
@@ -111,7 +116,7 @@ def check() -> list[str]:
     # (17) is sufficient: with ks the loop holds a constant Delta up to Delta* = max(k h(x) + ks rho_inf x) > pi k/4
     star = max_disturbance_with_ks(0.4, KS, FUNNEL.rho_inf)
     between = 0.5 * (max_disturbance(0.4) + star)
-    held = {f: simulate_scalar(lambda t, d=f * star: d, 0.0, 3.0, FUNNEL, k=0.4, ks=KS, n_out=3001) for f in (0.998, 1.002)}
+    held = {f: simulate_scalar(constant(f * star), 0.0, 3.0, FUNNEL, k=0.4, ks=KS, n_out=3001) for f in (0.998, 1.002)}
     mid = simulate_scalar(lambda t: between, 0.0, 3.0, FUNNEL, k=0.4, ks=KS, n_out=3001)
     leave = crossing(held[1.002].t, held[1.002].x)
     c.claim(
@@ -173,7 +178,7 @@ def figures() -> dict[str, Figure]:
         (max_disturbance_with_ks(k, KS, FUNNEL.rho_inf) * 0.998, r"0.998 $\Delta^*$"),
         (1.1 * max_disturbance(k), r"1.1 $\pi k/4$"),
     ):
-        run = simulate_scalar(lambda t, d=delta: d, 0.0, 1.5, FUNNEL, k=k, ks=KS, n_out=751)
+        run = simulate_scalar(constant(delta), 0.0, 1.5, FUNNEL, k=k, ks=KS, n_out=751)
         b.plot(run.t, np.clip(run.x, -0.1, 1.6), label=label)
     b.axhline(1.0, color="k", lw=0.8)
     b.set_ylim(-0.05, 1.6)

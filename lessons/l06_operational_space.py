@@ -7,11 +7,13 @@ from collections.abc import Sequence
 
 import numpy as np
 import viser.transforms as vtf
+from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
 from vpp.experiments import pulse_experiment
 from vpp.robot import Robot, load
 from vpp.simulation import run
+from vpp.theorem2 import mp_eigen_range
 
 NUMBER = 6
 TITLE = "The robot in operational space"
@@ -55,6 +57,35 @@ def check() -> list[str]:
         up = np.linalg.solve(J.T, u)
         model_err = max(model_err, float(np.linalg.norm(lhs - up) / np.linalg.norm(up)))
     n = idx.size
+    # the range of Mp's eigenvalues over the task, the same one lessons 7 and 8 use (start pose + poses along p_d),
+    # against the eigenvalues read along the simulated run (every 10th control instant, end pose included)
+    task_min, task_max = mp_eigen_range(robot)
+    every = res.q[::10]
+    t_every = res.t[::10]
+    lam_run = np.array([np.linalg.eigvalsh(robot.Mp(q)) for q in every])
+    i_min, i_max = int(np.argmin(lam_run[:, 0])), int(np.argmax(lam_run[:, 2]))
+    c.claim(
+        abs(lam_run[i_min, 0] / task_min - 1.0) < 1e-3 and abs(lam_run[i_max, 2] / task_max - 1.0) < 1e-3 and t_every[i_min] >= 2.9,
+        f"over the task Mp's eigenvalues span [{task_min:.3f}, {task_max:.2f}] kg (start pose + 61 poses of p_d);"
+        f" along the run the lightest is {lam_run[i_min, 0]:.3f} kg at t = {t_every[i_min]:.2f} s (the end pose),"
+        f" the heaviest {lam_run[i_max, 2]:.2f} kg at t = {t_every[i_max]:.2f} s",
+    )
+    c.value("task_min", task_min, "{:.3f}")
+    c.value("task_max", task_max, "{:.2f}")
+    c.value("t_lightest", float(t_every[i_min]), "{:.1f}")
+    # exercise 3: a 1 N push along x at the end pose, at rest: p''_x = (Mp^-1)_xx F (derived) against ABA (measured)
+    q_end = res.q[-1]
+    J_end = robot.jacobian(q_end)
+    derived = float(np.linalg.inv(robot.Mp(q_end))[0, 0])
+    qdd = robot.forward_dynamics(q_end, np.zeros(3), robot.gravity(q_end) - J_end.T @ np.array([1.0, 0.0, 0.0]))
+    measured = -float((J_end @ qdd)[0])
+    c.claim(
+        abs(measured - derived) < 1e-9 * derived,
+        f"a 1 N push along x at the end pose: p''_x = {measured:.4f} m/s^2 (ABA) = (Mp^-1)_xx, i.e. an apparent mass along x"
+        f" of {1.0 / derived:.3f} kg, more than the lightest eigenvalue {task_min:.3f} kg",
+    )
+    c.value("acc_x", measured, "{:.3f}")
+    c.value("m_x", 1.0 / derived, "{:.3f}")
     c.claim(
         mp_err < 1e-9,
         f"(26) Mp is the apparent mass: a unit force on the end effector at rest accelerates it by Mp^-1 F (ABA; deviation {mp_err:.1e} N)",
@@ -65,8 +96,8 @@ def check() -> list[str]:
     c.value("n_instants", n, "{:d}")
     c.value("lam_min", lam_min, "{:.3f}")
     c.value("lam_max", lam_max, "{:.2f}")
+    c.claim(task_min <= lam_min and lam_max <= task_max, "the 40 instants of the moving part lie inside the task's range")
     c.value("skew1", skew1, "{:.2f}")
-    c.value("skew2", skew2, "{:.0e}")
     c.claim(
         sym < 1e-12 and lam_min > 0.0, f"Mp is symmetric positive definite: eigenvalues in [{lam_min:.3f}, {lam_max:.3f}] kg along the run"
     )
@@ -81,6 +112,28 @@ def check() -> list[str]:
     quad = max(abs(float(s @ N @ s)) / float(s @ s) / np.linalg.norm(N) for s in rng.normal(size=(20, 3)))
     c.claim(quad < 1e-6, f"hence s^T (Mp' - 2 Cp) s = 0 for any s (20 random s: max relative {quad:.1e})")
     return c.done()
+
+
+def figures() -> dict[str, Figure]:
+    """l06_apparent_mass.png: the eigenvalues of Mp along the paper's motion, and the task's range."""
+    robot = load("paper")
+    res = run(3.0, robot)
+    sl = slice(None, None, 10)
+    lam = np.array([np.linalg.eigvalsh(robot.Mp(q)) for q in res.q[sl]])
+    lo, hi = mp_eigen_range(robot)
+    fig = Figure(figsize=(6.4, 3.0), layout="constrained")
+    ax = fig.subplots()
+    for j, name in enumerate(("lightest", "middle", "heaviest")):
+        ax.plot(res.t[sl], lam[:, j], label=name)
+    for v in (lo, hi):
+        ax.axhline(v, color="k", lw=0.7, ls=":")
+    ax.text(0.05, lo * 1.15, f"task range {lo:.3f}-{hi:.2f} kg", fontsize=8)
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s] (the end pose at t = 3 s)")
+    ax.set_ylabel("eigenvalues of Mp [kg]")
+    ax.set_title("apparent mass along the paper's motion", fontsize=10)
+    ax.legend(fontsize=8)
+    return {"l06_apparent_mass.png": fig}
 
 
 def build(page: Page) -> None:

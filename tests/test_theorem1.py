@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -124,11 +125,15 @@ def test_remark_1_min_rho0() -> None:
     assert Performance().rho0 >= worst
 
 
+def _constant(delta: float) -> Callable[[float], float]:
+    return lambda t: delta
+
+
 def test_balance_is_where_a_constant_disturbance_leaves_x() -> None:
     """Under a constant d = Delta the run settles at the root of k h(x) + ks rho_inf x = Delta, not at varsigma1 (ks shifts it)."""
     k, ks, perf = 0.4, 5.0, Performance()
     for delta in (0.05, 0.2, 0.3):
-        r = simulate_scalar(lambda t, d=delta: d, 0.0, 2.0, perf, k=k, ks=ks, max_step=1e-3, n_out=201)
+        r = simulate_scalar(_constant(delta), 0.0, 2.0, perf, k=k, ks=ks, max_step=1e-3, n_out=201)
         x_end = float(r.x[-1])
         assert x_end == pytest.approx(balance(delta, k, ks, perf.rho_inf), abs=1e-7)
         assert x_end < invariant_set(delta, k).varsigma1
