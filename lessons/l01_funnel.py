@@ -2,21 +2,30 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.optimize import brentq
 
 from lessons._page import Claims, Page, lesson_main
+from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter
 from vpp.experiments import paper_pulse, pulse_experiment, threshold
+from vpp.invariant_set import max_disturbance_with_ks
 from vpp.performance import Performance
 from vpp.robot import load
-from vpp.theorem2 import initial_error
+from vpp.theorem2 import force_level_estimate, initial_error
 
 NUMBER = 1
 TITLE = "The funnel"
 MARKDOWN = "01_funnel.md"
+
+
+def design_l(perf: Performance, within: float, by: float) -> float:
+    """Exercise 3: the smallest l with rho(by) <= (1 + within) rho_inf: l = ln((rho0 - rho_inf) / (within rho_inf)) / by."""
+    return math.log((perf.rho0 - perf.rho_inf) / (within * perf.rho_inf)) / by
 
 
 def check() -> list[str]:
@@ -24,19 +33,31 @@ def check() -> list[str]:
     perf = Performance()  # the paper's rho0 = 0.02 m, rho_inf = 1e-3 m, l = 20 1/s
     t = np.linspace(0.0, 1.0, 1001)  # beyond ~1.5 s rho - rho_inf is below double precision
     rho = perf.rho(t)
-    c.claim(abs(float(perf.rho(0.0)) - perf.rho0) < 1e-15, f"rho(0) = rho0 = {perf.rho0} m")
-    c.claim(bool(np.all(np.diff(rho) < 0.0)), "rho(t) decreases strictly")
-    far = float(perf.rho(2.0))
-    c.claim(abs(far - perf.rho_inf) < 1e-12, f"rho(2 s) = {far:.15f} m -> rho_inf = {perf.rho_inf} m")
-    alpha = perf.alpha(t)
-    c.claim(bool(np.all(alpha > 0.0) and np.all(np.diff(alpha) < 0.0)), "alpha = -rho'/rho is positive and decreasing")
-    c.claim(float(perf.alpha(3.0)) < 1e-20, f"alpha(3 s) = {float(perf.alpha(3.0)):.2e} -> 0")
+    c.claim(bool(np.all(np.diff(rho) < 0.0)) and abs(float(perf.rho(2.0)) - perf.rho_inf) < 1e-12, "rho(t) decreases strictly to rho_inf")
+    # alpha = -rho'/rho against a central finite difference of the library's rho (not the formula for alpha)
+    d = 1e-6
+    tt = t[1:-1]
+    fd = -(perf.rho(tt + d) - perf.rho(tt - d)) / (2 * d) / perf.rho(tt)
+    alpha = perf.alpha(tt)
+    c.claim(
+        float(np.max(np.abs(alpha - fd))) < 1e-6 and bool(np.all(alpha > 0.0) and np.all(np.diff(alpha) < 0.0)),
+        f"alpha = -rho'/rho (finite difference, max deviation {float(np.max(np.abs(alpha - fd))):.1e} 1/s) is positive and decreasing",
+    )
     try:
         Performance(rho0=1e-3, rho_inf=2e-3)
         c.claim(False, "a growing funnel (rho_inf >= rho0) is rejected")
     except InvalidParameter:
         c.claim(True, "a growing funnel (rho_inf >= rho0) is rejected with InvalidParameter")
-
+    # exercise 3 (design): l so that the funnel is within 10 % of rho_inf when the pulse comes (t = 0.95 s)
+    l_min = design_l(perf, 0.1, 0.95)
+    designed = Performance(rho0=perf.rho0, rho_inf=perf.rho_inf, l=l_min)
+    t_10 = brentq(lambda s: float(designed.rho(s)) - 1.1 * perf.rho_inf, 0.0, 5.0, xtol=1e-12)
+    c.claim(
+        abs(t_10 - 0.95) < 1e-6,
+        f"design: l = ln(190)/0.95 s = {l_min:.3f} 1/s; the library's rho reaches 1.1 rho_inf at t = {t_10:.6f} s (brentq)",
+    )
+    c.value("l_design", l_min, "{:.2f}")
+    c.value("t_design", t_10, "{:.3f}")
     robot = load("paper")
     e0 = initial_error(robot)
     m10, r10 = pulse_experiment(10.0, robot=robot)
@@ -62,16 +83,33 @@ def check() -> list[str]:
     back_txt = f"{back:.3f} s" if back is not None else "never"
     c.claim(back is not None and 0.0 < back < 1.5 and not bool(r40.mode[-1].any()), f"... and back to nominal {back_txt} after the pulse")
     c.value("back40", back if back is not None else float("nan"), "{:.2f}")
-    th = threshold(robot=robot, tol=0.05).threshold_n
-    c.claim(10.0 < th < 12.0, f"measured threshold (bisection): nominal up to {th:.2f} N")
-    c.value("threshold", th, "{:.2f}")
+    th = threshold(robot=robot, tol=0.01)
+    lo, hi = th.bracket_n
+    c.claim(
+        10.0 < lo < hi < 12.0, f"measured threshold of the paper's 0.1 s tanh pulse (bisection): nominal at {lo:.3f} N, not at {hi:.3f} N"
+    )
+    c.value("threshold_lo", lo, "{:.2f}")
+    c.value("threshold_hi", hi, "{:.2f}")
     loose = Performance(rho_inf=5e-3)
+    th5 = threshold(robot=robot, performance=loose, tol=0.01)
+    g = VPPGains()
+    sustained = {r: g.kv * max_disturbance_with_ks(g.k, g.ks, r) for r in (1e-3, 5e-3)}
+    c.claim(
+        th5.bracket_n[0] > hi and sustained[5e-3] > sustained[1e-3] > force_level_estimate(g),
+        f"rho_inf = 5 mm: the pulse threshold moves to {th5.bracket_n[0]:.2f}-{th5.bracket_n[1]:.2f} N; the sustained-force estimate"
+        f" Kv max(k h + ks rho_inf x) moves only from {sustained[1e-3]:.2f} to {sustained[5e-3]:.2f} N",
+    )
+    c.value("threshold5_lo", th5.bracket_n[0], "{:.2f}")
+    c.value("threshold5_hi", th5.bracket_n[1], "{:.2f}")
+    c.value("sustained1", sustained[1e-3], "{:.2f}")
+    c.value("sustained5", sustained[5e-3], "{:.2f}")
+    c.value("kv_pi_k_4", force_level_estimate(g), "{:.2f}")
     m11, _ = pulse_experiment(11.0, robot=robot, performance=loose)
     m12, _ = pulse_experiment(12.0, robot=robot, performance=loose)
     m11_tight, _ = pulse_experiment(11.0, robot=robot)
     c.claim(
         m11.nominal and not m12.nominal and not m11_tight.nominal,
-        "rho_inf = 5 mm: 11 N stays nominal (it leaves with rho_inf = 1 mm), 12 N does not: the threshold hardly moves",
+        "rho_inf = 5 mm: 11 N stays nominal (it leaves with rho_inf = 1 mm), 12 N does not: the threshold moves, far from fivefold",
     )
     return c.done()
 
