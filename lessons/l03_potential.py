@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.optimize import brentq, minimize_scalar
 
 from lessons._page import Claims, Page, lesson_main
 from vpp.transformation import C_H, H_M, T, T_prime, V, h, h_prime
@@ -34,19 +35,27 @@ def check() -> list[str]:
     c.claim(bool(np.all(xh >= 0.0) and np.all(xh <= C_H * xr**2 + 1e-15)), "(11) 0 <= x h(x) <= c_h x^2 with c_h = pi^2/4")
     small = np.array([1e-4, -1e-4])
     c.claim(bool(np.allclose(h(small) / small, C_H, rtol=1e-7)), f"... and c_h is tight: h(x)/x -> h'(0) = pi^2/4 = {C_H:.6f} as x -> 0")
-    hmax = float(np.max(np.abs(h(x))))
-    arg = float(abs(x[np.argmax(np.abs(h(x)))]))
+    # (12): the peak of |h| by a bounded numerical maximisation of the library's h, against h_M = pi/4
+    peak = minimize_scalar(lambda v: -float(h(v)), bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-10})
+    hmax, arg = -float(peak.fun), float(peak.x)
     c.claim(
-        H_M == math.pi / 4 and abs(hmax - H_M) < 1e-12 and abs(arg - 0.5) < 1e-12,
-        f"(12) |h| <= h_M = pi/4 = {H_M:.6f}, attained at |x| = {arg}",
+        abs(hmax - math.pi / 4) < 1e-12 and abs(arg - 0.5) < 1e-6 and float(np.max(np.abs(h(xr)))) <= hmax + 1e-15,
+        f"(12) |h| <= h_M: the numerical peak {hmax:.12f} at |x| = {arg:.6f} is pi/4 = {H_M:.12f}, and no grid point exceeds it",
     )
+    # exercise 4: where the field is at half its peak; derived x = 1/6 and 5/6, found by root finding on the library's h
+    half = [brentq(lambda v: float(h(v)) - H_M / 2, a, b, xtol=1e-14) for a, b in ((0.0, 0.5), (0.5, 1.0))]
+    c.claim(
+        abs(half[0] - 1 / 6) < 1e-9 and abs(half[1] - 5 / 6) < 1e-9,
+        f"h(x) = h_M / 2 at x = {half[0]:.6f} and {half[1]:.6f} (brentq): 1/6 and 5/6",
+    )
+    c.value("half1", half[0], "{:.4f}")
+    c.value("half2", half[1], "{:.4f}")
     # h = (1/2) dV/dx by central finite differences, away from the kinks at +-1
     d = 1e-6
     xi = x[np.abs(np.abs(x) - 1.0) > 1e-3]
     fd = (V(xi + d) - V(xi - d)) / (2 * d)
     err = float(np.max(np.abs(h(xi) - fd / 2)))
-    c.claim(err < 1e-8, f"(9) h = (1/2) dV/dx by finite differences (max deviation {err:.1e})")
-    c.value("fd_err", err, "{:.0e}")
+    c.claim(err < 1e-8, f"(9) h = (1/2) dV/dx by finite differences (max deviation {err:.1e} < 1e-8)")
     c.value("h_over_x", float(h(1e-4)) / 1e-4, "{:.4f}")
     c.value("h_M", hmax, "{:.3f}")
     c.value("h099", float(h(0.99)), "{:.3f}")
