@@ -10,14 +10,14 @@ from scipy.integrate import solve_ivp
 
 from lessons._page import Claims, Page, lesson_main
 from vpp.controllers import VPPGains
-from vpp.disturbances import SpringObstacle
+from vpp.disturbances import Pulse, SpringObstacle
 from vpp.experiments import paper_pulse, pulse_experiment, wall_experiment
 from vpp.laws import make_controller
 from vpp.performance import Performance
 from vpp.reproduce.sweep import amplitudes, clusters, sweep
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
-from vpp.simulation import SimConfig, paper_trajectory, run
+from vpp.simulation import RunResult, SimConfig, paper_trajectory, run
 from vpp.theorem2 import contact_stiffness, nominal_stiffness
 from vpp.transformation import C_H
 
@@ -35,14 +35,32 @@ WALL_CASES = (
 )
 
 
+def pulse_mass(robot: Robot, gains: VPPGains, perf: Performance) -> float:
+    """1/(Mp^-1)_xx [kg]: the apparent mass along x at the pose where the paper's pulse hits (t = 0.95 s of the free run)."""
+    free = run(0.95, robot, "vpp", gains=gains, performance=perf)
+    return 1.0 / float(np.linalg.inv(robot.Mp(free.q[-1]))[0, 0])
+
+
+def held_stiffness(robot: Robot, gains: VPPGains, amplitude: float, hold: float = 1.0) -> tuple[float, float]:
+    """(FE / |e_x|, max|x_x|) of a push held ``hold`` s from t = 0.95 s (tanh edges), e_x read 0.85 hold s after the start (measured)."""
+    push = Pulse(amplitude=amplitude, start=0.95, width=hold)
+    res = run(3.0, robot, make_controller("vpp", gains), None, None, [push])
+    i = int(np.searchsorted(res.t, 0.95 + 0.85 * hold))
+    return amplitude / abs(float(res.e[i, 0])), float(np.max(np.abs(res.x[:, 0])))
+
+
+def design_kv(stiffness: float, gains: VPPGains, perf: Performance) -> float:
+    """Exercise 4: the Kv that gives the static nominal stiffness ``stiffness``: K / (ks + k h'(0) / rho_inf)."""
+    return stiffness / (gains.ks + gains.k * C_H / perf.rho_inf)
+
+
 def linear_stiffness(robot: Robot, gains: VPPGains, perf: Performance, field: bool) -> float:
     """FE / max|e_x| of the linear model of a pulse run: e' = -a(t) e + s, m s' + Kv s = -Fc(t) (estimated).
 
     a = alpha + ks (+ k h'(0)/rho with the field linearised at x = 0); m = 1/(Mp^-1)_xx, the apparent
     mass along x at the pose where the pulse hits (t = 0.95 s of the free run). Linear, so independent of FE.
     """
-    free = run(0.95, robot, "vpp", gains=gains, performance=perf)
-    m = 1.0 / float(np.linalg.inv(robot.Mp(free.q[-1]))[0, 0])
+    m = pulse_mass(robot, gains, perf)
     pulse = paper_pulse(1.0)
 
     def f(t: float, z: np.ndarray) -> list[float]:
@@ -95,6 +113,43 @@ def check() -> list[str]:
         f"smallest pulse: K = {k1:.0f} N/m vs the linear model with the field linearised at x = 0, {k_nom_lin:.0f} N/m (within 10 %);"
         f" static estimate Kv (ks + k h'(0)/rho_inf) = {k_static:.0f} N/m",
     )
+    # what has not settled in a 0.1 s pulse: s (time constant m/Kv), not the error loop (1/(ks + k h'(0)/rho_inf))
+    m_x = pulse_mass(robot, g, perf)
+    tau_e = 1.0 / (g.ks + g.k * C_H / perf.rho_inf)
+    tau_s = m_x / g.kv
+    _, r1 = pulse_experiment(1.0, robot=robot)
+    i_peak = int(np.searchsorted(r1.t, 1.0))
+    s_ratio = float(r1.s[i_peak, 0]) / (-paper_pulse(1.0).magnitude(float(r1.t[i_peak])) / g.kv)
+    e_ratio = float(r1.e[i_peak, 0]) / (float(r1.s[i_peak, 0]) * tau_e)
+    c.claim(
+        s_ratio < 0.9 and abs(e_ratio - 1.0) < 0.05 and tau_s > 10.0 * tau_e,
+        f"1 N pulse at its peak (t = 1 s): s_x is {s_ratio:.0%} of its steady -F/Kv (time constant m/Kv = {1e3 * tau_s:.1f} ms,"
+        f" m = {m_x:.3f} kg), while e_x = {e_ratio:.3f} s_x/(ks + k h'(0)/rho_inf): the error loop ({1e3 * tau_e:.2f} ms) has settled",
+    )
+    c.value("tau_e_ms", 1e3 * tau_e, "{:.2f}")
+    c.value("tau_s_ms", 1e3 * tau_s, "{:.0f}")
+    c.value("m_x", m_x, "{:.2f}")
+    c.value("s_ratio_pct", 100.0 * s_ratio, "{:.0f}")
+    # the static estimate is the stiffness of a held push, and only well below the threshold (the field is linearised at x = 0)
+    k_held1, x_held1 = held_stiffness(robot, g, 1.0)
+    k_held9, x_held9 = held_stiffness(robot, g, 9.0)
+    c.claim(
+        abs(k_held1 / k_static - 1.0) < 0.02 and k_held9 < 0.85 * k_static and x_held9 < 1.0,
+        f"a push held 1 s: 1 N meets {k_held1:.0f} N/m (max|x| = {x_held1:.2f}), within 2 % of the static {k_static:.0f} N/m;"
+        f" 9 N meets {k_held9:.0f} N/m (max|x| = {x_held9:.2f}, still nominal): the linearisation holds only well below the threshold",
+    )
+    c.value("k_held1", k_held1, "{:.0f}")
+    c.value("k_held9", k_held9, "{:.0f}")
+    c.value("x_held9", x_held9, "{:.2f}")
+    # exercise 4 (design): Kv for a static nominal stiffness of 50 kN/m, checked with a held 1 N push
+    kv_d = design_kv(5e4, g, perf)
+    k_d, _ = held_stiffness(robot, VPPGains(k=g.k, ks=g.ks, kv=kv_d), 1.0)
+    c.claim(
+        abs(k_d / 5e4 - 1.0) < 0.02,
+        f"design: Kv = 50 kN/m / (ks + k h'(0)/rho_inf) = {kv_d:.1f} N s/m; a held 1 N push meets {k_d:.0f} N/m",
+    )
+    c.value("kv_design", kv_d, "{:.1f}")
+    c.value("k_design", k_d, "{:.0f}")
     big = [k for a, k in contact if a >= 20.0]
     c.claim(
         all(k >= k_cr_lin for k in big) and contact[-1][1] < 1.1 * k_cr_lin,
@@ -105,22 +160,30 @@ def check() -> list[str]:
     c.value("k60", contact[-1][1], "{:.0f}")
     # the sampling finding: the stiff impedance needs a fast controller
     st1, st2 = (zoh_stability("impedance", robot, control_rate=hz) for hz in (1000.0, 2000.0))
-    slow = run(1.0, robot, "impedance")
+    # the unstable sampled loop's growth depends on the plant's integration step: converged at a plant step of 1/8 ms
+    coarse = run(1.0, robot, "impedance")
+    slow = run(3.0, robot, "impedance", config=SimConfig(substeps=8))
+    finer = run(1.0, robot, "impedance", config=SimConfig(substeps=16))
     fast = run(1.0, robot, "impedance", config=FAST)
     vpp_free = run(1.0, robot, "vpp")
-    e_slow, e_fast, e_vpp = (float(np.max(np.abs(r.e[r.t >= 0.3]))) for r in (slow, fast, vpp_free))
+
+    def free_error(r: RunResult, until: float = 1.0) -> float:
+        return float(np.max(np.abs(r.e[(r.t >= 0.3) & (r.t <= until + 1e-9)])))
+
+    e_coarse, e_slow, e_finer, e_fast, e_vpp = (free_error(r) for r in (coarse, slow, finer, fast, vpp_free))
     c.claim(
-        not st1.stable and st2.stable and e_slow > 1e-3 and e_fast < 1e-6,
+        not st1.stable and st2.stable and e_slow > 1e-3 and abs(e_finer / e_slow - 1.0) < 0.01 and e_fast < 1e-6,
         f"stiff impedance: spectral radius {st1.spectral_radius:.3f} at 1 kHz (unstable), {st2.spectral_radius:.3f} at 2 kHz;"
-        f" free-motion error (0.3-1 s) {1e3 * e_slow:.1f} mm at 1 kHz, {1e6 * e_fast:.3f} um at 10 kHz",
+        f" free-motion error (0.3-1 s) at 1 kHz {1e3 * e_slow:.2f} mm (plant step 1/8 ms), {1e3 * e_finer:.2f} mm (1/16 ms),"
+        f" {1e3 * e_coarse:.1f} mm with the plant step = the control step; {1e6 * e_fast:.3f} um at 10 kHz",
     )
     c.value("imp_rad1k", st1.spectral_radius, "{:.2f}")
     c.value("imp_rad2k", st2.spectral_radius, "{:.2f}")
     c.value("imp_e1k_mm", 1e3 * e_slow, "{:.1f}")
+    c.value("imp_e1k_coarse_mm", 1e3 * e_coarse, "{:.1f}")
     c.value("imp_e10k_um", 1e6 * e_fast, "{:.2f}")
     c.value("lam_min_imp", st1.lambda_min, "{:.3f}")
-    full = run(3.0, robot, "impedance")
-    c.value("imp_e1k_3s_mm", 1e3 * float(np.max(np.abs(full.e[full.t >= 0.3]))), "{:.0f}")
+    c.value("imp_e1k_3s_mm", 1e3 * free_error(slow, 3.0), "{:.0f}")
     c.claim(e_vpp < 1e-5, f"VPP at 1 kHz tracks in free motion to {1e6 * e_vpp:.1f} um (t >= 0.3 s), deep inside its 1 mm funnel")
     c.value("vpp_e_um", 1e6 * e_vpp, "{:.1f}")
     # Fig. 7: the spring obstacle at 10 kHz control
