@@ -135,29 +135,32 @@ class VPP:
     label: ClassVar[str] = "VPP (proposed)"
 
     def reference(self, kin: Kinematics, ref: Ref, funnel: Funnel) -> tuple[list[float], list[float]]:
-        """(p_r', p_r''): (31) and its derivative p_r'' = p_d'' - alpha' e - (alpha+ks) e' - k h'(x) x'."""
+        """(p_r', p_r''): (31) and its derivative p_r'' = p_d'' - alpha' e - (alpha+ks) e' - k f'(x) x', x' = (e' + alpha e)/rho,
+        per axis, with the law's field f (:meth:`field`)."""
         g = self.gains
         k, ks = g.k, g.ks
         rho, alpha, alpha_dot = funnel
         pd, vd, ad = ref
         p, pdot = kin.p, kin.p_dot
         a_ks = alpha + ks
+        field = self.field
         prd = [0.0, 0.0, 0.0]
         prdd = [0.0, 0.0, 0.0]
         for i in range(3):
             e = p[i] - pd[i]
             ed = pdot[i] - vd[i]
-            x = e / rho
-            if -1.0 < x < 1.0:  # h, h' of (13), inlined (transformation.field)
-                a = _PI * x
-                hx = _QUARTER_PI * _sin(a)
-                hpx = _QUARTER_PI2 * _cos(a)
-                prd[i] = vd[i] - a_ks * e - k * hx
-                prdd[i] = ad[i] - alpha_dot * e - a_ks * ed - k * hpx * (ed + alpha * e) / rho
-            else:  # contact reaction: the field has vanished (10)
-                prd[i] = vd[i] - a_ks * e
-                prdd[i] = ad[i] - alpha_dot * e - a_ks * ed
+            f, fp = field(e / rho, i, e, rho)
+            prd[i] = vd[i] - a_ks * e - k * f
+            prdd[i] = ad[i] - alpha_dot * e - a_ks * ed - k * fp * (ed + alpha * e) / rho
         return prd, prdd
+
+    @staticmethod
+    def field(x: float, axis: int, e: float, rho: float) -> tuple[float, float]:
+        """(h(x), h'(x)) of (13) (transformation.field, inlined): in D only; outside it the field has vanished (10)."""
+        if -1.0 < x < 1.0:
+            a = _PI * x
+            return _QUARTER_PI * _sin(a), _QUARTER_PI2 * _cos(a)
+        return 0.0, 0.0
 
     def torque(
         self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
@@ -181,29 +184,15 @@ class ClassicalPPC(VPP):
     name: ClassVar[str] = "ppc"
     label: ClassVar[str] = "classical PPC (log barrier)"
 
-    def reference(self, kin: Kinematics, ref: Ref, funnel: Funnel) -> tuple[list[float], list[float]]:
-        g = self.gains
-        k, ks = g.k, g.ks
-        rho, alpha, alpha_dot = funnel
-        pd, vd, ad = ref
-        p, pdot = kin.p, kin.p_dot
-        a_ks = alpha + ks
-        prd = [0.0, 0.0, 0.0]
-        prdd = [0.0, 0.0, 0.0]
-        for i in range(3):
-            e = p[i] - pd[i]
-            x = e / rho
-            if not -1.0 < x < 1.0:
-                raise FunnelViolation(
-                    f"classical PPC left its funnel on axis {'xyz'[i]}: |x|={abs(x):.3g} >= 1 "
-                    f"(e={e * 1000:.3g} mm, rho={rho * 1000:.3g} mm); its log transformation is undefined there"
-                )
-            ed = pdot[i] - vd[i]
-            ex, epx = ppc_field(x)
-            xd = (ed + alpha * e) / rho
-            prd[i] = vd[i] - a_ks * e - k * ex
-            prdd[i] = ad[i] - alpha_dot * e - a_ks * ed - k * epx * xd
-        return prd, prdd
+    @staticmethod
+    def field(x: float, axis: int, e: float, rho: float) -> tuple[float, float]:
+        """(eps(x), eps'(x)) of the log transformation; FunnelViolation outside (-1, 1), where it is undefined."""
+        if not -1.0 < x < 1.0:
+            raise FunnelViolation(
+                f"classical PPC left its funnel on axis {'xyz'[axis]}: |x|={abs(x):.3g} >= 1 "
+                f"(e={e * 1000:.3g} mm, rho={rho * 1000:.3g} mm); its log transformation is undefined there"
+            )
+        return ppc_field(x)
 
 
 @dataclass

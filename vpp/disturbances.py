@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 from vpp.errors import InvalidParameter, check_finite, check_nonnegative, check_positive, check_vector3
 
@@ -37,8 +37,11 @@ class Disturbance(Protocol):
     """A force on the end effector: what the robot exerts on the environment, Fc.
 
     ``needs_state`` is False when the force depends on time only (then the
-    simulation may call ``force(t, p, v)`` with p = v = None).
+    simulation may call ``force(t, p, v)`` with p = v = None). ``kind`` names
+    the source ("pulse", "obstacle", "drag"): the simulation records Fc split by it.
     """
+
+    kind: ClassVar[str]
 
     @property
     def needs_state(self) -> bool: ...
@@ -66,6 +69,7 @@ class Pulse:
     start: float = 0.95
     width: float = 0.1
     sharpness: float = 100.0
+    kind: ClassVar[str] = "pulse"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "amplitude", check_finite("amplitude", self.amplitude))
@@ -121,6 +125,7 @@ class SpringObstacle:
     duration: float = 0.5
     stiffness: float = 1000.0
     point: Vec3 | None = None
+    kind: ClassVar[str] = "obstacle"
 
     def __post_init__(self) -> None:
         self.normal = unit("normal", self.normal)
@@ -171,6 +176,7 @@ class UserSpring:
     anchor: Vec3
     stiffness: float = 200.0
     damping: float = 0.0
+    kind: ClassVar[str] = "drag"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "anchor", check_vector3("anchor", self.anchor))
@@ -243,6 +249,24 @@ class Disturbances:
             fy += f[1]
             fz += f[2]
         return [fx, fy, fz]
+
+    def split(self, t: float, p: list[float] | None, v: list[float] | None) -> tuple[list[float], dict[str, list[float]]]:
+        """(Fc, Fc by kind): the total of :meth:`force` and the part of each ``kind`` of member present ("pulse", ...)."""
+        parts: dict[str, list[float]] = {}
+        fx = fy = fz = 0.0
+        for d in self._items:
+            f = d.force(t, p, v)  # type: ignore[arg-type]
+            fx += f[0]
+            fy += f[1]
+            fz += f[2]
+            part = parts.get(d.kind)
+            if part is None:
+                parts[d.kind] = [f[0], f[1], f[2]]
+            else:
+                part[0] += f[0]
+                part[1] += f[1]
+                part[2] += f[2]
+        return [fx, fy, fz], parts
 
     def force_of(self, kind: type, t: float, p: list[float], v: list[float]) -> list[float]:
         """The part of Fc due to the members of one type (e.g. the pulses alone)."""

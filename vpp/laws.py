@@ -28,7 +28,7 @@ CONTROL_RATES = (1000.0, 2000.0, 5000.0, 10000.0)
 """Control rates [Hz] a law may be given, tried in order by :func:`control_rate`."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Law:
     """A control law of the comparison.
 
@@ -61,22 +61,19 @@ class Law:
 LAWS: dict[str, Law] = {
     law.name: law
     for law in (
-        Law("vpp", "VPP (proposed)", VPP, VPPGains, True, True, lambda g, d: VPP(g)),
-        Law("impedance", "stiff impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(STIFF), STIFF),
-        Law("compliant", "compliant impedance", Impedance, ImpedanceGains, False, False, lambda g, d: Impedance(COMPLIANT), COMPLIANT),
-        Law(
-            "switched",
-            "switched impedance",
-            SwitchedImpedance,
-            SwitchedGains,
-            False,
-            False,
-            lambda g, d: SwitchedImpedance(SwitchedGains(delay=check_nonnegative("delay", d))),
-            STIFF,
-        ),
-        Law("ppc", "classical PPC", ClassicalPPC, VPPGains, False, True, lambda g, d: ClassicalPPC(g)),
+        Law(name="vpp", label="VPP (proposed)", cls=VPP, gains_type=VPPGains, theorem1=True, takes_vpp_gains=True,
+            build=lambda g, d: VPP(g)),
+        Law(name="impedance", label="stiff impedance", cls=Impedance, gains_type=ImpedanceGains, theorem1=False, takes_vpp_gains=False,
+            build=lambda g, d: Impedance(STIFF), impedance=STIFF),
+        Law(name="compliant", label="compliant impedance", cls=Impedance, gains_type=ImpedanceGains, theorem1=False,
+            takes_vpp_gains=False, build=lambda g, d: Impedance(COMPLIANT), impedance=COMPLIANT),
+        Law(name="switched", label="switched impedance", cls=SwitchedImpedance, gains_type=SwitchedGains, theorem1=False,
+            takes_vpp_gains=False, build=lambda g, d: SwitchedImpedance(SwitchedGains(delay=check_nonnegative("delay", d))),
+            impedance=STIFF),
+        Law(name="ppc", label="classical PPC", cls=ClassicalPPC, gains_type=VPPGains, theorem1=False, takes_vpp_gains=True,
+            build=lambda g, d: ClassicalPPC(g)),
     )
-}
+}  # fmt: skip
 """Every law, in menu order."""
 
 ALIASES = {"stiff": "impedance"}

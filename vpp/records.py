@@ -10,12 +10,16 @@ The mode of an axis is contact reaction iff |x_i| >= 1 (outside the region D of 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+NO_FORCES: Mapping[str, list[float]] = MappingProxyType({})
+"""The split of Fc when no disturbance is present (read-only)."""
 
 
 class Record(NamedTuple):
@@ -27,6 +31,8 @@ class Record(NamedTuple):
     s:     the sliding variable s = p' - p_r' [m/s] (None for laws without one)
     fc:    the contact force Fc the robot exerts [N]
     u:     the joint torques [N m], held until the next instant (zero-order hold)
+    fc_by_kind: Fc split by the kind of its source (vpp.disturbances: "pulse", "obstacle", "drag"), the kinds
+           present only; empty when no disturbance is present
     """
 
     t: float
@@ -38,6 +44,7 @@ class Record(NamedTuple):
     s: list[float] | None
     fc: list[float]
     u: list[float]
+    fc_by_kind: Mapping[str, list[float]] = NO_FORCES
 
 
 class Sample(NamedTuple):

@@ -28,8 +28,8 @@ the paper's task (the Mp that the task visits).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -110,7 +110,13 @@ def impedance_blocks(g: ImpedanceGains, mp: NDArray[np.float64]) -> tuple[NDArra
     return -g.kp * inv, -g.kd * inv
 
 
-@lru_cache(maxsize=8)
+_poses: dict[str, tuple[tuple[float, ...], ...]] = {}
+_stabilities: dict[tuple[object, ...], Stability] = {}
+_cache_lock = threading.Lock()
+KEPT = 512
+"""Stability figures remembered (per process); past it the cache starts again."""
+
+
 def _task_poses(robot: Robot) -> tuple[tuple[float, ...], ...]:
     from vpp.simulation import paper_trajectory
 
@@ -122,8 +128,16 @@ def _task_poses(robot: Robot) -> tuple[tuple[float, ...], ...]:
 
 
 def task_poses(robot: Robot) -> list[NDArray[np.float64]]:
-    """The start pose and the poses along the paper's desired path (cached per robot)."""
-    return [np.array(q) for q in _task_poses(robot)]
+    """The start pose and the poses along the paper's desired path (remembered per robot name: a clone of
+    a robot, with Pinocchio data of its own, visits the same poses)."""
+    name = robot.spec.name
+    with _cache_lock:
+        poses = _poses.get(name)
+    if poses is None:
+        poses = _task_poses(robot)
+        with _cache_lock:
+            _poses[name] = poses
+    return [np.array(q) for q in poses]
 
 
 def zoh_stability(
@@ -142,9 +156,35 @@ def zoh_stability(
     """
     entry = law(name)  # InvalidParameter for an unknown name
     rate = check_positive("control_rate", control_rate)
-    dt = 1.0 / rate
-    poses = [np.asarray(q, dtype=float)] if q is not None else task_poses(robot)
     perf = performance if performance is not None else Performance()
+    if q is not None:
+        return _stability(entry.name, robot, gains, perf, rate, [np.asarray(q, dtype=float)])
+    # over the task's poses: remembered, keyed by what determines the figure (law, robot, the gains and funnel it uses, rate)
+    if entry.takes_vpp_gains:
+        key: tuple[object, ...] = (entry.name, robot.spec.name, gains if gains is not None else VPPGains(), perf, rate)
+    else:
+        key = (entry.name, robot.spec.name, None if entry.switches else (gains if gains is not None else entry.impedance), None, rate)
+    with _cache_lock:
+        st = _stabilities.get(key)
+    if st is None:
+        st = _stability(entry.name, robot, gains, perf, rate, task_poses(robot))
+        with _cache_lock:
+            if len(_stabilities) >= KEPT:
+                _stabilities.clear()
+            _stabilities[key] = st
+    return st
+
+
+def _stability(
+    name: str,
+    robot: Robot,
+    gains: VPPGains | ImpedanceGains | None,
+    perf: Performance,
+    rate: float,
+    poses: list[NDArray[np.float64]],
+) -> Stability:
+    entry = law(name)
+    dt = 1.0 / rate
     radius, vel, lam_min = 0.0, 0.0, math.inf
     a = 0.0
     for qi in poses:

@@ -86,6 +86,23 @@ def paper_trajectory(robot: Robot, loop: bool = False, T: float = 3.0) -> Quinti
     return Quintic(spec.desired_start, spec.target, T, loop=loop)
 
 
+@dataclass(slots=True)
+class _Held:
+    """What the plant holds over one control period (zero-order hold), set at each control instant.
+
+    u: the held torques; kin, fc: the instant's kinematics and contact force; q, v: its state as arrays;
+    fresh: stage 0 of the period may reuse kin, fc, q, v; active: some disturbance is present this period.
+    """
+
+    u: Any = None
+    kin: Any = None
+    fc: Any = None
+    fresh: bool = False
+    q: Any = None
+    v: Any = None
+    active: bool = False
+
+
 class Simulation:
     """A steppable simulation of one robot, one controller and any disturbances.
 
@@ -182,39 +199,39 @@ class Simulation:
         return out
 
     # ------------------------------------------------------------------ plant
-    def _plant(self) -> tuple[Any, list[Any]]:
+    def _plant(self) -> tuple[Any, _Held]:
         """(accel, held): accel(t, q, v, stage) -> q'' = ABA(q, v, u - J^T Fc) with u held over the control period.
 
-        ``held`` = [u, kin, Fc, fresh, q, v, active] is set at each control instant: while ``fresh``, stage 0
-        reuses the instant's kinematics, force and state arrays (q, v). ``active``: some disturbance is
-        present this period. Otherwise the end-effector state is computed only if a disturbance needs it,
-        and J only if a force acts. With ``continuous`` the controller is re-evaluated at every stage.
+        ``held`` (:class:`_Held`) is set at each control instant: while ``fresh``, stage 0 reuses the
+        instant's kinematics, force and state arrays. Otherwise the end-effector state is computed only if
+        a disturbance needs it, and J only if a force acts. With ``continuous`` the controller is
+        re-evaluated at every stage.
         """
         robot = self.robot
         dist = self.disturbances
         continuous = self._config.continuous
-        held: list[Any] = [None, None, None, False, None, None, False]
+        held = _Held()
         aba = robot.acceleration
         pos_jac = robot.position_and_jacobian
         arr = np.array
 
         def accel(t: float, q: list[float], v: list[float], stage: int) -> list[float]:
             J = None
-            tau = held[0]
-            if held[3]:
-                held[3] = False
-                f, J = held[2], held[1].J
-                q, v = held[4], held[5]  # the same values, already arrays
+            tau = held.u
+            if held.fresh:
+                held.fresh = False
+                f, J = held.fc, held.kin.J
+                q, v = held.q, held.v  # the same values, already arrays
             else:
                 p = pdot = None
                 if continuous:
                     k = robot.kinematics(arr(q), arr(v))
                     tau = self._control(t, k)[0]
                     p, J, pdot = k.p, k.J, k.p_dot
-                elif held[6] and dist.needs_state:
+                elif held.active and dist.needs_state:
                     p, J = pos_jac(arr(q))
                     pdot = [J[i][0] * v[0] + J[i][1] * v[1] + J[i][2] * v[2] for i in range(3)]
-                f = dist.force(t, p, pdot) if held[6] else held[2]
+                f = dist.force(t, p, pdot) if held.active else held.fc
             fx, fy, fz = f
             if fx == 0.0 and fy == 0.0 and fz == 0.0:
                 return aba(q, v, tau)
@@ -241,10 +258,14 @@ class Simulation:
         return u, s, pd, rho
 
     def _measure(self, t: float, kin: Kinematics, disturbed: bool) -> Record:
-        """Control and contact force at a control instant, kept as the latest record (``disturbed``: some disturbance is present)."""
+        """Control and contact force (and its split by kind) at a control instant, kept as the latest record
+        (``disturbed``: some disturbance is present)."""
         u, s, pd, rho = self._control(t, kin)
-        fc = self.disturbances.force(t, kin.p, kin.p_dot) if disturbed else [0.0, 0.0, 0.0]
-        rec = Record(t, self.q, self.v, kin.p, pd, rho, s, fc, u)
+        if disturbed:
+            fc, by_kind = self.disturbances.split(t, kin.p, kin.p_dot)
+            rec = Record(t, self.q, self.v, kin.p, pd, rho, s, fc, u, by_kind)
+        else:
+            rec = Record(t, self.q, self.v, kin.p, pd, rho, s, [0.0, 0.0, 0.0], u)
         self._last = rec
         return rec
 
@@ -276,7 +297,7 @@ class Simulation:
             rec = self._measure(t, kin, active)
             if record:
                 history.append(rec)
-            held[:] = rec.u, kin, rec.fc, True, qa, va, active
+            held.u, held.kin, held.fc, held.fresh, held.q, held.v, held.active = rec.u, kin, rec.fc, True, qa, va, active
             for j in range(nsub):  # u held: zero-order hold
                 q, v = integrate(accel, t + j * plant_dt, plant_dt, q, v)
             if not (finite(q[0] + q[1] + q[2]) and max(abs(v[0]), abs(v[1]), abs(v[2])) < MAX_JOINT_SPEED):
