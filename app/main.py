@@ -3,7 +3,7 @@
 Usage: vpp-app [--host 127.0.0.1] [--port 8080] [--robot paper|ur5] [--shared] [--workers N]
                [--token SECRET] [--max-tabs N]
 
-The front (app.front) listens on --port and serves everything there: the
+The front (app.serve.front) listens on --port and serves everything there: the
 page, the tabs' websockets (spread over worker processes, one per core by
 default, one with ``--shared``) and the lesson pages. It restarts a worker
 that dies; stopping it (Ctrl-C, SIGTERM) or killing it stops everything it
@@ -21,10 +21,10 @@ import threading
 from collections.abc import Sequence
 from types import FrameType
 
-from app.front import Front
-from app.lessons_link import LessonLinks
-from app.server import RATE_HZ, App
-from app.workers import WORKER_READY
+from app.serve.front import Front
+from app.serve.lessons import LessonLinks
+from app.serve.server import RATE_HZ, App
+from app.serve.workers import WORKER_READY
 from vpp.errors import VppError
 from vpp.robot import robot_names
 
@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--max-tabs", type=int, default=0, help=f"open tabs at most; past it a 'server is full' page (default {TABS_PER_WORKER} per worker)"
     )
-    p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # internal: one worker of app.front
+    p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # internal: one worker of app.serve.front
     return p
 
 
@@ -60,7 +60,7 @@ def default_workers() -> int:
 
 
 def run_worker(args: argparse.Namespace) -> int:
-    """A worker of app.front: an App on 127.0.0.1, its port on stdout, until stdin closes."""
+    """A worker of app.serve.front: an App on 127.0.0.1, its port on stdout, until stdin closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the front's to handle
     app = App(host="127.0.0.1", port=0, robot=args.robot, shared=args.shared, rate_hz=args.rate, lessons=LessonLinks()).start()
     assert app.server is not None

@@ -53,7 +53,7 @@ import zstandard
 from viser import _messages
 
 REQUIRED_SESSIONS, REQUIRED_RATIO, REQUIRED_HZ, REQUIRED_KB = 30, 0.99, 25.0, 100.0
-X_PLOT_TITLE = "modulated error"  # start of the x_i(t) plot's title (app/plots.py)
+X_PLOT_TITLE = "modulated error"  # start of the x_i(t) plot's title (app/page/plots.py)
 _DZ = zstandard.ZstdDecompressor()
 _CAMERA = _messages.ViewerCameraMessage(
     wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.5, -1.1, 1.1), fov=1.0, near=0.01, far=100.0,

@@ -72,8 +72,8 @@ def wait_for(cond: Callable[[], Any], timeout: float = 20.0, what: str = "condit
 
 @pytest.fixture(scope="module")
 def app() -> Iterator[Any]:
-    """One worker of the live app (app.server.App) on a free loopback port, stopped after the module."""
-    from app.server import App
+    """One worker of the live app (app.serve.server.App) on a free loopback port, stopped after the module."""
+    from app.serve.server import App
 
     a = App(port=free_port()).start()
     try:

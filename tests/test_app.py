@@ -14,11 +14,13 @@ import numpy as np
 import pytest
 from conftest import free_port, port_is_free
 
-from app import record as R
+from app.live import record as R
+from app.live.lane import control_rate
+from app.live.session import Session
 from app.main import build_parser, main
-from app.server import App
-from app.session import CONTROLLERS, Session, control_rate
-from app.theory import X_RANGE, mode_markdown, potential_series, readout_markdown, theory
+from app.page.panel import CONTROLLERS
+from app.page.theory import X_RANGE, mode_markdown, potential_series, readout_markdown, theory
+from app.serve.server import App
 from vpp.controllers import VPPGains
 from vpp.disturbances import UserSpring
 from vpp.errors import InvalidParameter, UnreachableTarget
@@ -337,7 +339,7 @@ def test_fig7_puts_the_spring_obstacle_on_the_motion_at_1_s() -> None:
 
 def test_the_threshold_ramp_stops_at_the_first_pulse_that_leaves_the_funnel() -> None:
     """The live ramp: pulses 1 N apart; it reports the first one after which some |x_i| >= 1, and no pulse follows it."""
-    from app.scenarios import RAMP
+    from app.live.scenarios import RAMP
 
     s = Session()
     run = s.run_scenario("ramp")
@@ -381,7 +383,7 @@ def test_the_ramp_reports_the_pulse_at_which_classical_ppc_fails() -> None:
     result (the pulse's amplitude, and why that run stopped) stays on the page."""
     import re
 
-    from app.scenarios import RAMP
+    from app.live.scenarios import RAMP
 
     s = Session()
     s.set_controller("ppc")
@@ -482,7 +484,7 @@ def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
     """The app's Lessons menu: a lesson's page starts on demand, serves its text, is reused, and stops with the app."""
     import urllib.request
 
-    from app.lessons_link import LessonLauncher, listening
+    from app.serve.lessons import LessonLauncher, listening
 
     a, b = LessonLauncher("127.0.0.1"), None
     try:
@@ -504,8 +506,7 @@ def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
 
 def test_a_forged_menu_value_is_refused_with_the_choices() -> None:
     """A dropdown value that is not one of its options (a forged message) is an InvalidParameter, not a KeyError."""
-    from app.panel import _choice
-    from app.session import COMPARE_WITH
+    from app.page.panel import COMPARE_WITH, _choice
 
     assert _choice(CONTROLLERS, "classical PPC", "controller") == "ppc"
     with pytest.raises(InvalidParameter, match="stiff impedance"):
@@ -523,8 +524,8 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
     import pinocchio as pin
     import viser
 
-    import app.arm
-    from app.scene import SceneView
+    import app.page.arm
+    from app.page.scene import SceneView
 
     def se3(handle: object) -> pin.SE3:
         w, x, y, z = handle.wxyz  # type: ignore[attr-defined]
@@ -553,7 +554,7 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
         data = pin.GeometryData(vis.visual_model)
         sent = []
         for dq in ([0.3, -0.2, 0.25], [0.3, 0.1, -0.4]):
-            with patch("app.arm.send_position", wraps=app.arm.send_position) as positions:
+            with patch("app.page.arm.send_position", wraps=app.page.arm.send_position) as positions:
                 vis.display(s.sim.q + np.array(dq))
             sent.append(positions.call_count)
             pin.updateGeometryPlacements(vis.model, vis.data, vis.visual_model, data)
@@ -576,7 +577,7 @@ def test_the_arm_is_drawn_opaque_and_the_comparison_arm_translucent(robot: str) 
     comparison arm's carry its alpha."""
     import viser
 
-    from app.scene import TWIN_RGBA, SceneView
+    from app.page.scene import TWIN_RGBA, SceneView
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
@@ -597,8 +598,8 @@ def test_mesh_files_are_read_once_per_process() -> None:
     """A tab's UR5 (and a comparison arm) are built from meshes read once: a second build reads no file."""
     import viser
 
-    from app import arm
-    from app.scene import SceneView
+    from app.page import arm
+    from app.page.scene import SceneView
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
@@ -618,8 +619,8 @@ def test_the_compare_widgets_follow_a_comparison_switched_from_elsewhere() -> No
     the next frame ticks (or unticks) Compare and shows the law in "compare with", without restarting the run again."""
     import viser
 
-    from app.session import LABELS
-    from app.view import View
+    from app.live.lane import law_label
+    from app.page.view import View
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
@@ -630,7 +631,7 @@ def test_the_compare_widgets_follow_a_comparison_switched_from_elsewhere() -> No
         s.set_compare("switched")
         revision = s.revision
         view.publish(None)
-        assert view.panel.compare.value is True and view.panel.compare_with.value == LABELS["switched"]
+        assert view.panel.compare.value is True and view.panel.compare_with.value == law_label("switched")
         assert s.revision == revision and s.compare == "switched"  # shown, not acted on
         s.set_compare(None)
         view.publish(None)
@@ -644,7 +645,7 @@ def test_the_figures_of_a_comparison_that_stopped_say_where_they_end() -> None:
     cover its run until it stopped, and its line says when (the lane's own time); the chosen law's line does not."""
     import viser
 
-    from app.view import READOUT_EVERY, View
+    from app.page.view import READOUT_EVERY, View
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from conftest import free_port, wait_for
 
-from app import record as R
-from app.server import App
-from app.session import Session
+from app.live import record as R
+from app.live.session import Session
+from app.serve.server import App
 
 LOAD_S = 60.0
 
@@ -233,7 +233,7 @@ def test_the_server_stops_and_frees_its_port_with_a_page_open(browser: Any) -> N
 
 def test_workers_behind_one_port_each_take_a_tab(browser: Any) -> None:
     """vpp-app --workers 2: two tabs on the one port land in two worker processes; stop ends them and frees the port."""
-    from app.front import Front
+    from app.serve.front import Front
 
     port = free_port()
     front = Front("127.0.0.1", port, workers=2).start()

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from test_app_browser import LOAD_S, open_page, push_button, wait_for
 
-from app import record as R
-from app.plots import X_TITLE
-from app.server import App
+from app.live import record as R
+from app.page.plots import X_TITLE
+from app.serve.server import App
 
 V_TITLE = "potential V(x)"
 TABBED = {  # control label -> the tab it is folded in (None: always shown)

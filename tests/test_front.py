@@ -1,4 +1,4 @@
-"""The app's one port (app.front): token, health, lesson pages routed, the tab limit, supervised workers,
+"""The app's one port (app.serve.front): token, health, lesson pages routed, the tab limit, supervised workers,
 and nothing left behind after any process of the app is killed.
 
 A Front starts real worker processes (``python -m app --worker``); scripted tabs (tests/tabs.py) speak
@@ -21,7 +21,7 @@ import pytest
 from conftest import free_port, port_is_free, wait_for
 from tabs import TabThread, click, update
 
-from app.front import Front
+from app.serve.front import Front
 
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = "s3cret-classroom"
@@ -117,7 +117,7 @@ def test_a_lesson_page_and_its_websocket_are_served_under_lessons_n(front: Front
 
 
 def test_a_lesson_page_is_guarded_like_the_app(front: Front) -> None:
-    """A lesson page is shared by the whole class: a forged value there is refused (app.guard), with a notification."""
+    """A lesson page is shared by the whole class: a forged value there is refused (app.serve.guard), with a notification."""
     with TabThread(f"ws://127.0.0.1:{front.port}/lessons/2/", COOKIE).start() as tab:
         tab.wait_for(lambda t: "pulse FE [N]" in t.uuid, 90, "the lesson's widgets")
         tab.send(update(tab.tab.uuid["pulse FE [N]"], value="a lot"))

@@ -1,4 +1,4 @@
-"""What a tab may send to the app (app.guard) and what the others see meanwhile: forged, malformed, oversized,
+"""What a tab may send to the app (app.serve.guard) and what the others see meanwhile: forged, malformed, oversized,
 too fast. Scripted websocket tabs (tests/tabs.py) speak viser's protocol to an in-process App.
 
 The floods' timings are benchmarks (benchmarks/flood.py); here only the bystander check the issue asks
@@ -25,8 +25,8 @@ import pytest
 from conftest import free_port, wait_for
 from tabs import TabThread, click, encode, update
 
-from app import guard
-from app.server import App, fair_share
+from app.serve import guard
+from app.serve.server import App, fair_share
 from vpp.disturbances import Pulse, SpringObstacle
 from vpp.errors import InvalidParameter
 

@@ -14,9 +14,9 @@ import pytest
 from conftest import free_port, wait_for
 from tabs import TabThread
 
-import app.server as server_module
-from app import record as R
-from app.server import App
+import app.serve.server as server_module
+from app.live import record as R
+from app.serve.server import App
 from vpp.robot import robot_names
 
 LOAD_S = 90.0

@@ -34,6 +34,8 @@ COLUMNS = (
     + [f"fc_drag_{a}" for a in "xyz"]
 )
 T, Q, P, PD, RHO, FC, U, F_PULSE, F_OBSTACLE, F_DRAG = 0, 1, 4, 7, 10, 11, 14, 17, 20, 23
+FORCE_KINDS = ("pulse", "obstacle", "drag")
+"""The kinds of disturbance (vpp.disturbances' ``kind``) recorded apart, in the order of their columns F_PULSE, F_OBSTACLE, F_DRAG."""
 NCOL = len(COLUMNS)
 
 CSV_HEADER = COLUMNS + [f"e_{a}" for a in "xyz"] + [f"x_{a}" for a in "xyz"] + [f"contact_{a}" for a in "xyz"]

@@ -18,18 +18,32 @@ from __future__ import annotations
 import contextlib
 import threading
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import Any, Protocol
 
-from app.lessons_link import LessonLauncher
-from app.plots import Plots
-from app.scenarios import SCENARIO_LABELS
-from app.session import COMPARE_WITH, CONTROLLERS, LABELS, Session
+from app.live.lane import law_label
+from app.live.scenarios import SCENARIO_LABELS
+from app.live.session import Session, Snapshot
+from app.page.plots import Plots
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
+from vpp.laws import LAWS
 from vpp.performance import Performance
 from vpp.robot import robot_names
 
 Notify = Callable[[str, str, Any], None]  # (title, body, client or None)
+
+
+class LessonMenu(Protocol):
+    """The lessons the panel's Lessons tab offers (the server layer provides one: app.serve.lessons)."""
+
+    lessons: dict[int, dict[str, Any]]  # number -> lessons.catalog() entry
+
+    def title(self, n: int) -> str: ...
+
+    def open(self, n: int) -> str:
+        """The URL of lesson n's page (may block while it starts; ValueError for no such lesson)."""
+        ...
+
 
 # name: (label, min, max, step, hint); defaults are the paper's (VPPGains, Performance)
 GAIN_SLIDERS = {
@@ -50,6 +64,10 @@ PUSHES = {
     "+z": (0.0, 0.0, 1.0),
     "−z": (0.0, 0.0, -1.0),
 }
+CONTROLLERS: dict[str, str] = {entry.label: name for name, entry in LAWS.items()}
+"""The controller menu: label (vpp.laws, the one table of labels) -> law name, in the registry's menu order."""
+COMPARE_WITH = {lab: name for lab, name in CONTROLLERS.items() if name != "vpp"}
+"""The laws the comparison offers."""
 CONTROL_WIDTH = 330
 """Width of the docked control panel [px]."""
 PLOTS_WIDTH = 420
@@ -85,7 +103,7 @@ class Panel:
         session: Session,
         notify: Notify,
         download: Callable[[Any, str, bytes], None],
-        lessons: LessonLauncher | None = None,
+        lessons: LessonMenu | None = None,
     ) -> None:
         self.session = session
         self._notify = notify
@@ -256,28 +274,27 @@ class Panel:
     def _toggle_play(self) -> None:
         s = self.session
         s.set_playing(not s.playing)
-        self.show_playing()
+        self.show_playing(*s.playing_and_span())
 
-    def show_playing(self) -> None:
-        """The run buttons and the timeline follow the session's playing state (a scenario pauses by itself)."""
-        s = self.session
-        want = ("Pause" if s.playing else "Play", "Step", "Reset")
+    def show_playing(self, playing: bool, span: tuple[float, float] | None) -> None:
+        """The run buttons and the timeline follow the session's playing state (a scenario pauses by itself);
+        ``span``: the recording's (oldest, newest) t, which the timeline scrubs."""
+        want = ("Pause" if playing else "Play", "Step", "Reset")
         if tuple(self.run.options) != want:
             self.run.options = want
-            self.timeline.disabled = s.playing
-            span = s.ring.span()
-            if not s.playing and span is not None:
+            self.timeline.disabled = playing
+            if not playing and span is not None:
                 with self.quiet():
                     self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
                     self.timeline.value = span[1]
 
     def _run_scenario(self, client: Any) -> None:
-        label = str(self.scenario.value)
-        if self._guarded("scenario", lambda: self.session.run_scenario(_choice(SCENARIO_LABELS, label, "scenario")), client):
-            self.show_playing()
+        chosen = str(self.scenario.value)
+        if self._guarded("scenario", lambda: self.session.run_scenario(_choice(SCENARIO_LABELS, chosen, "scenario")), client):
+            self.show_playing(*self.session.playing_and_span())
 
-    def _set_controller(self, label: str) -> None:
-        self.session.set_controller(_choice(CONTROLLERS, label, "controller"))
+    def _set_controller(self, chosen: str) -> None:
+        self.session.set_controller(_choice(CONTROLLERS, chosen, "controller"))
 
     def _set_compare(self) -> None:
         self.session.set_compare(_choice(COMPARE_WITH, str(self.compare_with.value), "compare with") if self.compare.value else None)
@@ -289,8 +306,8 @@ class Panel:
         with self.quiet():
             if bool(self.compare.value) != on:
                 self.compare.value = on
-            if compare is not None and self.compare_with.value != LABELS[compare]:
-                self.compare_with.value = LABELS[compare]
+            if compare is not None and self.compare_with.value != law_label(compare):
+                self.compare_with.value = law_label(compare)
 
     def rebuild_plots(self, twin: str | None) -> None:
         """The plots with (or without) the comparison's dashed series."""
@@ -303,12 +320,12 @@ class Panel:
             self.target.value = self.session.target
 
     # ------------------------------------------------------------------ per frame (called by the view)
-    def show_status(self, t: float, playing: bool, speed: float, controller: str, compare: str | None) -> None:
-        state = "playing" if playing else "paused"
-        vs = f" vs {LABELS[compare]}" if compare else ""
-        self.status.content = f"t = **{t:.2f} s** · {state} · {speed:g}× · {LABELS[controller]}{vs}"
+    def show_status(self, snap: Snapshot) -> None:
+        state = "playing" if snap.playing else "paused"
+        vs = f" vs {law_label(snap.compare)}" if snap.compare else ""
+        self.status.content = f"t = **{snap.t:.2f} s** · {state} · {snap.speed:g}× · {snap.label}{vs}"
 
-    def show_caption(self, scenario: Any) -> None:
-        text = "" if scenario is None else f"_{scenario.caption}_" + (f"  \n{scenario.result}" if scenario.result else "")
+    def show_caption(self, snap: Snapshot) -> None:
+        text = "" if snap.caption is None else f"_{snap.caption}_" + (f"  \n{snap.result}" if snap.result else "")
         if self.caption.content != text:
             self.caption.content = text

@@ -2,7 +2,7 @@
 
 One Python process runs its sessions on one core (the interpreter lock).
 The front listens on --host/--port and starts N processes
-``python -m app --worker``, each an :class:`~app.server.App` on 127.0.0.1 at
+``python -m app --worker``, each an :class:`~app.serve.server.App` on 127.0.0.1 at
 a port of its own. It reads the head of each request and then only copies
 bytes:
 
@@ -17,7 +17,7 @@ bytes:
 
 A supervisor thread restarts a worker that dies (its tabs reconnect to the
 others, then spread again). Every process the front starts is killed by the
-kernel when the front dies, even by ``kill -9`` (app.lessons_link.spawn).
+kernel when the front dies, even by ``kill -9`` (app.serve.processes.spawn).
 """
 
 from __future__ import annotations
@@ -32,9 +32,10 @@ import threading
 import time
 import urllib.parse
 
-from app.lessons_link import ROUTE, LessonLauncher
-from app.web import COOKIE, Request, authorised, page, parse_head, with_target
-from app.workers import Worker, start_worker
+from app.serve.hosts import browser_host
+from app.serve.lessons import ROUTE, LessonLauncher
+from app.serve.web import COOKIE, Request, authorised, page, parse_head, with_target
+from app.serve.workers import Worker, start_worker
 
 MAX_PORT_TRIES = 100
 """As viser: if --port is taken, the next free one up to this many."""
@@ -114,7 +115,7 @@ class Front:
     @property
     def url(self) -> str:
         """The address to open (with the token, if any)."""
-        host = "localhost" if self.host in ("0.0.0.0", "::", "") else self.host
+        host = browser_host(self.host)
         return f"http://{host}:{self.port}/" + (f"?token={urllib.parse.quote(self.token)}" if self.token else "")
 
     def tabs(self) -> list[int]:

@@ -17,9 +17,9 @@ import trimesh
 from numpy.typing import NDArray
 from pinocchio.visualize import ViserVisualizer
 from pinocchio.visualize.viser_visualizer import MESH_TYPES
-from viser import _messages
 
-from app import record as R
+from app.live import record as R
+from app.viser_private import MeshFilesOnce, send_position, send_wxyz
 
 FORCE_SCALE = 0.006
 """Arrow length per newton [m/N]."""
@@ -55,25 +55,6 @@ class _Joint:
     wxyz: list[float] | None = None
 
 
-def send_position(handle: Any, position: list[float]) -> None:
-    """Set a scene node's position, the caller having checked that it moved.
-
-    viser's setter compares with np.allclose first, which costs more than the
-    message at 30 poses a tick; this does what the setter does after that
-    check (keep the handle's own copy, queue a SetPositionMessage).
-    """
-    impl = handle._impl
-    impl.position[:] = position
-    impl.api._queue_scene_message(_messages.SetPositionMessage(impl.name, (position[0], position[1], position[2])))
-
-
-def send_wxyz(handle: Any, wxyz: list[float]) -> None:
-    """As :func:`send_position`, for the orientation (a unit quaternion w, x, y, z)."""
-    impl = handle._impl
-    impl.wxyz[:] = wxyz
-    impl.api._queue_scene_message(_messages.SetOrientationMessage(impl.name, (wxyz[0], wxyz[1], wxyz[2], wxyz[3])))
-
-
 @functools.lru_cache(maxsize=64)
 def _glb(path: str, scale: tuple[float, ...]) -> bytes:
     """A mesh file, scaled, as the GLB viser sends (parsing a UR5 .dae costs ~0.1 s: once, not per tab)."""
@@ -105,7 +86,7 @@ def warm_meshes(visual_model: Any) -> None:
             _glb(g.meshPath, _scale(g.meshScale))
 
 
-class ScopedVisualizer(ViserVisualizer):
+class ScopedVisualizer(MeshFilesOnce, ViserVisualizer):
     """Pinocchio's ViserVisualizer drawing into one scope: a ViserServer (shared) or a ClientHandle (one tab).
 
     ViserVisualizer only uses ``viewer.scene``; its initViewer insists on a
@@ -151,7 +132,7 @@ class ScopedVisualizer(ViserVisualizer):
             # sphere inside it in some poses. An opaque part is drawn as opaque.
             node.opacity = None
 
-    def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
+    def add_mesh_file(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
         """As Pinocchio's (the file's own materials, or one colour), from meshes read once per process."""
         if color is None:
             return self.viewer.scene.add_glb(name, glb_data=_glb(mesh_path, _scale(scale)))

@@ -6,21 +6,49 @@ fixed ones pause at the end of the paper's run so the plots hold the whole
 experiment; the threshold ramp (vpp.scenarios.Ramp) adds one pulse after the
 other until the chosen law leaves its funnel, then reports that pulse's
 amplitude. The caption is one line saying what to watch.
+
+A scenario acts on what it is given through :class:`Stage` (a Session is one):
+it reads the lanes and the time, adds disturbances and pauses the run; it
+never reaches into the session itself.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
+from app.live.lane import Lane
+from vpp.disturbances import Disturbance
 from vpp.errors import InvalidParameter
 from vpp.experiments import paper_obstacle, paper_pulse
 from vpp.scenarios import PULSE_N, SCENARIOS, Ramp, scenario_disturbances, scenario_duration
+from vpp.trajectory import Quintic
 
-if TYPE_CHECKING:
-    from app.lane import Lane
-    from app.session import Session
+
+class Stage(Protocol):
+    """What a scenario needs of the run it performs on (app.live.session.Session provides it)."""
+
+    @property
+    def lanes(self) -> Sequence[Lane]:
+        """The chosen law's lane, then the comparison's if any."""
+        ...
+
+    @property
+    def t(self) -> float:
+        """The chosen law's simulated time [s]."""
+        ...
+
+    @property
+    def trajectory(self) -> Quintic: ...
+
+    def disturb(self, d: Disturbance, start: float) -> None:
+        """Give d to every lane; ``start``: when it begins."""
+        ...
+
+    def set_playing(self, playing: bool) -> None: ...
+
 
 RAMP = Ramp()
 """The live threshold ramp."""
@@ -72,7 +100,7 @@ def caption(name: str) -> str:
 
 
 class ScenarioRun:
-    """One scenario in progress on a session (driven by Session._step)."""
+    """One scenario in progress on a stage (driven by the session's stepping)."""
 
     def __init__(self, name: str) -> None:
         self.name = name
@@ -83,11 +111,11 @@ class ScenarioRun:
         self._checked = 0.0  # the ramp has looked for contact reaction up to this time
         self._exits: dict[int, int | None] = {}  # lane index -> pulse index of its first exit
 
-    def start(self, session: Session) -> None:
+    def start(self, stage: Stage) -> None:
         if self.name == "ramp":
             return
-        for d in scenario_disturbances(self.name, session.lane.sim.robot, session.trajectory):
-            session.disturb(d, float(getattr(d, "start", getattr(d, "t_contact", 0.0))))
+        for d in scenario_disturbances(self.name, stage.lanes[0].sim.robot, stage.trajectory):
+            stage.disturb(d, float(getattr(d, "start", getattr(d, "t_contact", 0.0))))
         self.pause_at = scenario_duration(self.name)
 
     def clamp(self, lane: Lane, n: int) -> int:
@@ -96,28 +124,28 @@ class ScenarioRun:
             return n
         return max(0, min(n, lane.steps_to(self.pause_at)))
 
-    def after_step(self, session: Session) -> None:
-        t = session.t
+    def after_step(self, stage: Stage) -> None:
+        t = stage.t
         if self.name == "ramp" and self.result is None:
-            self._ramp(session, t)
+            self._ramp(stage, t)
         if self.pause_at is not None and t >= self.pause_at - 1e-9:
-            session.playing = False
+            stage.set_playing(False)
             self.pause_at = None
 
-    def faulted(self, session: Session, lane: int, t: float) -> ScenarioRun | None:
+    def faulted(self, stage: Stage, lane: int, t: float) -> ScenarioRun | None:
         """Lane ``lane`` (0: the chosen law) failed at time t (classical PPC leaving its funnel); returns what
         the page keeps of this run once the session is reset: the ramp's result if it is one, else nothing."""
         if self.name != "ramp" or self.result is not None:
             return None
         self._exits.setdefault(lane, RAMP.index_at(t))
         if lane == 0:
-            self._finish(session, failed=True)
+            self._finish(stage, failed=True)
             self.pause_at = None  # the session restarts at t = 0, the result kept on the page
             return self
         return None
 
-    def _ramp(self, session: Session, t: float) -> None:
-        lanes = session.lanes
+    def _ramp(self, stage: Stage, t: float) -> None:
+        lanes = stage.lanes
         for i, lane in enumerate(lanes):
             if i in self._exits:
                 continue
@@ -127,29 +155,27 @@ class ScenarioRun:
                 self._exits[i] = RAMP.index_at(float(w.t[hit[0]]))
         self._checked = t
         if 0 in self._exits:
-            self._finish(session)
+            self._finish(stage)
             return
         if self._next >= RAMP.count:
             self.result = f"no pulse up to {RAMP.amplitude(RAMP.count - 1):g} N left the funnel"
             return
         pulse = RAMP.pulse(self._next)
         if t >= pulse.start - 0.1:  # added a little ahead: the pulse's smooth rise begins before its start
-            session.disturb(pulse, pulse.start)
+            stage.disturb(pulse, pulse.start)
             self._next += 1
 
-    def _finish(self, session: Session, failed: bool = False) -> None:
-        from app.session import LABELS
-
+    def _finish(self, stage: Stage, failed: bool = False) -> None:
         def said(i: int, label: str) -> str:
             if i not in self._exits:
                 return f"{label}: none of the pulses up to {RAMP.amplitude(self._next - 1):g} N"
             k = self._exits[i]
             if k is None:
                 return f"{label}: left the funnel before the first pulse (the motion alone)"
-            stopped = (i == 0 and failed) or (i == 1 and session.twin_fault is not None)
+            stopped = (i == 0 and failed) or (i > 0 and stage.lanes[i].fault is not None)
             how = " — its law is undefined outside the funnel, so that run stopped" if stopped else ""
             return f"{label}: **{RAMP.amplitude(k):g} N** (t = {RAMP.pulse(k).start:.2f} s){how}"
 
-        parts = [said(i, LABELS[lane.controller_name]) for i, lane in enumerate(session.lanes)]
+        parts = [said(i, lane.label) for i, lane in enumerate(stage.lanes)]
         self.result = "first pulse that left the funnel — " + "; ".join(parts)
-        self.pause_at = session.t + AFTER_EXIT_S
+        self.pause_at = stage.t + AFTER_EXIT_S

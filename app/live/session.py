@@ -1,53 +1,153 @@
 """One live simulation and everything a person can do to it (no viser here).
 
-A :class:`Session` runs the chosen law as a :class:`~app.lane.Lane` (a
+A :class:`Session` runs the chosen law as a :class:`~app.live.lane.Lane` (a
 :class:`vpp.Simulation` and its recording) and, while "Compare" is on, a
 second lane running another law on the same task; it steps them against the
 wall clock (the second one follows the first in simulated time, each at its
 own control rate), gives every disturbance to both, and turns a fault of the
 chosen law's simulation into a message plus a reset; a fault of the comparison
-stops that lane alone (``twin_fault`` says why) until the next restart. All
+stops that lane alone (its ``fault`` says why) until the next restart. All
 control math is vpp's.
 
+The page reads a session only through :meth:`Session.snapshot`: one immutable
+:class:`Snapshot` per frame, taken under the lock, with what the view draws and
+the readout prints (and :class:`Task`, what changes only when the task is
+rebuilt). It changes a session only through its methods.
+
 Rules for edits: controller, gains and funnel apply live (``dataclasses.replace``
-on vpp's frozen parameter types, which validate themselves); task changes
-(robot, target, loop, compare, scenario) restart the run at t = 0. A refused
-edit raises :class:`vpp.InvalidParameter` (or another :class:`vpp.VppError`)
-and leaves the session as it was.
+on vpp's frozen parameter types, which validate themselves); the gains and the
+funnel are kept here once and passed to the lanes; task changes (robot,
+target, loop, compare, scenario) restart the run at t = 0. A refused edit
+raises :class:`vpp.InvalidParameter` (or another :class:`vpp.VppError`) and
+leaves the session as it was.
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from app import record as R
-from app.lane import COMPARE_WITH, CONTROLLERS, LABELS, Lane, Since, control_rate, fresh_robot
-from app.record import Ring
-from app.scenarios import ScenarioRun
+from app.live import record as R
+from app.live.lane import Lane, Since, fresh_robot, law_label
+from app.live.record import Ring, Window
+from app.live.scenarios import ScenarioRun
+from vpp import theorem2
 from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
 from vpp.experiments import paper_obstacle
-from vpp.laws import LAWS, make_controller
+from vpp.laws import law, make_controller
 from vpp.performance import Performance
 from vpp.trajectory import Quintic
 
-__all__ = ["CONTROLLERS", "COMPARE_WITH", "LABELS", "Session", "Since", "control_rate", "fresh_robot"]
-
 MAX_FRAME_S = 0.1
-"""Longest wall-clock gap integrated in one advance [s]; beyond it the simulation slows down."""
+"""Wall-clock time stepped in one piece [s]: a longer advance is stepped in pieces of this length (a scenario
+looks at the run after each piece, the comparison follows after each)."""
+CATCH_UP_S = 1.0
+"""Longest wall-clock gap one advance catches up on [s]; beyond it the simulation slows down."""
 
 STEP_S = 0.01
 """Simulated time of the single-step button [s]."""
 
 TRAJECTORY_T = 3.0
 """Duration of one leg of the quintic [s] (the paper's)."""
+
+PATH_POINTS = 60
+"""Points of the desired path a Task carries."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """What a snapshot carries that changes only when the task is rebuilt (``revision`` counts the rebuilds).
+
+    robot_name: the arm (the page loads its own copy: app.live.lane.fresh_robot); target: p_df [m];
+    path: the desired path over one leg (n, 3) [m]; mp_range: (lam_min, lam_max) of Mp over the task's poses [kg]
+    (vpp.theorem2); initial_error: |e(0)|, the largest offset of the start pose from the path's start [m];
+    twin_label: the comparison law's label, None without one.
+    """
+
+    revision: int
+    robot_name: str
+    target: tuple[float, float, float]
+    path: NDArray[np.float64]
+    mp_range: tuple[float, float]
+    initial_error: float
+    twin_label: str | None
+
+
+@dataclass(frozen=True)
+class Wants:
+    """What a page asks of this frame's snapshot beyond the state (each is a pass over a ring).
+
+    revision: the task the page has drawn (a snapshot of another one carries its windows and trail);
+    plot: a plot tick: the plot windows (window_s long, at most points) if the shown instant is not
+    plotted_t (while paused: on every frame until it is); trail: the end-effector trail (trail_s, trail_points);
+    text: the readout's figures (since, twin_stopped_at).
+    """
+
+    revision: int = -1
+    plot: bool = False
+    plotted_t: float | None = None
+    window_s: float = 5.0
+    points: int = 120
+    trail: bool = False
+    trail_s: float = 1.0
+    trail_points: int = 20
+    text: bool = False
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The session at one instant, as the page shows it (immutable; arrays are copies).
+
+    row, twin_row: the shown ring row of each lane (app.live.record.COLUMNS): the scrubbed instant while
+    paused, else the newest (the comparison's at the same instant); window, twin_window, trail: as asked
+    (:class:`Wants`), else None; since: per lane, peak |Fc| and largest |e| since the last disturbance
+    began (measured; asked with ``text``); span: (oldest, newest) t of the chosen law's recording;
+    twin_fault: why the comparison stopped; twin_stopped_at: when (asked with ``text``).
+    """
+
+    task: Task
+    t: float
+    row: NDArray[np.float64]
+    twin_row: NDArray[np.float64] | None
+    window: Window | None
+    twin_window: Window | None
+    trail: NDArray[np.float64] | None
+    gains: VPPGains
+    performance: Performance
+    controller: str
+    compare: str | None
+    playing: bool
+    speed: float
+    control_hz: float
+    since: tuple[Since, ...]
+    since_t: float | None
+    caption: str | None
+    result: str | None
+    twin_fault: str | None
+    twin_stopped_at: float | None
+    span: tuple[float, float] | None
+
+    @property
+    def label(self) -> str:
+        """The chosen law's label."""
+        return law_label(self.controller)
+
+    @property
+    def x(self) -> NDArray[np.float64]:
+        """The shown instant's modulated error x = e / rho (3,)."""
+        return (self.row[R.P : R.P + 3] - self.row[R.PD : R.PD + 3]) / self.row[R.RHO]
+
+    @property
+    def fc(self) -> NDArray[np.float64]:
+        """The shown instant's total Fc (3,) [N]."""
+        return self.row[R.FC : R.FC + 3]
 
 
 class Session:
@@ -76,7 +176,7 @@ class Session:
         self.last_disturbance_t: float | None = None
         self._drags: list[tuple[Lane, UserSpring]] = []
         self.twin: Lane | None = None
-        self.twin_fault: str | None = None  # why the comparison lane stopped (its law failed), None while it runs
+        self._task: Task | None = None  # the task's facts, computed once per revision (by the first snapshot)
         self._build(robot, None)
 
     # ------------------------------------------------------------------ build
@@ -102,7 +202,6 @@ class Session:
     def _restart(self, scenario: ScenarioRun | None = None) -> None:
         for lane in self.lanes:
             lane.restart()
-        self.twin_fault = None
         self._drags = []
         self.scrub_t = None
         self.last_disturbance_t = None
@@ -114,8 +213,13 @@ class Session:
 
     @property
     def sim(self) -> Any:
-        """The chosen law's vpp.Simulation."""
+        """The chosen law's vpp.Simulation (for tests and benchmarks; the page reads snapshots)."""
         return self.lane.sim
+
+    @property
+    def twin_fault(self) -> str | None:
+        """Why the comparison lane stopped (its law failed), None while it runs or without one."""
+        return None if self.twin is None else self.twin.fault
 
     @property
     def ring(self) -> Ring:
@@ -131,11 +235,15 @@ class Session:
 
     # ------------------------------------------------------------------ stepping
     def advance(self, wall_dt: float) -> str | None:
-        """Advance by wall_dt * speed if playing; returns a fault message (the session was reset) or None."""
+        """Advance by wall_dt (at most CATCH_UP_S) times speed if playing, in pieces of MAX_FRAME_S; returns a
+        fault message (the session was reset) or None."""
         with self.lock:
-            if not self.playing:
-                return None
-            return self._step(self.lane.steps_for(min(max(wall_dt, 0.0), MAX_FRAME_S) * self.speed))
+            left = min(max(wall_dt, 0.0), CATCH_UP_S)
+            fault = None
+            while self.playing and fault is None and left > 0.0:
+                fault = self._step(self.lane.steps_for(min(left, MAX_FRAME_S) * self.speed))
+                left -= MAX_FRAME_S
+            return fault
 
     def step_once(self) -> str | None:
         """Advance STEP_S of simulated time (the single-step button), playing or not."""
@@ -157,11 +265,11 @@ class Session:
             self._restart(kept)  # a finished ramp keeps its result on the page
             return message
         twin = self.twin
-        if twin is not None and self.twin_fault is None:
+        if twin is not None and twin.fault is None:
             try:
                 twin.step(twin.steps_to(lane.sim.t))
             except VppError as exc:  # the comparison stops where its law failed; the chosen law runs on
-                self.twin_fault = self._fault(twin, exc)
+                twin.fault = self._fault(twin, exc)
                 if self.scenario is not None:
                     self.scenario.faulted(self, 1, twin.sim.t)
         if self.scenario is not None:
@@ -169,7 +277,7 @@ class Session:
         return None
 
     def _fault(self, lane: Lane, exc: VppError) -> str:
-        message = f"{LABELS[lane.controller_name]}: {type(exc).__name__} at t = {lane.sim.t:.3f} s: {exc}"
+        message = f"{lane.label}: {type(exc).__name__} at t = {lane.sim.t:.3f} s: {exc}"
         self.faults.append(message)
         return message
 
@@ -180,7 +288,7 @@ class Session:
             gains = replace(self.gains, **changes)
             self.gains = gains
             for lane in self.lanes:
-                lane.set_gains(gains)
+                lane.set_gains(gains, self.performance)
             return gains
 
     def set_performance(self, **changes: float) -> Performance:
@@ -189,7 +297,7 @@ class Session:
             perf = replace(self.performance, **changes)
             self.performance = perf
             for lane in self.lanes:
-                lane.set_performance(perf)
+                lane.set_performance(self.gains, perf)
             return perf
 
     def set_controller(self, name: str, delay: float | None = None) -> None:
@@ -199,11 +307,11 @@ class Session:
                 delay = check_finite("delay", delay)
             d = self.delay if delay is None else delay
             make_controller(name, self.gains, d)  # refuse before changing anything
-            self.lane.set_controller(name, self.gains, d)
+            self.lane.set_controller(name, self.gains, d, self.performance)
             self.controller_name = name
             self.delay = d
-            if self.twin is not None and LAWS[self.twin.controller_name].switches:
-                self.twin.set_controller("switched", self.gains, d)
+            if self.twin is not None and law(self.twin.controller_name).switches:
+                self.twin.set_controller("switched", self.gains, d, self.performance)
 
     def set_compare(self, name: str | None) -> None:
         """Run a second law (a make_controller name) beside the chosen one, or stop (None); restarts the run."""
@@ -235,7 +343,7 @@ class Session:
             self._restart()
 
     def run_scenario(self, name: str) -> ScenarioRun:
-        """Restart and perform one of the paper's experiments (app.scenarios.SCENARIO_LABELS) on every lane."""
+        """Restart and perform one of the paper's experiments (app.live.scenarios.SCENARIO_LABELS) on every lane."""
         with self.lock:
             run = ScenarioRun(name)
             self._restart(run)
@@ -301,12 +409,71 @@ class Session:
             self.scrub_t = None
             self.lane.carry = 0.0
 
+    def playing_and_span(self) -> tuple[bool, tuple[float, float] | None]:
+        """(playing, the recording's (oldest, newest) t): what the run buttons and the timeline show."""
+        with self.lock:
+            return self.playing, self.lane.ring.span()
+
     def scrub(self, t: float | None) -> None:
         """Show the recorded instant t (only while paused); None shows the latest."""
         with self.lock:
             self.scrub_t = None if (t is None or self.playing) else float(t)
 
     # ------------------------------------------------------------------ reading
+    def snapshot(self, wants: Wants = Wants()) -> Snapshot:
+        """The session now, as the page shows it, with what ``wants`` asks for (one pass under the lock)."""
+        with self.lock:
+            task = self._task
+            if task is None or task.revision != self.revision:
+                task = self._task = self._task_facts()
+            twin = self.twin
+            row = self.shown_row()
+            twin_row = self.shown_row(twin) if twin is not None else None
+            t = float(row[R.T])
+            rebuilt = task.revision != wants.revision
+            plot = (rebuilt or t != wants.plotted_t) and (rebuilt or wants.plot or not self.playing)
+            window = self.lane.ring.window(t, wants.window_s, wants.points) if plot else None
+            twin_window = twin.ring.sample(window.t) if window is not None and twin is not None else None
+            trail = self.lane.ring.trail(t, wants.trail_s, wants.trail_points) if wants.trail or rebuilt else None
+            text = wants.text or rebuilt
+            fault = self.twin_fault
+            return Snapshot(
+                task=task,
+                t=t,
+                row=row,
+                twin_row=twin_row,
+                window=window,
+                twin_window=twin_window,
+                trail=trail,
+                gains=self.gains,
+                performance=self.performance,
+                controller=self.controller_name,
+                compare=self.compare,
+                playing=self.playing,
+                speed=self.speed,
+                control_hz=self.lane.control_hz,
+                since=tuple(self.since_disturbance()) if text else (),
+                since_t=self.last_disturbance_t,
+                caption=None if self.scenario is None else self.scenario.caption,
+                result=None if self.scenario is None else self.scenario.result,
+                twin_fault=fault,
+                twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
+                span=self.lane.ring.span(),
+            )
+
+    def _task_facts(self) -> Task:
+        robot, traj = self.lane.sim.robot, self.trajectory
+        target = self.target
+        return Task(
+            revision=self.revision,
+            robot_name=self.robot_name,
+            target=(float(target[0]), float(target[1]), float(target[2])),
+            path=self.path(PATH_POINTS),
+            mp_range=theorem2.mp_eigen_range(robot, traj),
+            initial_error=float(np.max(np.abs(theorem2.initial_error(robot, traj)))),
+            twin_label=None if self.twin is None else self.twin.label,
+        )
+
     def shown_row(self, lane: Lane | None = None) -> NDArray[np.float64]:
         """The ring row the page shows: the scrubbed instant while paused, else the newest (of ``lane``, default the chosen law's)."""
         with self.lock:

@@ -60,21 +60,10 @@ def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
     return Theory(max_disturbance(gains.k), force_level_estimate(gains), delta, d0, rho0_min)
 
 
-_stability: dict[tuple[Any, ...], Stability] = {}
-_STABILITY_KEPT = 256
-
-
 def stability(controller: str, robot: Any, gains: VPPGains, perf: Performance, control_hz: float) -> Stability:
-    """vpp.sampling.zoh_stability of the running loop (remembered: it linearises over the task's poses)."""
+    """vpp.sampling.zoh_stability of the running loop (vpp remembers it: it linearises over the task's poses)."""
     own = LAWS[controller].takes_vpp_gains  # the impedance laws have gains of their own
-    key = (controller, robot.spec.name, gains if own else None, perf if own else None, control_hz)
-    st = _stability.get(key)
-    if st is None:
-        st = zoh_stability(controller, robot, gains if own else None, perf if own else None, control_hz)
-        if len(_stability) >= _STABILITY_KEPT:
-            _stability.clear()
-        _stability[key] = st
-    return st
+    return zoh_stability(controller, robot, gains if own else None, perf if own else None, control_hz)
 
 
 def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any) -> str:

@@ -17,8 +17,9 @@ import numpy as np
 from numpy.typing import NDArray
 from viser import uplot
 
-from app import record as R
-from app.theory import X_RANGE, potential_series
+from app.live import record as R
+from app.page.theory import X_RANGE, potential_series
+from app.viser_private import send_plot_data
 from vpp.invariant_set import InvariantSet
 
 WINDOW_S = 5.0
@@ -56,16 +57,9 @@ def _f32(*arrays: NDArray[np.float64]) -> tuple[NDArray[np.float32], ...]:
 
 
 def send(handle: Any, arrays: tuple[NDArray[np.float64], ...]) -> None:
-    """Replace a uPlot's data, sent as float32 (half the bytes of float64).
-
-    viser 1.1.1's ``data`` setter casts to float64 (its props type), but its
-    wire format carries any dtype and the client builds the matching typed
-    array, which uPlot takes as is; so the update is queued here directly, and
-    the handle's own copy is kept in step for ``handle.data``.
-    """
-    data = _f32(*arrays)
-    handle._impl.props.data = data
-    handle._queue_update("data", data)
+    """Replace a uPlot's data, sent as float32 (half the bytes of float64; viser's own setter casts to float64,
+    so the update goes through app.viser_private)."""
+    send_plot_data(handle, _f32(*arrays))
 
 
 class Plots:

@@ -3,9 +3,9 @@
 viser dispatches every message a tab sends: any property of any widget
 (``{"update_cb": ...}`` as well as ``{"value": ...}``), any value type (a
 failed cast logs a traceback that quotes the value), as fast as the socket
-delivers. The guard replaces viser's per-connection read loop
-(``viser.infra._infra._message_consumer``, viser 1.1) for the servers the app
-registers, and lets through only what the tab's own widgets can send:
+delivers. The guard replaces viser's per-connection read loop (through
+app.viser_private, which says why) for the servers the app registers, and
+lets through only what the tab's own widgets can send:
 
 - a message is at most MAX_MESSAGE_BYTES long (websockets closes the sender's
   connection past it; the page never sends more than a few kB);
@@ -34,8 +34,8 @@ from collections.abc import Callable
 from typing import Any
 
 import viser
-from viser import _messages
-from viser.infra import _infra
+
+from app import viser_private as vp
 
 MAX_MESSAGE_BYTES = 64 * 1024
 RATE = 200.0
@@ -52,22 +52,12 @@ NOTIFY_EVERY_S = 1.0
 SHORT = 60
 """Characters of a refused value quoted in a log line or a notification."""
 
-ALLOWED = (
-    _messages.ViewerCameraMessage,
-    _messages.GuiUpdateMessage,
-    _messages.GuiButtonHoldMessage,
-    _messages.TransformControlsUpdateMessage,
-    _messages.TransformControlsDragStartMessage,
-    _messages.TransformControlsDragEndMessage,
-    _messages.SceneNodeClickMessage,
-    _messages.ScenePointerMessage,
-)
+ALLOWED = vp.CLIENT_MESSAGES
 """Message types a tab of the app may send (the app asks for no renders, uploads or local storage)."""
-COALESCED = (_messages.ViewerCameraMessage, _messages.TransformControlsUpdateMessage)
+COALESCED = (vp.ViewerCameraMessage, vp.TransformControlsUpdateMessage)
 
 log = logging.getLogger("vpp-app")
 
-_viser_consumer = _infra._message_consumer
 _servers: list[viser.ViserServer] = []
 _lock = threading.Lock()
 
@@ -75,7 +65,7 @@ _lock = threading.Lock()
 def guard(server: viser.ViserServer) -> None:
     """Put ``server``'s tabs under the guard (from their next connection on)."""
     with _lock:
-        _infra._message_consumer = _guarded_consumer  # type: ignore[assignment]
+        vp.replace_message_consumer(_guarded_consumer)
         if server not in _servers:
             _servers.append(server)
 
@@ -98,7 +88,8 @@ def _number(x: Any) -> bool:
 
 def check_value(handle: Any, value: Any) -> str | None:
     """Why a tab may not set ``handle`` to ``value`` (None: it may)."""
-    impl, props = handle._impl, handle._impl.props
+    impl = vp.widget_state(handle)
+    props = impl.props
     label = getattr(props, "label", "widget")
     if impl.removed or not getattr(props, "visible", True):
         return f"{label} is not on the page"
@@ -173,15 +164,15 @@ class Tab:
             log.warning("tab %s: refused %s (%d refused so far)", self.client_id, why[:200], self.refused)
         if notify and now - self.notify_t >= NOTIFY_EVERY_S:
             self.notify_t = now
-            client = self.server._connected_clients.get(self.client_id)
+            client = vp.connected_client(self.server, self.client_id)
             if client is not None:
                 client.add_notification("value refused", why[:200], auto_close_seconds=8.0, color="red")
 
     # ------------------------------------------------------------------ checks
     def _handle(self, uuid: str) -> Any:
-        client = self.server._connected_clients.get(self.client_id)
+        client = vp.connected_client(self.server, self.client_id)
         for gui in (client.gui if client is not None else None, self.server.gui):
-            handle = None if gui is None else gui._gui_input_handle_from_uuid.get(uuid)
+            handle = None if gui is None else vp.gui_input_handle(gui, uuid)
             if handle is not None:
                 return handle
         return None
@@ -190,7 +181,7 @@ class Tab:
         """Dispatch, coalesce, or refuse one decoded message."""
         if not isinstance(message, ALLOWED):
             return self.refuse(f"a {type(message).__name__} (the app takes none)")
-        if isinstance(message, _messages.GuiUpdateMessage):
+        if isinstance(message, vp.GuiUpdateMessage):
             updates = message.updates
             if not isinstance(updates, dict) or list(updates) != ["value"]:
                 keys = list(updates) if isinstance(updates, dict) else updates
@@ -201,7 +192,7 @@ class Tab:
             why = check_value(handle, updates["value"])
             if why is not None:
                 return self.refuse(why, notify=True)
-            if handle._impl.is_button:
+            if vp.widget_state(handle).is_button:
                 return self._click(message)
             return self._coalesce(f"gui:{message.uuid}", message)
         if isinstance(message, COALESCED):
@@ -246,16 +237,16 @@ def _owner(websocket: Any) -> tuple[viser.ViserServer, int] | None:
     with _lock:
         servers = list(_servers)
     for server in servers:
-        for client_id, connection in list(server._websock_server._live_connections.items()):
+        for client_id, connection in vp.live_connections(server):
             if connection is websocket:
-                return server, int(client_id)
+                return server, client_id
     return None
 
 
 async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None], message_class: Any) -> None:
     owner = _owner(websocket)
     if owner is None:  # a viser server the app did not register: viser's own loop
-        return await _viser_consumer(websocket, handle_message, message_class)
+        return await vp.viser_message_consumer(websocket, handle_message, message_class)
     websocket.protocol.max_message_size = MAX_MESSAGE_BYTES
     tab = Tab(owner[0], owner[1], handle_message)
     try:

@@ -1,7 +1,7 @@
 """The front's worker processes: ``python -m app --worker``, each an App on a port of its own.
 
 A worker prints WORKER_READY and its port once it listens, and stops when its stdin closes (the front
-closes it to stop it) or when the front dies (the kernel kills it: app.lessons_link.spawn).
+closes it to stop it) or when the front dies (the kernel kills it: app.serve.processes.spawn).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from app.lessons_link import spawn
+from app.serve.processes import spawn
 
 WORKER_READY = "vpp-app worker port "
 """Line a worker prints once it listens (followed by its port)."""

@@ -18,8 +18,8 @@ the others share what is left equally) and are ticked on a fraction f of
 the ticks only, advancing f times the wall clock. So a tab that makes its
 own session expensive (a robot rebuilt on every frame) slows itself and its
 frames, not its neighbours. A session the ticker reached late (another
-session's tick took long) catches up, up to CATCH_UP_S. What a tab may
-send, and how fast, is app.guard's.
+session's tick took long) catches up, up to app.live.session.CATCH_UP_S. What a tab may
+send, and how fast, is app.serve.guard's.
 """
 
 from __future__ import annotations
@@ -32,11 +32,12 @@ from typing import Any
 
 import viser
 
-from app import guard
-from app.arm import warm_meshes
-from app.lessons_link import LessonLauncher, LessonLinks
-from app.session import MAX_FRAME_S, Session
-from app.view import View
+from app.live.session import CATCH_UP_S, Session
+from app.page.arm import warm_meshes
+from app.page.view import View
+from app.serve import guard
+from app.serve.hosts import browser_host
+from app.serve.lessons import LessonCatalog, LessonLauncher
 
 RATE_HZ = 30.0
 """Scene and plot updates per second."""
@@ -50,8 +51,6 @@ MIN_FACTOR = 0.02
 """Slowest a session is run by the fair share (times real time)."""
 COST_SMOOTHING = 0.2
 """Weight of the newest tick in a session's cost estimate (an exponential moving average)."""
-CATCH_UP_S = 1.0
-"""Longest wall-clock gap a session in real time catches up on in one tick [s]."""
 
 log = logging.getLogger("vpp-app")
 
@@ -69,7 +68,7 @@ class App:
         robot: str = "paper",
         shared: bool = False,
         rate_hz: float = RATE_HZ,
-        lessons: LessonLauncher | LessonLinks | None = None,
+        lessons: LessonCatalog | None = None,
     ) -> None:
         self.host, self.port, self.robot, self.shared = host, int(port), robot, bool(shared)
         self.lessons = lessons if lessons is not None else LessonLauncher(host)
@@ -118,7 +117,7 @@ class App:
     @property
     def url(self) -> str:
         assert self.server is not None
-        host = "localhost" if self.host in ("0.0.0.0", "::", "") else self.host
+        host = browser_host(self.host)
         return f"http://{host}:{self.server.get_port()}"
 
     @property
@@ -193,13 +192,7 @@ class App:
         now, cpu0 = time.perf_counter(), time.thread_time()
         wall = now - view.last_advance
         try:
-            left = min(wall * min(factor, 1.0), CATCH_UP_S)
-            fault = None
-            while fault is None:  # the session advances at most MAX_FRAME_S per call
-                fault = view.session.advance(min(left, MAX_FRAME_S))
-                left -= MAX_FRAME_S
-                if left <= 0.0:
-                    break
+            fault = view.session.advance(wall * min(factor, 1.0))
             view.last_advance = now
             view.publish(fault)
         except Exception as exc:

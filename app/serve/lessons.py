@@ -8,92 +8,42 @@ lesson, under a file lock) never start the same lesson twice. A launcher
 stops the pages it started when the app stops, and a page never outlives
 the process that started it (Linux: the kernel kills it when its parent
 dies, even by ``kill -9``; the pages are started from one long-lived thread,
-since that signal follows the thread that forked).
+since that signal follows the thread that forked: app.serve.processes).
 
 Under ``vpp-app`` the front owns the launcher and serves lesson n's page
 under ``/lessons/n/`` of the app's one port; the workers' menus only link
 there (:class:`LessonLinks`). A page is started as
-``python -m app.lessons_link lessons.lNN_name --host H --port P``: the
-lesson's own main, with its viser server under app.guard (what a tab may
+``python -m app.serve.lessons lessons.lNN_name --host H --port P``: the
+lesson's own main, with its viser server under app.serve.guard (what a tab may
 send, and how fast), as the app's.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
-import ctypes
 import fcntl
-import os
-import queue
 import shutil
-import signal
 import socket
 import subprocess
 import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from app.serve.hosts import every_interface, link_host, local_host
+from app.serve.processes import spawn
 
 START_TIMEOUT_S = 60.0
 """How long a lesson page may take to start listening."""
 ROUTE = "/lessons/"
 """Path under which the front serves lesson pages: ROUTE + "3/" is lesson 3."""
-_PR_SET_PDEATHSIG = 1
-
-
-def die_with_parent() -> None:
-    """In a child before exec: be killed (SIGKILL) when the thread that started it dies (Linux; elsewhere nothing)."""
-    parent = os.getppid()
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:  # the parent died before prctl
-        os._exit(1)
-
-
-_spawn_queue: queue.Queue[tuple[Callable[[], Any], concurrent.futures.Future[Any]]] = queue.Queue()
-_spawner_lock = threading.Lock()
-_spawner: threading.Thread | None = None
-
-
-def _spawn_loop() -> None:
-    while True:
-        fn, fut = _spawn_queue.get()
-        try:
-            fut.set_result(fn())
-        except BaseException as exc:
-            fut.set_exception(exc)
-
-
-def spawn(cmd: list[str], **kw: Any) -> subprocess.Popen[Any]:
-    """``subprocess.Popen(cmd, **kw)`` from one thread that lives as long as this process, the child dying with it."""
-    global _spawner
-    with _spawner_lock:
-        if _spawner is None or not _spawner.is_alive():
-            _spawner = threading.Thread(target=_spawn_loop, name="vpp-spawner", daemon=True)
-            _spawner.start()
-    fut: concurrent.futures.Future[subprocess.Popen[Any]] = concurrent.futures.Future()
-    _spawn_queue.put((lambda: subprocess.Popen(cmd, preexec_fn=die_with_parent, **kw), fut))
-    return fut.result()
-
-
-def _connect_host(host: str) -> str:
-    return "127.0.0.1" if host in ("", "0.0.0.0", "::") else host
-
-
-def display_host(host: str) -> str:
-    """The host name to put in a link: this machine's name when the app listens on every interface."""
-    return socket.gethostname() if host in ("", "0.0.0.0", "::") else host
 
 
 def listening(host: str, port: int) -> bool:
     """True iff something accepts TCP connections on (host, port)."""
     try:
-        with socket.create_connection((_connect_host(host), port), timeout=0.5):
+        with socket.create_connection((local_host(host), port), timeout=0.5):
             return True
     except OSError:
         return False
@@ -101,18 +51,39 @@ def listening(host: str, port: int) -> bool:
 
 def _free_port(host: str) -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((_connect_host(host) if host not in ("", "0.0.0.0") else "0.0.0.0", 0))
+        s.bind(("0.0.0.0" if every_interface(host) else host, 0))
         return int(s.getsockname()[1])
 
 
-class LessonLauncher:
+class LessonCatalog:
+    """The lessons a menu offers (``lessons``: number -> lessons.catalog() entry) and what it calls them."""
+
+    def __init__(self) -> None:
+        from lessons import catalog
+
+        self.lessons: dict[int, dict[str, Any]] = {int(str(c["number"])): dict(c) for c in catalog()}
+
+    def title(self, n: int) -> str:
+        return f"Lesson {n}: {self.lessons[n]['title']}"
+
+    def known(self, n: int) -> None:
+        """ValueError unless there is a lesson n."""
+        if n not in self.lessons:
+            raise ValueError(f"no lesson {n}; there are lessons {min(self.lessons)}-{max(self.lessons)}")
+
+    def open(self, n: int) -> str:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        """Stop whatever this menu started (nothing by default)."""
+
+
+class LessonLauncher(LessonCatalog):
     """Start lesson pages on demand; ``open(n)`` returns the URL of lesson n."""
 
     def __init__(self, host: str = "127.0.0.1", registry: str | Path | None = None) -> None:
-        from lessons import catalog
-
+        super().__init__()
         self.host = host
-        self.lessons: dict[int, dict[str, Any]] = {int(str(c["number"])): dict(c) for c in catalog()}
         self._own_registry = registry is None
         self.registry = Path(registry) if registry is not None else Path(tempfile.mkdtemp(prefix="vpp-lessons-"))
         self.registry.mkdir(parents=True, exist_ok=True)
@@ -122,10 +93,7 @@ class LessonLauncher:
         self._started: dict[int, subprocess.Popen[bytes]] = {}  # lesson -> the page this launcher started
 
     def url(self, port: int) -> str:
-        return f"http://{display_host(self.host)}:{port}"
-
-    def title(self, n: int) -> str:
-        return f"Lesson {n}: {self.lessons[n]['title']}"
+        return f"http://{link_host(self.host)}:{port}"
 
     def open(self, n: int) -> str:
         """The URL of lesson n's page, starting it if nobody has (blocks until it listens)."""
@@ -133,8 +101,7 @@ class LessonLauncher:
 
     def port(self, n: int) -> int:
         """The port of lesson n's page, starting it if nobody has (blocks until it listens)."""
-        if n not in self.lessons:
-            raise ValueError(f"no lesson {n}; there are lessons {min(self.lessons)}-{max(self.lessons)}")
+        self.known(n)
         with self._lock, open(self.registry / "lock", "a") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
             record = self.registry / f"lesson-{n}.port"
@@ -144,7 +111,7 @@ class LessonLauncher:
                 if port and listening(self.host, port):
                     return port
             port = _free_port(self.host)
-            cmd = [sys.executable, "-m", "app.lessons_link", str(self.lessons[n]["module"]), "--host", self.host, "--port", str(port)]
+            cmd = [sys.executable, "-m", "app.serve.lessons", str(self.lessons[n]["module"]), "--host", self.host, "--port", str(port)]
             proc = spawn(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             with self._plock:
                 self._procs.append(proc)
@@ -182,49 +149,29 @@ class LessonLauncher:
             shutil.rmtree(self.registry, ignore_errors=True)
 
 
-class LessonLinks(LessonLauncher):
+class LessonLinks(LessonCatalog):
     """The Lessons menu of a worker behind the front: links to ROUTE + "n/" of the app's own port, starts nothing.
 
     The front starts the page when the link is first followed.
     """
 
     def __init__(self, route: str = ROUTE) -> None:
-        from lessons import catalog
-
-        self.host, self.route = "", route
-        self.lessons = {int(str(c["number"])): dict(c) for c in catalog()}
-        self._own_registry = False
-        self._procs = []
-        self._lock, self._plock = threading.Lock(), threading.Lock()
-        self._started = {}
+        super().__init__()
+        self.route = route
 
     def open(self, n: int) -> str:
-        if n not in self.lessons:
-            raise ValueError(f"no lesson {n}; there are lessons {min(self.lessons)}-{max(self.lessons)}")
+        self.known(n)
         return f"{self.route}{n}/"
-
-    def port(self, n: int) -> int:
-        raise RuntimeError("the front serves the lesson pages")
-
-    def stop(self) -> None:
-        pass
 
 
 def run_guarded(argv: list[str]) -> int:
-    """``python -m app.lessons_link MODULE ARGS...``: run lesson MODULE's main with every viser server it makes guarded."""
+    """``python -m app.serve.lessons MODULE ARGS...``: run lesson MODULE's main with every viser server it makes guarded."""
     import runpy
 
-    import viser
+    from app import viser_private
+    from app.serve import guard
 
-    from app import guard
-
-    init = viser.ViserServer.__init__
-
-    def guarded_init(self: viser.ViserServer, *args: Any, **kwargs: Any) -> None:
-        init(self, *args, **kwargs)
-        guard.guard(self)
-
-    viser.ViserServer.__init__ = guarded_init  # type: ignore[method-assign]
+    viser_private.on_every_new_server(guard.guard)
     module, sys.argv = argv[0], argv
     try:
         runpy.run_module(module, run_name="__main__", alter_sys=True)

@@ -9,15 +9,15 @@ from __future__ import annotations
 
 import copy
 import threading
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
-from app import record as R
-from app.record import RECORD_HZ, Ring
+from app.live import record as R
+from app.live.record import RECORD_HZ, Ring
 from vpp.controllers import VPPGains
-from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring
-from vpp.laws import LAWS, law, make_controller
+from vpp.disturbances import Disturbance
+from vpp.laws import law, make_controller
 from vpp.performance import Performance
 from vpp.records import Record
 from vpp.robot import Robot, load
@@ -27,8 +27,6 @@ from vpp.trajectory import Quintic
 
 _robots: dict[str, Robot] = {}
 _robots_lock = threading.Lock()
-_rates: dict[tuple[Any, ...], float] = {}
-_RATES_KEPT = 256
 
 
 def fresh_robot(name: str) -> Robot:
@@ -40,26 +38,15 @@ def fresh_robot(name: str) -> Robot:
     return proto.clone()
 
 
+def law_label(name: str) -> str:
+    """What the page calls a law (vpp.laws is the one table of labels)."""
+    return law(name).label
+
+
 def control_rate(name: str, robot_name: str, gains: VPPGains | None = None, performance: Performance | None = None) -> float:
-    """vpp.sampling.control_rate for the named robot (remembered: the impedance laws' check solves an IK)."""
-    own = law(name).takes_vpp_gains  # the impedance laws have gains of their own
-    key = (name, robot_name, gains if own else None, performance if own else None)
-    rate = _rates.get(key)
-    if rate is None:
-        rate = _control_rate(name, fresh_robot(robot_name), gains if own else None, performance if own else None)
-        if len(_rates) >= _RATES_KEPT:
-            _rates.clear()
-        _rates[key] = rate
-    return rate
-
-
-CONTROLLERS: dict[str, str] = {entry.label: name for name, entry in LAWS.items()}
-"""Dropdown label -> vpp.laws name, in the registry's menu order."""
-
-COMPARE_WITH = {label: name for label, name in CONTROLLERS.items() if name != "vpp"}
-"""The laws the comparison lane offers."""
-
-LABELS = {name: label for label, name in CONTROLLERS.items()}
+    """vpp.sampling.control_rate of the law on the named robot (the impedance laws have gains of their own)."""
+    own = law(name).takes_vpp_gains
+    return _control_rate(name, fresh_robot(robot_name), gains if own else None, performance if own else None)
 
 
 class Since(NamedTuple):
@@ -70,34 +57,42 @@ class Since(NamedTuple):
     max_error: float
 
 
-KINDS = (Pulse, SpringObstacle, UserSpring)
-"""The disturbance kinds recorded apart (columns F_PULSE, F_OBSTACLE, F_DRAG of app.record)."""
-
-
-def _row(sim: Simulation, rec: Record) -> list[float]:
-    t, q, _v, p, pd, rho, _s, fc, u = rec
+def _row(rec: Record) -> list[float]:
+    """A ring row (app.live.record.COLUMNS) of a simulation record, Fc split by kind as the simulation recorded it."""
+    parts = rec.fc_by_kind
     split: list[float] = []
-    for kind in KINDS:  # the drag spring has no damping, so the velocity is not needed
-        split += sim.disturbances.force_of(kind, t, p, [0.0, 0.0, 0.0]) if sim.disturbances else [0.0, 0.0, 0.0]
-    return [t, *q.tolist(), *p, *pd, rho, *fc, *u, *split]
+    for kind in R.FORCE_KINDS:
+        split += parts.get(kind, _ZERO)
+    return [rec.t, *rec.q.tolist(), *rec.p, *rec.pd, rec.rho, *rec.fc, *rec.u, *split]
+
+
+_ZERO = (0.0, 0.0, 0.0)
 
 
 class Lane:
-    """A vpp.Simulation of one law on one task, recorded at RECORD_HZ into a Ring (no locking: the Session locks)."""
+    """A vpp.Simulation of one law on one task, recorded at RECORD_HZ into a Ring (no locking: the Session locks).
+
+    The gains and the funnel are the session's: it passes them to every call that needs them (the lane
+    keeps no copy; the simulation's controller holds what it runs with).
+    """
 
     def __init__(
         self, robot_name: str, controller: str, gains: VPPGains, delay: float, performance: Performance, trajectory: Quintic
     ) -> None:
         self.robot_name = robot_name
         self.controller_name = controller
-        self.gains, self.performance = gains, performance
         rate = control_rate(controller, robot_name, gains, performance)
-        controller_ = make_controller(controller, gains, delay)
         self.sim = Simulation(
-            fresh_robot(robot_name), controller_, performance, trajectory, config=SimConfig(control_dt=1.0 / rate), record=True
+            fresh_robot(robot_name),
+            make_controller(controller, gains, delay),
+            performance,
+            trajectory,
+            config=SimConfig(control_dt=1.0 / rate),
+            record=True,
         )
         self.ring = Ring()
         self.carry = 0.0
+        self.fault: str | None = None  # why this lane stopped (its law failed), None while it runs
         self.restart()
 
     @property
@@ -106,34 +101,33 @@ class Lane:
 
     @property
     def label(self) -> str:
-        return law(self.controller_name).label
+        return law_label(self.controller_name)
 
     def restart(self) -> None:
+        self.fault = None
         self.sim.reset()
         self.sim.drain()
         self.ring.clear()
         self.carry = 0.0
-        self.ring.push(_row(self.sim, self.sim.latest_record))  # after a reset: probed at the current state
+        self.ring.push(_row(self.sim.latest_record))  # after a reset: probed at the current state
 
-    def set_controller(self, name: str, gains: VPPGains, delay: float) -> None:
+    def set_controller(self, name: str, gains: VPPGains, delay: float, performance: Performance) -> None:
         """Switch the law; the control rate follows (vpp.sampling.control_rate), the simulated time is kept."""
         self.sim.set_controller(make_controller(name, gains, delay))
         self.controller_name = name
-        self._follow_rate()
+        self._follow_rate(gains, performance)
 
-    def set_gains(self, gains: VPPGains) -> None:
-        self.gains = gains
+    def set_gains(self, gains: VPPGains, performance: Performance) -> None:
         if law(self.controller_name).takes_vpp_gains:
             self.sim.set_gains(gains)
-            self._follow_rate()
+            self._follow_rate(gains, performance)
 
-    def set_performance(self, performance: Performance) -> None:
-        self.performance = performance
+    def set_performance(self, gains: VPPGains, performance: Performance) -> None:
         self.sim.set_performance(performance)
-        self._follow_rate()
+        self._follow_rate(gains, performance)
 
-    def _follow_rate(self) -> None:
-        self.sim.set_control_rate(control_rate(self.controller_name, self.robot_name, self.gains, self.performance))
+    def _follow_rate(self, gains: VPPGains, performance: Performance) -> None:
+        self.sim.set_control_rate(control_rate(self.controller_name, self.robot_name, gains, performance))
 
     def since(self, t0: float) -> Since:
         """Peak |Fc| and largest |e| recorded since t0 (measured)."""
@@ -177,4 +171,4 @@ class Lane:
         every = max(1, int(round(self.control_hz / RECORD_HZ)))
         first = (-k0) % every
         for rec in recs[first::every]:
-            self.ring.push(_row(self.sim, rec))
+            self.ring.push(_row(rec))

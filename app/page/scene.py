@@ -20,8 +20,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from app import record as R
-from app.arm import POSE_TOL, Arrows, ScopedVisualizer, moved, send_position
+from app.live import record as R
+from app.page.arm import POSE_TOL, Arrows, ScopedVisualizer, moved
+from app.viser_private import send_position
 from vpp.robot import Robot
 
 NOMINAL_RGB = (40, 170, 90)

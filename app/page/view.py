@@ -1,0 +1,205 @@
+"""One view: the scene, the panel and the plots of one scope, published from one Session.
+
+A scope is a ViserServer (``--shared``: every tab sees the same nodes and
+widgets) or one ClientHandle (the default: a tab of its own). ``publish`` is
+called by the server's ticker after the session advanced; it takes one
+snapshot of the session (app.live.session.Snapshot: what this frame draws, no
+reach into lanes, rings or simulations) and sends only what changed: the scene
+every tick (when the shown instant moved), the time plots every PLOT_EVERY
+ticks, V(x) when the live x moved by more than a pixel, the text every
+READOUT_EVERY ticks.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from app.live.lane import fresh_robot, law_label
+from app.live.session import Session, Snapshot, Wants
+from app.page.panel import LessonMenu, Panel
+from app.page.plots import POINTS, WINDOW_S
+from app.page.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
+from app.page.theory import Theory, mode_markdown, proven_level, readout_markdown, response_markdown, theory
+from vpp.laws import LAWS
+from vpp.robot import Robot
+
+X_TOL = 2e-3
+"""Moves of the live x_i below this are not redrawn on the V(x) plot (a pixel or less)."""
+PLOT_EVERY = 3
+"""Ticks between two updates of the time plots (10 Hz at 30 Hz)."""
+READOUT_EVERY = 6
+"""Ticks between two updates of the status and theory text (5 Hz at 30 Hz)."""
+
+
+class View:
+    """Publishes one Session into one scope."""
+
+    def __init__(self, scope: Any, session: Session, server: Any, lessons: LessonMenu | None = None) -> None:
+        self.scope = scope
+        self.server = server
+        self.session = session
+        self.scene = SceneView(scope, on_drag=self._drag)
+        self.panel = Panel(scope.gui, session, self.notify, self.download, lessons)
+        self._revision = -1
+        self._shown_t: float | None = None
+        self._plotted_t: float | None = None
+        self._tick = 0
+        self._potential: tuple[np.ndarray, float | None] | None = None  # (x, varsigma2) last drawn on V(x)
+        self.robot: Robot | None = None  # the page's own copy of the task's arm (its visual model, framing, the readout)
+        self._texts: dict[str, str] = {}
+        self._twin_fault: str | None = None  # the comparison's failure last shown
+        self._theory: tuple[tuple[Any, ...], Theory] | None = None  # (gains, Fc, |e(0)|) and what vpp said of it
+        self._framed: str | None = None  # the robot the camera was framed on
+        self._shape_known = False  # the tab's shape was used to frame the camera
+        self._camera_reported = False  # the tab has reported its camera (so its shape) at least once
+        cam = getattr(scope, "camera", None)
+        if cam is not None:
+            cam.on_update(self._camera_report)
+        self.frames = 0  # published frames (for the benchmark and tests)
+        self.plot_frames = 0
+        self.rebuilds = 0  # scene and plot rebuilds (robot, task, comparison changes)
+        self.last_advance = time.perf_counter()  # wall clock of the session's last advance
+
+    # ------------------------------------------------------------------ scope helpers
+    def notify(self, title: str, body: str, client: Any = None) -> None:
+        """A notification to ``client``, else to the scope's tab, else (shared) to every tab."""
+        targets = (
+            [client] if client is not None else [self.scope] if hasattr(self.scope, "client_id") else self.server.get_clients().values()
+        )
+        for c in targets:
+            c.add_notification(title, body, auto_close_seconds=8.0, color="red" if "refused" in title or "reset" in title else None)
+
+    def download(self, client: Any, filename: str, content: bytes) -> None:
+        target = client if client is not None else self.scope
+        target.send_file_download(filename, content, save_immediately=True)
+
+    def _drag(self, anchor: Any) -> None:
+        try:
+            self.session.drag(anchor)
+        except Exception as exc:  # a bad gizmo pose must not kill the callback thread
+            self.notify("drag: refused", str(exc))
+
+    async def _camera_report(self, camera: Any) -> None:
+        """viser calls this on every camera message of the tab (in its event loop: no thread per report)."""
+        self._camera_reported = True
+
+    def _portrait(self) -> bool | None:
+        """True for a tab narrower than tall (a phone), None until its first camera report (or in shared mode)."""
+        cam = getattr(self.scope, "camera", None)
+        if cam is None or not self._camera_reported:
+            return None
+        return bool(cam.image_width < cam.image_height)
+
+    def _frame_camera(self, robot: Any, path: Any) -> None:
+        eye, centre = framing(robot, path, portrait=bool(self._portrait()))
+        cams = [self.scope.camera] if hasattr(self.scope, "camera") else [c.camera for c in self.server.get_clients().values()]
+        if not hasattr(self.scope, "camera"):
+            self.server.initial_camera.position, self.server.initial_camera.look_at = eye, centre
+        for cam in cams:
+            cam.up_direction = (0.0, 0.0, 1.0)
+            cam.position, cam.look_at = eye, centre
+
+    def _text(self, key: str, handle: Any, content: str) -> None:
+        """Send a markdown only when its text changed."""
+        if self._texts.get(key) != content:
+            handle.content = content
+            self._texts[key] = content
+
+    # ------------------------------------------------------------------ per tick
+    def publish(self, fault: str | None) -> None:
+        """Send the frame: scene when the shown instant changed, plots at PLOT_EVERY, text at READOUT_EVERY."""
+        if fault is not None:
+            self.notify("simulation reset", fault)
+        self._tick += 1
+        text = self._tick % READOUT_EVERY == 0
+        wants = Wants(
+            revision=self._revision,
+            plot=self._tick % PLOT_EVERY == 0,
+            plotted_t=self._plotted_t,
+            window_s=WINDOW_S,
+            points=POINTS,
+            trail=self.scene.wants_trail(),
+            trail_s=TRAIL_S,
+            trail_points=TRAIL_POINTS,
+            text=text,
+        )
+        snap = self.session.snapshot(wants)
+        task = snap.task
+        rebuilt = task.revision != self._revision
+        text = text or rebuilt
+        changed = rebuilt or snap.t != self._shown_t
+        # Theorem 2's proven level for the task's poses: only the readout shows it
+        proven = proven_level(snap.gains, task.mp_range) if text else math.nan
+        fc = snap.fc
+        key = (snap.gains, fc[0], fc[1], fc[2], task.initial_error)
+        if self._theory is None or self._theory[0] != key:  # the same while no force acts
+            self._theory = (key, theory(snap.gains, fc, task.initial_error))
+        th = self._theory[1]
+        x = snap.x
+        with self.scope.atomic():
+            if rebuilt:
+                self._rebuild(snap)
+            robot = self.robot
+            assert robot is not None
+            if not self._shape_known and self._portrait() is not None:  # the tab's shape is known: frame for it
+                self._shape_known = True
+                if self._portrait():
+                    self._frame_camera(robot, task.path)
+            if snap.twin_fault != self._twin_fault:  # the comparison's law failed, or a restart cleared it
+                if snap.twin_fault is not None:
+                    self.notify("comparison stopped", snap.twin_fault)
+                self._twin_fault = snap.twin_fault
+                self.scene.twin_stopped = snap.twin_fault is not None
+            if changed:
+                self.scene.main_label = snap.label
+                self.scene.update(snap.row, snap.performance.rho_inf, snap.twin_row, snap.trail)
+                self._shown_t = snap.t
+                self.frames += 1
+            if snap.window is not None:
+                self.panel.plots.update(snap.window, th.force_limit, snap.twin_window)
+                self._plotted_t = snap.t
+                self.plot_frames += 1
+            if changed:
+                varsigma2 = None if th.d0 is None else th.d0.varsigma2
+                if self._potential is None or varsigma2 != self._potential[1] or np.max(np.abs(x - self._potential[0])) > X_TOL:
+                    self.panel.plots.update_potential(x, th.d0)
+                    self._potential = (x, varsigma2)
+            if text:
+                self._readout(snap, th, x, proven, robot)
+
+    def _rebuild(self, snap: Snapshot) -> None:
+        """A new task (robot, target, loop, comparison): the arm's nodes, the path, the plots, the camera."""
+        task = snap.task
+        if self.robot is None or self.robot.spec.name != task.robot_name:
+            self.robot = fresh_robot(task.robot_name)
+        robot = self.robot
+        self.scene.load_robot(robot, task.path, task.twin_label, snap.label)
+        if task.twin_label != self.panel.plots.twin:
+            self.panel.rebuild_plots(task.twin_label)
+        self.panel.show_compare(snap.compare)
+        if task.robot_name != self._framed:
+            self._frame_camera(robot, task.path)
+            self._framed = task.robot_name
+        self._revision = task.revision
+        self._potential = None
+        self.rebuilds += 1
+
+    def _readout(self, snap: Snapshot, th: Theory, x: np.ndarray, proven: float, robot: Robot) -> None:
+        """The status line, the run buttons, the caption, the measured response and the theory readout."""
+        self.panel.show_status(snap)
+        self.panel.show_playing(snap.playing, snap.span)
+        self.panel.show_caption(snap)
+        fault = snap.twin_fault
+        stopped = {law_label(snap.compare): snap.twin_stopped_at} if snap.compare is not None and snap.twin_stopped_at is not None else {}
+        why = f"  \n**The comparison stopped**: {fault}" if fault else ""
+        response = mode_markdown(x) + "  \n" + response_markdown(snap.since, snap.since_t, stopped) + why
+        self._text("response", self.panel.response, response)
+        theorem1 = LAWS[snap.controller].theorem1
+        readout = readout_markdown(
+            th, snap.gains, snap.performance, snap.controller, x, snap.control_hz, proven if theorem1 else None, robot
+        )
+        self._text("readout", self.panel.readout, readout)

@@ -1,0 +1,140 @@
+"""Every reach into a private API of viser or Pinocchio, in one module: what each is for, and what would replace it.
+
+The versions these were written against are pinned in pyproject.toml (viser 1.1.x, Pinocchio 3.x-4.x; the
+pins name this module): a new minor version must be checked here first. tests/test_layers.py fails if a
+private name of a dependency is used anywhere else in app/, lessons/ or vpp/.
+
+viser 1.1
+---------
+* The guard (app.serve.guard) reads every message a tab sends before viser dispatches it. viser has no
+  public hook for that, so :func:`replace_message_consumer` swaps its per-connection read loop
+  (``viser.infra._infra._message_consumer``), and :func:`live_connections`, :func:`connected_client`,
+  :func:`gui_input_handle` and :func:`widget_state` let it find which tab and which widget a message is
+  about. Public replacement: a message filter / rate limit in ``ViserServer`` itself.
+* :data:`CLIENT_MESSAGES` and the Set*Message classes: viser's wire messages (``viser._messages``). Public
+  replacement: none (the protocol is viser's internal contract).
+* :func:`send_position`, :func:`send_wxyz`: a scene node's pose without the ``np.allclose`` the public
+  setters run first, which costs more than the message at 30 poses a tick. Public replacement: the
+  ``position`` / ``wxyz`` setters, if they skipped the comparison (or a batch pose update).
+* :func:`send_plot_data`: uPlot data sent as float32 (the public ``data`` setter casts to float64, twice
+  the bytes on the wire, although the client takes any typed array). Public replacement: a ``data``
+  setter that keeps the dtype.
+* :func:`on_every_new_server`: the lesson pages build their own ``ViserServer``; run under the app, each
+  must be guarded as soon as it exists, so the constructor is wrapped. Public replacement: a server
+  factory argument in the lessons' ``Page`` (or a global hook in viser).
+
+Pinocchio 3/4
+-------------
+* :class:`MeshFilesOnce`: ``ViserVisualizer._add_mesh_from_path`` reads and converts a mesh file for every
+  arm it draws (a UR5 costs 0.46 s per tab); this mixin routes it to the subclass's own
+  ``add_mesh_file``, which reads each file once per process. Public replacement: a mesh cache in
+  ``ViserVisualizer`` (or a public loader hook).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import viser
+from viser import _messages
+from viser.infra import _infra
+
+# ---------------------------------------------------------------------- viser's wire messages
+ViewerCameraMessage = _messages.ViewerCameraMessage
+GuiUpdateMessage = _messages.GuiUpdateMessage
+GuiButtonHoldMessage = _messages.GuiButtonHoldMessage
+TransformControlsUpdateMessage = _messages.TransformControlsUpdateMessage
+TransformControlsDragStartMessage = _messages.TransformControlsDragStartMessage
+TransformControlsDragEndMessage = _messages.TransformControlsDragEndMessage
+SceneNodeClickMessage = _messages.SceneNodeClickMessage
+ScenePointerMessage = _messages.ScenePointerMessage
+
+CLIENT_MESSAGES = (
+    ViewerCameraMessage,
+    GuiUpdateMessage,
+    GuiButtonHoldMessage,
+    TransformControlsUpdateMessage,
+    TransformControlsDragStartMessage,
+    TransformControlsDragEndMessage,
+    SceneNodeClickMessage,
+    ScenePointerMessage,
+)
+"""Message types a tab of the app may send (the app asks for no renders, uploads or local storage)."""
+
+
+# ---------------------------------------------------------------------- the guard's hooks
+viser_message_consumer = _infra._message_consumer
+"""viser's own per-connection read loop (for servers the guard does not watch)."""
+
+
+def replace_message_consumer(consumer: Callable[..., Any]) -> None:
+    """Make ``consumer`` viser's per-connection read loop, for every connection from now on (of every server)."""
+    _infra._message_consumer = consumer  # type: ignore[assignment]
+
+
+def live_connections(server: viser.ViserServer) -> Iterator[tuple[int, Any]]:
+    """(client id, websocket connection) of every tab connected to ``server``."""
+    for client_id, connection in list(server._websock_server._live_connections.items()):
+        yield int(client_id), connection
+
+
+def connected_client(server: viser.ViserServer, client_id: int) -> viser.ClientHandle | None:
+    """The ClientHandle of a connected tab, None once viser has forgotten it."""
+    return server._connected_clients.get(client_id)
+
+
+def gui_input_handle(gui: Any, uuid: str) -> Any:
+    """The widget handle of ``uuid`` in a GUI API (a client's or the server's), None if it has none."""
+    return gui._gui_input_handle_from_uuid.get(uuid)
+
+
+def widget_state(handle: Any) -> Any:
+    """A widget's internal state: ``.props`` (label, min, max, options, visible, disabled), ``.value``, ``.removed``,
+    ``.is_button``."""
+    return handle._impl
+
+
+# ---------------------------------------------------------------------- fast scene and plot updates
+def send_position(handle: Any, position: list[float]) -> None:
+    """Set a scene node's position, the caller having checked that it moved (what the setter does after its check)."""
+    impl = handle._impl
+    impl.position[:] = position
+    impl.api._queue_scene_message(_messages.SetPositionMessage(impl.name, (position[0], position[1], position[2])))
+
+
+def send_wxyz(handle: Any, wxyz: list[float]) -> None:
+    """As :func:`send_position`, for the orientation (a unit quaternion w, x, y, z)."""
+    impl = handle._impl
+    impl.wxyz[:] = wxyz
+    impl.api._queue_scene_message(_messages.SetOrientationMessage(impl.name, (wxyz[0], wxyz[1], wxyz[2], wxyz[3])))
+
+
+def send_plot_data(handle: Any, data: tuple[Any, ...]) -> None:
+    """Replace a uPlot's data with arrays of any dtype (float32 here), keeping the handle's own copy in step."""
+    handle._impl.props.data = data
+    handle._queue_update("data", data)
+
+
+# ---------------------------------------------------------------------- every server of a process
+def on_every_new_server(callback: Callable[[viser.ViserServer], None]) -> None:
+    """Call ``callback(server)`` on every ViserServer made in this process from now on, as soon as it exists."""
+    init = viser.ViserServer.__init__
+
+    def init_then_call(self: viser.ViserServer, *args: Any, **kwargs: Any) -> None:
+        init(self, *args, **kwargs)
+        callback(self)
+
+    viser.ViserServer.__init__ = init_then_call  # type: ignore[method-assign]
+
+
+# ---------------------------------------------------------------------- Pinocchio's viser visualiser
+class MeshFilesOnce:
+    """Mixin for a ``pinocchio.visualize.ViserVisualizer`` subclass: its mesh files go through the subclass's
+    ``add_mesh_file(name, mesh_path, color, scale)`` (Pinocchio's private ``_add_mesh_from_path``)."""
+
+    def add_mesh_file(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
+        raise NotImplementedError
+
+    def _add_mesh_from_path(self, name: str, mesh_path: str, color: Any, scale: Any) -> Any:
+        return self.add_mesh_file(name, mesh_path, color, scale)

@@ -1,0 +1,169 @@
+"""The architecture of app/ as a contract: which layer imports which, no import cycles, and private APIs of
+dependencies in one module only (app/viser_private.py).
+
+The layers (app/__init__.py): live (the session; no viser) <- page (what a tab shows) <- serve (processes,
+sockets, limits). Imports are read from the source (ast), including the ones inside functions and under
+TYPE_CHECKING: a dependency is a dependency wherever it is written.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("app", "lessons", "vpp")
+PRIVATE_HOME = "app/viser_private.py"
+
+
+def sources(*packages: str) -> Iterator[Path]:
+    for package in packages:
+        yield from sorted((ROOT / package).rglob("*.py"))
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def imports(path: Path) -> set[str]:
+    """Every module ``path`` imports (absolute names; a relative import resolved against its package)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = module_name(path) if path.name == "__init__.py" else module_name(path).rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                base = ".".join([*up, base] if base else up)
+            found.add(base)
+            found.update(f"{base}.{alias.name}" for alias in node.names)  # `from app.live import session`
+    return found
+
+
+def layer(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[0] == "app" and parts[1] in ("live", "page", "serve") else None
+
+
+def test_the_app_has_its_three_layers() -> None:
+    """Each layer is a package with a docstring that says what it may import."""
+    for name in ("live", "page", "serve"):
+        init = ROOT / "app" / name / "__init__.py"
+        doc = ast.get_docstring(ast.parse(init.read_text(encoding="utf-8")))
+        assert doc and "import" in doc, f"app/{name}/__init__.py must say what the layer may import"
+
+
+@pytest.mark.parametrize("path", list(sources("app")), ids=lambda p: str(p.relative_to(ROOT)))
+def test_a_layer_imports_only_the_layers_below_it(path: Path) -> None:
+    """live imports no viser, page and serve; page imports no serve."""
+    own = layer(module_name(path))
+    found = imports(path)
+    if own == "live":
+        bad = {
+            m
+            for m in found
+            if m.split(".")[0] == "viser"
+            or m.startswith(("pinocchio.visualize", "app.viser_private", "app.main"))
+            or layer(m) in ("page", "serve")
+        }
+        assert not bad, f"{path.name} (live) imports {sorted(bad)}"
+    if own == "page":
+        bad = {m for m in found if layer(m) == "serve" or m.startswith("app.main")}
+        assert not bad, f"{path.name} (page) imports {sorted(bad)}"
+
+
+def test_no_import_cycle_between_the_modules_of_the_app() -> None:
+    """The module import graph of app/ (every import, wherever written) has no cycle."""
+    modules = {module_name(p): p for p in sources("app")}
+    graph = {m: {i for i in imports(p) if i in modules and i != m} for m, p in modules.items()}
+    # a package's __init__ imported as a prefix of `from app.live import session` is not an edge to itself
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for n in sorted(graph[m]):
+            if state.get(n) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*stack[stack.index(n) :], n]))
+            if n not in state:
+                visit(n)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+
+
+STDLIB_PUBLIC = {"_exit", "_replace", "_asdict", "_fields", "_make"}
+"""Underscored names the standard library documents as public (os._exit, the namedtuple methods)."""
+
+
+def project_names() -> set[str]:
+    """Every name the project itself defines (modules, functions, classes, attributes it assigns, module globals),
+    but for what app/viser_private.py defines: a private name in this set is the project's own."""
+    names: set[str] = set()
+    for path in sources(*PACKAGES):
+        if str(path.relative_to(ROOT)) == PRIVATE_HOME:
+            continue
+        names.add(path.stem)
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                names.add(node.name)
+            elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+                names.add(node.attr)
+            elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+                names.add(node.id)
+            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                names.add(node.target.id)
+    return names
+
+
+def private_uses(path: Path, own: set[str]) -> list[str]:
+    """Private names of dependencies that ``path`` uses: ``x._name`` where the project defines no ``_name``,
+    ``from viser._x import ...`` / ``from pinocchio... import _x``, and an override of Pinocchio's ``_add_mesh...``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out: list[str] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            if node.attr in own or node.attr in STDLIB_PUBLIC:
+                continue
+            out.append(f"line {node.lineno}: .{node.attr}")
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ("viser", "pinocchio"):
+            names = [*node.module.split("."), *(a.name for a in node.names)]
+            out += [f"line {node.lineno}: {n}" for n in names if n.startswith("_") and not n.startswith("__")]
+        elif isinstance(node, ast.FunctionDef) and node.name.startswith("_add_mesh"):  # overriding Pinocchio's private method
+            out.append(f"line {node.lineno}: def {node.name}")
+    return out
+
+
+def test_private_apis_of_dependencies_live_in_one_module() -> None:
+    """No module of app/, lessons/ or vpp/ but app/viser_private.py reaches into a private name of another module."""
+    own = project_names()
+    found = {
+        str(p.relative_to(ROOT)): uses
+        for p in sources(*PACKAGES)
+        if str(p.relative_to(ROOT)) != PRIVATE_HOME and (uses := private_uses(p, own))
+    }
+    assert not found, f"private names outside {PRIVATE_HOME}: {found}"
+    assert len(private_uses(ROOT / PRIVATE_HOME, own)) >= 10, "the checker finds the private names where they are (it is not blind)"
+
+
+def test_the_version_pins_name_the_module_of_private_uses() -> None:
+    """viser and pin have upper bounds in pyproject.toml, and the comment beside them names app/viser_private.py."""
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    deps = text.split("dependencies = [", 1)[1].split("]", 1)[0]
+    for name in ("viser", "pin"):
+        line = next(line for line in deps.splitlines() if line.strip().startswith(f'"{name}>'))
+        assert "<" in line, f"{name} needs an upper bound: {line.strip()}"
+    assert "app/viser_private.py" in deps or "app.viser_private" in deps
