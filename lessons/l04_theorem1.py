@@ -224,13 +224,16 @@ def build(page: Page) -> None:
             d0_label.visible = True
             readout.content = (
                 f"(17) holds: Delta = {delta:.3f} <= pi k/4 = {dmax:.3f}. varsigma1 = {s.varsigma1:.4f}, "
-                f"**D0 = {{|x| <= varsigma2 = {s.varsigma2:.4f}}}**, ell = {s.ell:.4f}. max|x| = {np.max(np.abs(run.x)):.4f}"
+                f"**D0 = {{|x| <= varsigma2 = {s.varsigma2:.4f}}}**, ell = {s.ell:.4f}. max|x| = {np.max(np.abs(run.x)):.4f}; "
+                f"a constant Delta settles at k h(x) + ks rho_inf x = Delta: x = {balance(delta, k, KS, FUNNEL.rho_inf):.4f}"
             )
         else:
             d0.visible = False
             d0_label.visible = False
+            star = max_disturbance_with_ks(k, KS, FUNNEL.rho_inf)
+            beyond = "Theorem 1 gives no set, but Delta <= Delta* (the ks term holds it)" if delta <= star else "**beyond Delta* too**"
             readout.content = (
-                f"(17) fails: Delta = {delta:.3f} > pi k/4 = {dmax:.3f}: **no invariant set**. "
+                f"(17) fails: Delta = {delta:.3f} > pi k/4 = {dmax:.3f}; Delta* = max(k h + ks rho_inf x) = {star:.4f}: {beyond}. "
                 f"From x = 0.99, max|x| = {np.max(np.abs(run.x)):.2f}" + (" (left D)" if np.max(np.abs(run.x)) >= 1 else "")
             )
 
