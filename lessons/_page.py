@@ -157,19 +157,20 @@ class Worker:
 
 
 class ArmView:
-    """The robot in the scene (Pinocchio's ViserVisualizer on the page's server), replaying a run at 30 Hz."""
+    """The robot in the scene, replaying a run at 30 Hz: the app's arm (app.page.arm.ScopedVisualizer, Pinocchio's
+    ViserVisualizer with its joints nested as the kinematic tree and only moved poses sent) on the page's server."""
 
     FPS = 30.0
 
     def __init__(self, server: viser.ViserServer, robot: Any) -> None:
-        from pinocchio.visualize import ViserVisualizer
+        import pinocchio as pin
+
+        from app.page.arm import ScopedVisualizer
 
         self.server = server
-        self.viz = ViserVisualizer(robot.model, robot.collision_model, robot.visual_model)
-        self.viz.initViewer(viewer=server)
-        self.viz.loadViewerModel(rootNodeName="arm")
-        self.viz.displayCollisions(False)
-        self.viz.displayFrames(False)
+        self.viz = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)
+        self.viz.initViewer(server)
+        self.viz.loadViewerModel(rootNodeName="/arm")
         server.initial_camera.position = (1.6, 1.2, 1.1)
         server.initial_camera.look_at = (0.3, 0.3, 0.35)
         self._lock = threading.Lock()
