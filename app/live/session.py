@@ -380,6 +380,19 @@ class Session:
             self.disturb(obstacle, t)
             return obstacle
 
+    def set_push(self, amplitude: float | None = None, width: float | None = None) -> None:
+        """The pulse the Push buttons inject: amplitude [N] (any finite value) and duration [s] (> 0)."""
+        with self.lock:
+            if amplitude is not None:
+                self.pulse_amplitude = check_finite("amplitude", amplitude)
+            if width is not None:
+                self.pulse_width = check_positive("width", width)
+
+    def set_drag_stiffness(self, stiffness: float) -> None:
+        """The stiffness [N/m] of the spring a drag of the gizmo pulls with (> 0)."""
+        with self.lock:
+            self.drag_stiffness = check_positive("drag stiffness", stiffness)
+
     def drag(self, anchor: Any | None) -> None:
         """Pull each end effector toward ``anchor`` with a spring of drag_stiffness (None: let go)."""
         with self.lock:

@@ -128,7 +128,7 @@ class Panel:
         self.push = gui.add_button_group("Push", tuple(PUSHES), hint="the tanh pulse along that axis, now (to every arm)")
         self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
         self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
-        self._bind(self.amplitude, lambda v: setattr(session, "pulse_amplitude", float(v)))
+        self._bind(self.amplitude, lambda v: session.set_push(amplitude=v))
         self.scenario = gui.add_dropdown("scenario", tuple(SCENARIO_LABELS), hint="the paper's experiments: restart and run one")
         self.scenario_run = gui.add_button("Run scenario", hint="restart the run and perform the experiment at the paper's instants")
         self.scenario_run.on_click(lambda e: self._run_scenario(e.client))
@@ -152,7 +152,7 @@ class Panel:
             self._funnel_slider(gui, "l", f0)
         with tabs.add_tab("Push"):
             self.width = gui.add_slider("pulse duration [s]", min=0.02, max=1.0, step=0.01, initial_value=session.pulse_width)
-            self._bind(self.width, lambda v: setattr(session, "pulse_width", float(v)))
+            self._bind(self.width, lambda v: session.set_push(width=v))
             self.direction = gui.add_vector3("pulse direction", initial_value=(1.0, 1.0, 1.0), step=0.1)
             along = gui.add_button("Push along direction")
             along.on_click(lambda e: self._guarded("push", lambda: session.push(self.direction.value), e.client))
@@ -160,7 +160,7 @@ class Panel:
             obstacle.on_click(lambda e: self._guarded("obstacle", session.add_obstacle, e.client))
             self.stiffness = gui.add_slider("drag stiffness [N/m]", min=10.0, max=2000.0, step=10.0, initial_value=session.drag_stiffness,
                                             hint="drag the gizmo at the end effector: a spring pulls the arm")  # fmt: skip
-            self._bind(self.stiffness, lambda v: setattr(session, "drag_stiffness", float(v)))
+            self._bind(self.stiffness, session.set_drag_stiffness)
         with tabs.add_tab("Task"):
             self.robot = gui.add_dropdown("robot", tuple(robot_names()), initial_value=session.robot_name)
             self.target = gui.add_vector3("target p_df [m]", initial_value=session.target, step=0.001,
