@@ -513,6 +513,23 @@ class Session:
             ts = np.linspace(0.0, traj.T, n)
             return np.array([traj(float(t))[0] for t in ts])
 
+    def recording(self) -> dict[str, Any]:
+        """What a replay of the recording needs (app.page.replay), as copies: robot, the chosen law's label and
+        recorded rows (app.live.record.COLUMNS, oldest first), the comparison's (twin_label, twin_rows; None without
+        one) and when its law failed (twin_stopped_at, None if it runs), the desired path and rho_inf [m]."""
+        with self.lock:
+            twin = self.twin
+            return {
+                "robot": self.robot_name,
+                "label": self.lane.label,
+                "rows": self.lane.ring.rows(),
+                "twin_label": None if twin is None else twin.label,
+                "twin_rows": None if twin is None else twin.ring.rows(),
+                "twin_stopped_at": float(twin.sim.t) if twin is not None and twin.fault is not None else None,
+                "path": self.path(PATH_POINTS),
+                "rho_inf": float(self.performance.rho_inf),
+            }
+
     def csv(self) -> bytes:
         """The recording of the chosen law, and the comparison's beside it (cmp_ columns) while it runs."""
         with self.lock:

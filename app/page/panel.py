@@ -24,6 +24,7 @@ from app.live.lane import law_label
 from app.live.scenarios import SCENARIO_LABELS
 from app.live.session import Session, Snapshot
 from app.page.plots import Plots
+from app.page.replay import save_in_background
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.laws import LAWS
@@ -177,6 +178,8 @@ class Panel:
         with tabs.add_tab("Record"):
             csv = gui.add_button("Download CSV", hint="the last 30 s at 100 Hz; with Compare on, the comparison beside it (cmp_ columns)")
             csv.on_click(lambda e: download(e.client, "vpp-session.csv", session.csv()))
+            self.replay = gui.add_button("Save replay", hint="the recording (both arms with Compare on) as a 3D replay that plays offline")
+            self.replay.on_click(lambda e: self._save_replay(e.client, download))
             self.timeline = gui.add_slider("timeline [s]", min=0.0, max=1.0, step=0.01, initial_value=1.0, disabled=True,
                                            hint="pause, then scrub the last 30 s")  # fmt: skip
             self.timeline.on_update(lambda e: None if self._is_quiet() else session.scrub(self.timeline.value))
@@ -193,6 +196,16 @@ class Panel:
                 self.lesson_open = gui.add_button("Open lesson", hint="start the lesson's page (once) and show its link")
                 self.lesson_link = gui.add_markdown("")
                 self.lesson_open.on_click(lambda e: self._open_lesson(e.client))
+
+    def _save_replay(self, client: Any, download: Callable[[Any, str, bytes], None]) -> None:
+        """Build the replay of the session's recording in a thread of its own (app.page.replay), then download it."""
+        self.replay.disabled = True
+        save_in_background(
+            self.session.recording(),
+            send=lambda name, data: download(client, name, data),
+            failed=lambda message: self._notify("replay: failed", message, client),
+            done=lambda: setattr(self.replay, "disabled", False),
+        )
 
     def _funnel_slider(self, gui: Any, name: str, f0: Performance) -> None:
         label, lo, hi, step_, hint = FUNNEL_SLIDERS[name]

@@ -79,7 +79,8 @@ def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> 
 class SceneView:
     """Scene nodes of one view and their update from recorded rows."""
 
-    def __init__(self, scope: Any, on_drag: Callable[[NDArray[np.float64] | None], None]) -> None:
+    def __init__(self, scope: Any, on_drag: Callable[[NDArray[np.float64] | None], None] | None) -> None:
+        """``on_drag`` None: a replay (app.page.replay), without the drag gizmo."""
         self.scope = scope
         self.scene = scope.scene
         self._on_drag = on_drag
@@ -111,8 +112,10 @@ class SceneView:
         self.trail = self.scene.add_line_segments(
             "/trail", np.zeros((1, 2, 3), dtype=np.float32), (60, 60, 60), thickness=2.5, thickness_units="screen"
         )
-        self.gizmo = self.scene.add_transform_controls("/drag", scale=0.15, disable_rotations=True, depth_test=False)
-        self.gizmo.on_update(self._gizmo_moved)
+        self.gizmo: Any = None
+        if on_drag is not None:
+            self.gizmo = self.scene.add_transform_controls("/drag", scale=0.15, disable_rotations=True, depth_test=False)
+            self.gizmo.on_update(self._gizmo_moved)
         self.path: Any = None
 
     # ------------------------------------------------------------------ robot and path
@@ -198,7 +201,7 @@ class SceneView:
         self._frame += 1
         if trail is not None and trail.shape[0] >= 2:
             self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
-        if not self._dragging and self._frame % GIZMO_EVERY == 0:
+        if self.gizmo is not None and not self._dragging and self._frame % GIZMO_EVERY == 0:
             self._move(self.gizmo, p.tolist())
 
     def wants_trail(self) -> bool:
@@ -214,6 +217,7 @@ class SceneView:
 
     # ------------------------------------------------------------------ drag to push
     def _gizmo_moved(self, event: Any) -> None:
+        assert self._on_drag is not None  # a gizmo exists only with a drag callback
         if event.phase == "end":
             self._dragging = False
             self._sent.pop(id(self.gizmo), None)  # where the hand left it: sent again to the arm's next position
