@@ -165,12 +165,15 @@ def check() -> list[str]:
     slow = run(3.0, robot, "impedance", config=SimConfig(substeps=8))
     finer = run(1.0, robot, "impedance", config=SimConfig(substeps=16))
     fast = run(1.0, robot, "impedance", config=FAST)
+    at_2k = run(1.0, robot, "impedance", config=SimConfig(control_dt=5e-4, substeps=4))
     vpp_free = run(1.0, robot, "vpp")
 
     def free_error(r: RunResult, until: float = 1.0) -> float:
         return float(np.max(np.abs(r.e[(r.t >= 0.3) & (r.t <= until + 1e-9)])))
 
-    e_coarse, e_slow, e_finer, e_fast, e_vpp = (free_error(r) for r in (coarse, slow, finer, fast, vpp_free))
+    e_coarse, e_slow, e_finer, e_fast, e_vpp, e_2k = (free_error(r) for r in (coarse, slow, finer, fast, vpp_free, at_2k))
+    c.claim(e_2k < 1e-5, f"... and the 2 kHz verdict by a run: free-motion error (0.3-1 s) {1e6 * e_2k:.3f} um at 2 kHz")
+    c.value("imp_e2k_um", 1e6 * e_2k, "{:.2f}")
     c.claim(
         not st1.stable and st2.stable and e_slow > 1e-3 and abs(e_finer / e_slow - 1.0) < 0.01 and e_fast < 1e-6,
         f"stiff impedance: spectral radius {st1.spectral_radius:.3f} at 1 kHz (unstable), {st2.spectral_radius:.3f} at 2 kHz;"
