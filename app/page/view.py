@@ -38,12 +38,15 @@ READOUT_EVERY = 6
 class View:
     """Publishes one Session into one scope."""
 
-    def __init__(self, scope: Any, session: Session, server: Any, lessons: LessonMenu | None = None) -> None:
+    def __init__(self, scope: Any, session: Session, server: Any, lessons: LessonMenu | None = None, panel: Any = None) -> None:
+        """``panel``: what stands for the panel (a shared scope whose tabs each have a panel of their own passes one
+        object that reaches them all); by default a Panel on the scope's GUI."""
         self.scope = scope
         self.server = server
         self.session = session
+        self.driver: Any = None  # shared: the tab that drives (its refusals go to it only), None: every tab drives
         self.scene = SceneView(scope, on_drag=self._drag)
-        self.panel = Panel(scope.gui, session, self.notify, self.download, lessons)
+        self.panel = panel if panel is not None else Panel(scope.gui, session, self.notify, self.download, lessons)
         self._revision = -1
         self._shown_t: float | None = None
         self._plotted_t: float | None = None
@@ -81,7 +84,7 @@ class View:
         try:
             self.session.drag(anchor)
         except Exception as exc:  # a bad gizmo pose must not kill the callback thread
-            self.notify("drag: refused", str(exc))
+            self.notify("drag: refused", str(exc), self.driver)
 
     async def _camera_report(self, camera: Any) -> None:
         """viser calls this on every camera message of the tab (in its event loop: no thread per report)."""
