@@ -39,9 +39,24 @@ def test_pulse_nominal_and_options(capsys) -> None:  # type: ignore[no-untyped-d
 
 def test_threshold_json_contract(capsys) -> None:  # type: ignore[no-untyped-def]
     d = _json(capsys, ["threshold", "--json"])
-    assert set(d) == {"threshold_n", "bracket_n"}
+    assert set(d) == {"threshold_n", "bracket_n", "duration_s"} and d["duration_s"] == 0.1
     lo, hi = d["bracket_n"]
     assert d["threshold_n"] == lo and 0 < hi - lo <= 0.05
+
+
+def test_threshold_of_a_held_push(capsys) -> None:  # type: ignore[no-untyped-def]
+    """--duration 1: a push held 1 s meets the steady-state balance, below the 0.1 s pulse's threshold, near Kv pi k / 4."""
+    d = _json(capsys, ["threshold", "--duration", "1", "--json"])
+    assert set(d) == {"threshold_n", "bracket_n", "duration_s"} and d["duration_s"] == 1.0
+    assert 9.0 < d["threshold_n"] < 10.0
+
+
+def test_stability_json_has_the_margins(capsys) -> None:  # type: ignore[no-untyped-def]
+    d = _json(capsys, ["stability", "--json"])
+    assert {"spectral_radius", "stable", "critical_k", "critical_rate_hz", "critical_mode_abs", "critical_mode_lambda"} <= set(d)
+    assert 0.7 < d["critical_k"] < 0.8 and 500.0 < d["critical_rate_hz"] < 1000.0 and d["critical_mode_abs"] < d["spectral_radius"]
+    d = _json(capsys, ["stability", "--controller", "impedance", "--json"])
+    assert d["critical_k"] is None and 1000.0 < d["critical_rate_hz"] < 2000.0
 
 
 def test_wall_json_contract(capsys) -> None:  # type: ignore[no-untyped-def]
@@ -67,6 +82,7 @@ def test_text_output_is_readable(capsys) -> None:  # type: ignore[no-untyped-def
         (["pulse", "--amplitude", "10", "--robot", "nao"], "invalid choice"),
         (["pulse", "--amplitude", "10", "--axis", "w"], "invalid choice"),
         (["wall", "--controller", "vpp", "--delay", "0.1"], "--delay applies only"),
+        (["threshold", "--duration", "0"], "must be between"),
         (["wall", "--controller", "switched", "--delay", "-1"], ">= 0"),
         (["nosuch"], "invalid choice"),
     ],

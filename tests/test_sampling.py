@@ -17,7 +17,16 @@ import pytest
 from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
 from vpp.errors import InvalidParameter, SimulationDiverged, SingularConfiguration
 from vpp.robot import load
-from vpp.sampling import control_rate, stability_command, stability_report, task_poses, zoh_map, zoh_stability
+from vpp.sampling import (
+    control_rate,
+    mode_radii,
+    stability_command,
+    stability_report,
+    task_lambdas,
+    task_poses,
+    zoh_map,
+    zoh_stability,
+)
 from vpp.simulation import RunResult, SimConfig, run
 
 ROBOT = load("paper")
@@ -135,6 +144,28 @@ def test_decoupled_model_equals_the_full_one() -> None:
         scalar.extend(np.linalg.eigvals(zoh_map(np.array([[-a * b]]), np.array([[-(a + b)]]), dt)))
     full = zoh_stability("vpp", ROBOT, g, q=q).spectral_radius
     assert max(abs(z) for z in scalar) == pytest.approx(full, rel=1e-12)
+    # the closed-form 2-state radii the margins are bisected with, over all the task's poses
+    assert float(np.max(mode_radii(-a * g.kv / task_lambdas(ROBOT), -(a + g.kv / task_lambdas(ROBOT)), dt))) == pytest.approx(
+        zoh_stability("vpp", ROBOT, g).spectral_radius, rel=1e-12
+    )
+
+
+def test_the_margins_straddle_the_unit_circle_and_the_simulation_agrees() -> None:
+    """critical_k and critical_rate_hz (bisected on the linearised model) sit where the radius crosses 1, the decoupled
+    loops give the full radius over every pose, and the simulated arm is unstable just below the critical rate, stable above."""
+    g = VPPGains()
+    st = zoh_stability("vpp", ROBOT, g)
+    assert st.critical_k is not None and st.critical_rate_hz is not None and st.critical_mode_abs is not None
+    assert st.critical_mode_lambda == pytest.approx(st.lambda_min)
+    below, above = (zoh_stability("vpp", ROBOT, VPPGains(k=st.critical_k * f), control_rate=1000.0) for f in (0.999, 1.001))
+    assert below.stable and not above.stable
+    slow, fast = (zoh_stability("vpp", ROBOT, g, control_rate=st.critical_rate_hz * f) for f in (0.999, 1.001))
+    assert not slow.stable and fast.stable
+    # the slow mode is the spectral radius; the critical mode is another, further inside at 1 kHz
+    assert st.critical_mode_abs < st.spectral_radius < 1.0
+    for hz, stable in ((0.97 * st.critical_rate_hz, False), (1.03 * st.critical_rate_hz, True)):
+        res = simulate("vpp", hz, g)
+        assert (res is not None and not grows(res, 1e-3)) == stable, hz
 
 
 def test_radius_tends_to_one_from_below_as_the_rate_grows() -> None:
@@ -146,7 +177,7 @@ def test_radius_tends_to_one_from_below_as_the_rate_grows() -> None:
 def test_stability_command_json_contract() -> None:
     """What `vpp stability --json` prints: at least spectral_radius and stable (stable keys)."""
     data, text = stability_command("vpp", 1000.0, ROBOT, k=0.8)
-    assert set(data) >= {"spectral_radius", "stable", "control_rate", "law"} and data["stable"] is False
+    assert set(data) >= {"spectral_radius", "stable", "control_rate", "law", "critical_k", "critical_rate_hz"} and data["stable"] is False
     data, _ = stability_command("impedance", 2000.0, ROBOT)
     assert data["stable"] is True and data["law"] == "impedance"
     data, _ = stability_command("compliant", 1000.0, ROBOT, kd=400.0)

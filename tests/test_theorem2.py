@@ -12,13 +12,18 @@ from vpp.experiments import pulse_experiment
 from vpp.robot import load
 from vpp.simulation import paper_trajectory
 from vpp.theorem2 import (
+    a_posteriori,
     contact_stiffness,
     force_level_estimate,
     initial_error,
+    initial_s,
+    invariance_force_level,
     mp_eigen_range,
     nominal_stiffness,
     proven_force_level,
+    sublevel_entry_time,
     theorem1_applies,
+    transient_time,
     velocity_disturbance,
 )
 
@@ -63,7 +68,7 @@ def test_a_pulse_at_the_proven_level_stays_nominal_and_passes_the_a_posteriori_c
     level = proven_force_level(GAINS, *LAM)
     m, res = pulse_experiment(level, robot=ROBOT)
     after = res.t >= 0.5  # the ultimate bound: after the s(0) transient of the funnel's start
-    assert m.nominal and theorem1_applies(res.s[after], GAINS)
+    assert m.nominal and theorem1_applies(res.s[after], GAINS, res.x[after])
     # the bound (41) itself, on the measured s: ||s|| <= sqrt(lam_M / lam_m) 2 max||Fc|| / kv
     bound = np.sqrt(LAM[1] / LAM[0]) * 2.0 * level / GAINS.kv
     assert float(np.max(np.linalg.norm(res.s[after], axis=1))) <= bound
@@ -72,8 +77,55 @@ def test_a_pulse_at_the_proven_level_stays_nominal_and_passes_the_a_posteriori_c
 @pytest.mark.parametrize(("amplitude", "expected"), [(10.0, True), (40.0, False)])
 def test_the_a_posteriori_check_agrees_with_the_runs_mode(amplitude: float, expected: bool) -> None:
     m, res = pulse_experiment(amplitude, robot=ROBOT)
-    assert theorem1_applies(res.s[res.t >= 0.5], GAINS) is expected
+    after = res.t >= 0.5
+    assert theorem1_applies(res.s[after], GAINS, res.x[after]) is expected
     assert m.nominal is expected
+
+
+def test_the_invariance_level_is_twice_the_papers_and_holds_on_a_run() -> None:
+    """The sublevel set of L: no factor 2 of the split (38). A pulse at that level: the run keeps ||s|| within
+    sqrt(lam_M / lam_m) max||Fc|| / kv <= pi k / 4 after the transient, it stays nominal and passes the full check (with x)."""
+    level = invariance_force_level(GAINS, *LAM)
+    assert level == pytest.approx(2.0 * proven_force_level(GAINS, *LAM), rel=1e-12)
+    m, res = pulse_experiment(level, robot=ROBOT)
+    s0 = initial_s(ROBOT, GAINS)
+    t_star = sublevel_entry_time(GAINS, *LAM, s0)
+    start = int(np.searchsorted(res.t, t_star))
+    bound = np.sqrt(LAM[1] / LAM[0]) * level / GAINS.kv
+    assert m.nominal and float(np.max(np.linalg.norm(res.s[start:], axis=1))) <= bound <= np.pi * GAINS.k / 4 * (1 + 1e-12)
+    assert theorem1_applies(res.s, GAINS, res.x, start)
+
+
+def test_the_transient_of_40_from_the_tasks_start() -> None:
+    """s(0) from rest (computed) equals the run's first s (measured); (40)'s term starts above pi k / 4 and falls below it
+    at transient_time; the sublevel set is entered in half that time; the run's ||s|| stays below (40) meanwhile."""
+    s0 = initial_s(ROBOT, GAINS)
+    _, res = pulse_experiment(0.0, robot=ROBOT)
+    assert np.allclose(res.s[0], s0, rtol=1e-9, atol=1e-12)
+    ratio = np.sqrt(LAM[1] / LAM[0])
+    assert ratio * np.linalg.norm(s0) > np.pi * GAINS.k / 4
+    t1, t2 = transient_time(GAINS, *LAM, s0), sublevel_entry_time(GAINS, *LAM, s0)
+    assert 0.0 < t2 < t1 < 0.95 and t1 == pytest.approx(2 * t2)
+    first = res.t <= t1
+    envelope = ratio * np.linalg.norm(s0) * np.exp(-GAINS.kv * res.t[first] / (2 * LAM[1]))
+    assert np.all(np.linalg.norm(res.s[first], axis=1) <= envelope * (1 + 1e-9))
+    assert transient_time(GAINS, *LAM, np.zeros(3)) == 0.0
+
+
+def test_the_a_posteriori_check_needs_the_start_in_d0() -> None:
+    """H2: the same s, a start outside D0 (|x| above varsigma2) fails; inside passes; varsigma2 = 1/2 at Delta = pi k / 4."""
+    lim = np.pi * GAINS.k / 4
+    s = np.full((5, 3), 0.5 * lim)
+    inside, outside = np.full((5, 3), 0.1), np.full((5, 3), 0.95)
+    assert theorem1_applies(s, GAINS) and theorem1_applies(s, GAINS, inside) and not theorem1_applies(s, GAINS, outside)
+    ap = a_posteriori(np.full((5, 3), lim), GAINS, inside)
+    assert ap.varsigma2 == pytest.approx(0.5) and ap.holds
+    late = a_posteriori(np.vstack([np.full((2, 3), 2 * lim), np.full((3, 3), 0.5 * lim)]), GAINS, inside, start=2)
+    assert late.holds and late.delta == pytest.approx(0.5 * lim)
+    with pytest.raises(InvalidParameter, match="start"):
+        a_posteriori(s, GAINS, inside, start=5)
+    with pytest.raises(InvalidParameter, match="same length"):
+        a_posteriori(s, GAINS, inside[:3])
 
 
 def test_stiffness_estimates_and_initial_error() -> None:

@@ -60,6 +60,8 @@ class Pulse:
     """Smooth pulse Fc(t) = FE/2 [tanh(sigma (t - start)) - tanh(sigma (t - start - width))] n.
 
     The paper's pulse: FE along x, start 0.95 s, width 0.1 s, sigma = 100 1/s.
+    ``width`` is the push's duration (between the two half-amplitude instants; :attr:`duration`):
+    0.1 s is the paper's short pulse, a width of 1 s or more is a sustained push.
     FE may be negative (push the other way). The pulse counts as engaged
     while start <= t <= start + width.
     """
@@ -86,6 +88,16 @@ class Pulse:
     @property
     def end(self) -> float:
         return self.start + self.width
+
+    @property
+    def duration(self) -> float:
+        """How long the push lasts [s]: ``width``, from the rise's half-amplitude instant to the fall's."""
+        return self.width
+
+    @property
+    def off(self) -> float:
+        """When the push has ended: the fall is below 1e-8 of the amplitude [s] (end + 10 / sharpness)."""
+        return self.start + self.width + 10.0 / self.sharpness
 
     @property
     def needs_state(self) -> bool:

@@ -2,7 +2,8 @@
 
 * pulse: the tanh pulse of amplitude FE along one axis; apparent stiffness
   K_stiff = FE / max_t |e_axis(t)| over t >= pulse start (Fig. 4-6).
-* threshold: the largest FE keeping the nominal mode (|x_i| < 1 throughout), by bisection.
+* threshold: the largest FE keeping the nominal mode (|x_i| < 1 throughout), by bisection; it depends on
+  how long the push lasts (``pulse_duration``: the paper's 0.1 s pulse, or a push held up to seconds).
 * wall: the spring obstacle of docs/model.md §3 against VPP / impedance / switched impedance (Fig. 7).
 """
 
@@ -19,11 +20,24 @@ from vpp.disturbances import AXES, Pulse, SpringObstacle, Vec3
 from vpp.errors import InvalidParameter, check_finite, check_positive
 from vpp.laws import law, make_controller
 from vpp.performance import Performance
+from vpp.records import Sample
 from vpp.robot import Robot, load
-from vpp.simulation import RunResult, SimConfig, paper_trajectory, run
+from vpp.simulation import RunResult, SimConfig, Simulation, paper_trajectory, run
 
 PAPER_DURATION = 3.0
 """Length of every Section IV run [s] (the trajectory's T)."""
+
+PAPER_PULSE_S = 0.1
+"""How long the paper's pulse lasts [s] (tanh rise at 0.95 s, fall at 1.05 s)."""
+
+PULSE_START = 0.95
+"""When the paper's pulse rises [s]."""
+
+AFTER_PULSE = 0.5
+"""A run with a pulse lasts at least this long after the pulse has ended [s] (runs are PAPER_DURATION or longer)."""
+
+DURATIONS_S = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
+"""Push durations of the experiment 'threshold against push duration' [s] (:func:`threshold_by_duration`)."""
 
 
 @dataclass(frozen=True)
@@ -56,11 +70,22 @@ def _robot(robot: Robot | str) -> Robot:
     return load(robot) if isinstance(robot, str) else robot
 
 
-def paper_pulse(amplitude: float, axis: str = "x") -> Pulse:
-    """docs/model.md §3 pulse: FE/2 [tanh(100(t - 0.95)) - tanh(100(t - 1.05))] along the axis."""
+def paper_pulse(amplitude: float, axis: str = "x", duration: float = PAPER_PULSE_S) -> Pulse:
+    """docs/model.md §3 pulse: FE/2 [tanh(100(t - 0.95)) - tanh(100(t - 0.95 - duration))] along the axis.
+
+    duration [s]: how long the push lasts (the paper's 0.1 s by default; 1-2 s is a sustained push).
+    """
     if axis not in AXES:
         raise InvalidParameter(f"axis must be one of x, y, z, got {axis!r}")
-    return Pulse(amplitude=check_finite("amplitude", amplitude), direction=AXES[axis], start=0.95, width=0.1)
+    width = check_positive("duration", duration)
+    if width > 60.0:
+        raise InvalidParameter(f"duration must be <= 60 s, got {duration}")
+    return Pulse(amplitude=check_finite("amplitude", amplitude), direction=AXES[axis], start=PULSE_START, width=width)
+
+
+def run_length(pulse: Pulse, duration: float = PAPER_DURATION) -> float:
+    """How long a pulse run lasts [s]: ``duration``, or longer so that it ends AFTER_PULSE s after the push has ended."""
+    return max(duration, pulse.off + AFTER_PULSE)
 
 
 def pulse_metrics(res: RunResult, pulse: Pulse, axis: str) -> PulseMetrics:
@@ -98,16 +123,47 @@ def pulse_experiment(
     config: SimConfig | None = None,
     controller: str = "vpp",
     duration: float = PAPER_DURATION,
+    pulse_duration: float = PAPER_PULSE_S,
 ) -> tuple[PulseMetrics, RunResult]:
-    """The pulse run of Fig. 4/5 (10 N nominal, 40 N contact reaction)."""
-    pulse = paper_pulse(amplitude, axis)
-    res = run(duration, _robot(robot), make_controller(controller, gains), None, performance, [pulse], config)
+    """The pulse run of Fig. 4/5 (10 N nominal, 40 N contact reaction).
+
+    duration: the run's length [s] (lengthened to end AFTER_PULSE s after a long push, :func:`run_length`);
+    pulse_duration: how long the push lasts [s] (the paper's 0.1 s).
+    """
+    pulse = paper_pulse(amplitude, axis, pulse_duration)
+    res = run(run_length(pulse, duration), _robot(robot), make_controller(controller, gains), None, performance, [pulse], config)
     return pulse_metrics(res, pulse, axis), res
 
 
-def is_nominal(amplitude: float, **kw: object) -> bool:
-    """True iff a pulse of this amplitude keeps every |x_i| < 1 for the whole run."""
-    return pulse_experiment(amplitude, **kw)[0].nominal  # type: ignore[arg-type]
+CHUNK = 25
+"""Control steps between two looks at the mode in :func:`is_nominal`."""
+
+
+def is_nominal(
+    amplitude: float,
+    axis: str = "x",
+    robot: Robot | str = "paper",
+    gains: VPPGains | None = None,
+    performance: Performance | None = None,
+    config: SimConfig | None = None,
+    pulse_duration: float = PAPER_PULSE_S,
+    duration: float = PAPER_DURATION,
+) -> bool:
+    """True iff a pulse of this amplitude keeps every |x_i| < 1 for the whole run (the run of :func:`pulse_experiment`).
+
+    The run stops at the first control instant with some |x_i| >= 1 (the verdict is then known): same verdict, less time.
+    """
+    pulse = paper_pulse(amplitude, axis, pulse_duration)
+    sim = Simulation(_robot(robot), make_controller("vpp", gains), performance, None, [pulse], config, record=True)
+    n = int(round(run_length(pulse, duration) / sim.config.control_dt))
+    done = 0
+    while done < n:
+        k = min(CHUNK, n - done)
+        sim.step(k)
+        done += k
+        if any(Sample.of(r).mode != (False, False, False) for r in sim.drain()):
+            return False
+    return not any(Sample.of(sim.probe()).mode)
 
 
 @dataclass(frozen=True)
@@ -129,20 +185,23 @@ def threshold(
     hi: float = 60.0,
     tol: float = 0.05,
     progress: Callable[[float, float], None] | None = None,
+    pulse_duration: float = PAPER_PULSE_S,
 ) -> Threshold:
     """Bisection on the amplitude for the nominal / contact-reaction boundary, to ``tol`` N.
 
+    pulse_duration [s]: how long the push lasts (the paper's 0.1 s pulse by default): the threshold depends on it.
     Assumes nominal(F) is monotone (true for this loop: a larger pulse pushes
     the error further). ``hi`` is doubled (up to 1e4 N) until it leaves nominal mode.
     """
     tol = check_positive("tol", tol)
     rob = _robot(robot)
-    kw = dict(axis=axis, robot=rob, gains=gains, performance=performance, config=config)
+    paper_pulse(1.0, axis, pulse_duration)  # validates axis and duration before any run
+    kw = dict(axis=axis, robot=rob, gains=gains, performance=performance, config=config, pulse_duration=pulse_duration)
     runs = 0
-    if not is_nominal(lo, **kw):
+    if not is_nominal(lo, **kw):  # type: ignore[arg-type]
         raise InvalidParameter(f"even a pulse of {lo} N leaves the nominal mode with these gains")
     runs += 1
-    while is_nominal(hi, **kw):
+    while is_nominal(hi, **kw):  # type: ignore[arg-type]
         runs += 1
         lo, hi = hi, 2.0 * hi
         if hi > 1e4:
@@ -151,7 +210,7 @@ def threshold(
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         runs += 1
-        if is_nominal(mid, **kw):
+        if is_nominal(mid, **kw):  # type: ignore[arg-type]
             lo = mid
         else:
             hi = mid

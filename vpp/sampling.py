@@ -23,13 +23,31 @@ into three 2-state loops; the full 6-state Phi is computed anyway (one eigenvalu
 problem, no assumption on the gains' shape). The loop is stable iff the spectral
 radius of Phi is below 1. Without ``q`` the radius is the largest over the poses of
 the paper's task (the Mp that the task visits).
+
+Assumptions of the model (what it leaves out): no computation delay (the torque computed
+from the sample at t_k acts from t_k on); Mp (and the pose) frozen over one period; Cp ~ 0
+(slow motion); the nominal state (x ~ 0, so the field is linear, h ~ h'(0) x; rho = rho_inf,
+alpha = 0: the funnel loop's rate is then at its largest).
+
+The spectral radius alone says little about the margin: on the paper's arm it is the slow mode
+of the heavy direction (|z| = exp(-ks dt) or so), the same for a wide range of k. What a designer
+needs is the mode that goes unstable and how far it is from the unit circle:
+
+* critical mode: the 2-state loop (one eigenvalue lambda of Mp at one pose) that leaves the unit
+  circle first as k grows; its |z| at the chosen gains (``critical_mode_abs``) and its lambda;
+* ``critical_k``: the smallest k at which the loop is unstable at the chosen rate (other gains kept);
+* ``critical_rate_hz``: the lowest control rate above which the loop is stable for the chosen gains.
+
+Both are bisected on this same linearised model (after a scan on a log grid, so that the
+first crossing is found; relative tolerance 1e-5): estimated figures, checked against
+simulation by the tests and the lessons.
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,6 +77,10 @@ class Stability:
     funnel_rate:     a = ks + k h'(0)/rho_inf [1/s] (VPP, PPC; 0 for impedance)
     velocity_rate:   the largest Kv/lambda (VPP) or Kd/lambda (impedance) [1/s] over the poses
     lambda_min:      smallest eigenvalue of Mp over the poses [kg]
+    critical_mode_abs:    |z| of the mode that goes unstable first (as k grows; for impedance, as the rate falls)
+    critical_mode_lambda: the eigenvalue of Mp [kg] of that mode's direction
+    critical_k:           smallest k [m/s] unstable at this rate, other gains kept (VPP, PPC; None for impedance)
+    critical_rate_hz:     lowest control rate [Hz] above which the loop is stable with these gains
     """
 
     law: str
@@ -68,6 +90,10 @@ class Stability:
     funnel_rate: float
     velocity_rate: float
     lambda_min: float
+    critical_mode_abs: float | None = None
+    critical_mode_lambda: float | None = None
+    critical_k: float | None = None
+    critical_rate_hz: float | None = None
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -78,6 +104,10 @@ class Stability:
             "funnel_rate": self.funnel_rate,
             "velocity_rate": self.velocity_rate,
             "lambda_min": self.lambda_min,
+            "critical_mode_abs": self.critical_mode_abs,
+            "critical_mode_lambda": self.critical_mode_lambda,
+            "critical_k": self.critical_k,
+            "critical_rate_hz": self.critical_rate_hz,
         }
 
 
@@ -140,6 +170,126 @@ def task_poses(robot: Robot) -> list[NDArray[np.float64]]:
     return [np.array(q) for q in poses]
 
 
+_lambdas: dict[str, tuple[float, ...]] = {}
+
+SCAN = 48
+"""Points of the log grid scanned before a bisection (the first crossing is the one found)."""
+
+REL_TOL = 1e-5
+"""Relative tolerance of the bisections for critical_k and critical_rate_hz."""
+
+K_RANGE = (1e-3, 1e3)
+"""k [m/s] scanned for critical_k."""
+
+RATE_RANGE = (1.0, 1e7)
+"""Control rates [Hz] scanned for critical_rate_hz."""
+
+
+def task_lambdas(robot: Robot) -> NDArray[np.float64]:
+    """The eigenvalues of Mp at the task's poses (:func:`task_poses`), all of them (3 per pose), remembered per robot name."""
+    name = robot.spec.name
+    with _cache_lock:
+        lams = _lambdas.get(name)
+    if lams is None:
+        lams = tuple(float(v) for q in task_poses(robot) for v in np.linalg.eigvalsh(robot.Mp(q)))
+        with _cache_lock:
+            _lambdas[name] = lams
+    return np.array(lams)
+
+
+def mode_radii(b_e: NDArray[np.float64], b_v: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """max |z| of each 2-state loop e'' = b_e e_k + b_v e'_k (arrays of scalars b_e, b_v): Phi's blocks, one per lambda."""
+    a11 = 1.0 + 0.5 * dt * dt * b_e
+    a12 = dt + 0.5 * dt * dt * b_v
+    a21 = dt * b_e
+    a22 = 1.0 + dt * b_v
+    half_tr = 0.5 * (a11 + a22)
+    det = a11 * a22 - a12 * a21
+    root = np.sqrt((half_tr * half_tr - det).astype(complex))
+    return np.asarray(np.maximum(np.abs(half_tr + root), np.abs(half_tr - root)), dtype=float)
+
+
+def _loops(
+    name: str, gains: VPPGains | ImpedanceGains | None, perf: Performance, lams: NDArray[np.float64]
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """(b_e, b_v) per lambda for each impedance the law runs (one for VPP/PPC): the decoupled loops of Phi."""
+    entry = law(name)
+    if entry.takes_vpp_gains:
+        g = gains if isinstance(gains, VPPGains) else VPPGains()
+        a = funnel_rate(g, perf)
+        b = g.kv / lams
+        return [(-a * b, -(a + b))]
+    own = gains if isinstance(gains, ImpedanceGains) else entry.impedance
+    imps = [STIFF, COMPLIANT] if entry.switches or own is None else [own]
+    return [(-gi.kp / lams, -gi.kd / lams) for gi in imps]
+
+
+def _radii(
+    name: str, gains: VPPGains | ImpedanceGains | None, perf: Performance, lams: NDArray[np.float64], rate: float
+) -> NDArray[np.float64]:
+    """|z| of every decoupled loop (the largest over the impedances a law runs), one per lambda."""
+    return np.max([mode_radii(b_e, b_v, 1.0 / rate) for b_e, b_v in _loops(name, gains, perf, lams)], axis=0)
+
+
+def _first_crossing(unstable: object, lo: float, hi: float, rising: bool) -> float | None:
+    """The first point of [lo, hi] where ``unstable`` changes (scanning up if ``rising``, else down), bisected on a log scale."""
+    f = unstable  # Callable[[float], bool]
+    grid = np.geomspace(lo, hi, SCAN)
+    if not rising:
+        grid = grid[::-1]
+    prev = float(grid[0])
+    if f(prev):  # type: ignore[operator]
+        return None if rising else prev
+    for g in grid[1:]:
+        cur = float(g)
+        if f(cur):  # type: ignore[operator]
+            a, b = prev, cur  # f(a) stable, f(b) unstable
+            while abs(b - a) > REL_TOL * max(abs(a), abs(b)):
+                mid = math.sqrt(a * b)
+                if f(mid):  # type: ignore[operator]
+                    b = mid
+                else:
+                    a = mid
+            return b if rising else a
+        prev = cur
+    return None
+
+
+def margins(
+    name: str, gains: VPPGains | ImpedanceGains | None, perf: Performance, rate: float, lams: NDArray[np.float64]
+) -> tuple[float, float, float | None, float | None]:
+    """(critical_mode_abs, critical_mode_lambda, critical_k, critical_rate_hz) of law ``name`` over the eigenvalues ``lams``.
+
+    critical_k: the smallest k with some |z| >= 1 at ``rate`` (None for impedance laws, or if none below K_RANGE[1]);
+    critical_rate_hz: the lowest rate above which every |z| < 1 (scanning down from RATE_RANGE[1]; None if even that is unstable).
+    The critical mode is the loop that reaches |z| = 1 first: as k grows (VPP/PPC), as the rate falls (impedance).
+    """
+    entry = law(name)
+    vgains = (gains if isinstance(gains, VPPGains) else VPPGains()) if entry.takes_vpp_gains else None
+    crit_k: float | None = None
+    if vgains is not None:
+        g0 = vgains
+
+        def unstable_k(k: float) -> bool:
+            return bool(np.max(_radii(name, VPPGains(k=k, ks=g0.ks, kv=g0.kv), perf, lams, rate)) >= 1.0)
+
+        crit_k = _first_crossing(unstable_k, K_RANGE[0], K_RANGE[1], rising=True)
+
+    def unstable_rate(r: float) -> bool:
+        return bool(np.max(_radii(name, gains, perf, lams, r)) >= 1.0)
+
+    crit_rate = _first_crossing(unstable_rate, RATE_RANGE[0], RATE_RANGE[1], rising=False)
+    if vgains is not None and crit_k is not None:
+        at_edge = _radii(name, VPPGains(k=crit_k, ks=vgains.ks, kv=vgains.kv), perf, lams, rate)
+    elif crit_rate is not None:
+        at_edge = _radii(name, gains, perf, lams, crit_rate * (1.0 - REL_TOL))
+    else:
+        at_edge = _radii(name, gains, perf, lams, rate)
+    j = int(np.argmax(at_edge))
+    now = _radii(name, gains, perf, lams, rate)
+    return float(now[j]), float(lams[j]), crit_k, crit_rate
+
+
 def zoh_stability(
     name: str,
     robot: Robot,
@@ -158,7 +308,13 @@ def zoh_stability(
     rate = check_positive("control_rate", control_rate)
     perf = performance if performance is not None else Performance()
     if q is not None:
-        return _stability(entry.name, robot, gains, perf, rate, [np.asarray(q, dtype=float)])
+        qa = np.asarray(q, dtype=float)
+        return _with_margins(
+            _stability(entry.name, robot, gains, perf, rate, [qa]),
+            gains,
+            perf,
+            np.asarray(np.linalg.eigvalsh(robot.Mp(qa)), dtype=np.float64),
+        )
     # over the task's poses: remembered, keyed by what determines the figure (law, robot, the gains and funnel it uses, rate)
     if entry.takes_vpp_gains:
         key: tuple[object, ...] = (entry.name, robot.spec.name, gains if gains is not None else VPPGains(), perf, rate)
@@ -167,12 +323,17 @@ def zoh_stability(
     with _cache_lock:
         st = _stabilities.get(key)
     if st is None:
-        st = _stability(entry.name, robot, gains, perf, rate, task_poses(robot))
+        st = _with_margins(_stability(entry.name, robot, gains, perf, rate, task_poses(robot)), gains, perf, task_lambdas(robot))
         with _cache_lock:
             if len(_stabilities) >= KEPT:
                 _stabilities.clear()
             _stabilities[key] = st
     return st
+
+
+def _with_margins(st: Stability, gains: VPPGains | ImpedanceGains | None, perf: Performance, lams: NDArray[np.float64]) -> Stability:
+    mode_abs, mode_lam, crit_k, crit_rate = margins(st.law, gains, perf, st.control_rate, lams)
+    return replace(st, critical_mode_abs=mode_abs, critical_mode_lambda=mode_lam, critical_k=crit_k, critical_rate_hz=crit_rate)
 
 
 def _stability(
@@ -221,9 +382,17 @@ def stability_report(st: Stability) -> tuple[dict[str, object], str]:
         if st.law in ("vpp", "ppc")
         else f"damping loop Kd/lambda up to {st.velocity_rate:.0f} 1/s"
     )
+    margin = ""
+    if st.critical_mode_abs is not None and st.critical_mode_lambda is not None:
+        margin += f"\n  critical mode: |z| = {st.critical_mode_abs:.4f} (the direction with lambda = {st.critical_mode_lambda:.3f} kg)"
+    if st.critical_k is not None:
+        margin += f"; unstable from k = {st.critical_k:.4g} m/s at {st.control_rate:g} Hz"
+    if st.critical_rate_hz is not None:
+        margin += f"; stable above {st.critical_rate_hz:.4g} Hz with these gains"
     text = (
-        f"{st.law} at {st.control_rate:g} Hz (zero-order hold, linearised about the nominal state): "
-        f"spectral radius {st.spectral_radius:.4f} -> {verdict}\n  {loops}, lambda_min(Mp) = {st.lambda_min:.3f} kg"
+        f"{st.law} at {st.control_rate:g} Hz (zero-order hold, linearised about the nominal state; no computation delay,"
+        f" Mp frozen over a period): spectral radius {st.spectral_radius:.4f} -> {verdict}\n  {loops},"
+        f" lambda_min(Mp) = {st.lambda_min:.3f} kg" + margin + "\n  (critical figures bisected on the same linearised model)"
     )
     return st.as_json(), text
 

@@ -1,7 +1,9 @@
 """``vpp stability``: the linearised zero-order-hold loop of a law at a control rate. JSON keys: spectral_radius, stable, ...
 
-Keys (a contract): law, control_rate, spectral_radius, stable, funnel_rate, velocity_rate, lambda_min
-(see :class:`vpp.sampling.Stability`). Exit code 0 whatever the verdict: the verdict is data.
+Keys (a contract): law, control_rate, spectral_radius, stable, funnel_rate, velocity_rate, lambda_min, and
+critical_mode_abs, critical_mode_lambda, critical_k (null for impedance laws), critical_rate_hz (see
+:class:`vpp.sampling.Stability`; the critical figures are bisected on the same linearised model). Exit code 0
+whatever the verdict: the verdict is data.
 """
 
 from __future__ import annotations
