@@ -138,7 +138,7 @@ def test_decoupled_model_equals_the_full_one() -> None:
     dt = 1e-3
     q = task_poses(ROBOT)[10]
     lams = np.linalg.eigvalsh(ROBOT.Mp(q))
-    scalar = []
+    scalar: list[complex] = []
     for lam in lams:
         b = g.kv / lam
         scalar.extend(np.linalg.eigvals(zoh_map(np.array([[-a * b]]), np.array([[-(a + b)]]), dt)))
@@ -214,7 +214,8 @@ def test_control_rate_and_report_and_bad_input() -> None:
     assert control_rate("impedance", ROBOT) == 2000.0
     assert control_rate("vpp", ROBOT, VPPGains(k=0.8)) == 2000.0
     data, text = stability_report(zoh_stability("impedance", ROBOT))
-    assert data["stable"] is False and data["spectral_radius"] > 1.0 and "UNSTABLE" in text
+    assert data["stable"] is False and zoh_stability("impedance", ROBOT).spectral_radius == data["spectral_radius"] > 1.0  # type: ignore[operator]
+    assert "UNSTABLE" in text
     with pytest.raises(InvalidParameter, match="unknown controller"):
         zoh_stability("pid", ROBOT)
     with pytest.raises(InvalidParameter, match="takes VPPGains"):
