@@ -21,7 +21,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     group.add_argument("--update-numbers", action="store_true", help="run every check and rewrite the numbers its text quotes")
     group.add_argument("--figures", action="store_true", help="write every lesson's figures() as PNG into docs/lessons/")
     group.add_argument("number", nargs="?", type=int, help="open lesson NN's page (or check it with --check)")
+    group.add_argument("--site", metavar="OUT", help="write the static site (lessons, 3D replays, reproduction) into folder OUT")
+    parser.add_argument("--no-progress", action="store_true", help="with --site: no progress bar")
     args, rest = parser.parse_known_args(argv)
+    if args.site:
+        from lessons import site
+
+        return site.main(args.site, progress=not args.no_progress)
     if args.list:
         for n, name in LESSONS:
             m = load(n)
