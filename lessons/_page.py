@@ -34,9 +34,11 @@ class CheckFailed(AssertionError):
 
 
 class Lines(list[str]):
-    """What a check returns: its claims, one line each, and ``values``: the measured numbers its text quotes."""
+    """What a check returns: its claims, one line each; ``values``: the numbers its text quotes, as formatted;
+    ``raw``: the same numbers unformatted (where they are numbers), which the text must match to its own precision."""
 
     values: dict[str, str]
+    raw: dict[str, float]
 
 
 class Claims:
@@ -47,11 +49,14 @@ class Claims:
         self.lines: list[str] = []
         self.failures: list[str] = []
         self.values: dict[str, str] = {}
+        self.raw: dict[str, float] = {}
 
     def value(self, key: str, v: float, fmt: str = "{:.2f}") -> str:
-        """Record a measured number under ``key`` (the text quotes it as ``N<!--=key-->``); returns it formatted."""
+        """Record a number under ``key`` (the text quotes it as ``N<!--=key-->``); returns it formatted."""
         text = fmt.format(v)
         self.values[key] = text
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            self.raw[key] = float(v)
         return text
 
     def claim(self, ok: object, text: str) -> bool:
@@ -69,6 +74,7 @@ class Claims:
             raise CheckFailed(f"{self.lesson}: {len(self.failures)} claim(s) failed:\n  " + "\n  ".join(self.failures))
         out = Lines(self.lines)
         out.values = dict(self.values)
+        out.raw = dict(self.raw)
         return out
 
 
