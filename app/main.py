@@ -1,7 +1,7 @@
 """``vpp-app``: start the live demonstrator and print its URL.
 
-Usage: vpp-app [--host 127.0.0.1] [--port 8080] [--robot paper|ur5] [--shared] [--workers N]
-               [--token SECRET] [--max-tabs N]
+Usage: vpp-app [--host 127.0.0.1] [--port 8080] [--robot paper|ur5] [--shared [--teacher SECRET]] [--workers N]
+               [--token SECRET] [--max-tabs N] [--tabs-per-client N] [--max-lessons N] [--lesson-idle S]
 
 The front (app.serve.front) listens on --port and serves everything there: the
 page, the tabs' websockets (spread over worker processes, one per core by
@@ -21,16 +21,18 @@ import threading
 from collections.abc import Sequence
 from types import FrameType
 
-from app.serve.front import Front
+from app.serve.front import LESSON_IDLE_S, MAX_LESSONS, Front
 from app.serve.lessons import LessonLinks
 from app.serve.server import RATE_HZ, App
-from app.serve.workers import WORKER_READY
+from app.serve.workers import TEACHER_KEY_ENV, WORKER_READY
 from vpp.errors import VppError
 from vpp.robot import robot_names
 
 MAX_WORKERS = 8
 TABS_PER_WORKER = 10
 """Default tabs per worker for --max-tabs: the load benchmarks/server.py requires one process to keep in real time."""
+TABS_PER_CLIENT = 4
+"""Default --tabs-per-client: a student's tab, a lesson or two, a spare."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,7 +42,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1; 0.0.0.0 for every interface)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one if it is taken)")
     p.add_argument("--robot", choices=robot_names(), default="paper", help="robot of new sessions (default paper)")
-    p.add_argument("--shared", action="store_true", help="all tabs see and drive one simulation (a teacher projecting one demo)")
+    p.add_argument(
+        "--shared",
+        action="store_true",
+        help="all tabs see one simulation; the tab opened with the printed teacher address drives it, the others watch",
+    )
+    p.add_argument(
+        "--teacher",
+        default=os.environ.get("VPP_TEACHER") or None,
+        help="with --shared: the teacher's secret in the teacher address (default: $VPP_TEACHER, else a random one)",
+    )
     p.add_argument("--rate", type=float, default=RATE_HZ, help=f"scene and plot updates per second (default {RATE_HZ:g})")
     p.add_argument("--workers", type=int, default=0, help="processes serving the tabs (default: one per core, 1 with --shared)")
     p.add_argument(
@@ -50,6 +61,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--max-tabs", type=int, default=0, help=f"open tabs at most; past it a 'server is full' page (default {TABS_PER_WORKER} per worker)"
+    )
+    p.add_argument(
+        "--tabs-per-client",
+        type=int,
+        default=TABS_PER_CLIENT,
+        help=f"open tabs at most from one address, app and lessons (default {TABS_PER_CLIENT}; 0: no limit, e.g. behind a proxy)",
+    )
+    p.add_argument(
+        "--max-lessons",
+        type=int,
+        default=MAX_LESSONS,
+        help=f"lesson pages running at once (default {MAX_LESSONS}; the least recently used idle one is stopped)",
+    )
+    p.add_argument(
+        "--lesson-idle",
+        type=float,
+        default=LESSON_IDLE_S,
+        help=f"seconds without a tab after which a lesson page is stopped (default {LESSON_IDLE_S:g}; started again on demand)",
     )
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # internal: one worker of app.serve.front
     return p
@@ -62,7 +91,10 @@ def default_workers() -> int:
 def run_worker(args: argparse.Namespace) -> int:
     """A worker of app.serve.front: an App on 127.0.0.1, its port on stdout, until stdin closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the front's to handle
-    app = App(host="127.0.0.1", port=0, robot=args.robot, shared=args.shared, rate_hz=args.rate, lessons=LessonLinks()).start()
+    key = os.environ.pop(TEACHER_KEY_ENV, None)  # --shared under the front: the key that marks the teacher's tab
+    app = App(
+        host="127.0.0.1", port=0, robot=args.robot, shared=args.shared, rate_hz=args.rate, lessons=LessonLinks(), teacher_key=key
+    ).start()
     assert app.server is not None
     # What is loaded by now (modules, models, the server) lives as long as the process: kept out of the
     # cyclic collector, whose full passes over it stalled the ticker for tens of ms (a dropped frame in every tab).
@@ -88,15 +120,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     if max_tabs < 1:
         sys.stderr.write(f"vpp-app: error: --max-tabs must be at least 1, got {args.max_tabs}\n")
         return 2
+    if args.tabs_per_client < 0 or args.max_lessons < 1 or not args.lesson_idle > 0:
+        sys.stderr.write("vpp-app: error: --tabs-per-client must be >= 0, --max-lessons >= 1 and --lesson-idle > 0\n")
+        return 2
     try:
         app = Front(
-            args.host, args.port, workers, robot=args.robot, rate_hz=args.rate, shared=args.shared, token=args.token, max_tabs=max_tabs
+            args.host,
+            args.port,
+            workers,
+            robot=args.robot,
+            rate_hz=args.rate,
+            shared=args.shared,
+            token=args.token,
+            max_tabs=max_tabs,
+            tabs_per_client=args.tabs_per_client,
+            teacher=args.teacher,
+            max_lessons=args.max_lessons,
+            lesson_idle_s=args.lesson_idle,
         ).start()
     except (VppError, OSError) as exc:
         sys.stderr.write(f"vpp-app: error: {exc}\n")
         return 2
     mode = "one shared session" if args.shared else f"a session per tab, {workers} worker process{'es' if workers > 1 else ''}"
     print(f"vpp-app: open {app.url}  ({mode}, robot {args.robot}, up to {max_tabs} tabs; Ctrl-C to stop)", flush=True)
+    if app.teacher_url is not None:
+        print(f"vpp-app: teacher {app.teacher_url}  (the tab opened with it drives; keep it for yourself)", flush=True)
     done = threading.Event()
 
     def on_signal(signum: int, frame: FrameType | None) -> None:

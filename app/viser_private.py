@@ -11,6 +11,15 @@ viser 1.1
   (``viser.infra._infra._message_consumer``), and :func:`live_connections`, :func:`connected_client`,
   :func:`gui_input_handle` and :func:`widget_state` let it find which tab and which widget a message is
   about. Public replacement: a message filter / rate limit in ``ViserServer`` itself.
+* :func:`wrap_callbacks`: the guard charges the CPU time of the callbacks a tab's message runs to that tab (the
+  fair share then slows the sender of costly changes, not its neighbours); viser runs them in its private thread
+  pool (``ViserServer._thread_executor``), whose ``submit`` is wrapped. Public replacement: a per-client cost
+  or callback-executor hook in ``ViserServer``.
+* :func:`request_headers`: the headers of a tab's websocket request (the front marks the teacher's tab of a
+  shared demonstrator with one); viser's ``ClientHandle`` does not expose its request. Public replacement:
+  ``ClientHandle.request`` (path and headers of the websocket request).
+* :func:`gui_input_handles`: every input widget of a GUI (a watcher's panel is made read-only, and its values
+  follow the teacher's, widget by widget). Public replacement: an iterator over a GUI API's handles.
 * :data:`CLIENT_MESSAGES` and the Set*Message classes: viser's wire messages (``viser._messages``). Public
   replacement: none (the protocol is viser's internal contract).
 * :func:`send_position`, :func:`send_wxyz`: a scene node's pose without the ``np.allclose`` the public
@@ -93,6 +102,32 @@ def widget_state(handle: Any) -> Any:
     """A widget's internal state: ``.props`` (label, min, max, options, visible, disabled), ``.value``, ``.removed``,
     ``.is_button``."""
     return handle._impl
+
+
+def wrap_callbacks(server: viser.ViserServer, wrap: Callable[[Callable[[], Any]], Callable[[], Any]]) -> None:
+    """Every job ``server`` submits to its callback threads from now on runs as ``wrap(job)`` (``wrap`` is called
+    where the job is submitted, in the submitting task's context)."""
+    executor = server._thread_executor
+    submit = executor.submit
+
+    def wrapped_submit(fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
+        return submit(wrap(lambda: fn(*args, **kwargs)))
+
+    executor.submit = wrapped_submit  # type: ignore[method-assign]
+
+
+def request_headers(server: viser.ViserServer, client_id: int) -> Any:
+    """The headers (a case-insensitive mapping) and the peer address of a connected tab's websocket request:
+    ``(headers, (host, port))``; None once it is gone."""
+    connection = server._websock_server._live_connections.get(client_id)
+    if connection is None or connection.request is None:
+        return None
+    return connection.request.headers, connection.remote_address
+
+
+def gui_input_handles(gui: Any) -> list[Any]:
+    """Every input widget handle of a GUI API (a client's or the server's), buttons included."""
+    return list(gui._gui_input_handle_from_uuid.values())
 
 
 # ---------------------------------------------------------------------- fast scene and plot updates

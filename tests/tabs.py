@@ -60,8 +60,9 @@ def update(uuid: str, **updates: Any) -> bytes:
 
 
 class ScriptedTab:
-    def __init__(self, url: str, headers: dict[str, str] | None = None) -> None:
-        self.url, self.headers = url, headers or {}
+    def __init__(self, url: str, headers: dict[str, str] | None = None, source: str | None = None) -> None:
+        """``source``: the loopback address to connect from (127.0.0.2 ... : another computer, for the front's per-client limits)."""
+        self.url, self.headers, self.source = url, headers or {}, source
         self.uuid: dict[str, str] = {}  # widget label -> uuid (the first widget of that label)
         self.values: dict[str, Any] = {}  # uuid -> last value sent by the server
         self.notifications: list[tuple[str, str]] = []
@@ -81,6 +82,7 @@ class ScriptedTab:
                 compression=None,
                 additional_headers=self.headers,
                 open_timeout=30,
+                **({"local_addr": (self.source, 0)} if self.source else {}),
             ) as ws:
                 self.ws = ws
                 await ws.send(encode(CAMERA.as_serializable_dict()))
@@ -139,8 +141,8 @@ class ScriptedTab:
 class TabThread:
     """A ScriptedTab on an event loop of its own thread; ``send`` from any thread."""
 
-    def __init__(self, url: str, headers: dict[str, str] | None = None) -> None:
-        self.tab = ScriptedTab(url, headers)
+    def __init__(self, url: str, headers: dict[str, str] | None = None, source: str | None = None) -> None:
+        self.tab = ScriptedTab(url, headers, source)
         self.loop = asyncio.new_event_loop()
         self._stop: asyncio.Event | None = None
         self._ready = threading.Event()

@@ -25,13 +25,26 @@ from app.serve.front import Front
 
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = "s3cret-classroom"
-COOKIE = {"Cookie": f"vpp_token={TOKEN}"}
+COOKIE: dict[str, str] = {}  # the cookie the token's address sets (a digest with an expiry), filled by the fixture
+
+
+def cookie_of(port: int, query: str) -> str:
+    """The Cookie header a browser sends after opening ``/?{query}`` (the 303's Set-Cookie lines)."""
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+    try:
+        c.request("GET", f"/?{query}")
+        r = c.getresponse()
+        r.read()
+        return "; ".join(v.split(";", 1)[0] for k, v in r.getheaders() if k.lower() == "set-cookie")
+    finally:
+        c.close()
 
 
 @pytest.fixture(scope="module")
 def front() -> Iterator[Front]:
     f = Front("127.0.0.1", free_port(), 2, token=TOKEN, max_tabs=3).start()
     try:
+        COOKIE["Cookie"] = cookie_of(f.port, f"token={TOKEN}")
         yield f
     finally:
         f.stop()
@@ -47,9 +60,10 @@ def get(port: int, path: str, headers: dict[str, str] | None = None) -> tuple[in
         c.close()
 
 
-def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None) -> TabThread:
-    """A scripted tab whose session is seen to run (its status line's simulated time advances)."""
-    tab = TabThread(f"ws://127.0.0.1:{port}{path}", headers if headers is not None else COOKIE).start()
+def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None, source: str | None = None) -> TabThread:
+    """A scripted tab whose session is seen to run (its status line's simulated time advances); ``source``: from that
+    loopback address (another computer)."""
+    tab = TabThread(f"ws://127.0.0.1:{port}{path}", headers if headers is not None else COOKIE, source).start()
     tab.wait_for(lambda t: len(t.sim) >= 2 and t.sim[-1][1] > t.sim[0][1], 60, "the session's time to advance")
     return tab
 
@@ -78,7 +92,8 @@ def test_without_the_token_a_plain_403_page(front: Front) -> None:
 def test_the_token_once_in_the_query_then_the_cookie(front: Front) -> None:
     status, headers, _ = get(front.port, f"/?token={TOKEN}")
     assert status == 303 and headers["location"] == "/"
-    assert headers["set-cookie"].startswith(f"vpp_token={TOKEN}") and "HttpOnly" in headers["set-cookie"]
+    assert headers["set-cookie"].startswith("vpp_token=") and "HttpOnly" in headers["set-cookie"]
+    assert TOKEN not in headers["set-cookie"] and "Max-Age=" in headers["set-cookie"]  # a digest with an expiry, not the token
     status, _, body = get(front.port, "/", COOKIE)
     assert status == 200 and b"<html" in body[:500].lower()
     assert front.url.endswith(f"/?token={TOKEN}")
@@ -349,8 +364,8 @@ def test_idle_sockets_on_the_front_do_not_block_a_real_tab(front: Front) -> None
     import socket
 
     idle = [socket.create_connection(("127.0.0.1", front.port), timeout=5) for _ in range(200)]
-    try:
-        tab = live_tab(front.port)
+    try:  # from another computer (the idle ones' address has used its half-open connections)
+        tab = live_tab(front.port, source="127.0.0.2")
         tab.stop()
     finally:
         for c in idle:

@@ -19,6 +19,14 @@ lets through only what the tab's own widgets can send:
 - updates of one widget (and camera and gizmo moves) are coalesced: at most
   one per COALESCE_S is dispatched, the latest value always arrives;
 - a button is clicked at most once per CLICK_EVERY_S; more clicks are dropped;
+- the costly widgets (COSTLY: a new robot, a comparison, a scenario, a
+  replay, a new task) take at most one change per COSTLY_EVERY_S from a tab,
+  as a person makes them (clicks past it are dropped, values coalesced: the
+  latest arrives); the CPU their callbacks take is charged to the tab that
+  sent them (``charge``), so the fair share (app.serve.server) slows the sender;
+- a read-only tab (``read_only``: a watcher of a shared demonstrator) may only
+  move its camera and use WATCHER_LABELS; anything else is refused, with a
+  notification to that tab only;
 - anything else is refused: a bounded log line (LOG_BURST per tab, then
   one per LOG_EVERY_S) and, for a widget value, a notification in the tab.
 """
@@ -26,6 +34,7 @@ lets through only what the tab's own widgets can send:
 from __future__ import annotations
 
 import asyncio
+import contextvars
 import logging
 import math
 import threading
@@ -51,6 +60,12 @@ LOG_BURST, LOG_EVERY_S = 5, 10.0
 NOTIFY_EVERY_S = 1.0
 SHORT = 60
 """Characters of a refused value quoted in a log line or a notification."""
+COSTLY = frozenset(("robot", "Compare", "compare with", "Run scenario", "Save replay", "controller", "loop trajectory", "target p_df [m]"))
+"""Labels of the widgets whose change rebuilds a scene or restarts a run (app.page.panel)."""
+COSTLY_EVERY_S = 1.0
+"""Shortest interval between two dispatched changes of one costly widget from one tab [s]."""
+WATCHER_LABELS = frozenset(("Download CSV", "lesson", "Open lesson"))
+"""What a read-only tab may still use: its own download and its own lesson link."""
 
 ALLOWED = vp.CLIENT_MESSAGES
 """Message types a tab of the app may send (the app asks for no renders, uploads or local storage)."""
@@ -58,22 +73,56 @@ COALESCED = (vp.ViewerCameraMessage, vp.TransformControlsUpdateMessage)
 
 log = logging.getLogger("vpp-app")
 
-_servers: list[viser.ViserServer] = []
+Charge = Callable[[int, float], None]
+"""(client id, CPU seconds) -> None: what a tab's callbacks cost."""
+
+
+class Options:
+    """How one server's tabs are guarded beyond the common rules."""
+
+    def __init__(self, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None) -> None:
+        self.read_only, self.charge = read_only, charge
+
+
+_servers: dict[viser.ViserServer, Options] = {}
 _lock = threading.Lock()
+_sender: contextvars.ContextVar[int | None] = contextvars.ContextVar("vpp_guard_sender", default=None)
+"""The client id of the tab whose message is being dispatched (viser's tasks copy it to the callbacks they submit)."""
 
 
-def guard(server: viser.ViserServer) -> None:
-    """Put ``server``'s tabs under the guard (from their next connection on)."""
+def guard(server: viser.ViserServer, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None) -> None:
+    """Put ``server``'s tabs under the guard (from their next connection on); ``read_only(client_id)`` says which tabs
+    may only watch, ``charge(client_id, seconds)`` receives the CPU time of each callback a tab's message ran."""
     with _lock:
         vp.replace_message_consumer(_guarded_consumer)
-        if server not in _servers:
-            _servers.append(server)
+        known = server in _servers
+        _servers[server] = Options(read_only, charge)
+    if charge is not None and not known:
+        vp.wrap_callbacks(server, lambda fn: _charged(fn, charge))
 
 
 def unguard(server: viser.ViserServer) -> None:
     with _lock:
-        if server in _servers:
-            _servers.remove(server)
+        _servers.pop(server, None)
+
+
+def _charged(fn: Callable[[], Any], charge: Charge) -> Callable[[], Any]:
+    """``fn`` (a callback job viser submits to its threads), its CPU time charged to the tab that caused it, if any."""
+    sender = _sender.get()
+    if sender is None:
+        return fn
+
+    def run() -> Any:
+        t0 = time.thread_time()
+        try:
+            return fn()
+        finally:
+            try:
+                charge(sender, time.thread_time() - t0)
+            except Exception:  # a charge must never break a callback
+                pass
+
+    return run
 
 
 def short(value: Any) -> str:
@@ -145,8 +194,9 @@ class _Bucket:
 class Tab:
     """The guard of one connection: what it has sent, what waits to be dispatched."""
 
-    def __init__(self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None]) -> None:
+    def __init__(self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None], options: Options | None = None) -> None:
         self.server, self.client_id, self.dispatch = server, client_id, dispatch
+        self.options = options or Options()
         self.bucket = _Bucket(RATE, BURST)
         self.last: dict[str, float] = {}  # key -> monotonic time of the last dispatch
         self.pending: dict[str, Any] = {}  # key -> newest message not yet dispatched
@@ -155,7 +205,7 @@ class Tab:
         self.refused = 0
 
     # ------------------------------------------------------------------ refusals
-    def refuse(self, why: str, notify: bool = False) -> None:
+    def refuse(self, why: str, notify: bool = False, title: str = "value refused") -> None:
         self.refused += 1
         now = time.monotonic()
         if self.logged < LOG_BURST or now - self.log_t >= LOG_EVERY_S:
@@ -166,7 +216,7 @@ class Tab:
             self.notify_t = now
             client = vp.connected_client(self.server, self.client_id)
             if client is not None:
-                client.add_notification("value refused", why[:200], auto_close_seconds=8.0, color="red")
+                client.add_notification(title, why[:200], auto_close_seconds=8.0, color="red")
 
     # ------------------------------------------------------------------ checks
     def _handle(self, uuid: str) -> Any:
@@ -177,10 +227,20 @@ class Tab:
                 return handle
         return None
 
+    def read_only(self) -> bool:
+        ro = self.options.read_only
+        return ro is not None and ro(self.client_id)
+
     def take(self, message: Any) -> None:
         """Dispatch, coalesce, or refuse one decoded message."""
         if not isinstance(message, ALLOWED):
             return self.refuse(f"a {type(message).__name__} (the app takes none)")
+        if not isinstance(message, vp.ViewerCameraMessage) and self.read_only():
+            handle = self._handle(message.uuid) if isinstance(message, vp.GuiUpdateMessage) else None
+            label = None if handle is None else vp.widget_state(handle).props.label
+            if label not in WATCHER_LABELS:
+                why = f"{label or type(message).__name__}: this tab watches; the teacher's tab drives this shared demonstrator"
+                return self.refuse(why, notify=True, title="watching")
         if isinstance(message, vp.GuiUpdateMessage):
             updates = message.updates
             if not isinstance(updates, dict) or list(updates) != ["value"]:
@@ -189,28 +249,30 @@ class Tab:
             handle = self._handle(message.uuid)
             if handle is None:
                 return self.refuse(f"an update of unknown widget {short(message.uuid)}")
-            why = check_value(handle, updates["value"])
-            if why is not None:
-                return self.refuse(why, notify=True)
-            if vp.widget_state(handle).is_button:
-                return self._click(message)
-            return self._coalesce(f"gui:{message.uuid}", message)
+            refusal = check_value(handle, updates["value"])
+            if refusal is not None:
+                return self.refuse(refusal, notify=True)
+            state = vp.widget_state(handle)
+            every = COSTLY_EVERY_S if getattr(state.props, "label", None) in COSTLY else None
+            if state.is_button:
+                return self._click(message, every or CLICK_EVERY_S)
+            return self._coalesce(f"gui:{message.uuid}", message, every or COALESCE_S)
         if isinstance(message, COALESCED):
             return self._coalesce(f"{type(message).__name__}:{getattr(message, 'uuid', '')}", message)
         self.dispatch(message)
 
-    def _click(self, message: Any) -> None:
+    def _click(self, message: Any, every: float = CLICK_EVERY_S) -> None:
         now = time.monotonic()
         key = f"click:{message.uuid}:{message.updates['value']}"  # each button of a group is a button
-        if now - self.last.get(key, -math.inf) < CLICK_EVERY_S:
+        if now - self.last.get(key, -math.inf) < every:
             self.refused += 1  # a click too soon after the last: dropped (a person cannot click this fast)
             return
         self.last[key] = now
         self.dispatch(message)
 
-    def _coalesce(self, key: str, message: Any) -> None:
+    def _coalesce(self, key: str, message: Any, every: float = COALESCE_S) -> None:
         now = time.monotonic()
-        wait = self.last.get(key, -math.inf) + COALESCE_S - now
+        wait = self.last.get(key, -math.inf) + every - now
         if wait <= 0.0 and key not in self.pending:
             self.last[key] = now
             self.dispatch(message)
@@ -233,13 +295,13 @@ class Tab:
         self.pending.clear()
 
 
-def _owner(websocket: Any) -> tuple[viser.ViserServer, int] | None:
+def _owner(websocket: Any) -> tuple[viser.ViserServer, int, Options] | None:
     with _lock:
-        servers = list(_servers)
-    for server in servers:
+        servers = list(_servers.items())
+    for server, options in servers:
         for client_id, connection in vp.live_connections(server):
             if connection is websocket:
-                return server, client_id
+                return server, client_id, options
     return None
 
 
@@ -248,7 +310,8 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
     if owner is None:  # a viser server the app did not register: viser's own loop
         return await vp.viser_message_consumer(websocket, handle_message, message_class)
     websocket.protocol.max_message_size = MAX_MESSAGE_BYTES
-    tab = Tab(owner[0], owner[1], handle_message)
+    tab = Tab(owner[0], owner[1], handle_message, owner[2])
+    _sender.set(owner[1])  # this task's context: the tasks viser makes for each message copy it
     try:
         while True:
             raw = await websocket.recv()

@@ -91,6 +91,7 @@ class LessonLauncher(LessonCatalog):
         self._lock = threading.Lock()  # one lesson start at a time
         self._plock = threading.Lock()  # the list of started pages
         self._started: dict[int, subprocess.Popen[bytes]] = {}  # lesson -> the page this launcher started
+        self._ports: dict[int, int] = {}  # lesson -> the port of the page this launcher started
 
     def url(self, port: int) -> str:
         return f"http://{link_host(self.host)}:{port}"
@@ -125,7 +126,35 @@ class LessonLauncher(LessonCatalog):
                     raise RuntimeError(f"lesson {n}'s page did not start within {START_TIMEOUT_S:g} s")
                 time.sleep(0.1)
             record.write_text(str(port))
+            with self._plock:
+                self._ports[n] = port
             return port
+
+    def running(self) -> dict[int, int]:
+        """Lesson -> pid of each page this launcher started that still runs."""
+        with self._plock:
+            return {n: p.pid for n, p in self._started.items() if p.poll() is None}
+
+    def ports(self) -> dict[int, int]:
+        """Lesson -> port of each page this launcher started that still runs (and listens by now)."""
+        with self._plock:
+            return {n: self._ports[n] for n, p in self._started.items() if p.poll() is None and n in self._ports}
+
+    def stop_one(self, n: int) -> bool:
+        """Stop lesson n's page if this launcher started it and it runs (blocks until it exited); True if it did."""
+        with self._plock:
+            proc = self._started.pop(n, None)
+            self._ports.pop(n, None)
+        if proc is None or proc.poll() is not None:
+            return False
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:  # a stopped (SIGSTOP) or hung page
+            proc.kill()
+            proc.wait()
+        (self.registry / f"lesson-{n}.port").unlink(missing_ok=True)
+        return True
 
     def reap(self) -> int:
         """Forget the pages that exited (collecting their exit status); how many still run."""

@@ -19,25 +19,39 @@ the ticks only, advancing f times the wall clock. So a tab that makes its
 own session expensive (a robot rebuilt on every frame) slows itself and its
 frames, not its neighbours. A session the ticker reached late (another
 session's tick took long) catches up, up to app.live.session.CATCH_UP_S. What a tab may
-send, and how fast, is app.serve.guard's.
+send, and how fast, is app.serve.guard's; the CPU time of the callbacks a tab's
+messages run (a robot rebuilt, a scenario started) is charged to its session's cost too.
+
+Shared with a teacher (``teacher_key``, under the front's ``--shared``): one
+Session and one scene for every tab, and a panel per tab: the tab whose
+websocket request carries the key (the front adds it for the browser that
+opened the teacher's address) drives; every other tab watches, its widgets
+shown disabled and following the teacher's values, and the guard refuses
+what it sends (a notification to that tab only). Without a key, shared means
+one panel that every tab drives.
 """
 
 from __future__ import annotations
 
+import hmac
 import logging
 import threading
 import time
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import viser
 
+from app import viser_private as vp
 from app.live.session import CATCH_UP_S, Session
 from app.page.arm import warm_meshes
+from app.page.panel import Panel
 from app.page.view import View
 from app.serve import guard
 from app.serve.hosts import browser_host
 from app.serve.lessons import LessonCatalog, LessonLauncher
+from app.serve.workers import TEACHER_HEADER
 
 RATE_HZ = 30.0
 """Scene and plot updates per second."""
@@ -69,8 +83,16 @@ class App:
         shared: bool = False,
         rate_hz: float = RATE_HZ,
         lessons: LessonCatalog | None = None,
+        teacher_key: str | None = None,
     ) -> None:
         self.host, self.port, self.robot, self.shared = host, int(port), robot, bool(shared)
+        self.teacher_key = teacher_key if self.shared and teacher_key else None
+        self.teachers: set[int] = set()  # client ids of the tabs that drive (shared with a teacher)
+        self.panels: FanOut | None = None  # shared with a teacher: every tab's panel
+        self._mirror: dict[str, Any] = {}  # shared with a teacher: label -> the driving panel's last value
+        self._client_panels: dict[int, Panel] = {}
+        self._debt: dict[Any, float] = {}  # key -> CPU seconds its tab's callbacks took since its last tick
+        self._debt_lock = threading.Lock()
         self.lessons = lessons if lessons is not None else LessonLauncher(host)
         self.period = 1.0 / float(rate_hz)
         self.views: dict[Any, View] = {}
@@ -89,11 +111,18 @@ class App:
         warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
         server = viser.ViserServer(host=self.host, port=self.port, label=LABEL, verbose=False)
         self.server = server
-        guard.guard(server)
+        guard.guard(server, read_only=self._read_only if self.teacher_key else None, charge=self._charge)
         server.initial_camera.position = (1.5, -1.1, 1.1)
         server.initial_camera.look_at = (0.25, 0.25, 0.35)
         server.initial_camera.up = (0.0, 0.0, 1.0)
-        if self.shared:
+        if self.shared and self.teacher_key:
+            self.panels = FanOut()
+            view = View(server, Session(self.robot), server, self.lessons, panel=self.panels)
+            with self._views_lock:
+                self.views["shared"] = view
+            server.on_client_connect(self._connect_shared)
+            server.on_client_disconnect(self._disconnect_shared)
+        elif self.shared:
             self._add_view("shared", server, Session(self.robot))
         else:
             server.on_client_connect(self._connect)
@@ -149,6 +178,84 @@ class App:
         # its cost and credit are forgotten by the ticker, the one thread that writes them (a pop here
         # could change a dict the ticker is iterating)
 
+    def _charge(self, client_id: int, seconds: float) -> None:
+        """The guard's report: a callback of this tab took ``seconds`` of CPU (added to its session's next cost sample)."""
+        key = "shared" if self.shared else client_id
+        with self._debt_lock:
+            self._debt[key] = self._debt.get(key, 0.0) + seconds
+
+    # ------------------------------------------------------------------ shared, with a teacher
+    def is_teacher(self, client_id: int) -> bool:
+        """True iff this tab's websocket request carries the teacher key (the front adds it; workers listen on loopback)."""
+        assert self.server is not None and self.teacher_key is not None
+        seen = vp.request_headers(self.server, client_id)
+        if seen is None:
+            return False
+        headers, peer = seen
+        given = str(headers.get(TEACHER_HEADER) or "")
+        local = bool(peer) and str(peer[0]) in ("127.0.0.1", "::1")
+        return local and hmac.compare_digest(given.encode(), self.teacher_key.encode())
+
+    def _read_only(self, client_id: int) -> bool:
+        return client_id not in self.teachers
+
+    def _connect_shared(self, client: viser.ClientHandle) -> None:
+        """A tab of the shared demonstrator: its own panel (the teacher's drives; a watcher's is read-only)."""
+        view, panels = self.views["shared"], self.panels
+        assert panels is not None
+        teacher = self.is_teacher(client.client_id)
+        try:
+            note = "**You drive this demonstrator** (teacher)." if teacher else "_You are watching: the teacher drives this demonstrator._"
+            client.gui.add_markdown(note, order=-100.0)
+            panel = Panel(client.gui, view.session, view.notify, view.download, self.lessons)
+            inputs = {vp.widget_state(h).props.label: h for h in vp.gui_input_handles(client.gui) if not vp.widget_state(h).is_button}
+            with panel.quiet():
+                for label, value in list(self._mirror.items()):
+                    if label in inputs:
+                        inputs[label].value = value
+            if teacher:
+                for label, handle in inputs.items():
+                    handle.on_update(lambda e, label=label, handle=handle: self._mirror_value(label, handle.value))
+                self.teachers.add(client.client_id)
+                view.driver = client
+                panels.add(client.client_id, panel)
+            else:
+                panels.add(client.client_id, panel, after=lambda: _read_only_widgets(client.gui))
+                _read_only_widgets(client.gui)
+            self._client_panels[client.client_id] = panel
+            if client.client_id not in self.server.get_clients():  # type: ignore[union-attr]
+                self._disconnect_shared(client)
+        except Exception as exc:
+            log.error("building the panel of client %s failed: %s: %s", client.client_id, type(exc).__name__, str(exc)[:300])
+            tell(client, "building this page's panel failed", exc)
+
+    def _mirror_value(self, label: str, value: Any) -> None:
+        """A value of the driving panel (set by the teacher, or by the panel itself): every other panel follows it."""
+        self._mirror[label] = value
+        for cid, panel in list(self._client_panels.items()):
+            if cid in self.teachers:
+                continue
+            client = vp.connected_client(self.server, cid)  # type: ignore[arg-type]
+            if client is None:
+                continue
+            for handle in vp.gui_input_handles(client.gui):
+                state = vp.widget_state(handle)
+                if not state.is_button and state.props.label == label and handle.value != value:
+                    with panel.quiet():
+                        try:
+                            handle.value = value
+                        except Exception:  # a tab that closed meanwhile
+                            pass
+
+    def _disconnect_shared(self, client: viser.ClientHandle) -> None:
+        self.teachers.discard(client.client_id)
+        self._client_panels.pop(client.client_id, None)
+        if self.panels is not None:
+            self.panels.remove(client.client_id)
+        view = self.views.get("shared")
+        if view is not None and getattr(view.driver, "client_id", None) == client.client_id:
+            view.driver = None
+
     # ------------------------------------------------------------------ ticker
     def _run(self) -> None:
         next_tick = time.perf_counter()
@@ -203,6 +310,9 @@ class App:
             tell(view.scope, "this page's simulation stopped", exc)
             return
         spent = time.thread_time() - cpu0
+        if self._debt:
+            with self._debt_lock:
+                spent += self._debt.pop(key, 0.0)
         # per wall second of the real time it was given; a tick costs at least one period (a tick just after
         # the session was made must not look like an infinite cost)
         advanced = max(min(wall * min(factor, 1.0), CATCH_UP_S), self.period)
@@ -229,6 +339,93 @@ def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
             factors[k] = max(MIN_FACTOR, share / cost[k])
         break
     return factors
+
+
+def _read_only_widgets(gui: Any) -> None:
+    """Show a watcher's widgets disabled (but its download and lesson link); the guard refuses what it sends anyway."""
+    for handle in vp.gui_input_handles(gui):
+        if vp.widget_state(handle).props.label not in guard.WATCHER_LABELS and not handle.disabled:
+            handle.disabled = True
+
+
+class FanOut:
+    """Stands for the panels of every tab of a shared view: a call or an assignment reaches each (``plots.update(...)``,
+    ``response.content = ...``), and the last of each is remembered, so that a panel added later is brought up to date.
+
+    Reading an attribute gives another FanOut (which equals nothing: a view that compares, e.g. the plots'
+    comparison, then always updates).
+    """
+
+    _root: FanOut
+    _path: tuple[str, ...]
+    _members: dict[Any, tuple[Any, Callable[[], None] | None]]
+    _last: dict[tuple[str, ...], tuple[str, tuple[Any, ...], dict[str, Any]]]
+    _lock: Any
+
+    def __init__(self, root: FanOut | None = None, path: tuple[str, ...] = ()) -> None:
+        object.__setattr__(self, "_root", root if root is not None else self)
+        object.__setattr__(self, "_path", path)
+        if root is None:
+            object.__setattr__(self, "_members", {})  # key -> (object, called after each fanned call)
+            object.__setattr__(self, "_last", {})  # path -> (what, args, kwargs), in the order of their last use
+            object.__setattr__(self, "_lock", threading.RLock())
+
+    def add(self, key: Any, member: Any, after: Callable[[], None] | None = None) -> None:
+        root = self._root
+        with root._lock:
+            for path, (what, args, kwargs) in list(root._last.items()):
+                _apply(member, path, what, args, kwargs)
+            if after is not None:
+                after()
+            root._members[key] = (member, after)
+
+    def remove(self, key: Any) -> None:
+        root = self._root
+        with root._lock:
+            root._members.pop(key, None)
+
+    def __len__(self) -> int:
+        return len(self._root._members)
+
+    def __getattr__(self, name: str) -> FanOut:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return FanOut(self._root, self._path + (name,))
+
+    def _fan(self, path: tuple[str, ...], what: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
+        root = self._root
+        with root._lock:
+            root._last.pop(path, None)
+            root._last[path] = (what, args, kwargs)
+            for member, after in list(root._members.values()):
+                try:
+                    _apply(member, path, what, args, kwargs)
+                    if after is not None:
+                        after()
+                except Exception as exc:  # one tab that closed must not stop the others
+                    log.debug("a panel of the shared view failed: %s", exc)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> None:
+        self._fan(self._path, "call", args, kwargs)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        self._fan(self._path + (name,), "set", (value,), {})
+
+    def __enter__(self) -> None:  # ``with panel.plots_tab:`` in a shared view: nothing to enter
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def _apply(member: Any, path: tuple[str, ...], what: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
+    target = member
+    for name in path[:-1]:
+        target = getattr(target, name)
+    if what == "set":
+        setattr(target, path[-1], args[0])
+    else:
+        getattr(target, path[-1])(*args, **kwargs)
 
 
 def tell(scope: Any, what: str, exc: BaseException) -> None:

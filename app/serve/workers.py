@@ -7,6 +7,7 @@ closes it to stop it) or when the front dies (the kernel kills it: app.serve.pro
 from __future__ import annotations
 
 import asyncio
+import os
 import subprocess
 import sys
 import threading
@@ -19,6 +20,10 @@ WORKER_READY = "vpp-app worker port "
 """Line a worker prints once it listens (followed by its port)."""
 WORKER_START_S = 120.0
 """How long a worker may take to listen."""
+TEACHER_HEADER = "X-Vpp-Teacher"
+"""Header the front adds to the websocket of the teacher's tab (``--shared``): the key the worker was started with."""
+TEACHER_KEY_ENV = "VPP_TEACHER_KEY"
+"""Environment variable that gives a worker that key (not its command line, which every local user can read)."""
 
 
 @dataclass
@@ -34,10 +39,15 @@ class Worker:
         return self.proc.poll() is None
 
 
-def start_worker(robot: str, rate: float, shared: bool = False) -> Worker:
-    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front closes it or dies."""
+def start_worker(robot: str, rate: float, shared: bool = False, teacher_key: str | None = None) -> Worker:
+    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front closes it or dies.
+    With ``teacher_key`` (``--shared``), only the tab whose websocket carries it in TEACHER_HEADER drives."""
     cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)] + (["--shared"] if shared else [])
-    proc = spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    env = dict(os.environ)
+    env.pop(TEACHER_KEY_ENV, None)
+    if teacher_key:
+        env[TEACHER_KEY_ENV] = teacher_key
+    proc = spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
     assert proc.stdout is not None
     timer = threading.Timer(WORKER_START_S, proc.kill)
     timer.start()
