@@ -18,6 +18,7 @@ LESSONS: tuple[tuple[int, str], ...] = (
     (6, "l06_operational_space"),
     (7, "l07_theorem2"),
     (8, "l08_stiff_and_soft"),
+    (9, "l09_sampled_data"),
 )
 """(number, module name) of every lesson, in order."""
 

@@ -1,11 +1,13 @@
-"""Lesson 2 — Why not a barrier: the log-barrier version of this law (classical PPC), how it fails, and the sampled-data rule."""
+"""Lesson 2 — Why not a barrier: the log-barrier version of this law (classical PPC) and how it fails (sampling: lesson 9)."""
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
 from vpp.controllers import VPPGains
@@ -13,7 +15,6 @@ from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import paper_pulse, pulse_metrics
 from vpp.laws import make_controller
 from vpp.robot import Robot, load
-from vpp.sampling import zoh_stability
 from vpp.simulation import RunResult, SimConfig, Simulation
 from vpp.transformation import h, ppc_epsilon
 
@@ -21,18 +22,30 @@ NUMBER = 2
 TITLE = "Why not a barrier"
 MARKDOWN = "02_barrier.md"
 
-RATES_HZ = (1000, 500, 200, 100, 50)
+PLANT_STEPS = (1e-3, 5e-4, 2.5e-4)
+"""Plant integration steps [s] over which step-sensitive numbers are quoted (a range, or a value once converged)."""
+SWEEP_N = tuple(float(a) for a in range(44, 58, 2))
+"""Pushes [N] swept around the barrier's first failure."""
 
 
-def attempt(controller: str, amplitude: float, rate_hz: float, robot: Robot, duration: float = 3.0) -> tuple[RunResult, str | None]:
+def attempt(
+    controller: str,
+    amplitude: float,
+    rate_hz: float,
+    robot: Robot,
+    duration: float = 3.0,
+    plant_dt: float = 1e-3,
+    gains: VPPGains | None = None,
+) -> tuple[RunResult, str | None]:
     """Run the pulse experiment with 'vpp' or 'ppc'; return the run up to the failure (if any) and the error's text.
 
-    The plant is integrated with a 1 ms (or finer) step whatever the control rate.
+    The plant is integrated with a ``plant_dt`` (or finer) step whatever the control rate (RK3, the library's default).
     """
     dt = 1.0 / rate_hz
-    config = SimConfig(control_dt=dt, substeps=max(1, int(round(dt / 1e-3))))
+    config = SimConfig(control_dt=dt, substeps=max(1, int(round(dt / plant_dt))))
     pulse = paper_pulse(amplitude, "x") if amplitude != 0.0 else None
-    sim = Simulation(robot, make_controller(controller, VPPGains()), disturbances=[pulse] if pulse else [], config=config, record=True)
+    law = make_controller(controller, gains if gains is not None else VPPGains())
+    sim = Simulation(robot, law, disturbances=[pulse] if pulse else [], config=config, record=True)
     failure: str | None = None
     n = int(round(duration / dt))
     try:
@@ -91,85 +104,95 @@ def check() -> list[str]:
     hx = h(np.linspace(-3.0, 3.0, 6001))
     c.claim(bool(np.all(np.isfinite(hx)) and np.max(np.abs(hx)) <= np.pi / 4 + 1e-15), "h is defined everywhere and |h| <= pi/4")
 
-    vpp40, f1 = attempt("vpp", 40.0, 1000, robot)
-    ppc40, f2 = attempt("ppc", 40.0, 1000, robot)
-    if c.claim(f1 is None and f2 is None, f"40 N at 1 kHz: both laws run to the end ({f1 or f2 or 'no error'})"):
-        u_vpp = float(np.max(np.linalg.norm(vpp40.u, axis=1)))
-        u_ppc = float(np.max(np.linalg.norm(ppc40.u, axis=1)))
-        x_ppc = float(np.max(np.abs(ppc40.x)))
-        x_vpp = float(np.max(np.abs(vpp40.x)))
-        c.claim(x_ppc < 1.0, f"... the barrier keeps the 40 N pulse inside its funnel, max|x| = {x_ppc:.3f}")
-        c.claim(u_ppc > 3.0 * u_vpp, f"... at a price: peak |u| barrier {u_ppc:.0f} N m vs VPP {u_vpp:.0f} N m ({u_ppc / u_vpp:.1f}x)")
-        c.value("x40_ppc", x_ppc, "{:.2f}")
-        c.value("x40_vpp", x_vpp, "{:.0f}")
-        c.value("u40_ppc", u_ppc, "{:.0f}")
-        c.value("u40_vpp", u_vpp, "{:.0f}")
-        tj, ub, ua, crossed = torque_jump(vpp40)
-        c.claim(
-            crossed and ub > 3.0 * ua,
-            f"VPP's torque jumps where |x_i| crosses 1: |u| {ub:.0f} -> {ua:.0f} N m within one sample at t = {tj:.3f} s",
+    # the exercise: how close to the edge is the barrier's slope ten times the field's largest slope?
+    x10 = math.sqrt(0.9)
+    d = 1e-7
+    fd = float((ppc_epsilon(x10 + d) - ppc_epsilon(x10 - d)) / (2 * d))
+    c.claim(
+        abs(fd / (10.0 * np.pi**2 / 4) - 1.0) < 1e-6,
+        f"exercise: eps'(x) = 10 h'(0) at x = sqrt(0.9) = {x10:.4f} (finite difference of the library's eps: {fd:.4f} = 10 pi^2/4)",
+    )
+    c.value("x10", x10, "{:.3f}")
+    # 40 N at 1 kHz: VPP's peak torque is converged in the plant step, the barrier's is not (quoted as a range)
+    u_ppc, x_ppc, u_vpp = [], [], []
+    for pdt in PLANT_STEPS:
+        ppc40, f2 = attempt("ppc", 40.0, 1000, robot, plant_dt=pdt)
+        vpp40, f1 = attempt("vpp", 40.0, 1000, robot, plant_dt=pdt)
+        c.claim(f1 is None and f2 is None, f"40 N at 1 kHz, plant step {pdt * 1e3:g} ms: both laws run to the end")
+        u_ppc.append(float(np.max(np.linalg.norm(ppc40.u, axis=1))))
+        x_ppc.append(float(np.max(np.abs(ppc40.x))))
+        u_vpp.append(float(np.max(np.linalg.norm(vpp40.u, axis=1))))
+        if pdt == PLANT_STEPS[0]:
+            x_vpp = float(np.max(np.abs(vpp40.x)))
+            tj, ub, ua, crossed = torque_jump(vpp40)
+    c.claim(
+        max(x_ppc) < 1.0,
+        f"... the barrier keeps the 40 N pulse inside its funnel at every plant step, max|x| = {min(x_ppc):.3f}-{max(x_ppc):.3f}",
+    )
+    c.claim(
+        min(u_ppc) > 3.0 * max(u_vpp) and (max(u_vpp) - min(u_vpp)) < 0.5,
+        f"... at a price: peak |u| barrier {min(u_ppc):.0f}-{max(u_ppc):.0f} N m over plant steps 1, 0.5, 0.25 ms (not converged);"
+        f" VPP {u_vpp[-1]:.1f} N m at every step (spread {max(u_vpp) - min(u_vpp):.3f} N m)",
+    )
+    c.value("x40_ppc", max(x_ppc), "{:.2f}")
+    c.value("x40_vpp", x_vpp, "{:.0f}")
+    c.value("u40_ppc_lo", min(u_ppc), "{:.0f}")
+    c.value("u40_ppc_hi", max(u_ppc), "{:.0f}")
+    c.value("u40_vpp", u_vpp[-1], "{:.0f}")
+    c.claim(
+        crossed and ub > 3.0 * ua,
+        f"VPP's torque jumps where |x_i| crosses 1: |u| {ub:.0f} -> {ua:.0f} N m within one sample at t = {tj:.3f} s",
+    )
+    c.value("jump_before", ub, "{:.0f}")
+    c.value("jump_after", ua, "{:.0f}")
+    c.value("jump_t", tj, "{:.3f}")
+    # a sweep of pushes around the barrier's first failure, at three plant steps: where it fails is a property of the
+    # sampled, integrated loop near the edge: the first failure is the same at every step, the survivors above it are not
+    first, survivors = [], []
+    for pdt in PLANT_STEPS:
+        fails = [a for a in SWEEP_N if attempt("ppc", a, 1000, robot, plant_dt=pdt)[1] is not None]
+        first.append(fails[0] if fails else math.nan)
+        survivors.append(len([a for a in SWEEP_N if fails and a > fails[0] and a not in fails]))
+        c.note(
+            f"plant step {pdt * 1e3:g} ms: the barrier raises FunnelViolation at " + (", ".join(f"{a:.0f}" for a in fails) or "none") + " N"
         )
-        c.value("jump_before", ub, "{:.0f}")
-        c.value("jump_after", ua, "{:.0f}")
-        c.value("jump_t", tj, "{:.3f}")
-    # a sweep of pushes: the sampled barrier loop fails erratically near the edge; the field never does
-    sweep_n = [float(a) for a in range(30, 82, 2)]
-    fails, u_peak, vpp_back = [], [], []
-    for a in sweep_n:
-        res_p, fp_ = attempt("ppc", a, 1000, robot)
-        if fp_ is not None:
-            fails.append(a)
-        else:
-            u_peak.append(float(np.max(np.linalg.norm(res_p.u, axis=1))))
+    c.claim(
+        all(math.isfinite(f) for f in first) and min(first) == max(first),
+        f"pushes of {SWEEP_N[0]:.0f}-{SWEEP_N[-1]:.0f} N (step 2 N) at 1 kHz: the barrier first raises FunnelViolation at"
+        f" {min(first):.0f}-{max(first):.0f} N over the plant steps; survivors above it: {survivors}",
+    )
+    c.value("first_lo", min(first), "{:.0f}")
+    c.value("first_hi", max(first), "{:.0f}")
+    c.value("surv_coarse", survivors[0], "{:d}")
+    c.value("surv_fine", survivors[-1], "{:d}")
+    back = []
+    for a in (30.0, 50.0, 80.0):
         res_v, fv_ = attempt("vpp", a, 1000, robot)
         mv = pulse_metrics(res_v, paper_pulse(a), "x") if fv_ is None else None
-        vpp_back.append(mv is not None and mv.back_to_nominal_s is not None)
-    survivors_above = [a for a in sweep_n if fails and a > fails[0] and a not in fails]
-    c.claim(
-        bool(fails) and all(vpp_back),
-        f"pushes of 30-80 N (step 2 N) at 1 kHz: the barrier raises FunnelViolation at {len(fails)} of {len(sweep_n)}"
-        f" (first at {fails[0] if fails else float('nan'):.0f} N; above it {len(survivors_above)} still survive: erratic);"
-        " VPP runs every one and returns to nominal",
-    )
-    c.note("barrier failures at " + ", ".join(f"{a:.0f}" for a in fails) + " N")
-    c.value("n_fail", len(fails), "{:d}")
-    c.value("n_sweep", len(sweep_n), "{:d}")
-    c.value("first_fail", fails[0] if fails else float("nan"), "{:.0f}")
-    c.value("n_survive_above", len(survivors_above), "{:d}")
-    # the sampled loop: its spectral radius predicts the rate at which both laws lose the funnel
-    rad = {hz: zoh_stability("vpp", robot, control_rate=float(hz)) for hz in (1000, 500, 100, 50)}
-    c.claim(
-        rad[1000].stable and not rad[500].stable,
-        f"linearised 1-period map: spectral radius {rad[1000].spectral_radius:.3f} at 1 kHz (stable),"
-        f" {rad[500].spectral_radius:.2f} at 500 Hz",
-    )
-    for hz in (1000, 500, 100, 50):
-        c.value(f"rad{hz}", rad[hz].spectral_radius, "{:.3f}" if hz == 1000 else "{:.2f}")
-    c.value("funnel_rate", rad[1000].funnel_rate, "{:.0f}")
-    c.value("adt500", rad[500].funnel_rate / 500.0, "{:.2f}")
-    c.value("velocity_rate", rad[1000].velocity_rate, "{:.0f}")
-    for hz in (500, 100):
-        ppc_s, fp = attempt("ppc", 0.0, hz, robot)
-        c.claim(
-            fp is not None and fp.startswith("FunnelViolation"),
-            f"no pulse, {hz} Hz control: the barrier raises FunnelViolation at t = {ppc_s.t[-1]:.2f} s",
-        )
-        c.value(f"t{hz}_ppc", float(ppc_s.t[-1]), "{:.2f}")
-        vpp_s, fv = attempt("vpp", 0.0, hz, robot)
-        e_s = float(np.max(np.abs(vpp_s.e))) if fv is None else float("nan")
-        c.claim(
-            fv is None and e_s < 0.2 and bool(vpp_s.mode.any()),
-            f"no pulse, {hz} Hz control: VPP leaves the funnel but runs to the end with bounded error, max|e| = {1e3 * e_s:.0f} mm",
-        )
-        c.value(f"e{hz}_vpp", 1e3 * e_s, "{:.0f}")
-    vpp50, f7 = attempt("vpp", 0.0, 50, robot)
-    c.claim(
-        f7 is not None and f7.startswith("SimulationDiverged"),
-        f"no pulse, 50 Hz control: VPP diverges too at t = {vpp50.t[-1]:.2f} s (radius {rad[50].spectral_radius:.1f}; velocity loop"
-        f" Kv/lambda_min = {rad[50].velocity_rate:.0f} 1/s against 50 Hz)",
-    )
-    c.value("t50_vpp", float(vpp50.t[-1]), "{:.2f}")
+        back.append(mv is not None and mv.back_to_nominal_s is not None)
+    c.claim(all(back), "VPP runs the 30, 50 and 80 N pushes to the end and returns to nominal after each")
     return c.done()
+
+
+def figures() -> dict[str, Figure]:
+    """l02_transformations.png: k h(x) and k eps(x) near the centre and at the edge of the funnel (k = 0.4)."""
+    k = VPPGains().k
+    xs = np.linspace(-1.5, 1.5, 1201)
+    inside = np.abs(xs) < 1.0
+    eps = np.where(inside, k * ppc_epsilon(np.where(inside, xs, 0.0)), np.nan)
+    fig = Figure(figsize=(6.4, 3.0), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(xs, k * h(xs), label="k h(x), the vanishing field (bounded, 0 outside)")
+    ax.plot(xs, np.clip(eps, -3.0, 3.0), label="k eps(x), the log barrier (clipped at 3; undefined outside)")
+    ax.plot(xs, k * np.pi**2 / 4 * xs, ":", color="0.5", label="common slope at 0: k pi^2/4")
+    ax.axvspan(-1.5, -1.0, color="0.92")
+    ax.axvspan(1.0, 1.5, color="0.92")
+    ax.set_ylim(-3.2, 3.2)
+    ax.set_xlabel("x = e / rho")
+    ax.set_ylabel("[m/s]")
+    ax.set_title("same action near x = 0; at the edge the barrier blows up, the field vanishes", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    return {"l02_transformations.png": fig}
 
 
 def build(page: Page) -> None:
@@ -182,14 +205,13 @@ def build(page: Page) -> None:
     eps = np.where(np.abs(xs) < 1.0, np.clip(eps, -3.0, 3.0), np.nan)
     p_t.update(xs, 0.4 * h(xs), eps)
     with page.folder("Experiment"):
-        amp = gui.add_slider("pulse FE [N]", min=0.0, max=100.0, step=1.0, initial_value=40.0)
-        rate = gui.add_dropdown("control rate [Hz]", tuple(str(r) for r in RATES_HZ), initial_value="1000")
+        amp = gui.add_slider("pulse FE [N] (the paper's 0.1 s pulse, 1 kHz)", min=0.0, max=100.0, step=1.0, initial_value=40.0)
         readout = page.readout()
     p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "log barrier"])
     p_u = page.plot("|u| joint torque [N m]", ["VPP", "log barrier"])
 
     def update() -> None:
-        hz = float(rate.value)
+        hz = 1000.0
         vpp, fv = attempt("vpp", amp.value, hz, robot)
         ppc, fp = attempt("ppc", amp.value, hz, robot)
         t = vpp.t if vpp.t.size >= ppc.t.size else ppc.t
@@ -201,12 +223,7 @@ def build(page: Page) -> None:
 
         p_x.update(t, pad(np.clip(vpp.x[:, 0], -3, 3)), pad(np.clip(ppc.x[:, 0], -3, 3)))
         p_u.update(t, pad(np.linalg.norm(vpp.u, axis=1)), pad(np.linalg.norm(ppc.u, axis=1)))
-        st = zoh_stability("vpp", robot, control_rate=hz)
-        lines = [
-            f"sampled loop at {hz:.0f} Hz: spectral radius **{st.spectral_radius:.3f}** ("
-            + ("stable" if st.stable else "**unstable**: the funnel cannot hold")
-            + ")"
-        ]
+        lines = [f"measured at {hz:.0f} Hz control (the control rate itself: lesson 9)"]
         for name, res, fail in (("VPP", vpp, fv), ("log barrier", ppc, fp)):
             if fail:
                 lines.append(f"- **{name}** stopped at t = {res.t[-1]:.3f} s — {fail.split(':')[0]}")
@@ -217,7 +234,7 @@ def build(page: Page) -> None:
                 )
         readout.content = "\n".join(lines)
 
-    page.recompute(update, [amp, rate])
+    page.recompute(update, [amp])
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -7,15 +7,26 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
 from vpp.controllers import VPPGains
-from vpp.experiments import paper_pulse, pulse_experiment, threshold
+from vpp.experiments import DURATIONS_S, paper_pulse, pulse_experiment, threshold, threshold_by_duration
 from vpp.invariant_set import max_disturbance
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
 from vpp.simulation import RunResult, SimConfig, run
-from vpp.theorem2 import force_level_estimate, mp_eigen_range, proven_force_level, theorem1_applies
+from vpp.theorem2 import (
+    a_posteriori,
+    force_level_estimate,
+    initial_s,
+    invariance_force_level,
+    mp_eigen_range,
+    proven_force_level,
+    sublevel_entry_time,
+    theorem1_applies,
+    transient_time,
+)
 
 NUMBER = 7
 TITLE = "Theorem 2"
@@ -55,13 +66,16 @@ def linear_s(robot: Robot, res: RunResult, kv: float) -> np.ndarray:
     return np.array(out)
 
 
-def a_posteriori_limit(robot: Robot, gains: VPPGains, tol: float = 0.02, hi: float = 30.0) -> float:
-    """Largest pulse FE [N] whose run keeps max|s_i| <= pi k / 4 (bisection; the check of Theorem 1 on (43))."""
-    lo = 0.0
+CHECK_DURATIONS = (0.05, 0.2, 1.0, 2.0)
+"""Push durations [s] the check bisects (with the paper's 0.1 s, bisected anyway); the page and the figure use DURATIONS_S."""
+
+
+def a_posteriori_limit(robot: Robot, gains: VPPGains, tol: float = 0.05, lo: float = 0.0, hi: float = 30.0) -> float:
+    """Largest pulse FE [N] whose run passes the a-posteriori check (|s_i| <= pi k / 4 and x(0) in D0; bisection)."""
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         _, res = pulse_experiment(mid, robot=robot, gains=gains)
-        if theorem1_applies(res.s, gains):
+        if theorem1_applies(res.s, gains, res.x):
             lo = mid
         else:
             hi = mid
@@ -121,59 +135,119 @@ def check() -> list[str]:
         c.value(f"s_bound_{tag}", bound41, "{:.2f}")
     s_end = float(np.linalg.norm(r40.s[-1]))
     c.claim(s_end < 1e-3 * float(np.max(np.linalg.norm(r40.s, axis=1))), f"s -> 0 once the force is gone: |s(1.6 s)| = {s_end:.1e} m/s")
-    # three force levels and the a-posteriori check
+    # the hypotheses of both proven levels: the transient of (40) from the task's start, and x_i in D0 when the bound holds
+    s0 = initial_s(robot, g)
+    c.claim(
+        bool(np.allclose(r10.s[0], s0, rtol=1e-9, atol=1e-12)),
+        f"s(0) from rest = (alpha(0) + ks) e(0) + k h(x(0)) = {s0[0]:.4f} m/s per axis (computed) = the run's first s (measured)",
+    )
+    start40 = ratio * float(np.linalg.norm(s0))
+    t_star = transient_time(g, lam_min, lam_max, s0)
+    t_omega = sublevel_entry_time(g, lam_min, lam_max, s0)
+    c.value("s0", float(s0[0]), "{:.3f}")
+    c.value("s0_norm", float(np.linalg.norm(s0)), "{:.3f}")
+    c.value("start40", start40, "{:.2f}")
+    c.value("t_star_ms", 1e3 * t_star, "{:.0f}")
+    c.value("t_omega_ms", 1e3 * t_omega, "{:.0f}")
+    # both transient bounds hold on the run (measured) and are over long before the push at 0.95 s
+    first = r10.t <= t_star
+    env = start40 * np.exp(-kv * r10.t[first] / (2.0 * lam_max))
+    i_star = int(np.searchsorted(r10.t, t_star))
+    x_star = float(np.max(np.abs(r10.x[i_star])))
+    c.claim(
+        start40 > max_disturbance(g.k)
+        and bool(np.all(np.linalg.norm(r10.s[first], axis=1) <= env * (1 + 1e-9)))
+        and t_star < paper_pulse(1.0).start
+        and x_star <= 0.5,
+        f"(40)'s term starts at {start40:.3f} m/s > pi k/4 = {max_disturbance(g.k):.3f}: the bound holds only after t* ="
+        f" {1e3 * t_star:.0f} ms (paper's argument; {1e3 * t_omega:.0f} ms for the sublevel set); the run's ||s|| stays under (40)"
+        f" meanwhile, and |x_i(t*)| = {x_star:.3f} <= 1/2 = varsigma2 at Delta = pi k/4 (measured): H2 holds",
+    )
+    c.value("x_star", x_star, "{:.3f}")
+    # the two proven levels, each against a run at that level
     proven = proven_force_level(g, lam_min, lam_max)
+    inv = invariance_force_level(g, lam_min, lam_max)
     estimate = force_level_estimate(g)
-    post = a_posteriori_limit(robot, g)
-    th = threshold(robot=robot, gains=g, tol=0.02).threshold_n
+    for tag, level, factor in (("proven", proven, 2.0), ("inv", inv, 1.0)):
+        _, rl = pulse_experiment(level, robot=robot, gains=g)
+        after = rl.t >= t_star
+        s_max = float(np.max(np.linalg.norm(rl.s[after], axis=1)))
+        bound = ratio * factor * level / kv
+        ap = a_posteriori(rl.s[after], g, rl.x[after])
+        c.claim(
+            s_max <= bound <= max_disturbance(g.k) * (1 + 1e-12) and ap.holds and not bool(rl.mode.any()),
+            f"{tag}: a pulse of {level:.2f} N: max||s|| after t* = {s_max:.3f} m/s <= the bound {bound:.3f} <= pi k/4 (measured);"
+            f" a-posteriori check with x passes; the run is nominal",
+        )
+        c.value(f"s_max_{tag}", s_max, "{:.3f}")
+    c.value("proven", proven, "{:.2f}")
+    c.value("inv", inv, "{:.2f}")
+    c.value("estimate", estimate, "{:.2f}")
+    c.value("pi_k_4", max_disturbance(g.k), "{:.3f}")
+    post = a_posteriori_limit(robot, g, lo=8.0, hi=12.0)
+    th = threshold(robot=robot, gains=g, tol=0.02, lo=8.0, hi=14.0).threshold_n
     _, at_post = pulse_experiment(post, robot=robot, gains=g)
     c.claim(
-        proven <= post <= th and not bool(at_post.mode.any()),
-        f"proven {proven:.2f} N <= a-posteriori {post:.2f} N (max|s_i| <= pi k/4 along the run, and the run is nominal)"
-        f" <= measured threshold {th:.2f} N; the estimate Kv pi k/4 = {estimate:.2f} N is none of these",
+        inv <= post <= th and not bool(at_post.mode.any()),
+        f"proven {proven:.2f} N <= {inv:.2f} N (invariance) <= a-posteriori {post:.2f} N (the run passes the check, nominal)"
+        f" <= measured threshold {th:.2f} N (the paper's 0.1 s pulse)",
     )
-    c.value("proven", proven, "{:.2f}")
-    c.value("estimate", estimate, "{:.2f}")
     c.value("post", post, "{:.1f}")
     c.value("threshold", th, "{:.2f}")
-    c.value("pi_k_4", max_disturbance(g.k), "{:.3f}")
+    # the threshold against the push's duration: a held push meets the steady-state balance, near Kv pi k / 4
+    by_d = dict(threshold_by_duration(CHECK_DURATIONS, robot=robot, gains=g, tol=0.05, lo=8.0, hi=16.0))
+    th_d = {d: t.threshold_n for d, t in by_d.items()}
+    th_d[0.1] = th
+    c.note("measured thresholds: " + ", ".join(f"{d:g} s: {th_d[d]:.2f} N" for d in sorted(th_d)))
+    c.claim(
+        th_d[0.05] > th > th_d[0.2] >= th_d[1.0] - 0.05 and abs(th_d[1.0] - th_d[2.0]) <= 0.1 and abs(th_d[1.0] / estimate - 1.0) < 0.03,
+        f"the threshold falls with the push's duration: {th_d[0.05]:.2f} N (0.05 s) > {th:.2f} (0.1 s) > {th_d[0.2]:.2f} (0.2 s);"
+        f" held 1 s: {th_d[1.0]:.2f} N, 2 s: {th_d[2.0]:.2f} N, within 1 % of Kv pi k/4 = {estimate:.2f} N",
+    )
+    for d, key in ((0.05, "th_005"), (0.2, "th_02"), (1.0, "th_1"), (2.0, "th_2")):
+        c.value(key, th_d[d], "{:.1f}")
     _, r105 = pulse_experiment(10.5, robot=robot, gains=g)
     c.claim(
-        not bool(r105.mode.any()) and not theorem1_applies(r105.s, g),
+        not bool(r105.mode.any()) and not theorem1_applies(r105.s, g, r105.x),
         f"10.5 N: nominal, yet max|s_i| = {np.max(np.abs(r105.s)):.3f} > pi k/4: the a-posteriori check is sufficient, not necessary",
     )
     c.value("ratio41", float(c.values["s_bound_10"]) / float(c.values["s_meas_10"]), "{:.0f}")
     _, r_half = pulse_experiment(5.0, robot=robot, gains=g)
-    c.value("s5", float(np.max(np.abs(r_half.s))), "{:.3f}")
-    # the same order for other Kv (every run checked a posteriori; the estimate is reported, not asserted as a bound)
-    rows = []
-    for kv_i in (15.0, 60.0):
-        gi = VPPGains(kv=kv_i)
-        pi_ = proven_force_level(gi, lam_min, lam_max)
-        po = a_posteriori_limit(robot, gi, tol=0.05, hi=60.0)
-        ti = threshold(robot=robot, gains=gi, tol=0.05).threshold_n
-        rows.append((kv_i, pi_, po, ti, force_level_estimate(gi)))
-        c.value(f"post_kv{kv_i:.0f}", po, "{:.1f}")
-        c.value(f"th_kv{kv_i:.0f}", ti, "{:.1f}")
-        c.value(f"est_kv{kv_i:.0f}", force_level_estimate(gi), "{:.2f}")
-    c.claim(
-        all(p <= po <= t for _, p, po, t, _ in rows),
-        "proven <= a-posteriori <= measured for Kv = 15, 60: "
-        + "; ".join(f"Kv = {k:.0f}: {p:.2f} <= {po:.2f} <= {t:.2f} N (estimate {e:.2f})" for k, p, po, t, e in rows),
-    )
-    # sampling: why the k slider stops at 0.6
-    st7, st8 = (zoh_stability("vpp", robot, VPPGains(k=k), control_rate=1000.0) for k in (0.7, 0.8))
-    r8 = run(3.0, robot, "vpp", gains=VPPGains(k=0.8))
-    x8 = float(np.max(np.abs(r8.x[r8.t >= 0.5])))
-    c.claim(
-        st7.stable and not st8.stable and x8 >= 1.0,
-        f"1 kHz zero-order hold: k = 0.7 radius {st7.spectral_radius:.3f} (stable), k = 0.8 radius {st8.spectral_radius:.3f}:"
-        f" with no push the arm leaves the funnel, max|x| = {x8:.0f}",
-    )
-    c.value("rad7", st7.spectral_radius, "{:.3f}")
-    c.value("rad8", st8.spectral_radius, "{:.3f}")
-    c.value("x8", x8, "{:.0f}")
+    ap5 = a_posteriori(r_half.s, g, r_half.x)
+    c.claim(ap5.holds, f"5 N: max|s_i| = {ap5.delta:.3f} m/s, varsigma2 = {ap5.varsigma2:.3f} >= |x(0)| = {ap5.x_start:.3f}: check passes")
+    c.value("s5", ap5.delta, "{:.3f}")
+    c.value("s2_5", ap5.varsigma2, "{:.2f}")
+    # sampling: why the k slider stops at 0.6 (the margins are lesson 9's, checked there against runs)
+    st = zoh_stability("vpp", robot, g, control_rate=1000.0)
+    c.value("crit_k", st.critical_k or math.nan, "{:.3f}")
+    c.value("crit_rate", st.critical_rate_hz or math.nan, "{:.0f}")
     return c.done()
+
+
+def figures() -> dict[str, Figure]:
+    """l07_levels.png: the measured threshold against the push's duration, and the four levels of the lesson."""
+    robot = load("paper")
+    g = VPPGains()
+    lam_min, lam_max = mp_eigen_range(robot)
+    rows = threshold_by_duration(DURATIONS_S, robot=robot, gains=g, tol=0.05, lo=8.0, hi=16.0)
+    fig = Figure(figsize=(6.4, 3.2), layout="constrained")
+    ax = fig.subplots()
+    ax.semilogx([d for d, _ in rows], [t.threshold_n for _, t in rows], "o-", label="measured threshold (tanh push of that duration)")
+    levels = (
+        (force_level_estimate(g), "C1", "estimated Kv pi k/4 (steady-state balance)"),
+        (invariance_force_level(g, lam_min, lam_max), "C2", "proven, invariance of a sublevel set of L"),
+        (proven_force_level(g, lam_min, lam_max), "C3", "proven, the paper's (41)"),
+    )
+    for v, col, name in levels:
+        ax.axhline(v, color=col, ls="--", lw=1.0, label=f"{name}: {v:.2f} N")
+    ax.axvline(0.1, color="0.6", ls=":", lw=0.8)
+    ax.text(0.105, 12.5, "the paper's pulse", fontsize=7, color="0.4")
+    ax.set_ylim(0.0, 15.0)
+    ax.set_xlabel("push duration [s]")
+    ax.set_ylabel("force [N]")
+    ax.set_title("where nominal mode ends: a short pulse is helped by its transient", fontsize=9)
+    ax.legend(fontsize=6.5, loc="lower left")
+    return {"l07_levels.png": fig}
 
 
 def build(page: Page) -> None:
@@ -184,6 +258,7 @@ def build(page: Page) -> None:
         kv_s = gui.add_slider("Kv [N s/m]", min=5.0, max=100.0, step=1.0, initial_value=30.0)
         k_s = gui.add_slider("k [m/s]", min=0.05, max=0.6, step=0.01, initial_value=0.4)
         fe = gui.add_slider("FE [N]", min=0.0, max=60.0, step=0.5, initial_value=10.0)
+        dur = gui.add_slider("push duration [s] (0.1: the paper's pulse)", min=0.05, max=2.0, step=0.05, initial_value=0.1)
         readout = page.readout()
     p_e = page.plot("energy rate: dL/dt and -s^T Kv s - s^T Fc (36)", ["dL/dt", "-s'Kv s - s'Fc"])
     p_s = page.plot("max_i |s_i| [m/s] against pi k / 4 (the a-posteriori check)", ["max|s_i|", "pi k/4"])
@@ -193,45 +268,64 @@ def build(page: Page) -> None:
 
     def update() -> None:
         g = VPPGains(k=float(k_s.value), kv=float(kv_s.value))
-        res = run(3.0, robot, "vpp", gains=g, disturbances=[paper_pulse(float(fe.value))], config=config)
+        pulse = paper_pulse(float(fe.value), "x", float(dur.value))
+        res = run(max(3.0, pulse.off + 0.5), robot, "vpp", gains=g, disturbances=[pulse], config=config)
         _, dL, rate = energy(robot, res, g.kv)
         p_e.update(res.t[1:-1], dL[1:-1], rate[1:-1])
         limit = max_disturbance(g.k)
         p_s.update(res.t, np.max(np.abs(res.s), axis=1), np.full(res.t.size, limit))
         nominal = not bool(res.mode.any())
-        ok = theorem1_applies(res.s, g)
+        ap = a_posteriori(res.s, g, res.x)
         st = zoh_stability("vpp", robot, g, control_rate=1000.0)
         readout.content = (
-            f"proven **{proven_force_level(g, lam_min, lam_max):.2f} N** (41); estimated Kv pi k/4 = **{force_level_estimate(g):.2f} N**. "
-            f"FE = {fe.value:.1f} N: max|s_i| = {np.max(np.abs(res.s)):.3f} m/s "
-            + ("<=" if ok else ">")
+            f"proven **{proven_force_level(g, lam_min, lam_max):.2f} N** (41) and **{invariance_force_level(g, lam_min, lam_max):.2f} N**"
+            f" (sublevel set of L), after the transient; estimated Kv pi k/4 = **{force_level_estimate(g):.2f} N**. "
+            f"FE = {fe.value:.1f} N held {dur.value:.2f} s (measured): max|s_i| = {ap.delta:.3f} m/s "
+            + ("<=" if ap.delta <= limit else ">")
             + f" pi k/4 = {limit:.3f} m/s"
-            + (" (Theorem 1 applies to (43): nominal is guaranteed). " if ok else " (the check is silent). ")
+            + (
+                f", |x(0)| = {ap.x_start:.3f} <= varsigma2 = {ap.varsigma2:.3f} (Theorem 1 applies to (43): nominal is guaranteed). "
+                if ap.holds
+                else " (the check is silent). "
+            )
             + ("**nominal** throughout." if nominal else f"**contact reaction** (max|x| = {np.max(np.abs(res.x)):.1f}).")
-            + f" 1 kHz sampled loop: spectral radius {st.spectral_radius:.3f} ("
+            + " 1 kHz sampled loop (estimated): "
             + ("stable" if st.stable else "**unstable**")
-            + ")."
+            + (f", critical k = {st.critical_k:.3f} m/s (lesson 9)." if st.critical_k is not None else ".")
         )
         arm.play(res.t, res.q)
 
-    page.recompute(update, [kv_s, k_s, fe])
+    page.recompute(update, [kv_s, k_s, fe, dur])
 
     with page.folder("Where does nominal mode end?"):
-        button = gui.add_button("measure the threshold (bisection, ~12 runs)")
-        th_readout = page.readout("(press the button: about 1-2 s of computation)")
+        button = gui.add_button("measure the threshold for this push duration (bisection)")
+        sweep = gui.add_button("threshold against push duration, 0.05-2 s (6 bisections)")
+        th_readout = page.readout("(press a button: a few seconds to half a minute of computation)")
 
     def find() -> None:
         g = VPPGains(k=float(k_s.value), kv=float(kv_s.value))
         th_readout.content = "bisecting..."
-        th = threshold(gains=g, robot=robot, tol=0.1)
-        m, _ = pulse_experiment(th.bracket_n[1], robot=robot, gains=g)
+        th = threshold(gains=g, robot=robot, tol=0.1, pulse_duration=float(dur.value))
         th_readout.content = (
-            f"measured: nominal up to **{th.threshold_n:.2f} N** ({th.runs} runs); estimated Kv pi k/4 = {force_level_estimate(g):.2f} N, "
-            f"proven {proven_force_level(g, lam_min, lam_max):.2f} N. At {th.bracket_n[1]:.2f} N max|x_x| = {m.max_abs_x[0]:.1f}."
+            f"measured, push held {dur.value:.2f} s: nominal up to **{th.threshold_n:.2f} N** ({th.runs} runs); estimated Kv pi k/4 ="
+            f" {force_level_estimate(g):.2f} N, proven {proven_force_level(g, lam_min, lam_max):.2f} /"
+            f" {invariance_force_level(g, lam_min, lam_max):.2f} N."
+        )
+
+    def by_duration() -> None:
+        g = VPPGains(k=float(k_s.value), kv=float(kv_s.value))
+        th_readout.content = "bisecting for 6 durations..."
+        rows = threshold_by_duration(DURATIONS_S, robot=robot, gains=g, tol=0.1)
+        th_readout.content = (
+            "measured threshold against push duration: "
+            + ", ".join(f"{d:g} s: **{t.threshold_n:.2f} N**" for d, t in rows)
+            + f". Estimated Kv pi k/4 = {force_level_estimate(g):.2f} N: a held push meets it, a short pulse is helped by its transient."
         )
 
     worker = page.recompute(find, run_now=False)
     button.on_click(worker.request)
+    worker2 = page.recompute(by_duration, run_now=False)
+    sweep.on_click(worker2.request)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -219,6 +219,26 @@ def threshold(
     return Threshold(threshold_n=lo, bracket_n=(lo, hi), runs=runs)
 
 
+def threshold_by_duration(
+    durations: tuple[float, ...] = DURATIONS_S,
+    axis: str = "x",
+    robot: Robot | str = "paper",
+    gains: VPPGains | None = None,
+    performance: Performance | None = None,
+    config: SimConfig | None = None,
+    tol: float = 0.05,
+    lo: float = 0.0,
+    hi: float = 60.0,
+) -> list[tuple[float, Threshold]]:
+    """The experiment 'threshold against push duration': (duration [s], :func:`threshold`) for each push duration.
+
+    A short pulse ends before s has reached -Fc / Kv (the velocity loop lags), so it needs more force to leave the
+    funnel; a push held long enough meets the steady-state balance, close to Kv pi k / 4.
+    """
+    rob = _robot(robot)
+    return [(float(d), threshold(axis, rob, gains, performance, config, lo=lo, hi=hi, tol=tol, pulse_duration=d)) for d in durations]
+
+
 @dataclass(frozen=True)
 class WallMetrics:
     """Numbers of one obstacle run (the ``vpp wall --json`` keys)."""

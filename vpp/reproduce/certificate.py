@@ -35,7 +35,7 @@ def certificate(res: RunResult, gains: VPPGains) -> Certificate:
     """The a-posteriori check of one run of the VPP law with these gains (:func:`vpp.theorem2.theorem1_applies`, and the start in D0)."""
     deltas = np.max(np.abs(res.s), axis=0)
     x0 = np.abs(res.x[0])
-    ok = theorem1_applies(res.s, gains)
+    ok = theorem1_applies(res.s, gains, res.x)
     for delta, start in zip(deltas, x0, strict=True):
         try:
             ok = ok and bool(start <= invariant_set(float(delta), gains.k).varsigma2)

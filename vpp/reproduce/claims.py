@@ -88,10 +88,10 @@ def threshold_12n(s: Summary) -> Claim:
     dev = (th.threshold_n - paper) / paper
     return Claim(
         "threshold_12n",
-        f"Nominal performance for pulses up to approximately {paper:g} N (k = {th.k:g})",
+        f"Nominal performance for pulses up to approximately {paper:g} N (k = {th.k:g}; the paper's 0.1 s tanh pulse)",
         f"≈ {paper:g} N",
         f"{th.threshold_n:.2f} N at {th.control_rate_hz:g} Hz (bisection to {s.setup.threshold_tol_n:g} N), {dev:+.1%} from {paper:g} N; "
-        f"{thf.threshold_n:.2f} N at {thf.control_rate_hz:g} Hz",
+        f"{thf.threshold_n:.2f} N at {thf.control_rate_hz:g} Hz (a push held 1 s leaves earlier, near Kv·πk/4: lesson 7)",
         f"within {THRESHOLD_REL_TOL:.0%} of {paper:g} N",
         abs(dev) <= THRESHOLD_REL_TOL,
     )

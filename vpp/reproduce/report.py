@@ -18,6 +18,7 @@ from pathlib import Path
 from vpp.invariant_set import max_disturbance
 from vpp.reproduce.claims import LABELS
 from vpp.reproduce.summary import InvariantSetCheck, Summary
+from vpp.theorem2 import invariance_force_level
 
 HEADER = ["| # | Paper's claim (Section IV) | Paper | Measured here | Pass criterion | Result |", "|---|---|---|---|---|---|"]
 START, END = "<!-- figures:start", "<!-- figures:end -->"
@@ -63,7 +64,9 @@ def force_levels(s: Summary) -> list[str]:
         transient = (
             f"From rest with the task's initial error, (40)'s transient term √(λM/λm)‖s(0)‖ = {bound0:.3f} m/s starts above "
             f"πk/4 = {limit:.3f} m/s and falls below it after {math.log(bound0 / limit) / rate:.3f} s "
-            f"(rate kv/(2λM) = {rate:.2f} 1/s), so (42) alone does not cover the first instants; the a-posteriori check does."
+            f"(rate kv/(2λM) = {rate:.2f} 1/s), so (42) alone does not cover the first instants; the a-posteriori check does. "
+            "Hypotheses of this level: H1, the bound holds from then on; H2, x_i lies in D0 (|x_i| ≤ ς2 = 1/2 at Δ = πk/4) "
+            "at that instant (read from the run by the a-posteriori check)."
         )
     else:
         transient = f"(40)'s transient term √(λM/λm)‖s(0)‖ = {bound0:.3f} m/s is below πk/4 = {limit:.3f} m/s from the start."
@@ -75,10 +78,15 @@ def force_levels(s: Summary) -> list[str]:
         f"- **Proven** (from (41)): ‖s‖ ≤ √(λM/λm)·2‖Fc‖/kv keeps every |s_i| ≤ πk/4, Theorem 1's condition on each row of (43), "
         f"for ‖Fc‖ ≤ kv·πk/(8√(λM/λm)). With λ(Mp) in [{t.mp_lambda_min_kg:.3f}, {t.mp_lambda_max_kg:.3f}] kg along the task "
         f"(√(λM/λm) = {ratio:.2f}): **{t.proven_n:.2f} N** (k = {s.threshold_k2.k:g}: {t.proven_k2_n:.2f} N). {transient}",
+        f"- **Proven, without the factor 2** (invariance of the sublevel set {{L ≤ λM (‖Fc‖/kv)²/2}}: (37) kept whole instead of "
+        f"split as in (38)): ‖s‖ ≤ √(λM/λm)·‖Fc‖/kv, so **{invariance_force_level(g, t.mp_lambda_min_kg, t.mp_lambda_max_kg):.2f} N**, "
+        "under the same hypotheses H1 and H2 (lesson 7 derives both).",
         f"- **Estimated** (the paper's steady-state reading ‖s‖ ∼ ‖Fc‖/kv put into πk/4): Kv·πk/4 = **{t.estimate_n:.2f} N** "
         f"(k = {s.threshold_k2.k:g}: {t.estimate_k2_n:.2f} N). An approximation, not a bound: "
-        "nothing guarantees that it lies below the threshold.",
-        f"- **Measured** (bisection on the pulse amplitude): **{s.threshold.threshold_n:.2f} N** at {s.threshold.control_rate_hz:g} Hz, "
+        "nothing guarantees that it lies below the threshold. It is the right figure for a sustained force (s settles at "
+        "-Fc/Kv): a push held 1 s leaves the funnel at about that level (`vpp threshold --duration 1`, lesson 7).",
+        f"- **Measured** (bisection on the amplitude of the paper's 0.1 s tanh pulse, which its transient helps): "
+        f"**{s.threshold.threshold_n:.2f} N** at {s.threshold.control_rate_hz:g} Hz, "
         f"{s.threshold_fast.threshold_n:.2f} N at {s.threshold_fast.control_rate_hz:g} Hz "
         f"(k = {s.threshold_k2.k:g}: {s.threshold_k2.threshold_n:.2f} N).",
         f"- **A-posteriori check** ({a.rule}): it certifies {level}; {n_cert} of {len(a.sweep_certified)} sweep runs are certified; "

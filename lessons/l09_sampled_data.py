@@ -1,0 +1,270 @@
+"""Lesson 9 — Sampled data: the control rate. The zero-order-hold loop, the mode that goes unstable, critical k and rate."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
+
+from lessons._page import Claims, Page, lesson_main
+from lessons.l02_barrier import attempt
+from vpp.controllers import VPPGains
+from vpp.errors import FunnelViolation, SimulationDiverged
+from vpp.experiments import is_nominal
+from vpp.performance import Performance
+from vpp.robot import Robot, load
+from vpp.sampling import funnel_rate, mode_radii, task_lambdas, zoh_stability
+from vpp.simulation import SimConfig, run
+
+NUMBER = 9
+TITLE = "Sampled data: the control rate"
+MARKDOWN = "09_sampled_data.md"
+
+RATES_HZ = (2000, 1000, 700, 500, 200, 100, 50)
+PLANT_STEPS = (1e-3, 5e-4, 2.5e-4)
+"""Plant integration steps [s] over which step-sensitive numbers are quoted (as a range, or once converged)."""
+
+U_NOMINAL = 10.0
+"""About the largest |u| [N m] of the paper's task without push at 1 kHz (checked in :func:`check`)."""
+
+HOLD = 6.0
+"""No-push runs for the stability verdicts last this long [s]: the task (3 s), then 3 s holding its end pose."""
+
+
+def leaves(robot: Robot, gains: VPPGains, hz: float) -> tuple[bool, float]:
+    """(the no-push run leaves the funnel after 0.5 s or diverges, max|x| after 0.5 s): the simulated verdict of the sampled loop."""
+    config = SimConfig(control_dt=1.0 / hz, substeps=max(1, int(round(1000.0 / hz))))
+    try:
+        res = run(HOLD, robot, "vpp", gains=gains, config=config)
+    except (SimulationDiverged, FunnelViolation):
+        return True, math.inf
+    after = res.t >= 0.5
+    x = float(np.max(np.abs(res.x[after])))
+    return x >= 1.0, x
+
+
+def loop_radii(gains: VPPGains, hz: float, lams: np.ndarray, perf: Performance | None = None) -> np.ndarray:
+    """|z| of the 2-state loop of each eigenvalue of Mp (the decoupled blocks of the one-period map)."""
+    p = perf if perf is not None else Performance()
+    a = funnel_rate(gains, p)
+    b = gains.kv / lams
+    return mode_radii(-a * b, -(a + b), 1.0 / hz)
+
+
+def check() -> list[str]:
+    c = Claims("lesson 9")
+    robot = load("paper")
+    g = VPPGains()
+    st = zoh_stability("vpp", robot, g, control_rate=1000.0)
+    lams = task_lambdas(robot)
+    lam_max = float(lams.max())
+    # the spectral radius is the slow mode of the heavy direction: exp(-Kv dt / lam_max), whatever k
+    slow = math.exp(-g.kv * 1e-3 / lam_max)
+    c.claim(
+        abs(st.spectral_radius - slow) < 1e-4,
+        f"1 kHz: spectral radius {st.spectral_radius:.4f} = exp(-Kv dt / lam_max) = {slow:.4f} (lam_max = {lam_max:.2f} kg, computed"
+        " independently): the heavy direction's velocity loop",
+    )
+    radii = [zoh_stability("vpp", robot, VPPGains(k=k)).spectral_radius for k in (0.4, 0.6, 0.7)]
+    c.claim(max(radii) - min(radii) < 1e-5, "... the same at k = 0.4, 0.6 and 0.7: " + ", ".join(f"{r:.5f}" for r in radii))
+    c.value("rad1000", st.spectral_radius, "{:.3f}")
+    c.value("lam_max", lam_max, "{:.2f}")
+    c.value("lam_min", st.lambda_min, "{:.3f}")
+    c.value("funnel_rate", st.funnel_rate, "{:.0f}")
+    c.value("velocity_rate", st.velocity_rate, "{:.0f}")
+    c.value("slow_rate", g.kv / lam_max, "{:.1f}")
+    assert st.critical_k is not None and st.critical_rate_hz is not None and st.critical_mode_abs is not None
+    c.value("mode_abs", st.critical_mode_abs, "{:.3f}")
+    c.value("mode_lam", st.critical_mode_lambda or math.nan, "{:.3f}")
+    c.value("crit_k", st.critical_k, "{:.3f}")
+    c.value("crit_rate", st.critical_rate_hz, "{:.0f}")
+    c.value("adt", st.funnel_rate * 1e-3, "{:.2f}")
+    c.value("adt500", st.funnel_rate / 500.0, "{:.2f}")
+    # the margins against simulation: just below / above critical k at 1 kHz, just above / below the critical rate
+    below_k, x_below = leaves(robot, VPPGains(k=0.97 * st.critical_k), 1000.0)
+    above_k, x_above = leaves(robot, VPPGains(k=1.03 * st.critical_k), 1000.0)
+    c.claim(
+        not below_k and above_k,
+        f"simulated, no push, 1 kHz: k = {0.97 * st.critical_k:.3f} (3 % below critical_k {st.critical_k:.3f}) stays in the funnel"
+        f" (max|x| = {x_below:.2f}); k = {1.03 * st.critical_k:.3f} (3 % above) leaves it (max|x| = {x_above:.3g})",
+    )
+    fast, x_fast = leaves(robot, g, 1.03 * st.critical_rate_hz)
+    slow_r, x_slow = leaves(robot, g, 0.97 * st.critical_rate_hz)
+    c.claim(
+        not fast and slow_r,
+        f"simulated, no push, the paper's gains: {1.03 * st.critical_rate_hz:.0f} Hz (3 % above critical_rate_hz"
+        f" {st.critical_rate_hz:.0f}) stays in (max|x| = {x_fast:.2f}); {0.97 * st.critical_rate_hz:.0f} Hz leaves (max|x| = {x_slow:.3g})",
+    )
+    c.value("x_below", x_below, "{:.2f}")
+    st500 = zoh_stability("vpp", robot, g, control_rate=500.0)
+    c.value("rad500", st500.spectral_radius, "{:.2f}")
+    c.claim(
+        st500.funnel_rate / 500.0 < 2.0 and not st500.stable,
+        f"500 Hz: a dt = {st500.funnel_rate / 500.0:.2f} < 2 (the funnel loop alone would be stable), radius {st500.spectral_radius:.2f}",
+    )
+    nominal_run, _ = attempt("vpp", 0.0, 1000, robot)
+    u_nom = float(np.max(np.linalg.norm(nominal_run.u, axis=1)))
+    c.claim(u_nom < 20.0, f"no push, 1 kHz: peak |u| = {u_nom:.2f} N m (the task's own torque)")
+    c.value("u_nom", u_nom, "{:.1f}")
+    c.value("u_nom_int", u_nom, "{:.0f}")
+    # no push at 500 Hz and 100 Hz over plant steps: the barrier fails, VPP leaves the funnel with huge torques
+    for hz in (500, 100):
+        t_fail, e_max, u_max, out = [], [], [], []
+        for pdt in PLANT_STEPS:
+            ppc, fp = attempt("ppc", 0.0, hz, robot, plant_dt=pdt)
+            vpp, fv = attempt("vpp", 0.0, hz, robot, plant_dt=pdt)
+            c.claim(
+                fp is not None and fp.startswith("FunnelViolation") and fv is None and bool(vpp.mode.any()),
+                f"no push, {hz} Hz, plant step {pdt * 1e3:g} ms: the barrier raises FunnelViolation at t = {ppc.t[-1]:.3f} s;"
+                f" VPP leaves the funnel (max|e| = {1e3 * np.max(np.abs(vpp.e)):.1f} mm,"
+                f" peak |u| = {np.max(np.linalg.norm(vpp.u, axis=1)):.0f} N m)",
+            )
+            t_fail.append(float(ppc.t[-1]))
+            e_max.append(1e3 * float(np.max(np.abs(vpp.e))))
+            u_max.append(float(np.max(np.linalg.norm(vpp.u, axis=1))))
+            out.append(100.0 * float(np.mean(np.any(vpp.mode, axis=1))))
+        c.value(f"t{hz}_lo", min(t_fail), "{:.2f}")
+        c.value(f"t{hz}_hi", max(t_fail), "{:.2f}")
+        c.value(f"e{hz}_lo", min(e_max), "{:.0f}")
+        c.value(f"e{hz}_hi", max(e_max), "{:.0f}")
+        c.value(f"u{hz}_lo", min(u_max) / 1e3, "{:.1f}")
+        c.value(f"u{hz}_hi", max(u_max) / 1e3, "{:.1f}")
+        c.value(f"out{hz}", min(out), "{:.0f}")
+        c.value(f"e{hz}_fine", e_max[-1], "{:.0f}")
+        c.value(f"u{hz}_fine", u_max[-1], "{:.0f}")
+        if hz == 100:
+            c.claim(
+                abs(e_max[-1] - e_max[-2]) < 1.0 and abs(u_max[-1] - u_max[-2]) < 1.0,
+                f"100 Hz: VPP's max|e| converged at plant steps 0.5 and 0.25 ms ({e_max[-2]:.1f}, {e_max[-1]:.1f} mm;"
+                f" {e_max[0]:.1f} mm at 1 ms)",
+            )
+        c.claim(
+            min(u_max) > 10.0 * u_nom,
+            f"{hz} Hz: VPP's peak torque {min(u_max):.0f}-{max(u_max):.0f} N m over the plant steps, more than 10x the"
+            f" {u_nom:.1f} N m of the task at 1 kHz: not a usable loop",
+        )
+    for pdt in PLANT_STEPS:
+        vpp50, f50 = attempt("vpp", 0.0, 50, robot, plant_dt=pdt)
+        c.claim(
+            f50 is not None and f50.startswith("SimulationDiverged"),
+            f"no push, 50 Hz, plant step {pdt * 1e3:g} ms: VPP diverges at t = {vpp50.t[-1]:.2f} s",
+        )
+        c.value("t50_vpp", float(vpp50.t[-1]), "{:.2f}")
+    # the design exercise: hold a sustained 15 N push at 1 kHz with a stable sampled loop
+    design = VPPGains(k=0.4, kv=60.0)
+    sd = zoh_stability("vpp", robot, design, control_rate=1000.0)
+    held = is_nominal(15.0, robot=robot, gains=design, pulse_duration=1.0)
+    paper_held = is_nominal(15.0, robot=robot, gains=g, pulse_duration=1.0)
+    design_leaves, x_design = leaves(robot, design, 1000.0)
+    c.claim(
+        sd.stable
+        and sd.critical_k is not None
+        and design.k < sd.critical_k
+        and held
+        and not paper_held
+        and not design_leaves
+        and design.kv * math.pi * design.k / 4 > 15.0,
+        f"design Kv = 60, k = 0.4: Kv pi k/4 = {design.kv * math.pi * design.k / 4:.2f} N > 15 N, critical_k at 1 kHz"
+        f" {sd.critical_k:.3f} > 0.4 (radius {sd.spectral_radius:.3f}); simulated: no growth without push (max|x| = {x_design:.2f}),"
+        " a 15 N push held 1 s stays nominal; the paper's Kv = 30 leaves the funnel under it",
+    )
+    c.value("design_level", design.kv * math.pi * design.k / 4, "{:.2f}")
+    c.value("design_crit_k", sd.critical_k or math.nan, "{:.3f}")
+    c.value("design_rate", sd.critical_rate_hz or math.nan, "{:.0f}")
+    c.value("k07_level", g.kv * math.pi * 0.7 / 4, "{:.1f}")
+    c.value("k07_margin", 100.0 * (st.critical_k - 0.7) / st.critical_k, "{:.0f}")
+    return c.done()
+
+
+def figures() -> dict[str, Figure]:
+    """l09_margins.png: |z| of the light and heavy directions' loops against k at 1 kHz; the largest |z| against the rate."""
+    robot = load("paper")
+    lams = task_lambdas(robot)
+    lo, hi = float(lams.min()), float(lams.max())
+    g = VPPGains()
+    st = zoh_stability("vpp", robot, g)
+    fig = Figure(figsize=(7.4, 3.0), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    ks = np.linspace(0.05, 1.0, 300)
+    for lam, name in ((lo, f"light direction, lambda = {lo:.3f} kg"), (hi, f"heavy direction, lambda = {hi:.2f} kg")):
+        ax1.plot(ks, [float(loop_radii(VPPGains(k=float(k)), 1000.0, np.array([lam]))[0]) for k in ks], label=name)
+    ax1.axhline(1.0, color="k", lw=0.7)
+    if st.critical_k is not None:
+        ax1.axvline(st.critical_k, color="C3", ls="--", lw=0.8, label=f"critical k = {st.critical_k:.3f}")
+    ax1.axvline(g.k, color="0.5", ls=":", lw=0.8, label="the paper's k = 0.4")
+    ax1.set_xlabel("k [m/s]")
+    ax1.set_ylabel("|z| of the loop")
+    ax1.set_title("1 kHz: which mode goes unstable", fontsize=9)
+    ax1.legend(fontsize=6.5)
+    rates = np.geomspace(200.0, 5000.0, 200)
+    ax2.semilogx(rates, [float(np.max(loop_radii(g, float(r), lams))) for r in rates])
+    ax2.axhline(1.0, color="k", lw=0.7)
+    if st.critical_rate_hz is not None:
+        ax2.axvline(st.critical_rate_hz, color="C3", ls="--", lw=0.8, label=f"critical rate = {st.critical_rate_hz:.0f} Hz")
+    ax2.axvline(1000.0, color="0.5", ls=":", lw=0.8, label="1 kHz")
+    ax2.set_ylim(0.8, 1.6)
+    ax2.xaxis.set_minor_formatter(NullFormatter())
+    ax2.set_xlabel("control rate [Hz]")
+    ax2.set_ylabel("largest |z| over the task")
+    ax2.set_title("the paper's gains: the rate it needs", fontsize=9)
+    ax2.legend(fontsize=6.5)
+    return {"l09_margins.png": fig}
+
+
+def build(page: Page) -> None:
+    robot = load("paper")
+    gui = page.gui
+    with page.folder("Gains and the control rate"):
+        k_s = gui.add_slider("k [m/s]", min=0.05, max=1.0, step=0.01, initial_value=0.4)
+        kv_s = gui.add_slider("Kv [N s/m]", min=5.0, max=100.0, step=1.0, initial_value=30.0)
+        rate = gui.add_dropdown("control rate [Hz]", tuple(str(r) for r in RATES_HZ), initial_value="1000")
+        amp = gui.add_slider("push FE [N]", min=0.0, max=60.0, step=0.5, initial_value=0.0)
+        readout = page.readout()
+    p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "log barrier"])
+    p_u = page.plot("|u| joint torque [N m]", ["VPP", "log barrier"])
+
+    def update() -> None:
+        hz = float(rate.value)
+        g = VPPGains(k=float(k_s.value), kv=float(kv_s.value))
+        vpp, fv = attempt("vpp", float(amp.value), hz, robot, gains=g)
+        ppc, fp = attempt("ppc", float(amp.value), hz, robot, gains=g)
+        t = vpp.t if vpp.t.size >= ppc.t.size else ppc.t
+
+        def pad(a: np.ndarray) -> np.ndarray:
+            out = np.full(t.size, np.nan)
+            out[: a.size] = a
+            return out
+
+        p_x.update(t, pad(np.clip(vpp.x[:, 0], -3, 3)), pad(np.clip(ppc.x[:, 0], -3, 3)))
+        p_u.update(t, pad(np.linalg.norm(vpp.u, axis=1)), pad(np.linalg.norm(ppc.u, axis=1)))
+        st = zoh_stability("vpp", robot, g, control_rate=hz)
+        lines = [
+            f"linearised loop at {hz:.0f} Hz (estimated): spectral radius {st.spectral_radius:.3f} ("
+            + ("stable" if st.stable else "**unstable**")
+            + f"); critical mode |z| = **{st.critical_mode_abs:.3f}**"
+            + (f", critical k = **{st.critical_k:.3f}** m/s" if st.critical_k is not None else "")
+            + (f", critical rate = **{st.critical_rate_hz:.0f} Hz**" if st.critical_rate_hz is not None else "")
+        ]
+        for name, res, fail in (("VPP", vpp, fv), ("log barrier", ppc, fp)):
+            if fail:
+                lines.append(f"- **{name}** stopped at t = {res.t[-1]:.3f} s — {fail.split(':')[0]}")
+            else:
+                lines.append(
+                    f"- **{name}** (measured) ran 3 s; max|x_x| = {np.max(np.abs(res.x[:, 0])):.2f},"
+                    f" peak |u| = {np.max(np.linalg.norm(res.u, axis=1)):.0f} N m"
+                )
+        readout.content = "\n".join(lines)
+
+    page.recompute(update, [k_s, kv_s, rate, amp])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return lesson_main(sys.modules[__name__], argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
