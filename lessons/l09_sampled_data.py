@@ -226,6 +226,8 @@ def build(page: Page) -> None:
         readout = page.readout()
     p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "log barrier"])
     p_u = page.plot("|u| joint torque [N m]", ["VPP", "log barrier"])
+    arm = page.arm(robot)
+    arm.show(robot.ik(robot.spec.start))
 
     def update() -> None:
         hz = float(rate.value)
@@ -258,6 +260,7 @@ def build(page: Page) -> None:
                     f" peak |u| = {np.max(np.linalg.norm(res.u, axis=1)):.0f} N m"
                 )
         readout.content = "\n".join(lines)
+        arm.play(vpp.t, vpp.q)
 
     page.recompute(update, [k_s, kv_s, rate, amp])
 

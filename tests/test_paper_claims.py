@@ -10,7 +10,7 @@ from vpp.experiments import Threshold, pulse_experiment, threshold, wall_experim
 from vpp.reproduce.certificate import certificate
 from vpp.robot import load
 from vpp.simulation import SimConfig, run
-from vpp.theorem2 import mp_eigen_range, proven_force_level
+from vpp.theorem2 import force_level_estimate, mp_eigen_range, proven_force_level
 
 ROBOT = load("paper")
 PAPER_THRESHOLD_N = 12.0  # "nominal performance is achieved for disturbances up to approximately 12 N"
@@ -45,7 +45,7 @@ def measured_threshold() -> Threshold:
 
 
 def test_threshold_near_the_papers_12N(measured_threshold: Threshold) -> None:
-    """'approximately 12 N': measured by bisection to 0.05 N; accepted within +-25 % of 12 N (measured: 10.72 N)."""
+    """'approximately 12 N' (the paper's 0.1 s pulse): bisection to 0.05 N; accepted within +-25 % of 12 N (measured: 10.72 N)."""
     th = measured_threshold
     assert th.bracket_n[1] - th.bracket_n[0] <= 0.05
     assert 0.75 * PAPER_THRESHOLD_N <= th.threshold_n <= 1.25 * PAPER_THRESHOLD_N
@@ -62,6 +62,16 @@ def test_theorem2_proven_level_is_sufficient_and_the_check_agrees_with_the_runs(
     assert m.nominal and certificate(res, g).certified
     m, res = pulse_experiment(measured_threshold.bracket_n[1], robot=ROBOT)
     assert not m.nominal and not certificate(res, g).certified
+
+
+def test_the_threshold_depends_on_the_push_duration(measured_threshold: Threshold) -> None:
+    """The 0.1 s pulse is helped by its transient (s lags -Fc / Kv): a push held 1 s leaves the funnel lower, at the
+    steady-state balance, within 1 % of the estimate Kv pi k / 4; a 0.05 s pulse needs more."""
+    held = threshold(robot=ROBOT, lo=8.0, hi=12.0, pulse_duration=1.0)
+    short = threshold(robot=ROBOT, lo=10.0, hi=16.0, pulse_duration=0.05)
+    estimate = force_level_estimate(VPPGains())
+    assert held.threshold_n < measured_threshold.threshold_n < short.threshold_n
+    assert abs(held.threshold_n / estimate - 1.0) < 0.01
 
 
 def test_threshold_is_tuned_by_k() -> None:

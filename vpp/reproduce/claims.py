@@ -124,7 +124,7 @@ def theorem2_force_level(s: Summary) -> Claim:
         "Theorem 2: the nominal mode holds for contact forces up to a level set by k; proven, estimated and measured levels kept apart",
         "‖s‖ ∼ ‖Fc‖/kv at steady state, so ≈ Kv π k / 4",
         f"k = {th.k:g}: proven {t.proven_n:.2f} N (from (41), λ(Mp) in [{t.mp_lambda_min_kg:.3g}, {t.mp_lambda_max_kg:.3g}] kg), "
-        f"estimated {t.estimate_n:.2f} N, measured {th.threshold_n:.2f} N at {th.control_rate_hz:g} Hz "
+        f"estimated {t.estimate_n:.2f} N, measured {th.threshold_n:.2f} N (the paper's 0.1 s pulse) at {th.control_rate_hz:g} Hz "
         f"({thf.threshold_n:.2f} N at {thf.control_rate_hz:g} Hz); "
         f"k = {th2.k:g}: proven {t.proven_k2_n:.2f} N, estimated {t.estimate_k2_n:.2f} N, measured {th2.threshold_n:.2f} N "
         f"at {th2.control_rate_hz:g} Hz; a posteriori, max|s_i| <= πk/4 certifies {level}, "

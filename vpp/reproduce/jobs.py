@@ -1,7 +1,7 @@
 """The runs of Section IV as pool jobs (set-ups: docs/model.md §3), and the options that choose them.
 
 * pulses FE = 10 N and 40 N (Fig. 4, 5, funnel.png) and the Fig. 6 sweep at the base
-  control rate (default 1 kHz zero-order hold, the rate the 10.72 N threshold is measured at);
+  control rate (default 1 kHz zero-order hold, the rate the threshold of the paper's 0.1 s pulse is measured at);
 * the nominal-mode threshold for k (base and fast rate) and for 2k (fast rate), by bisection;
 * the largest pulse the a-posteriori check of Theorem 2 certifies (base rate);
 * the spring obstacle against the four laws of Fig. 7 at the fast rate (default 10 kHz: the
