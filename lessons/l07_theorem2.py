@@ -106,7 +106,6 @@ def check() -> list[str]:
     dev_sw = float(np.max(np.abs(dL40 - rate40)[~keep][1:-1]) / np.max(np.abs(rate40))) if (~keep).sum() > 2 else 0.0
     c.claim(dev40 < 1e-3, f"(36) along the 40 N run, away from the instants where |x_i| crosses 1 (deviation {dev40:.1e})")
     c.note(f"at a crossing the fixed-step integrator smears the jump of h' (deviation {dev_sw:.2f})")
-    c.value("dev_identity", max(dev10, dev40), "{:.0e}")
     zoh = run(1.6, robot, "vpp", disturbances=[paper_pulse(10.0)])
     _, dLz, ratez = energy(robot, zoh, kv)
     dev_zoh = float(np.max(np.abs(dLz - ratez)[inner]) / np.max(np.abs(ratez)))
