@@ -65,6 +65,7 @@ class ScriptedTab:
         self.url, self.headers, self.source = url, headers or {}, source
         self.uuid: dict[str, str] = {}  # widget label -> uuid (the first widget of that label)
         self.values: dict[str, Any] = {}  # uuid -> last value sent by the server
+        self.disabled: dict[str, bool] = {}  # uuid -> whether the widget is shown disabled
         self.notifications: list[tuple[str, str]] = []
         self.markdown: list[str] = []
         self.sim: list[tuple[float, float]] = []  # (wall clock, simulated t shown)
@@ -111,6 +112,8 @@ class ScriptedTab:
                 self.uuid.setdefault(str(props["label"]), msg["uuid"])
             if "value" in msg and "uuid" in msg:
                 self.values[msg["uuid"]] = msg["value"]
+            if "disabled" in props and "uuid" in msg:
+                self.disabled[msg["uuid"]] = bool(props["disabled"])
             if kind == "NotificationShowMessage":
                 self.notifications.append((str(props.get("title", "")), str(props.get("body", ""))))
             texts = [props.get("_markdown")] if kind == "GuiMarkdownMessage" else []
@@ -118,6 +121,8 @@ class ScriptedTab:
                 texts.append((msg.get("updates") or {}).get("_markdown"))
                 if "value" in (msg.get("updates") or {}):
                     self.values[msg["uuid"]] = msg["updates"]["value"]
+                if "disabled" in (msg.get("updates") or {}):
+                    self.disabled[msg["uuid"]] = bool(msg["updates"]["disabled"])
             for text in texts:
                 if isinstance(text, str) and text:
                     self.markdown.append(text)
@@ -205,10 +210,31 @@ async def _flood(url: str, label: str, n: int, values: list[str] | None = None) 
     await reader
 
 
+async def _toggle(url: str, seconds: float, rate: float) -> None:
+    """Connect, then toggle the robot (paper/ur5) and Compare, each ``rate`` times a second for ``seconds``, reading all."""
+    tab, stop = ScriptedTab(url), asyncio.Event()
+    reader = asyncio.create_task(tab.run(stop))
+    while not ("robot" in tab.uuid and "Compare" in tab.uuid):
+        if tab.closed is not None:
+            raise SystemExit(f"connection ended: {tab.closed}")
+        await asyncio.sleep(0.05)
+    print("toggling", flush=True)
+    t0, received0 = time.monotonic(), tab.received
+    for i in range(int(seconds * rate)):
+        await tab.ws.send(update(tab.uuid["robot"], value=("ur5", "paper")[i % 2]))
+        await tab.ws.send(update(tab.uuid["Compare"], value=i % 2 == 0))
+        await asyncio.sleep(max(0.0, t0 + (i + 1) / rate - time.monotonic()))
+    print(f"received {(tab.received - received0) / (time.monotonic() - t0) / 1e6:.3f} MB/s", flush=True)
+    stop.set()
+    await reader
+
+
 if __name__ == "__main__":
     import sys
 
     if len(sys.argv) in (5, 6) and sys.argv[1] == "flood":
         asyncio.run(_flood(sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5].split(",") if len(sys.argv) == 6 else None))
+    elif len(sys.argv) == 5 and sys.argv[1] == "toggle":
+        asyncio.run(_toggle(sys.argv[2], float(sys.argv[3]), float(sys.argv[4])))
     else:
-        raise SystemExit("usage: python tests/tabs.py flood WS_URL LABEL N [VALUE,VALUE...]")
+        raise SystemExit("usage: python tests/tabs.py flood WS_URL LABEL N [VALUE,VALUE...] | toggle WS_URL SECONDS RATE")

@@ -235,6 +235,8 @@ class Front:
         self._half_open: collections.Counter[str] = collections.Counter()
         self._guesses: dict[str, Bucket] = {}
         self._lesson_used: dict[int, float] = {}
+        self._starting: set[int] = set()  # lessons whose page a request is starting
+        self._lesson_busy: collections.Counter[int] = collections.Counter()  # lesson -> requests being served (tabs too)
         self._log_t: dict[str, float] = {}
         self._log_n: collections.Counter[str] = collections.Counter()
         self._loop = asyncio.new_event_loop()
@@ -342,7 +344,8 @@ class Front:
     def _stop_idle_lessons(self) -> None:
         now = time.monotonic()
         for n in self.lessons.running():
-            if self._lesson_tabs(n) == 0 and now - self._lesson_used.get(n, now) > self.lesson_idle_s:
+            busy = self._lesson_busy[n] > 0 or n in self._starting  # a request in flight (a start, a page's files)
+            if not busy and now - self._lesson_used.get(n, now) > self.lesson_idle_s:
                 log.info("lesson %d: no tab for %.0f s; its page is stopped (started again on its next request)", n, self.lesson_idle_s)
                 self.lessons.stop_one(n)
                 self.probed.pop(("lesson", n), None)
@@ -404,8 +407,9 @@ class Front:
             await self._server.wait_closed()
 
     # ------------------------------------------------------------------ probes
-    async def _probe(self, port: int) -> bool:
-        """True iff something on 127.0.0.1:port answers a tiny HTTP request within PROBE_TIMEOUT_S."""
+    async def _probe(self, port: int) -> bool | None:
+        """True iff something on 127.0.0.1:port answers a tiny HTTP request within PROBE_TIMEOUT_S (None: this process
+        could not open a socket to ask)."""
         opened: list[asyncio.StreamWriter] = []
 
         async def ask() -> bool:
@@ -416,7 +420,9 @@ class Front:
 
         try:
             return await asyncio.wait_for(ask(), PROBE_TIMEOUT_S)
-        except (OSError, asyncio.TimeoutError):
+        except OSError as exc:
+            return None if exc.errno in _EXHAUSTED else False  # out of files here: the probe says nothing of the worker
+        except asyncio.TimeoutError:
             return False
         finally:
             for writer in opened:
@@ -426,6 +432,8 @@ class Front:
         seen = self.probed.setdefault(key, Probed())
         ok = await self._probe(port)
         now = time.monotonic()
+        if ok is None:
+            return
         if ok:
             if not seen.answering:
                 log.warning("%s answers again", _name(key))
@@ -633,6 +641,7 @@ class Front:
             self.places[id(task)] = Place(addr, n)
         self._tasks.add(task)
         self._lesson_used[n] = time.monotonic()
+        self._lesson_busy[n] += 1
         try:
             seen = self.probed.get(("lesson", n))
             if seen is not None and not seen.answering and n in self.lessons.running():
@@ -641,6 +650,12 @@ class Front:
             refusal = await self._room_for_lesson(n)
             if refusal is not None:
                 return await self._answer(writer, refusal)
+            try:
+                port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
+            except (RuntimeError, OSError) as exc:
+                return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", escape(f"Lesson {n}: {exc}")))
+            finally:
+                self._starting.discard(n)
             for _ in range(5):  # a page killed a moment ago may still hold its port for a few milliseconds
                 try:
                     port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
@@ -656,21 +671,27 @@ class Front:
             self.places.pop(id(task), None)
             self._tasks.discard(task)
             self._lesson_used[n] = time.monotonic()
+            self._lesson_busy[n] -= 1
         return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n} does not answer."))
 
     async def _room_for_lesson(self, n: int) -> bytes | None:
-        """Make room for lesson n's page (stop the least recently used one without a tab); an answer if there is none."""
-        running = self.lessons.running()
-        if n in running or len(running) < self.max_lessons:
+        """Make room for lesson n's page (stop the least recently used one without a tab, not starting); an answer if
+        there is none. A page that is to start is claimed in ``_starting`` before any await (the caller releases it)."""
+        running = set(self.lessons.running())
+        if n in running or n in self._starting:
             return None
-        idle = [m for m in running if self._lesson_tabs(m) == 0]
-        if not idle:
-            text = f"{len(running)} lesson pages are open (the most this server runs at once). Try again when one is closed."
-            return page("503 Service Unavailable", "Lessons busy", text, "Retry-After: 30\r\n")
-        victim = min(idle, key=lambda m: self._lesson_used.get(m, 0.0))
-        log.info("lesson %d: its page is stopped to make room for lesson %d (at most %d at once)", victim, n, self.max_lessons)
-        await asyncio.get_running_loop().run_in_executor(None, self.lessons.stop_one, victim)
-        self.probed.pop(("lesson", victim), None)
+        if len(running | self._starting) >= self.max_lessons:
+            idle = [m for m in running - self._starting if self._lesson_busy[m] == 0]
+            if not idle:
+                text = f"{self.max_lessons} lesson pages are open (the most this server runs at once). Try again when one is closed."
+                return page("503 Service Unavailable", "Lessons busy", text, "Retry-After: 30\r\n")
+            victim = min(idle, key=lambda m: self._lesson_used.get(m, 0.0))
+            self._starting.add(n)
+            log.info("lesson %d: its page is stopped to make room for lesson %d (at most %d at once)", victim, n, self.max_lessons)
+            await asyncio.get_running_loop().run_in_executor(None, self.lessons.stop_one, victim)
+            self.probed.pop(("lesson", victim), None)
+            return None
+        self._starting.add(n)
         return None
 
     async def _relay(

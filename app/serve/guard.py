@@ -21,8 +21,8 @@ lets through only what the tab's own widgets can send:
 - a button is clicked at most once per CLICK_EVERY_S; more clicks are dropped;
 - the costly widgets (COSTLY: a new robot, a comparison, a scenario, a
   replay, a new task) take at most one change per COSTLY_EVERY_S from a tab,
-  as a person makes them (clicks past it are dropped, values coalesced: the
-  latest arrives); the CPU their callbacks take is charged to the tab that
+  all of them together, as a person makes them (the others wait their turn:
+  the latest value of each widget, one click of each button); the CPU their callbacks take is charged to the tab that
   sent them (``charge``), so the fair share (app.serve.server) slows the sender;
 - a read-only tab (``read_only``: a watcher of a shared demonstrator) may only
   move its camera and use WATCHER_LABELS; anything else is refused, with a
@@ -200,6 +200,7 @@ class Tab:
         self.bucket = _Bucket(RATE, BURST)
         self.last: dict[str, float] = {}  # key -> monotonic time of the last dispatch
         self.pending: dict[str, Any] = {}  # key -> newest message not yet dispatched
+        self.costly: dict[str, Any] = {}  # costly widget (or button) -> its newest change not yet dispatched, in order
         self.timers: dict[str, asyncio.TimerHandle] = {}
         self.logged, self.log_t, self.notify_t = 0, 0.0, 0.0
         self.refused = 0
@@ -253,10 +254,11 @@ class Tab:
             if refusal is not None:
                 return self.refuse(refusal, notify=True)
             state = vp.widget_state(handle)
-            every = COSTLY_EVERY_S if getattr(state.props, "label", None) in COSTLY else None
+            if getattr(state.props, "label", None) in COSTLY:
+                return self._costly(f"costly:{message.uuid}" + (f":{message.updates['value']}" if state.is_button else ""), message)
             if state.is_button:
-                return self._click(message, every or CLICK_EVERY_S)
-            return self._coalesce(f"gui:{message.uuid}", message, every or COALESCE_S)
+                return self._click(message)
+            return self._coalesce(f"gui:{message.uuid}", message)
         if isinstance(message, COALESCED):
             return self._coalesce(f"{type(message).__name__}:{getattr(message, 'uuid', '')}", message)
         self.dispatch(message)
@@ -281,6 +283,30 @@ class Tab:
         if key not in self.timers:
             self.timers[key] = asyncio.get_running_loop().call_later(max(wait, 0.0), self._flush, key)
 
+    def _costly(self, key: str, message: Any) -> None:
+        """One costly change per COSTLY_EVERY_S from this tab, over all costly widgets: the others wait in order (the
+        latest value of each widget, one click of each button)."""
+        now = time.monotonic()
+        wait = self.last.get("costly", -math.inf) + COSTLY_EVERY_S - now
+        if wait <= 0.0 and not self.costly:
+            self.last["costly"] = now
+            self.dispatch(message)
+            return
+        self.costly[key] = message
+        if "costly" not in self.timers:
+            self.timers["costly"] = asyncio.get_running_loop().call_later(max(wait, 0.0), self._flush_costly)
+
+    def _flush_costly(self) -> None:
+        self.timers.pop("costly", None)
+        if not self.costly:
+            return
+        key = next(iter(self.costly))
+        message = self.costly.pop(key)
+        self.last["costly"] = time.monotonic()
+        self.dispatch(message)
+        if self.costly:
+            self.timers["costly"] = asyncio.get_running_loop().call_later(COSTLY_EVERY_S, self._flush_costly)
+
     def _flush(self, key: str) -> None:
         self.timers.pop(key, None)
         message = self.pending.pop(key, None)
@@ -293,6 +319,7 @@ class Tab:
             timer.cancel()
         self.timers.clear()
         self.pending.clear()
+        self.costly.clear()
 
 
 def _owner(websocket: Any) -> tuple[viser.ViserServer, int, Options] | None:

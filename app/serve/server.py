@@ -33,6 +33,7 @@ one panel that every tab drives.
 
 from __future__ import annotations
 
+import concurrent.futures
 import hmac
 import logging
 import threading
@@ -44,6 +45,7 @@ from typing import Any
 import viser
 
 from app import viser_private as vp
+from app.live.lane import fresh_robot
 from app.live.session import CATCH_UP_S, Session
 from app.page.arm import warm_meshes
 from app.page.panel import Panel
@@ -52,6 +54,7 @@ from app.serve import guard
 from app.serve.hosts import browser_host
 from app.serve.lessons import LessonCatalog, LessonLauncher
 from app.serve.workers import TEACHER_HEADER
+from vpp.robot import robot_names
 
 RATE_HZ = 30.0
 """Scene and plot updates per second."""
@@ -93,6 +96,8 @@ class App:
         self._client_panels: dict[int, Panel] = {}
         self._debt: dict[Any, float] = {}  # key -> CPU seconds its tab's callbacks took since its last tick
         self._debt_lock = threading.Lock()
+        self._rebuilding: set[Any] = set()  # keys whose view is being rebuilt in the rebuild thread
+        self._rebuilder = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="vpp-rebuild")
         self.lessons = lessons if lessons is not None else LessonLauncher(host)
         self.period = 1.0 / float(rate_hz)
         self.views: dict[Any, View] = {}
@@ -109,6 +114,8 @@ class App:
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
         warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
+        for name in robot_names():  # every robot a tab may switch to: its first use must not stall its neighbours' frames
+            warm_meshes(fresh_robot(name).visual_model)
         server = viser.ViserServer(host=self.host, port=self.port, label=LABEL, verbose=False)
         self.server = server
         guard.guard(server, read_only=self._read_only if self.teacher_key else None, charge=self._charge)
@@ -136,6 +143,7 @@ class App:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
+        self._rebuilder.shutdown(wait=True, cancel_futures=True)
         if self.server is not None:
             guard.unguard(self.server)
             self.server.stop()
@@ -286,15 +294,31 @@ class App:
         factors = fair_share({key: self.cost.get(key, 0.0) for key, _ in views}, BUDGET)
         self.factor = factors
         for key, view in views:
+            if key in self._rebuilding:  # its rebuild runs in the rebuild thread
+                continue
             f = factors[key]
             if f < 1.0:  # slowed: ticked on a fraction f of the ticks
                 credit = self._credit.get(key, 0.0) + f
                 self._credit[key] = credit - 1.0 if credit >= 1.0 else credit
                 if credit < 1.0:
                     continue
+            if getattr(view, "_revision", None) != view.session.revision:  # a new task: rebuilt beside the ticker
+                self._rebuilding.add(key)
+                self._rebuilder.submit(self._rebuild, key, view, f)
+                continue
             self._tick(key, view, f)
 
-    def _tick(self, key: Any, view: View, factor: float = 1.0) -> None:
+    def _rebuild(self, key: Any, view: View, factor: float) -> None:
+        """A view whose task changed (robot, comparison, target...): its tick (a scene rebuild, up to a second of CPU
+        for an arm with meshes) in a thread of its own, so that the ticker goes on publishing the other sessions."""
+        try:
+            self._tick(key, view, factor, offloaded=True)
+        except Exception:
+            log.exception("a rebuild failed")
+        finally:
+            self._rebuilding.discard(key)
+
+    def _tick(self, key: Any, view: View, factor: float = 1.0, offloaded: bool = False) -> None:
         """Advance one session by factor times the wall clock since its last advance (at most CATCH_UP_S), and publish it."""
         now, cpu0 = time.perf_counter(), time.thread_time()
         wall = now - view.last_advance
@@ -310,6 +334,10 @@ class App:
             tell(view.scope, "this page's simulation stopped", exc)
             return
         spent = time.thread_time() - cpu0
+        if offloaded:  # the ticker owns the cost table: this tick's cost is charged as a debt, taken at the next tick
+            with self._debt_lock:
+                self._debt[key] = self._debt.get(key, 0.0) + spent
+            return
         if self._debt:
             with self._debt_lock:
                 spent += self._debt.pop(key, 0.0)
@@ -342,9 +370,16 @@ def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
 
 
 def _read_only_widgets(gui: Any) -> None:
-    """Show a watcher's widgets disabled (but its download and lesson link); the guard refuses what it sends anyway."""
+    """Show a watcher's widgets disabled, its button groups (run, Push) hidden, but its download and lesson link; the
+    guard refuses what it sends anyway."""
     for handle in vp.gui_input_handles(gui):
-        if vp.widget_state(handle).props.label not in guard.WATCHER_LABELS and not handle.disabled:
+        props = vp.widget_state(handle).props
+        if props.label in guard.WATCHER_LABELS:
+            continue
+        if hasattr(props, "options") and vp.widget_state(handle).is_button:  # a button group cannot be disabled: hidden
+            if handle.visible:
+                handle.visible = False
+        elif not handle.disabled:
             handle.disabled = True
 
 
