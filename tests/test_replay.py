@@ -1,0 +1,225 @@
+"""The recorder (app.page.replay): recorded rows -> a standalone HTML replay, and "Save replay" in the live app.
+
+A replay is opened in Chromium from ``file://`` with every request outside its folder blocked and counted:
+it must load nothing from outside, log no console error, change while it plays, and show the arm displaced at
+the pulse. Displaced is a comparison of pixels at the same instant against a replay of the same run without
+the push: identical before the push (a few pixels of antialiasing), far apart at it. The helpers here are
+shared with tests/test_site.py.
+"""
+
+from __future__ import annotations
+
+import io
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import wait_for
+
+from app.live import record as R
+from app.live.session import Session
+from app.page.replay import Recording, frame_times, recording_from_session, replay_filename, replay_html, rows_from_run
+
+LOAD_S = 60.0
+SCENE = {"x": 0, "y": 0, "width": 800, "height": 540}
+"""The part of an 800x600 viewport above viser's playback bar."""
+SAME_MAX = 0.003
+"""Largest fraction of changed pixels between two renders of the same state (antialiasing, a label's edge)."""
+MOVED_MIN = 0.005
+"""Smallest fraction of changed pixels that counts as a visible change (about 2000 pixels of 430 000)."""
+
+
+class Opened:
+    """A file opened in its own browser context, every request outside ``folder`` blocked and counted."""
+
+    def __init__(
+        self, browser: Any, path: Path, folder: Path | None = None, width: int = 800, height: int = 600, stub: str | None = None
+    ) -> None:
+        """``stub``: a subfolder whose files are answered with an empty page (a page's replay iframes, opened on their own)."""
+        self.ctx = browser.new_context(viewport={"width": width, "height": height})
+        self.page = self.ctx.new_page()
+        self.outside: list[str] = []
+        self.errors: list[str] = []
+        root = (folder or path.parent).resolve().as_uri() + "/"
+
+        def route(r: Any) -> None:
+            url = r.request.url
+            if stub is not None and url.startswith(root + stub):
+                r.fulfill(status=200, content_type="text/html", body="<!doctype html><title>stub</title>")
+            elif url.startswith((root, "data:", "blob:")):
+                r.continue_()
+            else:
+                self.outside.append(url)
+                r.abort()
+
+        self.page.route("**/*", route)
+        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.goto(path.resolve().as_uri())
+
+    def __enter__(self) -> Opened:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.ctx.close()
+
+
+def shot(page: Any) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=SCENE))).convert("RGB")).astype(np.int16)
+
+
+def changed(a: np.ndarray, b: np.ndarray) -> float:
+    """The fraction of pixels that differ by more than 40 levels in some channel."""
+    return float((np.abs(a - b).max(axis=2) > 40).mean())
+
+
+def player_time(page: Any) -> float:
+    return float(page.locator("input").first.input_value() or "nan")
+
+
+def loaded(opened: Opened) -> None:
+    """Wait until the player shows its time box and has played a little."""
+    page = opened.page
+    page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
+    page.locator("input").first.wait_for(timeout=LOAD_S * 1000)
+    wait_for(lambda: player_time(page) > 0.0, LOAD_S, "the replay to play")
+    time.sleep(1.0)  # the scene fades in
+
+
+def seek(page: Any, t: float) -> np.ndarray:
+    """Pause the player at ``t`` (its time box) and return the rendered scene."""
+    box = page.locator("input").first
+    if not page.evaluate("window.__vppPaused === true"):  # a playing player re-renders its time box every frame
+        page.locator("canvas").last.click(position={"x": 5, "y": 5})  # focus off the inputs: the space bar pauses
+        page.keyboard.press("Space")
+        page.evaluate("window.__vppPaused = true")
+    box.fill(f"{t:.2f}")
+    wait_for(lambda: abs(player_time(page) - t) < 0.06, 10.0, f"the player at t = {t}")
+    time.sleep(1.5)  # software WebGL: let it render the new state
+    return shot(page)
+
+
+def check_replay(browser: Any, path: Path, reference: Path, before: float, pulse: float, folder: Path | None = None) -> dict[str, float]:
+    """The checks of a replay against the replay of the same run without the push (player times ``before`` the push and at
+    its ``pulse``): nothing from outside, no console error, it moves while playing, same scene before the push, the arm
+    displaced at it. Returns the measured fractions."""
+    out: dict[str, float] = {}
+    frames = {}
+    for name, p in (("replay", path), ("reference", reference)):
+        with Opened(browser, p, folder) as o:
+            loaded(o)
+            if name == "replay":
+                a = shot(o.page)
+                time.sleep(1.0)
+                out["playing"] = changed(a, shot(o.page))
+            frames[name] = (seek(o.page, before), seek(o.page, pulse))
+            assert not o.outside, f"{p.name} requested outside its folder: {o.outside[:5]}"
+            assert not o.errors, f"{p.name} logged console errors: {o.errors[:5]}"
+    out["before"] = changed(frames["replay"][0], frames["reference"][0])
+    out["pulse"] = changed(frames["replay"][1], frames["reference"][1])
+    assert out["playing"] > MOVED_MIN, f"{path.name}: the scene did not change in 1 s of playing ({out})"
+    assert out["before"] < SAME_MAX, f"{path.name}: before the push it differs from the run without it ({out})"
+    assert out["pulse"] > MOVED_MIN and out["pulse"] > 5 * out["before"], f"{path.name}: the arm is not displaced at the pulse ({out})"
+    return out
+
+
+# ---------------------------------------------------------------------- the recorder, headless
+
+
+@pytest.fixture(scope="module")
+def pulse_run() -> Any:
+    from vpp.experiments import pulse_experiment
+
+    return pulse_experiment(40.0, duration=1.5)[1]
+
+
+def test_rows_from_run_put_the_run_in_the_recording_columns(pulse_run: Any) -> None:
+    rows = rows_from_run(pulse_run, "pulse")
+    assert rows.shape == (pulse_run.t.size, R.NCOL)
+    np.testing.assert_array_equal(rows[:, R.Q : R.Q + 3], pulse_run.q)
+    np.testing.assert_array_equal(rows[:, R.P : R.P + 3] - rows[:, R.PD : R.PD + 3], pulse_run.e)
+    np.testing.assert_array_equal(rows[:, R.F_PULSE : R.F_PULSE + 3], pulse_run.fc)
+    assert not rows[:, R.F_OBSTACLE : R.F_DRAG + 3].any()
+    assert np.linalg.norm(rows[:, R.F_PULSE : R.F_PULSE + 3], axis=1).max() > 39.0  # the 40 N pulse is there
+    with pytest.raises(ValueError, match="kind"):
+        rows_from_run(pulse_run, "wind")
+
+
+def test_frames_are_thirty_per_simulated_second(pulse_run: Any) -> None:
+    rows = rows_from_run(pulse_run)
+    ts = frame_times(rows)
+    assert ts[0] == rows[0, R.T] and abs(ts[-1] - rows[-1, R.T]) < 1e-9
+    steps = np.diff(ts)
+    assert np.allclose(steps[:-1], 1.0 / 30.0) and 0.0 < steps[-1] <= 1.0 / 30.0 + 1e-12  # the last row's instant shown too
+    assert ts.size == int(np.floor((rows[-1, R.T] - rows[0, R.T]) * 30.0 + 1e-9)) + 1 + (steps[-1] < 1.0 / 30.0 - 1e-9)
+
+
+def test_a_recording_refuses_what_it_cannot_show(pulse_run: Any) -> None:
+    rows = rows_from_run(pulse_run)
+    with pytest.raises(ValueError, match="COLUMNS"):
+        Recording("paper", rows[:, :10], "VPP", 1e-3)
+    with pytest.raises(ValueError, match="together"):
+        Recording("paper", rows, "VPP", 1e-3, twin_rows=rows)
+    with pytest.raises(ValueError, match="rho_inf"):
+        Recording("paper", rows, "VPP", 0.0)
+
+
+def test_a_replay_is_one_html_file_with_the_recording_inlined(pulse_run: Any) -> None:
+    html = replay_html(Recording("paper", rows_from_run(pulse_run), "VPP (proposed)", 1e-3, title="a <test>"))
+    assert html.startswith("<!doctype html>") and "window.__VISER_EMBED_DATA__" in html
+    assert "<title>a &lt;test></title>" in html
+    assert len(html.encode()) < 3e6
+
+
+def test_the_session_hands_out_copies_of_both_lanes() -> None:
+    s = Session()
+    s.set_compare("impedance")
+    for _ in range(5):
+        s.advance(0.1)
+    rec = s.recording()
+    assert rec["robot"] == "paper" and rec["label"] == "VPP (proposed)" and rec["twin_label"] == "stiff impedance"
+    assert rec["rows"].shape[1] == R.NCOL and rec["twin_rows"].shape[0] > 10 and rec["twin_stopped_at"] is None
+    rec["rows"][:] = np.nan
+    assert np.isfinite(s.recording()["rows"]).all()  # a copy
+    name = replay_filename(rec, "2024-05-01_14-03-22")
+    assert name == "vpp-replay_VPP-proposed_vs_stiff-impedance_paper_2024-05-01_14-03-22.html"
+    assert recording_from_session(rec).twin_rows is not None
+
+
+# ---------------------------------------------------------------------- "Save replay" from a live tab
+
+
+def test_save_replay_downloads_a_replay_of_the_tab_that_plays_offline(browser: Any, app: Any, tmp_path: Path) -> None:
+    from test_app_browser import open_page, open_tab, push_button
+
+    ctx, page, session = open_page(browser, app)
+    with ctx:
+        wait_for(lambda: session.t > 1.0, 20.0, "a second of the run")
+        push_button(page, "+x").click()
+        wait_for(lambda: session.last_disturbance_t is not None, 10.0, "the push")
+        pushed = float(session.last_disturbance_t or 0.0)
+        wait_for(lambda: session.t > pushed + 1.0, 20.0, "a second after the push")
+        session.set_playing(False)
+        open_tab(page, "Record")
+        with page.expect_download(timeout=60_000) as info:
+            page.get_by_role("button", name="Save replay").click()
+        download = info.value
+        assert download.suggested_filename.startswith("vpp-replay_VPP-proposed_paper_")
+        path = tmp_path / "live" / download.suggested_filename
+        path.parent.mkdir()
+        download.save_as(path)
+        recorded = session.recording()
+    assert path.stat().st_size < 3e6
+    # the same run without the push: a fresh session stepped to the same instant (the simulation is deterministic)
+    ref = Session()
+    end = float(recorded["rows"][-1, R.T])
+    while ref.t < end - 1e-9:
+        ref.advance(min(0.1, end - ref.t))
+    ref_path = tmp_path / "reference.html"
+    ref_path.write_text(replay_html(recording_from_session(ref.recording())), encoding="utf-8")
+    t0 = float(recorded["rows"][0, R.T])
+    check_replay(browser, path, ref_path, before=pushed - t0 - 0.3, pulse=pushed - t0 + 0.12, folder=tmp_path)
