@@ -118,7 +118,6 @@ class Controller(Protocol):
     """torque(t, kin, ref, funnel, contact_onset) -> (u, s): joint torques and the sliding variable (or None)."""
 
     name: ClassVar[str]
-    label: ClassVar[str]
     gains: Any  # a frozen dataclass of the law's gains, replaceable mid-run
 
     def torque(
@@ -132,7 +131,6 @@ class VPP:
 
     gains: VPPGains = field(default_factory=VPPGains)
     name: ClassVar[str] = "vpp"
-    label: ClassVar[str] = "VPP (proposed)"
 
     def reference(self, kin: Kinematics, ref: Ref, funnel: Funnel) -> tuple[list[float], list[float]]:
         """(p_r', p_r''): (31) and its derivative p_r'' = p_d'' - alpha' e - (alpha+ks) e' - k f'(x) x', x' = (e' + alpha e)/rho,
@@ -182,7 +180,6 @@ class ClassicalPPC(VPP):
     """
 
     name: ClassVar[str] = "ppc"
-    label: ClassVar[str] = "classical PPC (log barrier)"
 
     @staticmethod
     def field(x: float, axis: int, e: float, rho: float) -> tuple[float, float]:
@@ -201,7 +198,6 @@ class Impedance:
 
     gains: ImpedanceGains = STIFF
     name: ClassVar[str] = "impedance"
-    label: ClassVar[str] = "impedance"
 
     def torque(
         self, t: float, kin: Kinematics, ref: Ref, funnel: Funnel, contact_onset: float | None
@@ -228,7 +224,6 @@ class SwitchedImpedance:
 
     gains: SwitchedGains = field(default_factory=SwitchedGains)
     name: ClassVar[str] = "switched"
-    label: ClassVar[str] = "switched impedance"
 
     def active_gains(self, t: float, contact_onset: float | None) -> ImpedanceGains:
         """The impedance in force at time t."""
