@@ -206,7 +206,9 @@ def test_disturbances_add_their_forces_and_drop_the_finished() -> None:
     p, v = [0.1, 0.0, 0.0], [0.0, 0.0, 0.0]
     total = d.force(0.05, p, v)
     assert total == pytest.approx([pulse.force(0.05, p, v)[0] + 10.0, 0.0, 0.0])
-    assert d.force_of(UserSpring, 0.05, p, v) == pytest.approx([10.0, 0.0, 0.0])
+    split, by_kind = d.split(0.05, p, v)  # what the simulation records: the total and each kind's part
+    assert split == pytest.approx(total) and set(by_kind) == {"pulse", "drag"}
+    assert by_kind["drag"] == pytest.approx([10.0, 0.0, 0.0]) and by_kind["pulse"] == pytest.approx(list(pulse.force(0.05, p, v)))
     d.prune(5.0)
     assert list(d) == [spring]
     d.remove(spring)

@@ -280,10 +280,6 @@ class Disturbances:
                 part[2] += f[2]
         return [fx, fy, fz], parts
 
-    def force_of(self, kind: type, t: float, p: list[float], v: list[float]) -> list[float]:
-        """The part of Fc due to the members of one type (e.g. the pulses alone)."""
-        return Disturbances(d for d in self._items if isinstance(d, kind)).force(t, p, v)
-
     def engaged(self, t: float) -> bool:
         """True iff some member is engaged (in contact, for an ideal contact detector)."""
         return any(d.engaged(t) for d in self._items)
