@@ -13,7 +13,16 @@ Floods (none: the baseline, the noise of this machine; then what the issue's att
   camera: N camera moves; junk: N refused values (a string for a slider); forged: N updates of an
   internal property; big: N/100 messages of 60 kB.
 
-Usage: python benchmarks/flood.py [--floods obstacle,push,...] [--count 10000] [--seconds 10] [--json]
+Attacks of issue 18 (``--attacks``; each with a fresh app ``--workers 1``, a bystander tab measured as above, and
+the app's processes' resident memory read from /proc):
+  ping:      one websocket sends ping frames as fast as it can and reads nothing (the worker's and the front's RSS);
+  toggle:    one tab toggles robot and Compare 30 times a second each (the bystander's frames/s and sim/real);
+  tabs20:    one address opens 20 tabs (how many are let in; the time to admit another computer's tab);
+  halfheads: 1,100 idle half-heads from 40 addresses under a 1024 file limit (time to admit a new tab, bytes logged).
+Run from another checkout (``cd OLD && PYTHONPATH=OLD python /path/to/benchmarks/flood.py --attacks ...``) for the
+figures before a change.
+
+Usage: python benchmarks/flood.py [--floods obstacle,push,...] [--count 10000] [--seconds 10] [--attacks ping,...] [--json]
 """
 
 from __future__ import annotations
@@ -101,13 +110,180 @@ async def flood(url: str, pid: int, kind: str, n: int, seconds: float) -> dict[s
     }
 
 
+ATTACKS = ("ping", "toggle", "tabs20", "halfheads")
+
+
+def rss_mb(pid: int) -> float:
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return next(int(ln.split()[1]) / 1024.0 for ln in f if ln.startswith("VmRSS:"))
+    except (OSError, StopIteration):
+        return float("nan")
+
+
+def _ws_head(port: int) -> bytes:
+    import base64
+    import os
+
+    import viser
+
+    key = base64.b64encode(os.urandom(16)).decode()
+    return (
+        f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+        f"Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: viser-v{viser.__version__}\r\n\r\n"
+    ).encode()
+
+
+def _raw_tab(port: int, source: str, first: bool = True) -> tuple[Any, bytes]:
+    import socket
+
+    from websockets.frames import Frame, Opcode
+
+    s = socket.create_connection(("127.0.0.1", port), timeout=10, source_address=(source, 0))
+    s.sendall(_ws_head(port))
+    answer = b""
+    while b"\r\n\r\n" not in answer and (chunk := s.recv(4096)):
+        answer += chunk
+    if first and b" 101 " in answer[:20]:
+        s.sendall(Frame(Opcode.BINARY, encode(CAMERA.as_serializable_dict())).serialize(mask=True))
+    return s, answer.split(b"\r\n", 1)[0]
+
+
+def attack(kind: str, seconds: float) -> dict[str, Any]:
+    """One attack against a fresh app (``python -m app --workers 1`` of the current directory); its figures."""
+    import resource
+    import socket
+    import subprocess
+
+    from server import descendants
+    from websockets.frames import Frame, Opcode
+
+    port = free_port()
+    cmd = [sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--max-tabs", "100"]
+    limit = (lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (1024, 1024))) if kind == "halfheads" else None
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=limit)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.readline()
+    log = bytearray()
+    import threading
+
+    threading.Thread(target=lambda: [log.extend(b) for b in iter(lambda: proc.stderr.read(4096), b"")], daemon=True).start()
+    url = f"ws://127.0.0.1:{port}"
+    out: dict[str, Any] = {"attack": kind}
+    try:
+        time.sleep(1.0)
+        pids = [proc.pid, *descendants(proc.pid)]
+        if kind in ("ping", "toggle"):
+            bystander, stop = ScriptedTab(url), asyncio.Event()
+
+            async def measure() -> None:
+                task = asyncio.create_task(bystander.run(stop))
+                while len(bystander.sim) < 2:
+                    await asyncio.sleep(0.05)
+                await asyncio.sleep(2.0)
+                before = {p: rss_mb(p) for p in pids}
+                t0 = time.monotonic()
+                if kind == "ping":
+                    s, _ = _raw_tab(port, "127.0.0.1")
+                    s.setblocking(False)
+                    ping = Frame(Opcode.PING, b"p" * 125).serialize(mask=True) * 64
+                    while time.monotonic() - t0 < seconds:
+                        try:
+                            s.send(ping)
+                        except BlockingIOError:
+                            await asyncio.sleep(0.001)
+                        except OSError:
+                            out["attacker"] = "disconnected"
+                            break
+                        await asyncio.sleep(0)
+                    s.close()
+                else:
+                    toggler = subprocess.Popen(
+                        [sys.executable, str(Path(__file__).resolve().parents[1] / "tests" / "tabs.py"), "toggle", url, str(seconds), "30"],
+                        stdout=subprocess.PIPE,
+                        text=True,
+                    )
+                    assert toggler.stdout is not None
+                    await asyncio.get_running_loop().run_in_executor(None, toggler.stdout.readline)
+                    t0 = time.monotonic()
+                    out["attacker"] = (await asyncio.get_running_loop().run_in_executor(None, toggler.stdout.readline)).strip()
+                    toggler.wait()
+                t1 = time.monotonic()
+                out["rss_growth_mb"] = {str(p): round(rss_mb(p) - before[p], 1) for p in pids}
+                out["bystander_fps"] = round(len([f for f in bystander.frames if t0 <= f <= t1]) / (t1 - t0), 1)
+                out["bystander_rtf"] = round(bystander.rate(t0, t1), 3)
+                out["bystander_longest_gap_s"] = round(bystander.longest_gap(t0, t1), 2)
+                stop.set()
+                await task
+
+            asyncio.run(measure())
+        elif kind == "tabs20":
+            socks = [_raw_tab(port, "127.0.0.20") for _ in range(20)]
+            out["let_in_of_20"] = sum(b" 101 " in st for _, st in socks)
+            t0 = time.monotonic()
+            tab, stop = ScriptedTab(url), asyncio.Event()
+
+            async def admit() -> None:
+                task = asyncio.create_task(tab.run(stop))
+                while len(tab.sim) < 2 and tab.closed is None and time.monotonic() - t0 < 60:
+                    await asyncio.sleep(0.05)
+                stop.set()
+                await task
+
+            tab.source = "127.0.0.21"
+            asyncio.run(admit())
+            out["second_computer"] = f"admitted in {time.monotonic() - t0:.1f} s" if len(tab.sim) >= 2 else f"refused: {tab.closed}"
+            for s, _ in socks:
+                s.close()
+        else:
+            idle = []
+            for i in range(1100):
+                try:
+                    c = socket.create_connection(("127.0.0.1", port), timeout=2, source_address=(f"127.0.1.{1 + i % 40}", 0))
+                    c.sendall(b"GET / HTTP/1.1\r\nHost: x\r\n")
+                    idle.append(c)
+                except OSError:
+                    pass
+            log0, t0 = len(log), time.monotonic()
+            tab, stop = ScriptedTab(url), asyncio.Event()
+            tab.source = "127.0.0.2"
+
+            async def admit2() -> None:
+                task = asyncio.create_task(tab.run(stop))
+                while len(tab.sim) < 2 and time.monotonic() - t0 < 60:
+                    if tab.closed is not None:  # refused: try again, as a person reloading
+                        await task
+                        tab.closed = None
+                        task = asyncio.create_task(tab.run(stop))
+                    await asyncio.sleep(0.2)
+                stop.set()
+                await task
+
+            asyncio.run(admit2())
+            out["half_heads"] = len(idle)
+            out["new_tab_admitted_s"] = round(time.monotonic() - t0, 1) if len(tab.sim) >= 2 else None
+            time.sleep(max(0.0, 60.0 - (time.monotonic() - t0)))
+            out["log_bytes_first_minute"] = len(log) - log0
+            for c in idle:
+                c.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--floods", default=",".join(FLOODS))
     ap.add_argument("--count", type=int, default=10_000, help="messages per flood (the issue's attack: 10,000 clicks)")
     ap.add_argument("--seconds", type=float, default=10.0, help="measurement window from the flood's start [s]")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--attacks", default="", help=f"issue 18's attacks instead of the floods: {','.join(ATTACKS)}")
     args = ap.parse_args()
+    if args.attacks:
+        for kind in args.attacks.split(","):
+            print(json.dumps(attack(kind, args.seconds)), flush=True)
+        return 0
     port = free_port()
     proc = start_app(port, ["--workers", "1", "--max-tabs", "100"])
     failed = False
