@@ -457,6 +457,7 @@ pre{overflow-x:auto;background:#f5f6f8;padding:.5rem}
 ol.lessons li{margin:.5rem 0}
 .pager{display:flex;justify-content:space-between;margin-top:2.5rem;border-top:1px solid var(--line);padding-top:.8rem}
 math[display=block]{overflow-x:auto;max-width:100%}
+@media (max-width:40rem){.replay{padding:.5rem}.replay iframe{aspect-ratio:1/1}main{padding:.5rem .7rem 2rem}}
 """
 
 
