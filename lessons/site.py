@@ -640,7 +640,7 @@ def build(out: Path, progress: bool = True) -> Built:
         body = body[:at] + "".join(parts) + body[at:]
         note = (
             '<aside class="live">Every number here is read from the runs of <code>vpp figures --out docs</code>; the live app '
-            '(<code>vpp-app</code>, then <a href="http://localhost:8080/">http://localhost:8080/</a>) runs each experiment '
+            '(<code>vpp-app</code>, then <a href="http://localhost:8080/">http://localhost:8080/</a>) runs Fig. 4, 5 and 7 '
             "from its scenario menu.</aside>"
         )
         _write("reproduction.html", _page("Reproduction of the paper's Section IV — vpp", note + f'<div class="lesson">{body}</div>', nav))

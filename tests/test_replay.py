@@ -99,8 +99,20 @@ def seek(page: Any, t: float) -> np.ndarray:
         page.evaluate("window.__vppPaused = true")
     box.fill(f"{t:.2f}")
     wait_for(lambda: abs(player_time(page) - t) < 0.06, 10.0, f"the player at t = {t}")
-    time.sleep(1.5)  # software WebGL: let it render the new state
-    return shot(page)
+    return settled(page)
+
+
+def settled(page: Any, timeout: float = 8.0) -> np.ndarray:
+    """The scene once two renders 0.3 s apart agree (software WebGL takes a moment to draw a new state)."""
+    last = shot(page)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        time.sleep(0.3)
+        now = shot(page)
+        if changed(last, now) < 1e-4:
+            return now
+        last = now
+    return last
 
 
 def check_replay(browser: Any, path: Path, reference: Path, before: float, pulse: float, folder: Path | None = None) -> dict[str, float]:
