@@ -36,6 +36,7 @@ def attempt(
     duration: float = 3.0,
     plant_dt: float = 1e-3,
     gains: VPPGains | None = None,
+    pulse_duration: float = 0.1,
 ) -> tuple[RunResult, str | None]:
     """Run the pulse experiment with 'vpp' or 'ppc'; return the run up to the failure (if any) and the error's text.
 
@@ -43,7 +44,9 @@ def attempt(
     """
     dt = 1.0 / rate_hz
     config = SimConfig(control_dt=dt, substeps=max(1, int(round(dt / plant_dt))))
-    pulse = paper_pulse(amplitude, "x") if amplitude != 0.0 else None
+    pulse = paper_pulse(amplitude, "x", pulse_duration) if amplitude != 0.0 else None
+    if pulse is not None:
+        duration = max(duration, pulse.off + 0.5)
     law = make_controller(controller, gains if gains is not None else VPPGains())
     sim = Simulation(robot, law, disturbances=[pulse] if pulse else [], config=config, record=True)
     failure: str | None = None

@@ -223,6 +223,7 @@ def build(page: Page) -> None:
         kv_s = gui.add_slider("Kv [N s/m]", min=5.0, max=100.0, step=1.0, initial_value=30.0)
         rate = gui.add_dropdown("control rate [Hz]", tuple(str(r) for r in RATES_HZ), initial_value="1000")
         amp = gui.add_slider("push FE [N]", min=0.0, max=60.0, step=0.5, initial_value=0.0)
+        dur = gui.add_slider("push held [s] (0.1: the paper's pulse)", min=0.1, max=2.0, step=0.1, initial_value=1.0)
         readout = page.readout()
     p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "log barrier"])
     p_u = page.plot("|u| joint torque [N m]", ["VPP", "log barrier"])
@@ -232,8 +233,8 @@ def build(page: Page) -> None:
     def update() -> None:
         hz = float(rate.value)
         g = VPPGains(k=float(k_s.value), kv=float(kv_s.value))
-        vpp, fv = attempt("vpp", float(amp.value), hz, robot, gains=g)
-        ppc, fp = attempt("ppc", float(amp.value), hz, robot, gains=g)
+        vpp, fv = attempt("vpp", float(amp.value), hz, robot, gains=g, pulse_duration=float(dur.value))
+        ppc, fp = attempt("ppc", float(amp.value), hz, robot, gains=g, pulse_duration=float(dur.value))
         t = vpp.t if vpp.t.size >= ppc.t.size else ppc.t
 
         def pad(a: np.ndarray) -> np.ndarray:
@@ -256,13 +257,15 @@ def build(page: Page) -> None:
                 lines.append(f"- **{name}** stopped at t = {res.t[-1]:.3f} s — {fail.split(':')[0]}")
             else:
                 lines.append(
-                    f"- **{name}** (measured) ran 3 s; max|x_x| = {np.max(np.abs(res.x[:, 0])):.2f},"
+                    f"- **{name}** (measured) ran {res.t[-1]:.1f} s: "
+                    + ("**nominal** throughout" if not res.mode.any() else "**left the funnel**")
+                    + f"; max|x_x| = {np.max(np.abs(res.x[:, 0])):.2f},"
                     f" peak |u| = {np.max(np.linalg.norm(res.u, axis=1)):.0f} N m"
                 )
         readout.content = "\n".join(lines)
         arm.play(vpp.t, vpp.q)
 
-    page.recompute(update, [k_s, kv_s, rate, amp])
+    page.recompute(update, [k_s, kv_s, rate, amp, dur])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
