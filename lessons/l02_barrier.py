@@ -208,7 +208,7 @@ def build(page: Page) -> None:
     eps = np.where(np.abs(xs) < 1.0, np.clip(eps, -3.0, 3.0), np.nan)
     p_t.update(xs, 0.4 * h(xs), eps)
     with page.folder("Experiment"):
-        amp = gui.add_slider("pulse FE [N] (the paper's 0.1 s pulse, 1 kHz)", min=0.0, max=100.0, step=1.0, initial_value=40.0)
+        amp = gui.add_slider("pulse FE [N]", min=0.0, max=100.0, step=1.0, initial_value=40.0)
         readout = page.readout()
     p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "log barrier"])
     p_u = page.plot("|u| joint torque [N m]", ["VPP", "log barrier"])
