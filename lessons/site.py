@@ -18,6 +18,7 @@ performs at its default settings (or the paper's run a figure shows), made with 
 
 from __future__ import annotations
 
+import contextlib
 import html
 import io
 import math
@@ -591,7 +592,8 @@ def build(out: Path, progress: bool = True) -> Built:
     def experiment(name: str) -> None:
         e = EXPERIMENTS[name]
         s = shown[name] = e.make()
-        data = replay_html(s.recording).encode("utf-8")
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints its server's banner whatever its verbose says
+            data = replay_html(s.recording).encode("utf-8")
         (out / "replays" / f"{name}.html").write_bytes(data)
         built.replay_bytes[name] = len(data)
         for p in s.plots:
