@@ -26,6 +26,7 @@ from vpp.disturbances import UserSpring
 from vpp.errors import InvalidParameter, UnreachableTarget
 from vpp.invariant_set import invariant_set
 from vpp.performance import Performance
+from vpp.sampling import zoh_stability
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -423,15 +424,19 @@ def test_readout_numbers_are_theorem_1s() -> None:
     assert th.delta == pytest.approx(3.0 / 30.0)
     assert th.d0 == invariant_set(0.1, 0.4)
     paper = Session().sim.robot
-    text = readout_markdown(th, g, Performance(), "vpp", np.array([0.2, 1.3, 0.0]), 1000.0, 1.3, paper)
-    assert "9.42 N" in text and "✓" in text and "1.3 N" in text
+    text = readout_markdown(th, g, Performance(), "vpp", np.array([0.2, 1.3, 0.0]), 1000.0, (1.3, 2.6), paper)
+    assert "9.42 N" in text and "✓" in text and "1.3 N" in text and "2.6 N" in text and "transient" in text
     assert "estimated" in text and "not a sufficient condition" in text  # issue 11: the estimate is named as such
     assert "contact reaction" in mode_markdown(np.array([0.2, 1.3, 0.0]))
     assert theory(g, np.array([20.0, 0.0, 0.0]), 1e-3).d0 is None  # 20 N / 30 > pi 0.4 / 4
     # the sampled-data line is vpp.sampling.zoh_stability's: the paper's gains are stable at 1 kHz, k = 0.8 is not
     assert "< 1, stable" in text
+    # and the margin: where k leaves the stable region at this rate, and the lowest stable rate (vpp.sampling's figures)
+    st = zoh_stability("vpp", paper, g, Performance(), 1000.0)
+    assert st.critical_k is not None and st.critical_rate_hz is not None
+    assert f"unstable from k = {st.critical_k:.3g} m/s" in text and f"stable above {st.critical_rate_hz:.0f} Hz" in text
     fast = VPPGains(k=0.8)
-    warned = readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0, 1.3, paper)
+    warned = readout_markdown(theory(fast, np.zeros(3), 1e-3), fast, Performance(), "vpp", np.zeros(3), 1000.0, (1.3, 2.6), paper)
     assert "unstable" in warned
 
 

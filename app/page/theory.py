@@ -25,7 +25,7 @@ from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_
 from vpp.laws import LAWS
 from vpp.performance import Performance
 from vpp.sampling import Stability, zoh_stability
-from vpp.theorem2 import force_level_estimate, proven_force_level, velocity_disturbance
+from vpp.theorem2 import force_level_estimate, invariance_force_level, proven_force_level, velocity_disturbance
 from vpp.transformation import V
 
 X_RANGE = 1.5
@@ -44,9 +44,10 @@ class Theory(NamedTuple):
     rho0_min: float | None  # Remark 1: |e(0)| / varsigma2 [m]
 
 
-def proven_level(gains: VPPGains, eigen_range: tuple[float, float]) -> float:
-    """vpp.theorem2's proven force level [N] for the range (lam_min, lam_max) of Mp over the task's poses."""
-    return float(proven_force_level(gains, *eigen_range))
+def proven_level(gains: VPPGains, eigen_range: tuple[float, float]) -> tuple[float, float]:
+    """vpp.theorem2's two proven force levels [N] for the range (lam_min, lam_max) of Mp over the task's poses:
+    the paper's (41), and the invariance of a sublevel set of L (no factor 2 of the split (38))."""
+    return float(proven_force_level(gains, *eigen_range)), float(invariance_force_level(gains, *eigen_range))
 
 
 def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
@@ -70,11 +71,12 @@ def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_h
     """The control rate and what vpp.sampling.zoh_stability says of the sampled loop there (a warning if unstable)."""
     head = f"Control {control_hz / 1000:g} kHz, zero-order hold"
     st = stability(controller, robot, gains, perf, control_hz)
+    margin = "; estimated on the linearised loop (vpp.sampling): "
+    margin += f"unstable from k = {st.critical_k:.3g} m/s at this rate, " if st.critical_k is not None else ""
+    margin += f"stable above {st.critical_rate_hz:.0f} Hz" if st.critical_rate_hz is not None else ""
     if st.stable:
-        return f"{head}: linearised loop spectral radius {st.spectral_radius:.3f} < 1, stable (vpp.sampling)"
-    return (
-        f"{head}  \n⚠ linearised loop spectral radius **{st.spectral_radius:.3f} > 1: unstable** at this rate; lower k or Kv, or raise ρ∞"
-    )
+        return f"{head}: spectral radius {st.spectral_radius:.3f} < 1, stable{margin}"
+    return f"{head}  \n⚠ spectral radius **{st.spectral_radius:.3f} > 1: unstable** at this rate; lower k or Kv, or raise ρ∞{margin}"
 
 
 def readout_markdown(
@@ -84,16 +86,20 @@ def readout_markdown(
     controller: str,
     x: NDArray[np.float64],
     control_hz: float,
-    proven: float | None,
+    proven: tuple[float, float] | None,
     robot: Any,
 ) -> str:
-    """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis."""
+    """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis.
+
+    ``proven``: Theorem 2's two proven levels (:func:`proven_level`), None for a law the theorem is not about.
+    """
     lines = [
         "**Force levels** on the end effector:",
-        f"- proven (Theorem 2, (41), over the task's poses): **{proven:.3g} N**"
+        f"- proven (Theorem 2, over the task's poses, once (40)'s transient has passed and with every x_i in D0 then): "
+        f"**{proven[0]:.3g} N** by (41), **{proven[1]:.3g} N** by the invariance of a sublevel set of L"
         if proven is not None
         else "- proven (Theorem 2): about the VPP law only",
-        f"- estimated Kv·πk/4 = **{th.force_limit:.3g} N** (an approximation, not a sufficient condition)",
+        f"- estimated Kv·πk/4 = **{th.force_limit:.3g} N**: what a sustained push meets (an approximation, not a sufficient condition)",
         f"**Theorem 1** (17): Δ ≤ h_M·k = π·{gains.k:.3g}/4 = **{th.bound:.4g} m/s**; now Δ = max|Fc|/Kv = {th.delta:.3g} m/s",
     ]
     if th.d0 is None:

@@ -12,7 +12,6 @@ READOUT_EVERY ticks.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -136,7 +135,7 @@ class View:
         text = text or rebuilt
         changed = rebuilt or snap.t != self._shown_t
         # Theorem 2's proven level for the task's poses: only the readout shows it
-        proven = proven_level(snap.gains, task.mp_range) if text else math.nan
+        proven = proven_level(snap.gains, task.mp_range) if text else None
         fc = snap.fc
         key = (snap.gains, fc[0], fc[1], fc[2], task.initial_error)
         if self._theory is None or self._theory[0] != key:  # the same while no force acts
@@ -191,7 +190,7 @@ class View:
         self._potential = None
         self.rebuilds += 1
 
-    def _readout(self, snap: Snapshot, th: Theory, x: np.ndarray, proven: float, robot: Robot) -> None:
+    def _readout(self, snap: Snapshot, th: Theory, x: np.ndarray, proven: tuple[float, float] | None, robot: Robot) -> None:
         """The status line, the run buttons, the caption, the measured response and the theory readout."""
         self.panel.show_status(snap)
         self.panel.show_playing(snap.playing, snap.span)
