@@ -25,8 +25,9 @@ With ``--repeat K`` the whole sweep runs K times, each with a fresh app, and the
 last lines tally, for each N, in how many of the K runs every target was met:
 on a shared (virtual) machine one run says little.
 
-The app is started with ``--max-tabs`` as large as all the counts together (unless the app arguments
-give one), so that its "server is full" page turns no scripted tab away.
+The app is started with ``--max-tabs`` as large as all the counts together and ``--tabs-per-client 0``
+(unless the app arguments give them), so that no limit of the app turns a scripted tab away (they all come
+from this one address).
 
 Usage: python benchmarks/server.py [--sessions 10,20,30,40] [--seconds 8] [--warmup 3] [--repeat 1] [--json] [-- app args]
 """
@@ -258,6 +259,8 @@ def main() -> int:
     counts = [int(x) for x in args.sessions.split(",")]
     if not any(a == "--max-tabs" or a.startswith("--max-tabs=") for a in args.app_args):
         args.app_args += ["--max-tabs", str(sum(counts))]  # the app's own limit is not what is measured: it turns no tab away
+    if not any(a.startswith("--tabs-per-client") for a in args.app_args):
+        args.app_args += ["--tabs-per-client", "0"]  # every scripted tab comes from this one address
     met = dict.fromkeys(counts, 0)
     failed = False
     for run in range(args.repeat):

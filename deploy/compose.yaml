@@ -10,6 +10,8 @@ services:
       context: ..
       dockerfile: Dockerfile
     image: vpp-app
+    # behind HAProxy every tab comes from HAProxy's address: a per-address limit would count the whole class as one client
+    command: ["vpp-app", "--host", "0.0.0.0", "--port", "8080", "--tabs-per-client", "0"]
     environment:
       VPP_TOKEN: ${VPP_TOKEN:-}
     deploy:
