@@ -25,6 +25,7 @@ from typing import Any
 import pytest
 import viser
 from conftest import free_port, wait_for
+from playwright.sync_api import Error as PlaywrightError
 from tabs import CAMERA, TabThread, click, encode, update
 from websockets.frames import Frame, Opcode
 
@@ -413,8 +414,14 @@ def test_token_redirects_stay_local_odd_tokens_work_and_guesses_are_limited(brow
             page.goto(f.url)
             assert page.url == f"http://127.0.0.1:{f.port}/"  # the token left the address bar
             page.get_by_role("button", name="+x", exact=True).wait_for(timeout=90_000)
-            page.goto(f"http://127.0.0.1:{f.port}//attacker.example/?token={q}")
-            assert page.url.startswith(f"http://127.0.0.1:{f.port}/"), page.url
+            asked: list[str] = []
+            page.on("request", lambda r: asked.append(r.url))
+            try:  # the redirect's target, /attacker.example/, is a path of this server that has no page: a 404
+                page.goto(f"http://127.0.0.1:{f.port}//attacker.example/?token={q}")
+            except PlaywrightError:
+                pass
+            assert asked and all(u.startswith(f"http://127.0.0.1:{f.port}/") for u in asked), asked
+            assert any(u.startswith(f"http://127.0.0.1:{f.port}/attacker.example/") for u in asked), asked  # followed, locally
         finally:
             ctx.close()
     finally:

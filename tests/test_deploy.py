@@ -72,6 +72,8 @@ def test_the_compose_file_runs_the_image_behind_haproxy() -> None:
     compose = yaml.safe_load((ROOT / "deploy" / "compose.yaml").read_text())
     services = compose["services"]
     assert services["vpp"]["build"]["context"] == ".." and services["vpp"]["deploy"]["replicas"] >= 2
+    command = services["vpp"]["command"]  # behind HAProxy every tab has HAProxy's address: no per-address limit
+    assert command[:1] == ["vpp-app"] and command[command.index("--tabs-per-client") + 1] == "0"
     assert "8080:8080" in services["haproxy"]["ports"]
     lb = (ROOT / "deploy" / services["haproxy"]["build"]["dockerfile"]).read_text()
     assert "apt-get install" in lb and "haproxy" in lb and "haproxy.cfg" in lb
@@ -104,7 +106,10 @@ def answers(port: int) -> bool:
 
 
 def start_instance(port: int) -> subprocess.Popen[bytes]:
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port), "--workers", "1"], cwd=ROOT, stdout=subprocess.PIPE)
+    """An instance as deploy/compose.yaml runs it behind HAProxy: without the per-address tab limit (every tab comes
+    from HAProxy's address)."""
+    cmd = [sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--tabs-per-client", "0"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE)
     assert proc.stdout is not None and b"vpp-app: open" in proc.stdout.readline()
     return proc
 

@@ -11,6 +11,7 @@ import http.client
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -76,6 +77,11 @@ def test_health_answers_without_the_token(front: Front) -> None:
     status, _, body = get(front.port, "/healthz")
     assert status == 200
     assert json.loads(body)["workers"] == 2
+    # a health checker's HTTP/1.0 request without a Host header (HAProxy's option httpchk) is answered too
+    with socket.create_connection(("127.0.0.1", front.port), timeout=10) as s:
+        s.sendall(b"GET /healthz HTTP/1.0\r\n\r\n")
+        answer = b"".join(iter(lambda: s.recv(65536), b""))
+    assert answer.startswith(b"HTTP/1.1 200") and b'"workers": 2' in answer
 
 
 def test_without_the_token_a_plain_403_page(front: Front) -> None:

@@ -4,7 +4,8 @@ The front reads only the head of a request (up to the blank line), decides where
 method, target and headers, and then relays it; these are its pieces. A head is parsed by the
 websockets library's own HTTP/1.1 parser (the one the workers and lesson pages use, so the front
 accepts what they accept: ``GET``, HTTP/1.1, at most 128 headers of at most 8 kB a line); anything
-else is a 400 with one short line.
+else is a 400 with one short line. One exception: a health checker's ``GET /healthz HTTP/1.0`` (HAProxy's
+``option httpchk`` sends no Host header) is answered, since the front answers /healthz itself.
 
 The token: the address ``?token=T`` sets a cookie that carries ``expiry.digest`` (an HMAC of the
 expiry keyed by a hash of the token: the token itself never travels in a cookie, instances started
@@ -74,8 +75,11 @@ class Request:
 
     @property
     def query(self) -> dict[bytes, list[bytes]]:
-        """The query's fields, percent-decoded, as bytes."""
-        return urllib.parse.parse_qs(self.raw_query, keep_blank_values=True)
+        """The query's fields, percent-decoded, as bytes (any byte a field holds, UTF-8 or not: surrogate escapes
+        through the str API, since parse_qs of bytes re-encodes its results as ASCII and fails on a letter like é)."""
+        text = self.raw_query.decode("ascii", "surrogateescape")
+        fields = urllib.parse.parse_qs(text, keep_blank_values=True, encoding="utf-8", errors="surrogateescape")
+        return {_bytes(k): [_bytes(v) for v in vs] for k, vs in fields.items()}
 
     @property
     def is_websocket(self) -> bool:
@@ -90,8 +94,18 @@ class Request:
         return jar[name].value if name in jar else None
 
 
+def _bytes(text: str) -> bytes:
+    return text.encode("utf-8", "surrogateescape")
+
+
+HEALTH_1_0 = b"GET /healthz HTTP/1.0\r\n"
+"""The request line of an HTTP/1.0 health check, the one HTTP/1.0 request the front answers."""
+
+
 def parse_head(head: bytes) -> Request | str:
     """The request of a head (up to and with its blank line), or why it is not one the app serves (one short line)."""
+    if head.startswith(HEALTH_1_0):  # parsed as HTTP/1.1, with the Host header HTTP/1.0 need not send
+        head = b"GET /healthz HTTP/1.1\r\nHost: health-check\r\n" + head[len(HEALTH_1_0) :]
     reader = StreamReader()
     reader.feed_data(head)
     reader.feed_eof()
