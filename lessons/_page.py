@@ -22,6 +22,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from app.page.scene import plain_lighting
 from lessons._text import render_html
 
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#7f7f7f")
@@ -228,6 +229,7 @@ class Page:
         self.module = module
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.gui.configure_theme(control_width="large", show_share_button=False)
+        plain_lighting(self.server.scene)
         self.server.gui.set_panel_label(f"Lesson {module.NUMBER}: {module.TITLE}")
         self.text_panel = self.server.gui.add_panel()
         with self.text_panel.add_tab(f"Lesson {module.NUMBER}"):

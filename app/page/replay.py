@@ -35,8 +35,6 @@ from vpp.records import RunResult
 FPS = 30.0
 """Frames per second of simulated time (played back at real time)."""
 PATH_POINTS = 60
-HEMISPHERE = 2.0
-"""Intensity of the hemisphere light that replaces viser's environment map in a replay."""
 """Points of the desired path when it is read off the recorded p_d."""
 
 _build_lock = threading.Lock()
@@ -149,11 +147,7 @@ def _record(server: viser.ViserServer, rec: Recording, fps: float) -> str:
     server.initial_camera.up = (0.0, 0.0, 1.0)
     server.initial_camera.position = np.asarray(eye)
     server.initial_camera.look_at = np.asarray(centre)
-    # no environment map: its prefiltering holds a software-rendered WebGL (a laptop or VM without GPU
-    # acceleration) for about 15 s after the replay opens; a hemisphere light in its place
-    server.scene.configure_environment_map(hdri=None)
-    server.scene.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130), intensity=HEMISPHERE)
-    scene = SceneView(server, on_drag=None)
+    scene = SceneView(server, on_drag=None)  # its lighting: app.page.scene.plain_lighting
     scene.load_robot(robot, path, twin=rec.twin_label, main=rec.label)
     stopped = rec.twin_stopped_at
     if stopped is None and rec.twin_rows is not None and rec.twin_rows[-1, R.T] < rec.rows[-1, R.T] - 1.0 / fps:

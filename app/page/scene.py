@@ -43,6 +43,20 @@ GIZMO_EVERY = 3
 """Frames between two moves of the drag gizmo to the end effector."""
 
 
+HEMISPHERE = 2.0
+"""Intensity of the hemisphere light that stands in for viser's environment map."""
+
+
+def plain_lighting(scene: Any) -> None:
+    """No environment map, a hemisphere light in its place (a scope's scene API: a server's or a tab's).
+
+    viser's default environment map is prefiltered in the browser, which holds a software-rendered WebGL (a
+    laptop or a VM without GPU acceleration, and every headless test) for about 15 s after the page opens.
+    """
+    scene.configure_environment_map(hdri=None)
+    scene.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130), intensity=HEMISPHERE)
+
+
 def magnification(rho_inf: float) -> float:
     """The 1-2-5 number nearest below FUNNEL_SIDE / (2 rho_inf) (at least 1)."""
     raw = FUNNEL_SIDE / (2.0 * rho_inf)
@@ -98,6 +112,7 @@ class SceneView:
         self.twin_label = ""
         self.twin_stopped = False  # the comparison's law failed (classical PPC out of its funnel): its arm holds its last pose
         self.main_label = ""
+        plain_lighting(self.scene)
         self.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.0, 0.0, 0.0))
         self.desired = self.scene.add_frame("/desired", show_axes=False)
         self.scene.add_icosphere("/desired/point", radius=0.008, color=(250, 200, 0))
