@@ -109,6 +109,8 @@ def test_a_phone_reaches_every_control(browser: Any, app: App) -> None:
             else:
                 el = page.locator("label").filter(has_text=re.compile(f"^{re.escape(name)}$")).first
             el.scroll_into_view_if_needed(timeout=30_000)
+            if not inside(el.bounding_box(), w, h):  # "if needed" may stop with the control a pixel past the sheet's edge
+                el.evaluate("e => e.scrollIntoView({block: 'center'})")
             assert inside(el.bounding_box(), w, h), f"{name} cannot be brought on screen at {w}x{h}"
         # the plots are a section of the sheet too: it opens and shows x(t)
         page.get_by_text("Plots", exact=True).first.scroll_into_view_if_needed()
