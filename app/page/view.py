@@ -111,6 +111,11 @@ class View:
             handle.content = content
             self._texts[key] = content
 
+    @property
+    def stale(self) -> bool:
+        """True iff the session's task changed since this view last drew it (its next publish rebuilds the scene)."""
+        return self._revision != self.session.revision
+
     # ------------------------------------------------------------------ per tick
     def publish(self, fault: str | None) -> None:
         """Send the frame: scene when the shown instant changed, plots at PLOT_EVERY, text at READOUT_EVERY."""

@@ -302,7 +302,7 @@ class App:
                 self._credit[key] = credit - 1.0 if credit >= 1.0 else credit
                 if credit < 1.0:
                     continue
-            if getattr(view, "_revision", None) != view.session.revision:  # a new task: rebuilt beside the ticker
+            if view.stale:  # a new task: rebuilt beside the ticker
                 self._rebuilding.add(key)
                 self._rebuilder.submit(self._rebuild, key, view, f)
                 continue
