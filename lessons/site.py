@@ -312,6 +312,56 @@ def _l07() -> Shown:
     )
 
 
+def _stepped(config: Any, seconds: float = 3.0) -> tuple[Any, float | None]:
+    """VPP with the paper's gains at a control rate (``config``), undisturbed; a run that fails stops there."""
+    from vpp.errors import VppError
+    from vpp.records import RunResult
+    from vpp.simulation import Simulation
+
+    sim = Simulation(_robot(), config=config, record=True)
+    try:
+        sim.step(int(round(seconds / config.control_dt)))
+        return RunResult.from_records([*sim.drain(), sim.probe()], wall_s=math.nan), None
+    except VppError:
+        records = sim.drain()
+        return RunResult.from_records(records, wall_s=math.nan), float(records[-1].t)
+
+
+def _l09() -> Shown:
+    from app.page.replay import Recording, rows_from_run
+    from vpp.simulation import SimConfig
+
+    # both with a 0.5 ms plant step (lesson 9 quotes its 500 Hz figures at converged plant steps)
+    fast, _ = _stepped(SimConfig(control_dt=1e-3, substeps=2))
+    slow, stopped = _stepped(SimConfig(control_dt=2e-3, substeps=4))
+    runs = [("VPP at 1 kHz", fast), ("VPP at 500 Hz", slow)]
+
+    def u_plot(ax: Any) -> None:
+        for k, (label, res) in enumerate(runs):
+            sl = _thin(res.t.size)
+            ax.semilogy(res.t[sl], np.maximum(np.linalg.norm(res.u[sl], axis=1), 1e-3), ("-", "--")[k], lw=1.3, label=label)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("|u| [N m] (log scale)")
+
+    end = "" if stopped is None else f"; the 500 Hz run stopped at t = {stopped:.3f} s, where it failed"
+    return Shown(
+        Recording(
+            "paper",
+            rows_from_run(fast),
+            runs[0][0],
+            1e-3,
+            twin_rows=rows_from_run(slow),
+            twin_label=runs[1][0],
+            twin_stopped_at=stopped,
+            title="vpp replay: the same law at 1 kHz and at 500 Hz, no push",
+        ),
+        (
+            _x_plot("l09-x.svg", runs, note="; solid 1 kHz, dashed 500 Hz" + end),
+            Plot("l09-u.svg", "The joint torques |u| [N m] of the law at the two control rates" + end + ".", u_plot),
+        ),
+    )
+
+
 EXPERIMENTS = {
     e.name: e
     for e in (
@@ -336,6 +386,13 @@ EXPERIMENTS = {
         ),
         Experiment("l06", "The paper's motion", "The paper's 3 s quintic without a disturbance: the poses along which Mp is read.", _l06),
         Experiment(
+            "l09",
+            "The paper's gains at 1 kHz and at 500 Hz",
+            "No push: the same law and gains sampled at 1 kHz (solid) and at 500 Hz (translucent), below the critical rate lesson 9 "
+            "computes; the slow loop shakes the arm out of its funnel by itself.",
+            _l09,
+        ),
+        Experiment(
             "l07",
             "A 10 N pulse, 2 kHz RK4",
             "Lesson 7's page at its defaults: the 10 N pulse, 2 kHz control with an RK4 plant step (its energy plots need them).",
@@ -345,7 +402,15 @@ EXPERIMENTS = {
 }
 """Every replayed run, by file name."""
 
-LESSON_REPLAYS: dict[int, tuple[str, ...]] = {1: ("fig4", "fig5"), 2: ("l02",), 5: ("fig5",), 6: ("l06",), 7: ("l07",), 8: ("fig7",)}
+LESSON_REPLAYS: dict[int, tuple[str, ...]] = {
+    1: ("fig4", "fig5"),
+    2: ("l02",),
+    5: ("fig5",),
+    6: ("l06",),
+    7: ("l07",),
+    8: ("fig7",),
+    9: ("l09",),
+}
 """The replays of each lesson whose page runs the arm (lessons 3 and 4 study the scalar system: no arm)."""
 REPRODUCTION_REPLAYS = ("fig4", "fig5", "fig7")
 
