@@ -210,20 +210,10 @@ def _fig7() -> Shown:
 
 def _barrier_run(controller: str, fe: float) -> tuple[Any, float | None]:
     """Lesson 2's run: the paper's pulse at 1 kHz; a law that fails (FunnelViolation, divergence) stops there."""
-    from vpp.controllers import VPPGains
-    from vpp.errors import VppError
     from vpp.experiments import paper_pulse
-    from vpp.laws import make_controller
-    from vpp.records import RunResult
-    from vpp.simulation import SimConfig, Simulation
+    from vpp.simulation import SimConfig
 
-    sim = Simulation(_robot(), make_controller(controller, VPPGains()), disturbances=[paper_pulse(fe)], config=SimConfig(), record=True)
-    try:
-        sim.step(3000)
-        return RunResult.from_records([*sim.drain(), sim.probe()], wall_s=math.nan), None
-    except VppError:
-        records = sim.drain()
-        return RunResult.from_records(records, wall_s=math.nan), float(records[-1].t)
+    return _stepped(SimConfig(), controller, [paper_pulse(fe)])
 
 
 def _l02() -> Shown:
@@ -312,13 +302,16 @@ def _l07() -> Shown:
     )
 
 
-def _stepped(config: Any, seconds: float = 3.0) -> tuple[Any, float | None]:
-    """VPP with the paper's gains at a control rate (``config``), undisturbed; a run that fails stops there."""
+def _stepped(config: Any, controller: str = "vpp", disturbances: Any = (), seconds: float = 3.0) -> tuple[Any, float | None]:
+    """A law with the paper's gains run for ``seconds`` at ``config``'s control rate; a run that fails (FunnelViolation,
+    divergence) stops there: (its run, the time it stopped or None)."""
+    from vpp.controllers import VPPGains
     from vpp.errors import VppError
+    from vpp.laws import make_controller
     from vpp.records import RunResult
     from vpp.simulation import Simulation
 
-    sim = Simulation(_robot(), config=config, record=True)
+    sim = Simulation(_robot(), make_controller(controller, VPPGains()), disturbances=disturbances, config=config, record=True)
     try:
         sim.step(int(round(seconds / config.control_dt)))
         return RunResult.from_records([*sim.drain(), sim.probe()], wall_s=math.nan), None
