@@ -29,7 +29,8 @@ from playwright.sync_api import Error as PlaywrightError
 from tabs import CAMERA, TabThread, click, encode, update
 from websockets.frames import Frame, Opcode
 
-from app.serve.front import FIRST_MESSAGE_S, Front
+from app.serve.front import Front
+from app.serve.relay import FIRST_MESSAGE_S
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent

@@ -7,6 +7,8 @@
   hosts      what a listening address means (every interface or one), written once
   workers    the front's worker processes
   lessons    lesson pages started on demand and the links to them
+  limits     one token bucket, warnings bounded in time, the file limit
+  relay      bytes and websocket frames between a client and a worker, bounded per connection
   front      the one port: tabs over supervised workers, lesson pages, --token, --max-tabs, /healthz
 
 May import app.page, app.live and vpp.

@@ -22,22 +22,13 @@ and relays:
   round-robin. With ``--shared``, the tab that opened the teacher's address
   (``?teacher=``, then its cookie) is marked to the worker as the driver.
 
-Bounded per connection, whatever a client sends or fails to read:
-
-- a head must arrive within HEAD_TIMEOUT_S and be at most MAX_HEAD_BYTES; at
-  most HALF_OPEN_PER_CLIENT connections of one address may be without one;
-- what a tab sends is parsed into websocket frames (the websockets library's
-  sans-I/O protocol) and forwarded frame by frame: messages at most
-  MAX_MESSAGE_BYTES, FRAME_RATE frames a second (past it the front stops
-  reading that socket), control frames (ping, pong) CONTROL_RATE a second
-  (more are dropped: a ping flood cannot make a worker queue pongs), and a tab
-  that has sent no message FIRST_MESSAGE_S after its handshake is closed;
-- what goes to a client is copied with a write buffer of WRITE_HIGH_WATER
-  bytes: a client that has not taken it for STALL_S is disconnected (an
-  honest tab reconnects);
-- upstream connects and first bytes have timeouts; resource exhaustion
-  (EMFILE in accept) is logged in one line per LOG_EVERY_S, and the soft
-  file limit is raised to the hard one at start.
+Bounded per connection, whatever a client sends or fails to read: a head
+must arrive within HEAD_TIMEOUT_S and be at most MAX_HEAD_BYTES; at most
+HALF_OPEN_PER_CLIENT connections of one address may be without one; what
+follows is relayed by app.serve.relay (frames checked and paced, write
+buffers bounded, upstream timeouts). Resource exhaustion (EMFILE in accept)
+is logged in one line per LOG_EVERY_S, and the soft file limit is raised to
+the hard one at start (app.serve.limits).
 
 A supervisor thread restarts a worker that dies; the loop probes every worker
 and lesson page each PROBE_EVERY_S (a tiny GET, PROBE_TIMEOUT_S): one that does
@@ -50,15 +41,12 @@ from __future__ import annotations
 
 import asyncio
 import collections
-import errno
 import itertools
 import json
 import logging
 import os
 import re
-import resource
 import secrets
-import socket
 import subprocess
 import threading
 import time
@@ -66,11 +54,10 @@ import urllib.parse
 from dataclasses import dataclass, field
 from typing import Any
 
-from websockets.frames import Frame, Opcode
-from websockets.protocol import SERVER, Protocol
-
 from app.serve.hosts import browser_host
 from app.serve.lessons import ROUTE, LessonLauncher
+from app.serve.limits import EXHAUSTED, Bucket, RateLog, raise_file_limit
+from app.serve.relay import CONNECT_TIMEOUT_S, answer, bound, relay
 from app.serve.web import COOKIE, TEACHER_COOKIE, Request, Secret, escape, line, local_location, page, parse_head, with_headers, with_target
 from app.serve.workers import TEACHER_HEADER, Worker, start_worker
 
@@ -84,24 +71,6 @@ MAX_HEAD_BYTES = 16 * 1024
 HALF_OPEN_PER_CLIENT = 32
 """Connections of one address that have not sent their head yet, at most (more are closed at once)."""
 BACKLOG = 1024
-CONNECT_TIMEOUT_S = 3.0
-"""Time to connect to a worker or a lesson page [s]."""
-FIRST_BYTE_S = 5.0
-"""Time a worker or a lesson page has to start its answer [s]."""
-FIRST_MESSAGE_S = 5.0
-"""Time a tab has, after its handshake, to send its first message (the page sends its camera at once) [s]."""
-MAX_MESSAGE_BYTES = 128 * 1024
-"""Longest message a tab may send (the guard allows 64 kB; the page sends a few kB)."""
-FRAME_RATE, FRAME_BURST = 400.0, 800.0
-"""Frames a tab may send per second, sustained and in a burst (twice the guard's message rate)."""
-CONTROL_RATE, CONTROL_BURST = 2.0, 10.0
-"""Pings and pongs of a tab forwarded per second (a browser sends none; websockets clients one every 20 s)."""
-WRITE_HIGH_WATER = 256 * 1024
-"""Bytes queued for a client before the front stops reading what goes to it [B]."""
-SEND_BUFFER = 128 * 1024
-"""The kernel's send buffer of a client socket [B] (bounded, so a client that does not read is seen quickly)."""
-STALL_S = 5.0
-"""A client that takes nothing of a full write buffer for this long is disconnected [s]."""
 PROBE_EVERY_S, PROBE_TIMEOUT_S = 1.0, 2.0
 SILENT_RESTART_S = 10.0
 """A worker or lesson page that answers no probe for this long is killed and started again [s]."""
@@ -110,75 +79,9 @@ GUESS_RATE, GUESS_BURST = 10.0, 20.0
 LOG_EVERY_S = 10.0
 MAX_LESSONS = 3
 LESSON_IDLE_S = 600.0
-_CHUNK = 1 << 16
 _LESSON = re.compile(r"^" + re.escape(ROUTE) + r"([0-9]{1,4})(/.*)?$")
-_EXHAUSTED = {errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM}
 
 log = logging.getLogger("vpp-app")
-
-
-def raise_file_limit() -> tuple[int, int]:
-    """Raise this process's soft limit of open files to its hard limit; (soft, hard) after."""
-    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
-    want = hard if hard != resource.RLIM_INFINITY else max(soft, 1 << 20)
-    if soft != resource.RLIM_INFINITY and soft < want:
-        try:
-            resource.setrlimit(resource.RLIMIT_NOFILE, (want, hard))
-            soft = want
-        except (ValueError, OSError):
-            pass
-    return soft, hard
-
-
-class Bucket:
-    """A token bucket: ``wait()`` takes a token and says how long to wait for it; ``allow()`` takes one only if there is one."""
-
-    def __init__(self, rate: float, burst: float) -> None:
-        self.rate, self.burst, self.tokens, self.t = rate, burst, burst, time.monotonic()
-
-    def _fill(self) -> None:
-        now = time.monotonic()
-        self.tokens = min(self.burst, self.tokens + (now - self.t) * self.rate)
-        self.t = now
-
-    def wait(self) -> float:
-        self._fill()
-        self.tokens -= 1.0
-        return 0.0 if self.tokens >= 0.0 else -self.tokens / self.rate
-
-    def allow(self) -> bool:
-        self._fill()
-        if self.tokens < 1.0:
-            return False
-        self.tokens -= 1.0
-        return True
-
-
-class Stalled(Exception):
-    """A client took nothing of a full write buffer for STALL_S."""
-
-
-async def _send(writer: asyncio.StreamWriter, data: bytes, stall_s: float) -> None:
-    """Write; wait (at most stall_s, else Stalled) only when the buffer is past its high-water mark."""
-    writer.write(data)
-    if writer.transport.get_write_buffer_size() > WRITE_HIGH_WATER:
-        try:
-            await asyncio.wait_for(writer.drain(), stall_s)
-        except asyncio.TimeoutError:
-            raise Stalled from None
-
-
-async def _pipe(reader: asyncio.StreamReader, writer: asyncio.StreamWriter, stall_s: float) -> None:
-    """Copy bytes until EOF; a writer whose buffer stays full for stall_s ends the copy."""
-    try:
-        while data := await reader.read(_CHUNK):
-            await _send(writer, data, stall_s)
-    except Stalled:
-        log.info("a client took nothing for %.0f s with a full buffer: disconnected", stall_s)
-    except (ConnectionError, OSError):
-        pass
-    finally:
-        writer.close()
 
 
 @dataclass
@@ -237,8 +140,7 @@ class Front:
         self._lesson_used: dict[int, float] = {}
         self._starting: set[int] = set()  # lessons whose page a request is starting
         self._lesson_busy: collections.Counter[int] = collections.Counter()  # lesson -> requests being served (tabs too)
-        self._log_t: dict[str, float] = {}
-        self._log_n: collections.Counter[str] = collections.Counter()
+        self._log_once = RateLog(log, LOG_EVERY_S)
         self._loop = asyncio.new_event_loop()
         self._server: asyncio.Server | None = None
         self._thread: threading.Thread | None = None
@@ -372,19 +274,10 @@ class Front:
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
 
-    def _log_once(self, key: str, text: str, *args: Any) -> None:
-        """Log ``text`` at most once per LOG_EVERY_S for ``key``, saying how many times it happened meanwhile."""
-        self._log_n[key] += 1
-        now = time.monotonic()
-        if now - self._log_t.get(key, -LOG_EVERY_S) >= LOG_EVERY_S:
-            log.warning(text + " (%d times in the last %.0f s)", *args, self._log_n[key], LOG_EVERY_S)
-            self._log_t[key] = now
-            self._log_n[key] = 0
-
     def _loop_exception(self, loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
         """asyncio's accept loop reports running out of files (EMFILE...) here on every retry: one line per interval."""
         exc = context.get("exception")
-        if isinstance(exc, OSError) and exc.errno in _EXHAUSTED:
+        if isinstance(exc, OSError) and exc.errno in EXHAUSTED:
             self._log_once("exhausted", "out of resources accepting connections: %s", os.strerror(exc.errno or 0))
             return
         self._log_once(f"loop:{type(exc).__name__}", "event loop: %s: %s", str(context.get("message"))[:200], exc)
@@ -421,7 +314,7 @@ class Front:
         try:
             return await asyncio.wait_for(ask(), PROBE_TIMEOUT_S)
         except OSError as exc:
-            return None if exc.errno in _EXHAUSTED else False  # out of files here: the probe says nothing of the worker
+            return None if exc.errno in EXHAUSTED else False  # out of files here: the probe says nothing of the worker
         except asyncio.TimeoutError:
             return False
         finally:
@@ -484,18 +377,12 @@ class Front:
             self._log_once("half-open", "%s: too many connections without a request head; closing new ones", addr)
             writer.transport.abort()
             return
-        sock = writer.get_extra_info("socket")
-        try:
-            if sock is not None:
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER)
-            writer.transport.set_write_buffer_limits(high=WRITE_HIGH_WATER)
-        except OSError:
-            pass
+        bound(writer)
         self._half_open[addr] += 1
         try:
             head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), timeout=HEAD_TIMEOUT_S)
         except asyncio.LimitOverrunError:
-            return await self._answer(writer, line("400 Bad Request", "bad request: request head too long"))
+            return await answer(writer, line("400 Bad Request", "bad request: request head too long"))
         except (asyncio.IncompleteReadError, asyncio.TimeoutError, ConnectionError, OSError):
             writer.close()
             return
@@ -505,31 +392,31 @@ class Front:
                 del self._half_open[addr]
         req = parse_head(head)
         if isinstance(req, str):
-            return await self._answer(writer, line("400 Bad Request", f"bad request: {req}"))
+            return await answer(writer, line("400 Bad Request", f"bad request: {req}"))
         if req.path == "/healthz":
             health = self.health()
             body = json.dumps(health)
             status = "200 OK" if health["answering"] else "503 Service Unavailable"
-            answer = f"HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {len(body)}\r\nConnection: close\r\n\r\n"
-            return await self._answer(writer, (answer + body).encode())
+            reply = f"HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {len(body)}\r\nConnection: close\r\n\r\n"
+            return await answer(writer, (reply + body).encode())
         verdict = self._authorise(req, addr)
         if isinstance(verdict, bytes):
-            return await self._answer(writer, verdict)
+            return await answer(writer, verdict)
         teacher, set_cookies = verdict
         if set_cookies and not req.is_websocket:  # set the cookies, and drop the secrets from the address bar
             location = local_location(req, (b"token", b"teacher"))
             headers = set_cookies + f"Location: {location}\r\n"
-            return await self._answer(writer, page("303 See Other", "Redirect", f'<a href="{escape(location)}">continue</a>', headers))
+            return await answer(writer, page("303 See Other", "Redirect", f'<a href="{escape(location)}">continue</a>', headers))
         head = with_headers(head, TEACHER_HEADER, {TEACHER_HEADER: self._teacher_key} if teacher and req.is_websocket else None)
         lesson = _LESSON.match(req.path)
         if req.path.startswith(ROUTE) and lesson is None:
-            return await self._answer(writer, page("404 Not Found", "No such lesson", "There is no such lesson."))
+            return await answer(writer, page("404 Not Found", "No such lesson", "There is no such lesson."))
         if lesson is not None:
             return await self._lesson(int(lesson.group(1)), lesson.group(2), req, head, addr, reader, writer)
         if req.is_websocket or req.path in ("/", "/index.html"):
             refusal = self._no_place(addr)
             if refusal is not None:
-                return await self._answer(writer, refusal)
+                return await answer(writer, refusal)
         return await self._app(req, head, addr, reader, writer)
 
     def _authorise(self, req: Request, addr: str) -> bytes | tuple[bool, str]:
@@ -588,18 +475,18 @@ class Front:
                 if not alive:
                     if any(w.alive for w in self.workers) and not tried:
                         text = "The simulation processes do not answer right now. Reload this page in a few seconds."
-                        return await self._answer(writer, page("503 Service Unavailable", "Busy", text, "Retry-After: 5\r\n"))
+                        return await answer(writer, page("503 Service Unavailable", "Busy", text, "Retry-After: 5\r\n"))
                     if tried and live:
-                        return await self._answer(writer, line("502 Bad Gateway", "the simulation process gave no answer"))
+                        return await answer(writer, line("502 Bad Gateway", "the simulation process gave no answer"))
                     text = "The simulation processes are restarting. Reload this page in a few seconds."
-                    return await self._answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
+                    return await answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
                 worker = min(alive, key=lambda w: w.tabs) if is_tab else alive[next(self._rr) % len(alive)]
                 worker.tabs += is_tab
                 try:
                     upstream = await self._connect(worker.port, writer)
                     if upstream is None:
                         return None
-                    if isinstance(upstream, tuple) and await self._relay(head, reader, writer, upstream, is_tab):
+                    if isinstance(upstream, tuple) and await relay(head, reader, writer, upstream, is_tab, self._log_once):
                         return None
                 finally:
                     worker.tabs -= is_tab
@@ -614,9 +501,9 @@ class Front:
         try:
             return await asyncio.wait_for(asyncio.open_connection("127.0.0.1", port), CONNECT_TIMEOUT_S)
         except OSError as exc:
-            if exc.errno in _EXHAUSTED:
+            if exc.errno in EXHAUSTED:
                 self._log_once("exhausted", "out of resources connecting upstream: %s", os.strerror(exc.errno or 0))
-                await self._answer(writer, line("503 Service Unavailable", "the server is out of resources; try again in a minute"))
+                await answer(writer, line("503 Service Unavailable", "the server is out of resources; try again in a minute"))
                 return None
             return False
         except asyncio.TimeoutError:
@@ -626,13 +513,13 @@ class Front:
         self, n: int, rest: str | None, req: Request, head: bytes, addr: str, reader: asyncio.StreamReader, writer: asyncio.StreamWriter
     ) -> None:
         if n not in self.lessons.lessons:
-            return await self._answer(writer, page("404 Not Found", "No such lesson", f"There is no lesson {n}."))
+            return await answer(writer, page("404 Not Found", "No such lesson", f"There is no lesson {n}."))
         if rest is None and not req.is_websocket:  # /lessons/3 -> /lessons/3/
-            return await self._answer(writer, page("301 Moved Permanently", "Moved", "", f"Location: {ROUTE}{n}/\r\n"))
+            return await answer(writer, page("301 Moved Permanently", "Moved", "", f"Location: {ROUTE}{n}/\r\n"))
         if req.is_websocket:
             refusal = self._no_place(addr)
             if refusal is not None:
-                return await self._answer(writer, refusal)
+                return await answer(writer, refusal)
         query = req.target.partition("?")[2]
         target = (rest or "/") + (f"?{query}" if query else "")
         task = asyncio.current_task()
@@ -646,25 +533,26 @@ class Front:
             seen = self.probed.get(("lesson", n))
             if seen is not None and not seen.answering and n in self.lessons.running():
                 text = f"lesson {n} does not answer right now; reload in a few seconds"
-                return await self._answer(writer, line("503 Service Unavailable", text))
+                return await answer(writer, line("503 Service Unavailable", text))
             refusal = await self._room_for_lesson(n)
             if refusal is not None:
-                return await self._answer(writer, refusal)
+                return await answer(writer, refusal)
             try:
                 port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
             except (RuntimeError, OSError) as exc:
-                return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", escape(f"Lesson {n}: {exc}")))
+                return await answer(writer, page("503 Service Unavailable", "Lesson unavailable", escape(f"Lesson {n}: {exc}")))
             finally:
                 self._starting.discard(n)
             for _ in range(5):  # a page killed a moment ago may still hold its port for a few milliseconds
                 try:
                     port = await asyncio.get_running_loop().run_in_executor(None, self.lessons.port, n)
                 except (RuntimeError, OSError) as exc:
-                    return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", escape(f"Lesson {n}: {exc}")))
+                    return await answer(writer, page("503 Service Unavailable", "Lesson unavailable", escape(f"Lesson {n}: {exc}")))
                 upstream = await self._connect(port, writer)
                 if upstream is None:
                     return None
-                if isinstance(upstream, tuple) and await self._relay(with_target(head, target), reader, writer, upstream, req.is_websocket):
+                to_lesson = with_target(head, target)
+                if isinstance(upstream, tuple) and await relay(to_lesson, reader, writer, upstream, req.is_websocket, self._log_once):
                     return None
                 await asyncio.sleep(0.2)
         finally:
@@ -672,7 +560,7 @@ class Front:
             self._tasks.discard(task)
             self._lesson_used[n] = time.monotonic()
             self._lesson_busy[n] -= 1
-        return await self._answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n} does not answer."))
+        return await answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n} does not answer."))
 
     async def _room_for_lesson(self, n: int) -> bytes | None:
         """Make room for lesson n's page (stop the least recently used one without a tab, not starting); an answer if
@@ -693,90 +581,6 @@ class Front:
             return None
         self._starting.add(n)
         return None
-
-    async def _relay(
-        self,
-        head: bytes,
-        reader: asyncio.StreamReader,
-        writer: asyncio.StreamWriter,
-        upstream: tuple[asyncio.StreamReader, asyncio.StreamWriter],
-        is_tab: bool,
-    ) -> bool:
-        """Send the head upstream, then relay both ways. False (nothing sent to the client yet) if upstream closed or
-        did not start its answer within FIRST_BYTE_S: the caller may try elsewhere.
-
-        The client's further bytes are relayed once the answer starts (the pages send GETs, and a websocket
-        sends nothing before its 101): a tab's as websocket frames, checked; anything else as bytes.
-        """
-        up_reader, up_writer = upstream
-        try:
-            up_writer.write(head)
-            await asyncio.wait_for(up_writer.drain(), CONNECT_TIMEOUT_S)
-            first = await asyncio.wait_for(up_reader.read(_CHUNK), FIRST_BYTE_S)
-        except (ConnectionError, OSError, asyncio.TimeoutError):
-            first = b""
-        if not first:
-            up_writer.close()
-            return False
-        upgraded = is_tab and first.startswith(b"HTTP/1.1 101")
-        try:
-            await _send(writer, first, STALL_S)
-            up = self._frames(reader, up_writer) if upgraded else _pipe(reader, up_writer, STALL_S)
-            await asyncio.gather(up, _pipe(up_reader, writer, STALL_S))
-        except (asyncio.CancelledError, Stalled, ConnectionError, OSError):
-            pass
-        finally:
-            writer.close()
-            up_writer.close()
-        return True
-
-    async def _frames(self, reader: asyncio.StreamReader, up_writer: asyncio.StreamWriter) -> None:
-        """Relay a tab's websocket frames upstream, checked and paced (see the module's docstring)."""
-        proto = Protocol(SERVER, max_size=MAX_MESSAGE_BYTES)
-        frames, control = Bucket(FRAME_RATE, FRAME_BURST), Bucket(CONTROL_RATE, CONTROL_BURST)
-        got_message = asyncio.Event()
-        deadline = asyncio.get_running_loop().call_later(FIRST_MESSAGE_S, lambda: None if got_message.is_set() else reader.feed_eof())
-        why = ""
-        try:
-            while data := await reader.read(_CHUNK):
-                proto.receive_data(data)
-                proto.data_to_send()  # the protocol's own answers (pongs, a close) are the worker's to send: dropped
-                for frame in proto.events_received():
-                    if not isinstance(frame, Frame):
-                        continue
-                    wait = frames.wait()
-                    if wait > 0.0:
-                        await asyncio.sleep(wait)  # stop reading: the sender waits, nobody else
-                    if frame.opcode in (Opcode.PING, Opcode.PONG) and not control.allow():
-                        continue
-                    if frame.opcode in (Opcode.TEXT, Opcode.BINARY, Opcode.CONT):
-                        got_message.set()
-                    await _send(up_writer, frame.serialize(mask=True), STALL_S)
-                    if frame.opcode is Opcode.CLOSE:
-                        return
-                if proto.parser_exc is not None:
-                    why = f"{type(proto.parser_exc).__name__}: {str(proto.parser_exc)[:100]}"
-                    break
-            if not got_message.is_set() and not why:
-                why = f"no message within {FIRST_MESSAGE_S:g} s of the handshake"
-        except (ConnectionError, OSError, Stalled):
-            pass
-        finally:
-            deadline.cancel()
-            if why:
-                self._log_once(f"frames:{why[:30]}", "a tab's connection closed: %s", why)
-            up_writer.close()
-            if why:
-                raise ConnectionResetError(why)
-
-    async def _answer(self, writer: asyncio.StreamWriter, data: bytes) -> None:
-        try:
-            writer.write(data)
-            await asyncio.wait_for(writer.drain(), STALL_S)
-        except (ConnectionError, OSError, asyncio.TimeoutError):
-            pass
-        finally:
-            writer.close()
 
 
 def _name(key: Any) -> str:

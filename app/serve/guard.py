@@ -45,6 +45,7 @@ from typing import Any
 import viser
 
 from app import viser_private as vp
+from app.serve.limits import Bucket
 
 MAX_MESSAGE_BYTES = 64 * 1024
 RATE = 200.0
@@ -177,27 +178,13 @@ def check_value(handle: Any, value: Any) -> str | None:
     return f"{label} takes no value from a tab"
 
 
-class _Bucket:
-    """A token bucket: ``take()`` returns how long to wait before the next message [s]."""
-
-    def __init__(self, rate: float, burst: float) -> None:
-        self.rate, self.burst, self.tokens, self.t = rate, burst, burst, time.monotonic()
-
-    def take(self) -> float:
-        now = time.monotonic()
-        self.tokens = min(self.burst, self.tokens + (now - self.t) * self.rate)
-        self.t = now
-        self.tokens -= 1.0
-        return 0.0 if self.tokens >= 0.0 else -self.tokens / self.rate
-
-
 class Tab:
     """The guard of one connection: what it has sent, what waits to be dispatched."""
 
     def __init__(self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None], options: Options | None = None) -> None:
         self.server, self.client_id, self.dispatch = server, client_id, dispatch
         self.options = options or Options()
-        self.bucket = _Bucket(RATE, BURST)
+        self.bucket = Bucket(RATE, BURST)
         self.last: dict[str, float] = {}  # key -> monotonic time of the last dispatch
         self.pending: dict[str, Any] = {}  # key -> newest message not yet dispatched
         self.costly: dict[str, Any] = {}  # costly widget (or button) -> its newest change not yet dispatched, in order
@@ -342,7 +329,7 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
     try:
         while True:
             raw = await websocket.recv()
-            wait = tab.bucket.take()
+            wait = tab.bucket.wait()
             if wait > 0.0:
                 await asyncio.sleep(wait)  # stop reading: the sender waits, nobody else
             if not isinstance(raw, bytes):
