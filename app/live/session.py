@@ -60,6 +60,25 @@ TRAJECTORY_T = 3.0
 PATH_POINTS = 60
 """Points of the desired path a Task carries."""
 
+_mp_ranges: dict[tuple[Any, ...], tuple[float, float]] = {}
+_mp_lock = threading.Lock()
+
+
+def mp_range(robot_name: str, robot: Any, traj: Quintic) -> tuple[float, float]:
+    """theorem2.mp_eigen_range of a task, remembered per process by robot name and trajectory (the app's robots
+    are unmodified copies of their model, so one name is one inertia; its inverse kinematics along the path is
+    a fifth of a UR5 rebuild otherwise)."""
+    key = (robot_name, tuple(traj.p0), tuple(traj.pf), traj.T, traj.loop)
+    with _mp_lock:
+        hit = _mp_ranges.get(key)
+    if hit is None:
+        hit = theorem2.mp_eigen_range(robot, traj)
+        with _mp_lock:
+            if len(_mp_ranges) > 256:
+                _mp_ranges.clear()
+            _mp_ranges[key] = hit
+    return hit
+
 
 @dataclass(frozen=True)
 class Task:
@@ -482,7 +501,7 @@ class Session:
             robot_name=self.robot_name,
             target=(float(target[0]), float(target[1]), float(target[2])),
             path=self.path(PATH_POINTS),
-            mp_range=theorem2.mp_eigen_range(robot, traj),
+            mp_range=mp_range(self.robot_name, robot, traj),
             initial_error=float(np.max(np.abs(theorem2.initial_error(robot, traj)))),
             twin_label=None if self.twin is None else self.twin.label,
         )

@@ -79,11 +79,13 @@ def _scale(scale: Any) -> tuple[float, ...]:
 
 
 def warm_meshes(visual_model: Any) -> None:
-    """Read a robot's mesh files into the cache now (at start-up, not in the first tab's connect): the geometries
-    that Pinocchio's visualizer loads from a file (its MESH_TYPES, and a convex hull that has a file)."""
+    """Read a robot's mesh files into the caches now (at start-up, not in the first tab's connect): the geometries
+    that Pinocchio's visualizer loads from a file (its MESH_TYPES, and a convex hull that has a file), as the
+    solid arm draws them (GLB) and as the translucent comparison arm does (one triangle mesh)."""
     for g in visual_model.geometryObjects:
         if isinstance(g.geometry, MESH_TYPES) or (isinstance(g.geometry, coal.Convex) and g.meshPath):
             _glb(g.meshPath, _scale(g.meshScale))
+            _triangles(g.meshPath, _scale(g.meshScale))
 
 
 class ScopedVisualizer(MeshFilesOnce, ViserVisualizer):

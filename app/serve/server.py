@@ -114,8 +114,8 @@ class App:
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
         warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
-        for name in robot_names():  # every robot a tab may switch to: its first use must not stall its neighbours' frames
-            warm_meshes(fresh_robot(name).visual_model)
+        # every other robot a tab may switch to, beside the first tabs: its first use must not stall its neighbours' frames
+        threading.Thread(target=_warm_every_robot, name="vpp-warm", daemon=True).start()
         server = viser.ViserServer(host=self.host, port=self.port, label=LABEL, verbose=False)
         self.server = server
         guard.guard(server, read_only=self._read_only if self.teacher_key else None, charge=self._charge)
@@ -346,6 +346,17 @@ class App:
         advanced = max(min(wall * min(factor, 1.0), CATCH_UP_S), self.period)
         sample = spent / advanced
         self.cost[key] = (1.0 - COST_SMOOTHING) * self.cost.get(key, 0.0) + COST_SMOOTHING * sample
+
+
+def _warm_every_robot() -> None:
+    """Every robot's meshes into the caches, and its task's facts (the first rebuild of a robot costs no more than the next)."""
+    for name in robot_names():
+        try:
+            robot = fresh_robot(name)
+            warm_meshes(robot.visual_model)
+            Session(name).snapshot()
+        except Exception:  # a robot that cannot load says so when a tab asks for it
+            log.exception("warming robot %r failed", name)
 
 
 def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
