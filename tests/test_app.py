@@ -663,7 +663,7 @@ def test_the_figures_of_a_comparison_that_stopped_say_where_they_end() -> None:
         assert s.twin is not None and s.twin_fault is not None
         for _ in range(READOUT_EVERY):
             view.publish(None)
-        lines = str(view.panel.response.content).split("  \n")
+        lines = str(view.readouts.response.content).split("  \n")
         ppc = [line for line in lines if line.startswith(f"**{s.twin.label}**")]
         vpp_ = [line for line in lines if line.startswith(f"**{s.lane.label}**")]
         assert len(ppc) == 1 and len(vpp_) == 1

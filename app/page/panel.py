@@ -95,6 +95,29 @@ def _within(handle: Any, value: Any) -> Any:
     return value
 
 
+class Readouts:
+    """The docked panel beside the controls: the plots, the measured response and the theory readout.
+
+    One per tab; a shared demonstrator with a teacher has one on the server's GUI, which every tab shows and
+    the view draws once a frame (each tab keeps a control panel of its own).
+    """
+
+    def __init__(self, gui: Any) -> None:
+        self.panel = gui.add_panel()
+        self.tab = self.panel.add_tab("Plots")
+        with self.tab:
+            self.plots = Plots(gui, None)
+            self.response = gui.add_markdown("", order=3.0)
+            self.readout = gui.add_markdown("", order=6.0)
+        self.panel.dock_left()
+        self.panel.set_width(PLOTS_WIDTH)
+
+    def rebuild_plots(self, twin: str | None) -> None:
+        """The plots with (or without) the comparison's dashed series."""
+        with self.tab:
+            self.plots.build(twin)
+
+
 class Panel:
     """Widgets of one view (on a ViserServer's gui in shared mode, else on one client's)."""
 
@@ -105,22 +128,21 @@ class Panel:
         notify: Notify,
         download: Callable[[Any, str, bytes], None],
         lessons: LessonMenu | None = None,
+        read_only: bool = False,
+        readouts: Readouts | None = None,
     ) -> None:
+        """``read_only``: a watcher's panel (of a shared demonstrator): what this panel enables by itself (the
+        timeline while paused) stays disabled. ``readouts``: the docked plots and readout it sits beside (by
+        default its own, on ``gui``)."""
         self.session = session
+        self.read_only = read_only
         self._notify = notify
         self._quiet = threading.local()
         g0, f0 = VPPGains(), Performance()
 
         gui.main_panel.dock_right()
         gui.main_panel.set_width(CONTROL_WIDTH)
-        self.plots_panel = gui.add_panel()
-        self.plots_tab = self.plots_panel.add_tab("Plots")
-        with self.plots_tab:
-            self.plots = Plots(gui, None)
-            self.response = gui.add_markdown("", order=3.0)
-            self.readout = gui.add_markdown("", order=6.0)
-        self.plots_panel.dock_left()
-        self.plots_panel.set_width(PLOTS_WIDTH)
+        self.readouts = readouts if readouts is not None else Readouts(gui)
 
         # ---------------------------------------------------------- common path, on top
         self.status = gui.add_markdown("")
@@ -295,7 +317,7 @@ class Panel:
         want = ("Pause" if playing else "Play", "Step", "Reset")
         if tuple(self.run.options) != want:
             self.run.options = want
-            self.timeline.disabled = playing
+            self.timeline.disabled = playing or self.read_only
             if not playing and span is not None:
                 with self.quiet():
                     self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
@@ -324,8 +346,7 @@ class Panel:
 
     def rebuild_plots(self, twin: str | None) -> None:
         """The plots with (or without) the comparison's dashed series."""
-        with self.plots_tab:
-            self.plots.build(twin)
+        self.readouts.rebuild_plots(twin)
 
     def _set_robot(self, name: str) -> None:
         self.session.set_robot(name)

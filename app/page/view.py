@@ -37,15 +37,19 @@ READOUT_EVERY = 6
 class View:
     """Publishes one Session into one scope."""
 
-    def __init__(self, scope: Any, session: Session, server: Any, lessons: LessonMenu | None = None, panel: Any = None) -> None:
+    def __init__(
+        self, scope: Any, session: Session, server: Any, lessons: LessonMenu | None = None, panel: Any = None, readouts: Any = None
+    ) -> None:
         """``panel``: what stands for the panel (a shared scope whose tabs each have a panel of their own passes one
-        object that reaches them all); by default a Panel on the scope's GUI."""
+        object that reaches them all); by default a Panel on the scope's GUI. ``readouts``: the plots and readout
+        it draws (one that every tab of a shared scope sees); by default the panel's own."""
         self.scope = scope
         self.server = server
         self.session = session
         self.driver: Any = None  # shared: the tab that drives (its refusals go to it only), None: every tab drives
         self.scene = SceneView(scope, on_drag=self._drag)
         self.panel = panel if panel is not None else Panel(scope.gui, session, self.notify, self.download, lessons)
+        self.readouts = readouts if readouts is not None else self.panel.readouts
         self._revision = -1
         self._shown_t: float | None = None
         self._plotted_t: float | None = None
@@ -167,13 +171,13 @@ class View:
                 self._shown_t = snap.t
                 self.frames += 1
             if snap.window is not None:
-                self.panel.plots.update(snap.window, th.force_limit, snap.twin_window)
+                self.readouts.plots.update(snap.window, th.force_limit, snap.twin_window)
                 self._plotted_t = snap.t
                 self.plot_frames += 1
             if changed:
                 varsigma2 = None if th.d0 is None else th.d0.varsigma2
                 if self._potential is None or varsigma2 != self._potential[1] or np.max(np.abs(x - self._potential[0])) > X_TOL:
-                    self.panel.plots.update_potential(x, th.d0)
+                    self.readouts.plots.update_potential(x, th.d0)
                     self._potential = (x, varsigma2)
             if text:
                 self._readout(snap, th, x, proven, robot)
@@ -185,8 +189,8 @@ class View:
             self.robot = fresh_robot(task.robot_name)
         robot = self.robot
         self.scene.load_robot(robot, task.path, task.twin_label, snap.label)
-        if task.twin_label != self.panel.plots.twin:
-            self.panel.rebuild_plots(task.twin_label)
+        if task.twin_label != self.readouts.plots.twin:
+            self.readouts.rebuild_plots(task.twin_label)
         self.panel.show_compare(snap.compare)
         if task.robot_name != self._framed:
             self._frame_camera(robot, task.path)
@@ -204,9 +208,9 @@ class View:
         stopped = {law_label(snap.compare): snap.twin_stopped_at} if snap.compare is not None and snap.twin_stopped_at is not None else {}
         why = f"  \n**The comparison stopped**: {fault}" if fault else ""
         response = mode_markdown(x) + "  \n" + response_markdown(snap.since, snap.since_t, stopped) + why
-        self._text("response", self.panel.response, response)
+        self._text("response", self.readouts.response, response)
         theorem1 = LAWS[snap.controller].theorem1
         readout = readout_markdown(
             th, snap.gains, snap.performance, snap.controller, x, snap.control_hz, proven if theorem1 else None, robot
         )
-        self._text("readout", self.panel.readout, readout)
+        self._text("readout", self.readouts.readout, readout)

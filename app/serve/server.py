@@ -48,7 +48,7 @@ from app import viser_private as vp
 from app.live.lane import fresh_robot
 from app.live.session import CATCH_UP_S, Session
 from app.page.arm import warm_meshes
-from app.page.panel import Panel
+from app.page.panel import Panel, Readouts
 from app.page.view import View
 from app.serve import guard
 from app.serve.hosts import browser_host
@@ -92,8 +92,9 @@ class App:
         self.teacher_key = teacher_key if self.shared and teacher_key else None
         self.teachers: set[int] = set()  # client ids of the tabs that drive (shared with a teacher)
         self.panels: FanOut | None = None  # shared with a teacher: every tab's panel
+        self.readouts: Readouts | None = None  # shared with a teacher: the plots and readout every tab shows
         self._mirror: dict[str, Any] = {}  # shared with a teacher: label -> the driving panel's last value
-        self._client_panels: dict[int, Panel] = {}
+        self._client_panels: dict[int, tuple[Panel, dict[str, Any]]] = {}  # shared: tab -> its panel, its inputs by label
         self._debt: dict[Any, float] = {}  # key -> CPU seconds its tab's callbacks took since its last tick
         self._debt_lock = threading.Lock()
         self._rebuilding: set[Any] = set()  # keys whose view is being rebuilt in the rebuild thread
@@ -124,7 +125,8 @@ class App:
         server.initial_camera.up = (0.0, 0.0, 1.0)
         if self.shared and self.teacher_key:
             self.panels = FanOut()
-            view = View(server, Session(self.robot), server, self.lessons, panel=self.panels)
+            self.readouts = Readouts(server.gui)  # the plots and readout: one, on every tab, drawn once a frame
+            view = View(server, Session(self.robot), server, self.lessons, panel=self.panels, readouts=self.readouts)
             with self._views_lock:
                 self.views["shared"] = view
             server.on_client_connect(self._connect_shared)
@@ -215,7 +217,7 @@ class App:
         try:
             note = "**You drive this demonstrator** (teacher)." if teacher else "_You are watching: the teacher drives this demonstrator._"
             client.gui.add_markdown(note, order=-100.0)
-            panel = Panel(client.gui, view.session, view.notify, view.download, self.lessons)
+            panel = Panel(client.gui, view.session, view.notify, view.download, self.lessons, read_only=not teacher, readouts=self.readouts)
             inputs = {vp.widget_state(h).props.label: h for h in vp.gui_input_handles(client.gui) if not vp.widget_state(h).is_button}
             with panel.quiet():
                 for label, value in list(self._mirror.items()):
@@ -228,9 +230,8 @@ class App:
                 view.driver = client
                 panels.add(client.client_id, panel)
             else:
-                panels.add(client.client_id, panel, after=lambda: _read_only_widgets(client.gui))
-                _read_only_widgets(client.gui)
-            self._client_panels[client.client_id] = panel
+                panels.add(client.client_id, panel, after=ReadOnly(client.gui))
+            self._client_panels[client.client_id] = (panel, inputs)
             if client.client_id not in self.server.get_clients():  # type: ignore[union-attr]
                 self._disconnect_shared(client)
         except Exception as exc:
@@ -240,20 +241,15 @@ class App:
     def _mirror_value(self, label: str, value: Any) -> None:
         """A value of the driving panel (set by the teacher, or by the panel itself): every other panel follows it."""
         self._mirror[label] = value
-        for cid, panel in list(self._client_panels.items()):
-            if cid in self.teachers:
+        for cid, (panel, inputs) in list(self._client_panels.items()):
+            handle = inputs.get(label)
+            if cid in self.teachers or handle is None or handle.value == value:
                 continue
-            client = vp.connected_client(self.server, cid)  # type: ignore[arg-type]
-            if client is None:
-                continue
-            for handle in vp.gui_input_handles(client.gui):
-                state = vp.widget_state(handle)
-                if not state.is_button and state.props.label == label and handle.value != value:
-                    with panel.quiet():
-                        try:
-                            handle.value = value
-                        except Exception:  # a tab that closed meanwhile
-                            pass
+            with panel.quiet():
+                try:
+                    handle.value = value
+                except Exception:  # a tab that closed meanwhile
+                    pass
 
     def _disconnect_shared(self, client: viser.ClientHandle) -> None:
         self.teachers.discard(client.client_id)
@@ -326,6 +322,8 @@ class App:
             fault = view.session.advance(wall * min(factor, 1.0))
             view.last_advance = now
             view.publish(fault)
+            if self.panels is not None and key == "shared":
+                self.panels.settle()
         except Exception as exc:
             log.error("session %s failed; dropping its view: %s: %s", key, type(exc).__name__, str(exc)[:300])
             with self._views_lock:
@@ -380,10 +378,25 @@ def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
     return factors
 
 
-def _read_only_widgets(gui: Any) -> None:
+class ReadOnly:
+    """A watcher's widgets shown read-only (:func:`read_only_widgets`), again whenever its panel has new ones (a
+    watcher's Panel enables nothing by itself: its widgets change only when some are made)."""
+
+    def __init__(self, gui: Any) -> None:
+        self.gui, self.seen = gui, frozenset[int]()
+
+    def __call__(self) -> None:
+        handles = vp.gui_input_handles(self.gui)
+        ids = frozenset(map(id, handles))
+        if ids != self.seen:
+            read_only_widgets(handles)
+            self.seen = ids
+
+
+def read_only_widgets(handles: Any) -> None:
     """Show a watcher's widgets disabled, its button groups (run, Push) hidden, but its download and lesson link; the
     guard refuses what it sends anyway."""
-    for handle in vp.gui_input_handles(gui):
+    for handle in handles:
         props = vp.widget_state(handle).props
         if props.label in guard.WATCHER_LABELS:
             continue
@@ -407,6 +420,7 @@ class FanOut:
     _members: dict[Any, tuple[Any, Callable[[], None] | None]]
     _last: dict[tuple[str, ...], tuple[str, tuple[Any, ...], dict[str, Any]]]
     _lock: Any
+    _unsettled: bool
 
     def __init__(self, root: FanOut | None = None, path: tuple[str, ...] = ()) -> None:
         object.__setattr__(self, "_root", root if root is not None else self)
@@ -415,6 +429,7 @@ class FanOut:
             object.__setattr__(self, "_members", {})  # key -> (object, called after each fanned call)
             object.__setattr__(self, "_last", {})  # path -> (what, args, kwargs), in the order of their last use
             object.__setattr__(self, "_lock", threading.RLock())
+            object.__setattr__(self, "_unsettled", False)  # something was fanned since the last settle
 
     def add(self, key: Any, member: Any, after: Callable[[], None] | None = None) -> None:
         root = self._root
@@ -443,13 +458,27 @@ class FanOut:
         with root._lock:
             root._last.pop(path, None)
             root._last[path] = (what, args, kwargs)
-            for member, after in list(root._members.values()):
+            for member, _after in list(root._members.values()):
                 try:
                     _apply(member, path, what, args, kwargs)
-                    if after is not None:
-                        after()
                 except Exception as exc:  # one tab that closed must not stop the others
                     log.debug("a panel of the shared view failed: %s", exc)
+            object.__setattr__(root, "_unsettled", True)
+
+    def settle(self) -> None:
+        """Run each member's ``after`` (a watcher's widgets shown read-only again) once, if anything was fanned since
+        the last time: the ticker calls it after each publish, not after each of a frame's calls."""
+        root = self._root
+        with root._lock:
+            if not root._unsettled:
+                return
+            object.__setattr__(root, "_unsettled", False)
+            for _member, after in list(root._members.values()):
+                if after is not None:
+                    try:
+                        after()
+                    except Exception as exc:
+                        log.debug("a panel of the shared view failed: %s", exc)
 
     def __call__(self, *args: Any, **kwargs: Any) -> None:
         self._fan(self._path, "call", args, kwargs)
