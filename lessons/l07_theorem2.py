@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from collections.abc import Sequence
@@ -11,7 +12,7 @@ from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
 from vpp.controllers import VPPGains
-from vpp.experiments import DURATIONS_S, paper_pulse, pulse_experiment, threshold, threshold_by_duration
+from vpp.experiments import DURATIONS_S, Threshold, paper_pulse, pulse_experiment, threshold, threshold_by_duration
 from vpp.invariant_set import max_disturbance
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
@@ -80,6 +81,13 @@ def a_posteriori_limit(robot: Robot, gains: VPPGains, tol: float = 0.05, lo: flo
         else:
             hi = mid
     return lo
+
+
+@functools.cache
+def threshold_at(duration: float) -> Threshold:
+    """The measured threshold of the paper's push held ``duration`` s (bisection to 0.05 N in [8, 16] N), made once
+    per process: the check and the figure ask for the same durations."""
+    return threshold_by_duration((duration,), robot=load("paper"), gains=VPPGains(), tol=0.05, lo=8.0, hi=16.0)[0][1]
 
 
 def check() -> list[str]:
@@ -194,8 +202,7 @@ def check() -> list[str]:
     c.value("post", post, "{:.1f}")
     c.value("threshold", th, "{:.2f}")
     # the threshold against the push's duration: a held push meets the steady-state balance, near Kv pi k / 4
-    by_d = dict(threshold_by_duration(CHECK_DURATIONS, robot=robot, gains=g, tol=0.05, lo=8.0, hi=16.0))
-    th_d = {d: t.threshold_n for d, t in by_d.items()}
+    th_d = {d: threshold_at(d).threshold_n for d in CHECK_DURATIONS}
     th_d[0.1] = th
     c.note("measured thresholds: " + ", ".join(f"{d:g} s: {th_d[d]:.2f} N" for d in sorted(th_d)))
     c.claim(
@@ -228,7 +235,7 @@ def figures() -> dict[str, Figure]:
     robot = load("paper")
     g = VPPGains()
     lam_min, lam_max = mp_eigen_range(robot)
-    rows = threshold_by_duration(DURATIONS_S, robot=robot, gains=g, tol=0.05, lo=8.0, hi=16.0)
+    rows = [(d, threshold_at(d)) for d in DURATIONS_S]
     fig = Figure(figsize=(6.4, 3.2), layout="constrained")
     ax = fig.subplots()
     ax.semilogx([d for d, _ in rows], [t.threshold_n for _, t in rows], "o-", label="measured threshold (tanh push of that duration)")

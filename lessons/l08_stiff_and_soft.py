@@ -78,7 +78,7 @@ def check() -> list[str]:
     g = VPPGains()
     perf = Performance()
     # Fig. 6: two clusters of apparent stiffness K = FE / max|e_x| (the 60 amplitudes of docs/fig6)
-    sw = sweep(amplitudes(), workers=1)
+    sw = sweep(amplitudes())  # two processes, as `vpp figures` (tests/test_figures.py: the same numbers as one)
     cl = clusters(sw)
     nominal = [(p.amplitude, p.stiffness_n_per_m) for p in sw.points if p.nominal]
     contact = [(p.amplitude, p.stiffness_n_per_m) for p in sw.points if not p.nominal]

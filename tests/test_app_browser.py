@@ -23,7 +23,7 @@ from app.serve.server import App
 LOAD_S = 60.0
 
 
-def open_page(browser: Any, app: App, width: int = 1400, height: int = 900, phone: bool = False) -> tuple[Any, Any, Session]:
+def open_page(browser: Any, app: App, width: int = 1280, height: int = 720, phone: bool = False) -> tuple[Any, Any, Session]:
     """A new tab on the app; returns (context, page, its session) once the session runs."""
     before = set(app.sessions)
     ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True, is_mobile=phone, has_touch=phone)

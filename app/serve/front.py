@@ -59,7 +59,7 @@ from app.serve.lessons import ROUTE, LessonLauncher
 from app.serve.limits import EXHAUSTED, Bucket, RateLog, raise_file_limit
 from app.serve.relay import CONNECT_TIMEOUT_S, answer, bound, relay
 from app.serve.web import COOKIE, TEACHER_COOKIE, Request, Secret, escape, line, local_location, page, parse_head, with_headers, with_target
-from app.serve.workers import TEACHER_HEADER, Worker, start_worker
+from app.serve.workers import TEACHER_HEADER, Worker, launch_worker, ready
 
 MAX_PORT_TRIES = 100
 """As viser: if --port is taken, the next free one up to this many."""
@@ -152,13 +152,19 @@ class Front:
     def start(self) -> Front:
         self.file_limit = raise_file_limit()
         try:
-            for _ in range(self.n):
-                self.workers.append(self._start_worker())
-            ready = threading.Event()
+            launched = [self._launch_worker() for _ in range(self.n)]  # side by side: each takes seconds to start
+            try:
+                for proc in launched:
+                    self.workers.append(ready(proc))
+            except BaseException:
+                for proc in launched:
+                    proc.kill()
+                raise
+            listening = threading.Event()
             failure: list[BaseException] = []
-            self._thread = threading.Thread(target=self._serve, args=(ready, failure), name="vpp-front", daemon=True)
+            self._thread = threading.Thread(target=self._serve, args=(listening, failure), name="vpp-front", daemon=True)
             self._thread.start()
-            ready.wait()
+            listening.wait()
             if failure:
                 raise failure[0]
             self._supervisor = threading.Thread(target=self._supervise, name="vpp-supervisor", daemon=True)
@@ -168,8 +174,11 @@ class Front:
             raise
         return self
 
+    def _launch_worker(self) -> subprocess.Popen[str]:
+        return launch_worker(self.robot, self.rate, self.shared, self._teacher_key if self.shared else None)
+
     def _start_worker(self) -> Worker:
-        return start_worker(self.robot, self.rate, self.shared, self._teacher_key if self.shared else None)
+        return ready(self._launch_worker())
 
     @property
     def url(self) -> str:

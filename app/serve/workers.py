@@ -42,12 +42,21 @@ class Worker:
 def start_worker(robot: str, rate: float, shared: bool = False, teacher_key: str | None = None) -> Worker:
     """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front closes it or dies.
     With ``teacher_key`` (``--shared``), only the tab whose websocket carries it in TEACHER_HEADER drives."""
+    return ready(launch_worker(robot, rate, shared, teacher_key))
+
+
+def launch_worker(robot: str, rate: float, shared: bool = False, teacher_key: str | None = None) -> subprocess.Popen[str]:
+    """A worker process, started (:func:`ready` waits until it listens: several start side by side)."""
     cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)] + (["--shared"] if shared else [])
     env = dict(os.environ)
     env.pop(TEACHER_KEY_ENV, None)
     if teacher_key:
         env[TEACHER_KEY_ENV] = teacher_key
-    proc = spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+    return spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+
+
+def ready(proc: subprocess.Popen[str]) -> Worker:
+    """The worker, once it says it listens (killed if it does not within WORKER_START_S)."""
     assert proc.stdout is not None
     timer = threading.Timer(WORKER_START_S, proc.kill)
     timer.start()
