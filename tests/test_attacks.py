@@ -245,6 +245,9 @@ def test_robot_and_compare_toggling_beside_an_honest_tab(app: Any) -> None:
         try:
             assert toggler.stdout is not None and toggler.stdout.readline().startswith("toggling")
             t1 = time.monotonic()
+            deadline = time.monotonic() + 10.0  # its widgets reach it a moment before its view is registered
+            while not set(app.views) - before - mine and time.monotonic() < deadline:
+                time.sleep(0.01)
             (key,) = set(app.views) - before - mine
             view = app.views[key]
             rebuilds0 = view.rebuilds
