@@ -26,9 +26,9 @@ LOAD_S = 60.0
 SCENE = {"x": 0, "y": 0, "width": 800, "height": 540}
 """The part of an 800x600 viewport above viser's playback bar."""
 SAME_MAX = 0.003
-"""Largest fraction of changed pixels between two renders of the same state (antialiasing, a label's edge)."""
+"""Largest fraction of changed 2x2 blocks between two renders of the same state (antialiasing, a label's edge)."""
 MOVED_MIN = 0.005
-"""Smallest fraction of changed pixels that counts as a visible change (about 2000 pixels of 430 000)."""
+"""Smallest fraction of changed 2x2 blocks that counts as a visible change (about 500 blocks of 108 000)."""
 
 
 class Opened:
@@ -73,8 +73,18 @@ def shot(page: Any) -> np.ndarray:
 
 
 def changed(a: np.ndarray, b: np.ndarray) -> float:
-    """The fraction of pixels that differ by more than 40 levels in some channel."""
-    return float((np.abs(a - b).max(axis=2) > 40).mean())
+    """The fraction of 2x2 pixel blocks whose mean colours differ by more than 40 levels in some channel.
+
+    Blocks, not pixels: viser lowers a slow page's render resolution by itself (a canvas of 700x490 for an 800x560
+    view, seen under software WebGL), and the upscaled picture moves every edge by a fraction of a pixel; the same
+    scene at two resolutions then differed in 0.2-0.3 % of its pixels, in 0.005 % of its blocks.
+    """
+    h, w = (min(a.shape[0], b.shape[0]) // 2) * 2, (min(a.shape[1], b.shape[1]) // 2) * 2
+
+    def blocks(x: np.ndarray) -> np.ndarray:
+        return x[:h, :w].reshape(h // 2, 2, w // 2, 2, x.shape[2]).mean(axis=(1, 3))
+
+    return float((np.abs(blocks(a) - blocks(b)).max(axis=2) > 40).mean())
 
 
 def player_time(page: Any) -> float:
@@ -133,6 +143,7 @@ def check_replay(browser: Any, path: Path, reference: Path, before: float, pulse
             assert not o.errors, f"{p.name} logged console errors: {o.errors[:5]}"
     out["before"] = changed(frames["replay"][0], frames["reference"][0])
     out["pulse"] = changed(frames["replay"][1], frames["reference"][1])
+    print(f"{path.name} against {reference.name}: fraction of the scene's 2x2 blocks changed {out}")
     assert out["playing"] > MOVED_MIN, f"{path.name}: the scene did not change in 1 s of playing ({out})"
     assert out["before"] < SAME_MAX, f"{path.name}: before the push it differs from the run without it ({out})"
     assert out["pulse"] > MOVED_MIN and out["pulse"] > 5 * out["before"], f"{path.name}: the arm is not displaced at the pulse ({out})"
