@@ -116,6 +116,40 @@ def _x_plot(name: str, runs: list[tuple[str, Any]], axes: str = "xyz", note: str
     return Plot(name, f"The modulated error x(t) = e/ρ against ±1, the funnel (clipped at ±{X_CLIP:g}){note}.", draw)
 
 
+def _u_plot(name: str, runs: list[tuple[str, Any]], caption: str, log: bool = False) -> Plot:
+    """|u(t)| [N m] of two runs (solid, dashed), on a log scale if ``log`` (a law that blows up)."""
+
+    def draw(ax: Any) -> None:
+        for k, (label, res) in enumerate(runs):
+            sl = _thin(res.t.size)
+            u = np.linalg.norm(res.u[sl], axis=1)
+            if log:
+                ax.semilogy(res.t[sl], np.maximum(u, 1e-3), ("-", "--")[k], lw=1.3, label=label)
+            else:
+                ax.plot(res.t[sl], u, ("-", "--")[k], lw=1.3, label=label)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("|u| [N m] (log scale)" if log else "|u| [N m]")
+
+    return Plot(name, caption, draw)
+
+
+def _pair(runs: list[tuple[str, Any]], stopped: float | None, title: str) -> Any:
+    """The replay of two runs of the paper's arm (its funnel, rho_inf = 1 mm), the second translucent, stopped where it failed."""
+    from app.page.replay import Recording, rows_from_run
+
+    (label, main), (twin_label, twin) = runs
+    return Recording(
+        "paper",
+        rows_from_run(main),
+        label,
+        1e-3,
+        twin_rows=rows_from_run(twin),
+        twin_label=twin_label,
+        twin_stopped_at=stopped,
+        title=title,
+    )
+
+
 def _fig4() -> Shown:
     from app.page.replay import Recording, rows_from_run
 
@@ -217,35 +251,17 @@ def _barrier_run(controller: str, fe: float) -> tuple[Any, float | None]:
 
 
 def _l02() -> Shown:
-    from app.page.replay import Recording, rows_from_run
     from vpp.laws import law
 
     vpp, _ = _barrier_run("vpp", 40.0)
     ppc, stopped = _barrier_run("ppc", 40.0)
     runs = [(law("vpp").label, vpp), (law("ppc").label, ppc)]
-
-    def u_plot(ax: Any) -> None:
-        for k, (label, res) in enumerate(runs):
-            sl = _thin(res.t.size)
-            ax.plot(res.t[sl], np.linalg.norm(res.u[sl], axis=1), ("-", "--")[k], lw=1.3, label=label)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("|u| [N m]")
-
     end = "" if stopped is None else f"; the log barrier stopped at t = {stopped:.3f} s, where its law failed"
     return Shown(
-        Recording(
-            "paper",
-            rows_from_run(vpp),
-            runs[0][0],
-            1e-3,
-            twin_rows=rows_from_run(ppc),
-            twin_label=runs[1][0],
-            twin_stopped_at=stopped,
-            title="vpp replay: VPP and the log barrier under the 40 N pulse",
-        ),
+        _pair(runs, stopped, "vpp replay: VPP and the log barrier under the 40 N pulse"),
         (
             _x_plot("l02-x.svg", runs, axes="x", note="; solid VPP, dashed the log barrier" + end),
-            Plot("l02-u.svg", "The joint torques |u| [N m] of the two laws" + end + ".", u_plot),
+            _u_plot("l02-u.svg", runs, "The joint torques |u| [N m] of the two laws" + end + "."),
         ),
     )
 
@@ -321,36 +337,18 @@ def _stepped(config: Any, controller: str = "vpp", disturbances: Any = (), secon
 
 
 def _l09() -> Shown:
-    from app.page.replay import Recording, rows_from_run
     from vpp.simulation import SimConfig
 
     # both with a 0.5 ms plant step (lesson 9 quotes its 500 Hz figures at converged plant steps)
     fast, _ = _stepped(SimConfig(control_dt=1e-3, substeps=2))
     slow, stopped = _stepped(SimConfig(control_dt=2e-3, substeps=4))
     runs = [("VPP at 1 kHz", fast), ("VPP at 500 Hz", slow)]
-
-    def u_plot(ax: Any) -> None:
-        for k, (label, res) in enumerate(runs):
-            sl = _thin(res.t.size)
-            ax.semilogy(res.t[sl], np.maximum(np.linalg.norm(res.u[sl], axis=1), 1e-3), ("-", "--")[k], lw=1.3, label=label)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("|u| [N m] (log scale)")
-
     end = "" if stopped is None else f"; the 500 Hz run stopped at t = {stopped:.3f} s, where it failed"
     return Shown(
-        Recording(
-            "paper",
-            rows_from_run(fast),
-            runs[0][0],
-            1e-3,
-            twin_rows=rows_from_run(slow),
-            twin_label=runs[1][0],
-            twin_stopped_at=stopped,
-            title="vpp replay: the same law at 1 kHz and at 500 Hz, no push",
-        ),
+        _pair(runs, stopped, "vpp replay: the same law at 1 kHz and at 500 Hz, no push"),
         (
             _x_plot("l09-x.svg", runs, note="; solid 1 kHz, dashed 500 Hz" + end),
-            Plot("l09-u.svg", "The joint torques |u| [N m] of the law at the two control rates" + end + ".", u_plot),
+            _u_plot("l09-u.svg", runs, "The joint torques |u| [N m] of the law at the two control rates" + end + ".", log=True),
         ),
     )
 

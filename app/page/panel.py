@@ -344,10 +344,6 @@ class Panel:
             if compare is not None and self.compare_with.value != law_label(compare):
                 self.compare_with.value = law_label(compare)
 
-    def rebuild_plots(self, twin: str | None) -> None:
-        """The plots with (or without) the comparison's dashed series."""
-        self.readouts.rebuild_plots(twin)
-
     def _set_robot(self, name: str) -> None:
         self.session.set_robot(name)
         with self.quiet():

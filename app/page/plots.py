@@ -11,7 +11,6 @@ the comparison is switched on or off.
 
 from __future__ import annotations
 
-import threading
 from typing import Any
 
 import numpy as np
@@ -61,38 +60,6 @@ def send(handle: Any, arrays: tuple[NDArray[np.float64], ...]) -> None:
     """Replace a uPlot's data, sent as float32 (half the bytes of float64; viser's own setter casts to float64,
     so the update goes through app.viser_private)."""
     send_plot_data(handle, _f32(*arrays))
-
-
-Series = tuple[NDArray[np.float32], ...]
-_made: list[tuple[R.Window, R.Window | None, float, tuple[Series, Series, Series]]] = []
-_made_lock = threading.Lock()
-
-
-def time_series(w: R.Window, force_level: float, tw: R.Window | None = None) -> tuple[Series, Series, Series]:
-    """The data of the x, e and |Fc| plots of a ring window (and of the comparison's, if given), as float32.
-
-    The last one made is remembered: the panels of a shared view (one per tab) draw the same window
-    in a frame, and make it once.
-    """
-    with _made_lock:
-        if _made and _made[0][0] is w and _made[0][1] is tw and _made[0][2] == force_level:
-            return _made[0][3]
-    t = w.t
-    rho_mm = w.rows[:, R.RHO] * 1e3
-    ones = np.ones_like(t)
-    e_mm = w.e * 1e3
-    f = np.linalg.norm(w.rows[:, R.FC : R.FC + 3], axis=1)
-    xs: tuple[NDArray[np.float64], ...] = (t, *w.x.T, ones, -ones)
-    es: tuple[NDArray[np.float64], ...] = (t, *e_mm.T, rho_mm, -rho_mm)
-    fs: tuple[NDArray[np.float64], ...] = (t, f, force_level * ones)
-    if tw is not None:
-        xs += tuple(tw.x.T)
-        es += tuple((tw.e * 1e3).T)
-        fs += (np.linalg.norm(tw.rows[:, R.FC : R.FC + 3], axis=1),)
-    made = (_f32(*xs), _f32(*es), _f32(*fs))
-    with _made_lock:
-        _made[:] = [(w, tw, force_level, made)]
-    return made
 
 
 class Plots:
@@ -149,10 +116,21 @@ class Plots:
 
     def update(self, w: R.Window, force_level: float, tw: R.Window | None = None) -> None:
         """The three time plots from a ring window (and the comparison's rows at the same instants)."""
-        xs, es, fs = time_series(w, force_level, tw if self.twin is not None else None)
-        send_plot_data(self.x, xs)
-        send_plot_data(self.e, es)
-        send_plot_data(self.f, fs)
+        t = w.t
+        rho_mm = w.rows[:, R.RHO] * 1e3
+        ones = np.ones_like(t)
+        e_mm = w.e * 1e3
+        f = np.linalg.norm(w.rows[:, R.FC : R.FC + 3], axis=1)
+        xs: tuple[NDArray[np.float64], ...] = (t, *w.x.T, ones, -ones)
+        es: tuple[NDArray[np.float64], ...] = (t, *e_mm.T, rho_mm, -rho_mm)
+        fs: tuple[NDArray[np.float64], ...] = (t, f, force_level * ones)
+        if self.twin is not None and tw is not None:
+            xs += tuple(tw.x.T)
+            es += tuple((tw.e * 1e3).T)
+            fs += (np.linalg.norm(tw.rows[:, R.FC : R.FC + 3], axis=1),)
+        send(self.x, xs)
+        send(self.e, es)
+        send(self.f, fs)
 
     def update_potential(self, x: NDArray[np.float64], d0: InvariantSet | None) -> None:
         send(self.v, potential_series(x, d0))

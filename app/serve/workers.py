@@ -39,14 +39,10 @@ class Worker:
         return self.proc.poll() is None
 
 
-def start_worker(robot: str, rate: float, shared: bool = False, teacher_key: str | None = None) -> Worker:
-    """A worker process; returns once it listens. Its stdin is our pipe: it exits when the front closes it or dies.
-    With ``teacher_key`` (``--shared``), only the tab whose websocket carries it in TEACHER_HEADER drives."""
-    return ready(launch_worker(robot, rate, shared, teacher_key))
-
-
 def launch_worker(robot: str, rate: float, shared: bool = False, teacher_key: str | None = None) -> subprocess.Popen[str]:
-    """A worker process, started (:func:`ready` waits until it listens: several start side by side)."""
+    """A worker process, started (:func:`ready` waits until it listens: several start side by side). Its stdin is
+    our pipe: it exits when the front closes it or dies. With ``teacher_key`` (``--shared``), only the tab whose
+    websocket carries it in TEACHER_HEADER drives."""
     cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)] + (["--shared"] if shared else [])
     env = dict(os.environ)
     env.pop(TEACHER_KEY_ENV, None)
