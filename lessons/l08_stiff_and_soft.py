@@ -17,8 +17,9 @@ from vpp.performance import Performance
 from vpp.reproduce.sweep import amplitudes, clusters, sweep
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
-from vpp.simulation import RunResult, SimConfig, paper_trajectory, run
+from vpp.simulation import RunResult, SimConfig, run
 from vpp.theorem2 import contact_stiffness, nominal_stiffness
+from vpp.trajectory import paper_trajectory
 from vpp.transformation import C_H
 
 NUMBER = 8

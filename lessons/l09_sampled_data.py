@@ -17,8 +17,10 @@ from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import is_nominal
 from vpp.performance import Performance
 from vpp.robot import Robot, load
-from vpp.sampling import funnel_rate, mode_radii, task_lambdas, zoh_stability
+from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, run
+from vpp.task_inertia import task_lambdas
+from vpp.zoh_loop import funnel_rate, mode_radii
 
 NUMBER = 9
 TITLE = "Sampled data: the control rate"

@@ -14,20 +14,14 @@ import math
 import numpy as np
 import pytest
 
+from vpp.cli.stability import stability_command, stability_report
 from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
 from vpp.errors import InvalidParameter, SimulationDiverged, SingularConfiguration
 from vpp.robot import load
-from vpp.sampling import (
-    control_rate,
-    mode_radii,
-    stability_command,
-    stability_report,
-    task_lambdas,
-    task_poses,
-    zoh_map,
-    zoh_stability,
-)
+from vpp.sampling import control_rate, zoh_stability
 from vpp.simulation import RunResult, SimConfig, run
+from vpp.task_inertia import task_lambdas, task_poses
+from vpp.zoh_loop import mode_radii, zoh_map
 
 ROBOT = load("paper")
 DURATION = 6.0

@@ -10,7 +10,6 @@ from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter
 from vpp.experiments import pulse_experiment
 from vpp.robot import load
-from vpp.simulation import paper_trajectory
 from vpp.theorem2 import (
     a_posteriori,
     contact_stiffness,
@@ -26,6 +25,7 @@ from vpp.theorem2 import (
     transient_time,
     velocity_disturbance,
 )
+from vpp.trajectory import paper_trajectory
 
 ROBOT = load("paper")
 GAINS = VPPGains()

@@ -22,7 +22,8 @@ from vpp.laws import law, make_controller
 from vpp.performance import Performance
 from vpp.records import Sample
 from vpp.robot import Robot, load
-from vpp.simulation import RunResult, SimConfig, Simulation, paper_trajectory, run
+from vpp.simulation import RunResult, SimConfig, Simulation, run
+from vpp.trajectory import paper_trajectory
 
 PAPER_DURATION = 3.0
 """Length of every Section IV run [s] (the trajectory's T)."""

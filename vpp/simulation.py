@@ -12,6 +12,9 @@ Two ways in:
 * :class:`Simulation`, a stepping object an interactive app drives
   (``step``, ``set_gains``, ``add_disturbance``, ``latest``, ``drain``);
 * :func:`run`, which returns the time series of a whole run for scripts.
+
+The plant's acceleration under the held control is :mod:`vpp.plant`'s. With ``trace_plant=True`` the
+state after every plant step is kept too (:mod:`vpp.plant_trace`: what happens between control instants).
 """
 
 from __future__ import annotations
@@ -31,11 +34,13 @@ from vpp.errors import InvalidParameter, SimulationDiverged, check_positive
 from vpp.integrators import STEPS, TABLEAUS
 from vpp.laws import make_controller
 from vpp.performance import Performance
+from vpp.plant import held_plant
+from vpp.plant_trace import PlantTrace
 from vpp.records import Record, RunResult, Sample
 from vpp.robot import Kinematics, Robot, load
-from vpp.trajectory import Quintic
+from vpp.trajectory import Quintic, paper_trajectory
 
-__all__ = ["INTEGRATORS", "Record", "RunResult", "Sample", "SimConfig", "Simulation", "paper_trajectory", "run"]
+__all__ = ["INTEGRATORS", "PlantTrace", "Record", "RunResult", "Sample", "SimConfig", "Simulation", "run", "run_traced"]
 
 INTEGRATORS = tuple(TABLEAUS)
 
@@ -80,34 +85,12 @@ class SimConfig:
         return SimConfig(self.control_dt, self.substeps * factor, self.integrator, self.continuous)
 
 
-def paper_trajectory(robot: Robot, loop: bool = False, T: float = 3.0) -> Quintic:
-    """The task of docs/model.md §3: quintic from p_d0 = p_e(0) - 1 mm to p_df in T = 3 s."""
-    spec = robot.spec
-    return Quintic(spec.desired_start, spec.target, T, loop=loop)
-
-
-@dataclass(slots=True)
-class _Held:
-    """What the plant holds over one control period (zero-order hold), set at each control instant.
-
-    u: the held torques; kin, fc: the instant's kinematics and contact force; q, v: its state as arrays;
-    fresh: stage 0 of the period may reuse kin, fc, q, v; active: some disturbance is present this period.
-    """
-
-    u: Any = None
-    kin: Any = None
-    fc: Any = None
-    fresh: bool = False
-    q: Any = None
-    v: Any = None
-    active: bool = False
-
-
 class Simulation:
     """A steppable simulation of one robot, one controller and any disturbances.
 
     ``steps`` counts control periods since the last reset (t = steps * control_dt). With ``record=True``
-    every control instant is kept as a :class:`Record`; :meth:`drain` hands them over.
+    every control instant is kept as a :class:`Record`; :meth:`drain` hands them over. With ``trace_plant=True``
+    the state after every plant step is kept as well (from t = 0, since the last reset; :meth:`plant_trace`).
     """
 
     def __init__(
@@ -120,6 +103,7 @@ class Simulation:
         config: SimConfig | None = None,
         q0: Sequence[float] | None = None,
         record: bool = False,
+        trace_plant: bool = False,
     ) -> None:
         self.robot = load(robot) if isinstance(robot, str) else robot
         self.controller: Controller = controller if controller is not None else make_controller("vpp")
@@ -133,6 +117,7 @@ class Simulation:
         self._templates = [copy.copy(d) for d in self._initial_disturbances]  # pristine (e.g. an obstacle not yet latched)
         self._fresh = True
         self.record = record
+        self.trace_plant = trace_plant
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -149,6 +134,7 @@ class Simulation:
         self.contact_onset: float | None = None
         self._history: list[Record] = []
         self._last: Record | None = None
+        self._states: list[tuple[float, list[float], list[float]]] = [(0.0, self.q.tolist(), self.v.tolist())]
 
     @property
     def config(self) -> SimConfig:
@@ -198,58 +184,6 @@ class Simulation:
         out, self._history = self._history, []
         return out
 
-    # ------------------------------------------------------------------ plant
-    def _plant(self) -> tuple[Any, _Held]:
-        """(accel, held): accel(t, q, v, stage) -> q'' = ABA(q, v, u - J^T Fc) with u held over the control period.
-
-        ``held`` (:class:`_Held`) is set at each control instant: while ``fresh``, stage 0 reuses the
-        instant's kinematics, force and state arrays. Otherwise the end-effector state is computed only if
-        a disturbance needs it, and J only if a force acts. With ``continuous`` the controller is
-        re-evaluated at every stage.
-        """
-        robot = self.robot
-        dist = self.disturbances
-        continuous = self._config.continuous
-        held = _Held()
-        aba = robot.acceleration
-        pos_jac = robot.position_and_jacobian
-        arr = np.array
-
-        def accel(t: float, q: list[float], v: list[float], stage: int) -> list[float]:
-            J = None
-            tau = held.u
-            if held.fresh:
-                held.fresh = False
-                f, J = held.fc, held.kin.J
-                q, v = held.q, held.v  # the same values, already arrays
-            else:
-                p = pdot = None
-                if continuous:
-                    k = robot.kinematics(arr(q), arr(v))
-                    tau = self._control(t, k)[0]
-                    p, J, pdot = k.p, k.J, k.p_dot
-                elif held.active and dist.needs_state:
-                    p, J = pos_jac(arr(q))
-                    pdot = [J[i][0] * v[0] + J[i][1] * v[1] + J[i][2] * v[2] for i in range(3)]
-                f = dist.force(t, p, pdot) if held.active else held.fc
-            fx, fy, fz = f
-            if fx == 0.0 and fy == 0.0 and fz == 0.0:
-                return aba(q, v, tau)
-            if J is None:
-                J = pos_jac(arr(q))[1]
-            J0, J1, J2 = J
-            return aba(
-                q,
-                v,
-                [
-                    tau[0] - (J0[0] * fx + J1[0] * fy + J2[0] * fz),
-                    tau[1] - (J0[1] * fx + J1[1] * fy + J2[1] * fz),
-                    tau[2] - (J0[2] * fx + J1[2] * fy + J2[2] * fz),
-                ],
-            )
-
-        return accel, held
-
     # ------------------------------------------------------------------ control
     def _control(self, t: float, kin: Kinematics) -> tuple[list[float], list[float] | None, list[float], float]:
         pd, vd, ad = self.trajectory(t)
@@ -279,8 +213,10 @@ class Simulation:
         integrate = STEPS[cfg.integrator]
         robot = self.robot
         dist = self.disturbances
-        accel, held = self._plant()
+        control = (lambda t, k: self._control(t, k)[0]) if cfg.continuous else None
+        accel, held = held_plant(robot, dist, control)
         record = self.record
+        states = self._states if self.trace_plant else None
         history = self._history
         finite = math.isfinite
         array = np.array
@@ -298,8 +234,13 @@ class Simulation:
             if record:
                 history.append(rec)
             held.u, held.kin, held.fc, held.fresh, held.q, held.v, held.active = rec.u, kin, rec.fc, True, qa, va, active
-            for j in range(nsub):  # u held: zero-order hold
-                q, v = integrate(accel, t + j * plant_dt, plant_dt, q, v)
+            if states is None:
+                for j in range(nsub):  # u held: zero-order hold
+                    q, v = integrate(accel, t + j * plant_dt, plant_dt, q, v)
+            else:
+                for j in range(nsub):
+                    q, v = integrate(accel, t + j * plant_dt, plant_dt, q, v)
+                    states.append((t + (j + 1) * plant_dt, q, v))
             if not (finite(q[0] + q[1] + q[2]) and max(abs(v[0]), abs(v[1]), abs(v[2])) < MAX_JOINT_SPEED):
                 raise SimulationDiverged(f"simulation diverged at t={t:.4f} s (q={q}, q'={v})")
             self.q = qa = array(q)
@@ -324,9 +265,35 @@ class Simulation:
         """The record at the current state, without stepping (it becomes the latest)."""
         return self._measure(self.t, self.robot.kinematics(self.q, self.v), bool(self.disturbances))
 
+    def plant_trace(self) -> PlantTrace:
+        """The state after every plant step since the last reset, from t = 0 (``trace_plant=True``; else only t = 0)."""
+        return PlantTrace.of(self.robot, self.trajectory, self.performance, self._states)
+
     def history_arrays(self) -> RunResult:
         """The records not yet drained (``record=True``) as arrays."""
         return RunResult.from_records(self._history, wall_s=float("nan"))
+
+
+def _simulated(
+    duration: float,
+    robot: Robot | str,
+    controller: Controller | str | None,
+    gains: VPPGains | None,
+    performance: Performance | None,
+    disturbances: Iterable[Disturbance],
+    config: SimConfig | None,
+    trajectory: Quintic | None,
+    trace_plant: bool,
+) -> tuple[RunResult, Simulation]:
+    duration = check_positive("duration", duration)
+    if isinstance(controller, str) or controller is None:
+        controller = make_controller(controller or "vpp", gains)
+    sim = Simulation(robot, controller, performance, trajectory, disturbances, config, record=True, trace_plant=trace_plant)
+    n = int(round(duration / sim.config.control_dt))
+    t0 = time.perf_counter()
+    sim.step(n)
+    wall = time.perf_counter() - t0
+    return RunResult.from_records([*sim.drain(), sim.probe()], wall_s=wall), sim
 
 
 def run(
@@ -340,12 +307,19 @@ def run(
     trajectory: Quintic | None = None,
 ) -> RunResult:
     """Simulate ``duration`` seconds and return the time series (N = duration/dt + 1 samples)."""
-    duration = check_positive("duration", duration)
-    if isinstance(controller, str) or controller is None:
-        controller = make_controller(controller or "vpp", gains)
-    sim = Simulation(robot, controller, performance, trajectory, disturbances, config, record=True)
-    n = int(round(duration / sim.config.control_dt))
-    t0 = time.perf_counter()
-    sim.step(n)
-    wall = time.perf_counter() - t0
-    return RunResult.from_records([*sim.drain(), sim.probe()], wall_s=wall)
+    return _simulated(duration, robot, controller, gains, performance, disturbances, config, trajectory, False)[0]
+
+
+def run_traced(
+    duration: float = 3.0,
+    robot: Robot | str = "paper",
+    controller: Controller | str | None = None,
+    gains: VPPGains | None = None,
+    performance: Performance | None = None,
+    disturbances: Iterable[Disturbance] = (),
+    config: SimConfig | None = None,
+    trajectory: Quintic | None = None,
+) -> tuple[RunResult, PlantTrace]:
+    """:func:`run`, and the plant's state after every plant step (``config.substeps`` per control period, from t = 0)."""
+    res, sim = _simulated(duration, robot, controller, gains, performance, disturbances, config, trajectory, True)
+    return res, sim.plant_trace()

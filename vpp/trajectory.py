@@ -6,8 +6,12 @@ Quintic: p_d(t) = p0 + (pf - p0) (10 tau^3 - 15 tau^4 + 6 tau^5), tau = t / T, h
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from vpp.errors import check_positive, check_vector3
+
+if TYPE_CHECKING:
+    from vpp.robot import Robot
 
 Vec3 = tuple[float, float, float]
 
@@ -65,3 +69,9 @@ class Quintic:
         if n == 0.0:
             return (0.0, 0.0, 0.0)
         return (d[0] / n, d[1] / n, d[2] / n)
+
+
+def paper_trajectory(robot: Robot, loop: bool = False, T: float = 3.0) -> Quintic:
+    """The task of docs/model.md §3: quintic from p_d0 = p_e(0) - 1 mm to p_df in T = 3 s."""
+    spec = robot.spec
+    return Quintic(spec.desired_start, spec.target, T, loop=loop)

@@ -12,11 +12,60 @@ import argparse
 from typing import Any
 
 from vpp.cli.options import add_command, add_model_options, emit, float_arg
-from vpp.controllers import COMPLIANT, STIFF
+from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
 from vpp.laws import LAWS, law
 from vpp.performance import Performance
-from vpp.robot import load
-from vpp.sampling import stability_command
+from vpp.robot import Robot, load
+from vpp.sampling import Stability, zoh_stability
+
+
+def stability_report(st: Stability) -> tuple[dict[str, object], str]:
+    """(the JSON dict, the text) that ``vpp stability`` prints."""
+    verdict = "stable" if st.stable else "UNSTABLE"
+    loops = (
+        f"funnel loop a = {st.funnel_rate:.0f} 1/s, velocity loop Kv/lambda up to {st.velocity_rate:.0f} 1/s"
+        if st.law in ("vpp", "ppc")
+        else f"damping loop Kd/lambda up to {st.velocity_rate:.0f} 1/s"
+    )
+    margin = ""
+    if st.critical_mode_abs is not None and st.critical_mode_lambda is not None:
+        margin += f"\n  critical mode: |z| = {st.critical_mode_abs:.4f} (the direction with lambda = {st.critical_mode_lambda:.3f} kg)"
+    if st.critical_k is not None:
+        margin += f"; unstable from k = {st.critical_k:.4g} m/s at {st.control_rate:g} Hz"
+    if st.critical_rate_hz is not None:
+        margin += f"; stable above {st.critical_rate_hz:.4g} Hz with these gains"
+    text = (
+        f"{st.law} at {st.control_rate:g} Hz (zero-order hold, linearised about the nominal state; no computation delay,"
+        f" Mp frozen over a period): spectral radius {st.spectral_radius:.4f} -> {verdict}\n  {loops},"
+        f" lambda_min(Mp) = {st.lambda_min:.3f} kg" + margin + "\n  (critical figures bisected on the same linearised model)"
+    )
+    return st.as_json(), text
+
+
+def stability_command(
+    controller: str = "vpp",
+    control_rate: float = 1000.0,
+    robot: Robot | None = None,
+    k: float | None = None,
+    ks: float | None = None,
+    kv: float | None = None,
+    kp: float | None = None,
+    kd: float | None = None,
+    performance: Performance | None = None,
+) -> tuple[dict[str, object], str]:
+    """``vpp stability [--controller NAME] [--control-rate HZ] [--k --ks --kv | --kp --kd] --json``: (JSON dict, text).
+
+    Gains not given keep the law's defaults (the paper's VPP gains; STIFF for 'impedance', COMPLIANT for 'compliant').
+    """
+    rob = robot if robot is not None else load("paper")
+    gains: VPPGains | ImpedanceGains | None = None
+    if controller in ("vpp", "ppc"):
+        d = VPPGains()
+        gains = VPPGains(k=d.k if k is None else k, ks=d.ks if ks is None else ks, kv=d.kv if kv is None else kv)
+    elif controller in ("impedance", "compliant") and (kp is not None or kd is not None):
+        d2 = STIFF if controller == "impedance" else COMPLIANT
+        gains = ImpedanceGains(kp=d2.kp if kp is None else kp, kd=d2.kd if kd is None else kd)
+    return stability_report(zoh_stability(controller, rob, gains, performance, control_rate))
 
 
 def run(a: argparse.Namespace) -> int:
