@@ -6,6 +6,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 PIP_DISABLE_
 WORKDIR /src
 COPY pyproject.toml README.md ./
 COPY vpp ./vpp
+COPY viewer ./viewer
 COPY app ./app
 COPY lessons ./lessons
 # pip install brings the robots' meshes (example-robot-data) and their readers (pycollada for the UR5's COLLADA

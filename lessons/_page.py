@@ -22,7 +22,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from app.page.scene import plain_lighting
+from viewer.scene import plain_lighting
 from lessons._text import render_html
 
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#7f7f7f")
@@ -172,7 +172,7 @@ class ArmView:
     def __init__(self, server: viser.ViserServer, robot: Any) -> None:
         import pinocchio as pin
 
-        from app.page.arm import ScopedVisualizer
+        from viewer.arm import ScopedVisualizer
 
         self.server = server
         self.viz = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from lessons._text import ROOT, STYLE, render_html
+from vpp.records import Recording
 
 LIVE_URL = "http://localhost:8080/lessons/{n}/"
 """A lesson's live page when the app runs on this machine with its defaults (``vpp-app``)."""
@@ -64,7 +65,7 @@ class Plot:
 class Shown:
     """What an experiment shows: the replay's recording and the same run's plots."""
 
-    recording: Any  # app.page.replay.Recording
+    recording: Recording
     plots: tuple[Plot, ...]
 
 
@@ -135,15 +136,15 @@ def _u_plot(name: str, runs: list[tuple[str, Any]], caption: str, log: bool = Fa
 
 def _pair(runs: list[tuple[str, Any]], stopped: float | None, title: str) -> Any:
     """The replay of two runs of the paper's arm (its funnel, rho_inf = 1 mm), the second translucent, stopped where it failed."""
-    from app.page.replay import Recording, rows_from_run
+    from vpp.records import Recording
 
     (label, main), (twin_label, twin) = runs
     return Recording(
         "paper",
-        rows_from_run(main),
+        main,
         label,
         1e-3,
-        twin_rows=rows_from_run(twin),
+        twin=twin,
         twin_label=twin_label,
         twin_stopped_at=stopped,
         title=title,
@@ -151,7 +152,7 @@ def _pair(runs: list[tuple[str, Any]], stopped: float | None, title: str) -> Any
 
 
 def _fig4() -> Shown:
-    from app.page.replay import Recording, rows_from_run
+    from vpp.records import Recording
 
     res = _pulse(10.0)
 
@@ -164,14 +165,14 @@ def _fig4() -> Shown:
         ax.set_ylabel("[mm]")
 
     return Shown(
-        Recording("paper", rows_from_run(res), "VPP (proposed)", 1e-3, title="vpp replay: the 10 N pulse (Fig. 4)"),
+        Recording("paper", res, "VPP (proposed)", 1e-3, title="vpp replay: the 10 N pulse (Fig. 4)"),
         (_x_plot("fig4-x.svg", [("", res)]), Plot("fig4-e.svg", "The error e_x and the funnel ±ρ(t) [mm] (measured).", e_plot)),
     )
 
 
 def _fig5() -> Shown:
-    from app.page.replay import Recording, rows_from_run
     from vpp.controllers import VPPGains
+    from vpp.records import Recording
 
     res = _pulse(40.0)
     ks = VPPGains().ks
@@ -192,7 +193,7 @@ def _fig5() -> Shown:
         ax.set_ylabel("ln|x_x|")
 
     return Shown(
-        Recording("paper", rows_from_run(res), "VPP (proposed)", 1e-3, title="vpp replay: the 40 N pulse (Fig. 5)"),
+        Recording("paper", res, "VPP (proposed)", 1e-3, title="vpp replay: the 40 N pulse (Fig. 5)"),
         (
             _x_plot("fig5-x.svg", [("", res)]),
             Plot(
@@ -206,15 +207,15 @@ def _fig5() -> Shown:
 
 
 def _fig7() -> Shown:
-    from app.live.lane import control_rate
-    from app.page.replay import Recording, rows_from_run
     from vpp.experiments import wall_experiment
     from vpp.laws import law
+    from vpp.records import Recording
+    from vpp.sampling import control_rate
     from vpp.simulation import SimConfig
 
     runs = []
     for name in ("vpp", "impedance"):  # at the rates the app runs them (vpp.sampling.control_rate)
-        config = SimConfig(control_dt=1.0 / control_rate(name, "paper"))
+        config = SimConfig(control_dt=1.0 / control_rate(name, _robot()))
         runs.append((law(name).label, wall_experiment(name, robot=_robot(), config=config)[1]))
     (main_label, vpp), (twin_label, imp) = runs
 
@@ -228,10 +229,10 @@ def _fig7() -> Shown:
     return Shown(
         Recording(
             "paper",
-            rows_from_run(vpp, "obstacle"),
+            vpp,
             main_label,
             1e-3,
-            twin_rows=rows_from_run(imp, "obstacle"),
+            twin=imp,
             twin_label=twin_label,
             title="vpp replay: the spring obstacle (Fig. 7), VPP and the stiff impedance",
         ),
@@ -267,7 +268,7 @@ def _l02() -> Shown:
 
 
 def _l06() -> Shown:
-    from app.page.replay import Recording, rows_from_run
+    from vpp.records import Recording
     from vpp.simulation import run
 
     robot = _robot()
@@ -282,7 +283,7 @@ def _l06() -> Shown:
         ax.set_ylabel("eigenvalues of Mp [kg]")
 
     return Shown(
-        Recording("paper", rows_from_run(res), "VPP (proposed)", 1e-3, title="vpp replay: the paper's motion, undisturbed"),
+        Recording("paper", res, "VPP (proposed)", 1e-3, title="vpp replay: the paper's motion, undisturbed"),
         (
             _x_plot("l06-x.svg", [("", res)]),
             Plot("l06-mp.svg", "The apparent masses: the eigenvalues of Mp(q) along the run (log scale) [kg] (computed).", mp_plot),
@@ -291,10 +292,10 @@ def _l06() -> Shown:
 
 
 def _l07() -> Shown:
-    from app.page.replay import Recording, rows_from_run
     from vpp.controllers import VPPGains
     from vpp.experiments import paper_pulse
     from vpp.invariant_set import max_disturbance
+    from vpp.records import Recording
     from vpp.simulation import SimConfig, run
 
     g = VPPGains()
@@ -310,7 +311,7 @@ def _l07() -> Shown:
         ax.set_ylabel("[m/s]")
 
     return Shown(
-        Recording("paper", rows_from_run(res), "VPP (proposed)", 1e-3, title="vpp replay: the 10 N pulse, lesson 7"),
+        Recording("paper", res, "VPP (proposed)", 1e-3, title="vpp replay: the 10 N pulse, lesson 7"),
         (
             _x_plot("l07-x.svg", [("", res)]),
             Plot("l07-s.svg", "The sliding variable: max_i |s_i(t)| against πk/4, Theorem 1's bound on the disturbance of (43).", s_plot),
@@ -617,9 +618,9 @@ def _progress(items: list[Any], enabled: bool) -> Iterator[Any]:
 
 def build(out: Path, progress: bool = True) -> Built:
     """Write the site into ``out`` (created; files of a previous build are replaced) and return what it wrote."""
-    from app.page.replay import replay_html
     from lessons import LESSONS, load
     from lessons._page import markdown_text
+    from viewer.replay import replay_html
 
     t0 = time.perf_counter()
     out = Path(out)

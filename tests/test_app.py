@@ -12,7 +12,6 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import free_port, port_is_free
 
 from app.live import record as R
 from app.live.lane import control_rate
@@ -20,12 +19,14 @@ from app.live.session import Session
 from app.main import build_parser, main
 from app.page.panel import CONTROLLERS
 from app.page.theory import X_RANGE, mode_markdown, potential_series, readout_markdown, theory
+from app.scripted import free_port, port_is_free
 from app.serve.server import App
 from vpp.controllers import VPPGains
 from vpp.disturbances import UserSpring
 from vpp.errors import InvalidParameter, UnreachableTarget
 from vpp.invariant_set import invariant_set
 from vpp.performance import Performance
+from vpp.records import Record
 from vpp.sampling import zoh_stability
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -42,26 +43,46 @@ def run_for(s: Session, seconds: float, frame: float = 1 / 30) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- recording
+def _rec(t: float, rho: float = 1e-3, px: float = 0.0, fill: float = 0.0) -> Record:
+    """A recorded instant at time t: p = (px, fill, fill), everything else ``fill``, rho as given."""
+    three = [fill, fill, fill]
+    return Record(t, np.full(3, fill), np.full(3, fill), [px, fill, fill], three, rho, None, three, three)
+
+
 def test_ring_keeps_the_newest_rows_in_order() -> None:
-    """A ring of capacity 5 fed 8 rows holds rows 3..7, oldest first; `at` picks the newest row at or before t."""
+    """A ring of capacity 5 fed 8 instants holds instants 3..7, oldest first; `at` picks the newest at or before t."""
     ring = R.Ring(capacity=5)
     for i in range(8):
-        ring.push([float(i)] + [0.0] * (R.NCOL - 1))
+        ring.push(_rec(float(i)))
     assert len(ring) == 5
-    assert ring.rows()[:, R.T].tolist() == [3.0, 4.0, 5.0, 6.0, 7.0]
+    assert ring.run().t.tolist() == [3.0, 4.0, 5.0, 6.0, 7.0]
     assert ring.span() == (3.0, 7.0)
-    assert ring.at(5.5)[R.T] == 5.0
-    assert ring.at(-1.0)[R.T] == 3.0
+    assert ring.at(5.5).t == 5.0
+    assert ring.at(-1.0).t == 3.0
+
+
+def test_ring_keeps_every_recorded_field() -> None:
+    """What goes in comes out by name: q, qd, p, pd, rho, s, Fc, u and Fc's split by source."""
+    ring = R.Ring(capacity=4)
+    rec = Record(
+        0.5, np.array([0.1, 0.2, 0.3]), np.array([1.0, 2.0, 3.0]), [0.4, 0.5, 0.6], [0.4, 0.5, 0.59], 0.02, [7.0, 8.0, 9.0],
+        [1.5, 0.0, -2.0], [3.0, 4.0, 5.0], {"pulse": [1.0, 0.0, 0.0], "drag": [0.5, 0.0, -2.0]},
+    )  # fmt: skip
+    ring.push(rec)
+    back = ring.last()
+    assert back is not None and back.t == 0.5 and back.q.tolist() == [0.1, 0.2, 0.3] and back.v.tolist() == [1.0, 2.0, 3.0]
+    assert back.p == rec.p and back.pd == rec.pd and back.rho == 0.02 and back.s == rec.s and back.fc == rec.fc and back.u == rec.u
+    assert back.fc_by_kind["pulse"] == [1.0, 0.0, 0.0] and back.fc_by_kind["drag"] == [0.5, 0.0, -2.0]
+    run = ring.run()
+    assert run.x[0, 2] == pytest.approx(0.01 / 0.02) and not run.mode.any()
+    assert run.force("obstacle").tolist() == [[0.0, 0.0, 0.0]]
 
 
 def test_thinning_keeps_a_short_peak() -> None:
-    """A one-row spike of x in 5 s at 100 Hz survives thinning to 120 points (a fixed stride would step over it)."""
+    """A one-instant spike of x in 5 s at 100 Hz survives thinning to 120 points (a fixed stride would step over it)."""
     ring = R.Ring(capacity=1000)
     for i in range(501):
-        row = [i * 0.01] + [0.0] * (R.NCOL - 1)
-        row[R.RHO] = 1e-3
-        row[R.P] = 5e-3 if i == 250 else 0.0
-        ring.push(row)
+        ring.push(_rec(i * 0.01, px=5e-3 if i == 250 else 0.0))
     w = ring.window(5.0, 5.0, 120)
     assert len(w.t) <= 120 and np.abs(w.x).max() == pytest.approx(5.0)
 
@@ -69,7 +90,7 @@ def test_thinning_keeps_a_short_peak() -> None:
 def test_window_thins_but_keeps_the_newest_row() -> None:
     ring = R.Ring(capacity=1000)
     for i in range(1000):
-        ring.push([i * 0.01] + [1.0] * (R.NCOL - 1))
+        ring.push(_rec(i * 0.01, rho=1.0, fill=1.0))
     w = ring.window(9.99, 5.0, 100)
     assert len(w.t) <= 100
     assert w.t[-1] == pytest.approx(9.99)
@@ -144,7 +165,7 @@ def test_a_large_push_leaves_the_funnel_then_returns() -> None:
     assert w.mode[:, 0].any()
     assert not w.mode[-1].any()  # back to nominal at the end
     # the arm was pushed toward +x: the force on it, -Fc, points along +x
-    assert (-w.rows[:, R.F_PULSE]).max() > 30.0
+    assert (-w.force("pulse")[:, 0]).max() > 30.0
 
 
 def test_a_small_push_keeps_the_nominal_mode() -> None:
@@ -218,22 +239,22 @@ def test_every_controller_of_the_dropdown_tracks_the_looping_task(label: str) ->
 def test_the_loop_goes_out_and_back() -> None:
     s = Session(loop=True)
     run_for(s, 6.0)
-    pd = s.shown_row()[R.PD : R.PD + 3]
+    pd = np.asarray(s.shown_row().pd)
     assert np.allclose(pd, s.sim.robot.spec.desired_start, atol=1e-3)  # back at the start after 2T
     s.set_loop(False)
     assert s.t == 0.0  # a task change restarts
     run_for(s, 4.0)
-    assert np.allclose(s.shown_row()[R.PD : R.PD + 3], s.target, atol=1e-9)
+    assert np.allclose(np.asarray(s.shown_row().pd), s.target, atol=1e-9)
 
 
 def test_the_drag_spring_pulls_and_lets_go() -> None:
     s = Session()
     run_for(s, 0.2)
-    p = s.shown_row()[R.P : R.P + 3]
+    p = np.asarray(s.shown_row().p)
     s.drag(p + np.array([0.0, 0.0, 0.05]))
     run_for(s, 0.3)
     assert any(isinstance(d, UserSpring) for d in s.sim.disturbances)
-    assert -s.shown_row()[R.F_DRAG + 2] > 0.0  # pulled up
+    assert -s.shown_row().fc_by_kind["drag"][2] > 0.0  # pulled up
     s.drag(None)
     assert not any(isinstance(d, UserSpring) for d in s.sim.disturbances)
 
@@ -243,7 +264,7 @@ def test_the_spring_obstacle_pushes_back_against_the_motion() -> None:
     run_for(s, 1.0)  # mid-motion
     s.add_obstacle()
     run_for(s, 0.4)
-    f = s.ring.window(s.t, 0.4, 10_000).rows[:, R.F_OBSTACLE : R.F_OBSTACLE + 3]
+    f = s.ring.window(s.t, 0.4, 10_000).force("obstacle")
     assert np.linalg.norm(f, axis=1).max() > 0.1
 
 
@@ -252,9 +273,9 @@ def test_scrubbing_shows_a_recorded_instant_while_paused() -> None:
     run_for(s, 2.0)
     s.set_playing(False)
     s.scrub(0.5)
-    assert s.shown_row()[R.T] == pytest.approx(0.5)
+    assert s.shown_row().t == pytest.approx(0.5)
     s.set_playing(True)
-    assert s.shown_row()[R.T] == pytest.approx(s.t, abs=0.011)
+    assert s.shown_row().t == pytest.approx(s.t, abs=0.011)
 
 
 # ----------------------------------------------------------------------------- comparison
@@ -268,7 +289,7 @@ def test_compare_runs_a_second_law_on_the_same_task_at_its_own_rate() -> None:
     assert (s.control_hz, s.twin.control_hz) == (1000.0, 2000.0)
     run_for(s, 1.0)
     assert s.twin.sim.t == pytest.approx(s.t, abs=1e-9)
-    assert s.twin.ring.last()[R.T] == pytest.approx(s.ring.last()[R.T])
+    assert s.twin.ring.last_t() == pytest.approx(s.ring.last_t())
     s.set_compare(None)
     assert s.twin is None and s.lanes == [s.lane]
 
@@ -284,16 +305,16 @@ def test_every_disturbance_reaches_both_arms() -> None:
     assert [x.law for x in since] == ["VPP (proposed)", "stiff impedance"]
     for lane in s.lanes:  # the same 40 N pulse on each
         w = lane.ring.window(lane.sim.t, 0.5, 10_000)
-        assert (-w.rows[:, R.F_PULSE]).max() == pytest.approx(40.0, rel=0.01)
+        assert (-w.force("pulse")[:, 0]).max() == pytest.approx(40.0, rel=0.01)
     vpp_, stiff = since
     assert vpp_.max_error > 10 * stiff.max_error  # VPP yields, the stiff impedance holds (Fig. 5 vs Fig. 6)
     run_for(s, 0.5)
     s.add_obstacle()
     run_for(s, 0.4)
     for lane in s.lanes:
-        f = lane.ring.window(lane.sim.t, 0.4, 10_000).rows[:, R.F_OBSTACLE : R.F_OBSTACLE + 3]
+        f = lane.ring.window(lane.sim.t, 0.4, 10_000).force("obstacle")
         assert np.linalg.norm(f, axis=1).max() > 0.1
-    p = s.shown_row()[R.P : R.P + 3]
+    p = np.asarray(s.shown_row().p)
     s.drag(p + np.array([0.0, 0.0, 0.05]))
     run_for(s, 0.2)
     assert all(any(isinstance(d, UserSpring) for d in lane.sim.disturbances) for lane in s.lanes)
@@ -316,7 +337,7 @@ def test_fig4_keeps_the_nominal_mode_and_fig5_leaves_it_and_returns() -> None:
     run_for(s, 3.5)
     assert s.t == pytest.approx(3.0) and not s.playing
     assert _x_max(s) < 1.0
-    assert np.abs(s.ring.window(3.0, 3.0, 10_000).rows[:, R.F_PULSE : R.F_PULSE + 3]).max() == pytest.approx(10.0, rel=0.01)
+    assert np.abs(s.ring.window(3.0, 3.0, 10_000).force("pulse")).max() == pytest.approx(10.0, rel=0.01)
     s.run_scenario("fig5")
     assert s.playing
     run_for(s, 3.5)
@@ -333,7 +354,7 @@ def test_fig7_puts_the_spring_obstacle_on_the_motion_at_1_s() -> None:
     run_for(s, 3.5)
     for lane in s.lanes:
         w = lane.ring.window(3.0, 3.0, 100_000)
-        f = np.linalg.norm(w.rows[:, R.F_OBSTACLE : R.F_OBSTACLE + 3], axis=1)
+        f = np.linalg.norm(w.force("obstacle"), axis=1)
         assert f[w.t < 1.0].max() == 0.0 and f.max() > 1.0
     assert len(s.since_disturbance()) == 2 and s.last_disturbance_t == pytest.approx(1.0)
 
@@ -356,7 +377,7 @@ def test_the_threshold_ramp_stops_at_the_first_pulse_that_leaves_the_funnel() ->
     before = w.t < RAMP.pulse(k).start - 0.05
     assert not w.mode[before].any()  # every earlier pulse kept the nominal mode
     assert 5.0 < RAMP.amplitude(k) < 40.0  # near the paper's ~12 N (vpp.experiments.threshold bisects it offline)
-    pulses = np.abs(w.rows[:, R.F_PULSE])
+    pulses = np.abs(w.force("pulse")[:, 0])
     assert pulses[w.t > RAMP.pulse(k).end + 0.2].max() < 0.01  # the ramp stopped
 
 
@@ -529,8 +550,8 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
     import pinocchio as pin
     import viser
 
-    import app.page.arm
-    from app.page.scene import SceneView
+    import viewer.arm
+    from viewer.scene import SceneView
 
     def se3(handle: object) -> pin.SE3:
         w, x, y, z = handle.wxyz  # type: ignore[attr-defined]
@@ -559,7 +580,7 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
         data = pin.GeometryData(vis.visual_model)
         sent = []
         for dq in ([0.3, -0.2, 0.25], [0.3, 0.1, -0.4]):
-            with patch("app.page.arm.send_position", wraps=app.page.arm.send_position) as positions:
+            with patch("viewer.arm.send_position", wraps=viewer.arm.send_position) as positions:
                 vis.display(s.sim.q + np.array(dq))
             sent.append(positions.call_count)
             pin.updateGeometryPlacements(vis.model, vis.data, vis.visual_model, data)
@@ -582,7 +603,7 @@ def test_the_arm_is_drawn_opaque_and_the_comparison_arm_translucent(robot: str) 
     comparison arm's carry its alpha."""
     import viser
 
-    from app.page.scene import TWIN_RGBA, SceneView
+    from viewer.scene import TWIN_RGBA, SceneView
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:
@@ -604,7 +625,7 @@ def test_mesh_files_are_read_once_per_process() -> None:
     import viser
 
     from app.page import arm
-    from app.page.scene import SceneView
+    from viewer.scene import SceneView
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     try:

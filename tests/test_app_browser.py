@@ -14,11 +14,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import free_port, wait_for
 
 from app.live import record as R
 from app.live.session import Session
+from app.scripted import free_port, wait_for
 from app.serve.server import App
+from vpp.records import RunResult
 
 LOAD_S = 60.0
 
@@ -66,7 +67,7 @@ def press_slider(page: Any, label: str, key: str, times: int) -> None:
         thumb.press(key)
 
 
-def x_since(session: Session, t0: float) -> R.Window:
+def x_since(session: Session, t0: float) -> RunResult:
     with session.lock:
         return session.ring.window(session.t, session.t - t0, 100_000)
 
@@ -214,7 +215,7 @@ def test_the_server_stops_and_frees_its_port_with_a_page_open(browser: Any) -> N
     """After stop() nothing listens and a new app gets the same port back.
 
     (The browser's closed connections linger in TIME-WAIT on the server's
-    side, which only a bind without SO_REUSEADDR, like conftest.port_is_free, minds.)
+    side, which only a bind without SO_REUSEADDR, like app.scripted.port_is_free, minds.)
     """
     port = free_port()
     a = App(port=port).start()

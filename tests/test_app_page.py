@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from test_app_browser import LOAD_S, open_page, push_button, wait_for
 
-from app.live import record as R
 from app.page.plots import X_TITLE
 from app.serve.server import App
 
@@ -152,5 +151,5 @@ def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) 
         wait_for(lambda: not session.playing, 20.0, "the pause at the end of the run")
         assert session.t == pytest.approx(3.0)
         w = session.ring.window(3.0, 3.0, 100_000)
-        assert w.mode.any() and np.abs(w.rows[:, R.F_PULSE]).max() == pytest.approx(40.0, rel=0.01)
+        assert w.mode.any() and np.abs(w.force("pulse")[:, 0]).max() == pytest.approx(40.0, rel=0.01)
         page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=10_000)

@@ -1,5 +1,5 @@
 """The architecture of app/ as a contract: which layer imports which, no import cycles, and private APIs of
-dependencies in one module only (app/viser_private.py).
+dependencies in one module only (viewer/viser_private.py).
 
 The layers (app/__init__.py): live (the session; no viser) <- page (what a tab shows) <- serve (processes,
 sockets, limits). Imports are read from the source (ast), including the ones inside functions and under
@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("app", "lessons", "vpp")
-PRIVATE_HOME = "app/viser_private.py"
+PACKAGES = ("app", "lessons", "viewer", "vpp")
+PRIVATE_HOME = "viewer/viser_private.py"
 
 
 def sources(*packages: str) -> Iterator[Path]:
@@ -72,7 +72,8 @@ def test_a_layer_imports_only_the_layers_below_it(path: Path) -> None:
             m
             for m in found
             if m.split(".")[0] == "viser"
-            or m.startswith(("pinocchio.visualize", "app.viser_private", "app.main"))
+            or m.split(".")[0] == "viewer"
+            or m.startswith(("pinocchio.visualize", "app.main"))
             or layer(m) in ("page", "serve")
         }
         assert not bad, f"{path.name} (live) imports {sorted(bad)}"
@@ -111,7 +112,7 @@ STDLIB_PUBLIC = {"_exit", "_replace", "_asdict", "_fields", "_make"}
 
 def project_names() -> set[str]:
     """Every name the project itself defines (modules, functions, classes, attributes it assigns, module globals),
-    but for what app/viser_private.py defines: a private name in this set is the project's own."""
+    but for what viewer/viser_private.py defines: a private name in this set is the project's own."""
     names: set[str] = set()
     for path in sources(*PACKAGES):
         if str(path.relative_to(ROOT)) == PRIVATE_HOME:
@@ -148,7 +149,7 @@ def private_uses(path: Path, own: set[str]) -> list[str]:
 
 
 def test_private_apis_of_dependencies_live_in_one_module() -> None:
-    """No module of app/, lessons/ or vpp/ but app/viser_private.py reaches into a private name of another module."""
+    """No module of app/, lessons/, viewer/ or vpp/ but viewer/viser_private.py reaches into a private name of another module."""
     own = project_names()
     found = {
         str(p.relative_to(ROOT)): uses
@@ -160,10 +161,10 @@ def test_private_apis_of_dependencies_live_in_one_module() -> None:
 
 
 def test_the_version_pins_name_the_module_of_private_uses() -> None:
-    """viser and pin have upper bounds in pyproject.toml, and the comment beside them names app/viser_private.py."""
+    """viser and pin have upper bounds in pyproject.toml, and the comment beside them names viewer/viser_private.py."""
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     deps = text.split("dependencies = [", 1)[1].split("]", 1)[0]
     for name in ("viser", "pin"):
         line = next(line for line in deps.splitlines() if line.strip().startswith(f'"{name}>'))
         assert "<" in line, f"{name} needs an upper bound: {line.strip()}"
-    assert "app/viser_private.py" in deps or "app.viser_private" in deps
+    assert "viewer/viser_private.py" in deps or "viewer.viser_private" in deps

@@ -1,4 +1,4 @@
-"""The recorder (app.page.replay): recorded rows -> a standalone HTML replay, and "Save replay" in the live app.
+"""The recorder (viewer.replay): a recorded run -> a standalone HTML replay, and "Save replay" in the live app.
 
 A replay is opened in Chromium from ``file://`` with every request outside its folder blocked and counted:
 it must load nothing from outside, log no console error, change while it plays, and show the arm displaced at
@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import wait_for
 
-from app.live import record as R
 from app.live.session import Session
-from app.page.replay import Recording, frame_times, recording_from_session, replay_filename, replay_html, rows_from_run
+from app.page.replay import replay_filename
+from app.scripted import wait_for
+from viewer.replay import frame_times, replay_html
+from vpp.records import Recording
 
 LOAD_S = 60.0
 SCENE = {"x": 0, "y": 0, "width": 800, "height": 540}
@@ -160,39 +161,35 @@ def pulse_run() -> Any:
     return pulse_experiment(40.0, duration=1.5)[1]
 
 
-def test_rows_from_run_put_the_run_in_the_recording_columns(pulse_run: Any) -> None:
-    rows = rows_from_run(pulse_run, "pulse")
-    assert rows.shape == (pulse_run.t.size, R.NCOL)
-    np.testing.assert_array_equal(rows[:, R.Q : R.Q + 3], pulse_run.q)
-    np.testing.assert_array_equal(rows[:, R.P : R.P + 3] - rows[:, R.PD : R.PD + 3], pulse_run.e)
-    np.testing.assert_array_equal(rows[:, R.F_PULSE : R.F_PULSE + 3], pulse_run.fc)
-    assert not rows[:, R.F_OBSTACLE : R.F_DRAG + 3].any()
-    assert np.linalg.norm(rows[:, R.F_PULSE : R.F_PULSE + 3], axis=1).max() > 39.0  # the 40 N pulse is there
+def test_a_run_keeps_its_force_split_by_source(pulse_run: Any) -> None:
+    """The pulse run's Fc is all of kind "pulse" (its one disturbance), by name: no other kind, no column index."""
+    np.testing.assert_array_equal(pulse_run.force("pulse"), pulse_run.fc)
+    assert set(pulse_run.fc_by_kind) == {"pulse"} and not pulse_run.force("obstacle").any()
+    assert np.linalg.norm(pulse_run.force("pulse"), axis=1).max() > 39.0  # the 40 N pulse is there
     with pytest.raises(ValueError, match="kind"):
-        rows_from_run(pulse_run, "wind")
+        pulse_run.force("wind")
 
 
 def test_frames_are_thirty_per_simulated_second(pulse_run: Any) -> None:
-    rows = rows_from_run(pulse_run)
-    ts = frame_times(rows)
-    assert ts[0] == rows[0, R.T] and abs(ts[-1] - rows[-1, R.T]) < 1e-9
+    t = pulse_run.t
+    ts = frame_times(pulse_run)
+    assert ts[0] == t[0] and abs(ts[-1] - t[-1]) < 1e-9
     steps = np.diff(ts)
-    assert np.allclose(steps[:-1], 1.0 / 30.0) and 0.0 < steps[-1] <= 1.0 / 30.0 + 1e-12  # the last row's instant shown too
-    assert ts.size == int(np.floor((rows[-1, R.T] - rows[0, R.T]) * 30.0 + 1e-9)) + 1 + (steps[-1] < 1.0 / 30.0 - 1e-9)
+    assert np.allclose(steps[:-1], 1.0 / 30.0) and 0.0 < steps[-1] <= 1.0 / 30.0 + 1e-12  # the last instant shown too
+    assert ts.size == int(np.floor((t[-1] - t[0]) * 30.0 + 1e-9)) + 1 + (steps[-1] < 1.0 / 30.0 - 1e-9)
 
 
 def test_a_recording_refuses_what_it_cannot_show(pulse_run: Any) -> None:
-    rows = rows_from_run(pulse_run)
-    with pytest.raises(ValueError, match="COLUMNS"):
-        Recording("paper", rows[:, :10], "VPP", 1e-3)
+    with pytest.raises(ValueError, match="at least one"):
+        Recording("paper", pulse_run.take(slice(0, 0)), "VPP", 1e-3)
     with pytest.raises(ValueError, match="together"):
-        Recording("paper", rows, "VPP", 1e-3, twin_rows=rows)
+        Recording("paper", pulse_run, "VPP", 1e-3, twin=pulse_run)
     with pytest.raises(ValueError, match="rho_inf"):
-        Recording("paper", rows, "VPP", 0.0)
+        Recording("paper", pulse_run, "VPP", 0.0)
 
 
 def test_a_replay_is_one_html_file_with_the_recording_inlined(pulse_run: Any) -> None:
-    html = replay_html(Recording("paper", rows_from_run(pulse_run), "VPP (proposed)", 1e-3, title="a <test>"))
+    html = replay_html(Recording("paper", pulse_run, "VPP (proposed)", 1e-3, title="a <test>"))
     assert html.startswith("<!doctype html>") and "window.__VISER_EMBED_DATA__" in html
     assert "<title>a &lt;test></title>" in html
     assert len(html.encode()) < 3e6
@@ -204,13 +201,13 @@ def test_the_session_hands_out_copies_of_both_lanes() -> None:
     for _ in range(5):
         s.advance(0.1)
     rec = s.recording()
-    assert rec["robot"] == "paper" and rec["label"] == "VPP (proposed)" and rec["twin_label"] == "stiff impedance"
-    assert rec["rows"].shape[1] == R.NCOL and rec["twin_rows"].shape[0] > 10 and rec["twin_stopped_at"] is None
-    rec["rows"][:] = np.nan
-    assert np.isfinite(s.recording()["rows"]).all()  # a copy
+    assert rec.robot == "paper" and rec.label == "VPP (proposed)" and rec.twin_label == "stiff impedance"
+    assert rec.twin is not None and len(rec.twin) > 10 and rec.twin_stopped_at is None
+    assert rec.title == "vpp replay: VPP (proposed) vs stiff impedance on the paper arm" and "Kv 30 N s/m" in rec.gains
+    rec.run.q[:] = np.nan
+    assert np.isfinite(s.recording().run.q).all()  # a copy
     name = replay_filename(rec, "2024-05-01_14-03-22")
     assert name == "vpp-replay_VPP-proposed_vs_stiff-impedance_paper_2024-05-01_14-03-22.html"
-    assert recording_from_session(rec).twin_rows is not None
 
 
 # ---------------------------------------------------------------------- "Save replay" from a live tab
@@ -239,10 +236,10 @@ def test_save_replay_downloads_a_replay_of_the_tab_that_plays_offline(browser: A
     assert path.stat().st_size < 3e6
     # the same run without the push: a fresh session stepped to the same instant (the simulation is deterministic)
     ref = Session()
-    end = float(recorded["rows"][-1, R.T])
+    end = float(recorded.run.t[-1])
     while ref.t < end - 1e-9:
         ref.advance(min(0.1, end - ref.t))
     ref_path = tmp_path / "reference.html"
-    ref_path.write_text(replay_html(recording_from_session(ref.recording())), encoding="utf-8")
-    t0 = float(recorded["rows"][0, R.T])
+    ref_path.write_text(replay_html(ref.recording()), encoding="utf-8")
+    t0 = float(recorded.run.t[0])
     check_replay(browser, path, ref_path, before=pushed - t0 - 0.3, pulse=pushed - t0 + 0.12, folder=tmp_path)

@@ -11,11 +11,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import free_port, wait_for
-from tabs import TabThread
 
 import app.serve.server as server_module
-from app.live import record as R
+from app.scripted import TabThread, free_port, wait_for
 from app.serve.server import App
 from vpp.robot import robot_names
 
@@ -67,7 +65,7 @@ def test_every_robot_is_drawn_runs_and_takes_a_push_in_chromium(browser: Any, ap
         def pushed() -> bool:
             with view.session.lock:
                 w = view.session.ring.window(view.session.t, view.session.t - t_push + 0.01, 10_000)
-            return bool(np.abs(w.rows[:, R.F_PULSE]).max() > 1.0) if len(w.t) else False
+            return bool(np.abs(w.force("pulse")[:, 0]).max() > 1.0) if len(w.t) else False
 
         wait_for(pushed, 20, "the pulse force")
         SHOTS.mkdir(exist_ok=True)

@@ -88,14 +88,15 @@ def test_every_page_renders_offline(browser: Any, built: S.Built) -> None:
 
 
 def test_the_lesson_2_replay_plays_and_the_arm_yields_to_the_pulse(browser: Any, built: S.Built, tmp_path: Path) -> None:
-    from app.page.replay import Recording, replay_html, rows_from_run
+    from viewer.replay import replay_html
     from vpp.laws import law
+    from vpp.records import Recording
 
     # lesson 2's run without the pulse: both laws (the barrier does not fail without it)
     vpp, _ = S._barrier_run("vpp", 0.0)
     ppc, _ = S._barrier_run("ppc", 0.0)
     labels = law("vpp").label, law("ppc").label  # as the site labels them (the funnel's label is drawn)
-    rec = Recording("paper", rows_from_run(vpp), labels[0], 1e-3, twin_rows=rows_from_run(ppc), twin_label=labels[1])
+    rec = Recording("paper", vpp, labels[0], 1e-3, twin=ppc, twin_label=labels[1])
     reference = built.out / "replays" / "_test_l02_without_pulse.html"
     reference.write_text(replay_html(rec), encoding="utf-8")
     try:

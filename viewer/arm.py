@@ -18,15 +18,15 @@ from numpy.typing import NDArray
 from pinocchio.visualize import ViserVisualizer
 from pinocchio.visualize.viser_visualizer import MESH_TYPES
 
-from app.live import record as R
-from app.viser_private import MeshFilesOnce, send_position, send_wxyz
+from viewer.viser_private import MeshFilesOnce, send_position, send_wxyz
+from vpp.records import Record
 
 FORCE_SCALE = 0.006
 """Arrow length per newton [m/N]."""
 MIN_FORCE = 0.05
 """Forces below this are not drawn [N]."""
-FORCES = (("pulse", R.F_PULSE, (220, 0, 150)), ("obstacle", R.F_OBSTACLE, (0, 150, 140)), ("drag", R.F_DRAG, (70, 70, 70)))
-"""(name, record column, colour): colours apart from the arms' own (the paper arm is blue and orange)."""
+FORCES = (("pulse", (220, 0, 150)), ("obstacle", (0, 150, 140)), ("drag", (70, 70, 70)))
+"""(kind of source (vpp.records.FORCE_KINDS), colour): colours apart from the arms' own (the paper arm is blue and orange)."""
 POSE_TOL = 1e-5
 """Pose changes below this (m, or quaternion components) are not sent."""
 
@@ -168,13 +168,16 @@ class ScopedVisualizer(MeshFilesOnce, ViserVisualizer):
                 joint.wxyz = wxyz
 
 
+_ZERO = (0.0, 0.0, 0.0)
+
+
 class Arrows:
     """The force arrows of one arm (one per source), each labelled with its magnitude in N."""
 
     def __init__(self, scene: Any, root: str, tag: str = "", light: bool = False) -> None:
         self.tag = tag
         self.arrows, self.labels, self._shown = {}, {}, {}
-        for name, _, rgb in FORCES:
+        for name, rgb in FORCES:
             colour = tuple(int(c + (255 - c) * 0.5) for c in rgb) if light else rgb
             self.arrows[name] = scene.add_arrows(
                 f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
@@ -182,11 +185,11 @@ class Arrows:
             self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1)
             self._shown[name] = False
 
-    def update(self, row: NDArray[np.float64], shown: bool = True) -> None:
-        """Each force of the row as an arrow at the end effector (none if not ``shown``)."""
-        p = row[R.P : R.P + 3]
-        for name, col, _ in FORCES:
-            f = -row[col : col + 3]  # the force on the robot
+    def update(self, rec: Record, shown: bool = True) -> None:
+        """Each force of the recorded instant as an arrow at the end effector (none if not ``shown``)."""
+        p = np.asarray(rec.p)
+        for name, _ in FORCES:
+            f = -np.asarray(rec.fc_by_kind.get(name, _ZERO))  # the force on the robot
             mag = math.hypot(f[0], f[1], f[2])
             show = shown and mag >= MIN_FORCE
             if show:

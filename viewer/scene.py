@@ -20,9 +20,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from app.live import record as R
-from app.page.arm import POSE_TOL, Arrows, ScopedVisualizer, moved
-from app.viser_private import send_position
+from viewer.arm import POSE_TOL, Arrows, ScopedVisualizer, moved
+from viewer.viser_private import send_position
+from vpp.records import Record
 from vpp.robot import Robot
 
 NOMINAL_RGB = (40, 170, 90)
@@ -91,10 +91,10 @@ def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> 
 
 
 class SceneView:
-    """Scene nodes of one view and their update from recorded rows."""
+    """Scene nodes of one view and their update from recorded instants (vpp.records.Record)."""
 
     def __init__(self, scope: Any, on_drag: Callable[[NDArray[np.float64] | None], None] | None) -> None:
-        """``on_drag`` None: a replay (app.page.replay), without the drag gizmo."""
+        """``on_drag`` None: a replay (viewer.replay), without the drag gizmo."""
         self.scope = scope
         self.scene = scope.scene
         self._on_drag = on_drag
@@ -165,20 +165,20 @@ class SceneView:
     # ------------------------------------------------------------------ per frame
     def update(
         self,
-        row: NDArray[np.float64],
+        row: Record,
         rho_inf: float,
-        twin_row: NDArray[np.float64] | None = None,
+        twin_row: Record | None = None,
         trail: NDArray[np.float64] | None = None,
     ) -> None:
-        """Show the state of one recorded row (and the comparison's at the same instant)."""
+        """Show one recorded instant (and the comparison's at the same instant)."""
         assert self.vis is not None
-        q = row[R.Q : R.Q + 3].tolist()
+        q = row.q.tolist()
         if q != self._q:
             self.vis.display(np.asarray(q))
             self._q = q
-        p = row[R.P : R.P + 3]
-        pd = row[R.PD : R.PD + 3].tolist()
-        rho = float(row[R.RHO])
+        p = np.asarray(row.p)
+        pd = list(row.pd)
+        rho = float(row.rho)
         if self._pd is None or moved(pd, self._pd, POSE_TOL):
             send_position(self.desired, pd)
             self._pd = pd
@@ -194,13 +194,13 @@ class SceneView:
         contact = bool(np.any(np.abs(e) >= rho))
         modes = [("", _mode(contact))]
         if twin_row is not None and self.twin is not None:
-            tq = twin_row[R.Q : R.Q + 3].tolist()
+            tq = twin_row.q.tolist()
             if tq != self._tq:
                 self.twin.display(np.asarray(tq))
                 self._tq = tq
-            te = twin_row[R.P : R.P + 3] - twin_row[R.PD : R.PD + 3]
+            te = np.asarray(twin_row.p) - np.asarray(twin_row.pd)
             self._move(self.twin_dot, (mag * np.clip(te, -clip, clip)).tolist())
-            twin_mode = "STOPPED (its law failed)" if self.twin_stopped else _mode(bool(np.any(np.abs(te) >= twin_row[R.RHO])))
+            twin_mode = "STOPPED (its law failed)" if self.twin_stopped else _mode(bool(np.any(np.abs(te) >= twin_row.rho)))
             modes.append((f"{self.twin_label} (translucent): ", twin_mode))
             modes[0] = (f"{self.main_label} (solid): ", _mode(contact))
             if self.twin_forces is not None:  # a stopped law feels no force any more: no arrow frozen on its arm

@@ -2,7 +2,8 @@
 
 * :class:`Record` is the raw per-instant record (what ``Simulation.drain()`` hands out);
 * :class:`Sample` adds the derived per-axis quantities e = p - p_d, x = e / rho and the mode;
-* :class:`RunResult` stacks the records of a whole run into arrays.
+* :class:`RunResult` stacks the records of a whole run into arrays (named fields, one row per instant);
+* :class:`Recording` is what a replay shows: the run of one law (and of a comparison beside it) on a robot.
 
 The mode of an axis is contact reaction iff |x_i| >= 1 (outside the region D of the paper's Section II).
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import NamedTuple
 
@@ -75,12 +76,20 @@ class Sample(NamedTuple):
         return cls(r.t, r.q.tolist(), r.v.tolist(), list(r.p), list(r.pd), e, r.rho, x, r.s, list(r.fc), list(r.u), mode)
 
 
+FORCE_KINDS = ("pulse", "obstacle", "drag")
+"""The kinds of disturbance (vpp.disturbances' ``kind``) whose share of Fc a run keeps apart."""
+
+_NO_SPLIT: Mapping[str, NDArray[np.float64]] = MappingProxyType({})
+
+
 @dataclass(frozen=True)
 class RunResult:
-    """Time series of one run, sampled at the control instants (N samples).
+    """Time series of one run, sampled at the control instants (N samples, oldest first).
 
     t (N,); q, qd, p, pd, e, x, s, fc, u (N, 3); rho (N,); mode (N, 3) bool,
     True = contact reaction (|x_i| >= 1). s is NaN for laws without one.
+    fc_by_kind: Fc split by the kind of its source (:data:`FORCE_KINDS`), (N, 3) each, the kinds that were
+    present only (:meth:`force` gives zeros for the others).
     """
 
     t: NDArray[np.float64]
@@ -96,6 +105,31 @@ class RunResult:
     u: NDArray[np.float64]
     mode: NDArray[np.bool_]
     wall_s: float
+    fc_by_kind: Mapping[str, NDArray[np.float64]] = field(default_factory=lambda: _NO_SPLIT)
+
+    @classmethod
+    def of(
+        cls,
+        t: NDArray[np.float64],
+        q: NDArray[np.float64],
+        p: NDArray[np.float64],
+        pd: NDArray[np.float64],
+        rho: NDArray[np.float64],
+        fc: NDArray[np.float64],
+        u: NDArray[np.float64],
+        *,
+        qd: NDArray[np.float64] | None = None,
+        s: NDArray[np.float64] | None = None,
+        fc_by_kind: Mapping[str, NDArray[np.float64]] | None = None,
+        wall_s: float = math.nan,
+    ) -> RunResult:
+        """A run from its recorded arrays; e = p - pd, x = e / rho and the mode are derived (x = 0 where rho = 0,
+        a row never written). qd and s, when not recorded, are NaN."""
+        nan = np.full_like(p, math.nan)
+        e = p - pd
+        x = e / np.where(rho > 0.0, rho, np.inf)[:, None]
+        split = _NO_SPLIT if not fc_by_kind else MappingProxyType(dict(fc_by_kind))
+        return cls(t, q, nan if qd is None else qd, p, pd, e, rho, x, nan if s is None else s, fc, u, np.abs(x) >= 1.0, wall_s, split)
 
     @classmethod
     def from_records(cls, recs: Sequence[Record], wall_s: float) -> RunResult:
@@ -112,8 +146,93 @@ class RunResult:
         x = e / rho[:, None]
         q, qd = rows([r.q for r in recs]), rows([r.v for r in recs])
         fc, u = rows([r.fc for r in recs]), rows([r.u for r in recs])
-        return cls(t, q, qd, p, pd, e, rho, x, s, fc, u, np.abs(x) >= 1.0, wall_s)
+        kinds = {k for r in recs for k in r.fc_by_kind}
+        split = {k: rows([r.fc_by_kind.get(k, _ZERO) for r in recs]) for k in FORCE_KINDS if k in kinds}
+        return cls(t, q, qd, p, pd, e, rho, x, s, fc, u, np.abs(x) >= 1.0, wall_s, MappingProxyType(split) if split else _NO_SPLIT)
 
     @property
     def steps(self) -> int:
         return int(self.t.size - 1)
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    @property
+    def duration(self) -> float:
+        """Recorded time from the first instant to the last [s]."""
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+
+    def force(self, kind: str) -> NDArray[np.float64]:
+        """The share of Fc of one kind of source (N, 3) [N] (zeros if none was present)."""
+        if kind not in FORCE_KINDS:
+            raise ValueError(f"kind must be one of {', '.join(FORCE_KINDS)}, got {kind!r}")
+        f = self.fc_by_kind.get(kind)
+        return np.zeros_like(self.fc) if f is None else f
+
+    def take(self, idx: NDArray[np.int64] | slice) -> RunResult:
+        """The instants ``idx`` (indices in time order, or a slice) as a run of their own."""
+        split = MappingProxyType({k: f[idx] for k, f in self.fc_by_kind.items()}) if self.fc_by_kind else _NO_SPLIT
+        t, q, qd, p, pd, e, rho = self.t[idx], self.q[idx], self.qd[idx], self.p[idx], self.pd[idx], self.e[idx], self.rho[idx]
+        return RunResult(t, q, qd, p, pd, e, rho, self.x[idx], self.s[idx], self.fc[idx], self.u[idx], self.mode[idx], self.wall_s, split)
+
+    def record(self, i: int) -> Record:
+        """Instant ``i`` as a :class:`Record` (what a scene draws)."""
+        s = None if math.isnan(self.s[i, 0]) else self.s[i].tolist()
+        split = {k: f[i].tolist() for k, f in self.fc_by_kind.items()}
+        return Record(
+            float(self.t[i]),
+            self.q[i].copy(),
+            self.qd[i].copy(),
+            self.p[i].tolist(),
+            self.pd[i].tolist(),
+            float(self.rho[i]),
+            s,
+            self.fc[i].tolist(),
+            self.u[i].tolist(),
+            MappingProxyType(split) if split else NO_FORCES,
+        )
+
+    def at(self, ts: NDArray[np.float64]) -> NDArray[np.int64]:
+        """For each time of ``ts``, the index of the newest instant at or before it (the first instant before the run)."""
+        i = np.searchsorted(self.t, ts + 1e-9, side="right") - 1
+        return np.clip(i, 0, max(self.t.size - 1, 0))
+
+
+_ZERO = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What a replay shows: the recorded run of one law on a robot, and of a comparison beside it.
+
+    robot: the arm's name (vpp.robot.load); run: the chosen law's run; label: its law's label;
+    rho_inf: the funnel's final half-width [m]; twin, twin_label: the comparison's run (its own instants) and
+    its label, or None; twin_stopped_at: when the comparison's law failed (its arm holds its last pose from
+    then on), None if it ran on; path: the desired path (m, 3) [m], None: read off the recorded p_d;
+    title: what the replay is called; gains: a line naming the law's gains (the replay's subtitle), or "".
+    """
+
+    robot: str
+    run: RunResult
+    label: str
+    rho_inf: float
+    twin: RunResult | None = None
+    twin_label: str | None = None
+    twin_stopped_at: float | None = None
+    path: NDArray[np.float64] | None = None
+    title: str = "vpp replay"
+    gains: str = ""
+
+    def __post_init__(self) -> None:
+        for name, run in (("run", self.run), ("twin", self.twin)):
+            if run is not None and len(run) == 0:
+                raise ValueError(f"{name} must hold at least one instant")
+        if (self.twin is None) != (self.twin_label is None):
+            raise ValueError("twin and twin_label go together")
+        if not (math.isfinite(self.rho_inf) and self.rho_inf > 0.0):
+            raise ValueError(f"rho_inf must be a positive length [m], got {self.rho_inf}")
+
+    @property
+    def duration(self) -> float:
+        """Recorded simulated time [s]."""
+        return self.run.duration

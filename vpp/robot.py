@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import math
+import threading
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -263,3 +264,16 @@ def load(name: str = "paper", max_condition: float = DEFAULT_MAX_CONDITION) -> R
     if spec is None:
         raise InvalidParameter(f"unknown robot {name!r}; choose one of {', '.join(robot_names())}")
     return Robot(spec, max_condition=max_condition)
+
+
+_loaded: dict[str, Robot] = {}
+_loaded_lock = threading.Lock()
+
+
+def fresh_robot(name: str) -> Robot:
+    """A Robot of its own (its own Pinocchio data) sharing the read-only models of one cached :func:`load` per name."""
+    with _loaded_lock:
+        proto = _loaded.get(name)
+        if proto is None:
+            proto = _loaded[name] = load(name)
+    return proto.clone()

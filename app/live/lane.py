@@ -8,34 +8,19 @@ both (each lane its own copy: an obstacle latches its contact point per run).
 from __future__ import annotations
 
 import copy
-import threading
 from typing import NamedTuple
 
 import numpy as np
 
-from app.live import record as R
 from app.live.record import RECORD_HZ, Ring
 from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance
 from vpp.laws import law, make_controller
 from vpp.performance import Performance
-from vpp.records import Record
-from vpp.robot import Robot, load
+from vpp.robot import fresh_robot
 from vpp.sampling import control_rate as _control_rate
 from vpp.simulation import SimConfig, Simulation
 from vpp.trajectory import Quintic
-
-_robots: dict[str, Robot] = {}
-_robots_lock = threading.Lock()
-
-
-def fresh_robot(name: str) -> Robot:
-    """A Robot of its own (own Pinocchio data) sharing the read-only models of one cached load."""
-    with _robots_lock:
-        proto = _robots.get(name)
-        if proto is None:
-            proto = _robots[name] = load(name)
-    return proto.clone()
 
 
 def law_label(name: str) -> str:
@@ -55,18 +40,6 @@ class Since(NamedTuple):
     law: str
     peak_force: float
     max_error: float
-
-
-def _row(rec: Record) -> list[float]:
-    """A ring row (app.live.record.COLUMNS) of a simulation record, Fc split by kind as the simulation recorded it."""
-    parts = rec.fc_by_kind
-    split: list[float] = []
-    for kind in R.FORCE_KINDS:
-        split += parts.get(kind, _ZERO)
-    return [rec.t, *rec.q.tolist(), *rec.p, *rec.pd, rec.rho, *rec.fc, *rec.u, *split]
-
-
-_ZERO = (0.0, 0.0, 0.0)
 
 
 class Lane:
@@ -109,7 +82,7 @@ class Lane:
         self.sim.drain()
         self.ring.clear()
         self.carry = 0.0
-        self.ring.push(_row(self.sim.latest_record))  # after a reset: probed at the current state
+        self.ring.push(self.sim.latest_record)  # after a reset: probed at the current state
 
     def set_controller(self, name: str, gains: VPPGains, delay: float, performance: Performance) -> None:
         """Switch the law; the control rate follows (vpp.sampling.control_rate), the simulated time is kept."""
@@ -133,7 +106,7 @@ class Lane:
         """Peak |Fc| and largest |e| recorded since t0 (measured)."""
         t = self.sim.t
         w = self.ring.window(t, t - t0, 10**6)
-        f = np.linalg.norm(w.rows[:, R.FC : R.FC + 3], axis=1)
+        f = np.linalg.norm(w.fc, axis=1)
         e = np.linalg.norm(w.e, axis=1)
         return Since(self.label, float(f.max(initial=0.0)), float(e.max(initial=0.0)))
 
@@ -171,4 +144,4 @@ class Lane:
         every = max(1, int(round(self.control_hz / RECORD_HZ)))
         first = (-k0) % every
         for rec in recs[first::every]:
-            self.ring.push(_row(rec))
+            self.ring.push(rec)

@@ -32,9 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from app.live import record as R
-from app.live.lane import Lane, Since, fresh_robot, law_label
-from app.live.record import Ring, Window
+from app.live.lane import Lane, Since, law_label
+from app.live.record import Ring
 from app.live.scenarios import ScenarioRun
 from vpp import theorem2
 from vpp.controllers import VPPGains
@@ -43,6 +42,8 @@ from vpp.errors import InvalidParameter, VppError, check_finite, check_positive,
 from vpp.experiments import paper_obstacle
 from vpp.laws import law, make_controller
 from vpp.performance import Performance
+from vpp.records import Record, Recording, RunResult
+from vpp.robot import fresh_robot
 from vpp.trajectory import Quintic
 
 MAX_FRAME_S = 0.1
@@ -124,7 +125,7 @@ class Wants:
 class Snapshot:
     """The session at one instant, as the page shows it (immutable; arrays are copies).
 
-    row, twin_row: the shown ring row of each lane (app.live.record.COLUMNS): the scrubbed instant while
+    row, twin_row: the shown recorded instant of each lane (vpp.records.Record): the scrubbed instant while
     paused, else the newest (the comparison's at the same instant); window, twin_window, trail: as asked
     (:class:`Wants`), else None; since: per lane, peak |Fc| and largest |e| since the last disturbance
     began (measured; asked with ``text``); span: (oldest, newest) t of the chosen law's recording;
@@ -133,10 +134,10 @@ class Snapshot:
 
     task: Task
     t: float
-    row: NDArray[np.float64]
-    twin_row: NDArray[np.float64] | None
-    window: Window | None
-    twin_window: Window | None
+    row: Record
+    twin_row: Record | None
+    window: RunResult | None
+    twin_window: RunResult | None
     trail: NDArray[np.float64] | None
     gains: VPPGains
     performance: Performance
@@ -161,12 +162,13 @@ class Snapshot:
     @property
     def x(self) -> NDArray[np.float64]:
         """The shown instant's modulated error x = e / rho (3,)."""
-        return (self.row[R.P : R.P + 3] - self.row[R.PD : R.PD + 3]) / self.row[R.RHO]
+        r = self.row
+        return (np.asarray(r.p) - np.asarray(r.pd)) / r.rho
 
     @property
     def fc(self) -> NDArray[np.float64]:
         """The shown instant's total Fc (3,) [N]."""
-        return self.row[R.FC : R.FC + 3]
+        return np.asarray(self.row.fc)
 
 
 class Session:
@@ -461,7 +463,7 @@ class Session:
             twin = self.twin
             row = self.shown_row()
             twin_row = self.shown_row(twin) if twin is not None else None
-            t = float(row[R.T])
+            t = row.t
             rebuilt = task.revision != wants.revision
             plot = (rebuilt or t != wants.plotted_t) and (rebuilt or wants.plot or not self.playing)
             window = self.lane.ring.window(t, wants.window_s, wants.points) if plot else None
@@ -506,8 +508,8 @@ class Session:
             twin_label=None if self.twin is None else self.twin.label,
         )
 
-    def shown_row(self, lane: Lane | None = None) -> NDArray[np.float64]:
-        """The ring row the page shows: the scrubbed instant while paused, else the newest (of ``lane``, default the chosen law's)."""
+    def shown_row(self, lane: Lane | None = None) -> Record:
+        """The recorded instant the page shows: the scrubbed one while paused, else the newest (of ``lane``, default the chosen law's)."""
         with self.lock:
             ring = (lane or self.lane).ring
             if self.scrub_t is not None:
@@ -515,7 +517,7 @@ class Session:
             elif lane is None or lane is self.lane:
                 row = ring.last()
             else:
-                row = ring.at(self.lane.ring.last()[R.T])  # type: ignore[index]
+                row = ring.at(self.lane.ring.last_t())  # type: ignore[arg-type]
             assert row is not None  # a restart records the t = 0 row
             return row
 
@@ -532,22 +534,27 @@ class Session:
             ts = np.linspace(0.0, traj.T, n)
             return np.array([traj(float(t))[0] for t in ts])
 
-    def recording(self) -> dict[str, Any]:
-        """What a replay of the recording needs (app.page.replay), as copies: robot, the chosen law's label and
-        recorded rows (app.live.record.COLUMNS, oldest first), the comparison's (twin_label, twin_rows; None without
-        one) and when its law failed (twin_stopped_at, None if it runs), the desired path and rho_inf [m]."""
+    def recording(self) -> Recording:
+        """The recording as a replay shows it (copies): the robot, the chosen law's run and label, the
+        comparison's (None without one) and when its law failed (None if it runs), the desired path, rho_inf
+        [m], and the law's gains as the replay's subtitle."""
         with self.lock:
             twin = self.twin
-            return {
-                "robot": self.robot_name,
-                "label": self.lane.label,
-                "rows": self.lane.ring.rows(),
-                "twin_label": None if twin is None else twin.label,
-                "twin_rows": None if twin is None else twin.ring.rows(),
-                "twin_stopped_at": float(twin.sim.t) if twin is not None and twin.fault is not None else None,
-                "path": self.path(PATH_POINTS),
-                "rho_inf": float(self.performance.rho_inf),
-            }
+            label = self.lane.label
+            g, perf = self.gains, self.performance
+            gains = f"k {g.k:g} m/s, ks {g.ks:g} 1/s, Kv {g.kv:g} N s/m, ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm"
+            return Recording(
+                robot=self.robot_name,
+                run=self.lane.ring.run(),
+                label=label,
+                rho_inf=float(perf.rho_inf),
+                twin=None if twin is None else twin.ring.run(),
+                twin_label=None if twin is None else twin.label,
+                twin_stopped_at=float(twin.sim.t) if twin is not None and twin.fault is not None else None,
+                path=self.path(PATH_POINTS),
+                title=f"vpp replay: {label}" + (f" vs {twin.label}" if twin is not None else "") + f" on the {self.robot_name} arm",
+                gains=gains if law(self.controller_name).takes_vpp_gains else f"ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm",
+            )
 
     def csv(self) -> bytes:
         """The recording of the chosen law, and the comparison's beside it (cmp_ columns) while it runs."""

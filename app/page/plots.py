@@ -17,10 +17,10 @@ import numpy as np
 from numpy.typing import NDArray
 from viser import uplot
 
-from app.live import record as R
 from app.page.theory import X_RANGE, potential_series
-from app.viser_private import send_plot_data
+from viewer.viser_private import send_plot_data
 from vpp.invariant_set import InvariantSet
+from vpp.records import RunResult
 
 WINDOW_S = 5.0
 POINTS = 120
@@ -114,20 +114,20 @@ class Plots:
         )  # fmt: skip
         self.handles = [self.x, self.v, self.e, self.f]
 
-    def update(self, w: R.Window, force_level: float, tw: R.Window | None = None) -> None:
-        """The three time plots from a ring window (and the comparison's rows at the same instants)."""
+    def update(self, w: RunResult, force_level: float, tw: RunResult | None = None) -> None:
+        """The three time plots from a window of the recording (and the comparison's at the same instants)."""
         t = w.t
-        rho_mm = w.rows[:, R.RHO] * 1e3
+        rho_mm = w.rho * 1e3
         ones = np.ones_like(t)
         e_mm = w.e * 1e3
-        f = np.linalg.norm(w.rows[:, R.FC : R.FC + 3], axis=1)
+        f = np.linalg.norm(w.fc, axis=1)
         xs: tuple[NDArray[np.float64], ...] = (t, *w.x.T, ones, -ones)
         es: tuple[NDArray[np.float64], ...] = (t, *e_mm.T, rho_mm, -rho_mm)
         fs: tuple[NDArray[np.float64], ...] = (t, f, force_level * ones)
         if self.twin is not None and tw is not None:
             xs += tuple(tw.x.T)
             es += tuple((tw.e * 1e3).T)
-            fs += (np.linalg.norm(tw.rows[:, R.FC : R.FC + 3], axis=1),)
+            fs += (np.linalg.norm(tw.fc, axis=1),)
         send(self.x, xs)
         send(self.e, es)
         send(self.f, fs)
