@@ -2,7 +2,7 @@
 
 Starts ``python -m app --workers 1`` (so both tabs share one worker), opens a bystander tab and, for each
 flood, a forging tab that sends its messages as fast as the socket takes them. Both are scripted
-websocket tabs (tests/tabs.py) speaking viser's protocol. The bystander's real-time factor is read from
+websocket tabs (app/scripted.py) speaking viser's protocol. The bystander's real-time factor is read from
 its own page (the simulated time its status line shows, per wall-clock second) over --seconds from the
 start of the flood, as a mean and as the lowest of 2 s windows; the longest wall-clock gap between two
 frames it received says how long its page stood still. Measured figures, on this machine, with its load.
@@ -20,7 +20,8 @@ the app's processes' resident memory read from /proc):
   tabs20:    one address opens 20 tabs (how many are let in; the time to admit another computer's tab);
   halfheads: 1,100 idle half-heads from 40 addresses under a 1024 file limit (time to admit a new tab, bytes logged).
 Run from another checkout (``cd OLD && PYTHONPATH=OLD python /path/to/benchmarks/flood.py --attacks ...``) for the
-figures before a change.
+figures before a change (the scripted tabs are imported from that checkout's app/scripted.py: one older than that
+module needs a copy of it).
 
 Usage: python benchmarks/flood.py [--floods obstacle,push,...] [--count 10000] [--seconds 10] [--attacks ping,...] [--json]
 """
@@ -33,14 +34,11 @@ import json
 import statistics
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from server import cpu_seconds, start_app  # benchmarks/server.py (this script's folder is on sys.path)
 
-from server import cpu_seconds, free_port, start_app  # noqa: E402
-from tabs import CAMERA, ScriptedTab, click, encode, update  # noqa: E402
+from app.scripted import CAMERA, ScriptedTab, click, encode, free_port, update
 
 FLOODS = ("none", "obstacle", "push", "reset", "lesson", "speed", "robot", "camera", "junk", "forged", "big")
 REQUIRED = 0.95
@@ -199,7 +197,7 @@ def attack(kind: str, seconds: float) -> dict[str, Any]:
                     s.close()
                 else:
                     toggler = subprocess.Popen(
-                        [sys.executable, str(Path(__file__).resolve().parents[1] / "tests" / "tabs.py"), "toggle", url, str(seconds), "30"],
+                        [sys.executable, "-m", "app.scripted", "toggle", url, str(seconds), "30"],
                         stdout=subprocess.PIPE,
                         text=True,
                     )

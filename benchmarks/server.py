@@ -50,29 +50,12 @@ import msgspec.msgpack
 import numpy as np
 import viser
 import websockets.asyncio.client
-import zstandard
-from viser import _messages
+
+from app.scripted import CAMERA, free_port
+from app.scripted import decode_with_buffers as decode
 
 REQUIRED_SESSIONS, REQUIRED_RATIO, REQUIRED_HZ, REQUIRED_KB = 30, 0.99, 25.0, 100.0
 X_PLOT_TITLE = "modulated error"  # start of the x_i(t) plot's title (app/page/plots.py)
-_DZ = zstandard.ZstdDecompressor()
-_CAMERA = _messages.ViewerCameraMessage(
-    wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.5, -1.1, 1.1), fov=1.0, near=0.01, far=100.0,
-    image_height=720, image_width=1280, look_at=(0.25, 0.25, 0.35), up_direction=(0.0, 0.0, 1.0),
-)  # fmt: skip
-
-
-def decode(raw: bytes) -> tuple[list[dict[str, Any]], list[memoryview]]:
-    """viser's wire format: [u64 size][u64 zsize][zstd msgpack][8-aligned raw buffers]."""
-    n = int.from_bytes(raw[:8], "little")
-    m = int.from_bytes(raw[8:16], "little")
-    body = msgspec.msgpack.decode(_DZ.decompress(raw[16 : 16 + m], max_output_size=n))
-    buffers, off, view = [], 16 + m, memoryview(raw)
-    for length in body.get("binaryBufferLengths", ()):
-        off += (8 - off % 8) % 8
-        buffers.append(view[off : off + length])
-        off += length
-    return body["messages"], buffers
 
 
 def wire_bytes(payload: int) -> int:
@@ -133,7 +116,7 @@ async def run_client(url: str, c: Client, done: asyncio.Event) -> None:
         async with websockets.asyncio.client.connect(
             url, subprotocols=[websockets.Subprotocol(f"viser-v{viser.__version__}")], max_size=None, compression=None
         ) as ws:
-            await ws.send(msgspec.msgpack.encode(_CAMERA.as_serializable_dict()))
+            await ws.send(msgspec.msgpack.encode(CAMERA.as_serializable_dict()))
             while not done.is_set():
                 try:
                     raw = await asyncio.wait_for(ws.recv(), timeout=0.5)
@@ -222,12 +205,6 @@ def step_us() -> float:
         sim.step(1000)
         best = min(best, (time.perf_counter() - t0) / 1000 * 1e6)
     return best
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def start_app(port: int, extra: list[str]) -> subprocess.Popen[bytes]:

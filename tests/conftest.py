@@ -1,4 +1,5 @@
-"""Shared fixtures: a real headless Chromium (Debian's) driven by Playwright, and free ports.
+"""The suite's fixtures (fixtures only): a real headless Chromium (Debian's) driven by Playwright, and one worker
+of the live app. The helpers tests share (scripted tabs, free ports, polling, HTTP GET) are in app/scripted.py.
 
 Browser tests need /usr/bin/chromium (``apt-get install chromium``; .ci/run
 installs it). Without it they are skipped on a developer machine, and fail
@@ -8,12 +9,12 @@ under CI (CI=true), so a green CI always ran them.
 from __future__ import annotations
 
 import os
-import socket
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import pytest
+
+from app.scripted import free_port
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -25,22 +26,6 @@ CHROMIUM_ARGS = [
     "--no-first-run",
     "--disable-quic",
 ]
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that is free right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def port_is_free(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-        return True
 
 
 @pytest.fixture(scope="session")
@@ -57,17 +42,6 @@ def browser() -> Iterator[object]:
             yield b
         finally:
             b.close()
-
-
-def wait_for(cond: Callable[[], Any], timeout: float = 20.0, what: str = "condition") -> Any:
-    """Poll ``cond`` until it returns a true value (returned) or ``timeout`` s pass (AssertionError naming ``what``)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 @pytest.fixture(scope="module")

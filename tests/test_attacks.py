@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import base64
 import concurrent.futures
-import http.client
 import json
 import os
 import resource
@@ -24,11 +23,10 @@ from typing import Any
 
 import pytest
 import viser
-from conftest import free_port, wait_for
 from playwright.sync_api import Error as PlaywrightError
-from tabs import CAMERA, TabThread, click, encode, update
 from websockets.frames import Frame, Opcode
 
+from app.scripted import CAMERA, TabThread, click, encode, free_port, get, update, wait_for
 from app.serve.front import Front
 from app.serve.relay import FIRST_MESSAGE_S
 
@@ -54,16 +52,6 @@ def request(port: int, raw: bytes, source: str = "127.0.0.1", timeout: float = 3
         while chunk := c.recv(65536):
             out += chunk
         return out
-
-
-def get(port: int, path: str, headers: dict[str, str] | None = None, source: str = "127.0.0.1") -> tuple[int, dict[str, str], bytes]:
-    c = http.client.HTTPConnection("127.0.0.1", port, timeout=60, source_address=(source, 0))
-    try:
-        c.request("GET", path, headers=headers or {})
-        r = c.getresponse()
-        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
-    finally:
-        c.close()
 
 
 def health(port: int) -> dict[str, Any]:
@@ -241,7 +229,7 @@ def test_robot_and_compare_toggling_beside_an_honest_tab(app: Any) -> None:
         if base_rate < 0.95 or base_fps < 25:
             pytest.skip(f"without the flood the honest tab ran at {base_rate:.2f}x, {base_fps:.0f} frames/s: too loaded to measure")
         mine = set(app.views) - before
-        toggler = subprocess.Popen([sys.executable, str(HERE / "tabs.py"), "toggle", url, "8", "30"], stdout=subprocess.PIPE, text=True)
+        toggler = subprocess.Popen([sys.executable, "-m", "app.scripted", "toggle", url, "8", "30"], stdout=subprocess.PIPE, text=True)
         try:
             assert toggler.stdout is not None and toggler.stdout.readline().startswith("toggling")
             t1 = time.monotonic()

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import free_port
-from tabs import TabThread
-from test_front import get, wait_until
+
+from app.scripted import TabThread, free_port, get
+from app.scripted import wait_for as wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 HAPROXY = shutil.which("haproxy") or "/usr/sbin/haproxy"

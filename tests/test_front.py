@@ -1,7 +1,7 @@
 """The app's one port (app.serve.front): token, health, lesson pages routed, the tab limit, supervised workers,
 and nothing left behind after any process of the app is killed.
 
-A Front starts real worker processes (``python -m app --worker``); scripted tabs (tests/tabs.py) speak
+A Front starts real worker processes (``python -m app --worker``); scripted tabs (app/scripted.py) speak
 viser's protocol through it.
 """
 
@@ -19,9 +19,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import free_port, port_is_free, wait_for
-from tabs import TabThread, click, update
 
+from app.scripted import TabThread, click, free_port, get, port_is_free, update, wait_for
 from app.serve.front import Front
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,16 +50,6 @@ def front() -> Iterator[Front]:
         f.stop()
 
 
-def get(port: int, path: str, headers: dict[str, str] | None = None) -> tuple[int, dict[str, str], bytes]:
-    c = http.client.HTTPConnection("127.0.0.1", port, timeout=90)
-    try:
-        c.request("GET", path, headers=headers or {})
-        r = c.getresponse()
-        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
-    finally:
-        c.close()
-
-
 def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None, source: str | None = None) -> TabThread:
     """A scripted tab whose session is seen to run (its status line's simulated time advances); ``source``: from that
     loopback address (another computer)."""
@@ -69,7 +58,7 @@ def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None, 
     return tab
 
 
-wait_until = wait_for  # the suite's one poller (conftest)
+wait_until = wait_for  # the suite's one poller (app.scripted)
 
 
 # ----------------------------------------------------------------------------- token and health

@@ -3,20 +3,16 @@
 from __future__ import annotations
 
 import re
-import sys
 from pathlib import Path
 
 import pytest
 
+from app.scripted import free_port
+from lessons import LESSONS, load
+from lessons._page import markdown_text, start_page
+from lessons._text import fill, render_html, stale
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from conftest import free_port  # noqa: E402
-
-from lessons import LESSONS, load  # noqa: E402
-from lessons._page import markdown_text, start_page  # noqa: E402
-from lessons._text import fill, render_html, stale  # noqa: E402
 
 
 @pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])

@@ -12,15 +12,12 @@ from types import ModuleType
 
 import pytest
 
+from app.scripted import free_port, port_is_free
+from lessons import LESSONS, catalog, load, modules
+from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
+from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, stale, unit, unmarked_decimals, write_figures
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # `lessons` is a top-level package of the repository
-    sys.path.insert(0, str(ROOT))
-
-from conftest import free_port, port_is_free  # noqa: E402
-
-from lessons import LESSONS, catalog, load, modules  # noqa: E402
-from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page  # noqa: E402
-from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, stale, unit, unmarked_decimals, write_figures  # noqa: E402
 
 SECTIONS = ("## The picture", "## The live experiment", "## Exercises", "## Recap", "Proven, estimated, measured", "<details>")
 

@@ -1,5 +1,5 @@
 """What a tab may send to the app (app.serve.guard) and what the others see meanwhile: forged, malformed, oversized,
-too fast. Scripted websocket tabs (tests/tabs.py) speak viser's protocol to an in-process App.
+too fast. Scripted websocket tabs (app/scripted.py) speak viser's protocol to an in-process App.
 
 The floods' timings are benchmarks (benchmarks/flood.py); here only the bystander check the issue asks
 for: a tab on the same worker keeps >= 0.95x real time while another floods it with forged clicks.
@@ -22,9 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import free_port, wait_for
-from tabs import TabThread, click, encode, update
 
+from app.scripted import TabThread, click, encode, free_port, update, wait_for
 from app.serve import guard
 from app.serve.server import App, fair_share
 from vpp.disturbances import Pulse, SpringObstacle
@@ -273,7 +272,7 @@ def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: s
             if baseline < 0.95:  # other work on this machine: what the flood does cannot be told apart
                 pytest.skip(f"without a flood the bystander ran at {baseline:.3f}x real time: the machine is too loaded to measure")
             forger = subprocess.Popen(
-                [sys.executable, str(HERE / "tabs.py"), "flood", ws_url(app), label, "10000", *([values] if values else [])],
+                [sys.executable, "-m", "app.scripted", "flood", ws_url(app), label, "10000", *([values] if values else [])],
                 stdout=subprocess.PIPE,
                 text=True,
             )
