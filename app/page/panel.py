@@ -11,6 +11,9 @@ Every edit goes through :meth:`Panel._bind`: the session applies it (vpp
 validates it); a refused value is reported in a notification and the widget
 goes back to its last good value. Slider bounds are the physically sensible
 ranges below; values outside a slider's bounds are refused too.
+
+What a widget means to the guard (costly; usable by a watcher) is marked where
+the widget is made (app.page.roles), not read from its label.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from app.live.scenarios import SCENARIO_LABELS
 from app.live.session import Session, Snapshot
 from app.page.plots import Plots
 from app.page.replay import save_in_background
+from app.page.roles import Role, mark
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.laws import LAWS
@@ -44,6 +48,19 @@ class LessonMenu(Protocol):
     def open(self, n: int) -> str:
         """The URL of lesson n's page (may block while it starts; ValueError for no such lesson)."""
         ...
+
+
+class PanelShows(Protocol):
+    """What a view shows through its panel each frame: a :class:`Panel`, or (a shared view) every tab's panel at
+    once (app.page.shared.PanelFanOut)."""
+
+    def show_status(self, snap: Snapshot) -> None: ...
+
+    def show_playing(self, playing: bool, span: tuple[float, float] | None) -> None: ...
+
+    def show_caption(self, snap: Snapshot) -> None: ...
+
+    def show_compare(self, compare: str | None) -> None: ...
 
 
 # name: (label, min, max, step, hint); defaults are the paper's (VPPGains, Performance)
@@ -73,6 +90,8 @@ CONTROL_WIDTH = 330
 """Width of the docked control panel [px]."""
 PLOTS_WIDTH = 420
 """Width of the docked plots panel [px]."""
+COSTLY, WATCHER = Role.COSTLY, Role.WATCHER
+"""What a widget means to the guard (app.page.roles), given where it is made below."""
 
 
 def _keyword(setter: Callable[..., Any], name: str) -> Callable[[Any], Any]:
@@ -153,13 +172,17 @@ class Panel:
         self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
         self._bind(self.amplitude, lambda v: session.set_push(amplitude=v))
         self.scenario = gui.add_dropdown("scenario", tuple(SCENARIO_LABELS), hint="the paper's experiments: restart and run one")
-        self.scenario_run = gui.add_button("Run scenario", hint="restart the run and perform the experiment at the paper's instants")
+        self.scenario_run = mark(
+            gui.add_button("Run scenario", hint="restart the run and perform the experiment at the paper's instants"), COSTLY
+        )
         self.scenario_run.on_click(lambda e: self._run_scenario(e.client))
         self.caption = gui.add_markdown("")
-        self.controller = gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value="VPP (proposed)")
+        self.controller = mark(gui.add_dropdown("controller", tuple(CONTROLLERS), initial_value="VPP (proposed)"), COSTLY)
         self._bind(self.controller, self._set_controller)
-        self.compare = gui.add_checkbox("Compare", initial_value=False, hint="a second, translucent arm runs another law beside it")
-        self.compare_with = gui.add_dropdown("compare with", tuple(COMPARE_WITH), initial_value="stiff impedance")
+        self.compare = mark(
+            gui.add_checkbox("Compare", initial_value=False, hint="a second, translucent arm runs another law beside it"), COSTLY
+        )
+        self.compare_with = mark(gui.add_dropdown("compare with", tuple(COMPARE_WITH), initial_value="stiff impedance"), COSTLY)
         self._bind(self.compare, lambda v: self._set_compare())
         self._bind(self.compare_with, lambda v: self._set_compare())
         for name, (label, lo, hi, step_, hint) in GAIN_SLIDERS.items():
@@ -185,12 +208,14 @@ class Panel:
                                             hint="drag the gizmo at the end effector: a spring pulls the arm")  # fmt: skip
             self._bind(self.stiffness, session.set_drag_stiffness)
         with tabs.add_tab("Task"):
-            self.robot = gui.add_dropdown("robot", tuple(robot_names()), initial_value=session.robot_name)
-            self.target = gui.add_vector3("target p_df [m]", initial_value=session.target, step=0.001,
-                                          hint="end of the quintic (restarts the run); refused if out of reach")  # fmt: skip
+            self.robot = mark(gui.add_dropdown("robot", tuple(robot_names()), initial_value=session.robot_name), COSTLY)
+            self.target = mark(gui.add_vector3("target p_df [m]", initial_value=session.target, step=0.001,
+                                               hint="end of the quintic (restarts the run); refused if out of reach"), COSTLY)  # fmt: skip
             self._bind(self.robot, self._set_robot)
             self._bind(self.target, session.set_target)
-            self.loop = gui.add_checkbox("loop trajectory", initial_value=session.loop, hint="out and back forever (restarts the run)")
+            self.loop = mark(
+                gui.add_checkbox("loop trajectory", initial_value=session.loop, hint="out and back forever (restarts the run)"), COSTLY
+            )
             self._bind(self.loop, session.set_loop)
             self.speed = gui.add_slider("speed", min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
             self._bind(self.speed, session.set_speed)
@@ -198,9 +223,14 @@ class Panel:
                                         hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
             self._bind(self.delay, lambda v: session.set_controller(session.controller_name, v))
         with tabs.add_tab("Record"):
-            csv = gui.add_button("Download CSV", hint="the last 30 s at 100 Hz; with Compare on, the comparison beside it (cmp_ columns)")
+            csv = mark(
+                gui.add_button("Download CSV", hint="the last 30 s at 100 Hz; with Compare on, the comparison beside it (cmp_ columns)"),
+                WATCHER,
+            )
             csv.on_click(lambda e: download(e.client, "vpp-session.csv", session.csv()))
-            self.replay = gui.add_button("Save replay", hint="the recording (both arms with Compare on) as a 3D replay that plays offline")
+            self.replay = mark(
+                gui.add_button("Save replay", hint="the recording (both arms with Compare on) as a 3D replay that plays offline"), COSTLY
+            )
             self.replay.on_click(lambda e: self._save_replay(e.client, download))
             self.timeline = gui.add_slider("timeline [s]", min=0.0, max=1.0, step=0.01, initial_value=1.0, disabled=True,
                                            hint="pause, then scrub the last 30 s")  # fmt: skip
@@ -214,8 +244,8 @@ class Panel:
                     "(text, live widgets, and a headless check):  \n"
                     + "  \n".join(f"{n}. {c['title']}" for n, c in sorted(lessons.lessons.items()))
                 )
-                self.lesson_choice = gui.add_dropdown("lesson", options=[lessons.title(n) for n in sorted(lessons.lessons)])
-                self.lesson_open = gui.add_button("Open lesson", hint="start the lesson's page (once) and show its link")
+                self.lesson_choice = mark(gui.add_dropdown("lesson", options=[lessons.title(n) for n in sorted(lessons.lessons)]), WATCHER)
+                self.lesson_open = mark(gui.add_button("Open lesson", hint="start the lesson's page (once) and show its link"), WATCHER)
                 self.lesson_link = gui.add_markdown("")
                 self.lesson_open.on_click(lambda e: self._open_lesson(e.client))
 

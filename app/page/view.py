@@ -16,13 +16,14 @@ import time
 from typing import Any
 
 import numpy as np
+import viser
 
 from app.live.lane import fresh_robot, law_label
 from app.live.session import Session, Snapshot, Wants
-from app.page.panel import LessonMenu, Panel
+from app.page.panel import LessonMenu, Panel, PanelShows, Readouts
 from app.page.plots import POINTS, WINDOW_S
-from app.page.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
 from app.page.theory import Theory, mode_markdown, proven_level, readout_markdown, response_markdown, theory
+from viewer.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
 from vpp.laws import LAWS
 from vpp.robot import Robot
 
@@ -38,18 +39,29 @@ class View:
     """Publishes one Session into one scope."""
 
     def __init__(
-        self, scope: Any, session: Session, server: Any, lessons: LessonMenu | None = None, panel: Any = None, readouts: Any = None
+        self,
+        scope: Any,
+        session: Session,
+        server: Any,
+        lessons: LessonMenu | None = None,
+        panel: PanelShows | None = None,
+        readouts: Readouts | None = None,
     ) -> None:
-        """``panel``: what stands for the panel (a shared scope whose tabs each have a panel of their own passes one
-        object that reaches them all); by default a Panel on the scope's GUI. ``readouts``: the plots and readout
-        it draws (one that every tab of a shared scope sees); by default the panel's own."""
+        """``panel`` and ``readouts`` (both or neither): what stands for the panel (a shared scope whose tabs each have
+        a panel of their own passes one object that reaches them all: app.page.shared) and the plots and readout it
+        draws (one that every tab of a shared scope sees); by default a Panel on the scope's GUI and its own."""
         self.scope = scope
         self.server = server
         self.session = session
-        self.driver: Any = None  # shared: the tab that drives (its refusals go to it only), None: every tab drives
+        self.driver: viser.ClientHandle | None = None  # shared: the tab that drives (its refusals go to it only); None: every tab
         self.scene = SceneView(scope, on_drag=self._drag)
-        self.panel = panel if panel is not None else Panel(scope.gui, session, self.notify, self.download, lessons)
-        self.readouts = readouts if readouts is not None else self.panel.readouts
+        if panel is None:
+            own = Panel(scope.gui, session, self.notify, self.download, lessons)
+            panel, readouts = own, readouts or own.readouts
+        if readouts is None:
+            raise TypeError("a view given a panel is given the readouts it draws too")
+        self.panel: PanelShows = panel
+        self.readouts: Readouts = readouts
         self._revision = -1
         self._shown_t: float | None = None
         self._plotted_t: float | None = None

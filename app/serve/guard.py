@@ -19,13 +19,13 @@ lets through only what the tab's own widgets can send:
 - updates of one widget (and camera and gizmo moves) are coalesced: at most
   one per COALESCE_S is dispatched, the latest value always arrives;
 - a button is clicked at most once per CLICK_EVERY_S; more clicks are dropped;
-- the costly widgets (COSTLY: a new robot, a comparison, a scenario, a
-  replay, a new task) take at most one change per COSTLY_EVERY_S from a tab,
+- the costly widgets (marked ``Role.COSTLY`` where they are made, app.page.roles:
+  a new robot, a comparison, a scenario, a replay, a new task) take at most one change per COSTLY_EVERY_S from a tab,
   all of them together, as a person makes them (the others wait their turn:
   the latest value of each widget, one click of each button); the CPU their callbacks take is charged to the tab that
   sent them (``charge``), so the fair share (app.serve.server) slows the sender;
 - a read-only tab (``read_only``: a watcher of a shared demonstrator) may only
-  move its camera and use WATCHER_LABELS; anything else is refused, with a
+  move its camera and use the widgets marked ``Role.WATCHER``; anything else is refused, with a
   notification to that tab only;
 - anything else is refused: a bounded log line (LOG_BURST per tab, then
   one per LOG_EVERY_S) and, for a widget value, a notification in the tab.
@@ -44,8 +44,9 @@ from typing import Any
 
 import viser
 
-from app import viser_private as vp
+from app.page.roles import Role, role_of
 from app.serve.limits import Bucket
+from viewer import viser_private as vp
 
 MAX_MESSAGE_BYTES = 64 * 1024
 RATE = 200.0
@@ -61,12 +62,8 @@ LOG_BURST, LOG_EVERY_S = 5, 10.0
 NOTIFY_EVERY_S = 1.0
 SHORT = 60
 """Characters of a refused value quoted in a log line or a notification."""
-COSTLY = frozenset(("robot", "Compare", "compare with", "Run scenario", "Save replay", "controller", "loop trajectory", "target p_df [m]"))
-"""Labels of the widgets whose change rebuilds a scene or restarts a run (app.page.panel)."""
 COSTLY_EVERY_S = 1.0
 """Shortest interval between two dispatched changes of one costly widget from one tab [s]."""
-WATCHER_LABELS = frozenset(("Download CSV", "lesson", "Open lesson"))
-"""What a read-only tab may still use: its own download and its own lesson link."""
 
 ALLOWED = vp.CLIENT_MESSAGES
 """Message types a tab of the app may send (the app asks for no renders, uploads or local storage)."""
@@ -225,8 +222,8 @@ class Tab:
             return self.refuse(f"a {type(message).__name__} (the app takes none)")
         if not isinstance(message, vp.ViewerCameraMessage) and self.read_only():
             handle = self._handle(message.uuid) if isinstance(message, vp.GuiUpdateMessage) else None
-            label = None if handle is None else vp.widget_state(handle).props.label
-            if label not in WATCHER_LABELS:
+            if handle is None or Role.WATCHER not in role_of(handle):
+                label = None if handle is None else vp.widget_state(handle).props.label
                 why = f"{label or type(message).__name__}: this tab watches; the teacher's tab drives this shared demonstrator"
                 return self.refuse(why, notify=True, title="watching")
         if isinstance(message, vp.GuiUpdateMessage):
@@ -241,7 +238,7 @@ class Tab:
             if refusal is not None:
                 return self.refuse(refusal, notify=True)
             state = vp.widget_state(handle)
-            if getattr(state.props, "label", None) in COSTLY:
+            if Role.COSTLY in role_of(handle):
                 return self._costly(f"costly:{message.uuid}" + (f":{message.updates['value']}" if state.is_button else ""), message)
             if state.is_button:
                 return self._click(message)

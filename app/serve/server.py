@@ -39,21 +39,21 @@ import logging
 import threading
 import time
 import warnings
-from collections.abc import Callable
 from typing import Any
 
 import viser
 
-from app import viser_private as vp
 from app.live.lane import fresh_robot
 from app.live.session import CATCH_UP_S, Session
-from app.page.arm import warm_meshes
-from app.page.panel import Panel, Readouts
+from app.page.shared import SharedPanels
 from app.page.view import View
 from app.serve import guard
 from app.serve.hosts import browser_host
-from app.serve.lessons import LessonCatalog, LessonLauncher
+from app.serve.lessons import LessonCatalog
+from app.serve.pool import LessonPool
 from app.serve.workers import TEACHER_HEADER
+from viewer import viser_private as vp
+from viewer.arm import warm_meshes
 from vpp.robot import robot_names
 
 RATE_HZ = 30.0
@@ -90,16 +90,12 @@ class App:
     ) -> None:
         self.host, self.port, self.robot, self.shared = host, int(port), robot, bool(shared)
         self.teacher_key = teacher_key if self.shared and teacher_key else None
-        self.teachers: set[int] = set()  # client ids of the tabs that drive (shared with a teacher)
-        self.panels: FanOut | None = None  # shared with a teacher: every tab's panel
-        self.readouts: Readouts | None = None  # shared with a teacher: the plots and readout every tab shows
-        self._mirror: dict[str, Any] = {}  # shared with a teacher: label -> the driving panel's last value
-        self._client_panels: dict[int, tuple[Panel, dict[str, Any]]] = {}  # shared: tab -> its panel, its inputs by label
+        self.shared_panels: SharedPanels | None = None  # shared with a teacher: every tab's panel (app.page.shared)
         self._debt: dict[Any, float] = {}  # key -> CPU seconds its tab's callbacks took since its last tick
         self._debt_lock = threading.Lock()
         self._rebuilding: set[Any] = set()  # keys whose view is being rebuilt in the rebuild thread
         self._rebuilder = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="vpp-rebuild")
-        self.lessons = lessons if lessons is not None else LessonLauncher(host)
+        self.lessons = lessons if lessons is not None else LessonPool(host)
         self.period = 1.0 / float(rate_hz)
         self.views: dict[Any, View] = {}
         self._views_lock = threading.Lock()
@@ -124,11 +120,9 @@ class App:
         server.initial_camera.look_at = (0.25, 0.25, 0.35)
         server.initial_camera.up = (0.0, 0.0, 1.0)
         if self.shared and self.teacher_key:
-            self.panels = FanOut()
-            self.readouts = Readouts(server.gui)  # the plots and readout: one, on every tab, drawn once a frame
-            view = View(server, Session(self.robot), server, self.lessons, panel=self.panels, readouts=self.readouts)
+            self.shared_panels = SharedPanels(server, Session(self.robot), self.lessons)
             with self._views_lock:
-                self.views["shared"] = view
+                self.views["shared"] = self.shared_panels.shared_view
             server.on_client_connect(self._connect_shared)
             server.on_client_disconnect(self._disconnect_shared)
         elif self.shared:
@@ -207,58 +201,23 @@ class App:
         return local and hmac.compare_digest(given.encode(), self.teacher_key.encode())
 
     def _read_only(self, client_id: int) -> bool:
-        return client_id not in self.teachers
+        return self.shared_panels is None or client_id not in self.shared_panels.teachers
 
     def _connect_shared(self, client: viser.ClientHandle) -> None:
         """A tab of the shared demonstrator: its own panel (the teacher's drives; a watcher's is read-only)."""
-        view, panels = self.views["shared"], self.panels
-        assert panels is not None
-        teacher = self.is_teacher(client.client_id)
+        panels = self.shared_panels
+        assert panels is not None and self.server is not None
         try:
-            note = "**You drive this demonstrator** (teacher)." if teacher else "_You are watching: the teacher drives this demonstrator._"
-            client.gui.add_markdown(note, order=-100.0)
-            panel = Panel(client.gui, view.session, view.notify, view.download, self.lessons, read_only=not teacher, readouts=self.readouts)
-            inputs = {vp.widget_state(h).props.label: h for h in vp.gui_input_handles(client.gui) if not vp.widget_state(h).is_button}
-            with panel.quiet():
-                for label, value in list(self._mirror.items()):
-                    if label in inputs:
-                        inputs[label].value = value
-            if teacher:
-                for label, handle in inputs.items():
-                    handle.on_update(lambda e, label=label, handle=handle: self._mirror_value(label, handle.value))
-                self.teachers.add(client.client_id)
-                view.driver = client
-                panels.add(client.client_id, panel)
-            else:
-                panels.add(client.client_id, panel, after=ReadOnly(client.gui))
-            self._client_panels[client.client_id] = (panel, inputs)
-            if client.client_id not in self.server.get_clients():  # type: ignore[union-attr]
+            panels.connect(client, teacher=self.is_teacher(client.client_id))
+            if client.client_id not in self.server.get_clients():
                 self._disconnect_shared(client)
         except Exception as exc:
             log.error("building the panel of client %s failed: %s: %s", client.client_id, type(exc).__name__, str(exc)[:300])
             tell(client, "building this page's panel failed", exc)
 
-    def _mirror_value(self, label: str, value: Any) -> None:
-        """A value of the driving panel (set by the teacher, or by the panel itself): every other panel follows it."""
-        self._mirror[label] = value
-        for cid, (panel, inputs) in list(self._client_panels.items()):
-            handle = inputs.get(label)
-            if cid in self.teachers or handle is None or handle.value == value:
-                continue
-            with panel.quiet():
-                try:
-                    handle.value = value
-                except Exception:  # a tab that closed meanwhile
-                    pass
-
     def _disconnect_shared(self, client: viser.ClientHandle) -> None:
-        self.teachers.discard(client.client_id)
-        self._client_panels.pop(client.client_id, None)
-        if self.panels is not None:
-            self.panels.remove(client.client_id)
-        view = self.views.get("shared")
-        if view is not None and getattr(view.driver, "client_id", None) == client.client_id:
-            view.driver = None
+        if self.shared_panels is not None:
+            self.shared_panels.disconnect(client.client_id)
 
     # ------------------------------------------------------------------ ticker
     def _run(self) -> None:
@@ -322,8 +281,8 @@ class App:
             fault = view.session.advance(wall * min(factor, 1.0))
             view.last_advance = now
             view.publish(fault)
-            if self.panels is not None and key == "shared":
-                self.panels.settle()
+            if self.shared_panels is not None and key == "shared":
+                self.shared_panels.settle()
         except Exception as exc:
             log.error("session %s failed; dropping its view: %s: %s", key, type(exc).__name__, str(exc)[:300])
             with self._views_lock:
@@ -376,131 +335,6 @@ def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
             factors[k] = max(MIN_FACTOR, share / cost[k])
         break
     return factors
-
-
-class ReadOnly:
-    """A watcher's widgets shown read-only (:func:`read_only_widgets`), again whenever its panel has new ones (a
-    watcher's Panel enables nothing by itself: its widgets change only when some are made)."""
-
-    def __init__(self, gui: Any) -> None:
-        self.gui, self.seen = gui, frozenset[int]()
-
-    def __call__(self) -> None:
-        handles = vp.gui_input_handles(self.gui)
-        ids = frozenset(map(id, handles))
-        if ids != self.seen:
-            read_only_widgets(handles)
-            self.seen = ids
-
-
-def read_only_widgets(handles: Any) -> None:
-    """Show a watcher's widgets disabled, its button groups (run, Push) hidden, but its download and lesson link; the
-    guard refuses what it sends anyway."""
-    for handle in handles:
-        props = vp.widget_state(handle).props
-        if props.label in guard.WATCHER_LABELS:
-            continue
-        if hasattr(props, "options") and vp.widget_state(handle).is_button:  # a button group cannot be disabled: hidden
-            if handle.visible:
-                handle.visible = False
-        elif not handle.disabled:
-            handle.disabled = True
-
-
-class FanOut:
-    """Stands for the panels of every tab of a shared view: a call or an assignment reaches each (``plots.update(...)``,
-    ``response.content = ...``), and the last of each is remembered, so that a panel added later is brought up to date.
-
-    Reading an attribute gives another FanOut (which equals nothing: a view that compares, e.g. the plots'
-    comparison, then always updates).
-    """
-
-    _root: FanOut
-    _path: tuple[str, ...]
-    _members: dict[Any, tuple[Any, Callable[[], None] | None]]
-    _last: dict[tuple[str, ...], tuple[str, tuple[Any, ...], dict[str, Any]]]
-    _lock: Any
-    _unsettled: bool
-
-    def __init__(self, root: FanOut | None = None, path: tuple[str, ...] = ()) -> None:
-        object.__setattr__(self, "_root", root if root is not None else self)
-        object.__setattr__(self, "_path", path)
-        if root is None:
-            object.__setattr__(self, "_members", {})  # key -> (object, called after each fanned call)
-            object.__setattr__(self, "_last", {})  # path -> (what, args, kwargs), in the order of their last use
-            object.__setattr__(self, "_lock", threading.RLock())
-            object.__setattr__(self, "_unsettled", False)  # something was fanned since the last settle
-
-    def add(self, key: Any, member: Any, after: Callable[[], None] | None = None) -> None:
-        root = self._root
-        with root._lock:
-            for path, (what, args, kwargs) in list(root._last.items()):
-                _apply(member, path, what, args, kwargs)
-            if after is not None:
-                after()
-            root._members[key] = (member, after)
-
-    def remove(self, key: Any) -> None:
-        root = self._root
-        with root._lock:
-            root._members.pop(key, None)
-
-    def __len__(self) -> int:
-        return len(self._root._members)
-
-    def __getattr__(self, name: str) -> FanOut:
-        if name.startswith("__"):
-            raise AttributeError(name)
-        return FanOut(self._root, self._path + (name,))
-
-    def _fan(self, path: tuple[str, ...], what: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
-        root = self._root
-        with root._lock:
-            root._last.pop(path, None)
-            root._last[path] = (what, args, kwargs)
-            for member, _after in list(root._members.values()):
-                try:
-                    _apply(member, path, what, args, kwargs)
-                except Exception as exc:  # one tab that closed must not stop the others
-                    log.debug("a panel of the shared view failed: %s", exc)
-            object.__setattr__(root, "_unsettled", True)
-
-    def settle(self) -> None:
-        """Run each member's ``after`` (a watcher's widgets shown read-only again) once, if anything was fanned since
-        the last time: the ticker calls it after each publish, not after each of a frame's calls."""
-        root = self._root
-        with root._lock:
-            if not root._unsettled:
-                return
-            object.__setattr__(root, "_unsettled", False)
-            for _member, after in list(root._members.values()):
-                if after is not None:
-                    try:
-                        after()
-                    except Exception as exc:
-                        log.debug("a panel of the shared view failed: %s", exc)
-
-    def __call__(self, *args: Any, **kwargs: Any) -> None:
-        self._fan(self._path, "call", args, kwargs)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        self._fan(self._path + (name,), "set", (value,), {})
-
-    def __enter__(self) -> None:  # ``with panel.plots_tab:`` in a shared view: nothing to enter
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None
-
-
-def _apply(member: Any, path: tuple[str, ...], what: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
-    target = member
-    for name in path[:-1]:
-        target = getattr(target, name)
-    if what == "set":
-        setattr(target, path[-1], args[0])
-    else:
-        getattr(target, path[-1])(*args, **kwargs)
 
 
 def tell(scope: Any, what: str, exc: BaseException) -> None:
