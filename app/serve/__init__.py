@@ -6,10 +6,14 @@
   processes  child processes that die with the process that started them
   hosts      what a listening address means (every interface or one), written once
   workers    the front's worker processes
-  lessons    lesson pages started on demand and the links to them
+  lessons    what a Lessons menu offers, and a lesson page run under the guard
+  pool       the lesson pages a server runs: started on demand, at most a few at once, stopped when idle
   limits     one token bucket, warnings bounded in time, the file limit
   relay      bytes and websocket frames between a client and a worker, bounded per connection
-  front      the one port: tabs over supervised workers, lesson pages, --token, --max-tabs, /healthz
+  auth       the front's token and teacher's secret, wrong guesses limited
+  admission  a new tab's place (--max-tabs, --tabs-per-client) and where a request goes
+  supervision  workers restarted when they die, every worker and lesson page probed
+  front      the one port: reads each request's head, /healthz, and hands it to the parts above
 
 May import app.page, app.live and vpp.
 """
