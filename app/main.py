@@ -20,11 +20,14 @@ import sys
 import threading
 from collections.abc import Sequence
 from types import FrameType
+from typing import NoReturn
 
-from app.serve.front import LESSON_IDLE_S, MAX_LESSONS, Front
+from app.serve.front import Front
 from app.serve.lessons import LessonLinks
+from app.serve.pool import LESSON_IDLE_S, MAX_LESSONS
 from app.serve.server import RATE_HZ, App
 from app.serve.workers import TEACHER_KEY_ENV, WORKER_READY
+from vpp.cli.options import float_arg, int_arg, positive_float
 from vpp.errors import VppError
 from vpp.robot import robot_names
 
@@ -33,14 +36,24 @@ TABS_PER_WORKER = 10
 """Default tabs per worker for --max-tabs: the load benchmarks/server.py requires one process to keep in real time."""
 TABS_PER_CLIENT = 4
 """Default --tabs-per-client: a student's tab, a lesson or two, a spare."""
+MAX_PROCESSES = 64
+"""--workers at most."""
+RATE_RANGE_HZ = (1.0, 120.0)
+"""--rate: scene and plot updates per second accepted."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a bad argument in one line, without the usage block (as the ``vpp`` CLI's)."""
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="vpp-app", description="Live browser demonstrator: a viser page driving a real-time simulation of the arm."
-    )
+    p = Parser(prog="vpp-app", description="Live browser demonstrator: a viser page driving a real-time simulation of the arm.")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1; 0.0.0.0 for every interface)")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one if it is taken)")
+    p.add_argument("--port", type=int_arg(0, 65535), default=8080, help="port (default 8080; the next free one if it is taken)")
     p.add_argument("--robot", choices=robot_names(), default="paper", help="robot of new sessions (default paper)")
     p.add_argument(
         "--shared",
@@ -52,31 +65,44 @@ def build_parser() -> argparse.ArgumentParser:
         default=os.environ.get("VPP_TEACHER") or None,
         help="with --shared: the teacher's secret in the teacher address (default: $VPP_TEACHER, else a random one)",
     )
-    p.add_argument("--rate", type=float, default=RATE_HZ, help=f"scene and plot updates per second (default {RATE_HZ:g})")
-    p.add_argument("--workers", type=int, default=0, help="processes serving the tabs (default: one per core, 1 with --shared)")
+    p.add_argument(
+        "--rate",
+        type=float_arg(RATE_RANGE_HZ[0], upper=RATE_RANGE_HZ[1]),
+        default=RATE_HZ,
+        help=f"scene and plot updates per second, 1 to 120 (default {RATE_HZ:g})",
+    )
+    p.add_argument(
+        "--workers",
+        type=int_arg(0, MAX_PROCESSES),
+        default=0,
+        help=f"processes serving the tabs, at most {MAX_PROCESSES} (default: one per core, 1 with --shared)",
+    )
     p.add_argument(
         "--token",
         default=os.environ.get("VPP_TOKEN") or None,
         help="only browsers that opened the printed address (which carries it) may connect (default: $VPP_TOKEN, else anyone)",
     )
     p.add_argument(
-        "--max-tabs", type=int, default=0, help=f"open tabs at most; past it a 'server is full' page (default {TABS_PER_WORKER} per worker)"
+        "--max-tabs",
+        type=int_arg(0),
+        default=0,
+        help=f"open tabs at most; past it a 'server is full' page (default {TABS_PER_WORKER} per worker)",
     )
     p.add_argument(
         "--tabs-per-client",
-        type=int,
+        type=int_arg(0),
         default=TABS_PER_CLIENT,
         help=f"open tabs at most from one address, app and lessons (default {TABS_PER_CLIENT}; 0: no limit, e.g. behind a proxy)",
     )
     p.add_argument(
         "--max-lessons",
-        type=int,
+        type=int_arg(1),
         default=MAX_LESSONS,
         help=f"lesson pages running at once (default {MAX_LESSONS}; the least recently used idle one is stopped)",
     )
     p.add_argument(
         "--lesson-idle",
-        type=float,
+        type=positive_float,
         default=LESSON_IDLE_S,
         help=f"seconds without a tab after which a lesson page is stopped (default {LESSON_IDLE_S:g}; started again on demand)",
     )
@@ -106,23 +132,14 @@ def run_worker(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if not 1.0 <= args.rate <= 120.0:
-        sys.stderr.write(f"vpp-app: error: --rate must be between 1 and 120, got {args.rate}\n")
-        return 2
+    try:
+        args = build_parser().parse_args(argv)  # each argument checked by its type (vpp.cli.options)
+    except SystemExit as exc:  # a bad argument (said in one line), or --help
+        return exc.code if isinstance(exc.code, int) else 2
     if args.worker:
         return run_worker(args)
     workers = 1 if args.shared else (args.workers or default_workers())
-    if not 1 <= workers <= 64:
-        sys.stderr.write(f"vpp-app: error: --workers must be between 1 and 64, got {workers}\n")
-        return 2
     max_tabs = args.max_tabs or TABS_PER_WORKER * workers
-    if max_tabs < 1:
-        sys.stderr.write(f"vpp-app: error: --max-tabs must be at least 1, got {args.max_tabs}\n")
-        return 2
-    if args.tabs_per_client < 0 or args.max_lessons < 1 or not args.lesson_idle > 0:
-        sys.stderr.write("vpp-app: error: --tabs-per-client must be >= 0, --max-lessons >= 1 and --lesson-idle > 0\n")
-        return 2
     try:
         app = Front(
             args.host,
