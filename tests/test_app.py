@@ -510,7 +510,8 @@ def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
     """The app's Lessons menu: a lesson's page starts on demand, serves its text, is reused, and stops with the app."""
     import urllib.request
 
-    from app.serve.lessons import LessonLauncher, listening
+    from app.serve.pool import LessonPool as LessonLauncher
+    from app.serve.pool import listening
 
     a, b = LessonLauncher("127.0.0.1"), None
     try:
