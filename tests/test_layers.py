@@ -168,3 +168,29 @@ def test_the_version_pins_name_the_module_of_private_uses() -> None:
         line = next(line for line in deps.splitlines() if line.strip().startswith(f'"{name}>'))
         assert "<" in line, f"{name} needs an upper bound: {line.strip()}"
     assert "viewer/viser_private.py" in deps or "viewer.viser_private" in deps
+
+
+def widget_labels(path: Path) -> set[str]:
+    """The labels of the widgets ``path`` makes: the first argument of each ``gui.add_...("label", ...)`` call."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr.startswith("add_") and node.args:
+            first = node.args[0]
+            if isinstance(first, ast.Constant) and isinstance(first.value, str):
+                found.add(first.value)
+    return found
+
+
+def string_constants(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+
+
+@pytest.mark.parametrize("reader", ["app/serve/guard.py", "app/page/shared.py"])
+def test_what_a_widget_means_is_not_read_from_its_label(reader: str) -> None:
+    """The guard and the shared panels know a costly widget, or one a watcher may use, by the mark the panel gives it
+    where it is made (app.page.roles), not by its label: neither module spells a label of the panel's widgets."""
+    labels = widget_labels(ROOT / "app/page/panel.py")
+    assert {"robot", "target p_df [m]", "Download CSV"} <= labels, "the checker finds the panel's labels (it is not blind)"
+    spelled = (labels - {""}) & string_constants(ROOT / reader)
+    assert not spelled, f"{reader} spells the panel's widget labels {sorted(spelled)}"

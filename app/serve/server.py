@@ -27,8 +27,10 @@ Session and one scene for every tab, and a panel per tab: the tab whose
 websocket request carries the key (the front adds it for the browser that
 opened the teacher's address) drives; every other tab watches, its widgets
 shown disabled and following the teacher's values, and the guard refuses
-what it sends (a notification to that tab only). Without a key, shared means
-one panel that every tab drives.
+what it sends (a notification to that tab only); the page's side of it (a
+panel per tab, the teacher's values mirrored, a watcher's widgets read-only)
+is app.page.shared's. Without a key, shared means one panel that every tab
+drives.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ import logging
 import threading
 import time
 import warnings
-from typing import Any
+from typing import TypeVar
 
 import viser
 
@@ -70,6 +72,9 @@ COST_SMOOTHING = 0.2
 """Weight of the newest tick in a session's cost estimate (an exponential moving average)."""
 
 log = logging.getLogger("vpp-app")
+ViewKey = int | str
+"""A view's key: the client id of its tab, or "shared" (one view for every tab)."""
+K = TypeVar("K")
 
 # A tab that closes mid-frame: the ticker may publish once more before the disconnect callback drops its view.
 warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection", category=UserWarning)
@@ -91,22 +96,22 @@ class App:
         self.host, self.port, self.robot, self.shared = host, int(port), robot, bool(shared)
         self.teacher_key = teacher_key if self.shared and teacher_key else None
         self.shared_panels: SharedPanels | None = None  # shared with a teacher: every tab's panel (app.page.shared)
-        self._debt: dict[Any, float] = {}  # key -> CPU seconds its tab's callbacks took since its last tick
+        self._debt: dict[ViewKey, float] = {}  # key -> CPU seconds its tab's callbacks took since its last tick
         self._debt_lock = threading.Lock()
-        self._rebuilding: set[Any] = set()  # keys whose view is being rebuilt in the rebuild thread
+        self._rebuilding: set[ViewKey] = set()  # keys whose view is being rebuilt in the rebuild thread
         self._rebuilder = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="vpp-rebuild")
         self.lessons = lessons if lessons is not None else LessonPool(host)
         self.period = 1.0 / float(rate_hz)
-        self.views: dict[Any, View] = {}
+        self.views: dict[ViewKey, View] = {}
         self._views_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.server: viser.ViserServer | None = None
         self.ticks = 0
         self.tick_seconds = 0.0  # wall time spent inside ticks (load figure)
-        self.cost: dict[Any, float] = {}  # key -> ticker CPU seconds per wall second at real time (estimated)
-        self.factor: dict[Any, float] = {}  # key -> times real time the fair share allows now
-        self._credit: dict[Any, float] = {}  # key -> ticks owed to a slowed session (it is ticked at 1)
+        self.cost: dict[ViewKey, float] = {}  # key -> ticker CPU seconds per wall second at real time (estimated)
+        self.factor: dict[ViewKey, float] = {}  # key -> times real time the fair share allows now
+        self._credit: dict[ViewKey, float] = {}  # key -> ticks owed to a slowed session (it is ticked at 1)
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
@@ -154,12 +159,12 @@ class App:
         return f"http://{host}:{self.server.get_port()}"
 
     @property
-    def sessions(self) -> dict[Any, Session]:
+    def sessions(self) -> dict[ViewKey, Session]:
         with self._views_lock:
             return {key: view.session for key, view in self.views.items()}
 
     # ------------------------------------------------------------------ clients
-    def _add_view(self, key: Any, scope: Any, session: Session) -> None:
+    def _add_view(self, key: ViewKey, scope: viser.ViserServer | viser.ClientHandle, session: Session) -> None:
         view = View(scope, session, self.server, self.lessons)
         with self._views_lock:
             self.views[key] = view
@@ -263,7 +268,7 @@ class App:
                 continue
             self._tick(key, view, f)
 
-    def _rebuild(self, key: Any, view: View, factor: float) -> None:
+    def _rebuild(self, key: ViewKey, view: View, factor: float) -> None:
         """A view whose task changed (robot, comparison, target...): its tick (a scene rebuild, up to a second of CPU
         for an arm with meshes) in a thread of its own, so that the ticker goes on publishing the other sessions."""
         try:
@@ -273,7 +278,7 @@ class App:
         finally:
             self._rebuilding.discard(key)
 
-    def _tick(self, key: Any, view: View, factor: float = 1.0, offloaded: bool = False) -> None:
+    def _tick(self, key: ViewKey, view: View, factor: float = 1.0, offloaded: bool = False) -> None:
         """Advance one session by factor times the wall clock since its last advance (at most CATCH_UP_S), and publish it."""
         now, cpu0 = time.perf_counter(), time.thread_time()
         wall = now - view.last_advance
@@ -316,7 +321,7 @@ def _warm_every_robot() -> None:
             log.exception("warming robot %r failed", name)
 
 
-def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
+def fair_share(cost: dict[K, float], budget: float) -> dict[K, float]:
     """Speed factor per session (1 = real time) so that the factored costs sum to at most ``budget``.
 
     Max-min fairness: sessions costing less than an equal share of what is left run in real time;
@@ -337,10 +342,10 @@ def fair_share(cost: dict[Any, float], budget: float) -> dict[Any, float]:
     return factors
 
 
-def tell(scope: Any, what: str, exc: BaseException) -> None:
+def tell(scope: viser.ViserServer | viser.ClientHandle, what: str, exc: BaseException) -> None:
     """Say in the page (a note in the panel and a notification) why its view is gone or was never built."""
     text = f"{what}: {type(exc).__name__}: {str(exc)[:300]}"
-    clients = [scope] if hasattr(scope, "client_id") else list(scope.get_clients().values())
+    clients = [scope] if isinstance(scope, viser.ClientHandle) else list(scope.get_clients().values())
     try:
         scope.gui.add_markdown(f"**{text}**  \nReload the page to start a new session.")
         for client in clients:
