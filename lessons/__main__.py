@@ -1,8 +1,9 @@
-"""``python -m lessons --list | --check-all | --update-numbers | --figures | NN [--port P] [--host H]``."""
+"""``python -m lessons --list | --check-all | --update-numbers | --figures | --site OUT [--live-url URL] | NN [--port P] [--host H]``."""
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
 from importlib import resources
@@ -19,15 +20,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     group.add_argument("--list", action="store_true", help="list the lessons")
     group.add_argument("--check-all", action="store_true", help="run every lesson's check")
     group.add_argument("--update-numbers", action="store_true", help="run every check and rewrite the numbers its text quotes")
-    group.add_argument("--figures", action="store_true", help="write every lesson's figures() as PNG into docs/lessons/")
+    group.add_argument("--figures", action="store_true", help="write every lesson's figures() as PNG into lessons/figures/")
     group.add_argument("number", nargs="?", type=int, help="open lesson NN's page (or check it with --check)")
     group.add_argument("--site", metavar="OUT", help="write the static site (lessons, 3D replays, reproduction) into folder OUT")
     parser.add_argument("--no-progress", action="store_true", help="with --site: no progress bar")
+    parser.add_argument(
+        "--live-url",
+        metavar="URL",
+        help="with --site: the live demonstrator's address (e.g. https://vpp.example.org/), linked from every page; "
+        "default none: the pages say how to start it",
+    )
     args, rest = parser.parse_known_args(argv)
     if args.site:
         from lessons import site
 
-        return site.main(args.site, progress=not args.no_progress)
+        if args.live_url and not re.match(r"^https?://[^\s/]+", args.live_url):
+            parser.error(f"--live-url: expected an http(s) address, got {args.live_url!r}")
+        return site.main(args.site, progress=not args.no_progress, live_url=args.live_url)
     if args.list:
         for n, name in LESSONS:
             m = load(n)

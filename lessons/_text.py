@@ -11,8 +11,13 @@ rewrites the texts from the checks; the test suite fails on any stale number.
 
 Figures: a lesson module may define ``figures() -> dict[str, matplotlib.figure.Figure]``
 (file name ``lNN_what.png`` -> a figure computed from the code); ``python -m lessons
---figures`` writes them into ``docs/lessons/`` (:func:`write_figures`), and the text
-embeds them as ``![caption](../docs/lessons/lNN_what.png)``.
+--figures`` writes them into ``lessons/figures/`` (:func:`write_figures`, package data), and the text
+embeds them as ``![caption](figures/lNN_what.png)``.
+
+Files: everything a text links or embeds is read by its path in the repository through :func:`source`
+(importlib.resources, so an installed package reads the same files as a checkout): ``lessons/...`` from the
+package, ``docs/...`` and ``README.md`` through the package's ``repo/`` folder (symlinks to the repository's
+own files in a checkout, copies of them in a wheel).
 
 The page renders the same Markdown with markdown-it-py; ``$...$`` and ``$$...$$``
 become MathML (latex2mathml), which Chromium displays natively.
@@ -23,9 +28,12 @@ from __future__ import annotations
 import base64
 import html
 import math
+import posixpath
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import lru_cache
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +41,27 @@ NUMBER = re.compile(r"(−?-?[0-9][0-9.]*(?:e[+−-]?[0-9]+)?)<!--=(\w+)-->")
 """A quoted number and its key."""
 
 ROOT = Path(__file__).resolve().parents[1]
+"""The checkout (only where the lessons write files for the repository: --figures, --update-numbers)."""
+
+
+def repo_path(base: str, target: str) -> str | None:
+    """``target`` (a relative link in a file at repository path ``base``) as a repository path, None if it leaves it."""
+    p = posixpath.normpath(posixpath.join(posixpath.dirname(base), target))
+    return None if p.startswith(("../", "/")) or p in ("..", ".") else p
+
+
+def source(path: str) -> Traversable | None:
+    """A repository file the lessons read ("lessons/GLOSSARY.md", "lessons/figures/x.png", "docs/model.md",
+    "README.md"), from the installed package; None if it is not shipped (or not a file)."""
+    parts = posixpath.normpath(path).split("/")
+    root = resources.files("lessons")
+    if parts[0] == "lessons" and len(parts) > 1:
+        found = root.joinpath(*parts[1:])
+    elif parts[0] == "docs" or parts == ["README.md"]:
+        found = root.joinpath("repo", *parts)
+    else:
+        return None
+    return found if found.is_file() else None
 
 
 def marked(text: str) -> list[tuple[str, str]]:
@@ -101,8 +130,8 @@ def stale(text: str, values: Mapping[str, str], raw: Mapping[str, float] | None 
     return out
 
 
-FIGURE_DIR = ROOT / "docs" / "lessons"
-"""Where ``python -m lessons --figures`` writes the lessons' figures (committed)."""
+FIGURE_DIR = Path(__file__).resolve().parent / "figures"
+"""Where ``python -m lessons --figures`` writes the lessons' figures (committed, package data)."""
 
 IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
 """A Markdown image; group 1 its path (relative to lessons/)."""
@@ -116,8 +145,8 @@ def images(text: str) -> list[str]:
 
 
 def figure_names(text: str) -> list[str]:
-    """The file names of the images the text embeds from docs/lessons/ (the ones a lesson's figures() must make)."""
-    return [p.rsplit("/", 1)[-1] for p in images(text) if p.startswith("../docs/lessons/")]
+    """The file names of the images the text embeds from lessons/figures/ (the ones a lesson's figures() must make)."""
+    return [p.rsplit("/", 1)[-1] for p in images(text) if p.startswith("figures/")]
 
 
 def write_figures(module: Any, directory: Path = FIGURE_DIR) -> list[Path]:
@@ -152,32 +181,39 @@ def _math(tex: str, display: bool) -> str:
 
 
 def _image(src: str) -> str | None:
-    """A docs/ figure as a data URI (the page has no file server); None if it is not one of ours."""
-    path = (ROOT / "lessons" / src).resolve()
-    if path.suffix != ".png" or not path.is_file() or ROOT not in path.parents:
+    """A figure the text embeds (a path relative to lessons/) as a data URI (the page has no file server); None if it
+    is not one of ours."""
+    path = repo_path("lessons/x.md", src)
+    found = source(path) if path is not None and path.endswith(".png") else None
+    if found is None:
         return None
-    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+    return "data:image/png;base64," + base64.b64encode(found.read_bytes()).decode("ascii")
 
 
 @lru_cache(maxsize=1)
 def _renderer() -> Any:
     from markdown_it import MarkdownIt
+    from mdit_py_plugins.anchors import anchors_plugin
     from mdit_py_plugins.dollarmath import dollarmath_plugin
 
     md = MarkdownIt("commonmark", {"html": True}).enable("table")
     md.use(dollarmath_plugin, allow_space=True, double_inline=True)
+    md.use(anchors_plugin, min_level=1, max_level=3)  # id="the-heading-s-words" on h1-h3: sections other pages link to
 
     def inline(self: Any, tokens: Any, idx: int, options: Any, env: Any) -> str:
         return _math(tokens[idx].content, False)
 
     def block(self: Any, tokens: Any, idx: int, options: Any, env: Any) -> str:
-        return f'<div class="math">{_math(tokens[idx].content, True)}</div>\n'
+        tex = tokens[idx].content
+        tag = TAG.search(tex)
+        anchor = f' id="{equation_id(tag.group(1))}"' if tag else ""
+        return f'<div class="math"{anchor}>{_math(tex, True)}</div>\n'
 
     default_image = getattr(md.renderer, "rules", {}).get("image")
 
     def image(self: Any, tokens: Any, idx: int, options: Any, env: Any) -> str:
         tok = tokens[idx]
-        uri = _image(str(tok.attrGet("src") or ""))
+        uri = _image(str(tok.attrGet("src") or "")) if env.get("inline_images", True) else None
         if uri is not None:
             tok.attrSet("src", uri)
             tok.attrSet("style", "max-width: 100%")
@@ -200,10 +236,32 @@ STYLE = (
 )
 
 
-def render_html(text: str) -> str:
-    """The lesson's Markdown as HTML, math as MathML, figures inlined, number markers dropped."""
-    body = _renderer().render(NUMBER.sub(lambda m: m.group(1), text))
+TAG = re.compile(r"\\tag\{([^}]*)\}")
+"""An equation's number in display math: ``\\tag{16}``."""
+
+
+def equation_id(tag: str) -> str:
+    """The anchor of equation ``tag`` ("16" -> "eq-16", "balance" -> "eq-balance"): ``page.html#eq-16`` links to it."""
+    return "eq-" + (re.sub(r"[^\w-]+", "-", tag.strip()).strip("-").lower() or "x")
+
+
+def render_html(text: str, exercise: Callable[[str], str] | None = None, inline_images: bool = True) -> str:
+    """The lesson's Markdown as HTML, math as MathML, figures inlined, number markers dropped; headings and numbered
+    equations carry ids. ``exercise``: the HTML put where the text places exercise KEY (``<!--exercise:KEY-->``);
+    without it the marker stays an invisible comment. ``inline_images``: figures as data URIs (the live page has no
+    file server); False keeps their links (the site copies them)."""
+    from lessons.exercises import MARKER
+
+    text = NUMBER.sub(lambda m: m.group(1), text)
+    if exercise is not None:
+        text = MARKER.sub(lambda m: exercise(m.group(1)) + "\n", text)
+    body = _renderer().render(text, {"inline_images": inline_images})
     return f'{STYLE}<div class="lesson">{body}</div>'
+
+
+def render_inline(text: str) -> str:
+    """One line of Markdown (a question, a caption) as inline HTML, math as MathML."""
+    return str(_renderer().renderInline(NUMBER.sub(lambda m: m.group(1), text)))
 
 
 _STRIP = (

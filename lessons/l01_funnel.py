@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
@@ -17,6 +18,9 @@ from vpp.invariant_set import max_disturbance_with_ks
 from vpp.performance import Performance
 from vpp.robot import load
 from vpp.theorem2 import force_level_estimate, initial_error
+
+if TYPE_CHECKING:
+    from lessons.shown import Replay
 
 NUMBER = 1
 TITLE = "The funnel"
@@ -150,6 +154,13 @@ def build(page: Page) -> None:
         arm.play(res.t, res.q)
 
     page.recompute(update, [rho0, rho_inf, rate, amp])
+
+
+def replays() -> tuple[Replay, ...]:
+    """What the static site replays beside this text: the paper's 10 N and 40 N pulse runs (lessons.reproduction)."""
+    from lessons.reproduction import FIG4, FIG5
+
+    return (FIG4, FIG5)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -17,6 +18,9 @@ from vpp.laws import make_controller
 from vpp.robot import Robot, load
 from vpp.simulation import RunResult, SimConfig, Simulation
 from vpp.transformation import h, ppc_epsilon
+
+if TYPE_CHECKING:
+    from lessons.shown import Replay
 
 NUMBER = 2
 TITLE = "Why not a barrier"
@@ -238,6 +242,30 @@ def build(page: Page) -> None:
         readout.content = "\n".join(lines)
 
     page.recompute(update, [amp])
+
+
+def replays() -> tuple[Replay, ...]:
+    """What the static site replays beside this text: the page's experiment at its defaults (the 40 N pulse at 1 kHz,
+    VPP and the log barrier, made by :func:`attempt`; the barrier's run stops where its law failed)."""
+    from lessons.shown import Replay, Shown, pair, paper_robot, stopped_at, u_plot, x_plot
+    from vpp.laws import law
+
+    def make() -> Shown:
+        vpp, _ = attempt("vpp", 40.0, 1000.0, paper_robot())
+        ppc, failure = attempt("ppc", 40.0, 1000.0, paper_robot())
+        stopped = stopped_at(ppc, failure)
+        runs = [(law("vpp").label, vpp), (law("ppc").label, ppc)]
+        end = "" if stopped is None else f"; the log barrier stopped at t = {stopped:.3f} s, where its law failed"
+        return Shown(
+            pair(runs, stopped, "vpp replay: VPP and the log barrier under the 40 N pulse"),
+            (
+                x_plot("l02-x.svg", runs, axes="x", note="; solid VPP, dashed the log barrier" + end),
+                u_plot("l02-u.svg", runs, "The joint torques |u| [N m] of the two laws" + end + "."),
+            ),
+        )
+
+    caption = "Lesson 2's page at its defaults: the 40 N pulse at 1 kHz, VPP (solid) and the log-barrier version of the law (translucent)."
+    return (Replay("l02", "VPP and the log barrier under a 40 N pulse", caption, make),)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

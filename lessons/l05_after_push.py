@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -17,6 +18,9 @@ from vpp.invariant_set import invariant_set_numeric, min_rho0, return_time
 from vpp.performance import Performance
 from vpp.robot import load
 from vpp.scalar import ScalarRun, simulate_scalar
+
+if TYPE_CHECKING:
+    from lessons.shown import Replay
 
 NUMBER = 5
 TITLE = "After the push"
@@ -257,6 +261,13 @@ def build(page: Page) -> None:
         arm.play(res.t, res.q)
 
     page.recompute(update_robot, [fe])
+
+
+def replays() -> tuple[Replay, ...]:
+    """What the static site replays beside this text: the paper's 40 N pulse run (lessons.reproduction)."""
+    from lessons.reproduction import FIG5
+
+    return (FIG5,)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import viser.transforms as vtf
@@ -14,6 +15,9 @@ from vpp.experiments import pulse_experiment
 from vpp.robot import Robot, load
 from vpp.simulation import run
 from vpp.theorem2 import mp_eigen_range
+
+if TYPE_CHECKING:
+    from lessons.shown import Replay
 
 NUMBER = 6
 TITLE = "The robot in operational space"
@@ -179,6 +183,32 @@ def build(page: Page) -> None:
         )
 
     page.recompute(update, [*qs, *vs])
+
+
+def replays() -> tuple[Replay, ...]:
+    """What the static site replays beside this text: the paper's motion, undisturbed, with Mp's eigenvalues along it."""
+    from lessons.shown import Replay, Shown, SitePlot, paper_robot, single, thin, x_plot
+
+    def make() -> Shown:
+        robot = paper_robot()
+        res = run(3.0, robot)
+        sl = thin(res.t.size)
+        lam = np.array([np.linalg.eigvalsh(robot.Mp(q)) for q in res.q[sl]])
+
+        def mp_plot(ax: Any) -> None:
+            for i, name in enumerate(("λ_min", "λ_mid", "λ_max")):
+                ax.semilogy(res.t[sl], lam[:, i], lw=1.3, label=name)
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel("eigenvalues of Mp [kg]")
+
+        caption = "The apparent masses: the eigenvalues of Mp(q) along the run (log scale) [kg] (computed)."
+        return Shown(
+            single(res, "vpp replay: the paper's motion, undisturbed"),
+            (x_plot("l06-x.svg", [("", res)]), SitePlot("l06-mp.svg", caption, mp_plot)),
+        )
+
+    caption = "The paper's 3 s quintic without a disturbance: the poses along which Mp is read."
+    return (Replay("l06", "The paper's motion", caption, make),)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

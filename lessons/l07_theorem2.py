@@ -6,6 +6,7 @@ import functools
 import math
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -29,12 +30,17 @@ from vpp.theorem2 import (
     transient_time,
 )
 
+if TYPE_CHECKING:
+    from lessons.shown import Replay
+
 NUMBER = 7
 TITLE = "Theorem 2"
 MARKDOWN = "07_theorem2.md"
 
 REFERENCE = SimConfig(control_dt=2.5e-4, substeps=1, integrator="rk4", continuous=True)
 """Continuous control (the law re-evaluated at every RK4 stage) at a 0.25 ms step: the reference for (36)."""
+PAGE_CONFIG = SimConfig(control_dt=5e-4, substeps=1, integrator="rk4", continuous=True)
+"""The page's runs (and the site's replay of them): 2 kHz control, an RK4 plant step (the energy plots need them)."""
 
 
 def energy(robot: Robot, res: RunResult, kv: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -270,7 +276,7 @@ def build(page: Page) -> None:
     p_s = page.plot("max_i |s_i| [m/s] against pi k / 4 (the a-posteriori check)", ["max|s_i|", "pi k/4"])
     arm = page.arm(robot)
     arm.show(robot.ik(robot.spec.start))
-    config = SimConfig(control_dt=5e-4, substeps=1, integrator="rk4", continuous=True)
+    config = PAGE_CONFIG
 
     def update() -> None:
         g = VPPGains(k=float(k_s.value), kv=float(kv_s.value))
@@ -332,6 +338,31 @@ def build(page: Page) -> None:
     button.on_click(worker.request)
     worker2 = page.recompute(by_duration, run_now=False)
     sweep.on_click(worker2.request)
+
+
+def replays() -> tuple[Replay, ...]:
+    """What the static site replays beside this text: the page's run at its defaults (the 10 N pulse, PAGE_CONFIG),
+    with max|s_i| against Theorem 1's bound pi k/4."""
+    from lessons.shown import Replay, Shown, SitePlot, paper_robot, single, thin, x_plot
+
+    def make() -> Shown:
+        g = VPPGains()
+        res = run(3.0, paper_robot(), "vpp", gains=g, disturbances=[paper_pulse(10.0)], config=PAGE_CONFIG)
+        limit = max_disturbance(g.k)
+
+        def s_plot(ax: Any) -> None:
+            sl = thin(res.t.size)
+            ax.plot(res.t[sl], np.max(np.abs(res.s[sl]), axis=1), lw=1.3, label="max_i |s_i| (measured)")
+            ax.axhline(limit, color="r", ls="--", lw=1.0, label=f"πk/4 = {limit:.3f} m/s")
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel("[m/s]")
+
+        caption = "The sliding variable: max_i |s_i(t)| against πk/4, Theorem 1's bound on the disturbance of (43)."
+        plots = (x_plot("l07-x.svg", [("", res)]), SitePlot("l07-s.svg", caption, s_plot))
+        return Shown(single(res, "vpp replay: the 10 N pulse, lesson 7"), plots)
+
+    caption = "Lesson 7's page at its defaults: the 10 N pulse, 2 kHz control with an RK4 plant step (its energy plots need them)."
+    return (Replay("l07", "A 10 N pulse, 2 kHz RK4", caption, make),)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

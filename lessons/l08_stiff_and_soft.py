@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -21,6 +22,9 @@ from vpp.simulation import RunResult, SimConfig, run
 from vpp.theorem2 import contact_stiffness, nominal_stiffness
 from vpp.trajectory import paper_trajectory
 from vpp.transformation import C_H
+
+if TYPE_CHECKING:
+    from lessons.shown import Replay
 
 NUMBER = 8
 TITLE = "Stiff and soft at once"
@@ -285,6 +289,13 @@ def build(page: Page) -> None:
 
     worker = page.recompute(walls)
     go.on_click(worker.request)
+
+
+def replays() -> tuple[Replay, ...]:
+    """What the static site replays beside this text: the spring obstacle of Fig. 7 (lessons.reproduction)."""
+    from lessons.reproduction import FIG7
+
+    return (FIG7,)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

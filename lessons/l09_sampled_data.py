@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -21,6 +22,9 @@ from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, run
 from vpp.task_inertia import task_lambdas
 from vpp.zoh_loop import funnel_rate, mode_radii
+
+if TYPE_CHECKING:
+    from lessons.shown import Replay
 
 NUMBER = 9
 TITLE = "Sampled data: the control rate"
@@ -268,6 +272,32 @@ def build(page: Page) -> None:
         arm.play(vpp.t, vpp.q)
 
     page.recompute(update, [k_s, kv_s, rate, amp, dur])
+
+
+def replays() -> tuple[Replay, ...]:
+    """What the static site replays beside this text: the paper's gains at 1 kHz and at 500 Hz, no push, both with a
+    0.5 ms plant step (the 500 Hz figures are quoted at converged plant steps), made by lesson 2's :func:`attempt`."""
+    from lessons.shown import Replay, Shown, pair, paper_robot, stopped_at, u_plot, x_plot
+
+    def make() -> Shown:
+        fast, _ = attempt("vpp", 0.0, 1000.0, paper_robot(), plant_dt=5e-4)
+        slow, failure = attempt("vpp", 0.0, 500.0, paper_robot(), plant_dt=5e-4)
+        stopped = stopped_at(slow, failure)
+        runs = [("VPP at 1 kHz", fast), ("VPP at 500 Hz", slow)]
+        end = "" if stopped is None else f"; the 500 Hz run stopped at t = {stopped:.3f} s, where it failed"
+        return Shown(
+            pair(runs, stopped, "vpp replay: the same law at 1 kHz and at 500 Hz, no push"),
+            (
+                x_plot("l09-x.svg", runs, note="; solid 1 kHz, dashed 500 Hz" + end),
+                u_plot("l09-u.svg", runs, "The joint torques |u| [N m] of the law at the two control rates" + end + ".", log=True),
+            ),
+        )
+
+    caption = (
+        "No push: the same law and gains sampled at 1 kHz (solid) and at 500 Hz (translucent), below the critical rate lesson 9 "
+        "computes; the slow loop shakes the arm out of its funnel by itself."
+    )
+    return (Replay("l09", "The paper's gains at 1 kHz and at 500 Hz", caption, make),)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,13 +1,16 @@
 """The static site (``python -m lessons --site OUT``), built once for this module into a temporary folder and opened
 in Chromium from ``file://`` with every request outside the folder blocked and counted.
 
-Every page renders its math (MathML, no raw ``$``), logs no console error and loads nothing from outside; the
-replays of lesson 2 and of Fig. 5 play and show the arm displaced at the pulse (pixels compared at the same
-instant with a replay of the same run without the push, as in tests/test_replay.py).
+Every page renders its math (MathML, no raw ``$``), logs no console error and loads nothing from outside; every
+local link (anchors included) resolves in the folder; the replays of lesson 2 and of Fig. 5 play and show the arm
+displaced at the pulse (pixels compared at the same instant with a replay of the same run without the push, as
+in tests/test_replay.py); an answer box grades what is typed by lessons.exercises' rule; the index's search finds
+pages, sections and glossary terms.
 """
 
 from __future__ import annotations
 
+import html
 import re
 from pathlib import Path
 from typing import Any
@@ -15,46 +18,112 @@ from typing import Any
 import pytest
 from test_replay import Opened, check_replay
 
-from lessons import LESSONS
 from lessons import site as S
+from lessons.exercises import Exercise, right
+from lessons.site import search, templates
+
+LIVE = "https://vpp.example.org/"
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory: Any) -> S.Built:
-    return S.build(tmp_path_factory.mktemp("site"), progress=False)
+def collected() -> S.Collected:
+    return S.collect()
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: Any, collected: S.Collected) -> S.Built:
+    return S.build(tmp_path_factory.mktemp("site"), progress=False, live_url=LIVE, collected=collected)
 
 
 def pages(built: S.Built) -> list[Path]:
     return sorted(built.out.glob("*.html"))
 
 
-def test_the_site_has_every_page_within_its_budgets(built: S.Built) -> None:
+def test_the_site_has_every_page_within_its_budgets(built: S.Built, collected: S.Collected) -> None:
     names = {p.name for p in pages(built)}
     assert {"index.html", "reproduction.html", "model.html", "glossary.html"} <= names
-    assert {f"lesson-{n:02d}.html" for n, _ in LESSONS} <= names
-    assert set(built.replay_bytes) == set(S.EXPERIMENTS)
+    assert {f"lesson-{n:02d}.html" for n in collected.lessons} <= names
+    assert set(built.replay_bytes) == set(collected.replays)
     for name, size in built.replay_bytes.items():
         assert (built.out / "replays" / f"{name}.html").stat().st_size == size <= S.REPLAY_MB * 1e6, name
     assert built.total_bytes <= S.SITE_MB * 1e6
-    for n, replays in S.LESSON_REPLAYS.items():
+    for n, lesson in collected.lessons.items():
         text = (built.out / f"lesson-{n:02d}.html").read_text(encoding="utf-8")
-        for name in replays:
-            assert f'<iframe src="replays/{name}.html"' in text, (n, name)
-            for plot in re.findall(rf'src="(plots/{name}-[\w-]+\.svg)"', text):
+        for r in lesson.replays:
+            assert f'<iframe src="replays/{r.name}.html"' in text, (n, r.name)
+            for plot in re.findall(rf'src="(plots/{r.name}-[\w-]+\.svg)"', text):
                 assert (built.out / plot).read_bytes().startswith(b"<?xml"), plot
-        assert f"http://localhost:8080/lessons/{n}/" in text and "vpp-app" in text
+        assert f'href="{LIVE}lessons/{n}/"' in text, "the live page at the address the build was given"
+        assert "localhost" not in text
+
+
+def test_each_lesson_declares_its_replays_and_the_paper_runs_are_declared_once(collected: S.Collected) -> None:
+    """The replays come from the lessons' own replays() and lessons.reproduction (one declaration per run)."""
+    from lessons import reproduction
+
+    assert [r.name for r in collected.reproduction] == ["fig4", "fig5", "fig7"]
+    assert collected.lessons[1].replays == (reproduction.FIG4, reproduction.FIG5)
+    assert collected.lessons[2].replays[0].name == "l02" and collected.lessons[9].replays[0].name == "l09"
+    assert not collected.lessons[3].replays and not collected.lessons[4].replays  # the scalar lessons: no arm
+
+
+def test_without_a_live_address_the_pages_say_how_to_start_it() -> None:
+    note = templates.live_note(4, None)
+    assert "vpp-app" in note and "/lessons/4/" in note and "http" not in note
+    assert "href" not in templates.live_app(None) and "vpp-app" in templates.live_app(None)
+    assert 'href="http://h:9/lessons/4/"' in templates.live_note(4, "http://h:9")
 
 
 def test_every_local_link_and_source_is_in_the_folder(built: S.Built) -> None:
+    ids = {p.name: set(re.findall(r'\bid="([^"]+)"', p.read_text(encoding="utf-8"))) for p in pages(built)}
     for page in pages(built):
         text = page.read_text(encoding="utf-8")
-        for attr, target in re.findall(r'\b(src|href)="([^"#]*)[^"]*"', text):
-            if not target:
-                continue
+        for attr, target, anchor in re.findall(r'\b(src|href)="([^"#]*)#?([^"]*)"', text):
             if re.match(r"^[a-z]+:", target):
                 assert attr == "href" and not target.startswith("file:"), f"{page.name} loads {target}"  # a link, never a load
                 continue
-            assert (built.out / target).is_file(), f"{page.name}: {target} is not in the site"
+            if target:
+                assert (built.out / target).is_file(), f"{page.name}: {target} is not in the site"
+            if anchor and (target or page.name).endswith(".html"):
+                assert html.unescape(anchor) in ids[target or page.name], f"{page.name}: {target}#{anchor} has no such anchor"
+
+
+def test_the_reproduction_links_its_data_files(built: S.Built) -> None:
+    text = (built.out / "reproduction.html").read_text(encoding="utf-8")
+    for name in ("fig4.csv", "fig7.csv", "summary.json"):
+        assert f'href="files/{name}"' in text, name
+        assert (built.out / "files" / name).stat().st_size > 1000
+
+
+def test_sections_equations_and_glossary_terms_have_anchors(built: S.Built) -> None:
+    l04 = (built.out / "lesson-04.html").read_text(encoding="utf-8")
+    assert 'id="eq-16"' in l04 and 'id="the-derivation"' in l04
+    linked = 0
+    for page in built.out.glob("lesson-*.html"):
+        terms = re.findall(r'<a class="term" href="glossary\.html#(g-[\w-]+)"[^>]*>([^<]+)</a>', page.read_text(encoding="utf-8"))
+        words = [w.lower() for _, w in terms]
+        assert len(words) == len(set(words)), f"{page.name}: a term linked twice (only its first use is)"
+        linked += len(terms)
+    assert linked >= 20
+
+
+def test_glossary_links_only_a_first_use_outside_code_and_headings() -> None:
+    terms = [search.Term("apparent stiffness", "g-k"), search.Term("stiffness", "g-s")]
+    body = "<h2>apparent stiffness</h2><p>the <code>apparent stiffness</code> and Apparent stiffness, apparent stiffness; stiffness</p>"
+    out = search.link_first_uses(body, terms)
+    assert out.count('href="glossary.html#g-k"') == 1 and out.count('href="glossary.html#g-s"') == 1
+    assert "<h2>apparent stiffness</h2>" in out and "<code>apparent stiffness</code>" in out
+    assert '<a class="term" href="glossary.html#g-k" title="glossary">Apparent stiffness</a>' in out
+
+
+def test_lesson_exercises_become_answer_boxes(built: S.Built, collected: S.Collected) -> None:
+    for n, lesson in collected.lessons.items():
+        text = (built.out / f"lesson-{n:02d}.html").read_text(encoding="utf-8")
+        for key, ex in lesson.exercises.items():
+            if f"<!--exercise:{key}-->" in lesson.text.markdown:
+                box = re.search(rf'<div class="answer" id="exercise-{key}" data-answer-box[^>]*>', text)
+                assert box is not None, (n, key)
+                assert float(re.search(r'data-answer="([^"]+)"', box.group(0)).group(1)) == ex.value  # type: ignore[union-attr]
 
 
 def test_the_header_lines_of_a_lesson_are_read_robustly() -> None:
@@ -70,6 +139,7 @@ def test_the_header_lines_of_a_lesson_are_read_robustly() -> None:
     assert (bare.title, bare.minutes, bare.prerequisites) == ("Lesson 3", None, "")
 
 
+@pytest.mark.slow
 def test_every_page_renders_offline(browser: Any, built: S.Built) -> None:
     """Each page, its replays' iframes given an empty page (the replays are opened on their own below)."""
     for page_path in pages(built):
@@ -87,14 +157,72 @@ def test_every_page_renders_offline(browser: Any, built: S.Built) -> None:
             assert maths > 0, f"{page_path.name} has math in its text but no <math>"
 
 
+EXERCISES = (
+    Exercise("t_plain", "What is $\\pi k/4$ for $k = 0.4$ (in m/s)?", lambda: 0.1 * 3.141592653589793, 0.002, "m/s", "πk/4 with k = 0.4"),
+    Exercise("t_big", "How many newtons?", lambda: 9.47, 0.05, "N"),
+)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("width,height", [(1366, 768), (390, 844)])
+def test_an_answer_box_grades_what_is_typed_as_the_terminal_does(browser: Any, tmp_path: Path, width: int, height: int) -> None:
+    (tmp_path / "style.css").write_text(templates.CSS, encoding="utf-8")
+    body = "".join(templates.answer_box(ex) for ex in EXERCISES)
+    (tmp_path / "ex.html").write_text(templates.page("exercises", body, [("ex.html", "vpp")], templates.ANSWER_JS), encoding="utf-8")
+    cases = [("0.314", 0, "click"), ("0,3142", 0, "enter"), ("0.32", 0, "enter"), ("−0.314", 0, "click"), ("x", 0, "enter")]
+    cases += [("9.5 N", 1, "enter"), ("9.52", 1, "click"), ("9.53", 1, "click"), ("9.42", 1, "enter"), ("", 1, "click")]
+    with Opened(browser, tmp_path / "ex.html", width=width, height=height) as o:
+        boxes = o.page.locator("[data-answer-box]")
+        assert boxes.count() == 2
+        for typed, i, how in cases:
+            box = boxes.nth(i)
+            box.locator("input").fill(typed)
+            if how == "enter":
+                box.locator("input").press("Enter")
+            else:
+                box.locator("button").click()
+            expected = "right" if right(EXERCISES[i], typed) else "wrong"
+            assert box.get_attribute("data-verdict") == expected, (typed, EXERCISES[i].key)
+            assert box.locator(".verdict").inner_text().startswith("right" if expected == "right" else ("not yet", "'"))
+        button = boxes.nth(0).locator("button").bounding_box()
+        assert button is not None and button["height"] >= 40, "a touch target at least 40 px tall"
+        if width == 390:
+            o.page.screenshot(path=str(tmp_path / "answers-phone.png"))
+        assert not o.errors, o.errors
+
+
+@pytest.mark.slow
+def test_the_index_search_finds_pages_sections_and_glossary_terms(browser: Any, built: S.Built) -> None:
+    with Opened(browser, built.out / "index.html", built.out, width=1366, height=768) as o:
+        box = o.page.locator('input[type="search"]')
+        results = o.page.locator("[data-search-results] a")
+        box.fill("theorem 1")
+        assert results.count() >= 1 and "lesson-04.html" in [results.nth(i).get_attribute("href") for i in range(results.count())]
+        box.fill("apparent stiffness")
+        hrefs = [results.nth(i).get_attribute("href") or "" for i in range(results.count())]
+        assert any(h.startswith("glossary.html#g-apparent-stiffness") for h in hrefs), hrefs
+        box.fill("derivation")
+        hrefs = [results.nth(i).get_attribute("href") or "" for i in range(results.count())]
+        assert any(re.fullmatch(r"lesson-\d\d\.html#the-derivation", h) for h in hrefs), hrefs
+        first = results.first.get_attribute("href") or ""
+        results.first.click()
+        o.page.wait_for_load_state("load")
+        assert o.page.url.endswith(first)
+        box = None
+        assert not o.outside and not o.errors, (o.outside, o.errors)
+
+
+@pytest.mark.slow
 def test_the_lesson_2_replay_plays_and_the_arm_yields_to_the_pulse(browser: Any, built: S.Built, tmp_path: Path) -> None:
+    from lessons.l02_barrier import attempt
+    from lessons.shown import paper_robot
     from viewer.replay import replay_html
     from vpp.laws import law
     from vpp.records import Recording
 
     # lesson 2's run without the pulse: both laws (the barrier does not fail without it)
-    vpp, _ = S._barrier_run("vpp", 0.0)
-    ppc, _ = S._barrier_run("ppc", 0.0)
+    vpp, _ = attempt("vpp", 0.0, 1000.0, paper_robot())
+    ppc, _ = attempt("ppc", 0.0, 1000.0, paper_robot())
     labels = law("vpp").label, law("ppc").label  # as the site labels them (the funnel's label is drawn)
     rec = Recording("paper", vpp, labels[0], 1e-3, twin=ppc, twin_label=labels[1])
     reference = built.out / "replays" / "_test_l02_without_pulse.html"
@@ -105,6 +233,7 @@ def test_the_lesson_2_replay_plays_and_the_arm_yields_to_the_pulse(browser: Any,
         reference.unlink()
 
 
+@pytest.mark.slow
 def test_the_fig5_replay_plays_and_the_arm_yields_to_the_pulse(browser: Any, built: S.Built) -> None:
     """Against Fig. 4's replay: the same run with a 10 N pulse (the two are the same motion until the pulse)."""
     replays = built.out / "replays"
