@@ -11,7 +11,16 @@ import pytest
 
 from vpp.cli import main
 
-PULSE_KEYS = {"max_abs_x", "max_abs_error_m", "apparent_stiffness_n_per_m", "nominal", "back_to_nominal_s", "steps", "wall_s"}
+PULSE_KEYS = {
+    "max_abs_x",
+    "max_abs_error_m",
+    "apparent_stiffness_n_per_m",
+    "nominal",
+    "back_to_nominal_s",
+    "steps",
+    "wall_s",
+    "max_abs_x_between_samples",
+}
 
 
 def _json(capsys, argv: list[str]) -> dict:  # type: ignore[no-untyped-def]
@@ -35,6 +44,17 @@ def test_pulse_nominal_and_options(capsys) -> None:  # type: ignore[no-untyped-d
     assert d["nominal"] is True and d["back_to_nominal_s"] is None
     d = _json(capsys, ["pulse", "--amplitude", "5", "--robot", "ur5", "--json"])
     assert set(d) == PULSE_KEYS
+
+
+def test_pulse_with_no_push_a_length_and_plant_substeps(capsys) -> None:  # type: ignore[no-untyped-def]
+    """--amplitude 0: no push, the run lasts --seconds exactly; --plant-substeps: max_abs_x_between_samples is over every
+    plant step, so at least the control instants' max_abs_x; at 1 kHz the paper's loop shows nothing more between them."""
+    d = _json(capsys, ["pulse", "--amplitude", "0", "--seconds", "1", "--control-rate", "1000", "--plant-substeps", "4", "--json"])
+    assert set(d) == PULSE_KEYS and d["steps"] == 1000 and d["nominal"] is True
+    assert all(b >= x - 1e-12 for b, x in zip(d["max_abs_x_between_samples"], d["max_abs_x"], strict=True))
+    assert d["max_abs_x_between_samples"] == pytest.approx(d["max_abs_x"], rel=1e-3)
+    d = _json(capsys, ["pulse", "--amplitude", "40", "--seconds", "1", "--json"])
+    assert d["steps"] == 1650  # a push's run ends 0.5 s after it (1.65 s)
 
 
 def test_threshold_json_contract(capsys) -> None:  # type: ignore[no-untyped-def]
@@ -81,6 +101,9 @@ def test_text_output_is_readable(capsys) -> None:  # type: ignore[no-untyped-def
         (["pulse", "--amplitude", "10", "--rho0", "0.001", "--rho-inf", "0.01"], "rho_inf must be smaller"),
         (["pulse", "--amplitude", "10", "--robot", "nao"], "invalid choice"),
         (["pulse", "--amplitude", "10", "--axis", "w"], "invalid choice"),
+        (["pulse", "--amplitude", "0", "--seconds", "0"], "> 0"),
+        (["pulse", "--amplitude", "0", "--plant-substeps", "0"], "must be an integer between"),
+        (["pulse", "--amplitude", "0", "--plant-substeps", "2.5"], "not an integer"),
         (["wall", "--controller", "vpp", "--delay", "0.1"], "--delay applies only"),
         (["threshold", "--duration", "0"], "must be between"),
         (["wall", "--controller", "switched", "--delay", "-1"], ">= 0"),

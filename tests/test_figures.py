@@ -189,8 +189,8 @@ def test_reduced_claims_that_do_not_depend_on_the_reduction(reduced: dict[str, A
         assert by_id[cid].passed, by_id[cid]
     assert s.setup.wall_control_rate_hz == 2000
     assert s.wall_base_rate.stiff_stability_ratio is not None and s.wall_base_rate.stiff_stability_ratio > 2.0  # stiff impedance, 1 kHz
-    assert s.pulse_10n.invariant_set.inside_d0
-    assert not s.pulse_40n.invariant_set.exists
+    assert s.pulse_10n.d0.inside_d0
+    assert not s.pulse_40n.d0.exists
 
 
 def test_parallel_sweep_equals_serial() -> None:

@@ -17,11 +17,13 @@ import pytest
 from vpp.cli.stability import stability_command, stability_report
 from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
 from vpp.errors import InvalidParameter, SimulationDiverged, SingularConfiguration
+from vpp.performance import Performance
 from vpp.robot import load
 from vpp.sampling import control_rate, zoh_stability
 from vpp.simulation import RunResult, SimConfig, run
-from vpp.task_inertia import task_lambdas, task_poses
-from vpp.zoh_loop import mode_radii, zoh_map
+from vpp.task_inertia import lambda_min_along_task, task_lambdas, task_poses
+from vpp.zoh_loop import impedance_critical_rate_hz, mode_radii, vpp_boundary_product, vpp_critical_k, vpp_critical_rate_hz, zoh_map
+from vpp.zoh_margins import REL_TOL
 
 ROBOT = load("paper")
 DURATION = 6.0
@@ -219,6 +221,54 @@ def test_control_rate_and_report_and_bad_input() -> None:
     with pytest.raises(InvalidParameter):
         zoh_stability("vpp", ROBOT, control_rate=0.0)
     assert zoh_stability("compliant", ROBOT, ImpedanceGains(kp=COMPLIANT.kp, kd=COMPLIANT.kd)).stable
+
+
+def test_the_closed_form_is_the_jury_boundary_of_the_two_state_loop() -> None:
+    """dt (a + b) < 2 iff both eigenvalues of the 2-state VPP loop are inside the unit circle (b = Kv/lambda), on a grid
+    of (a, b) and on either side of the boundary; for impedance, dt Kd/lambda < 2 and dt < 2 Kd/Kp."""
+    for a in (1.0, 50.0, 990.0, 1800.0):
+        for b in (10.0, 150.0, 900.0):
+            for product in (0.5, 1.9, 2.0 * (1 - 1e-6), 2.0 * (1 + 1e-6), 2.5):
+                h = product / (a + b)  # the period that gives this dt (a + b)
+                r = float(mode_radii(np.array([-a * b]), np.array([-(a + b)]), h)[0])
+                assert (r < 1.0) == (product < 2.0), (a, b, product, r)
+    for kp, kd, lam in ((24500.0, 450.0, 0.2), (400.0, 50.0, 0.2), (1e6, 1.0, 0.2)):
+        for hz in np.geomspace(1.0, 1e5, 60):
+            r = float(mode_radii(np.array([-kp / lam]), np.array([-kd / lam]), 1.0 / hz)[0])
+            assert (r < 1.0) == (hz > impedance_critical_rate_hz(ImpedanceGains(kp=kp, kd=kd), lam)), (kp, kd, hz, r)
+    assert vpp_boundary_product(VPPGains(), Performance(), 0.2, 1000.0) == pytest.approx((5.0 + 0.4 * math.pi**2 / 4 / 1e-3 + 150.0) / 1e3)
+
+
+@pytest.mark.slow
+def test_the_bisected_margins_equal_the_closed_form() -> None:
+    """zoh_stability's critical k and rate (bisected on the radii, relative tolerance REL_TOL) equal the closed form
+    (a + Kv/lambda_min)/2 and (2 rate - Kv/lambda_min - ks) rho_inf / h'(0); with the paper's gains 0.746 m/s and 573 Hz."""
+    perf = Performance()
+    lam = float(task_lambdas(ROBOT).min())
+    for g in (VPPGains(), VPPGains(k=0.2, kv=15.0), VPPGains(k=1.0, ks=10.0, kv=60.0)):
+        for hz in (1000.0, 2000.0):
+            st = zoh_stability("vpp", ROBOT, g, control_rate=hz)
+            assert st.lambda_min == lam
+            assert st.critical_rate_hz == pytest.approx(vpp_critical_rate_hz(g, perf, lam), rel=2 * REL_TOL)
+            closed_k = vpp_critical_k(g.ks, g.kv, perf, lam, hz)
+            assert closed_k is not None and st.critical_k == pytest.approx(closed_k, rel=2 * REL_TOL)
+    for name, gains in (("impedance", STIFF), ("compliant", COMPLIANT)):
+        st = zoh_stability(name, ROBOT, gains)
+        assert st.critical_rate_hz == pytest.approx(impedance_critical_rate_hz(gains, lam), rel=2 * REL_TOL)
+    switched = zoh_stability("switched", ROBOT).critical_rate_hz
+    assert switched == pytest.approx(max(impedance_critical_rate_hz(g, lam) for g in (STIFF, COMPLIANT)), rel=2 * REL_TOL)
+    paper = zoh_stability("vpp", ROBOT)
+    assert round(vpp_critical_k(5.0, 30.0, perf, lam, 1000.0) or 0.0, 3) == round(paper.critical_k or 0.0, 3) == 0.746
+    assert round(vpp_critical_rate_hz(VPPGains(), perf, lam)) == round(paper.critical_rate_hz or 0.0) == 573
+
+
+def test_lambda_min_along_the_task() -> None:
+    """lambda_min(Mp) at pd(t): 0.219 kg at the start, largest mid-task (0.2655 kg at 1.4-1.5 s), smallest at the end (0.195 kg)."""
+    t, lam = lambda_min_along_task(ROBOT)
+    assert t[0] == 0.0 and t[-1] == 3.0 and t.size == lam.size == 31
+    assert round(float(lam[0]), 3) == 0.219 and round(float(lam[-1]), 3) == 0.195
+    assert 1.4 <= float(t[np.argmax(lam)]) <= 1.5 and round(float(lam.max()), 4) == 0.2655  # mid-task
+    assert float(lam.min()) == float(lam[-1]) == float(task_lambdas(ROBOT).min())
 
 
 if __name__ == "__main__":  # the validation table

@@ -12,7 +12,9 @@ from vpp.disturbances import Pulse, SpringObstacle, UserSpring
 from vpp.errors import InvalidParameter, SimulationDiverged, SingularConfiguration
 from vpp.experiments import paper_pulse
 from vpp.robot import load
-from vpp.simulation import SimConfig, Simulation, run
+from vpp.sampling import zoh_stability
+from vpp.simulation import SimConfig, Simulation, run, run_traced
+from vpp.task_inertia import task_poses
 
 ROBOT = load("paper")
 
@@ -213,3 +215,46 @@ def test_disturbances_add_their_forces_and_drop_the_finished() -> None:
     assert list(d) == [spring]
     d.remove(spring)
     assert not d and not d.needs_state
+
+
+def test_tracing_the_plant_changes_nothing_and_holds_every_plant_step() -> None:
+    """trace_plant records the state after each of the substeps plant steps of every period (from t = 0); the control
+    instants are among them, and the run itself is the same as without the trace."""
+    cfg = SimConfig(substeps=4)
+    plain = run(0.5, ROBOT, disturbances=[paper_pulse(10.0)], config=cfg)
+    res, trace = run_traced(0.5, ROBOT, disturbances=[paper_pulse(10.0)], config=cfg)
+    for name in ("t", "q", "qd", "x", "u", "fc"):
+        assert np.array_equal(getattr(plain, name), getattr(res, name)), name
+    assert trace.t.size == res.steps * 4 + 1
+    np.testing.assert_allclose(np.diff(trace.t), cfg.plant_dt, rtol=1e-9)
+    assert np.array_equal(trace.q[::4], res.q) and np.array_equal(trace.v[::4], res.qd)
+    np.testing.assert_allclose(trace.x[::4], res.x, rtol=0, atol=1e-12)
+    assert np.all(np.asarray(trace.max_abs_x) >= np.abs(res.x).max(axis=0) - 1e-12)
+    sim = Simulation(ROBOT, config=cfg)
+    sim.step(10)
+    assert sim.plant_trace().t.size == 1  # not traced: only the initial state
+
+
+def _growth_per_period(t: np.ndarray, x: np.ndarray, hz: float) -> float:
+    """exp(slope of ln max|x|) per period at the final pose (t >= 3.2 s), over 50 ms windows after the smallest one
+    (where an unstable loop starts growing from roundoff), where 1e-9 < max|x| < 1e-2 (the linear range)."""
+    starts = np.arange(3.2, float(t[-1]) - 0.05, 0.05)
+    env = np.array([np.abs(x[(t >= a) & (t < a + 0.05)]).max() for a in starts])
+    i = int(np.argmin(env))
+    tw, ew = starts[i:], env[i:]
+    keep = (ew > 1e-9) & (ew < 1e-2)
+    assert keep.sum() >= 10
+    return float(math.exp(np.polyfit(tw[keep], np.log(ew[keep]), 1)[0] / hz))
+
+
+def test_between_samples_at_570_hz_the_plant_grows_at_the_models_rate_while_the_samples_stay_small() -> None:
+    """570 Hz is below the linearised loop's critical rate at the end pose: with no push the plant, traced at 8 steps per
+    period, grows per period at the model's spectral radius there, and the samples hide most of it (after 1 s the largest
+    |x_i| at the control instants is less than a tenth of the largest between them)."""
+    hz = 570.0
+    res, trace = run_traced(8.0, ROBOT, config=SimConfig(control_dt=1.0 / hz, substeps=8))
+    model = zoh_stability("vpp", ROBOT, control_rate=hz, q=task_poses(ROBOT)[-1]).spectral_radius
+    assert model > 1.0
+    assert _growth_per_period(trace.t, trace.x, hz) == pytest.approx(model, abs=2e-3)
+    late = trace.t >= 1.0
+    assert 10.0 * np.abs(res.x[res.t >= 1.0]).max() < np.abs(trace.x[late]).max()

@@ -9,12 +9,18 @@ Modules, one idea of the paper each:
   controllers      VPP (31)-(32), impedance, switched impedance, classical PPC
   laws             the registry of the laws (name, class, gains, Theorem 1 or not)
   disturbances     tanh pulse, spring obstacle, user spring; their sum
-  trajectory       the quintic desired trajectory of Section IV
+  trajectory       the quintic desired trajectory of Section IV (paper_trajectory: the task on a robot)
   integrators      Runge-Kutta(-Nystroem) tables of the plant integration
   records          per-instant records, samples and run time series
-  simulation       stepping object and run(); ZOH control, RK3 plant on ABA
+  plant            the plant's acceleration under zero-order hold (ABA, u - J^T Fc)
+  plant_trace      the plant between control instants: the state after every plant step
+  simulation       stepping object, run() and run_traced(); ZOH control, RK3 plant on ABA
   theorem2         Theorem 2 on the robot: the force levels proven / estimated, stiffness
-  sampling         sampled-data (zero-order hold) limits of the laws
+  zoh_loop         the linearised zero-order-hold loop and its stability boundary in closed form
+  task_inertia     Mp along the paper's task: its poses, the eigenvalues, lambda_min(t)
+  zoh_margins      the margins of the sampled loop (critical k, critical rate) by bisection
+  sampling         sampled-data (zero-order hold) verdict of the laws at a rate; the rate a law needs
+  pulse_metrics    the numbers of a pulse run (vpp pulse --json, summary.json)
   experiments      Section IV: pulse, threshold, obstacle
   tables           column tables and the one CSV format
   reproduce/       vpp figures: Section IV on one process pool, typed summary, claims, report, plots

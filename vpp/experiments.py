@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -20,9 +19,10 @@ from vpp.disturbances import AXES, Pulse, SpringObstacle, Vec3
 from vpp.errors import InvalidParameter, check_finite, check_positive
 from vpp.laws import law, make_controller
 from vpp.performance import Performance
+from vpp.pulse_metrics import PulseMetrics, pulse_metrics
 from vpp.records import Sample
 from vpp.robot import Robot, load
-from vpp.simulation import RunResult, SimConfig, Simulation, run
+from vpp.simulation import RunResult, SimConfig, Simulation, run, run_traced
 from vpp.trajectory import paper_trajectory
 
 PAPER_DURATION = 3.0
@@ -39,32 +39,6 @@ AFTER_PULSE = 0.5
 
 DURATIONS_S = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
 """Push durations of the experiment 'threshold against push duration' [s] (:func:`threshold_by_duration`)."""
-
-
-@dataclass(frozen=True)
-class PulseMetrics:
-    """Numbers of one pulse run (the ``vpp pulse --json`` keys, plus the set-up)."""
-
-    amplitude: float
-    axis: str
-    max_abs_x: tuple[float, float, float]
-    max_abs_error_m: tuple[float, float, float]
-    apparent_stiffness_n_per_m: float
-    nominal: bool
-    back_to_nominal_s: float | None
-    steps: int
-    wall_s: float
-
-    def as_json(self) -> dict[str, object]:
-        return {
-            "max_abs_x": list(self.max_abs_x),
-            "max_abs_error_m": list(self.max_abs_error_m),
-            "apparent_stiffness_n_per_m": self.apparent_stiffness_n_per_m,
-            "nominal": self.nominal,
-            "back_to_nominal_s": self.back_to_nominal_s,
-            "steps": self.steps,
-            "wall_s": self.wall_s,
-        }
 
 
 def _robot(robot: Robot | str) -> Robot:
@@ -89,32 +63,6 @@ def run_length(pulse: Pulse, duration: float = PAPER_DURATION) -> float:
     return max(duration, pulse.off + AFTER_PULSE)
 
 
-def pulse_metrics(res: RunResult, pulse: Pulse, axis: str) -> PulseMetrics:
-    """Metrics of a pulse run: max |x|, max |e|, K_stiff, nominal, time back to nominal."""
-    i = "xyz".index(axis)
-    after = res.t >= pulse.start - 1e-12
-    max_e_axis = float(np.max(np.abs(res.e[after, i])))
-    stiffness = abs(pulse.amplitude) / max_e_axis if max_e_axis > 0 else math.inf
-    out = np.any(res.mode, axis=1)
-    nominal = not bool(out.any())
-    back: float | None = None
-    if not nominal:
-        last_out = int(np.flatnonzero(out)[-1])
-        if last_out + 1 < res.t.size:
-            back = max(0.0, float(res.t[last_out + 1]) - pulse.end)
-    return PulseMetrics(
-        amplitude=float(pulse.amplitude),
-        axis=axis,
-        max_abs_x=tuple(float(v) for v in np.max(np.abs(res.x), axis=0)),  # type: ignore[arg-type]
-        max_abs_error_m=tuple(float(v) for v in np.max(np.abs(res.e), axis=0)),  # type: ignore[arg-type]
-        apparent_stiffness_n_per_m=stiffness,
-        nominal=nominal,
-        back_to_nominal_s=back,
-        steps=res.steps,
-        wall_s=res.wall_s,
-    )
-
-
 def pulse_experiment(
     amplitude: float,
     axis: str = "x",
@@ -125,15 +73,24 @@ def pulse_experiment(
     controller: str = "vpp",
     duration: float = PAPER_DURATION,
     pulse_duration: float = PAPER_PULSE_S,
+    trace_plant: bool = False,
 ) -> tuple[PulseMetrics, RunResult]:
-    """The pulse run of Fig. 4/5 (10 N nominal, 40 N contact reaction).
+    """The pulse run of Fig. 4/5 (10 N nominal, 40 N contact reaction); amplitude 0: the same run with no push.
 
-    duration: the run's length [s] (lengthened to end AFTER_PULSE s after a long push, :func:`run_length`);
-    pulse_duration: how long the push lasts [s] (the paper's 0.1 s).
+    duration: the run's length [s] (with a push, lengthened to end AFTER_PULSE s after it, :func:`run_length`);
+    pulse_duration: how long the push lasts [s] (the paper's 0.1 s);
+    trace_plant: also record the plant after every plant step (``config.substeps`` per control period), for
+    the metrics' max_abs_x_between_samples.
     """
     pulse = paper_pulse(amplitude, axis, pulse_duration)
-    res = run(run_length(pulse, duration), _robot(robot), make_controller(controller, gains), None, performance, [pulse], config)
-    return pulse_metrics(res, pulse, axis), res
+    pushed = pulse.amplitude != 0.0
+    length = run_length(pulse, duration) if pushed else check_positive("duration", duration)
+    args = (length, _robot(robot), make_controller(controller, gains), None, performance, [pulse] if pushed else [], config)
+    if trace_plant:
+        res, trace = run_traced(*args)
+        return pulse_metrics(res, pulse if pushed else None, axis, trace), res
+    res = run(*args)
+    return pulse_metrics(res, pulse if pushed else None, axis), res
 
 
 CHUNK = 25

@@ -51,16 +51,17 @@ def float_arg(lower: float | None = None, inclusive: bool = True, upper: float |
     return parse
 
 
-def int_arg(lower: int) -> Callable[[str], int]:
-    """argparse type: an integer >= lower."""
+def int_arg(lower: int, upper: int | None = None) -> Callable[[str], int]:
+    """argparse type: an integer >= lower (and <= upper when given)."""
 
     def parse(s: str) -> int:
         try:
             v = int(s)
         except ValueError:
             raise argparse.ArgumentTypeError(f"not an integer: {s!r}") from None
-        if v < lower:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {lower}, got {s}")
+        if v < lower or (upper is not None and v > upper):
+            bound = f"between {lower} and {upper}" if upper is not None else f">= {lower}"
+            raise argparse.ArgumentTypeError(f"must be an integer {bound}, got {s}")
         return v
 
     return parse

@@ -74,7 +74,7 @@ def _plots(out: Path, s: Summary, tabs: dict[str, Table], step: Callable[[int], 
     g = s.setup.gains
     rate = f"{s.setup.control_rate_hz:g} Hz ZOH control"
     gains = f"k={g.k:g}, ks={g.ks:g}, Kv={g.kv:g}"
-    p10, p40 = s.pulse_10n.invariant_set, s.pulse_40n.invariant_set
+    p10, p40 = s.pulse_10n.d0, s.pulse_40n.d0
     fp.save(fp.errors_figure("fig4", tabs["fig4"], f"Fig. 4: FE = 10 N pulse, nominal mode (VPP, {gains}, {rate})"), out / "fig4.png")
     step(1)
     back = s.pulse_40n.back_to_nominal_s

@@ -22,8 +22,9 @@ import numpy as np
 
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter
-from vpp.experiments import WALL_CASES, PulseMetrics, Threshold, WallMetrics, pulse_experiment, threshold, wall_experiment
+from vpp.experiments import WALL_CASES, Threshold, WallMetrics, pulse_experiment, threshold, wall_experiment
 from vpp.performance import Performance
+from vpp.pulse_metrics import PulseMetrics
 from vpp.reproduce.certificate import certificate
 from vpp.reproduce.pool import DEFAULT_WORKERS, Job, cached_robot
 from vpp.reproduce.sweep import amplitudes, sweep_jobs

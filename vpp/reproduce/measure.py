@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from vpp.controllers import STIFF
 from vpp.errors import NoInvariantSet
-from vpp.experiments import WALL_CASES, PulseMetrics, Threshold, WallMetrics
+from vpp.experiments import WALL_CASES, Threshold, WallMetrics
 from vpp.invariant_set import invariant_set
+from vpp.pulse_metrics import InvariantSetCheck, PulseMetrics
 from vpp.reproduce.certificate import certificate
 from vpp.reproduce.jobs import TRANSIENT_S, CertifiedLevel, FigureOptions, section_iv_jobs
 from vpp.reproduce.pool import cached_robot, run_jobs
@@ -20,10 +21,8 @@ from vpp.reproduce.summary import (
     APosteriori,
     FreeMotion,
     FreeRun,
-    InvariantSetCheck,
     K2BaseRate,
     Paper,
-    PulseSummary,
     Setup,
     Summary,
     SweepSummary,
@@ -56,7 +55,7 @@ def _rate(cfg: SimConfig) -> float:
     return 1.0 / cfg.control_dt
 
 
-def _pulse(m: PulseMetrics, res: RunResult, axis: str, k: float) -> PulseSummary:
+def _pulse(m: PulseMetrics, res: RunResult, axis: str, k: float) -> PulseMetrics:
     i = "xyz".index(axis)
     delta = float(np.max(np.abs(res.s[:, i])))
     try:
@@ -64,9 +63,7 @@ def _pulse(m: PulseMetrics, res: RunResult, axis: str, k: float) -> PulseSummary
         inv = InvariantSetCheck(delta, True, d0.varsigma1, d0.varsigma2, m.max_abs_x[i], m.max_abs_x[i] <= d0.varsigma2)
     except NoInvariantSet:
         inv = InvariantSetCheck(delta, False, None, None, m.max_abs_x[i], False)
-    return PulseSummary(
-        m.amplitude, m.max_abs_x, m.max_abs_error_m, m.apparent_stiffness_n_per_m, m.nominal, m.back_to_nominal_s, m.steps, m.wall_s, inv
-    )
+    return replace(m, invariant_set=inv)
 
 
 def _threshold(th: Threshold, k: float, cfg: SimConfig) -> ThresholdSummary:

@@ -16,8 +16,9 @@ import math
 from pathlib import Path
 
 from vpp.invariant_set import max_disturbance
+from vpp.pulse_metrics import InvariantSetCheck
 from vpp.reproduce.claims import LABELS
-from vpp.reproduce.summary import InvariantSetCheck, Summary
+from vpp.reproduce.summary import Summary
 from vpp.theorem2 import invariance_force_level
 
 HEADER = ["| # | Paper's claim (Section IV) | Paper | Measured here | Pass criterion | Result |", "|---|---|---|---|---|---|"]
@@ -134,8 +135,8 @@ def reproduction_markdown(s: Summary) -> str:
         "In the robot loop the scalar system (1) holds per axis with d(t) = s(t) (ė = -(α+ks)e - k h(x) + s), "
         "so Δ is taken as max|s| on the pulse axis over the run (see `funnel.png`, `potential.png`).",
         "",
-        f"- FE = 10 N: {_d0(s.pulse_10n.invariant_set, g.k)}.",
-        f"- FE = 40 N: {_d0(s.pulse_40n.invariant_set, g.k)}.",
+        f"- FE = 10 N: {_d0(s.pulse_10n.d0, g.k)}.",
+        f"- FE = 40 N: {_d0(s.pulse_40n.d0, g.k)}.",
         "",
         "## Files",
         "",

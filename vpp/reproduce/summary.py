@@ -1,7 +1,8 @@
 """The typed summary of ``vpp figures``: what summary.json holds, as frozen dataclasses.
 
 Field names are the JSON keys, in file order (``passed`` is written ``pass``;
-fields marked :data:`OPTIONAL` are left out of the file when None).
+fields marked :data:`vpp.pulse_metrics.OPTIONAL` are left out of the file when None).
+The pulse runs are :class:`vpp.pulse_metrics.PulseMetrics`, the type ``vpp pulse`` reports too.
 :meth:`Summary.to_json` and :meth:`Summary.from_json` convert both ways, so the
 claims and the report are computed from a :class:`Summary` read back from the
 file, never from numbers held only in memory.
@@ -17,10 +18,9 @@ from typing import Any, Union
 
 from vpp.controllers import VPPGains
 from vpp.performance import Performance
+from vpp.pulse_metrics import OPTIONAL, PulseMetrics
 from vpp.reproduce.sweep import Clusters
 
-OPTIONAL = {"optional": True}
-"""Field metadata: omitted from the JSON when None."""
 _KEYS = {"passed": "pass"}
 
 
@@ -36,31 +36,6 @@ class Setup:
     amplitude_range_n: tuple[float, float]
     threshold_tol_n: float
     workers: int
-
-
-@dataclass(frozen=True)
-class InvariantSetCheck:
-    """Theorem 1 on the pulse axis with Delta = max|s_axis| over the run."""
-
-    delta_m_per_s: float
-    exists: bool
-    varsigma1: float | None
-    varsigma2: float | None
-    max_abs_x_axis: float
-    inside_d0: bool
-
-
-@dataclass(frozen=True)
-class PulseSummary:
-    amplitude_n: float
-    max_abs_x: tuple[float, float, float]
-    max_abs_error_m: tuple[float, float, float]
-    apparent_stiffness_n_per_m: float
-    nominal: bool
-    back_to_nominal_s: float | None
-    steps: int
-    wall_s: float
-    invariant_set: InvariantSetCheck
 
 
 @dataclass(frozen=True)
@@ -183,8 +158,8 @@ class Claim:
 @dataclass(frozen=True)
 class Summary:
     setup: Setup
-    pulse_10n: PulseSummary
-    pulse_40n: PulseSummary
+    pulse_10n: PulseMetrics
+    pulse_40n: PulseMetrics
     sweep: SweepSummary
     threshold: ThresholdSummary
     threshold_fast: ThresholdSummary
