@@ -79,8 +79,6 @@ class Sample(NamedTuple):
 FORCE_KINDS = ("pulse", "obstacle", "drag")
 """The kinds of disturbance (vpp.disturbances' ``kind``) whose share of Fc a run keeps apart."""
 
-_NO_SPLIT: Mapping[str, NDArray[np.float64]] = MappingProxyType({})
-
 
 @dataclass(frozen=True)
 class RunResult:
@@ -105,7 +103,7 @@ class RunResult:
     u: NDArray[np.float64]
     mode: NDArray[np.bool_]
     wall_s: float
-    fc_by_kind: Mapping[str, NDArray[np.float64]] = field(default_factory=lambda: _NO_SPLIT)
+    fc_by_kind: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)  # a dict: a run is pickled by the worker pool
 
     @classmethod
     def of(
@@ -128,7 +126,7 @@ class RunResult:
         nan = np.full_like(p, math.nan)
         e = p - pd
         x = e / np.where(rho > 0.0, rho, np.inf)[:, None]
-        split = _NO_SPLIT if not fc_by_kind else MappingProxyType(dict(fc_by_kind))
+        split = dict(fc_by_kind or {})
         return cls(t, q, nan if qd is None else qd, p, pd, e, rho, x, nan if s is None else s, fc, u, np.abs(x) >= 1.0, wall_s, split)
 
     @classmethod
@@ -148,7 +146,7 @@ class RunResult:
         fc, u = rows([r.fc for r in recs]), rows([r.u for r in recs])
         kinds = {k for r in recs for k in r.fc_by_kind}
         split = {k: rows([r.fc_by_kind.get(k, _ZERO) for r in recs]) for k in FORCE_KINDS if k in kinds}
-        return cls(t, q, qd, p, pd, e, rho, x, s, fc, u, np.abs(x) >= 1.0, wall_s, MappingProxyType(split) if split else _NO_SPLIT)
+        return cls(t, q, qd, p, pd, e, rho, x, s, fc, u, np.abs(x) >= 1.0, wall_s, split)
 
     @property
     def steps(self) -> int:
@@ -171,7 +169,7 @@ class RunResult:
 
     def take(self, idx: NDArray[np.int64] | slice) -> RunResult:
         """The instants ``idx`` (indices in time order, or a slice) as a run of their own."""
-        split = MappingProxyType({k: f[idx] for k, f in self.fc_by_kind.items()}) if self.fc_by_kind else _NO_SPLIT
+        split = {k: f[idx] for k, f in self.fc_by_kind.items()}
         t, q, qd, p, pd, e, rho = self.t[idx], self.q[idx], self.qd[idx], self.p[idx], self.pd[idx], self.e[idx], self.rho[idx]
         return RunResult(t, q, qd, p, pd, e, rho, self.x[idx], self.s[idx], self.fc[idx], self.u[idx], self.mode[idx], self.wall_s, split)
 
@@ -189,7 +187,7 @@ class RunResult:
             s,
             self.fc[i].tolist(),
             self.u[i].tolist(),
-            MappingProxyType(split) if split else NO_FORCES,
+            split,
         )
 
     def at(self, ts: NDArray[np.float64]) -> NDArray[np.int64]:
