@@ -625,7 +625,7 @@ def test_mesh_files_are_read_once_per_process() -> None:
     """A tab's UR5 (and a comparison arm) are built from meshes read once: a second build reads no file."""
     import viser
 
-    from app.page import arm
+    from viewer import arm
     from viewer.scene import SceneView
 
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
