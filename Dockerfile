@@ -9,12 +9,18 @@ COPY vpp ./vpp
 COPY viewer ./viewer
 COPY app ./app
 COPY lessons ./lessons
+# docs/ is read by the lessons and the static site: lessons/repo/ links to it and to README.md, and pip copies the
+# files those links point at into the package (python -m lessons --site OUT works in the image, from any folder)
+COPY docs ./docs
 # pip install brings the robots' meshes (example-robot-data) and their readers (pycollada for the UR5's COLLADA
 # files); the second line fails the build if a mesh of a robot the app offers cannot be read
 RUN pip install . \
  && python -c "import collada, os, trimesh; from vpp.robot import load, robot_names; \
 m = [g.meshPath for r in robot_names() for g in load(r).visual_model.geometryObjects if os.path.isfile(g.meshPath)]; \
-assert m and all(len(trimesh.load(p, force='mesh').faces) for p in m); print(len(m), 'robot meshes read')"
+assert m and all(len(trimesh.load(p, force='mesh').faces) for p in m); print(len(m), 'robot meshes read')" \
+ && cd / && python -c "from lessons._text import source; \
+assert all(source(p) for p in ('docs/model.md', 'docs/REPRODUCTION.md', 'README.md', 'lessons/GLOSSARY.md', 'lessons/figures/l02_transformations.png')); \
+print('lesson data installed')"
 RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin vpp
 USER vpp
 WORKDIR /home/vpp

@@ -15,7 +15,7 @@ import pytest
 from app.scripted import free_port, port_is_free
 from lessons import LESSONS, catalog, load, modules
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
-from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, stale, unit, unmarked_decimals, write_figures
+from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, repo_path, source, stale, unit, unmarked_decimals, write_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,7 +53,8 @@ def test_a_quoted_number_is_compared_within_the_precision_the_text_gives_it() ->
 
 @pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
 def test_every_image_a_lesson_shows_exists_and_its_figures_make_the_ones_it_references(number: int, tmp_path: Path) -> None:
-    """Every image a text embeds is a file of the repository; a lesson with figures() makes every docs/lessons/ PNG its text embeds.
+    """Every image a text embeds is a file the package ships (read through importlib.resources, as an installed package
+    reads it); a lesson with figures() makes every lessons/figures/ PNG its text embeds.
 
     The committed PNGs: ``python -m lessons --figures``; each below 150 kB. Every lesson shows at least one figure.
     """
@@ -62,9 +63,11 @@ def test_every_image_a_lesson_shows_exists_and_its_figures_make_the_ones_it_refe
     shown = images(text)
     assert shown, f"lesson {number} shows no figure"
     for src in shown:
-        path = (ROOT / "lessons" / src).resolve()
-        assert path.is_file(), f"lesson {number} embeds {src}, which is not in the repository"
-        assert path.stat().st_size < 150_000, f"{src}: {path.stat().st_size} bytes (keep lesson figures below 150 kB)"
+        path = repo_path(f"lessons/{module.MARKDOWN}", src)
+        found = source(path) if path is not None else None
+        assert found is not None, f"lesson {number} embeds {src}, which the package does not ship"
+        size = len(found.read_bytes())
+        assert size < 150_000, f"{src}: {size} bytes (keep lesson figures below 150 kB)"
     wanted = figure_names(text)
     if hasattr(module, "figures"):
         made = {p.name for p in write_figures(module, tmp_path)}
@@ -72,7 +75,7 @@ def test_every_image_a_lesson_shows_exists_and_its_figures_make_the_ones_it_refe
         assert all(name.startswith(f"l{number:02d}_") for name in made)
         assert all((FIGURE_DIR / name).is_file() for name in made), f"lesson {number}: run python -m lessons --figures and commit"
     else:
-        assert wanted == [], f"lesson {number} embeds {wanted} from docs/lessons/ but defines no figures()"
+        assert wanted == [], f"lesson {number} embeds {wanted} from lessons/figures/ but defines no figures()"
 
 
 @pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
@@ -84,8 +87,8 @@ def test_every_decimal_in_a_text_is_generated_and_the_lesson_has_its_parts(numbe
         assert part in text, f"lesson {number} lacks {part!r}"
     outside = ("SPEC", "PERF" + ".md", "shared" + "/")  # files outside this repository (spelt apart so a search finds only real citations)
     assert not any(name in text for name in outside)
-    exercises = text.split("## Exercises", 1)[1].split("<details>", 1)[0]
-    assert 2 <= len(re.findall(r"^\d\. ", exercises, flags=re.M)) <= 4, f"lesson {number}: 2-4 numbered exercises"
+    exercises = text.split("## Exercises", 1)[1].split("<details><summary>Answers</summary>", 1)[0]
+    assert 2 <= len(re.findall(r"^\d\. ", exercises, flags=re.M)) <= 6, f"lesson {number}: 2-6 numbered exercises"
     answers = text.split("## Exercises", 1)[1].split("## Recap", 1)[0]
     assert "<details><summary>Answers</summary>" in answers and marked(answers), f"lesson {number}: answers"
 
@@ -191,3 +194,22 @@ def test_pages_build_headless() -> None:
         page = start_page(module, "127.0.0.1", port)
         page.stop()
         assert _wait_port_free(port) and port_is_free(port), f"lesson {module.NUMBER}: port {port} still busy after stop()"
+
+
+@pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
+def test_every_exercise_is_placed_and_graded_right_at_its_answer_and_wrong_beyond_its_tolerance(number: int) -> None:
+    """A lesson declares >= 2 EXERCISES; each is placed once in its text by ``<!--exercise:KEY-->`` and every placed one is
+    declared; keys are unique across the tutorial; each answer is graded right at the answer and wrong at answer +- 3 tol."""
+    from lessons.exercises import by_key, placed, right
+
+    module = load(number)
+    declared = by_key(getattr(module, "EXERCISES", ()))
+    assert len(declared) >= 2, f"lesson {number}: {len(declared)} exercise(s), at least 2 wanted"
+    where = placed(markdown_text(module))
+    assert sorted(where) == sorted(declared), f"lesson {number}: placed {where}, declared {sorted(declared)}"
+    assert all(key.startswith(f"l{number:02d}_") for key in declared), f"lesson {number}: keys lNN_what"
+    for ex in declared.values():
+        assert right(ex, repr(ex.value)) is True, f"{ex.key}: the answer itself is graded wrong"
+        for off in (-3.0 * ex.tol, 3.0 * ex.tol):
+            assert right(ex, repr(ex.value + off)) is False, f"{ex.key}: {ex.value + off} (3 tol away) graded right"
+        assert right(ex, "not a number") is None
