@@ -157,7 +157,7 @@ def test_a_large_push_leaves_the_funnel_then_returns() -> None:
     """Paper Section IV: a 40 N pulse puts the arm in contact reaction (|x| >= 1); after it, x returns inside (Remark 2)."""
     s = Session()
     run_for(s, 0.5)
-    s.push((1.0, 0.0, 0.0))  # amplitude 40 N, 0.1 s: the paper's contact-reaction run
+    s.push((1.0, 0.0, 0.0), amplitude=40.0)  # 0.1 s: the paper's contact-reaction run (the default is Fig. 4's 10 N)
     t_push = s.t
     run_for(s, 2.5)
     w = s.ring.window(s.t, s.t - t_push, 10_000)
@@ -299,7 +299,7 @@ def test_every_disturbance_reaches_both_arms() -> None:
     s = Session()
     s.set_compare("impedance")
     run_for(s, 0.5)
-    s.push((1.0, 0.0, 0.0))
+    s.push((1.0, 0.0, 0.0), amplitude=40.0)
     run_for(s, 0.5)
     since = s.since_disturbance()
     assert [x.law for x in since] == ["VPP (proposed)", "stiff impedance"]
@@ -692,3 +692,49 @@ def test_the_figures_of_a_comparison_that_stopped_say_where_they_end() -> None:
         assert f"until its law failed at t = {s.twin.sim.t:.2f} s" in ppc[0] and "until" not in vpp_[0]
     finally:
         server.stop()
+
+
+# ----------------------------------------------------------------------------- play state (issue 25)
+def test_a_push_on_a_paused_run_plays_it() -> None:
+    """A push (or the obstacle) on a paused run plays it: a paused run would hold the push, unseen, at its paused instant."""
+    s = Session()
+    run_for(s, 0.3)
+    s.set_playing(False)
+    s.push((1.0, 0.0, 0.0))
+    assert s.playing
+    t0 = s.t
+    run_for(s, 0.3)
+    assert s.t > t0 + 0.2 and s.since_disturbance()[0].peak_force > 1.0
+    s.set_playing(False)
+    s.add_obstacle()
+    assert s.playing
+
+
+def test_restarts_keep_the_play_state_the_person_chose() -> None:
+    """Reset, a robot switch and Compare restart at t = 0 playing if the person had it playing (a scenario's end pause
+    is not their choice), paused if they had paused it."""
+    s = Session()
+    s.run_scenario("fig4")
+    run_for(s, 3.5)
+    assert not s.playing and s.scenario is not None and s.scenario.result is not None and "ended" in s.scenario.result
+    s.reset()
+    assert s.playing and s.t == 0.0
+    s.set_playing(False)
+    s.set_compare("impedance")
+    assert not s.playing
+    s.set_playing(True)
+    s.set_compare(None)
+    assert s.playing
+    s.set_playing(False)
+    s.reset()
+    assert not s.playing
+    s.run_scenario("fig5")  # a scenario plays
+    assert s.playing
+
+
+def test_the_default_push_is_the_default_scenarios_pulse() -> None:
+    """The pulse amplitude's default is the 10 N of the default scenario, Fig. 4 (nominal), not Fig. 5's 40 N."""
+    from app.live.scenarios import SCENARIO_LABELS
+    from vpp.scenarios import PULSE_N
+
+    assert Session().pulse_amplitude == PULSE_N[next(iter(SCENARIO_LABELS.values()))] == 10.0

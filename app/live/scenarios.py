@@ -47,7 +47,9 @@ class Stage(Protocol):
         """Give d to every lane; ``start``: when it begins."""
         ...
 
-    def set_playing(self, playing: bool) -> None: ...
+    def end_scenario(self) -> None:
+        """Pause at the scenario's end (the play state the teacher chose is kept for the next restart)."""
+        ...
 
 
 RAMP = Ramp()
@@ -60,11 +62,12 @@ AFTER_EXIT_S = 1.0
 def _pulse_caption(name: str) -> str:
     p = paper_pulse(PULSE_N[name])
     watch = (
-        "x stays inside ±1: nominal mode, the arm is stiff"
+        "x stays inside ±1 (nominal mode): the arm is stiff and the error is a fraction of a millimetre"
         if name == "fig4"
-        else "x leaves ±1 (contact reaction: the arm yields), then comes back inside the funnel"
+        else "x_x leaves ±1 and goes to about −3 (contact reaction): the arm yields to the push instead of resisting it, "
+        "so it falls behind the target moving along x; once the pulse ends it comes back inside the funnel"
     )
-    return f"{PULSE_N[name]:g} N pulse along x at t = {p.start:g} s for {p.width:g} s: watch {watch}."
+    return f"{PULSE_N[name]:g} N pulse along x at t = {p.start:g} s for {p.width:g} s. Watch: {watch}."
 
 
 def _obstacle_caption() -> str:
@@ -73,7 +76,8 @@ def _obstacle_caption() -> str:
     o = paper_obstacle(load("paper"))
     return (
         f"spring obstacle {o.stiffness:g} N/m across the motion from t = {o.t_contact:g} s for {o.duration:g} s: "
-        "watch |F| and x: VPP yields once |x| reaches 1 instead of pushing harder."
+        "watch |F| and x: VPP yields once |x| reaches 1 (contact reaction) instead of pushing harder, so the force "
+        "stays near Kv·πk/4 where a stiff law would press on."
     )
 
 
@@ -94,7 +98,7 @@ def caption(name: str) -> str:
     if name == "ramp":
         return (
             f"pulses along x, {RAMP.start:g} N then {RAMP.step:g} N more every {RAMP.period:g} s from t = {RAMP.first:g} s: "
-            "stops at the first one that leaves the funnel."
+            "watch x: the run stops at the first pulse that drives it out of ±1 and says which one."
         )
     raise InvalidParameter(f"unknown scenario {name!r}; choose one of {', '.join((*SCENARIOS, 'ramp'))}")
 
@@ -105,11 +109,21 @@ class ScenarioRun:
     def __init__(self, name: str) -> None:
         self.name = name
         self.caption = caption(name)  # refuses an unknown name
-        self.result: str | None = None
+        self.outcome: str | None = None  # what the run found (the ramp's threshold)
+        self.ended_at: float | None = None  # when the run paused at its end
         self.pause_at: float | None = None
         self._next = 0  # the ramp's next pulse
         self._checked = 0.0  # the ramp has looked for contact reaction up to this time
         self._exits: dict[int, int | None] = {}  # lane index -> pulse index of its first exit
+
+    @property
+    def result(self) -> str | None:
+        """What the page shows under the caption: the outcome, and that the scenario ended (and what to do next)."""
+        ended = None
+        if self.ended_at is not None:
+            ended = f"**Scenario ended** at t = {self.ended_at:.2f} s (paused): Play or a push goes on, Reset starts again."
+        parts = [p for p in (self.outcome, ended) if p]
+        return "  \n".join(parts) if parts else None
 
     def start(self, stage: Stage) -> None:
         if self.name == "ramp":
@@ -126,16 +140,17 @@ class ScenarioRun:
 
     def after_step(self, stage: Stage) -> None:
         t = stage.t
-        if self.name == "ramp" and self.result is None:
+        if self.name == "ramp" and self.outcome is None:
             self._ramp(stage, t)
         if self.pause_at is not None and t >= self.pause_at - 1e-9:
-            stage.set_playing(False)
+            stage.end_scenario()
+            self.ended_at = t
             self.pause_at = None
 
     def faulted(self, stage: Stage, lane: int, t: float) -> ScenarioRun | None:
         """Lane ``lane`` (0: the chosen law) failed at time t (classical PPC leaving its funnel); returns what
         the page keeps of this run once the session is reset: the ramp's result if it is one, else nothing."""
-        if self.name != "ramp" or self.result is not None:
+        if self.name != "ramp" or self.outcome is not None:
             return None
         self._exits.setdefault(lane, RAMP.index_at(t))
         if lane == 0:
@@ -158,7 +173,7 @@ class ScenarioRun:
             self._finish(stage)
             return
         if self._next >= RAMP.count:
-            self.result = f"no pulse up to {RAMP.amplitude(RAMP.count - 1):g} N left the funnel"
+            self.outcome = f"no pulse up to {RAMP.amplitude(RAMP.count - 1):g} N left the funnel"
             return
         pulse = RAMP.pulse(self._next)
         if t >= pulse.start - 0.1:  # added a little ahead: the pulse's smooth rise begins before its start
@@ -177,5 +192,5 @@ class ScenarioRun:
             return f"{label}: **{RAMP.amplitude(k):g} N** (t = {RAMP.pulse(k).start:.2f} s){how}"
 
         parts = [said(i, lane.label) for i, lane in enumerate(stage.lanes)]
-        self.result = "first pulse that left the funnel — " + "; ".join(parts)
+        self.outcome = "first pulse that left the funnel — " + "; ".join(parts)
         self.pause_at = stage.t + AFTER_EXIT_S

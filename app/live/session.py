@@ -44,6 +44,7 @@ from vpp.laws import law, make_controller
 from vpp.performance import Performance
 from vpp.records import Record, Recording, RunResult
 from vpp.robot import fresh_robot
+from vpp.scenarios import PULSE_N
 from vpp.trajectory import Quintic
 
 MAX_FRAME_S = 0.1
@@ -187,7 +188,8 @@ class Session:
         self.loop = bool(loop)
         self.speed = 1.0
         self.playing = True
-        self.pulse_amplitude = 40.0  # [N], the paper's contact-reaction run
+        self.wants_play = True  # the play state the person chose (a scenario's end pauses without changing it)
+        self.pulse_amplitude = PULSE_N["fig4"]  # [N]: the default scenario's pulse (Fig. 4, nominal)
         self.pulse_width = 0.1  # [s]
         self.drag_stiffness = 200.0  # [N/m]
         self.scrub_t: float | None = None
@@ -227,6 +229,7 @@ class Session:
         self.scrub_t = None
         self.last_disturbance_t = None
         self.scenario = scenario
+        self.playing = self.wants_play  # a restart keeps the play state the person chose (not a scenario's end pause)
 
     @property
     def lanes(self) -> list[Lane]:
@@ -369,7 +372,7 @@ class Session:
             run = ScenarioRun(name)
             self._restart(run)
             run.start(self)
-            self.playing = True
+            self._play()
             return run
 
     # ------------------------------------------------------------------ disturbances (to every lane)
@@ -388,6 +391,7 @@ class Session:
             w = check_positive("width", self.pulse_width if width is None else width)
             pulse = Pulse.now(self.t, amplitude=a, direction=(-n[0], -n[1], -n[2]), width=w)
             self.disturb(pulse, self.t)
+            self._play()  # a push on a paused run plays it (else it would wait, unseen, at the paused instant)
             return pulse
 
     def add_obstacle(self) -> SpringObstacle:
@@ -399,6 +403,7 @@ class Session:
             normal = (vd[0] / speed, vd[1] / speed, vd[2] / speed) if speed > 1e-9 else self.trajectory.direction
             obstacle = paper_obstacle(self.lane.sim.robot, t_contact=t, normal=normal)
             self.disturb(obstacle, t)
+            self._play()
             return obstacle
 
     def set_push(self, amplitude: float | None = None, width: float | None = None) -> None:
@@ -438,8 +443,23 @@ class Session:
             self.speed = speed
 
     def set_playing(self, playing: bool) -> None:
+        """Play or pause (the person's choice: a restart keeps it)."""
         with self.lock:
+            self.wants_play = bool(playing)
             self.playing = bool(playing)
+            self.scrub_t = None
+            self.lane.carry = 0.0
+
+    def _play(self) -> None:
+        """Play (a push, an obstacle or a scenario on a paused run): the person's play state becomes playing."""
+        if not self.playing:
+            self.set_playing(True)
+        self.wants_play = True
+
+    def end_scenario(self) -> None:
+        """A scenario reached its end: pause, keeping the person's play state for the next restart."""
+        with self.lock:
+            self.playing = False
             self.scrub_t = None
             self.lane.carry = 0.0
 
