@@ -1,15 +1,17 @@
-"""Shared machinery of the lessons: the viser page, coalesced recomputation, plots, the arm, the CLI.
+"""A lesson's live page: one viser server, and for every browser tab its own widgets, plots, arm and computations.
 
-A lesson module defines NUMBER, TITLE, MARKDOWN (a file name next to it),
-``check() -> list[str]`` (raises :class:`CheckFailed`) and ``build(page)``
-(adds its widgets to a :class:`Page`). :func:`lesson_main` turns that into
-``python -m lessons.lNN_name [--check] [--port N] [--host H]``.
+A lesson module defines NUMBER, TITLE, MARKDOWN (a file name next to it), ``check() -> list[str]`` (raises
+:class:`CheckFailed`), ``build(page)`` (adds its widgets to a :class:`Page`) and, optionally, ``EXERCISES``
+(lessons.exercises). ``build`` runs once per tab, when the tab connects (viser's per-client GUI and scene, as the
+demonstrator's tabs): student A's slider is never student B's. A tab's computations run in its own worker threads,
+one at a time per tab (they share the tab's Robot), at most COMPUTE_SLOTS at once in the process, never in viser's
+event loop: a tab that starts lesson 7's bisections slows no other tab's widgets. The terminal side
+(``--check``, ``--exercises``, ``--answer``) is lessons._cli's.
 """
 
 from __future__ import annotations
 
-import argparse
-import signal
+import os
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -22,61 +24,21 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from lessons._claims import CheckFailed, Claims, Lines
+from lessons._text import live_links, render_html, source
+from lessons.exercises import Exercise, verdict
 from viewer.scene import plain_lighting
-from lessons._text import render_html
+
+__all__ = ["CheckFailed", "Claims", "Lines", "Page", "LessonServer", "start_page", "lesson_main", "run_check", "markdown_text"]
 
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#7f7f7f")
 MAX_POINTS = 600
-"""Plots are downsampled to at most this many points (each update is sent to every browser)."""
-
-
-class CheckFailed(AssertionError):
-    """A lesson's claim did not hold; the message says which and by how much."""
-
-
-class Lines(list[str]):
-    """What a check returns: its claims, one line each; ``values``: the numbers its text quotes, as formatted;
-    ``raw``: the same numbers unformatted (where they are numbers), which the text must match to its own precision."""
-
-    values: dict[str, str]
-    raw: dict[str, float]
-
-
-class Claims:
-    """Collects the numerical claims of one lesson's check: ``claim(ok, text)``, ``value(key, v, fmt)``, then ``done()``."""
-
-    def __init__(self, lesson: str) -> None:
-        self.lesson = lesson
-        self.lines: list[str] = []
-        self.failures: list[str] = []
-        self.values: dict[str, str] = {}
-        self.raw: dict[str, float] = {}
-
-    def value(self, key: str, v: float, fmt: str = "{:.2f}") -> str:
-        """Record a number under ``key`` (the text quotes it as ``N<!--=key-->``); returns it formatted."""
-        text = fmt.format(v)
-        self.values[key] = text
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            self.raw[key] = float(v)
-        return text
-
-    def claim(self, ok: object, text: str) -> bool:
-        ok = bool(ok)
-        self.lines.append(("ok    " if ok else "FAIL  ") + text)
-        if not ok:
-            self.failures.append(text)
-        return ok
-
-    def note(self, text: str) -> None:
-        self.lines.append("      " + text)
-
-    def done(self) -> Lines:
-        if self.failures:
-            raise CheckFailed(f"{self.lesson}: {len(self.failures)} claim(s) failed:\n  " + "\n  ".join(self.failures))
-        out = Lines(self.lines)
-        out.values = dict(self.values)
-        out.raw = dict(self.raw)
-        return out
+"""Plots are downsampled to at most this many points (each update is sent to the tab)."""
+COMPUTE_SLOTS = max(2, os.cpu_count() or 2)
+"""Computations running at once in one lesson process, over all its tabs (the rest wait their turn)."""
+HOME = "/"
+"""The demonstrator, where every lesson page links back to (the front serves it at /)."""
+_slots = threading.BoundedSemaphore(COMPUTE_SLOTS)
 
 
 def markdown_text(module: ModuleType) -> str:
@@ -88,16 +50,16 @@ def downsample(n: int, max_points: int = MAX_POINTS) -> slice:
     return slice(None, None, max(1, int(np.ceil(n / max_points))))
 
 
-class Plot:
-    """A uPlot chart in the control panel; ``update(x, *ys)`` replaces its data (downsampled)."""
+class LivePlot:
+    """A uPlot chart in a tab's control panel; ``update(x, *ys)`` replaces its data (downsampled)."""
 
-    def __init__(self, server: viser.ViserServer, title: str, labels: Sequence[str], x_label: str = "t [s]", height: int = 220) -> None:
+    def __init__(self, gui: Any, title: str, labels: Sequence[str], x_label: str = "t [s]", height: int = 220) -> None:
         series = [uplot.Series(label=x_label)]
         for i, lab in enumerate(labels):
             series.append(uplot.Series(label=lab, stroke=COLORS[i % len(COLORS)], width=1.5))
         self.n = len(labels)
         empty = tuple(np.zeros(2) for _ in range(self.n + 1))
-        self.handle = server.gui.add_uplot(
+        self.handle = gui.add_uplot(
             data=empty,
             series=tuple(series),
             title=title,
@@ -128,14 +90,16 @@ class Plot:
 class Worker:
     """Runs ``fn`` in one background thread whenever requested; requests made while it runs coalesce.
 
-    So a dragged slider triggers at most one recomputation at a time and
-    always ends with one for its final value (no busy loop, no queue).
+    So a dragged slider triggers at most one recomputation at a time and always ends with one for its final value
+    (no busy loop, no queue). ``lock``: the tab's (one computation at a time per tab); a run also takes one of the
+    process's COMPUTE_SLOTS.
     """
 
     def __init__(self, fn: Callable[[], None], on_error: Callable[[BaseException], None], lock: threading.Lock | None = None) -> None:
         self.fn = fn
         self.on_error = on_error
         self.lock = lock if lock is not None else threading.Lock()
+        self.runs = 0
         self._event = threading.Event()
         self._stop = False
         self._thread = threading.Thread(target=self._loop, daemon=True, name="lesson-worker")
@@ -151,35 +115,53 @@ class Worker:
                 return
             self._event.clear()
             try:
-                with self.lock:
+                with self.lock, _slots:
+                    if self._stop:
+                        return
                     self.fn()
-            except Exception as exc:  # shown on the page, the page keeps serving
-                self.on_error(exc)
+            except Exception as exc:  # shown on the tab, the page keeps serving
+                if not self._stop:
+                    self.on_error(exc)
+            self.runs += 1
             time.sleep(0.05)  # pace: at most ~20 recomputations per second
 
-    def stop(self) -> None:
+    def stop(self, wait: float = 5.0) -> None:
         self._stop = True
         self._event.set()
-        self._thread.join(timeout=5.0)
+        if wait > 0 and threading.current_thread() is not self._thread:
+            self._thread.join(timeout=wait)
+
+
+class TabServer:
+    """What a lesson's ``build`` reaches as ``page.server``: this tab's scene and GUI, and the page's initial camera
+    (one for every tab: a lesson sets the same view each time)."""
+
+    def __init__(self, server: viser.ViserServer, client: viser.ClientHandle) -> None:
+        self.scene = client.scene
+        self.gui = client.gui
+        self.initial_camera = server.initial_camera
+        self._server = server
+
+    def get_port(self) -> int:
+        return int(self._server.get_port())
 
 
 class ArmView:
-    """The robot in the scene, replaying a run at 30 Hz: the app's arm (app.page.arm.ScopedVisualizer, Pinocchio's
-    ViserVisualizer with its joints nested as the kinematic tree and only moved poses sent) on the page's server."""
+    """The robot in a tab's scene, replaying a run at 30 Hz: the app's arm (viewer.arm.ScopedVisualizer, Pinocchio's
+    ViserVisualizer with its joints nested as the kinematic tree and only moved poses sent)."""
 
     FPS = 30.0
 
-    def __init__(self, server: viser.ViserServer, robot: Any) -> None:
+    def __init__(self, tab: TabServer, robot: Any) -> None:
         import pinocchio as pin
 
         from viewer.arm import ScopedVisualizer
 
-        self.server = server
         self.viz = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)
-        self.viz.initViewer(server)
+        self.viz.initViewer(tab)  # it only uses .scene: this tab's
         self.viz.loadViewerModel(rootNodeName="/arm")
-        server.initial_camera.position = (1.6, 1.2, 1.1)
-        server.initial_camera.look_at = (0.3, 0.3, 0.35)
+        tab.initial_camera.position = (1.6, 1.2, 1.1)
+        tab.initial_camera.look_at = (0.3, 0.3, 0.35)
         self._lock = threading.Lock()
         self._t = np.zeros(1)
         self._q = np.zeros((1, robot.model.nq))
@@ -194,7 +176,7 @@ class ArmView:
         self.viz.display(np.asarray(q, dtype=float))
 
     def play(self, t: np.ndarray, q: np.ndarray) -> None:
-        """Replay the run (t (N,), q (N, nq)) in a loop at real time while a browser is connected."""
+        """Replay the run (t (N,), q (N, nq)) in a loop at real time while the tab is open."""
         with self._lock:
             self._t = np.asarray(t, dtype=float)
             self._q = np.asarray(q, dtype=float)
@@ -205,8 +187,6 @@ class ArmView:
     def _loop(self) -> None:
         start = time.perf_counter()
         while not self._stop.wait(1.0 / self.FPS):
-            if not self.server.get_clients():
-                continue
             with self._lock:
                 t, q = self._t, self._q
             if t.size < 2:
@@ -214,54 +194,69 @@ class ArmView:
             span = float(t[-1] - t[0]) + 1.0  # a 1 s pause at the end of each replay
             now = (time.perf_counter() - start) % span + float(t[0])
             i = min(int(np.searchsorted(t, now)), t.size - 1)
-            self.viz.display(q[i])
+            try:
+                self.viz.display(q[i])
+            except Exception:  # the tab closed between two frames
+                return
 
-    def stop(self) -> None:
+    def stop(self, wait: float = 5.0) -> None:
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
+        if self._thread is not None and wait > 0:
+            self._thread.join(timeout=wait)
+
+
+def _linked_text(path: str, site_url: str | None) -> str:
+    found = source(path)
+    return live_links(found.read_text(encoding="utf-8"), path, site_url) if found is not None else ""
 
 
 class Page:
-    """One lesson's viser page: its text in a panel docked left, its widgets in the control panel on the right."""
+    """One browser tab of a lesson's page: its text in a panel docked left (with a link back to the demonstrator and,
+    when no site is given, the glossary and the model as tabs of that panel), its widgets in the control panel on
+    the right, its exercises at the end."""
 
-    def __init__(self, module: ModuleType, host: str = "127.0.0.1", port: int = 8080) -> None:
+    def __init__(self, module: ModuleType, server: viser.ViserServer, client: viser.ClientHandle, site_url: str | None = None) -> None:
         self.module = module
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self.server.gui.configure_theme(control_width="large", show_share_button=False)
-        plain_lighting(self.server.scene)
-        self.server.gui.set_panel_label(f"Lesson {module.NUMBER}: {module.TITLE}")
-        self.text_panel = self.server.gui.add_panel()
+        self.client = client
+        self.server = TabServer(server, client)
+        self.scene = client.scene
+        gui = self.gui = client.gui
+        gui.configure_theme(control_width="large", show_share_button=False)
+        gui.set_panel_label(f"Lesson {module.NUMBER}: {module.TITLE}")
+        self.text_panel = gui.add_panel()
+        home = f'<p class="home"><a href="{HOME}" target="_top">← vpp: the live demonstrator</a></p>'
         with self.text_panel.add_tab(f"Lesson {module.NUMBER}"):
-            self.text = self.server.gui.add_html(render_html(markdown_text(module)))
+            self.text = gui.add_html(home + render_html(live_links(markdown_text(module), f"lessons/{module.MARKDOWN}", site_url)))
+        if not site_url:  # the texts the lesson links, where the learner can read them without a server of their own
+            for label, path in (("Glossary", "lessons/GLOSSARY.md"), ("Model", "docs/model.md")):
+                if text := _linked_text(path, site_url):
+                    with self.text_panel.add_tab(label):
+                        gui.add_html(render_html(text))
         self.text_panel.dock_left()
         self.text_panel.set_width(480)
-        self.server.gui.main_panel.dock_right()
-        self.status = self.server.gui.add_markdown("")
+        gui.main_panel.dock_right()
+        self.status = gui.add_markdown("")
         self._workers: list[Worker] = []
         self._arms: list[ArmView] = []
-        # one computation at a time per page: the workers share the Robot (Pinocchio model + data are not thread-safe)
+        # one computation at a time per tab: its workers share its Robot (Pinocchio model + data are not thread-safe)
         self._compute_lock = threading.Lock()
-
-    @property
-    def gui(self) -> Any:
-        return self.server.gui
+        self.verdicts: dict[str, Any] = {}
 
     @property
     def port(self) -> int:
-        return int(self.server.get_port())
+        return self.server.get_port()
 
     @contextmanager
     def folder(self, label: str) -> Iterator[None]:
-        with self.server.gui.add_folder(label):
+        with self.gui.add_folder(label):
             yield
 
-    def plot(self, title: str, labels: Sequence[str], x_label: str = "t [s]", height: int = 220) -> Plot:
-        return Plot(self.server, title, labels, x_label, height)
+    def plot(self, title: str, labels: Sequence[str], x_label: str = "t [s]", height: int = 220) -> LivePlot:
+        return LivePlot(self.gui, title, labels, x_label, height)
 
     def readout(self, text: str = "") -> Any:
         """A Markdown element for computed numbers."""
-        return self.server.gui.add_markdown(text)
+        return self.gui.add_markdown(text)
 
     def recompute(self, fn: Callable[[], None], widgets: Sequence[Any] = (), run_now: bool = True) -> Worker:
         """Run fn now (in the worker, unless not run_now) and again whenever one of the widgets changes."""
@@ -284,64 +279,88 @@ class Page:
         self._arms.append(a)
         return a
 
+    def exercises(self, exercises: Sequence[Exercise]) -> None:
+        """One answer box per exercise (its question, a text box, a Check button, the verdict), graded by lessons.exercises."""
+        if not exercises:
+            return
+        with self.folder("Exercises (answers checked here)"):
+            for ex in exercises:
+                self.gui.add_markdown(f"**{ex.key}.** {ex.question}")
+                box = self.gui.add_text(f"answer{' [' + ex.unit + ']' if ex.unit else ''}", initial_value="")
+                button = self.gui.add_button("Check")
+                shown = self.verdicts[ex.key] = self.gui.add_markdown("")
+
+                def grade(_: object, ex: Exercise = ex, box: Any = box, shown: Any = shown) -> None:
+                    shown.content = ("✓ " if verdict(ex, box.value).startswith("right") else "✗ ") + verdict(ex, box.value)
+
+                button.on_click(grade)
+                box.on_update(grade)
+
     def _show_error(self, exc: BaseException) -> None:
         self.status.content = f"**{type(exc).__name__}:** {exc}"
 
-    def stop(self) -> None:
+    def stop(self, wait: float = 5.0) -> None:
         for w in self._workers:
-            w.stop()
+            w.stop(wait)
         for a in self._arms:
-            a.stop()
+            a.stop(wait)
+
+
+class LessonServer:
+    """A lesson's viser server: a :class:`Page` built for every tab that connects, stopped when it leaves."""
+
+    def __init__(self, module: ModuleType, host: str = "127.0.0.1", port: int = 8080, site_url: str | None = None) -> None:
+        self.module = module
+        self.site_url = site_url
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        plain_lighting(self.server.scene)
+        self.tabs: dict[int, Page] = {}
+        self.errors: list[str] = []
+        self._lock = threading.Lock()
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+
+    @property
+    def port(self) -> int:
+        return int(self.server.get_port())
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        page = Page(self.module, self.server, client, self.site_url)
+        with self._lock:
+            self.tabs[client.client_id] = page
+        try:
+            self.module.build(page)
+            page.exercises(getattr(self.module, "EXERCISES", ()))
+        except Exception as exc:  # this tab shows what failed; the others and the server go on
+            self.errors.append(f"{type(exc).__name__}: {exc}")
+            page.status.content = f"**This page failed to build:** {type(exc).__name__}: {exc}"
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            page = self.tabs.pop(client.client_id, None)
+        if page is not None:
+            page.stop(wait=0.0)  # its threads end at their next step; the event loop does not wait for them
+
+    def stop(self) -> None:
+        with self._lock:
+            pages, self.tabs = list(self.tabs.values()), {}
+        for page in pages:
+            page.stop()
         self.server.stop()
 
 
-def start_page(module: ModuleType, host: str = "127.0.0.1", port: int = 8080) -> Page:
-    """Build and serve the lesson's page (non-blocking); call ``page.stop()`` to free the port."""
-    page = Page(module, host, port)
-    try:
-        module.build(page)
-    except BaseException:
-        page.stop()
-        raise
-    return page
+def start_page(module: ModuleType, host: str = "127.0.0.1", port: int = 8080, site_url: str | None = None) -> LessonServer:
+    """Serve the lesson's page (non-blocking; each tab gets its own page when it connects); ``stop()`` frees the port."""
+    return LessonServer(module, host, port, site_url)
 
 
 def run_check(module: ModuleType) -> int:
-    """Run the lesson's check, print its claims; 0 if all hold, 1 otherwise."""
-    name = f"lesson {module.NUMBER:02d} ({module.TITLE})"
-    t0 = time.perf_counter()
-    try:
-        lines = module.check()
-    except CheckFailed as exc:
-        print(f"{name}: FAILED\n{exc}")
-        return 1
-    for line in lines:
-        print(line)
-    print(f"{name}: all claims hold ({time.perf_counter() - t0:.1f} s)")
-    return 0
+    from lessons._cli import run_check as run
+
+    return run(module)
 
 
 def lesson_main(module: ModuleType, argv: Sequence[str] | None = None) -> int:
-    """``python -m lessons.lNN_name [--check] [--port N] [--host H]``."""
-    parser = argparse.ArgumentParser(prog=f"python -m {module.__name__}", description=f"Lesson {module.NUMBER}: {module.TITLE}")
-    parser.add_argument("--check", action="store_true", help="run the lesson's experiment headless and assert its claims")
-    parser.add_argument("--port", type=int, default=8080, help="port of the lesson page (default 8080)")
-    parser.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
-    args = parser.parse_args(argv)
-    if args.check:
-        return run_check(module)
-    page = start_page(module, args.host, args.port)
-    print(f"Lesson {module.NUMBER}: {module.TITLE} -> http://{args.host}:{page.port}  (Ctrl-C to stop)", flush=True)
+    from lessons._cli import lesson_main as main
 
-    def _terminate(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _terminate)  # stop cleanly under a process manager too
-    try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        page.stop()
-    return 0
+    return main(module, argv)

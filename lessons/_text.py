@@ -50,6 +50,36 @@ def repo_path(base: str, target: str) -> str | None:
     return None if p.startswith(("../", "/")) or p in ("..", ".") else p
 
 
+MD_LINK = re.compile(r"(!?)\[((?:[^\]\\]|\\.)*)\]\(([^)\s]+)\)")
+"""A Markdown link or image: (bang, text, target)."""
+LESSON_TEXT = re.compile(r"^lessons/(\d\d)_\w+\.md$")
+"""A lesson's text by its repository path; group 1 its number."""
+SITE_PAGES = {"lessons/GLOSSARY.md": "glossary.html", "docs/model.md": "model.html", "docs/REPRODUCTION.md": "reproduction.html"}
+"""The texts a lesson links that the static site holds as pages (lessons.site)."""
+
+
+def live_links(markdown: str, base: str, site_url: str | None = None) -> str:
+    """A text's links as the live page (served at /lessons/N/ by the app's front) can follow them: another lesson's
+    text -> its live page (/lessons/N/); the glossary, the model and the reproduction -> their pages on the static
+    site at ``site_url``, or (no site) plain words (the live page shows the glossary and the model as tabs beside the
+    text); other files of the repository -> plain words. Images and absolute links are kept."""
+
+    def sub(m: re.Match[str]) -> str:
+        bang, text, target = m.groups()
+        if bang or re.match(r"^[a-z]+:", target) or target.startswith("#"):
+            return m.group(0)
+        path_part, _, anchor = target.partition("#")
+        path = repo_path(base, path_part)
+        lesson = LESSON_TEXT.match(path or "")
+        if lesson:
+            return f"[{text}](/lessons/{int(lesson.group(1))}/)"
+        if path in SITE_PAGES and site_url:
+            return f"[{text}]({site_url.rstrip('/')}/{SITE_PAGES[path]}{'#' + anchor if anchor else ''})"
+        return text
+
+    return MD_LINK.sub(sub, markdown)
+
+
 def source(path: str) -> Traversable | None:
     """A repository file the lessons read ("lessons/GLOSSARY.md", "lessons/figures/x.png", "docs/model.md",
     "README.md"), from the installed package; None if it is not shipped (or not a file)."""

@@ -12,7 +12,7 @@ from types import ModuleType
 
 import pytest
 
-from app.scripted import free_port, port_is_free
+from app.scripted import free_port
 from lessons import LESSONS, catalog, load, modules
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
 from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, repo_path, source, stale, unit, unmarked_decimals, write_figures
@@ -187,10 +187,20 @@ def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
     assert _wait_port_free(port), f"port {port}: the lesson server still listens after page.stop()"
 
 
+@pytest.mark.slow
 def test_pages_build_headless() -> None:
-    """Every lesson page builds (widgets, plots, the arm) and stops cleanly without a browser."""
+    """Every lesson page builds for a tab (a scripted one: widgets, plots, the arm) and stops cleanly without a browser."""
+    from app.scripted import TabThread, wait_for
+
     for module in modules():
         port = free_port()
         page = start_page(module, "127.0.0.1", port)
-        page.stop()
-        assert _wait_port_free(port) and port_is_free(port), f"lesson {module.NUMBER}: port {port} still busy after stop()"
+        try:
+            with TabThread(f"ws://127.0.0.1:{port}/").start() as tab:
+                tab.wait_for(lambda t: len(t.uuid) >= 1, what=f"lesson {module.NUMBER}'s widgets")
+                wait_for(lambda page=page: page.tabs, what="the tab's page")
+            assert not page.errors, f"lesson {module.NUMBER}: {page.errors}"
+        finally:
+            page.stop()
+        # nothing listens any more (the scripted tab's closed connection may hold the port in TIME_WAIT a while)
+        assert _wait_port_free(port), f"lesson {module.NUMBER}: port {port} still listened on after stop()"

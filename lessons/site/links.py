@@ -7,10 +7,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from lessons._text import repo_path, source
+from lessons._text import MD_LINK, repo_path, source
 
-MD_LINK = re.compile(r"(!?)\[((?:[^\]\\]|\\.)*)\]\(([^)\s]+)\)")
-"""A Markdown link or image: (bang, text, target)."""
 DATA = (".csv", ".json", ".png", ".svg")
 """Files a link may point at that the site copies into files/."""
 PARTIAL = {"README.md"}

@@ -73,8 +73,10 @@ def link_first_uses(body: str, terms: list[Term], page: str = "glossary.html") -
             out.append(chunk)
             continue
         while depth == 0 and chunk:
-            hits = [(p.search(chunk), t) for t, p in patterns if t.words.lower() not in done]
-            hits = [(h, t) for h, t in hits if h is not None]
+            hits: list[tuple[re.Match[str], Term]] = []
+            for t, p in patterns:
+                if t.words.lower() not in done and (found := p.search(chunk)) is not None:
+                    hits.append((found, t))
             if not hits:
                 break
             h, t = min(hits, key=lambda ht: (ht[0].start(), -len(ht[1].words)))
