@@ -28,6 +28,15 @@ CHROMIUM_ARGS = [
 ]
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The quick tier (``-m "not slow"``) holds no browser and no server: a test that asks for ``browser`` or ``app``
+    without the ``slow`` marker is a collection error, not a slow quick tier."""
+    serving = {"browser", "app"}
+    unmarked = [i.nodeid for i in items if serving & set(getattr(i, "fixturenames", ())) and i.get_closest_marker("slow") is None]
+    if unmarked:
+        raise pytest.UsageError("mark these @pytest.mark.slow (they start a browser or the app): " + ", ".join(unmarked))
+
+
 @pytest.fixture(scope="session")
 def browser() -> Iterator[object]:
     """A Playwright Chromium browser (Debian's /usr/bin/chromium, headless)."""

@@ -484,6 +484,7 @@ def test_cli_refuses_a_bad_rate(capsys: pytest.CaptureFixture[str]) -> None:
     assert "--rate" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_python_dash_m_app_answers_help() -> None:
     out = subprocess.run([sys.executable, "-m", "app", "--help"], capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert out.returncode == 0 and "--shared" in out.stdout and "--robot" in out.stdout
@@ -497,6 +498,7 @@ def test_dockerfile_installs_the_package_and_serves_on_8080() -> None:
     assert cmd and "vpp-app" in cmd[-1] and "0.0.0.0" in cmd[-1] and "8080" in cmd[-1]
 
 
+@pytest.mark.slow
 def test_the_server_stops_and_frees_its_port() -> None:
     port = free_port()
     app = App(port=port).start()
@@ -506,6 +508,7 @@ def test_the_server_stops_and_frees_its_port() -> None:
     assert port_is_free(port)
 
 
+@pytest.mark.slow
 def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
     """The app's Lessons menu: a lesson's page starts on demand, serves its text, is reused, and stops with the app."""
     import urllib.request
@@ -540,6 +543,7 @@ def test_a_forged_menu_value_is_refused_with_the_choices() -> None:
         _choice(COMPARE_WITH, "VPP (proposed)", "compare with")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ["paper", "ur5"])
 def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) -> None:
     """The scene moves one node per joint, nested as the kinematic tree; each part hangs under its joint's node,
@@ -597,6 +601,7 @@ def test_every_drawn_part_of_the_arm_sits_where_pinocchio_places_it(robot: str) 
         server.stop()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ["paper", "ur5"])
 def test_the_arm_is_drawn_opaque_and_the_comparison_arm_translucent(robot: str) -> None:
     """viser draws any part given an opacity in its sorted transparent pass, where the translucent funnel box hid
@@ -621,6 +626,7 @@ def test_the_arm_is_drawn_opaque_and_the_comparison_arm_translucent(robot: str) 
         server.stop()
 
 
+@pytest.mark.slow
 def test_mesh_files_are_read_once_per_process() -> None:
     """A tab's UR5 (and a comparison arm) are built from meshes read once: a second build reads no file."""
     import viser
@@ -641,6 +647,7 @@ def test_mesh_files_are_read_once_per_process() -> None:
         server.stop()
 
 
+@pytest.mark.slow
 def test_the_compare_widgets_follow_a_comparison_switched_from_elsewhere() -> None:
     """A comparison switched on (or off) not by this panel's checkbox (another tab of a shared session, a script):
     the next frame ticks (or unticks) Compare and shows the law in "compare with", without restarting the run again."""
@@ -667,6 +674,7 @@ def test_the_compare_widgets_follow_a_comparison_switched_from_elsewhere() -> No
         server.stop()
 
 
+@pytest.mark.slow
 def test_the_figures_of_a_comparison_that_stopped_say_where_they_end() -> None:
     """Classical PPC as the comparison fails under a 100 N push: the readout's peak |Fc| and largest |e| of that law
     cover its run until it stopped, and its line says when (the lane's own time); the chosen law's line does not."""

@@ -21,6 +21,8 @@ from app.scripted import free_port, wait_for
 from app.serve.server import App
 from vpp.records import RunResult
 
+pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
+
 LOAD_S = 60.0
 
 

@@ -20,6 +20,8 @@ from test_app_browser import LOAD_S, open_page, push_button, wait_for
 from app.page.plots import X_TITLE
 from app.serve.server import App
 
+pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
+
 V_TITLE = "potential V(x)"
 TABBED = {  # control label -> the tab it is folded in (None: always shown)
     "pulse amplitude [N]": None,

@@ -30,6 +30,8 @@ from app.scripted import CAMERA, TabThread, click, encode, free_port, get, updat
 from app.serve.front import Front
 from app.serve.relay import FIRST_MESSAGE_S
 
+pytestmark = pytest.mark.slow  # every test here starts the app (a front and its workers, or a worker) and attacks it
+
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
 

@@ -57,6 +57,7 @@ def test_pulse_with_no_push_a_length_and_plant_substeps(capsys) -> None:  # type
     assert d["steps"] == 1650  # a push's run ends 0.5 s after it (1.65 s)
 
 
+@pytest.mark.slow
 def test_threshold_json_contract(capsys) -> None:  # type: ignore[no-untyped-def]
     d = _json(capsys, ["threshold", "--json"])
     assert set(d) == {"threshold_n", "bracket_n", "duration_s"} and d["duration_s"] == 0.1
@@ -64,6 +65,7 @@ def test_threshold_json_contract(capsys) -> None:  # type: ignore[no-untyped-def
     assert d["threshold_n"] == lo and 0 < hi - lo <= 0.05
 
 
+@pytest.mark.slow
 def test_threshold_of_a_held_push(capsys) -> None:  # type: ignore[no-untyped-def]
     """--duration 1: a push held 1 s meets the steady-state balance, below the 0.1 s pulse's threshold, near Kv pi k / 4."""
     d = _json(capsys, ["threshold", "--duration", "1", "--json"])
@@ -71,6 +73,7 @@ def test_threshold_of_a_held_push(capsys) -> None:  # type: ignore[no-untyped-de
     assert 9.0 < d["threshold_n"] < 10.0
 
 
+@pytest.mark.slow
 def test_stability_json_has_the_margins(capsys) -> None:  # type: ignore[no-untyped-def]
     d = _json(capsys, ["stability", "--json"])
     assert {"spectral_radius", "stable", "critical_k", "critical_rate_hz", "critical_mode_abs", "critical_mode_lambda"} <= set(d)
@@ -133,6 +136,7 @@ def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "vpp", *argv], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_the_cli_warns_exactly_when_the_sampled_loop_is_unstable() -> None:
     """The warning follows vpp.sampling's spectral radius: k = 0.8 at 1 kHz (1.14) and the stiff impedance at 1 kHz (1.32)
     warn; the paper's k = 0.4 (0.988) and the stiff impedance at 10 kHz do not. stdout stays one JSON object."""

@@ -51,6 +51,7 @@ def test_the_image_runs_as_a_user_checks_its_health_and_copies_only_the_package(
     assert set(copied) <= {"pyproject.toml", "README.md", "vpp", "app", "lessons"}
 
 
+@pytest.mark.slow
 def test_the_healthcheck_command_passes_on_a_running_app_and_fails_without_one() -> None:
     text = (ROOT / "Dockerfile").read_text().replace("\\\n", " ")
     (line,) = [ln for ln in text.splitlines() if ln.startswith("HEALTHCHECK")]
@@ -79,6 +80,7 @@ def test_the_compose_file_runs_the_image_behind_haproxy() -> None:
     assert "apt-get install" in lb and "haproxy" in lb and "haproxy.cfg" in lb
 
 
+@pytest.mark.slow
 def test_the_shipped_haproxy_config_is_valid() -> None:
     out = subprocess.run([haproxy(), "-c", "-f", str(ROOT / "deploy" / "haproxy.cfg")], capture_output=True, text=True, timeout=30)
     assert out.returncode == 0, out.stdout + out.stderr
@@ -148,6 +150,7 @@ def tabs_on(port: int) -> int:
     return int(json.loads(get(port, "/healthz")[2])["tabs"])
 
 
+@pytest.mark.slow
 def test_haproxy_spreads_tabs_over_two_instances_and_survives_one_killed(balanced: Balanced) -> None:
     lb_port, ports, apps = balanced
     first = [live(lb_port) for _ in range(4)]

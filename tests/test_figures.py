@@ -50,6 +50,7 @@ def reduced(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     return {"rc": rc, "out": out, "stdout": stdout.getvalue(), "stderr": stderr.getvalue(), "figures": saved}
 
 
+@pytest.mark.slow
 def test_reduced_set_writes_every_file(reduced: dict[str, Any]) -> None:
     """Every file of the issue's list exists and is non-empty; PNGs are PNGs."""
     assert reduced["rc"] == 0
@@ -61,6 +62,7 @@ def test_reduced_set_writes_every_file(reduced: dict[str, Any]) -> None:
     assert set(reduced["figures"]) == {n for n in FILES if n.endswith(".png")}
 
 
+@pytest.mark.slow
 def test_json_is_one_object_and_stderr_has_no_progress(reduced: dict[str, Any]) -> None:
     """--json: exactly one JSON object on stdout; no progress bar when stderr is not a terminal."""
     data = json.loads(reduced["stdout"])
@@ -71,6 +73,7 @@ def test_json_is_one_object_and_stderr_has_no_progress(reduced: dict[str, Any]) 
     assert reduced["stderr"] == ""
 
 
+@pytest.mark.slow
 def test_csv_columns_match_plotted_data(reduced: dict[str, Any]) -> None:
     """Each data curve of each PNG is, point for point, two columns of the CSV named in its gid."""
     checked = 0
@@ -88,6 +91,7 @@ def test_csv_columns_match_plotted_data(reduced: dict[str, Any]) -> None:
     assert checked >= 20
 
 
+@pytest.mark.slow
 def test_fig6_csv_is_the_sweep(reduced: dict[str, Any]) -> None:
     """fig6.csv holds the sweep of summary.json: same amplitudes, stiffness and modes."""
     s = json.loads((reduced["out"] / "summary.json").read_text(encoding="utf-8"))
@@ -102,6 +106,7 @@ def _summary(path: Path) -> Summary:
     return Summary.from_json(json.loads(path.read_text(encoding="utf-8")))
 
 
+@pytest.mark.slow
 def test_summary_json_round_trips_through_the_typed_summary(reduced: dict[str, Any]) -> None:
     """summary.json -> Summary -> JSON gives back the same object, key order included."""
     raw = json.loads((reduced["out"] / "summary.json").read_text(encoding="utf-8"))
@@ -110,6 +115,7 @@ def test_summary_json_round_trips_through_the_typed_summary(reduced: dict[str, A
     assert json.dumps(again, indent=2, ensure_ascii=False) == json.dumps(raw, indent=2, ensure_ascii=False)
 
 
+@pytest.mark.slow
 def test_reproduction_rows_come_from_summary(reduced: dict[str, Any]) -> None:
     """REPRODUCTION.md is the rendering of summary.json: its table rows are the stored claims, and the
     claims are recomputed identically from the stored numbers."""
@@ -156,6 +162,7 @@ FALSIFIED = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cid, changes", FALSIFIED, ids=[f"{c}-{next(iter(ch))}" for c, ch in FALSIFIED])
 def test_each_judge_fails_when_its_claim_is_false(reduced: dict[str, Any], cid: str, changes: dict[str, Any]) -> None:
     """Each judge passes on the measured summary and fails on the same summary with the claim made false."""
@@ -167,6 +174,7 @@ def test_each_judge_fails_when_its_claim_is_false(reduced: dict[str, Any], cid: 
     assert not judge(s).passed
 
 
+@pytest.mark.slow
 def test_force_level_estimate_is_reported_not_judged(reduced: dict[str, Any]) -> None:
     """Claim 6 keeps the three levels apart: an estimate above the measured threshold does not change the verdict,
     and the row quotes the proven, estimated and measured numbers of the summary."""
@@ -181,6 +189,7 @@ def test_force_level_estimate_is_reported_not_judged(reduced: dict[str, Any]) ->
     assert t.a_posteriori.pulse_10n_certified and not t.a_posteriori.pulse_40n_certified
 
 
+@pytest.mark.slow
 def test_reduced_claims_that_do_not_depend_on_the_reduction(reduced: dict[str, Any]) -> None:
     """Fig. 4/5/6/7 claims hold on the reduced set too (10 N nominal, 40 N out and back, two clusters, VPP lowest force)."""
     s = _summary(reduced["out"] / "summary.json")

@@ -23,6 +23,8 @@ import pytest
 from app.scripted import TabThread, click, free_port, get, port_is_free, update, wait_for
 from app.serve.front import Front
 
+pytestmark = pytest.mark.slow  # every test here starts the front (python -m app: worker and lesson processes)
+
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = "s3cret-classroom"
 COOKIE: dict[str, str] = {}  # the cookie the token's address sets (a digest with an expiry), filled by the fixture

@@ -22,7 +22,12 @@ ROOT = Path(__file__).resolve().parents[1]
 SECTIONS = ("## The picture", "## The live experiment", "## Exercises", "## Recap", "Proven, estimated, measured", "<details>")
 
 
-@pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
+@pytest.mark.parametrize(
+    "number",
+    # 1 and 7 bisect thresholds, 9 the critical k and rate, 8 sweeps Fig. 6 (20 s): slow
+    [pytest.param(n, marks=pytest.mark.slow) if n in (1, 7, 8, 9) else n for n, _ in LESSONS],
+    ids=[name for _, name in LESSONS],
+)
 def test_lesson_check_holds_and_its_text_quotes_what_it_measured(number: int) -> None:
     """Lesson N's check asserts its claims (CheckFailed otherwise), and every number its text quotes is what the check measured.
 
@@ -51,7 +56,11 @@ def test_a_quoted_number_is_compared_within_the_precision_the_text_gives_it() ->
     assert stale(text, {"a": "10.73", "b": "87"}, {"a": 10.7252, "b": 87.0}) == ["a: quoted 10.72, measured 10.73"]
 
 
-@pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
+@pytest.mark.parametrize(
+    "number",
+    [pytest.param(n, marks=pytest.mark.slow) if n == 7 else n for n, _ in LESSONS],  # lesson 7's figures bisect thresholds: slow
+    ids=[name for _, name in LESSONS],
+)
 def test_every_image_a_lesson_shows_exists_and_its_figures_make_the_ones_it_references(number: int, tmp_path: Path) -> None:
     """Every image a text embeds is a file the package ships (read through importlib.resources, as an installed package
     reads it); a lesson with figures() makes every lessons/figures/ PNG its text embeds.
@@ -127,6 +136,7 @@ def test_failed_claims_give_a_clear_message_and_exit_code(capsys: pytest.Capture
     assert "FAILED" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_cli_check_and_list_in_a_subprocess() -> None:
     """`python -m lessons.l03_potential --check` exits 0; `python -m lessons --list` lists all lessons; a bad number exits 2."""
     done = subprocess.run([sys.executable, "-m", "lessons.l03_potential", "--check"], cwd=ROOT, capture_output=True, text=True, timeout=60)
@@ -161,6 +171,7 @@ def _wait_port_free(port: int, timeout: float = 10.0) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
     """Lesson 1's page on 127.0.0.1 shows its Markdown and the readout its worker computed, reacts to a slider; stop() frees the port."""
     module = load(1)
@@ -187,6 +198,7 @@ def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
     assert _wait_port_free(port), f"port {port}: the lesson server still listens after page.stop()"
 
 
+@pytest.mark.slow
 @pytest.mark.slow
 def test_pages_build_headless() -> None:
     """Every lesson page builds for a tab (a scripted one: widgets, plots, the arm) and stops cleanly without a browser."""

@@ -44,6 +44,7 @@ def measured_threshold() -> Threshold:
     return threshold(robot=ROBOT)
 
 
+@pytest.mark.slow
 def test_threshold_near_the_papers_12N(measured_threshold: Threshold) -> None:
     """'approximately 12 N' (the paper's 0.1 s pulse): bisection to 0.05 N; accepted within +-25 % of 12 N (measured: 10.72 N)."""
     th = measured_threshold
@@ -51,6 +52,7 @@ def test_threshold_near_the_papers_12N(measured_threshold: Threshold) -> None:
     assert 0.75 * PAPER_THRESHOLD_N <= th.threshold_n <= 1.25 * PAPER_THRESHOLD_N
 
 
+@pytest.mark.slow
 def test_theorem2_proven_level_is_sufficient_and_the_check_agrees_with_the_runs(measured_threshold: Threshold) -> None:
     """Theorem 2's proven level (41) lies below the measured threshold, and a pulse of that size is nominal and
     certified a posteriori (max|s_i| <= pi k / 4); the first pulse above the threshold leaves the funnel and the
@@ -64,6 +66,7 @@ def test_theorem2_proven_level_is_sufficient_and_the_check_agrees_with_the_runs(
     assert not m.nominal and not certificate(res, g).certified
 
 
+@pytest.mark.slow
 def test_the_threshold_depends_on_the_push_duration(measured_threshold: Threshold) -> None:
     """The 0.1 s pulse is helped by its transient (s lags -Fc / Kv): a push held 1 s leaves the funnel lower, at the
     steady-state balance, within 1 % of the estimate Kv pi k / 4; a 0.05 s pulse needs more."""
@@ -74,6 +77,7 @@ def test_the_threshold_depends_on_the_push_duration(measured_threshold: Threshol
     assert abs(held.threshold_n / estimate - 1.0) < 0.01
 
 
+@pytest.mark.slow
 def test_threshold_is_tuned_by_k() -> None:
     """Remark 1 / Section IV: 'this level can be regulated by changing the value of k' (k = 0.6 vs 0.4)."""
     low = threshold(robot=ROBOT, tol=0.2).threshold_n
@@ -93,6 +97,7 @@ def walls_10khz():  # type: ignore[no-untyped-def]
     }
 
 
+@pytest.mark.slow
 def test_fig7_peak_force_order(walls_10khz) -> None:  # type: ignore[no-untyped-def]
     """Fig. 7: VPP has the lowest interaction force; switched (both delays) below the stiff impedance."""
     f = {k: v.peak_force_n for k, v in walls_10khz.items()}

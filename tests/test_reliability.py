@@ -67,6 +67,7 @@ def settle(seconds: float = 0.4) -> None:
 
 
 # ----------------------------------------------------------------------------- only values, of the widget's type
+@pytest.mark.slow
 def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: App, caplog: pytest.LogCaptureFixture) -> None:
     with opened_tab(app) as (tab, s):
         speed = tab.tab.uuid["speed"]
@@ -81,6 +82,7 @@ def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: A
         assert s.speed == 0.5  # the widget still works
 
 
+@pytest.mark.slow
 def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App) -> None:
     """--shared: a forged {"update_cb": ...} used to make the shared slider ignore every tab until restart."""
     with opened_tab(shared) as (a, s), opened_tab(shared) as (b, _):
@@ -104,6 +106,7 @@ def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App
         (1e308, "between"),
     ],
 )
+@pytest.mark.slow
 def test_a_bad_slider_value_is_refused_with_a_notification(app: App, value: Any, why: str) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid["speed"], value=value))
@@ -112,6 +115,7 @@ def test_a_bad_slider_value_is_refused_with_a_notification(app: App, value: Any,
         assert s.speed == 1.0
 
 
+@pytest.mark.slow
 def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
     with opened_tab(app) as (tab, s):
         u = tab.tab.uuid
@@ -128,6 +132,7 @@ def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
         assert "takes 3 values" in bodies and "has no option" in bodies
 
 
+@pytest.mark.slow
 def test_a_disabled_widget_takes_no_value(app: App) -> None:
     """The timeline slider is disabled while the run plays: a forged update is refused."""
     with opened_tab(app) as (tab, s):
@@ -136,6 +141,7 @@ def test_a_disabled_widget_takes_no_value(app: App) -> None:
         assert s.scrub_t is None
 
 
+@pytest.mark.slow
 def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
     with opened_tab(app) as (a, sa), opened_tab(app) as (b, sb):
         assert a.tab.uuid["speed"] != b.tab.uuid["speed"]
@@ -147,6 +153,7 @@ def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
         assert sa.speed == 0.3 and sb.speed == 1.0  # tabs are isolated
 
 
+@pytest.mark.slow
 def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
     """(1e308, 1e308, 1e308) has an infinite norm: normalised it was (0, 0, 0), a push accepted silently."""
     with pytest.raises(InvalidParameter, match="too large"):
@@ -162,6 +169,7 @@ def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
 
 
 # ----------------------------------------------------------------------------- what a refusal costs
+@pytest.mark.slow
 def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCaptureFixture) -> None:
     """A string of 60 kB (under the size limit) as a slider value, 50 times: a few short lines, not 3 MB of log."""
     with opened_tab(app) as (tab, _):
@@ -174,6 +182,7 @@ def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCa
         assert len([r for r in caplog.records if "refused" in r.getMessage()]) <= guard.LOG_BURST + 1
 
 
+@pytest.mark.slow
 def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
     with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
         a.send(update(a.tab.uuid["speed"], value="x" * (guard.MAX_MESSAGE_BYTES + 1)))
@@ -187,6 +196,7 @@ def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
         assert sb.speed == 0.5
 
 
+@pytest.mark.slow
 def test_malformed_msgpack_closes_only_its_sender(app: App) -> None:
     with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
         a.send(b"\xc1\xff not msgpack")
@@ -196,6 +206,7 @@ def test_malformed_msgpack_closes_only_its_sender(app: App) -> None:
         assert sb.t > t0
 
 
+@pytest.mark.slow
 def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
@@ -205,6 +216,7 @@ def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
 
 
 # ----------------------------------------------------------------------------- how fast
+@pytest.mark.slow
 def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
     """500 forged obstacle clicks at once add about one obstacle per CLICK_EVERY_S; 200 slider values end at the last."""
     with opened_tab(app) as (tab, s):
@@ -218,6 +230,7 @@ def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
         assert 1 <= n <= elapsed / guard.CLICK_EVERY_S + 2
 
 
+@pytest.mark.slow
 def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
     """A tab that closes mid-tick (its disconnect callback runs while the ticker is between two sessions) must not
     stop the ticker: every other tab of the process depends on it. Reproduced deterministically: the first
@@ -257,6 +270,7 @@ def test_fair_share_slows_only_the_sessions_over_their_share() -> None:
     assert 0.1 + f["h1"] * 1.0 + f["h2"] * 2.0 == pytest.approx(0.6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label, values", [("Spring obstacle", None), ("robot", "ur5,paper")])
 def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: str, values: str | None) -> None:
     """The issue's attack: 10,000 forged "Spring obstacle" clicks from one tab (another process); and 10,000 robot
@@ -290,6 +304,7 @@ def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: s
 
 
 # ----------------------------------------------------------------------------- HTTP and sockets
+@pytest.mark.slow
 def test_no_file_leaks_through_path_traversal(app: App) -> None:
     assert app.server is not None
     port = app.server.get_port()
@@ -301,6 +316,7 @@ def test_no_file_leaks_through_path_traversal(app: App) -> None:
         assert answer.startswith(b"HTTP/1.1 404") or answer.startswith(b"HTTP/1.1 400"), answer[:40]
 
 
+@pytest.mark.slow
 def test_idle_sockets_do_not_block_a_real_tab(app: App) -> None:
     assert app.server is not None
     idle = [socket.create_connection(("127.0.0.1", app.server.get_port()), timeout=5) for _ in range(200)]
@@ -314,6 +330,7 @@ def test_idle_sockets_do_not_block_a_real_tab(app: App) -> None:
             c.close()
 
 
+@pytest.mark.slow
 def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -> None:
     """The connect callback builds the view while the tab may already be gone (its disconnect callback then
     finds nothing to drop): replayed deterministically, the tab closes inside the build. No session is left."""
@@ -339,6 +356,7 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -
         tab.stop()
 
 
+@pytest.mark.slow
 def test_connect_churn_frees_the_sessions(app: App) -> None:
     before = len(app.sessions)
     for _ in range(30):
@@ -350,6 +368,7 @@ def test_connect_churn_frees_the_sessions(app: App) -> None:
     assert len(app.sessions) == before
 
 
+@pytest.mark.slow
 def test_the_page_itself_is_served(app: App) -> None:
     assert app.server is not None
     with urllib.request.urlopen(f"http://127.0.0.1:{app.server.get_port()}/", timeout=10) as r:

@@ -213,6 +213,7 @@ def test_the_session_hands_out_copies_of_both_lanes() -> None:
 # ---------------------------------------------------------------------- "Save replay" from a live tab
 
 
+@pytest.mark.slow
 def test_save_replay_downloads_a_replay_of_the_tab_that_plays_offline(browser: Any, app: Any, tmp_path: Path) -> None:
     from test_app_browser import open_page, open_tab, push_button
 

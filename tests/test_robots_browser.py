@@ -17,6 +17,8 @@ from app.scripted import TabThread, free_port, wait_for
 from app.serve.server import App
 from vpp.robot import robot_names
 
+pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
+
 LOAD_S = 90.0
 SHOTS = Path("/tmp/vpp-screenshots")
 

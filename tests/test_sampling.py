@@ -146,6 +146,7 @@ def test_decoupled_model_equals_the_full_one() -> None:
     )
 
 
+@pytest.mark.slow
 def test_the_margins_straddle_the_unit_circle_and_the_simulation_agrees() -> None:
     """critical_k and critical_rate_hz (bisected on the linearised model) sit where the radius crosses 1, the decoupled
     loops give the full radius over every pose, and the simulated arm is unstable just below the critical rate, stable above."""
@@ -182,6 +183,7 @@ def test_stability_command_json_contract() -> None:
         stability_command("vpp", 1000.0, ROBOT, k=-1.0)
 
 
+@pytest.mark.slow
 def test_cli_stability_subcommand() -> None:
     """`vpp stability --controller NAME --control-rate HZ [gains] --json` prints spectral_radius and stable; bad input exits 2."""
     import json

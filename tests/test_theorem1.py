@@ -68,6 +68,7 @@ def _disturbances(delta: float, seed: int) -> list:
     ]
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None)
 @given(
     st.floats(min_value=0.1, max_value=2.0),
