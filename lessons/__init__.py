@@ -10,6 +10,7 @@ import importlib
 from types import ModuleType
 
 LESSONS: tuple[tuple[int, str], ...] = (
+    (0, "l00_toolkit"),
     (1, "l01_funnel"),
     (2, "l02_barrier"),
     (3, "l03_potential"),
@@ -24,11 +25,11 @@ LESSONS: tuple[tuple[int, str], ...] = (
 
 
 def load(number: int) -> ModuleType:
-    """The module of lesson ``number`` (1-based)."""
+    """The module of lesson ``number`` (0: the toolkit, then 1-9)."""
     for n, name in LESSONS:
         if n == number:
             return importlib.import_module(f"lessons.{name}")
-    raise KeyError(f"no lesson {number}; there are {len(LESSONS)} (1-{LESSONS[-1][0]})")
+    raise KeyError(f"no lesson {number}; there are {len(LESSONS)} ({LESSONS[0][0]}-{LESSONS[-1][0]})")
 
 
 def modules() -> list[ModuleType]:

@@ -11,12 +11,14 @@ import numpy as np
 from scipy.optimize import brentq
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter
 from vpp.experiments import paper_pulse, pulse_experiment, threshold
 from vpp.invariant_set import max_disturbance_with_ks
 from vpp.performance import Performance
 from vpp.robot import load
+from vpp.simulation import SimConfig
 from vpp.theorem2 import force_level_estimate, initial_error
 
 if TYPE_CHECKING:
@@ -24,7 +26,29 @@ if TYPE_CHECKING:
 
 NUMBER = 1
 TITLE = "The funnel"
+CONTINUOUS = SimConfig(control_dt=2.5e-4, substeps=1, integrator="rk4", continuous=True)
+"""Continuous-time control: the law re-evaluated at every RK4 stage of a 0.25 ms step (the reference lesson 7 uses for (36))."""
 MARKDOWN = "01_funnel.md"
+
+
+EXERCISES = (
+    Exercise(
+        "l01_design_l",
+        "The smallest funnel rate l [1/s] for which rho(0.95 s) <= 1.1 rho_inf, with rho0 = 20 mm, rho_inf = 1 mm:",
+        lambda: brentq(lambda l: Performance(l=l).rho(0.95) - 1.1 * Performance().rho_inf, 0.1, 100.0, xtol=1e-12),
+        tol=0.02,
+        unit="1/s",
+        hint="(rho0 - rho_inf) exp(-0.95 l) = 0.1 rho_inf",
+    ),
+    Exercise(
+        "l01_rho_01",
+        "rho(0.1 s) [mm] of the paper's funnel (rho0 = 20 mm, rho_inf = 1 mm, l = 20 1/s):",
+        lambda: 1e3 * float(Performance().rho(0.1)),
+        tol=0.01,
+        unit="mm",
+        hint="rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf",
+    ),
+)
 
 
 def design_l(perf: Performance, within: float, by: float) -> float:
@@ -87,6 +111,17 @@ def check() -> list[str]:
     back_txt = f"{back:.3f} s" if back is not None else "never"
     c.claim(back is not None and 0.0 < back < 1.5 and not bool(r40.mode[-1].any()), f"... and back to nominal {back_txt} after the pulse")
     c.value("back40", back if back is not None else float("nan"), "{:.2f}")
+    # the 40 N figures are 1 kHz numbers (zero-order hold): continuous-time control yields a little less
+    m40c, _ = pulse_experiment(40.0, robot=robot, config=CONTINUOUS)
+    drop = 1.0 - m40c.max_abs_x[0] / m40.max_abs_x[0]
+    c.claim(
+        0.0 < drop < 0.05,
+        f"40 N with continuous-time control (law at every RK4 stage, 0.25 ms): max|x_x| = {m40c.max_abs_x[0]:.1f},"
+        f" {100 * drop:.1f} % below the 1 kHz run's {m40.max_abs_x[0]:.1f}",
+    )
+    c.value("x40_ct", m40c.max_abs_x[0], "{:.1f}")
+    c.value("x40_1k", m40.max_abs_x[0], "{:.1f}")
+    c.value("x40_drop_pct", 100 * drop, "{:.1f}")
     th = threshold(robot=robot, tol=0.01)
     lo, hi = th.bracket_n
     c.claim(
@@ -115,6 +150,8 @@ def check() -> list[str]:
         m11.nominal and not m12.nominal and not m11_tight.nominal,
         "rho_inf = 5 mm: 11 N stays nominal (it leaves with rho_inf = 1 mm), 12 N does not: the threshold moves, far from fivefold",
     )
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

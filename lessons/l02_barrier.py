@@ -9,12 +9,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
+from scipy.optimize import brentq
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from vpp.controllers import VPPGains
 from vpp.errors import FunnelViolation, SimulationDiverged
-from vpp.experiments import paper_pulse, pulse_metrics
+from vpp.experiments import paper_pulse
 from vpp.laws import make_controller
+from vpp.pulse_metrics import pulse_metrics
 from vpp.robot import Robot, load
 from vpp.simulation import RunResult, SimConfig, Simulation
 from vpp.transformation import h, ppc_epsilon
@@ -25,6 +28,25 @@ if TYPE_CHECKING:
 NUMBER = 2
 TITLE = "Why not a barrier"
 MARKDOWN = "02_barrier.md"
+
+
+EXERCISES = (
+    Exercise(
+        "l02_x10",
+        "At which |x| is the barrier's slope eps'(x) ten times the field's largest slope h'(0)?",
+        lambda: brentq(lambda x: (float(ppc_epsilon(x + 1e-7)) - float(ppc_epsilon(x - 1e-7))) / 2e-7 - 10.0 * np.pi**2 / 4, 0.5, 0.999),
+        tol=0.002,
+        hint="eps'(x) = h'(0) / (1 - x^2)",
+    ),
+    Exercise(
+        "l02_eps_half",
+        "The barrier's transformed error at half the funnel, eps(0.5) = (pi^2/4) artanh(0.5):",
+        lambda: float(ppc_epsilon(0.5)),
+        tol=0.005,
+        hint="artanh(x) = ln((1 + x)/(1 - x)) / 2",
+    ),
+)
+
 
 PLANT_STEPS = (1e-3, 5e-4, 2.5e-4)
 """Plant integration steps [s] over which step-sensitive numbers are quoted (a range, or a value once converged)."""
@@ -101,6 +123,17 @@ def check() -> list[str]:
     v_edge, p_edge = barrier_slopes(robot, 1.0 - 1e-6)
     c.claim(p_edge > 5.0 * v_edge, f"at |x| = 1 - 1e-6 the barrier commands {p_edge / v_edge:.1f}x the field's velocity")
     c.value("ratio_edge", p_edge / v_edge, "{:.1f}")
+    # how the ratio is formed: both commands share the linear term ks e = ks rho x (alpha = 0 at rho = rho_inf)
+    g0, rho_b, xe0 = VPPGains(), 1e-3, 1.0 - 1e-6
+    lin = g0.ks * rho_b * xe0
+    formed = (lin + g0.k * float(ppc_epsilon(xe0))) / (lin + g0.k * float(h(xe0)))
+    c.claim(
+        abs(formed / (p_edge / v_edge) - 1.0) < 1e-6,
+        f"... = (ks rho x + k eps(x)) / (ks rho x + k h(x)) = {formed:.1f} at rho = 1 mm;"
+        f" eps/h itself is {float(ppc_epsilon(xe0) / h(xe0)):.2e}",
+    )
+    c.value("eps_over_h", float(ppc_epsilon(xe0) / h(xe0)), "{:.1e}")
+    c.value("eps_edge", float(ppc_epsilon(xe0)), "{:.1f}")
     d = 1e-9
     xe = 1.0 - 1e-6
     slope = float((ppc_epsilon(xe + d) - ppc_epsilon(xe - d)) / (2 * d))
@@ -178,6 +211,8 @@ def check() -> list[str]:
         mv = pulse_metrics(res_v, paper_pulse(a), "x") if fv_ is None else None
         back.append(mv is not None and mv.back_to_nominal_s is not None)
     c.claim(all(back), "VPP runs the 30, 50 and 80 N pushes to the end and returns to nominal after each")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

@@ -10,11 +10,30 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from vpp.transformation import C_H, H_M, T, T_prime, V, h, h_prime
 
 NUMBER = 3
 TITLE = "A potential that lets go"
 MARKDOWN = "03_potential.md"
+
+
+EXERCISES = (
+    Exercise(
+        "l03_half",
+        "The smallest x in (0, 1) where the field is at half its peak, h(x) = h_M / 2:",
+        lambda: brentq(lambda v: float(h(v)) - H_M / 2, 0.0, 0.5, xtol=1e-14),
+        tol=0.002,
+        hint="sin(pi x) = 1/2",
+    ),
+    Exercise(
+        "l03_slope",
+        "The field's slope at the origin, h'(0) (a pure number):",
+        lambda: float(h(1e-6)) / 1e-6,
+        tol=0.005,
+        hint="h(x) = (pi/4) sin(pi x) for |x| < 1",
+    ),
+)
 
 
 def check() -> list[str]:
@@ -67,6 +86,8 @@ def check() -> list[str]:
     c.claim(max(abs(j) for j in jump) < 1e-8, "h is continuous at +-1 (it goes to 0 from inside)")
     hp_in, hp_out = float(h_prime(1 - 1e-9)), float(h_prime(1 + 1e-9))
     c.claim(abs(hp_in + C_H) < 1e-6 and hp_out == 0.0, f"h' is not: it jumps from {hp_in:.4f} = -pi^2/4 to {hp_out} at x = 1")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

@@ -10,6 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import balance, invariant_set, invariant_set_numeric, max_disturbance, max_disturbance_with_ks
 from vpp.performance import Performance
@@ -19,6 +20,26 @@ from vpp.transformation import h
 NUMBER = 4
 TITLE = "Theorem 1"
 MARKDOWN = "04_theorem1.md"
+
+
+EXERCISES = (
+    Exercise(
+        "l04_smallest_k",
+        "The smallest k [m/s] for which x stays below 0.1 under a constant Delta = 0.2 m/s (by (24)):",
+        lambda: design_k(0.2, 0.1),
+        tol=0.005,
+        unit="m/s",
+        hint="require ell = arcsin(4 Delta/(pi k))/pi <= 0.1",
+    ),
+    Exercise(
+        "l04_ell",
+        "ell of (24) for Delta = 0.2 m/s, k = 0.4 m/s (the size of the set x settles in):",
+        lambda: invariant_set(0.2, 0.4).ell,
+        tol=0.001,
+        hint="ell = arcsin(4 Delta/(pi k))/pi",
+    ),
+)
+
 
 KS = 5.0
 FUNNEL = Performance()  # rho0 = 20 mm, rho_inf = 1 mm, l = 20 1/s
@@ -149,6 +170,8 @@ def check() -> list[str]:
     c.value("k_design", k_min, "{:.3f}")
     c.value("x_design", x_at, "{:.4f}")
     c.value("x_design_low", x_below, "{:.4f}")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

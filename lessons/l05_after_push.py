@@ -11,6 +11,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from vpp.controllers import VPPGains
 from vpp.disturbances import Pulse
 from vpp.experiments import paper_pulse, pulse_experiment
@@ -18,6 +19,7 @@ from vpp.invariant_set import invariant_set_numeric, min_rho0, return_time
 from vpp.performance import Performance
 from vpp.robot import load
 from vpp.scalar import ScalarRun, simulate_scalar
+from vpp.simulation import SimConfig
 
 if TYPE_CHECKING:
     from lessons.shown import Replay
@@ -25,6 +27,27 @@ if TYPE_CHECKING:
 NUMBER = 5
 TITLE = "After the push"
 MARKDOWN = "05_after_push.md"
+
+
+EXERCISES = (
+    Exercise(
+        "l05_design_ks",
+        "The smallest ks [1/s] that brings x back from |x| = 50 into the funnel within 0.5 s (Remark 2):",
+        lambda: design_ks(50.0, 0.5),
+        tol=0.02,
+        unit="1/s",
+        hint="the return time is ln|x(te)| / ks",
+    ),
+    Exercise(
+        "l05_return",
+        "Remark 2's return time [s] from |x(te)| = 86.7 with ks = 5 1/s:",
+        lambda: return_time(86.7, 5.0),
+        tol=0.002,
+        unit="s",
+        hint="ln|x(te)| / ks",
+    ),
+)
+
 
 K = 0.4
 FUNNEL = Performance()
@@ -170,8 +193,20 @@ def check() -> list[str]:
     c.value("lag_ms", 1e3 * lag, "{:.0f}")
     c.value("rate", rate, "{:.2f}")
     c.value("s_off", float(res.s[i_off, 0]), "{:.2f}")
+    # these are 1 kHz numbers: with continuous-time control the same pulse carries x a little less far
+    m_ct, res_ct = pulse_experiment(40.0, robot=robot, config=SimConfig(control_dt=2.5e-4, substeps=1, integrator="rk4", continuous=True))
+    x_off_ct = float(abs(np.interp(t_off, res_ct.t, res_ct.x[:, 0])))
+    drop = 1.0 - x_off_ct / x_off
+    c.claim(
+        0.0 < drop < 0.05,
+        f"continuous-time control: |x_x| = {x_off_ct:.1f} at the push's end, {100 * drop:.1f} % below the 1 kHz run's {x_off:.1f}",
+    )
+    c.value("x_off_ct", x_off_ct, "{:.1f}")
+    c.value("x_off_drop_pct", 100 * drop, "{:.1f}")
     c.value("tau_lo_ms", 1e3 * float(lam[0]) / kv, "{:.0f}")
     c.value("tau_hi_ms", 1e3 * float(lam[-1]) / kv, "{:.0f}")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

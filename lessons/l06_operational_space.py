@@ -11,9 +11,11 @@ import viser.transforms as vtf
 from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from vpp.experiments import pulse_experiment
 from vpp.robot import Robot, load
 from vpp.simulation import run
+from vpp.task_inertia import task_poses
 from vpp.theorem2 import mp_eigen_range
 
 if TYPE_CHECKING:
@@ -22,6 +24,32 @@ if TYPE_CHECKING:
 NUMBER = 6
 TITLE = "The robot in operational space"
 MARKDOWN = "06_operational_space.md"
+
+
+def _end_accel() -> float:
+    """p''_x [m/s^2] of a 1 N push along x at the task's end pose, at rest: (Mp^-1)_xx (exercise 3's answer)."""
+    robot = load("paper")
+    return float(np.linalg.inv(robot.Mp(task_poses(robot)[-1]))[0, 0])
+
+
+EXERCISES = (
+    Exercise(
+        "l06_accel",
+        "The acceleration p''_x [m/s^2] of the hand at rest at the task's end pose under a 1 N push along x, gravity held:",
+        _end_accel,
+        tol=0.02,
+        unit="m/s^2",
+        hint="p'' = Mp^-1 F: read the xx entry of Mp^-1",
+    ),
+    Exercise(
+        "l06_lam_min",
+        "The smallest eigenvalue of Mp over the paper's task [kg]:",
+        lambda: mp_eigen_range(load("paper"))[0],
+        tol=0.002,
+        unit="kg",
+        hint="the page's readout at the end pose",
+    ),
+)
 
 
 def mp_dot(robot: Robot, q: np.ndarray, v: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -115,6 +143,8 @@ def check() -> list[str]:
     N = mp_dot(robot, res.q[i], res.qd[i]) - 2.0 * robot.Cp(res.q[i], res.qd[i])
     quad = max(abs(float(s @ N @ s)) / float(s @ s) / np.linalg.norm(N) for s in rng.normal(size=(20, 3)))
     c.claim(quad < 1e-6, f"hence s^T (Mp' - 2 Cp) s = 0 for any s (20 random s: max relative {quad:.1e})")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

@@ -12,13 +12,16 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from vpp.controllers import VPPGains
 from vpp.experiments import DURATIONS_S, Threshold, paper_pulse, pulse_experiment, threshold, threshold_by_duration
-from vpp.invariant_set import max_disturbance
+from vpp.invariant_set import max_disturbance, max_disturbance_with_ks
+from vpp.performance import Performance
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
 from vpp.simulation import RunResult, SimConfig, run
 from vpp.theorem2 import (
+    EIGEN_SAMPLES,
     a_posteriori,
     force_level_estimate,
     initial_s,
@@ -36,6 +39,33 @@ if TYPE_CHECKING:
 NUMBER = 7
 TITLE = "Theorem 2"
 MARKDOWN = "07_theorem2.md"
+
+
+def _levels() -> tuple[float, float]:
+    """(the paper's proven level (41), the sublevel set's) [N] on the paper's arm and gains."""
+    lam_min, lam_max = mp_eigen_range(load("paper"))
+    return proven_force_level(VPPGains(), lam_min, lam_max), invariance_force_level(VPPGains(), lam_min, lam_max)
+
+
+EXERCISES = (
+    Exercise(
+        "l07_inv",
+        "The force level [N] the invariance of a sublevel set of L proves, kv pi k / (4 sqrt(lam_M/lam_m)), on the paper's arm:",
+        lambda: _levels()[1],
+        tol=0.02,
+        unit="N",
+        hint="lam_m = 0.195 kg, lam_M = 2.57 kg, kv = 30 N s/m, k = 0.4 m/s",
+    ),
+    Exercise(
+        "l07_proven",
+        "The paper's proven level (41) [N], kv pi k / (8 sqrt(lam_M/lam_m)):",
+        lambda: _levels()[0],
+        tol=0.02,
+        unit="N",
+        hint="half of the sublevel set's",
+    ),
+)
+
 
 REFERENCE = SimConfig(control_dt=2.5e-4, substeps=1, integrator="rk4", continuous=True)
 """Continuous control (the law re-evaluated at every RK4 stage) at a 0.25 ms step: the reference for (36)."""
@@ -131,6 +161,7 @@ def check() -> list[str]:
     c.value("lam_max", lam_max, "{:.2f}")
     ratio = math.sqrt(lam_max / lam_min)
     c.value("sqrt_ratio", ratio, "{:.2f}")
+    c.value("eigen_poses", EIGEN_SAMPLES, "{:d}")
     for fe, r in ((10.0, r10), (40.0, r40)):
         tag = f"{fe:.0f}"
         s_norm = np.linalg.norm(r.s, axis=1)
@@ -212,18 +243,36 @@ def check() -> list[str]:
     th_d[0.1] = th
     c.note("measured thresholds: " + ", ".join(f"{d:g} s: {th_d[d]:.2f} N" for d in sorted(th_d)))
     c.claim(
-        th_d[0.05] > th > th_d[0.2] >= th_d[1.0] - 0.05 and abs(th_d[1.0] - th_d[2.0]) <= 0.1 and abs(th_d[1.0] / estimate - 1.0) < 0.03,
+        th_d[0.05] > th > th_d[0.2] >= th_d[1.0] - 0.05 and abs(th_d[1.0] - th_d[2.0]) <= 0.1 and abs(th_d[1.0] / estimate - 1.0) < 0.01,
         f"the threshold falls with the push's duration: {th_d[0.05]:.2f} N (0.05 s) > {th:.2f} (0.1 s) > {th_d[0.2]:.2f} (0.2 s);"
         f" held 1 s: {th_d[1.0]:.2f} N, 2 s: {th_d[2.0]:.2f} N, within 1 % of Kv pi k/4 = {estimate:.2f} N",
     )
     for d, key in ((0.05, "th_005"), (0.2, "th_02"), (1.0, "th_1"), (2.0, "th_2")):
-        c.value(key, th_d[d], "{:.1f}")
+        c.value(key, th_d[d], "{:.1f}" if d < 1.0 else "{:.2f}")
+    star = g.kv * max_disturbance_with_ks(g.k, g.ks, Performance().rho_inf)
+    c.claim(
+        estimate < th_d[1.0] <= star + 0.05 and estimate < th_d[2.0] <= star + 0.05,
+        f"held 1 s and 2 s the threshold ({th_d[1.0]:.2f}, {th_d[2.0]:.2f} N, bisected to 0.05 N) lies between Kv pi k/4 = {estimate:.2f} N"
+        f" and Kv Delta* = {star:.2f} N (Delta*: lesson 4's limit with ks)",
+    )
+    c.value("kv_dstar", star, "{:.2f}")
+    c.value("th_1_pct", 100.0 * (th_d[1.0] / estimate - 1.0), "{:.1f}")
     _, r105 = pulse_experiment(10.5, robot=robot, gains=g)
     c.claim(
         not bool(r105.mode.any()) and not theorem1_applies(r105.s, g, r105.x),
         f"10.5 N: nominal, yet max|s_i| = {np.max(np.abs(r105.s)):.3f} > pi k/4: the a-posteriori check is sufficient, not necessary",
     )
     c.value("ratio41", float(c.values["s_bound_10"]) / float(c.values["s_meas_10"]), "{:.0f}")
+    # (41) needs sup ||Fc||: right after the pulse Fc = 0 while s is not
+    after_pulse = (r10.t > paper_pulse(10.0).start) & (np.linalg.norm(r10.fc, axis=1) == 0.0)
+    s_free = float(np.max(np.linalg.norm(r10.s[after_pulse], axis=1)))
+    c.claim(
+        s_free > 1e-3,
+        f"10 N run: where Fc = 0 after the pulse began, ||s|| still reaches {s_free:.3f} m/s:"
+        " a bound with the instantaneous ||Fc|| (= 0 there)"
+        " would be false; (41) holds with sup ||Fc||",
+    )
+    c.value("s_free_after", s_free, "{:.3f}")
     _, r_half = pulse_experiment(5.0, robot=robot, gains=g)
     ap5 = a_posteriori(r_half.s, g, r_half.x)
     c.claim(ap5.holds, f"5 N: max|s_i| = {ap5.delta:.3f} m/s, varsigma2 = {ap5.varsigma2:.3f} >= |x(0)| = {ap5.x_start:.3f}: check passes")
@@ -233,6 +282,8 @@ def check() -> list[str]:
     st = zoh_stability("vpp", robot, g, control_rate=1000.0)
     c.value("crit_k", st.critical_k or math.nan, "{:.3f}")
     c.value("crit_rate", st.critical_rate_hz or math.nan, "{:.0f}")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

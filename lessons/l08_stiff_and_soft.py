@@ -10,7 +10,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from lessons._page import Claims, Page, lesson_main
-from vpp.controllers import VPPGains
+from lessons.exercises import Exercise
+from vpp.controllers import STIFF, VPPGains
 from vpp.disturbances import Pulse, SpringObstacle
 from vpp.experiments import paper_pulse, pulse_experiment, wall_experiment
 from vpp.laws import make_controller
@@ -19,9 +20,11 @@ from vpp.reproduce.sweep import amplitudes, clusters, sweep
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
 from vpp.simulation import RunResult, SimConfig, run
+from vpp.task_inertia import lambda_min_along_task
 from vpp.theorem2 import contact_stiffness, nominal_stiffness
 from vpp.trajectory import paper_trajectory
 from vpp.transformation import C_H
+from vpp.zoh_loop import mode_radii
 
 if TYPE_CHECKING:
     from lessons.shown import Replay
@@ -29,6 +32,27 @@ if TYPE_CHECKING:
 NUMBER = 8
 TITLE = "Stiff and soft at once"
 MARKDOWN = "08_stiff_and_soft.md"
+
+
+EXERCISES = (
+    Exercise(
+        "l08_kv_design",
+        "The Kv [N s/m] for a static nominal stiffness of 50 kN/m with k = 0.4 m/s, ks = 5 1/s, rho_inf = 1 mm:",
+        lambda: design_kv(5e4, VPPGains(), Performance()),
+        tol=0.2,
+        unit="N s/m",
+        hint="K = Kv (ks + k h'(0)/rho_inf), h'(0) = pi^2/4",
+    ),
+    Exercise(
+        "l08_stiffness",
+        "The static nominal stiffness Kv (ks + k h'(0)/rho_inf) [N/m] of the paper's gains (Kv = 30 N s/m):",
+        lambda: nominal_stiffness(VPPGains(), Performance()),
+        tol=50.0,
+        unit="N/m",
+        hint="h'(0) = pi^2/4",
+    ),
+)
+
 
 FAST = SimConfig(control_dt=1e-4)
 """10 kHz control: the paper's stiff impedance (Kd = 450) is unstable at 1 kHz zero-order hold on this arm."""
@@ -192,6 +216,22 @@ def check() -> list[str]:
     c.value("imp_e10k_um", 1e6 * e_fast, "{:.2f}")
     c.value("lam_min_imp", st1.lambda_min, "{:.3f}")
     c.value("imp_e1k_3s_mm", 1e3 * free_error(slow, 3.0), "{:.0f}")
+    # the 1 kHz radius depends on the pose: the task starts unstable, passes through stable poses, ends at its worst
+    t_task, lam_task = lambda_min_along_task(robot)
+    radii = mode_radii(-STIFF.kp / lam_task, -STIFF.kd / lam_task, 1e-3)
+    mid = radii < 1.0
+    c.claim(
+        radii[0] > 1.0 and bool(mid.any()) and abs(float(radii[-1]) - st1.spectral_radius) < 1e-3,
+        f"stiff impedance at 1 kHz along the task: radius {radii[0]:.3f} at the start (lambda_min {lam_task[0]:.3f} kg),"
+        f" {np.min(radii[mid]):.3f}-{np.max(radii[mid]):.3f} (stable) for {t_task[mid][0]:.1f}-{t_task[mid][-1]:.1f} s,"
+        f" {radii[-1]:.3f} at the end (the worst, quoted above): the growth in the first second is the start pose's",
+    )
+    c.value("imp_rad_start", float(radii[0]), "{:.2f}")
+    c.value("imp_rad_mid_lo", float(np.min(radii[mid])), "{:.3f}")
+    c.value("imp_rad_mid_hi", float(np.max(radii[mid])), "{:.3f}")
+    c.value("imp_mid_t0", float(t_task[mid][0]), "{:.1f}")
+    c.value("imp_mid_t1", float(t_task[mid][-1]), "{:.1f}")
+    c.value("imp_rad_end", float(radii[-1]), "{:.2f}")
     c.claim(e_vpp < 1e-5, f"VPP at 1 kHz tracks in free motion to {1e6 * e_vpp:.1f} um (t >= 0.3 s), deep inside its 1 mm funnel")
     c.value("vpp_e_um", 1e6 * e_vpp, "{:.1f}")
     # Fig. 7: the spring obstacle at 10 kHz control
@@ -220,6 +260,8 @@ def check() -> list[str]:
     )
     for t, key in ((1.1, "f11"), (2.0, "f20"), (2.5, "f25")):
         c.value(key, at[t], "{:.0f}")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 

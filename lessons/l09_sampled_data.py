@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from collections.abc import Sequence
@@ -12,16 +13,20 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
 from lessons._page import Claims, Page, lesson_main
+from lessons.exercises import Exercise
 from lessons.l02_barrier import attempt
 from vpp.controllers import VPPGains
 from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import is_nominal
 from vpp.performance import Performance
+from vpp.plant_trace import PlantTrace
+from vpp.records import RunResult
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
-from vpp.simulation import SimConfig, run
-from vpp.task_inertia import task_lambdas
-from vpp.zoh_loop import funnel_rate, mode_radii
+from vpp.simulation import SimConfig, run, run_traced
+from vpp.task_inertia import lambda_min_along_task, task_lambdas
+from vpp.trajectory import paper_trajectory
+from vpp.zoh_loop import funnel_rate, mode_radii, vpp_critical_k, vpp_critical_rate_hz, zoh_map
 
 if TYPE_CHECKING:
     from lessons.shown import Replay
@@ -30,7 +35,7 @@ NUMBER = 9
 TITLE = "Sampled data: the control rate"
 MARKDOWN = "09_sampled_data.md"
 
-RATES_HZ = (2000, 1000, 700, 500, 200, 100, 50)
+RATES_HZ = (2000, 1000, 700, 575, 570, 500, 200, 100, 50)
 PLANT_STEPS = (1e-3, 5e-4, 2.5e-4)
 """Plant integration steps [s] over which step-sensitive numbers are quoted (as a range, or once converged)."""
 
@@ -59,6 +64,78 @@ def loop_radii(gains: VPPGains, hz: float, lams: np.ndarray, perf: Performance |
     a = funnel_rate(gains, p)
     b = gains.kv / lams
     return mode_radii(-a * b, -(a + b), 1.0 / hz)
+
+
+def _lam_min(at: int) -> float:
+    """lambda_min(Mp) [kg] at pose ``at`` of the task (0: its start, -1: its end)."""
+    return float(lambda_min_along_task(load("paper"))[1][at])
+
+
+EXERCISES = (
+    Exercise(
+        "l09_rate_start",
+        "The critical control rate of the paper's gains at the task's start pose (lambda_min = 0.219 kg):",
+        lambda: vpp_critical_rate_hz(VPPGains(), Performance(), _lam_min(0)),
+        tol=1.0,
+        unit="Hz",
+        hint="f_c = (a + Kv/lambda)/2 with a = ks + k pi^2/(4 rho_inf)",
+    ),
+    Exercise(
+        "l09_design_rate",
+        "The lowest control rate for k = 0.4 m/s, ks = 5 1/s, Kv = 60 N s/m on this task (lambda_min = 0.195 kg):",
+        lambda: vpp_critical_rate_hz(VPPGains(k=0.4, kv=60.0), Performance(), _lam_min(-1)),
+        tol=2.0,
+        unit="Hz",
+        hint="the light direction binds: Kv/lambda_min doubles with Kv",
+    ),
+    Exercise(
+        "l09_k800",
+        "The largest k the linearised loop allows at 800 Hz, with ks = 5 1/s, Kv = 30 N s/m, lambda_min = 0.195 kg:",
+        lambda: vpp_critical_k(5.0, 30.0, Performance(), _lam_min(-1), 800.0) or math.nan,
+        tol=0.005,
+        unit="m/s",
+        hint="k_c = (2 f - Kv/lambda_min - ks) rho_inf / h'(0), h'(0) = pi^2/4",
+    ),
+)
+
+TRACE_SECONDS = 8.0
+"""Traced no-push runs last this long [s]: the task (3 s), then 5 s holding its end pose, where an unstable mode grows."""
+TRACE_SUBSTEPS = 8
+"""Plant steps per control period in the traced runs: what the plant does between two control instants."""
+LINEAR_TOP = 1e-3
+"""The growth of an unstable mode is fitted while its envelope (max ||x|| over a control period) is below this: linear regime."""
+
+
+@functools.cache
+def traced(k: float, kv: float, hz: float) -> tuple[RunResult, PlantTrace]:
+    """The no-push run of the paper's task at ``hz`` with the plant recorded after every one of TRACE_SUBSTEPS steps a period."""
+    config = SimConfig(control_dt=1.0 / hz, substeps=TRACE_SUBSTEPS)
+    return run_traced(TRACE_SECONDS, load("paper"), "vpp", gains=VPPGains(k=k, kv=kv), config=config)
+
+
+def envelope(trace: PlantTrace) -> tuple[np.ndarray, np.ndarray]:
+    """(t at the end of each control period, max ||x|| over the plant steps of that period): what the samples may hide."""
+    n = TRACE_SUBSTEPS
+    m = (trace.t.size // n) * n
+    e = np.linalg.norm(trace.x[:m], axis=1).reshape(-1, n).max(axis=1)
+    return trace.t[:m].reshape(-1, n)[:, -1], e
+
+
+def measured_growth(trace: PlantTrace, after: float) -> tuple[float, float, float]:
+    """(growth rate [1/s], window start, window end): a least-squares line through ln(envelope) once the pose is held
+    (t >= ``after``), from 0.1 s past the envelope's minimum to where it reaches LINEAR_TOP (measured)."""
+    t, e = envelope(trace)
+    hold = np.flatnonzero(t >= after)
+    i0 = int(hold[0] + np.argmin(e[hold]))
+    w = (np.arange(t.size) >= i0) & (t >= t[i0] + 0.1) & (e <= LINEAR_TOP)
+    if int(w.sum()) < 20:
+        return math.nan, math.nan, math.nan
+    return float(np.polyfit(t[w], np.log(e[w]), 1)[0]), float(t[w][0]), float(t[w][-1])
+
+
+def model_growth(gains: VPPGains, hz: float, lam: float) -> float:
+    """rate * ln|z| of the light direction's 2-state loop at the eigenvalue ``lam`` of Mp [1/s] (estimated; < 0: decays)."""
+    return hz * math.log(float(loop_radii(gains, hz, np.array([lam]))[0]))
 
 
 def check() -> list[str]:
@@ -90,22 +167,97 @@ def check() -> list[str]:
     c.value("crit_rate", st.critical_rate_hz, "{:.0f}")
     c.value("adt", st.funnel_rate * 1e-3, "{:.2f}")
     c.value("adt500", st.funnel_rate / 500.0, "{:.2f}")
-    # the margins against simulation: just below / above critical k at 1 kHz, just above / below the critical rate
-    below_k, x_below = leaves(robot, VPPGains(k=0.97 * st.critical_k), 1000.0)
-    above_k, x_above = leaves(robot, VPPGains(k=1.03 * st.critical_k), 1000.0)
+    # the boundary in closed form: per eigen-direction 1 + tr Phi + det Phi = 4 - 2 dt (a + Kv/lambda), Phi built numerically
+    a = st.funnel_rate
+    worst = 0.0
+    for lam in lams:
+        b = g.kv / float(lam)
+        phi = zoh_map(np.array([[-a * b]]), np.array([[-(a + b)]]), 1e-3)
+        jury = 1.0 + float(np.trace(phi)) + float(np.linalg.det(phi))
+        worst = max(worst, abs(jury - (4.0 - 2e-3 * (a + b))))
     c.claim(
-        not below_k and above_k,
-        f"simulated, no push, 1 kHz: k = {0.97 * st.critical_k:.3f} (3 % below critical_k {st.critical_k:.3f}) stays in the funnel"
-        f" (max|x| = {x_below:.2f}); k = {1.03 * st.critical_k:.3f} (3 % above) leaves it (max|x| = {x_above:.3g})",
+        worst < 1e-9,
+        f"1 + tr Phi + det Phi = 4 - 2 dt (a + Kv/lambda) at all {lams.size} eigenvalues of the task (max deviation {worst:.1e})",
     )
-    fast, x_fast = leaves(robot, g, 1.03 * st.critical_rate_hz)
-    slow_r, x_slow = leaves(robot, g, 0.97 * st.critical_rate_hz)
+    rate_formula = vpp_critical_rate_hz(g, Performance(), st.lambda_min)
+    k_formula = vpp_critical_k(g.ks, g.kv, Performance(), st.lambda_min, 1000.0)
     c.claim(
-        not fast and slow_r,
-        f"simulated, no push, the paper's gains: {1.03 * st.critical_rate_hz:.0f} Hz (3 % above critical_rate_hz"
-        f" {st.critical_rate_hz:.0f}) stays in (max|x| = {x_fast:.2f}); {0.97 * st.critical_rate_hz:.0f} Hz leaves (max|x| = {x_slow:.3g})",
+        k_formula is not None and abs(rate_formula / st.critical_rate_hz - 1.0) < 1e-4 and abs(k_formula / st.critical_k - 1.0) < 1e-4,
+        f"closed form: critical rate (a + Kv/lambda_min)/2 = {rate_formula:.2f} Hz, critical k = {k_formula or math.nan:.4f} m/s;"
+        f" bisected on the full 6-state map: {st.critical_rate_hz:.2f} Hz, {st.critical_k:.4f} m/s (agree to 1e-4)",
     )
-    c.value("x_below", x_below, "{:.2f}")
+    c.value("crit_rate_formula", rate_formula, "{:.1f}")
+    c.value("kv_over_lam", g.kv / st.lambda_min, "{:.1f}")
+    c.value("k800", vpp_critical_k(g.ks, g.kv, Performance(), st.lambda_min, 800.0) or math.nan, "{:.3f}")
+    # the boundary moves along the task with lambda_min(Mp)
+    t_task, lam_task = lambda_min_along_task(robot)
+    i_top = int(np.argmax(lam_task))
+    c.value("lam_start", float(lam_task[0]), "{:.3f}")
+    c.value("lam_top", float(lam_task[i_top]), "{:.3f}")
+    c.value("t_top", float(t_task[i_top]), "{:.1f}")
+    c.value("lam_end", float(lam_task[-1]), "{:.3f}")
+    for key, lam in (("start", lam_task[0]), ("top", lam_task[i_top]), ("end", lam_task[-1])):
+        c.value(f"rate_{key}", vpp_critical_rate_hz(g, Performance(), float(lam)), "{:.0f}")
+    lam_570 = g.kv / (2.0 * 570.0 - a)
+    c.value("lam_570", lam_570, "{:.3f}")
+    c.claim(
+        float(lam_task[-1]) < lam_570 < float(lam_task[0]) and abs(float(lam_task[-1]) - st.lambda_min) < 1e-12,
+        f"at 570 Hz only poses with lambda_min < Kv/(2 rate - a) = {lam_570:.4f} kg are unstable: not the start ({lam_task[0]:.4f}),"
+        f" the end ({lam_task[-1]:.4f} kg, the task's smallest)",
+    )
+    # between the control instants: the growth of the unstable mode, model (rate ln|z| at the held end pose) against the run
+    t_end = paper_trajectory(robot).T
+    growth_cases = (("570", g, 570.0), ("k101", VPPGains(k=1.01 * st.critical_k), 1000.0))
+    for tag, gg, hz in growth_cases:
+        res, tr = traced(gg.k, gg.kv, hz)
+        model = model_growth(gg, hz, float(lam_task[-1]))
+        meas, w0, w1 = measured_growth(tr, t_end)
+        c.claim(
+            model > 0.0 and math.isfinite(meas) and abs(meas / model - 1.0) < 0.01,
+            f"{hz:.0f} Hz, k = {gg.k:.4f}: the mode grows at {meas:.3f} 1/s in the run (plant after every step, fitted over"
+            f" {w0:.2f}-{w1:.2f} s), the model predicts {model:.3f} 1/s (within 1 %)",
+        )
+        c.value(f"grow_{tag}", meas, "{:.2f}")
+        c.value(f"grow_{tag}_model", model, "{:.2f}")
+        c.value(f"grow_{tag}_w0", w0, "{:.1f}")
+        c.value(f"grow_{tag}_w1", w1, "{:.1f}")
+    for gg, hz in ((g, 575.0), (VPPGains(k=0.97 * st.critical_k), 1000.0), (g, 1000.0)):
+        _, tr = traced(gg.k, gg.kv, hz)
+        model = model_growth(gg, hz, float(lam_task[-1]))
+        t_env, env = envelope(tr)
+        late = float(np.max(env[t_env >= t_end + 1.0]))
+        c.claim(
+            model < 0.0 and late < 1e-8,
+            f"{hz:.0f} Hz, k = {gg.k:.4f}: model rate {model:.2f} 1/s < 0; the run's envelope 1 s after the task stays at {late:.1e}"
+            " (round-off): nothing grows",
+        )
+    # what the samples hide at 570 Hz: period-2 oscillation, sampled |x| small, |x| between samples large
+    res570, tr570 = traced(g.k, g.kv, 570.0)
+    last = tr570.t >= TRACE_SECONDS - 1.0
+    x_inst = float(np.max(np.abs(res570.x[res570.t >= TRACE_SECONDS - 1.0])))
+    x_betw = float(np.max(np.abs(tr570.x[last])))
+    speed = float(np.max(np.linalg.norm(tr570.p_dot[last], axis=1)))
+    u1 = float(np.max(np.abs(res570.u[res570.t >= TRACE_SECONDS - 1.0, 0])))
+    res1k, tr1k = traced(g.k, g.kv, 1000.0)
+    c.claim(
+        x_betw > 10.0 * x_inst and not bool(res570.mode.any()) and x_betw < 1.0,
+        f"570 Hz, last second: max|x_i| at the control instants {x_inst:.3f}, between them {x_betw:.3f} (plant after every step);"
+        f" end effector up to {speed:.2f} m/s, joint 1 up to {u1:.0f} N m; read at the instants the run never leaves the funnel",
+    )
+    x1k_inst = float(np.max(np.abs(res1k.x)))
+    x1k_betw = float(np.max(np.abs(tr1k.x)))
+    c.claim(
+        abs(x1k_betw - x1k_inst) < 1e-3 * x1k_inst,
+        f"1 kHz: max|x_i| {x1k_inst:.4f} at the instants, {x1k_betw:.4f} between them (the initial error): nothing hidden;"
+        f" end effector up to {tr1k.max_speed_m_per_s:.2f} m/s (the task's own speed)",
+    )
+    c.value("x570_inst", x_inst, "{:.3f}")
+    c.value("x570_betw", x_betw, "{:.2f}")
+    c.value("v570", speed, "{:.1f}")
+    c.value("u570", u1, "{:.0f}")
+    c.value("x1k_inst", x1k_inst, "{:.4f}")
+    c.value("x1k_betw", x1k_betw, "{:.4f}")
+    c.value("v1k", tr1k.max_speed_m_per_s, "{:.2f}")
     st500 = zoh_stability("vpp", robot, g, control_rate=500.0)
     c.value("rad500", st500.spectral_radius, "{:.2f}")
     c.claim(
@@ -218,7 +370,46 @@ def figures() -> dict[str, Figure]:
     ax2.set_ylabel("largest |z| over the task")
     ax2.set_title("the paper's gains: the rate it needs", fontsize=9)
     ax2.legend(fontsize=6.5)
-    return {"l09_margins.png": fig}
+    return {"l09_margins.png": fig, "l09_between.png": between_figure(robot, g, st.critical_k or math.nan)}
+
+
+def between_figure(robot: Robot, g: VPPGains, crit_k: float) -> Figure:
+    """l09_between.png: the boundary along the task; the envelope of x between samples at 570 Hz and 1 kHz against the model's
+    growth; x_x in a few control periods at 570 Hz, the plant after every step and the samples."""
+    t_task, lam_task = lambda_min_along_task(robot)
+    t_end = paper_trajectory(robot).T
+    fig = Figure(figsize=(9.6, 3.0), layout="constrained")
+    ax0, ax1, ax2 = fig.subplots(1, 3)
+    ax0.plot(t_task, [vpp_critical_rate_hz(g, Performance(), float(lam)) for lam in lam_task], "o-", ms=3)
+    ax0.axhline(570.0, color="C3", ls=":", lw=0.8, label="570 Hz")
+    ax0.set_xlabel("t along the task [s]")
+    ax0.set_ylabel("critical rate [Hz]")
+    ax0.set_title("(a + Kv/lambda_min)/2 along the task", fontsize=8)
+    ax0.legend(fontsize=6.5)
+    for hz, col in ((570.0, "C3"), (1000.0, "C0")):
+        _, tr = traced(g.k, g.kv, hz)
+        t_env, env = envelope(tr)
+        ax1.semilogy(t_env, env, color=col, lw=0.8, label=f"{hz:.0f} Hz: max ||x|| between samples")
+    meas, w0, w1 = measured_growth(traced(g.k, g.kv, 570.0)[1], t_end)
+    rate = model_growth(g, 570.0, float(lam_task[-1]))
+    t_env, env = envelope(traced(g.k, g.kv, 570.0)[1])
+    e0 = float(np.interp(w0, t_env, env))
+    ts = np.linspace(w0, w1, 50)
+    ax1.semilogy(ts, e0 * np.exp(rate * (ts - w0)), "k--", lw=1.0, label=f"model: growth {rate:.2f} 1/s")
+    ax1.axvline(t_end, color="0.6", ls=":", lw=0.8)
+    ax1.set_ylim(1e-12, 3.0)
+    ax1.set_xlabel("t [s]")
+    ax1.set_title("no push: the end pose's mode grows at 570 Hz", fontsize=8)
+    ax1.legend(fontsize=6.5, loc="lower right")
+    res, tr = traced(g.k, g.kv, 570.0)
+    w = (tr.t >= TRACE_SECONDS - 0.02) & (tr.t <= TRACE_SECONDS)
+    ax2.plot(tr.t[w], tr.x[w, 0], "-", color="C3", lw=1.0, label="x_x, plant after every step")
+    ws = (res.t >= TRACE_SECONDS - 0.02) & (res.t <= TRACE_SECONDS)
+    ax2.plot(res.t[ws], res.x[ws, 0], "o", color="k", ms=3, label="x_x at the control instants")
+    ax2.set_xlabel("t [s]")
+    ax2.set_title("570 Hz, last 20 ms: hidden by the samples", fontsize=8)
+    ax2.legend(fontsize=6.5, loc="lower right")
+    return fig
 
 
 def build(page: Page) -> None:
@@ -233,6 +424,9 @@ def build(page: Page) -> None:
         readout = page.readout()
     p_x = page.plot("x_x = e_x / rho (clipped at +-3)", ["VPP", "log barrier"])
     p_u = page.plot("|u| joint torque [N m]", ["VPP", "log barrier"])
+    p_b = page.plot(
+        "VPP, no push, 8 s: log10 max||x|| per control period, between samples and at them", ["between samples", "at the instants"]
+    )
     arm = page.arm(robot)
     arm.show(robot.ik(robot.spec.start))
 
@@ -268,6 +462,20 @@ def build(page: Page) -> None:
                     + f"; max|x_x| = {np.max(np.abs(res.x[:, 0])):.2f},"
                     f" peak |u| = {np.max(np.linalg.norm(res.u, axis=1)):.0f} N m"
                 )
+        try:
+            res_t, tr = traced(g.k, g.kv, hz)
+        except (SimulationDiverged, FunnelViolation) as exc:
+            lines.append(f"- no-push run with the plant traced between samples: stopped, {type(exc).__name__}")
+        else:
+            t_env, env = envelope(tr)
+            inst = np.interp(t_env, res_t.t, np.linalg.norm(res_t.x, axis=1))
+            p_b.update(t_env, np.log10(np.maximum(env, 1e-16)), np.log10(np.maximum(inst, 1e-16)))
+            late = t_env >= TRACE_SECONDS - 1.0
+            lines.append(
+                f"- no push, the plant after every one of {TRACE_SUBSTEPS} steps a period (measured), last second: max||x||"
+                f" **{np.max(env[late]):.3g}** between samples, {np.max(inst[late]):.3g} at the instants; the model's growth"
+                f" rate at the end pose {model_growth(g, hz, float(lambda_min_along_task(robot)[1][-1])):.2f} 1/s"
+            )
         readout.content = "\n".join(lines)
         arm.play(vpp.t, vpp.q)
 

@@ -96,8 +96,8 @@ def test_every_decimal_in_a_text_is_generated_and_the_lesson_has_its_parts(numbe
         assert part in text, f"lesson {number} lacks {part!r}"
     outside = ("SPEC", "PERF" + ".md", "shared" + "/")  # files outside this repository (spelt apart so a search finds only real citations)
     assert not any(name in text for name in outside)
-    exercises = text.split("## Exercises", 1)[1].split("<details>", 1)[0]
-    assert 2 <= len(re.findall(r"^\d\. ", exercises, flags=re.M)) <= 4, f"lesson {number}: 2-4 numbered exercises"
+    exercises = text.split("## Exercises", 1)[1].split("<details><summary>Answers</summary>", 1)[0]
+    assert 2 <= len(re.findall(r"^\d\. ", exercises, flags=re.M)) <= 6, f"lesson {number}: 2-6 numbered exercises"
     answers = text.split("## Exercises", 1)[1].split("## Recap", 1)[0]
     assert "<details><summary>Answers</summary>" in answers and marked(answers), f"lesson {number}: answers"
 
@@ -216,3 +216,22 @@ def test_pages_build_headless() -> None:
             page.stop()
         # nothing listens any more (the scripted tab's closed connection may hold the port in TIME_WAIT a while)
         assert _wait_port_free(port), f"lesson {module.NUMBER}: port {port} still listened on after stop()"
+
+
+@pytest.mark.parametrize("number", [n for n, _ in LESSONS], ids=[name for _, name in LESSONS])
+def test_every_exercise_is_placed_and_graded_right_at_its_answer_and_wrong_beyond_its_tolerance(number: int) -> None:
+    """A lesson declares >= 2 EXERCISES; each is placed once in its text by ``<!--exercise:KEY-->`` and every placed one is
+    declared; keys are unique across the tutorial; each answer is graded right at the answer and wrong at answer +- 3 tol."""
+    from lessons.exercises import by_key, placed, right
+
+    module = load(number)
+    declared = by_key(getattr(module, "EXERCISES", ()))
+    assert len(declared) >= 2, f"lesson {number}: {len(declared)} exercise(s), at least 2 wanted"
+    where = placed(markdown_text(module))
+    assert sorted(where) == sorted(declared), f"lesson {number}: placed {where}, declared {sorted(declared)}"
+    assert all(key.startswith(f"l{number:02d}_") for key in declared), f"lesson {number}: keys lNN_what"
+    for ex in declared.values():
+        assert right(ex, repr(ex.value)) is True, f"{ex.key}: the answer itself is graded wrong"
+        for off in (-3.0 * ex.tol, 3.0 * ex.tol):
+            assert right(ex, repr(ex.value + off)) is False, f"{ex.key}: {ex.value + off} (3 tol away) graded right"
+        assert right(ex, "not a number") is None
