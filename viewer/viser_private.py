@@ -28,6 +28,12 @@ viser 1.1
 * :func:`send_plot_data`: uPlot data sent as float32 (the public ``data`` setter casts to float64, twice
   the bytes on the wire, although the client takes any typed array). Public replacement: a ``data``
   setter that keeps the dtype.
+* :func:`loop_safe_message_events`: viser's message buffer (``viser.infra._async_message_buffer.AsyncMessageBuffer``)
+  calls ``message_event.set()`` on an ``asyncio.Event`` from whatever thread pushes a message (the app's ticker),
+  besides scheduling it on the event loop; ``Event.set`` walks the event's waiters while the loop may be adding or
+  removing one, so a busy loop (watchers' camera messages at 30 Hz) sometimes raised "deque mutated during
+  iteration" into the ticker. Each buffer's event is replaced by one whose ``set`` from another thread is only
+  scheduled on its loop (viser schedules it there anyway). Public replacement: a thread-safe push in viser.
 * :func:`on_every_new_server`: the lesson pages build their own ``ViserServer``; run under the app, each
   must be guarded as soon as it exists, so the constructor is wrapped. Public replacement: a server
   factory argument in the lessons' ``Page`` (or a global hook in viser).
@@ -42,12 +48,13 @@ Pinocchio 3/4
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Callable, Iterator
 from typing import Any
 
 import viser
 from viser import _messages
-from viser.infra import _infra
+from viser.infra import _async_message_buffer, _infra
 
 # ---------------------------------------------------------------------- viser's wire messages
 ViewerCameraMessage = _messages.ViewerCameraMessage
@@ -149,6 +156,43 @@ def send_plot_data(handle: Any, data: tuple[Any, ...]) -> None:
     """Replace a uPlot's data with arrays of any dtype (float32 here), keeping the handle's own copy in step."""
     handle._impl.props.data = data
     handle._queue_update("data", data)
+
+
+# ---------------------------------------------------------------------- viser's message buffers, from any thread
+class LoopSafeEvent(asyncio.Event):
+    """An asyncio.Event whose ``set`` from a thread other than its loop's is scheduled on that loop (never run there)."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        super().__init__()
+        self.home = loop
+
+    def set(self) -> None:
+        try:
+            running: asyncio.AbstractEventLoop | None = asyncio.get_running_loop()
+        except RuntimeError:
+            running = None
+        if running is self.home:
+            super().set()
+            return
+        try:
+            self.home.call_soon_threadsafe(super().set)
+        except RuntimeError:  # the loop is closed (teardown): nobody waits
+            pass
+
+
+def loop_safe_message_events() -> None:
+    """Every message buffer viser makes from now on gets a :class:`LoopSafeEvent` (once per process)."""
+    cls = _async_message_buffer.AsyncMessageBuffer
+    if getattr(cls, "_vpp_loop_safe", False):
+        return
+    init = cls.__init__
+
+    def init_loop_safe(self: Any, *args: Any, **kwargs: Any) -> None:
+        init(self, *args, **kwargs)
+        self.message_event = LoopSafeEvent(self.event_loop)
+
+    cls.__init__ = init_loop_safe  # type: ignore[method-assign]
+    cls._vpp_loop_safe = True  # type: ignore[attr-defined]
 
 
 # ---------------------------------------------------------------------- every server of a process

@@ -8,6 +8,7 @@ both (each lane its own copy: an obstacle latches its contact point per run).
 from __future__ import annotations
 
 import copy
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -15,12 +16,18 @@ import numpy as np
 from app.live.record import RECORD_HZ, Ring
 from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance
-from vpp.laws import law, make_controller
+from vpp.laws import CONTROL_RATES, law, make_controller
 from vpp.performance import Performance
 from vpp.robot import fresh_robot
 from vpp.sampling import control_rate as _control_rate
+from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, Simulation
+from vpp.task_inertia import task_lambdas
 from vpp.trajectory import Quintic
+from vpp.zoh_loop import vpp_critical_rate_hz
+
+_lambda_min: dict[str, float] = {}
+_lambda_lock = threading.Lock()
 
 
 def law_label(name: str) -> str:
@@ -28,10 +35,69 @@ def law_label(name: str) -> str:
     return law(name).label
 
 
+def lambda_min(robot_name: str) -> float:
+    """The smallest eigenvalue of Mp over the task's poses [kg] (vpp.task_inertia.task_lambdas), remembered per robot."""
+    with _lambda_lock:
+        lam = _lambda_min.get(robot_name)
+    if lam is None:
+        lam = float(task_lambdas(fresh_robot(robot_name)).min())
+        with _lambda_lock:
+            _lambda_min[robot_name] = lam
+    return lam
+
+
 def control_rate(name: str, robot_name: str, gains: VPPGains | None = None, performance: Performance | None = None) -> float:
-    """vpp.sampling.control_rate of the law on the named robot (the impedance laws have gains of their own)."""
-    own = law(name).takes_vpp_gains
-    return _control_rate(name, fresh_robot(robot_name), gains if own else None, performance if own else None)
+    """vpp.sampling.control_rate of the law on the named robot (the impedance laws have gains of their own).
+
+    For the laws that take VPP's gains (whose rate follows every slider) it is read from the boundary in closed
+    form (vpp.zoh_loop: the linearised loop is stable iff rate > (a + Kv/lambda_min)/2, the theorem that makes it
+    equal to the eigenvalue check over the task's poses, which costs ~10 ms per new value): the first of
+    vpp.laws.CONTROL_RATES above the critical rate, the fastest if none is. Microseconds, so no edit waits on it."""
+    if not law(name).takes_vpp_gains:
+        return _control_rate(name, fresh_robot(robot_name), None, None)  # one figure per law and robot: vpp remembers it
+    critical = vpp_critical_rate_hz(gains or VPPGains(), performance or Performance(), lambda_min(robot_name))
+    return next((rate for rate in CONTROL_RATES if rate > critical), CONTROL_RATES[-1])
+
+
+class Warmer:
+    """The readout's sampled-data figures (vpp.sampling.zoh_stability, ~10 ms a new value: its margins are bisected)
+    computed ahead, in the thread of the edit that changed them, outside the session's lock, one at a time per
+    session and for the latest values only: an edit arriving while one is computed leaves its values for that
+    thread to compute next, and returns. vpp remembers the figures, so the readout (on the ticker) finds them."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._want: tuple[str, str, VPPGains, Performance, float] | None = None
+        self._busy = False
+        self.computed = 0  # figures computed (a figure for tests)
+
+    def want(self, controller: str, robot_name: str, gains: VPPGains, performance: Performance, rate: float) -> None:
+        if not law(controller).takes_vpp_gains:
+            return  # the impedance laws' figures do not follow the sliders (one per law and robot)
+        with self._lock:
+            self._want = (controller, robot_name, gains, performance, rate)
+            if self._busy:
+                return
+            self._busy = True
+        try:
+            while True:
+                with self._lock:
+                    key, self._want = self._want, None
+                    if key is None:
+                        self._busy = False
+                        return
+                controller, robot_name, gains, performance, rate = key
+                zoh_stability(controller, fresh_robot(robot_name), gains, performance, rate)
+                self.computed += 1
+        except BaseException:
+            with self._lock:
+                self._busy = False
+            raise
+
+
+def ring_copy(ring: Ring) -> Ring:
+    """A copy of a ring (its arrays copied): what a CSV is made from outside the session's lock."""
+    return copy.deepcopy(ring)
 
 
 class Since(NamedTuple):
@@ -90,17 +156,22 @@ class Lane:
         self.controller_name = name
         self._follow_rate(gains, performance)
 
-    def set_gains(self, gains: VPPGains, performance: Performance) -> None:
+    def set_gains(self, gains: VPPGains, performance: Performance, rate: float | None = None) -> None:
+        """New gains (``rate``: the control rate they need, if the caller computed it: :func:`control_rate`)."""
         if law(self.controller_name).takes_vpp_gains:
             self.sim.set_gains(gains)
-            self._follow_rate(gains, performance)
+            self._follow_rate(gains, performance, rate)
 
-    def set_performance(self, gains: VPPGains, performance: Performance) -> None:
+    def set_performance(self, gains: VPPGains, performance: Performance, rate: float | None = None) -> None:
         self.sim.set_performance(performance)
-        self._follow_rate(gains, performance)
+        self._follow_rate(gains, performance, rate)
 
-    def _follow_rate(self, gains: VPPGains, performance: Performance) -> None:
-        self.sim.set_control_rate(control_rate(self.controller_name, self.robot_name, gains, performance))
+    def rate_for(self, gains: VPPGains, performance: Performance) -> float:
+        """The control rate this lane's law needs with these gains and funnel (no lock needed: reads only names)."""
+        return control_rate(self.controller_name, self.robot_name, gains, performance)
+
+    def _follow_rate(self, gains: VPPGains, performance: Performance, rate: float | None = None) -> None:
+        self.sim.set_control_rate(rate if rate is not None else self.rate_for(gains, performance))
 
     def since(self, t0: float) -> Since:
         """Peak |Fc| and largest |e| recorded since t0 (measured)."""

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from app.live.lane import Lane, Since, law_label
+from app.live.lane import Lane, Since, Warmer, law_label, ring_copy
 from app.live.record import Ring
 from app.live.scenarios import ScenarioRun
 from vpp import theorem2
@@ -199,6 +199,8 @@ class Session:
         self.last_disturbance_t: float | None = None
         self._drags: list[tuple[Lane, UserSpring]] = []
         self.twin: Lane | None = None
+        self._warmer = Warmer()  # the readout's figures for new gains, computed outside the lock
+        self._csv: tuple[tuple[Any, ...], bytes] | None = None  # (the recording's state, its CSV): built once per state
         self._task: Task | None = None  # the task's facts, computed once per revision (by the first snapshot)
         self._build(robot, None)
 
@@ -307,22 +309,35 @@ class Session:
 
     # ------------------------------------------------------------------ controller, gains, funnel (live)
     def set_gains(self, **changes: float) -> VPPGains:
-        """Replace k, ks and/or kv (VPPGains validates them)."""
+        """Replace k, ks and/or kv (VPPGains validates them). The control rate they need is found outside the lock,
+        and so are the readout's sampled-data figures (Warmer: the latest values only), so the ticker never waits."""
         with self.lock:
-            gains = replace(self.gains, **changes)
+            gains, perf = replace(self.gains, **changes), self.performance
+            plan = [(lane, lane.controller_name) for lane in self.lanes]
+        rates = {(id(lane), name): lane.rate_for(gains, perf) for lane, name in plan}
+        with self.lock:
+            same, perf = self.performance is perf, self.performance  # another edit of the funnel meanwhile: rates again
             self.gains = gains
             for lane in self.lanes:
-                lane.set_gains(gains, self.performance)
-            return gains
+                lane.set_gains(gains, perf, rates.get((id(lane), lane.controller_name)) if same else None)
+            warm = (self.controller_name, self.robot_name, gains, perf, self.lane.control_hz)
+        self._warmer.want(*warm)
+        return gains
 
     def set_performance(self, **changes: float) -> Performance:
-        """Replace rho0, rho_inf and/or l (Performance refuses rho_inf >= rho0)."""
+        """Replace rho0, rho_inf and/or l (Performance refuses rho_inf >= rho0); as set_gains, nothing costly under the lock."""
         with self.lock:
-            perf = replace(self.performance, **changes)
+            gains, perf = self.gains, replace(self.performance, **changes)
+            plan = [(lane, lane.controller_name) for lane in self.lanes]
+        rates = {(id(lane), name): lane.rate_for(gains, perf) for lane, name in plan}
+        with self.lock:
+            same = self.gains is gains
             self.performance = perf
             for lane in self.lanes:
-                lane.set_performance(self.gains, perf)
-            return perf
+                lane.set_performance(self.gains, perf, rates.get((id(lane), lane.controller_name)) if same else None)
+            warm = (self.controller_name, self.robot_name, self.gains, perf, self.lane.control_hz)
+        self._warmer.want(*warm)
+        return perf
 
     def set_controller(self, name: str, delay: float | None = None) -> None:
         """Switch the law (a vpp.make_controller name); the control rate follows (see control_rate)."""
@@ -578,6 +593,15 @@ class Session:
 
     def csv(self) -> bytes:
         """The recording of the chosen law, and the comparison's beside it (cmp_ columns) while it runs."""
+        with self.lock:  # the rings copied under the lock, the text made outside it, once per recording state
+            lane, twin = self.lane, self.twin
+            theirs = None if twin is None else (twin.label, twin.ring.last_t())
+            state = (self.revision, id(lane), lane.ring.last_t(), len(lane.ring), theirs)
+            if self._csv is not None and self._csv[0] == state:
+                return self._csv[1]
+            ring, label = ring_copy(lane.ring), lane.label
+            other = None if twin is None else (twin.label, ring_copy(twin.ring))
+        text = ring.csv(label, other)
         with self.lock:
-            twin = None if self.twin is None else (self.twin.label, self.twin.ring)
-            return self.lane.ring.csv(self.lane.label, twin)
+            self._csv = (state, text)
+        return text

@@ -5,8 +5,15 @@
 - anything else: the app, on a worker (app.serve.supervision.Workers) that answers its probes: a tab to the one
   with the fewest tabs, plain HTTP (the page's files) round-robin; a worker that died and is not yet replaced
   refuses the connection, and the next is tried;
+- ``/lessons/glossary/`` and ``/docs/model/``: read-only pages (app.serve.docs);
 - a websocket (one tab) takes a place: at most ``max_tabs`` over the app and the lessons, at most
-  ``tabs_per_client`` from one address (then a "server is full" answer, or "too many tabs from this computer").
+  ``tabs_per_client`` from one address (then a "server is full" answer, or "too many tabs from this computer");
+- new websockets (reloads) of one address are paced: HANDSHAKE_BURST at once (a class behind one address), then
+  HANDSHAKE_RATE a second; past it a 429 answer at once (the page retries), not a hang;
+- a lesson page that is not running is started for one address at most LESSON_START_BURST times, then once per
+  1/LESSON_START_RATE s (a 429 answer past it; a running page is served to anybody);
+- a tab's handshake a worker does not answer within REDISPATCH_S goes to another worker that answers its probes
+  (HAProxy's ``option redispatch``), and the silent worker gets no new tab until a probe is answered.
 
 What follows the head is relayed by app.serve.relay (frames checked and paced, write buffers bounded).
 """
@@ -15,16 +22,18 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import functools
 import itertools
 import os
 import re
 from dataclasses import dataclass
 from typing import Any
 
+from app.serve import docs
 from app.serve.lessons import ROUTE
-from app.serve.limits import EXHAUSTED
+from app.serve.limits import EXHAUSTED, Bucket
 from app.serve.pool import LessonPool
-from app.serve.relay import CONNECT_TIMEOUT_S, Warn, answer, relay
+from app.serve.relay import CONNECT_TIMEOUT_S, FIRST_BYTE_S, Warn, answer, relay
 from app.serve.supervision import LessonTarget, Probes, WorkerTarget
 from app.serve.web import Request, escape, line, page, with_target
 from app.serve.workers import Worker
@@ -32,6 +41,31 @@ from app.serve.workers import Worker
 Connection = tuple[asyncio.StreamReader, asyncio.StreamWriter]
 LESSON_PATH = re.compile(r"^" + re.escape(ROUTE) + r"([0-9]{1,4})(/.*)?$")
 """ROUTE + n + the path on lesson n's page."""
+HANDSHAKE_RATE, HANDSHAKE_BURST = 2.0, 30.0
+"""New websockets (tabs, reloads) one address may open per second, sustained and at once."""
+LESSON_START_RATE, LESSON_START_BURST = 0.1, 3.0
+"""Lesson pages one address may have started per second (one per 10 s), sustained and at once."""
+REDISPATCH_S = 1.0
+"""Time a worker has to answer a request (a tab's handshake) before it goes to another answering worker [s]."""
+KEPT = 4096
+"""Addresses whose pacing is remembered (past it, those with a full bucket are forgotten)."""
+
+
+class Paces:
+    """A token bucket per address (bounded: the full ones are forgotten first)."""
+
+    def __init__(self, rate: float, burst: float) -> None:
+        self.rate, self.burst = rate, burst
+        self.buckets: dict[str, Bucket] = {}
+
+    def allow(self, addr: str) -> bool:
+        bucket = self.buckets.get(addr)
+        if bucket is None:
+            if len(self.buckets) >= KEPT:
+                for a in [a for a, b in self.buckets.items() if b.tokens >= b.burst - 1.0] or list(self.buckets)[: KEPT // 2]:
+                    del self.buckets[a]
+            bucket = self.buckets[addr] = Bucket(self.rate, self.burst)
+        return bucket.allow()
 
 
 @dataclass
@@ -61,9 +95,22 @@ class Admission:
         self.refused, self._log_once, self._tasks = refused, log_once, tasks
         self.places: dict[int, Place] = {}
         self._rr = itertools.count()
+        self.handshakes = Paces(HANDSHAKE_RATE, HANDSHAKE_BURST)
+        self.lesson_starts = Paces(LESSON_START_RATE, LESSON_START_BURST)
+        self.redispatched = 0  # requests sent on to another worker after REDISPATCH_S (a figure for tests)
 
     async def route(self, req: Request, head: bytes, addr: str, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        """Serve an authorised request: a lesson page, or the app (a new tab only if it has a place)."""
+        """Serve an authorised request: a lesson page, a document, or the app (a new tab only if it has a place)."""
+        doc = None if req.is_websocket else docs.wants(req.path)
+        if doc is not None:
+            if doc != req.path:
+                return await answer(writer, page("301 Moved Permanently", "Moved", "", f"Location: {doc}\r\n"))
+            return await answer(writer, await asyncio.get_running_loop().run_in_executor(None, docs.answer_for, doc))
+        if req.is_websocket and not self.handshakes.allow(addr):
+            self.refused["handshakes"] += 1
+            self._log_once("handshakes", "%s: new tabs too fast; answered 429", addr)
+            text = f"This computer opens tabs faster than {HANDSHAKE_RATE:g} a second; this one retries in a moment."
+            return await answer(writer, page("429 Too Many Requests", "Too many new tabs", text, "Retry-After: 1\r\n"))
         lesson = LESSON_PATH.match(req.path)
         if req.path.startswith(ROUTE) and lesson is None:
             return await answer(writer, page("404 Not Found", "No such lesson", "There is no such lesson."))
@@ -110,16 +157,23 @@ class Admission:
                     text = "The simulation processes are restarting. Reload this page in a few seconds."
                     return await answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
                 worker = min(alive, key=lambda w: w.tabs) if is_tab else alive[next(self._rr) % len(alive)]
+                others = len(alive) > 1  # another answering worker to send it to if this one is silent
                 worker.tabs += is_tab
                 try:
                     upstream = await self._connect(worker.port, writer)
                     if upstream is None:
                         return None
-                    if isinstance(upstream, tuple) and await relay(head, reader, writer, upstream, is_tab, self._log_once):
+                    wait = REDISPATCH_S if others else FIRST_BYTE_S
+                    if isinstance(upstream, tuple) and await relay(
+                        head, reader, writer, upstream, is_tab, self._log_once, first_byte_s=wait
+                    ):
                         return None
                 finally:
                     worker.tabs -= is_tab
                 tried.add(worker.proc.pid)
+                if others and worker.alive:
+                    self.redispatched += 1
+                    self.probes.missed(WorkerTarget(worker.proc.pid), f"no answer within {wait:g} s")
         finally:
             self.places.pop(id(task), None)
             self._tasks.discard(task)
@@ -150,6 +204,12 @@ class Admission:
             refusal = self.no_place(addr)
             if refusal is not None:
                 return await answer(writer, refusal)
+        starting = n not in pool.running() and n not in pool.starting()
+        if starting and (req.is_websocket or rest == "/") and not self.lesson_starts.allow(addr):
+            self.refused["lesson-starts"] += 1
+            self._log_once("lesson-starts", "%s: lesson pages started too often; answered 429", addr)
+            text = f"This computer has started lesson pages too often; lesson {n} can start in {1 / LESSON_START_RATE:g} s."
+            return await answer(writer, page("429 Too Many Requests", "Too many lesson starts", text, "Retry-After: 10\r\n"))
         query = req.target.partition("?")[2]
         target = (rest or "/") + (f"?{query}" if query else "")
         task = _current()
@@ -157,7 +217,7 @@ class Admission:
             self.places[id(task)] = Place(addr, n)
         self._tasks.add(task)
         try:
-            with pool.use(n):
+            with pool.use(n, tab=req.is_websocket):
                 if not self.probes.answering(LessonTarget(n)) and n in pool.running():
                     text = f"lesson {n} does not answer right now; reload in a few seconds"
                     return await answer(writer, line("503 Service Unavailable", text))
@@ -179,7 +239,10 @@ class Admission:
                     if upstream is None:
                         return None
                     to_lesson = with_target(head, target)
-                    if isinstance(upstream, tuple) and await relay(to_lesson, reader, writer, upstream, req.is_websocket, self._log_once):
+                    heard = functools.partial(pool.heard, n)
+                    if isinstance(upstream, tuple) and await relay(
+                        to_lesson, reader, writer, upstream, req.is_websocket, self._log_once, on_message=heard
+                    ):
                         return None
                     await asyncio.sleep(0.2)
         finally:

@@ -8,7 +8,8 @@ and relays. Its parts, one job each:
 
 - this module: the port, the head of each request, ``/healthz`` (answered
   here, with what the front sees: workers alive and answering its probes,
-  tabs open; 200 while a worker answers, else 503);
+  tabs open, each worker's tick lag: seconds since its ticker last ticked, from
+  the heartbeat file it writes; 200 while a worker answers, else 503);
 - app.serve.auth: the token and the teacher's secret (403 without the token,
   429 past GUESS_RATE wrong guesses a second from one address);
 - app.serve.admission: a new tab's place (``max_tabs``, ``tabs_per_client``)
@@ -52,7 +53,7 @@ from app.serve.pool import LESSON_IDLE_S, MAX_LESSONS, LessonPool
 from app.serve.relay import answer, bound
 from app.serve.supervision import SILENT_RESTART_S, LessonTarget, Probes, Workers, targets
 from app.serve.web import escape, line, local_location, page, parse_head, with_headers
-from app.serve.workers import TEACHER_HEADER, Worker
+from app.serve.workers import CLIENT_HEADER, TEACHER_HEADER, Worker
 
 MAX_PORT_TRIES = 100
 """As viser: if --port is taken, the next free one up to this many."""
@@ -238,6 +239,7 @@ class Front:
             "lessons": sorted(running),
             "lessons_answering": sorted(n for n in running if self.probes.answering(LessonTarget(n))),
             "max_tabs": self.max_tabs,
+            "tick_lag_s": [None if (lag := w.tick_lag()) is None else round(lag, 3) for w in alive],
         }
 
     # ------------------------------------------------------------------ a connection
@@ -280,4 +282,5 @@ class Front:
             headers = set_cookies + f"Location: {location}\r\n"
             return await answer(writer, page("303 See Other", "Redirect", f'<a href="{escape(location)}">continue</a>', headers))
         head = with_headers(head, TEACHER_HEADER, {TEACHER_HEADER: self.auth.teacher_key} if teacher and req.is_websocket else None)
+        head = with_headers(head, CLIENT_HEADER, {CLIENT_HEADER: addr})  # what the worker charges this tab's costs to
         return await self.admission.route(req, head, addr, reader, writer)

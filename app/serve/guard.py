@@ -24,6 +24,12 @@ lets through only what the tab's own widgets can send:
   all of them together, as a person makes them (the others wait their turn:
   the latest value of each widget, one click of each button); the CPU their callbacks take is charged to the tab that
   sent them (``charge``), so the fair share (app.serve.server) slows the sender;
+- a number is snapped to its widget's step (a forged value between two steps is the step's value: what a
+  value costs to derive is then remembered by the values a slider can show);
+- a message's fields have the shapes viser's types give them (a uuid is a string, a position three finite
+  numbers...): anything else is refused as malformed, like a message that does not decode;
+- what a tab's callbacks cost in CPU time, and the threads they start, is charged to its address
+  (app.serve.budget); while that address is in debt its messages wait (the sender waits, with a notice);
 - a read-only tab (``read_only``: a watcher of a shared demonstrator) may only
   move its camera and use the widgets marked ``Role.WATCHER``; anything else is refused, with a
   notification to that tab only;
@@ -35,17 +41,23 @@ from __future__ import annotations
 
 import asyncio
 import contextvars
+import dataclasses
+import decimal
+import functools
 import logging
 import math
 import threading
 import time
+import typing
 from collections.abc import Callable
 from typing import Any
 
 import viser
 
 from app.page.roles import Role, role_of
+from app.serve.budget import MAX_WAIT_S, THREADS, Budgets
 from app.serve.limits import Bucket
+from app.serve.workers import CLIENT_HEADER
 from viewer import viser_private as vp
 
 MAX_MESSAGE_BYTES = 64 * 1024
@@ -76,10 +88,21 @@ Charge = Callable[[int, float], None]
 
 
 class Options:
-    """How one server's tabs are guarded beyond the common rules."""
+    """How one server's tabs are guarded beyond the common rules; ``budgets``: what each address may cost
+    (app.serve.budget), ``addresses``: client id -> its address, while its tab is open."""
 
     def __init__(self, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None) -> None:
         self.read_only, self.charge = read_only, charge
+        self.budgets = Budgets()
+        self.addresses: dict[int, str] = {}
+
+    def account(self, client_id: int, seconds: float) -> None:
+        """``seconds`` of CPU a tab caused: to its session's fair share (``charge``) and to its address's budget."""
+        if self.charge is not None:
+            self.charge(client_id, seconds)
+        addr = self.addresses.get(client_id)
+        if addr is not None:
+            self.budgets.charge(addr, seconds)
 
 
 _servers: dict[viser.ViserServer, Options] = {}
@@ -95,8 +118,14 @@ def guard(server: viser.ViserServer, read_only: Callable[[int], bool] | None = N
         vp.replace_message_consumer(_guarded_consumer)
         known = server in _servers
         _servers[server] = Options(read_only, charge)
-    if charge is not None and not known:
-        vp.wrap_callbacks(server, lambda fn: _charged(fn, charge))
+    if not known:
+        vp.wrap_callbacks(server, lambda fn: _charged(fn, lambda: _servers.get(server)))
+
+
+def options_of(server: viser.ViserServer) -> Options | None:
+    """How ``server``'s tabs are guarded (None: not guarded)."""
+    with _lock:
+        return _servers.get(server)
 
 
 def unguard(server: viser.ViserServer) -> None:
@@ -104,19 +133,26 @@ def unguard(server: viser.ViserServer) -> None:
         _servers.pop(server, None)
 
 
-def _charged(fn: Callable[[], Any], charge: Charge) -> Callable[[], Any]:
-    """``fn`` (a callback job viser submits to its threads), its CPU time charged to the tab that caused it, if any."""
+def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Callable[[], Any]:
+    """``fn`` (a callback job viser submits to its threads), its CPU time charged to the tab that caused it, if any,
+    and so is the CPU time of each thread it starts (read while that thread runs: app.serve.budget.ThreadCharges)."""
     sender = _sender.get()
     if sender is None:
         return fn
 
     def run() -> Any:
         t0 = time.thread_time()
+        before = set(threading.enumerate())
         try:
             return fn()
         finally:
             try:
-                charge(sender, time.thread_time() - t0)
+                opts = options()
+                if opts is not None:
+                    opts.account(sender, time.thread_time() - t0)
+                    account = functools.partial(opts.account, sender)
+                    for thread in set(threading.enumerate()) - before:  # started by this callback (or, rarely, beside it)
+                        THREADS.track(thread, account)
             except Exception:  # a charge must never break a callback
                 pass
 
@@ -131,6 +167,82 @@ def short(value: Any) -> str:
 
 def _number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def snapped(handle: Any, value: Any) -> Any:
+    """``value`` (already checked) on its widget's step grid: min + n step, rounded to the step's decimals, within
+    [min, max] (a number, or each number of a tuple); unchanged for a widget without a numeric step."""
+    props = vp.widget_state(handle).props
+    step_: Any = getattr(props, "step", None)
+    lo_: Any = getattr(props, "min", None)
+    hi_: Any = getattr(props, "max", None)
+    if not _number(step_) or not step_ > 0.0:
+        return value
+    step = float(step_)
+    origin = float(lo_) if _number(lo_) else 0.0
+    lo = float(lo_) if _number(lo_) else -math.inf
+    hi = float(hi_) if _number(hi_) else math.inf
+    exponent = decimal.Decimal(repr(step)).normalize().as_tuple().exponent
+    places = max(0, -exponent) if isinstance(exponent, int) else 12
+
+    def snap(v: float) -> float:
+        out = min(max(round(origin + round((v - origin) / step) * step, places), lo), hi)
+        return int(out) if isinstance(v, int) and float(out).is_integer() else out
+
+    if _number(value):
+        return snap(value)
+    if isinstance(value, (list, tuple)) and all(_number(v) for v in value):
+        return tuple(snap(v) for v in value)
+    return value
+
+
+_SHAPES: dict[type, dict[str, Any]] = {}
+
+
+def malformed(message: Any) -> str | None:
+    """Why a decoded message's fields do not have the shapes its type declares (None: they do): strings where viser
+    says str, finite numbers where it says float or int, tuples of the declared length (a uuid that is a list, a
+    camera of 5,000 coordinates...)."""
+    cls = type(message)
+    hints = _SHAPES.get(cls)
+    if hints is None:
+        hints = _SHAPES[cls] = typing.get_type_hints(cls)
+    for f in dataclasses.fields(message):
+        why = _shape(getattr(message, f.name), hints.get(f.name, Any))
+        if why is not None:
+            return f"{cls.__name__}.{f.name}: {why}"
+    return None
+
+
+def _shape(value: Any, hint: Any, depth: int = 0) -> str | None:
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is typing.Union:
+        if value is None and type(None) in args:
+            return None
+        whys = [_shape(value, a, depth) for a in args if a is not type(None)]
+        return None if any(w is None for w in whys) else (whys[0] if whys else "not None")
+    if hint is str:
+        ok = isinstance(value, str) and len(value) <= MAX_TEXT
+        return None if ok else f"a string of at most {MAX_TEXT} characters, got {short(value)}"
+    if hint in (float, int):
+        return None if _number(value) and math.isfinite(value) else f"a finite number, got {short(value)}"
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            return f"a tuple, got {short(value)}"
+        if len(args) == 2 and args[1] is Ellipsis:
+            if len(value) > 64 or depth > 2:
+                return f"at most 64 values, got {len(value)}"
+            items = list(zip(value, [args[0]] * len(value), strict=True))
+        else:
+            if len(value) != len(args):
+                return f"{len(args)} values, got {len(value)}"
+            items = list(zip(value, args, strict=True))
+        for v, a in items:
+            why = _shape(v, a, depth + 1)
+            if why is not None:
+                return why
+        return None
+    return None  # Any, dicts (a GUI update's values are checked against its widget), literals, bytes
 
 
 def check_value(handle: Any, value: Any) -> str | None:
@@ -181,6 +293,8 @@ class Tab:
     def __init__(self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None], options: Options | None = None) -> None:
         self.server, self.client_id, self.dispatch = server, client_id, dispatch
         self.options = options or Options()
+        self.addr = address(server, client_id)
+        self.options.addresses[client_id] = self.addr
         self.bucket = Bucket(RATE, BURST)
         self.last: dict[str, float] = {}  # key -> monotonic time of the last dispatch
         self.pending: dict[str, Any] = {}  # key -> newest message not yet dispatched
@@ -204,7 +318,22 @@ class Tab:
                 client.add_notification(title, why[:200], auto_close_seconds=8.0, color="red")
 
     # ------------------------------------------------------------------ checks
-    def _handle(self, uuid: str) -> Any:
+    def tell(self, title: str, body: str) -> None:
+        """A notification to this tab (at most one per NOTIFY_EVERY_S, with the refusals')."""
+        now = time.monotonic()
+        if now - self.notify_t >= NOTIFY_EVERY_S:
+            self.notify_t = now
+            client = vp.connected_client(self.server, self.client_id)
+            if client is not None:
+                client.add_notification(title, body[:200], auto_close_seconds=8.0, color="yellow")
+
+    def owed(self) -> float:
+        """Seconds this tab's address must wait before its next message is taken (its CPU budget is spent)."""
+        return min(self.options.budgets.wait(self.addr), MAX_WAIT_S)
+
+    def _handle(self, uuid: Any) -> Any:
+        if not isinstance(uuid, str):
+            return None
         client = vp.connected_client(self.server, self.client_id)
         for gui in (client.gui if client is not None else None, self.server.gui):
             handle = None if gui is None else vp.gui_input_handle(gui, uuid)
@@ -220,6 +349,9 @@ class Tab:
         """Dispatch, coalesce, or refuse one decoded message."""
         if not isinstance(message, ALLOWED):
             return self.refuse(f"a {type(message).__name__} (the app takes none)")
+        shape = malformed(message)
+        if shape is not None:
+            return self.refuse(f"a malformed message ({shape[:120]})")
         if not isinstance(message, vp.ViewerCameraMessage) and self.read_only():
             handle = self._handle(message.uuid) if isinstance(message, vp.GuiUpdateMessage) else None
             if handle is None or Role.WATCHER not in role_of(handle):
@@ -238,6 +370,8 @@ class Tab:
             if refusal is not None:
                 return self.refuse(refusal, notify=True)
             state = vp.widget_state(handle)
+            if not state.is_button:
+                message.updates = {"value": snapped(handle, updates["value"])}
             if Role.COSTLY in role_of(handle):
                 return self._costly(f"costly:{message.uuid}" + (f":{message.updates['value']}" if state.is_button else ""), message)
             if state.is_button:
@@ -299,6 +433,7 @@ class Tab:
             self.dispatch(message)
 
     def close(self) -> None:
+        self.options.addresses.pop(self.client_id, None)
         for timer in self.timers.values():
             timer.cancel()
         self.timers.clear()
@@ -339,6 +474,24 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
                 tab.refuse(f"a malformed message ({type(exc).__name__}); closing the connection")
                 await websocket.close(1007, "malformed message")
                 return
+            if not isinstance(message, vp.ViewerCameraMessage):
+                owed = tab.owed()
+                if owed > 0.0:  # this address's CPU budget is spent: its tabs wait, nobody else does
+                    why = f"this computer's changes cost the server more than its share: they wait {owed:.1f} s"
+                    tab.tell("waiting", why)
+                    await asyncio.sleep(owed)
             tab.take(message)
     finally:
         tab.close()
+
+
+def address(server: viser.ViserServer, client_id: int) -> str:
+    """The address a tab's costs are charged to: the one the front saw (CLIENT_HEADER, believed from a loopback peer
+    only), else the websocket's peer."""
+    seen = vp.request_headers(server, client_id)
+    if seen is None:
+        return "?"
+    headers, peer = seen
+    host = str(peer[0]) if peer else "?"
+    given = headers.get(CLIENT_HEADER) if host in ("127.0.0.1", "::1") else None
+    return str(given)[:64] if given else host

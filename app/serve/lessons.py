@@ -64,6 +64,7 @@ def run_guarded(argv: list[str]) -> int:
     from app.serve import guard
     from viewer import viser_private
 
+    viser_private.loop_safe_message_events()  # as the app: messages pushed from a lesson's own threads
     viser_private.on_every_new_server(guard.guard)
     module, sys.argv = argv[0], argv
     try:

@@ -15,7 +15,10 @@ Under the front (app.serve.front) the pool also keeps, per lesson, when it was
 last used and how many requests it serves now: at most ``max_lessons`` pages
 run at once (:meth:`LessonPool.claim` stops the least recently used idle one
 for a new one), and :meth:`LessonPool.stop_idle` stops a page without a
-request for ``idle_s``.
+request for ``idle_s``. A page is idle when no request is in flight but its
+tabs' websockets, and none of its tabs has sent a message for TAB_IDLE_S (for
+a new page) or ``idle_s`` (to be stopped): a tab left open gives its place
+way, as a tab that closed does (viser's page reconnects when it is used again).
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ MAX_LESSONS = 3
 """Lesson pages running at once under the front, by default."""
 LESSON_IDLE_S = 600.0
 """A lesson page without a request for this long is stopped under the front, by default [s]."""
+TAB_IDLE_S = 30.0
+"""A lesson page whose open tabs have sent nothing for this long gives way to another lesson's page [s]."""
 
 log = logging.getLogger("vpp-app")
 
@@ -93,6 +98,8 @@ class LessonPool(LessonCatalog):
         self._used: dict[int, float] = {}  # lesson -> monotonic time of its last request
         self._starting: set[int] = set()  # lessons whose page a request is starting
         self._busy: collections.Counter[int] = collections.Counter()  # lesson -> requests being served (tabs too)
+        self._tabs: collections.Counter[int] = collections.Counter()  # lesson -> its open tabs (websockets)
+        self._heard: dict[int, float] = {}  # lesson -> monotonic time of its last request or tab message
 
     # ------------------------------------------------------------------ processes and ports
     def url(self, port: int) -> str:
@@ -181,15 +188,34 @@ class LessonPool(LessonCatalog):
 
     # ------------------------------------------------------------------ use: least recently used, idle
     @contextlib.contextmanager
-    def use(self, n: int) -> Iterator[None]:
-        """While a request for lesson n is served (a tab, a page's file): its page is busy, and used at both ends."""
-        self._used[n] = time.monotonic()
+    def use(self, n: int, tab: bool = False) -> Iterator[None]:
+        """While a request for lesson n is served (``tab``: a websocket, else a page's file): its page is used at both
+        ends; busy while a file is served, or while a tab is open that has sent a message lately (:meth:`idle`)."""
+        self._used[n] = self._heard[n] = time.monotonic()
         self._busy[n] += 1
+        self._tabs[n] += tab
         try:
             yield
         finally:
             self._used[n] = time.monotonic()
             self._busy[n] -= 1
+            self._tabs[n] -= tab
+
+    def heard(self, n: int) -> None:
+        """A tab of lesson n sent a message (app.serve.relay)."""
+        self._used[n] = self._heard[n] = time.monotonic()
+
+    def idle(self, n: int, quiet_s: float) -> bool:
+        """No request of lesson n in flight but tabs that have sent nothing for ``quiet_s``, and no start."""
+        if n in self._starting:
+            return False
+        if self._busy[n] == 0:
+            return True
+        return self._busy[n] == self._tabs[n] and time.monotonic() - self._heard.get(n, 0.0) > quiet_s
+
+    def starting(self) -> set[int]:
+        """The lessons whose page a request is starting."""
+        return set(self._starting)
 
     async def claim(self, n: int) -> bool:
         """Make room for lesson n's page: stop the least recently used one without a request, not starting; False if
@@ -198,7 +224,7 @@ class LessonPool(LessonCatalog):
         if n in running or n in self._starting:
             return True
         if len(running | self._starting) >= self.max_lessons:
-            idle = [m for m in running - self._starting if self._busy[m] == 0]
+            idle = [m for m in running - self._starting if self.idle(m, TAB_IDLE_S)]
             if not idle:
                 return False
             victim = min(idle, key=lambda m: self._used.get(m, 0.0))
@@ -218,8 +244,7 @@ class LessonPool(LessonCatalog):
         """Stop the pages without a request for ``idle_s`` (started again on their next request)."""
         now = time.monotonic()
         for n in self.running():
-            busy = self._busy[n] > 0 or n in self._starting  # a request in flight (a start, a page's files)
-            if not busy and now - self._used.get(n, now) > self.idle_s:
+            if self.idle(n, self.idle_s) and now - self._used.get(n, now) > self.idle_s:
                 log.info("lesson %d: no tab for %.0f s; its page is stopped (started again on its next request)", n, self.idle_s)
                 self.stop_one(n)
                 self._stopped(n)

@@ -104,8 +104,11 @@ async def pipe(reader: asyncio.StreamReader, writer: asyncio.StreamWriter, stall
         writer.close()
 
 
-async def frames(reader: asyncio.StreamReader, up_writer: asyncio.StreamWriter, warn: Warn) -> None:
-    """Relay a tab's websocket frames upstream, checked and paced (see the module's docstring)."""
+async def frames(
+    reader: asyncio.StreamReader, up_writer: asyncio.StreamWriter, warn: Warn, on_message: Callable[[], None] | None = None
+) -> None:
+    """Relay a tab's websocket frames upstream, checked and paced (see the module's docstring); ``on_message()`` on each
+    data frame (a lesson page's tab that sends nothing is idle: app.serve.pool)."""
     proto = Protocol(SERVER, max_size=MAX_MESSAGE_BYTES)
     paced, control = Bucket(FRAME_RATE, FRAME_BURST), Bucket(CONTROL_RATE, CONTROL_BURST)
     got_message = asyncio.Event()
@@ -125,6 +128,8 @@ async def frames(reader: asyncio.StreamReader, up_writer: asyncio.StreamWriter, 
                     continue
                 if frame.opcode in (Opcode.TEXT, Opcode.BINARY, Opcode.CONT):
                     got_message.set()
+                    if on_message is not None:
+                        on_message()
                 await send(up_writer, frame.serialize(mask=True))
                 if frame.opcode is Opcode.CLOSE:
                     return
@@ -151,9 +156,11 @@ async def relay(
     upstream: tuple[asyncio.StreamReader, asyncio.StreamWriter],
     is_tab: bool,
     warn: Warn,
+    first_byte_s: float = FIRST_BYTE_S,
+    on_message: Callable[[], None] | None = None,
 ) -> bool:
     """Send the head upstream, then relay both ways. False (nothing sent to the client yet) if upstream closed or
-    did not start its answer within FIRST_BYTE_S: the caller may try elsewhere.
+    did not start its answer within ``first_byte_s``: the caller may try elsewhere.
 
     The client's further bytes are relayed once the answer starts (the pages send GETs, and a websocket
     sends nothing before its 101): a tab's as websocket frames, checked; anything else as bytes.
@@ -162,7 +169,7 @@ async def relay(
     try:
         up_writer.write(head)
         await asyncio.wait_for(up_writer.drain(), CONNECT_TIMEOUT_S)
-        first = await asyncio.wait_for(up_reader.read(CHUNK), FIRST_BYTE_S)
+        first = await asyncio.wait_for(up_reader.read(CHUNK), first_byte_s)
     except (ConnectionError, OSError, asyncio.TimeoutError):
         first = b""
     if not first:
@@ -171,7 +178,7 @@ async def relay(
     upgraded = is_tab and first.startswith(b"HTTP/1.1 101")
     try:
         await send(writer, first)
-        up: Any = frames(reader, up_writer, warn) if upgraded else pipe(reader, up_writer)
+        up: Any = frames(reader, up_writer, warn, on_message) if upgraded else pipe(reader, up_writer)
         await asyncio.gather(up, pipe(up_reader, writer))
     except (asyncio.CancelledError, Stalled, ConnectionError, OSError):
         pass

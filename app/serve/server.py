@@ -38,6 +38,7 @@ from __future__ import annotations
 import concurrent.futures
 import hmac
 import logging
+import os
 import threading
 import time
 import warnings
@@ -52,8 +53,9 @@ from app.page.view import View
 from app.serve import guard
 from app.serve.hosts import browser_host
 from app.serve.lessons import LessonCatalog
+from app.serve.limits import RateLog
 from app.serve.pool import LessonPool
-from app.serve.workers import TEACHER_HEADER
+from app.serve.workers import HEARTBEAT_ENV, TEACHER_HEADER
 from viewer import viser_private as vp
 from viewer.arm import warm_meshes
 from vpp.robot import robot_names
@@ -70,6 +72,8 @@ MIN_FACTOR = 0.02
 """Slowest a session is run by the fair share (times real time)."""
 COST_SMOOTHING = 0.2
 """Weight of the newest tick in a session's cost estimate (an exponential moving average)."""
+HEARTBEAT_EVERY_S = 0.25
+"""How often the ticker writes the time of its last tick to the front's heartbeat file (HEARTBEAT_ENV) [s]."""
 
 log = logging.getLogger("vpp-app")
 ViewKey = int | str
@@ -112,9 +116,15 @@ class App:
         self.cost: dict[ViewKey, float] = {}  # key -> ticker CPU seconds per wall second at real time (estimated)
         self.factor: dict[ViewKey, float] = {}  # key -> times real time the fair share allows now
         self._credit: dict[ViewKey, float] = {}  # key -> ticks owed to a slowed session (it is ticked at 1)
+        self.shared_failures = 0  # publishes of the shared view that failed (each retried on the next tick)
+        self._log_once = RateLog(log, 10.0)
+        path = os.environ.get(HEARTBEAT_ENV)
+        self._heartbeat = os.open(path, os.O_WRONLY | os.O_CREAT, 0o600) if path else None
+        self._beat = 0.0
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
+        vp.loop_safe_message_events()  # the ticker pushes messages from its own thread (see viewer.viser_private)
         warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
         # every other robot a tab may switch to, beside the first tabs: its first use must not stall its neighbours' frames
         threading.Thread(target=_warm_every_robot, name="vpp-warm", daemon=True).start()
@@ -188,10 +198,12 @@ class App:
         # could change a dict the ticker is iterating)
 
     def _charge(self, client_id: int, seconds: float) -> None:
-        """The guard's report: a callback of this tab took ``seconds`` of CPU (added to its session's next cost sample)."""
-        key = "shared" if self.shared else client_id
+        """The guard's report: a callback of this tab took ``seconds`` of CPU (added to its session's next cost sample).
+        Shared, it is its address's alone (app.serve.budget): never the shared session's, which is every tab's."""
+        if self.shared:
+            return
         with self._debt_lock:
-            self._debt[key] = self._debt.get(key, 0.0) + seconds
+            self._debt[client_id] = self._debt.get(client_id, 0.0) + seconds
 
     # ------------------------------------------------------------------ shared, with a teacher
     def is_teacher(self, client_id: int) -> bool:
@@ -235,6 +247,7 @@ class App:
                 log.exception("a tick failed; the ticker goes on")
             self.ticks += 1
             self.tick_seconds += time.perf_counter() - t0
+            self._write_heartbeat()
             next_tick += self.period
             now = time.perf_counter()
             if next_tick < now - self.period:  # more than a tick behind: skip the missed ticks, do not burst
@@ -242,6 +255,16 @@ class App:
             # a tick that ran late is followed by the next one at once (the grid is kept), so an
             # occasional slow tick (a rebuild, a core taken by another process) costs no frame
             self._stop.wait(max(next_tick - now, 0.0))
+
+    def _write_heartbeat(self) -> None:
+        """The time of this tick (CLOCK_MONOTONIC, the same in every process) for the front's /healthz tick lag."""
+        now = time.monotonic()
+        if self._heartbeat is not None and now - self._beat >= HEARTBEAT_EVERY_S:
+            self._beat = now
+            try:
+                os.pwrite(self._heartbeat, f"{now:.3f}".ljust(24).encode(), 0)
+            except OSError:
+                pass
 
     def _tick_all(self) -> None:
         """One tick: every session advanced and published, at the speed the fair share allows it."""
@@ -289,6 +312,11 @@ class App:
             if self.shared_panels is not None and key == "shared":
                 self.shared_panels.settle()
         except Exception as exc:
+            if key == "shared":  # every tab's view: it is never dropped, the next tick publishes it again
+                self.shared_failures += 1
+                self._log_once("shared", "publishing the shared view failed (retried): %s: %s", type(exc).__name__, str(exc)[:200])
+                view.last_advance = now
+                return
             log.error("session %s failed; dropping its view: %s: %s", key, type(exc).__name__, str(exc)[:300])
             with self._views_lock:
                 if self.views.get(key) is view and key != "shared":

@@ -13,8 +13,12 @@ kept per :data:`Target`, a worker (by pid) or a lesson page (by number): a key o
 from __future__ import annotations
 
 import asyncio
+import itertools
 import logging
+import os
+import shutil
 import subprocess
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -28,7 +32,10 @@ SUPERVISE_S = 0.2
 """How often the supervisor looks at the workers [s]."""
 PROBE_EVERY_S, PROBE_TIMEOUT_S = 1.0, 2.0
 SILENT_RESTART_S = 10.0
-"""A worker or lesson page that answers no probe for this long is killed and started again [s]."""
+"""A worker or lesson page that answers no probe for this long is killed and started again [s] (looked at every
+WATCH_S, whether or not a probe is still waiting for its answer)."""
+WATCH_S = 0.25
+"""How often the probes' loop looks at each target [s]."""
 
 log = logging.getLogger("vpp-app")
 
@@ -62,6 +69,8 @@ class Probed:
 
     answered: float = field(default_factory=time.monotonic)
     answering: bool = True
+    asked: float = -1e9  # monotonic time of the last probe sent
+    waiting: bool = False  # a probe is waiting for its answer
 
 
 class Workers:
@@ -71,18 +80,26 @@ class Workers:
         self.robot, self.rate, self.shared, self.teacher_key = robot, rate, shared, teacher_key
         self.workers: list[Worker] = []
         self.restarts: list[tuple[float, float]] = []  # (seconds from death seen to new worker listening, monotonic time)
+        self._beats = tempfile.mkdtemp(prefix="vpp-heartbeats-")  # each worker's heartbeat file (its tick lag)
+        self._count = itertools.count()
 
-    def _launch(self) -> subprocess.Popen[str]:
-        return launch_worker(self.robot, self.rate, self.shared, self.teacher_key if self.shared else None)
+    def _launch(self) -> tuple[subprocess.Popen[str], str]:
+        beat = os.path.join(self._beats, f"worker-{next(self._count)}")
+        return launch_worker(self.robot, self.rate, self.shared, self.teacher_key if self.shared else None, beat), beat
+
+    def _ready(self, launched: tuple[subprocess.Popen[str], str]) -> Worker:
+        worker = ready(launched[0])
+        worker.heartbeat = launched[1]
+        return worker
 
     def start(self, n: int) -> None:
         """``n`` workers, started side by side (each takes seconds to start); returns once each listens."""
         launched = [self._launch() for _ in range(n)]
         try:
-            for proc in launched:
-                self.workers.append(ready(proc))
+            for one in launched:
+                self.workers.append(self._ready(one))
         except BaseException:
-            for proc in launched:
+            for proc, _ in launched:
                 proc.kill()
             raise
 
@@ -101,7 +118,7 @@ class Workers:
                 seen = time.monotonic()
                 log.warning("worker %d (pid %d) exited with %s; starting a new one", i, w.proc.pid, w.proc.returncode)
                 try:
-                    new = ready(self._launch())
+                    new = self._ready(self._launch())
                 except OSError as exc:
                     log.error("restarting worker %d failed: %s", i, exc)
                     continue
@@ -127,6 +144,7 @@ class Workers:
             except subprocess.TimeoutExpired:
                 w.proc.kill()
                 w.proc.wait()
+        shutil.rmtree(self._beats, ignore_errors=True)
 
 
 async def probe(port: int) -> bool | None:
@@ -170,9 +188,20 @@ class Probes:
     def forget(self, target: Target) -> None:
         self.probed.pop(target, None)
 
+    def missed(self, target: Target, why: str) -> None:
+        """``target`` failed to answer a tab's handshake in time: no new tabs go to it until a probe is answered."""
+        seen = self.probed.setdefault(target, Probed())
+        if seen.answering:
+            log.warning("%s does not answer (%s): no new tabs go to it", target, why)
+        seen.answering = False
+
     async def probe_one(self, target: Target, port: int, kill: Callable[[], object]) -> None:
         seen = self.probed.setdefault(target, Probed())
-        ok = await probe(port)
+        seen.waiting, seen.asked = True, time.monotonic()
+        try:
+            ok = await probe(port)
+        finally:
+            seen.waiting = False
         now = time.monotonic()
         if ok is None:
             return
@@ -181,19 +210,34 @@ class Probes:
                 log.warning("%s answers again", target)
             seen.answered, seen.answering = now, True
             return
-        if seen.answering:
-            log.warning("%s does not answer (probe timed out): no new tabs go to it", target)
-        seen.answering = False
+        self.missed(target, "probe timed out")
+
+    async def watch(self, target: Target, port: int, kill: Callable[[], object], tasks: set[asyncio.Task[None]]) -> None:
+        """Probe ``target`` if its last probe is over and PROBE_EVERY_S old; kill it once silent for silent_restart_s."""
+        seen = self.probed.setdefault(target, Probed())
+        now = time.monotonic()
         if now - seen.answered > self.silent_restart_s:
-            log.error("%s silent for %.0f s: killed, to be started again", target, now - seen.answered)
+            log.error("%s silent for %.1f s: killed, to be started again", target, now - seen.answered)
             seen.answered = now
+            seen.answering = False
             await asyncio.get_running_loop().run_in_executor(None, kill)
+            return
+        if not seen.waiting and now - seen.asked >= PROBE_EVERY_S:
+            task = asyncio.get_running_loop().create_task(self.probe_one(target, port, kill))
+            tasks.add(task)
+            task.add_done_callback(tasks.discard)
 
     async def forever(self, targets: Callable[[], Iterable[Probe]]) -> None:
-        """Probe every target ``targets()`` gives, each PROBE_EVERY_S (a task of the front's loop)."""
-        while True:
-            await asyncio.gather(*(self.probe_one(*t) for t in targets()), return_exceptions=True)
-            await asyncio.sleep(PROBE_EVERY_S)
+        """Probe every target ``targets()`` gives, each PROBE_EVERY_S, and look at each every WATCH_S (a task of the
+        front's loop): a target that hangs is killed silent_restart_s after its last answer, not a probe later."""
+        tasks: set[asyncio.Task[None]] = set()
+        try:
+            while True:
+                await asyncio.gather(*(self.watch(*t, tasks) for t in targets()), return_exceptions=True)
+                await asyncio.sleep(WATCH_S)
+        finally:
+            for task in list(tasks):
+                task.cancel()
 
 
 def targets(workers: Workers, pool: LessonPool) -> list[Probe]:

@@ -22,7 +22,12 @@ WORKER_START_S = 120.0
 """How long a worker may take to listen."""
 TEACHER_HEADER = "X-Vpp-Teacher"
 """Header the front adds to the websocket of the teacher's tab (``--shared``): the key the worker was started with."""
+CLIENT_HEADER = "X-Vpp-Client"
+"""Header the front adds to every request it relays to a worker: the address it saw (what a tab costs is charged to
+it: app.serve.budget). The front drops one a client sends; a worker believes it only from a loopback peer."""
 TEACHER_KEY_ENV = "VPP_TEACHER_KEY"
+HEARTBEAT_ENV = "VPP_HEARTBEAT"
+"""Environment variable naming the file where a worker's ticker writes the time of its last tick (app.serve.server)."""
 """Environment variable that gives a worker that key (not its command line, which every local user can read)."""
 
 
@@ -33,13 +38,27 @@ class Worker:
     tabs: int = 0
     pumps: set[asyncio.Task[None]] = field(default_factory=set)
     started: float = field(default_factory=time.monotonic)
+    heartbeat: str | None = None  # the file its ticker writes the time of its last tick to
+
+    def tick_lag(self) -> float | None:
+        """Seconds since the worker's last tick (its heartbeat file), None if it has written none yet."""
+        if self.heartbeat is None:
+            return None
+        try:
+            with open(self.heartbeat, "rb") as f:
+                beat = float(f.read(24).decode().strip() or "nan")
+        except (OSError, ValueError):
+            return None
+        return None if beat != beat else max(0.0, time.monotonic() - beat)
 
     @property
     def alive(self) -> bool:
         return self.proc.poll() is None
 
 
-def launch_worker(robot: str, rate: float, shared: bool = False, teacher_key: str | None = None) -> subprocess.Popen[str]:
+def launch_worker(
+    robot: str, rate: float, shared: bool = False, teacher_key: str | None = None, heartbeat: str | None = None
+) -> subprocess.Popen[str]:
     """A worker process, started (:func:`ready` waits until it listens: several start side by side). Its stdin is
     our pipe: it exits when the front closes it or dies. With ``teacher_key`` (``--shared``), only the tab whose
     websocket carries it in TEACHER_HEADER drives."""
@@ -48,6 +67,9 @@ def launch_worker(robot: str, rate: float, shared: bool = False, teacher_key: st
     env.pop(TEACHER_KEY_ENV, None)
     if teacher_key:
         env[TEACHER_KEY_ENV] = teacher_key
+    env.pop(HEARTBEAT_ENV, None)
+    if heartbeat:
+        env[HEARTBEAT_ENV] = heartbeat
     return spawn(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
 
 
