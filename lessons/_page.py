@@ -212,7 +212,7 @@ def _linked_text(path: str, site_url: str | None) -> str:
 
 class Page:
     """One browser tab of a lesson's page: its text in a panel docked left (with a link back to the demonstrator and,
-    when no site is given, the glossary and the model as tabs of that panel), its widgets in the control panel on
+    when no site is given, the glossary, the model and the tutorial's README as tabs of that panel), its widgets in the control panel on
     the right, its exercises at the end."""
 
     def __init__(self, module: ModuleType, server: viser.ViserServer, client: viser.ClientHandle, site_url: str | None = None) -> None:
@@ -228,7 +228,7 @@ class Page:
         with self.text_panel.add_tab(f"Lesson {module.NUMBER}"):
             self.text = gui.add_html(home + render_html(live_links(markdown_text(module), f"lessons/{module.MARKDOWN}", site_url)))
         if not site_url:  # the texts the lesson links, where the learner can read them without a server of their own
-            for label, path in (("Glossary", "lessons/GLOSSARY.md"), ("Model", "docs/model.md")):
+            for label, path in (("Glossary", "lessons/GLOSSARY.md"), ("Model", "docs/model.md"), ("About", "lessons/README.md")):
                 if text := _linked_text(path, site_url):
                     with self.text_panel.add_tab(label):
                         gui.add_html(render_html(text))

@@ -54,15 +54,20 @@ MD_LINK = re.compile(r"(!?)\[((?:[^\]\\]|\\.)*)\]\(([^)\s]+)\)")
 """A Markdown link or image: (bang, text, target)."""
 LESSON_TEXT = re.compile(r"^lessons/(\d\d)_\w+\.md$")
 """A lesson's text by its repository path; group 1 its number."""
-SITE_PAGES = {"lessons/GLOSSARY.md": "glossary.html", "docs/model.md": "model.html", "docs/REPRODUCTION.md": "reproduction.html"}
+SITE_PAGES = {
+    "lessons/GLOSSARY.md": "glossary.html",
+    "lessons/README.md": "tutorial.html",
+    "docs/model.md": "model.html",
+    "docs/REPRODUCTION.md": "reproduction.html",
+}
 """The texts a lesson links that the static site holds as pages (lessons.site)."""
 
 
 def live_links(markdown: str, base: str, site_url: str | None = None) -> str:
     """A text's links as the live page (served at /lessons/N/ by the app's front) can follow them: another lesson's
-    text -> its live page (/lessons/N/); the glossary, the model and the reproduction -> their pages on the static
+    text -> its live page (/lessons/N/); the glossary, the model, the tutorial's README and the reproduction -> their pages on the static
     site at ``site_url``, or (no site) plain words (the live page shows the glossary and the model as tabs beside the
-    text); other files of the repository -> plain words. Images and absolute links are kept."""
+    text, with the tutorial's README); other files of the repository -> plain words. Images and absolute links are kept."""
 
     def sub(m: re.Match[str]) -> str:
         bang, text, target = m.groups()

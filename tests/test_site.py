@@ -39,9 +39,10 @@ def pages(built: S.Built) -> list[Path]:
     return sorted(built.out.glob("*.html"))
 
 
+@pytest.mark.slow  # builds the whole site (every lesson's replays and plots), about 10 s
 def test_the_site_has_every_page_within_its_budgets(built: S.Built, collected: S.Collected) -> None:
     names = {p.name for p in pages(built)}
-    assert {"index.html", "reproduction.html", "model.html", "glossary.html"} <= names
+    assert {"index.html", "reproduction.html", "model.html", "glossary.html", "tutorial.html"} <= names
     assert {f"lesson-{n:02d}.html" for n in collected.lessons} <= names
     assert set(built.replay_bytes) == set(collected.replays)
     for name, size in built.replay_bytes.items():
@@ -74,6 +75,7 @@ def test_without_a_live_address_the_pages_say_how_to_start_it() -> None:
     assert 'href="http://h:9/lessons/4/"' in templates.live_note(4, "http://h:9")
 
 
+@pytest.mark.slow  # builds the whole site (every lesson's replays and plots), about 10 s
 def test_every_local_link_and_source_is_in_the_folder(built: S.Built) -> None:
     ids = {p.name: set(re.findall(r'\bid="([^"]+)"', p.read_text(encoding="utf-8"))) for p in pages(built)}
     for page in pages(built):
@@ -88,6 +90,7 @@ def test_every_local_link_and_source_is_in_the_folder(built: S.Built) -> None:
                 assert html.unescape(anchor) in ids[target or page.name], f"{page.name}: {target}#{anchor} has no such anchor"
 
 
+@pytest.mark.slow  # builds the whole site (every lesson's replays and plots), about 10 s
 def test_the_reproduction_links_its_data_files(built: S.Built) -> None:
     text = (built.out / "reproduction.html").read_text(encoding="utf-8")
     for name in ("fig4.csv", "fig7.csv", "summary.json"):
@@ -95,6 +98,7 @@ def test_the_reproduction_links_its_data_files(built: S.Built) -> None:
         assert (built.out / "files" / name).stat().st_size > 1000
 
 
+@pytest.mark.slow  # builds the whole site (every lesson's replays and plots), about 10 s
 def test_sections_equations_and_glossary_terms_have_anchors(built: S.Built) -> None:
     l04 = (built.out / "lesson-04.html").read_text(encoding="utf-8")
     assert 'id="eq-16"' in l04 and 'id="the-derivation"' in l04
@@ -116,6 +120,7 @@ def test_glossary_links_only_a_first_use_outside_code_and_headings() -> None:
     assert '<a class="term" href="glossary.html#g-k" title="glossary">Apparent stiffness</a>' in out
 
 
+@pytest.mark.slow  # builds the whole site (every lesson's replays and plots), about 10 s
 def test_lesson_exercises_become_answer_boxes(built: S.Built, collected: S.Collected) -> None:
     for n, lesson in collected.lessons.items():
         text = (built.out / f"lesson-{n:02d}.html").read_text(encoding="utf-8")

@@ -109,7 +109,7 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
         "docs/model.md": "model.html",
         "lessons/GLOSSARY.md": "glossary.html",
         "README.md": "index.html",
-        "lessons/README.md": "index.html",
+        "lessons/README.md": "tutorial.html",
     }
     links = Links(out, pages)
     nav = [("index.html", "vpp"), *((f"lesson-{n:02d}.html", f"{n}") for n in lessons)]
@@ -191,7 +191,7 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             replay = " · 3D replay" if lesson.replays else ""
             rows.append(
                 f'<li><a href="lesson-{n:02d}.html"><b>{html.escape(t.title)}</b></a> <span class=small>({when}{replay})</span>'
-                f"<br>{templates.inline(t.summary)}{pre}</li>"
+                f"<br>{templates.inline(links(t.summary, lesson.path))}{pre}</li>"
             )
         total = sum(lesson.text.minutes or 0 for lesson in lessons.values())
         index.extend({"t": t.words, "u": f"glossary.html#{t.anchor}", "p": "Glossary"} for t in terms)
@@ -206,14 +206,17 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             '<li><a href="reproduction.html">Reproduction of the paper\'s Section IV</a>: the claim table, the figures, '
             "replays of Fig. 4, 5 and 7</li>"
             '<li><a href="model.html">The model</a>: the control law, the arm and the experiments, in the paper\'s equation numbers</li>'
-            '<li><a href="glossary.html">Glossary</a>: terms, symbols, units and their names in the code</li></ul>'
+            '<li><a href="glossary.html">Glossary</a>: terms, symbols, units and their names in the code</li>'
+            '<li><a href="tutorial.html">About the tutorial</a>: the lessons at a glance, how their times were estimated, '
+            "what to read next</li></ul>"
         )
         write("index.html", head, body, search.search_script(index))
 
     steps: list[tuple[str, Callable[[], None]]] = [(name, partial(replay, name)) for name in site.replays]
     steps += [(f"lesson {n}", partial(lesson_page, n)) for n in lessons]
     steps += [("reproduction", reproduction), ("model", partial(plain, "model.html", "docs/model.md", "The model"))]
-    steps += [("glossary", partial(plain, "glossary.html", "lessons/GLOSSARY.md", "Glossary", glossary_md)), ("index", index_page)]
+    steps += [("glossary", partial(plain, "glossary.html", "lessons/GLOSSARY.md", "Glossary", glossary_md))]
+    steps += [("tutorial", partial(plain, "tutorial.html", "lessons/README.md", "About the tutorial")), ("index", index_page)]
     (out / "style.css").write_text(templates.CSS, encoding="utf-8")
     for path in DATA_FILES:
         if source(path) is not None:
