@@ -113,6 +113,7 @@ def test_text_output_is_readable(capsys) -> None:  # type: ignore[no-untyped-def
         (["nosuch"], "invalid choice"),
     ],
 )
+@pytest.mark.slow  # a Python process per case, about 15 s
 def test_bad_arguments_one_line_exit_2(argv: list[str], needle: str) -> None:
     """One line on stderr naming the problem, exit code 2, no traceback."""
     p = subprocess.run([sys.executable, "-m", "vpp", *argv], capture_output=True, text=True, timeout=120)

@@ -98,6 +98,7 @@ def vpp_row(kv: float, hz: float, k: float) -> dict[str, object]:
     }
 
 
+@pytest.mark.slow  # 54 simulated runs, about 30 s
 @pytest.mark.parametrize(("kv", "hz", "k"), GRID)
 def test_prediction_matches_simulation(kv: float, hz: float, k: float) -> None:
     """Predicted stable (spectral radius < 1) iff the simulated error decays; measured growth = predicted radius at the final pose."""
