@@ -376,3 +376,295 @@ def test_the_page_itself_is_served(app: App) -> None:
     with pytest.raises(urllib.error.HTTPError):
         urllib.request.urlopen(f"http://127.0.0.1:{app.server.get_port()}/no-such-file.js", timeout=10)
     assert math.isfinite(app.period)
+
+
+# ----------------------------------------------------------------------------- issue 27: no edit blocks another tab
+def _free_elsewhere(lock: Any) -> bool:
+    """True iff another thread can take ``lock`` right now (so this thread does not hold it)."""
+    import threading
+
+    got: list[bool] = []
+
+    def probe() -> None:
+        ok = lock.acquire(timeout=0.5)
+        got.append(ok)
+        if ok:
+            lock.release()
+
+    t = threading.Thread(target=probe)
+    t.start()
+    t.join()
+    return got[0]
+
+
+def test_a_gain_or_funnel_edit_computes_outside_the_session_lock(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The control rate and the readout's sampled-data figures are computed with Session.lock free: the ticker
+    (which advances under that lock) never waits on a computing callback."""
+    from app.live import lane as lane_mod
+    from app.live.session import Session
+
+    s = Session()
+    seen: list[tuple[str, bool]] = []
+    rate_for, stability = lane_mod.Lane.rate_for, lane_mod.zoh_stability
+
+    def spy_rate(self: Any, *a: Any) -> float:
+        seen.append(("rate", _free_elsewhere(s.lock)))
+        return rate_for(self, *a)
+
+    def spy_stability(*a: Any, **k: Any) -> Any:
+        seen.append(("stability", _free_elsewhere(s.lock)))
+        return stability(*a, **k)
+
+    monkeypatch.setattr(lane_mod.Lane, "rate_for", spy_rate)
+    monkeypatch.setattr(lane_mod, "zoh_stability", spy_stability)
+    s.set_gains(k=0.7)
+    s.set_performance(rho_inf=0.004)
+    assert {kind for kind, _ in seen} == {"rate", "stability"}
+    assert all(free for _, free in seen), seen
+    assert s.gains.k == 0.7 and s.performance.rho_inf == 0.004
+    assert s.control_hz == lane_mod.control_rate("vpp", "paper", s.gains, s.performance)
+
+
+def test_the_closed_form_control_rate_is_vpps_verdict() -> None:
+    """app.live.lane.control_rate (vpp.zoh_loop's boundary) gives vpp.sampling.control_rate's rate (eigenvalues)."""
+    from app.live.lane import control_rate
+    from vpp.controllers import VPPGains
+    from vpp.performance import Performance
+    from vpp.robot import fresh_robot
+    from vpp.sampling import control_rate as by_eigenvalues
+
+    robot = fresh_robot("paper")
+    for k in (0.1, 0.4, 2.0, 8.0):
+        for kv in (10.0, 30.0, 300.0):
+            for rho_inf in (0.002, 0.005):
+                g, p = VPPGains(k=k, kv=kv), Performance(rho_inf=rho_inf)
+                for name in ("vpp", "ppc"):
+                    assert control_rate(name, "paper", g, p) == by_eigenvalues(name, robot, g, p)
+
+
+def test_the_latest_gains_are_warmed_once_while_one_computes() -> None:
+    """Warmer: an edit arriving while another one's figures are computed leaves its values and returns; the thread
+    computing takes the latest values next (a drag coalesces to its last value)."""
+    import threading
+
+    from app.live import lane as lane_mod
+    from vpp.controllers import VPPGains
+    from vpp.performance import Performance
+
+    w = lane_mod.Warmer()
+    gate, inside = threading.Event(), threading.Event()
+    done: list[float] = []
+    real = lane_mod.zoh_stability
+
+    def slow(name: str, robot: Any, gains: VPPGains, perf: Performance, rate: float) -> Any:
+        inside.set()
+        gate.wait(5)
+        done.append(gains.k)
+        return real(name, robot, gains, perf, rate)
+
+    lane_mod.zoh_stability = slow  # type: ignore[assignment]
+    try:
+        first = threading.Thread(target=w.want, args=("vpp", "paper", VPPGains(k=0.5), Performance(), 1000.0))
+        first.start()
+        inside.wait(5)
+        for k in (0.6, 0.7, 0.8):  # return at once: the first thread computes
+            w.want("vpp", "paper", VPPGains(k=k), Performance(), 1000.0)
+        gate.set()
+        first.join(10)
+    finally:
+        lane_mod.zoh_stability = real  # type: ignore[assignment]
+    assert done == [0.5, 0.8]
+
+
+def test_a_csv_is_built_outside_the_lock_once_per_recording_state(monkeypatch: pytest.MonkeyPatch) -> None:
+    from app.live import record
+    from app.live.session import Session
+
+    s = Session()
+    s.advance(0.2)
+    s.set_playing(False)
+    built: list[bool] = []
+    csv = record.Ring.csv
+
+    def spy(self: Any, *a: Any) -> bytes:
+        built.append(_free_elsewhere(s.lock))
+        return csv(self, *a)
+
+    monkeypatch.setattr(record.Ring, "csv", spy)
+    first = s.csv()
+    assert s.csv() is first and built == [True]  # paused: the same recording, served again
+    s.set_playing(True)
+    s.advance(0.1)
+    assert s.csv() != first and built == [True, True]
+
+
+def test_a_callbacks_threads_are_charged_to_its_address() -> None:
+    """A callback's own CPU and that of the thread it starts (a replay being built) reach its tab's address's budget."""
+    import threading
+
+    from app.serve.budget import Budgets
+
+    def burn(seconds: float) -> None:
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < seconds:
+            pass
+
+    options = guard.Options()
+    options.addresses[7] = "10.0.0.7"
+    started: list[threading.Thread] = []
+
+    def callback() -> None:
+        burn(0.05)
+        t = threading.Thread(target=burn, args=(0.4,))
+        t.start()
+        started.append(t)
+
+    token = guard._sender.set(7)
+    try:
+        job = guard._charged(callback, lambda: options)
+    finally:
+        guard._sender.reset(token)
+    job()
+    started[0].join()
+    wait_for(lambda: options.budgets.charged.get("10.0.0.7", 0.0) >= 0.3, 5, "the thread's CPU to be charged")
+    assert options.budgets.wait("10.0.0.7") == 0.0  # 0.45 CPU-s is within the burst
+    b = Budgets(rate=1.0, burst=1.0)
+    b.charge("a", 3.0)
+    assert 1.5 < b.wait("a") <= 2.0 and b.wait("b") == 0.0  # in debt: it waits; another address does not
+
+
+def test_viser_message_events_are_set_on_their_loop_only() -> None:
+    """viewer.viser_private.loop_safe_message_events: a push from the ticker's thread schedules the event's set on the
+    loop (the waiters' deque is never walked from another thread) and still wakes the loop's waiter."""
+    import asyncio
+    import threading
+
+    from viser.infra._async_message_buffer import AsyncMessageBuffer
+
+    from viewer import viser_private as vp
+
+    vp.loop_safe_message_events()
+    loop = asyncio.new_event_loop()
+    buffer = AsyncMessageBuffer(loop, persistent_messages=False)
+    event = buffer.message_event
+    assert isinstance(event, vp.LoopSafeEvent)
+    woke = threading.Event()
+
+    async def waiter() -> None:
+        await event.wait()
+        woke.set()
+
+    thread = threading.Thread(target=loop.run_until_complete, args=(waiter(),))
+    thread.start()
+    time.sleep(0.2)
+    event.set()  # from this thread, not the loop's
+    assert woke.wait(5)
+    thread.join(5)
+    loop.close()
+
+
+def test_lesson_tabs_that_send_nothing_give_their_place_way() -> None:
+    """LessonPool.idle: a page whose only requests are open tabs that sent nothing for TAB_IDLE_S is idle (claim stops
+    it for another lesson); a message, or a page's file in flight, makes it busy again."""
+    from app.serve import pool as pool_mod
+
+    p = pool_mod.LessonPool.__new__(pool_mod.LessonPool)
+    import collections
+
+    p._busy, p._tabs, p._heard, p._used, p._starting = collections.Counter(), collections.Counter(), {}, {}, set()
+    with p.use(3, tab=True):
+        assert not p.idle(3, pool_mod.TAB_IDLE_S)
+        p._heard[3] -= pool_mod.TAB_IDLE_S + 1.0  # its tab has sent nothing since
+        assert p.idle(3, pool_mod.TAB_IDLE_S)
+        p.heard(3)
+        assert not p.idle(3, pool_mod.TAB_IDLE_S)
+        p._heard[3] -= pool_mod.TAB_IDLE_S + 1.0
+        with p.use(3):  # a page's file being served
+            assert not p.idle(3, pool_mod.TAB_IDLE_S)
+    assert p.idle(3, pool_mod.TAB_IDLE_S)
+
+
+def test_handshakes_and_lesson_starts_are_paced_per_address() -> None:
+    from app.serve.admission import HANDSHAKE_BURST, LESSON_START_BURST, Paces
+
+    for burst, rate in ((HANDSHAKE_BURST, 2.0), (LESSON_START_BURST, 0.1)):
+        paces = Paces(rate, burst)
+        allowed = sum(paces.allow("10.0.0.1") for _ in range(int(burst) + 20))
+        assert allowed == int(burst)
+        assert paces.allow("10.0.0.2")  # another address is not slowed
+
+
+def uuid_of(tab: TabThread, label: str) -> str:
+    """The uuid of the tab's widget whose label is ``label`` or starts with it and a unit ("speed [×]")."""
+    return next(u for name, u in tab.tab.uuid.items() if name == label or name.startswith(label + " ["))
+
+
+@contextlib.contextmanager
+def own_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
+    """A scripted tab of its own session (not shared), its panel received: (tab, its session)."""
+    before = set(a.sessions)
+    with TabThread(ws_url(a)).start() as tab:
+        tab.wait_for(lambda t: "Spring obstacle" in t.uuid, what="the panel")
+        wait_for(lambda: set(a.sessions) - before, 20, "its session")
+        (key,) = set(a.sessions) - before
+        yield tab, a.sessions[key]
+
+
+@pytest.mark.slow
+def test_a_forged_value_is_snapped_to_its_sliders_step(app: App) -> None:
+    with own_tab(app) as (tab, s):
+        tab.send(update(uuid_of(tab, "speed"), value=0.5300001))
+        wait_for(lambda: s.speed != 1.0, 10, "the speed")
+        assert s.speed == 0.5  # step 0.1
+
+
+@pytest.mark.slow
+def test_malformed_uuids_and_oversized_arrays_are_refused_in_one_line(app: App, caplog: pytest.LogCaptureFixture) -> None:
+    """A GuiUpdateMessage whose uuid is a list, a camera of 5,000 coordinates: refused as malformed (one bounded log
+    line each, no traceback), and the tab's session goes on."""
+    camera = dict(CAMERA_FIELDS, position=list(range(5000)))
+    with caplog.at_level(logging.WARNING, logger="vpp-app"), own_tab(app) as (tab, s):
+        for _ in range(3):
+            tab.send(encode({"type": "GuiUpdateMessage", "uuid": ["x"], "updates": {"value": 1}}))
+            tab.send(encode({"type": "ViewerCameraMessage", **camera}))
+        settle(1.0)
+        t0 = s.t
+        tab.wait_for(lambda t: s.t > t0 + 0.2, 10, "the session to go on")
+        assert tab.tab.closed is None
+    lines = [r for r in caplog.records if "malformed" in r.getMessage()]
+    assert 2 <= len(lines) <= guard.LOG_BURST
+    assert all(r.exc_info is None and len(r.getMessage()) < 400 for r in caplog.records)
+
+
+CAMERA_FIELDS = {
+    "wxyz": [1.0, 0.0, 0.0, 0.0],
+    "position": [1.0, 1.0, 1.0],
+    "fov": 1.0,
+    "near": 0.01,
+    "far": 100.0,
+    "image_height": 600,
+    "image_width": 800,
+    "look_at": [0.0, 0.0, 0.0],
+    "up_direction": [0.0, 0.0, 1.0],
+}
+
+
+@pytest.mark.slow
+def test_an_address_in_debt_waits_and_its_neighbour_does_not(app: App) -> None:
+    """Past its CPU budget an address's messages wait, with a notice; another address's edits apply at once."""
+    assert app.server is not None
+    options = guard.options_of(app.server)
+    assert options is not None
+    with TabThread(ws_url(app)).start() as a, TabThread(ws_url(app), source="127.0.0.3").start() as b:
+        for tab in (a, b):
+            tab.wait_for(lambda t: "Spring obstacle" in t.uuid, what="the panel")
+        wait_for(lambda: len(app.sessions) >= 2, 10, "two sessions")
+        options.budgets.charge("127.0.0.1", 0.25 * 4 + 2.0)  # 4 s of debt at CPU_RATE
+        by_addr = {addr: cid for cid, addr in options.addresses.items()}
+        sa, sb = app.sessions[by_addr["127.0.0.1"]], app.sessions[by_addr["127.0.0.3"]]
+        a.send(update(uuid_of(a, "speed"), value=0.5))
+        b.send(update(uuid_of(b, "speed"), value=0.5))
+        wait_for(lambda: sb.speed == 0.5, 5, "the neighbour's edit")
+        assert sa.speed == 1.0  # still waiting
+        a.wait_for(lambda t: any(n[0] == "waiting" for n in t.notifications), 5, "the notice")
+        wait_for(lambda: sa.speed == 0.5, 10, "the edit once the debt is paid")

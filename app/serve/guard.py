@@ -49,6 +49,7 @@ import math
 import threading
 import time
 import typing
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -82,6 +83,10 @@ ALLOWED = vp.CLIENT_MESSAGES
 COALESCED = (vp.ViewerCameraMessage, vp.TransformControlsUpdateMessage)
 
 log = logging.getLogger("vpp-app")
+
+# viser warns with the whole value when a decoded field does not match its annotation (a camera of 5,000
+# coordinates: a 25 kB line per message); the guard refuses such a message in one bounded line (malformed).
+warnings.filterwarnings("ignore", message=r"\[viser\] .* does not match annotation", category=UserWarning)
 
 Charge = Callable[[int, float], None]
 """(client id, CPU seconds) -> None: what a tab's callbacks cost."""
