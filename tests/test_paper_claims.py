@@ -105,6 +105,7 @@ def test_fig7_peak_force_order(walls_10khz) -> None:  # type: ignore[no-untyped-
     assert max(f["switched_0.001"], f["switched_0.2"]) < f["stiff"]
 
 
+@pytest.mark.slow  # two runs, 2-6 s
 def test_free_motion_vpp_tracks_like_stiff_impedance() -> None:
     """'both the highest stiffness impedance and the proposed controller perfectly track': after the 1 mm initial
     error decays (t > 0.3 s), both errors stay below rho_inf = 1 mm (10 kHz control)."""

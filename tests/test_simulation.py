@@ -30,6 +30,7 @@ def test_default_integrator_agrees_with_10x_finer_step(amplitude: float) -> None
         assert np.all(np.abs(ma - mb) <= 0.01 * mb)
 
 
+@pytest.mark.slow  # two pulse runs, 3 s each
 @pytest.mark.parametrize("amplitude", [10.0, 40.0])
 def test_energy_identity_36_along_a_pulse_run(amplitude: float) -> None:
     """dL/dt = -s^T Kv s - s^T Fc (36), L = s^T Mp s / 2 (34), along a run with continuous control.

@@ -68,7 +68,7 @@ def _disturbances(delta: float, seed: int) -> list:
     ]
 
 
-@pytest.mark.slow
+@pytest.mark.slow  # 6 random runs, about 11 s
 @settings(max_examples=6, deadline=None)
 @given(
     st.floats(min_value=0.1, max_value=2.0),
@@ -161,6 +161,7 @@ def test_the_limit_with_ks_is_above_pi_k_over_4_and_sharp() -> None:
         invariant_set_with_ks(1.01 * star, k, ks, perf.rho_inf)
 
 
+@pytest.mark.slow  # 4 random runs, 3-9 s
 @settings(max_examples=4, deadline=None)
 @given(st.floats(min_value=0.2, max_value=1.0), st.floats(min_value=0.1, max_value=0.999), st.integers(min_value=0, max_value=10_000))
 def test_the_set_with_ks_is_invariant(k: float, frac: float, seed: int) -> None:
