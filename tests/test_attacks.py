@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import concurrent.futures
 import json
+import logging
 import os
 import resource
 import signal
@@ -421,3 +422,143 @@ def test_token_redirects_stay_local_odd_tokens_work_and_guesses_are_limited(brow
             ctx.close()
     finally:
         f.stop()
+
+
+# ----------------------------------------------------------------------------- issue 27
+def test_with_a_worker_stopped_every_new_tab_is_live_within_5_s() -> None:
+    """SIGSTOP one of two workers; from 1 s after, each new tab (another computer each) is live within 5 s: a handshake
+    the stopped worker does not answer within REDISPATCH_S goes to the other (redispatch), before any probe has seen
+    it. /healthz shows the stopped worker's tick lag."""
+    from app.serve.admission import REDISPATCH_S
+
+    f = Front("127.0.0.1", free_port(), 2).start()
+    victim = f.workers[0].proc.pid
+    try:
+        assert all(lag is not None and lag < 2.0 for lag in health(f.port)["tick_lag_s"])
+        os.kill(victim, signal.SIGSTOP)
+        time.sleep(1.0)
+        took = []
+        for i in range(6):
+            t0 = time.monotonic()
+            with TabThread(f"ws://127.0.0.1:{f.port}/", source=f"127.0.1.{10 + i}").start(timeout=10) as tab:
+                tab.wait_for(lambda t: len(t.sim) >= 2 and t.sim[-1][1] > t.sim[0][1], 5.0, "a new tab's session")
+                took.append(time.monotonic() - t0)
+        print("new tabs live after", [round(t, 2) for t in took], "s; redispatched", f.admission.redispatched)
+        assert max(took) < 5.0
+        from app.serve.supervision import WorkerTarget
+
+        assert f.admission.redispatched >= 1 or not f.probes.answering(WorkerTarget(victim))
+        lags = health(f.port)["tick_lag_s"]
+        assert max(lag for lag in lags if lag is not None) > 1.0  # the frozen worker is visible
+        assert REDISPATCH_S <= 1.0
+    finally:
+        try:
+            os.kill(victim, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+        f.stop()
+
+
+def test_reloads_are_paced_per_address_with_a_clear_answer(front: Front) -> None:
+    """Past HANDSHAKE_BURST new websockets from one address, a 429 at once (not a hang); another address is admitted."""
+    from app.serve.admission import HANDSHAKE_BURST
+
+    no_tabs(front)
+    answers = []
+    for _ in range(int(HANDSHAKE_BURST) + 10):
+        t0 = time.monotonic()
+        s, head = upgrade(front.port, source="127.0.2.1", first=False)
+        answers.append((head.split(b"\r\n", 1)[0], time.monotonic() - t0))
+        s.close()
+    refused = [a for a in answers if b" 429 " in a[0]]
+    assert front.refused["handshakes"] >= 1 and all(took < 2.0 for _, took in refused), answers[-3:]
+    no_tabs(front)
+    s, head = upgrade(front.port, source="127.0.2.2", first=False)
+    s.close()
+    assert head.startswith(b"HTTP/1.1 101"), head[:80]
+
+
+def test_the_glossary_and_the_model_are_served_read_only(front: Front) -> None:
+    for path, words in (("/lessons/glossary/", b"Glossary"), ("/docs/model/", b"model")):
+        status, headers, body = get(front.port, path)
+        assert status == 200 and headers["content-type"].startswith("text/html")
+        assert words in body and b'href="/"' in body
+    assert get(front.port, "/docs/model")[0] == 301
+
+
+def test_shared_watchers_churning_beside_camera_floods_never_see_a_stopped_simulation(caplog: pytest.LogCaptureFixture) -> None:
+    """--shared with a teacher: 12 watcher tabs opening and closing for a minute while the teacher pushes every 2 s,
+    and 8 watchers sending camera updates at 30 Hz: no tab shows a stopped simulation, no view is dropped, and a tab
+    opened at the end is live."""
+    import asyncio
+    import threading
+
+    from app.page.panel import PUSHES
+    from app.serve.server import App
+    from app.serve.workers import TEACHER_HEADER
+
+    PUSH = next(iter(PUSHES))
+
+    key = "teacher-key"
+    a = App(port=free_port(), shared=True, teacher_key=key).start()
+    assert a.server is not None
+    url = f"ws://127.0.0.1:{a.server.get_port()}"
+    stopped: list[str] = []
+    stop = threading.Event()
+
+    def watch(tab: TabThread) -> None:
+        stopped.extend(m for m in tab.tab.markdown if "stopped" in m)
+        stopped.extend(n[0] for n in tab.tab.notifications if "stopped" in n[0])
+
+    def churn(i: int) -> None:
+        while not stop.is_set():
+            with TabThread(url, source=f"127.0.3.{i + 1}").start() as tab:
+                try:
+                    tab.wait_for(lambda t: len(t.sim) >= 2, 20, "the shared run")
+                except AssertionError:
+                    stopped.append(f"watcher {i} saw no run")
+                time.sleep(1.0 + 0.3 * i % 2)
+                watch(tab)
+
+    def cameras(tab: TabThread) -> None:
+        raw = encode(CAMERA.as_serializable_dict())
+
+        async def go() -> None:
+            while not stop.is_set():
+                await tab.tab.ws.send(raw)
+                await asyncio.sleep(1 / 30)
+
+        asyncio.run_coroutine_threadsafe(go(), tab.loop)
+
+    with caplog.at_level(logging.WARNING, logger="vpp-app"):
+        teacher = TabThread(url, {TEACHER_HEADER: key}).start()
+        flooders = [TabThread(url, source=f"127.0.4.{i + 1}").start() for i in range(8)]
+        try:
+            teacher.wait_for(lambda t: "Push" in t.uuid and len(t.sim) >= 2, 60, "the teacher's panel")
+            for tab in flooders:
+                tab.wait_for(lambda t: len(t.sim) >= 1, 60, "a watcher")
+                cameras(tab)
+            workers = [threading.Thread(target=churn, args=(i,), daemon=True) for i in range(12)]
+            for w in workers:
+                w.start()
+            t_end = time.monotonic() + 60.0
+            while time.monotonic() < t_end:
+                teacher.send(update(teacher.tab.uuid["Push"], value=PUSH))
+                time.sleep(2.0)
+            stop.set()
+            for w in workers:
+                w.join(30)
+            with TabThread(url, source="127.0.5.1").start() as late:
+                late.wait_for(lambda t: len(t.sim) >= 2 and t.sim[-1][1] > t.sim[0][1], 20, "a tab opened afterwards")
+                watch(late)
+            for tab in [teacher, *flooders]:
+                watch(tab)
+        finally:
+            stop.set()
+            for tab in [teacher, *flooders]:
+                tab.stop()
+            a.stop()
+    assert not stopped, stopped[:5]
+    dropped = [r.getMessage() for r in caplog.records if "dropping its view" in r.getMessage() or "shared view failed" in r.getMessage()]
+    assert not dropped, dropped[:3]
+    assert a.shared_failures == 0
