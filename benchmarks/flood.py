@@ -19,6 +19,14 @@ the app's processes' resident memory read from /proc):
   toggle:    one tab toggles robot and Compare 30 times a second each (the bystander's frames/s and sim/real);
   tabs20:    one address opens 20 tabs (how many are let in; the time to admit another computer's tab);
   halfheads: 1,100 idle half-heads from 40 addresses under a 1024 file limit (time to admit a new tab, bytes logged).
+Attacks of issue 27 (``--attacks``; each with a fresh app ``--workers 2``, two honest tabs from other addresses
+measuring their own frames/s and sim/real in alternating attack-off / attack-on windows of --seconds, twice):
+  drag:    one tab drags the k slider as a browser does (30 values a second on its step grid);
+  sliders: four tabs send new values (off the step grid) to all six gain and funnel sliders at 30/s;
+  csv:     four tabs click Download CSV 5 times a second;
+  replay:  four tabs click Save replay once a second;
+  reload:  four loops of connect -> first frame -> close, from one address;
+  lessons: GETs of /lessons/4/ ... /9/ in turn, one a second, from one address.
 Run from another checkout (``cd OLD && PYTHONPATH=OLD python /path/to/benchmarks/flood.py --attacks ...``) for the
 figures before a change (the scripted tabs are imported from that checkout's app/scripted.py: one older than that
 module needs a copy of it).
@@ -109,6 +117,106 @@ async def flood(url: str, pid: int, kind: str, n: int, seconds: float) -> dict[s
 
 
 ATTACKS = ("ping", "toggle", "tabs20", "halfheads")
+WINDOWED = ("drag", "sliders", "csv", "replay", "reload", "lessons")
+SLIDERS = {"k [m/s]": (0.1, 1.5), "ks [1/s]": (1.0, 20.0), "Kv [N s/m]": (10.0, 80.0), "ρ∞ [mm]": (1.0, 8.0), "ρ0 [mm]": (20.0, 60.0)}
+
+
+def _label(tab: ScriptedTab, name: str) -> str | None:
+    return next((u for label, u in tab.uuid.items() if label == name or label.startswith(name.split(" [")[0] + " [")), None)
+
+
+async def _attacker(kind: str, url: str, port: int, source: str, stop: asyncio.Event, on: asyncio.Event) -> None:
+    """One attacking tab (or loop) of ``kind``; it attacks while ``on`` is set."""
+    import random
+    import urllib.request
+
+    if kind == "reload":
+        while not stop.is_set():
+            await on.wait()
+            tab, done = ScriptedTab(url, source=source), asyncio.Event()
+            task = asyncio.create_task(tab.run(done))
+            while tab.received == 0 and tab.closed is None and not stop.is_set():
+                await asyncio.sleep(0.005)
+            done.set()
+            await task
+        return
+    if kind == "lessons":
+        n = 4
+        while not stop.is_set():
+            await on.wait()
+            path = f"http://127.0.0.1:{port}/lessons/{n}/"
+            await asyncio.get_running_loop().run_in_executor(None, _try_get, urllib.request, path)
+            n = 4 + (n - 3) % 6
+            await asyncio.sleep(1.0)
+        return
+    tab, done = ScriptedTab(url, source=source), asyncio.Event()
+    task = asyncio.create_task(tab.run(done))
+    while "Spring obstacle" not in tab.uuid and tab.closed is None:
+        await asyncio.sleep(0.05)
+    i = 0
+    while not stop.is_set() and tab.closed is None:
+        await on.wait()
+        if kind == "drag":
+            u = _label(tab, "k [m/s]")
+            raws = [update(u, value=round(0.2 + 0.01 * (i % 80), 2))] if u else []
+            every = 1 / 30
+        elif kind == "sliders":
+            raws = [update(u, value=lo + random.random() * (hi - lo)) for name, (lo, hi) in SLIDERS.items() if (u := _label(tab, name))]
+            every = 1 / 30
+        elif kind == "csv":
+            raws, every = [click(tab.uuid["Download CSV"])], 0.2
+        else:
+            raws, every = [click(tab.uuid["Save replay"])], 1.0
+        for raw in raws:
+            await tab.ws.send(raw)
+        i += 1
+        await asyncio.sleep(every)
+    done.set()
+    await task
+
+
+def _try_get(request: Any, url: str) -> None:
+    try:
+        request.urlopen(url, timeout=30).read()
+    except Exception:
+        pass
+
+
+def windowed(kind: str, seconds: float) -> dict[str, Any]:
+    """Issue 27's attack ``kind`` against a fresh two-worker app, in alternating off/on windows (see the docstring)."""
+    port = free_port()
+    proc = start_app(port, ["--workers", "2", "--max-tabs", "100", "--tabs-per-client", "0"])
+    url = f"ws://127.0.0.1:{port}/"
+    out: dict[str, Any] = {"attack": kind, "windows": []}
+    try:
+
+        async def run() -> None:
+            stop, on = asyncio.Event(), asyncio.Event()
+            honest = [ScriptedTab(url, source=f"127.0.0.{50 + i}") for i in range(2)]
+            tasks = [asyncio.create_task(t.run(stop)) for t in honest]
+            while any(len(t.sim) < 2 for t in honest):
+                await asyncio.sleep(0.05)
+            n = 1 if kind in ("drag", "lessons") else 4
+            attackers = [asyncio.create_task(_attacker(kind, url, port, "127.0.0.90", stop, on)) for _ in range(n)]
+            await asyncio.sleep(3.0)
+            for w in range(4):
+                attack = w % 2 == 1
+                on.set() if attack else on.clear()
+                t0 = time.monotonic()
+                await asyncio.sleep(seconds)
+                t1 = time.monotonic()
+                fps = [round(len([f for f in t.frames if t0 <= f <= t1]) / (t1 - t0), 1) for t in honest]
+                rtf = [round(t.rate(t0, t1), 3) for t in honest]
+                out["windows"].append({"attack": attack, "honest_fps": fps, "honest_sim_real": rtf})
+            stop.set()
+            on.set()
+            await asyncio.gather(*tasks, *attackers, return_exceptions=True)
+
+        asyncio.run(run())
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    return out
 
 
 def rss_mb(pid: int) -> float:
@@ -276,11 +384,11 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=10_000, help="messages per flood (the issue's attack: 10,000 clicks)")
     ap.add_argument("--seconds", type=float, default=10.0, help="measurement window from the flood's start [s]")
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--attacks", default="", help=f"issue 18's attacks instead of the floods: {','.join(ATTACKS)}")
+    ap.add_argument("--attacks", default="", help=f"attacks instead of the floods: {','.join(ATTACKS + WINDOWED)}")
     args = ap.parse_args()
     if args.attacks:
         for kind in args.attacks.split(","):
-            print(json.dumps(attack(kind, args.seconds)), flush=True)
+            print(json.dumps(windowed(kind, args.seconds) if kind in WINDOWED else attack(kind, args.seconds)), flush=True)
         return 0
     port = free_port()
     proc = start_app(port, ["--workers", "1", "--max-tabs", "100"])
