@@ -115,7 +115,7 @@ def test_moving_the_k_slider_changes_that_sessions_gain(browser: Any, app: App) 
     ctx, page, session = open_page(browser, app)
     try:
         assert session.gains.k == pytest.approx(0.4)
-        press_slider(page, "k", "ArrowRight", 5)  # step 0.01
+        press_slider(page, "k [m/s]", "ArrowRight", 5)  # step 0.01
         wait_for(lambda: abs(session.gains.k - 0.45) < 1e-9, 10.0, "k = 0.45 in the session")
         assert session.sim.controller.gains.k == pytest.approx(0.45)
     finally:
@@ -123,17 +123,17 @@ def test_moving_the_k_slider_changes_that_sessions_gain(browser: Any, app: App) 
 
 
 def test_a_refused_value_is_notified_and_the_last_good_one_kept(browser: Any, app: App) -> None:
-    """rho_inf >= rho0 makes no funnel: refused with a visible notification, the slider goes back."""
+    """rho_inf >= rho0 makes no funnel: refused with a visible notification, the slider goes back (ρ in mm on the page)."""
     ctx, page, session = open_page(browser, app)
     try:
         open_tab(page, "Funnel")
-        set_number(page, "ρ0", 0.003)
+        set_number(page, "ρ0 [mm]", 3)
         wait_for(lambda: session.performance.rho0 == pytest.approx(0.003), 10.0, "rho0 = 3 mm")
-        set_number(page, "ρ∞", 0.005)
+        set_number(page, "ρ∞ [mm]", 5)
         page.get_by_text("refused", exact=False).first.wait_for(timeout=10_000)
         assert session.performance.rho_inf == pytest.approx(0.001)
-        box = page.locator(f'[id="{slider_id(page, "ρ∞")}"]').locator("xpath=..").locator("input").last
-        wait_for(lambda: box.input_value() == "0.001", 10.0, "the slider back at 0.001")
+        box = page.locator(f'[id="{slider_id(page, "ρ∞ [mm]")}"]').locator("xpath=..").locator("input").last
+        wait_for(lambda: box.input_value() == "1", 10.0, "the slider back at 1 mm")
     finally:
         ctx.close()
 
@@ -143,7 +143,7 @@ def test_two_pages_have_independent_sessions(browser: Any, app: App) -> None:
     ctx_b, page_b, b = open_page(browser, app)
     try:
         assert a is not b and a.sim is not b.sim
-        press_slider(page_a, "k", "ArrowRight", 10)
+        press_slider(page_a, "k [m/s]", "ArrowRight", 10)
         wait_for(lambda: abs(a.gains.k - 0.5) < 1e-9, 10.0, "k = 0.5 on page A")
         t0 = b.t
         push_button(page_a, "+x").click()
@@ -195,9 +195,9 @@ def test_shared_mode_gives_every_tab_one_simulation(browser: Any) -> None:
         ctx_b, page_b, _ = open_shared(browser, shared)
         assert list(shared.sessions) == ["shared"]
         s = shared.sessions["shared"]
-        press_slider(page_a, "k", "ArrowRight", 3)
+        press_slider(page_a, "k [m/s]", "ArrowRight", 3)
         wait_for(lambda: abs(s.gains.k - 0.43) < 1e-9, 10.0, "k = 0.43 from tab A")
-        press_slider(page_b, "k", "ArrowRight", 2)
+        press_slider(page_b, "k [m/s]", "ArrowRight", 2)
         wait_for(lambda: abs(s.gains.k - 0.45) < 1e-9, 10.0, "k = 0.45 from tab B, which saw A's move")
         ctx_a.close()
         ctx_b.close()

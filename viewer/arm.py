@@ -27,6 +27,12 @@ MIN_FORCE = 0.05
 """Forces below this are not drawn [N]."""
 FORCES = (("pulse", (220, 0, 150)), ("obstacle", (0, 150, 140)), ("drag", (70, 70, 70)))
 """(kind of source (vpp.records.FORCE_KINDS), colour): colours apart from the arms' own (the paper arm is blue and orange)."""
+FADE_S = 1.5
+"""A force that ended stays drawn at its peak this long, fading [s of simulated time]."""
+FADE_STEPS = 8
+"""Colour steps of the fade (a colour message per step, not per frame)."""
+FADE_TO = 245
+"""The grey level the arrow fades to (near the background)."""
 POSE_TOL = 1e-5
 """Pose changes below this (m, or quaternion components) are not sent."""
 
@@ -171,32 +177,88 @@ class ScopedVisualizer(MeshFilesOnce, ViserVisualizer):
 _ZERO = (0.0, 0.0, 0.0)
 
 
+class _Held:
+    """What one arrow shows of its force: the peak so far (magnitude [N], force [N]) and when the force ended [s]."""
+
+    __slots__ = ("peak", "force", "ended", "last_t", "step")
+
+    def __init__(self) -> None:
+        self.peak = 0.0
+        self.force: NDArray[np.float64] | None = None
+        self.ended: float | None = None
+        self.last_t = -math.inf
+        self.step = -1  # the fade step last sent (-1: full colour)
+
+
 class Arrows:
-    """The force arrows of one arm (one per source), each labelled with its magnitude in N."""
+    """The force arrows of one arm (one per source), each labelled with its magnitude in N.
+
+    A push is short (the paper's pulse lasts 0.1 s): once a force ends, its arrow stays at the force's peak with
+    the label "pulse peak 40.0 N" and fades to white over FADE_S of simulated time (then hides), so that a push
+    cannot pass unseen. A force acting again, or the time going back (a restart, scrubbing), starts over.
+    """
 
     def __init__(self, scene: Any, root: str, tag: str = "", light: bool = False) -> None:
         self.tag = tag
         self.arrows, self.labels, self._shown = {}, {}, {}
+        self.colours: dict[str, tuple[int, int, int]] = {}
+        self._held: dict[str, _Held] = {}
         for name, rgb in FORCES:
             colour = tuple(int(c + (255 - c) * 0.5) for c in rgb) if light else rgb
+            self.colours[name] = (colour[0], colour[1], colour[2])
             self.arrows[name] = scene.add_arrows(
                 f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
             )
             self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1)
             self._shown[name] = False
+            self._held[name] = _Held()
+
+    def _fade(self, name: str, step: int) -> None:
+        """The arrow's colour at fade step ``step`` of FADE_STEPS (0: its own colour), sent only when it changes."""
+        held = self._held[name]
+        if step == held.step:
+            return
+        k = step / FADE_STEPS
+        self.arrows[name].colors = np.array([round(c + (FADE_TO - c) * k) for c in self.colours[name]], dtype=np.uint8)
+        held.step = step
 
     def update(self, rec: Record, shown: bool = True) -> None:
-        """Each force of the recorded instant as an arrow at the end effector (none if not ``shown``)."""
+        """Each force of the recorded instant as an arrow at the end effector (none if not ``shown``); a force that
+        ended is held at its peak, fading (FADE_S)."""
         p = np.asarray(rec.p)
+        t = float(rec.t)
         for name, _ in FORCES:
+            held = self._held[name]
+            if t < held.last_t - 1e-9 or not shown:  # the time went back (a restart, scrubbing): nothing is held
+                self._held[name] = held = _Held()
+            held.last_t = t
             f = -np.asarray(rec.fc_by_kind.get(name, _ZERO))  # the force on the robot
             mag = math.hypot(f[0], f[1], f[2])
             show = shown and mag >= MIN_FORCE
             if show:
+                if held.ended is not None:  # a new force: its own peak
+                    held.peak, held.ended = 0.0, None
+                if mag >= held.peak:
+                    held.peak, held.force = mag, f
                 tip = p + FORCE_SCALE * f
+                peak = f" (peak {held.peak:.1f} N)" if held.peak - mag > 0.05 * held.peak else ""
+                text = f"{self.tag}{name} {mag:.1f} N{peak}"
+                self._fade(name, 0)
+            elif shown and held.force is not None:  # ended: held at its peak, fading, for FADE_S
+                if held.ended is None:
+                    held.ended = t
+                age = t - held.ended
+                show = age < FADE_S
+                tip = p + FORCE_SCALE * held.force
+                text = f"{self.tag}{name} peak {held.peak:.1f} N"
+                if show:
+                    self._fade(name, min(FADE_STEPS, 1 + int(age / FADE_S * FADE_STEPS)))
+                else:
+                    held.force = None
+            if show:
                 self.arrows[name].points = np.array([[p, tip]], dtype=np.float32)
                 self.labels[name].position = tip
-                self.labels[name].text = f"{self.tag}{name} {mag:.1f} N"
+                self.labels[name].text = text
             if show != self._shown[name]:
                 self.arrows[name].visible = show
                 self.labels[name].visible = show

@@ -3,7 +3,9 @@ magnified funnel, the force arrows, a trail of the end effector, the drag gizmo,
 comparing, a second translucent arm.
 
 The funnel is the box |e_i| < rho(t) around the desired point, drawn
-``magnify`` times larger (its factor written beside it, "funnel ×50"), with a
+``magnify`` times larger (its factor written beside it, "funnel ×50"; the factor
+adapts so that the box is never more than ARM_FRACTION of the arm's size: at
+t = 0, rho0 = 20 mm, it is ×5, then ×50 once rho(t) nears rho_inf), with a
 dot at pd + magnify·e for each arm: the dot is inside the box exactly when
 the arm is in the nominal mode. Box colour and the label's text both say the
 mode. Each force on an end effector (-Fc of each source: pulse, obstacle,
@@ -30,6 +32,8 @@ CONTACT_RGB = (220, 50, 50)
 TWIN_RGBA = (0.35, 0.45, 0.95, 0.35)
 FUNNEL_SIDE = 0.1
 """Side of the drawn funnel box at rho = rho_inf [m]: sets the magnification (rounded to 1, 2, 5 x 10^n)."""
+ARM_FRACTION = 0.25
+"""The drawn box's side is at most this fraction of the arm's size (arm_size): a wide funnel (rho0) is drawn less magnified."""
 DOT_CLIP = 3.0
 """The error dots stay within ±DOT_CLIP ρ per axis (three boxes' half-widths; the x plot is clipped alike)."""
 TRAIL_S = 1.0
@@ -57,9 +61,12 @@ def plain_lighting(scene: Any) -> None:
     scene.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130), intensity=HEMISPHERE)
 
 
-def magnification(rho_inf: float) -> float:
-    """The 1-2-5 number nearest below FUNNEL_SIDE / (2 rho_inf) (at least 1)."""
+def magnification(rho_inf: float, rho: float | None = None, largest: float | None = None) -> float:
+    """The 1-2-5 number nearest below FUNNEL_SIDE / (2 rho_inf) (at least 1), and below largest / (2 rho) if given
+    (the box of half-width rho then has a side of at most ``largest`` [m])."""
     raw = FUNNEL_SIDE / (2.0 * rho_inf)
+    if rho is not None and largest is not None and rho > 0.0:
+        raw = min(raw, largest / (2.0 * rho))
     if raw <= 1.0:
         return 1.0
     decade = 10.0 ** math.floor(math.log10(raw))
@@ -70,15 +77,25 @@ def _mode(contact: bool) -> str:
     return "CONTACT REACTION" if contact else "nominal"
 
 
+def _start_joints(robot: Robot) -> NDArray[np.float64]:
+    """The joints' positions at the arm's start pose (n, 3) [m]."""
+    q = robot.ik(robot.spec.start)
+    pin.forwardKinematics(robot.model, robot.data, q)
+    return np.array([m.translation for m in robot.data.oMi])
+
+
+def arm_size(robot: Robot) -> float:
+    """The arm's size at its start pose: the diagonal of its joints' bounding box [m]."""
+    joints = _start_joints(robot)
+    return float(np.linalg.norm(joints.max(axis=0) - joints.min(axis=0)))
+
+
 def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(camera position, look-at) showing the arm at its start pose and the desired path.
 
     ``portrait``: a phone, whose lower part the control sheet covers: farther, and the arm in the upper part.
     """
-    q = robot.ik(robot.spec.start)
-    pin.forwardKinematics(robot.model, robot.data, q)
-    joints = np.array([m.translation for m in robot.data.oMi])
-    pts = np.vstack([joints, path, np.zeros((1, 3))])
+    pts = np.vstack([_start_joints(robot), path, np.zeros((1, 3))])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre = 0.5 * (lo + hi)
     radius = max(0.25, 0.5 * float(np.linalg.norm(hi - lo)))
@@ -104,6 +121,7 @@ class SceneView:
         self._pd: list[float] | None = None
         self._frame = 0
         self._box = (-1.0, -1.0)  # (rho, magnify) drawn
+        self.largest_box = FUNNEL_SIDE * 2.0  # the drawn box's largest side [m] (ARM_FRACTION of the arm, set with it)
         self._label = ""
         self._contact: bool | None = None
         self._sent: dict[int, list[float]] = {}  # id(handle) -> last position sent
@@ -121,7 +139,8 @@ class SceneView:
         )
         self.dot = self.scene.add_icosphere("/desired/error", radius=0.007, color=(20, 20, 20))
         self.twin_dot = self.scene.add_icosphere("/desired/error_twin", radius=0.007, color=(90, 110, 240), visible=False)
-        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-right", font_screen_scale=1.0)
+        # the label at the box's corner away from the arm (toward +x +y, the camera's right): beside the box, not over the arm
+        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-left", font_screen_scale=1.0)
         self.forces = Arrows(self.scene, "/forces")
         self.twin_forces: Arrows | None = None
         self.trail = self.scene.add_line_segments(
@@ -145,6 +164,7 @@ class SceneView:
         if self.twin_forces is not None:
             self.twin_forces.remove()
             self.twin_forces = None
+        self.largest_box = ARM_FRACTION * arm_size(robot)
         self.vis = ScopedVisualizer(robot.model, pin.GeometryModel(), robot.visual_model)
         self.vis.initViewer(self.scope)
         self.vis.loadViewerModel(rootNodeName="/robot")
@@ -182,11 +202,11 @@ class SceneView:
         if self._pd is None or moved(pd, self._pd, POSE_TOL):
             send_position(self.desired, pd)
             self._pd = pd
-        mag = magnification(rho_inf)
+        mag = magnification(rho_inf, rho, self.largest_box)
         if abs(rho - self._box[0]) > 1e-6 or mag != self._box[1]:
             half = rho * mag
             self.funnel.dimensions = (2 * half, 2 * half, 2 * half)
-            self.funnel_label.position = (-half, -half, half)
+            self.funnel_label.position = (half, half, half)
             self._box = (rho, mag)
         e = p - np.asarray(pd)
         clip = DOT_CLIP * rho

@@ -39,7 +39,8 @@ _NCOL = len(COLUMNS) + 6
 
 CSV_HEADER = COLUMNS + [f"e_{a}" for a in "xyz"] + [f"x_{a}" for a in "xyz"] + [f"contact_{a}" for a in "xyz"]
 CSV_UNITS = (
-    "units: t [s], q [rad], p/pd/e/rho [m], fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
+    "units: t [s], q [rad], p/pd/e/rho [m] (metres here; the page shows e and rho in mm), "
+    "fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
 )
 _ZERO = (0.0, 0.0, 0.0)
 _NAN3 = (float("nan"),) * 3

@@ -26,9 +26,10 @@ from typing import Any, Protocol
 from app.live.lane import law_label
 from app.live.scenarios import SCENARIO_LABELS
 from app.live.session import Session, Snapshot
-from app.page.plots import Plots
+from app.page.plots import PhonePlot, Plots
 from app.page.replay import save_in_background
 from app.page.roles import Role, mark
+from app.page.style import style_html
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.laws import LAWS
@@ -39,7 +40,12 @@ Notify = Callable[[str, str, Any], None]  # (title, body, client or None)
 
 
 class LessonMenu(Protocol):
-    """The lessons the panel's Lessons tab offers (the server layer provides one: app.serve.lessons)."""
+    """The lessons the panel's Lessons tab offers (the server layer provides one: app.serve.lessons).
+
+    A menu whose pages are served under one path of the app's own port (app.serve.lessons.LessonLinks) has a
+    ``route`` attribute ("/lessons/": lesson n at route + "n/"); the panel then links every lesson from its top
+    line at once. Without one, a lesson's link is known once :meth:`open` has started its page.
+    """
 
     lessons: dict[int, dict[str, Any]]  # number -> lessons.catalog() entry
 
@@ -63,17 +69,19 @@ class PanelShows(Protocol):
     def show_compare(self, compare: str | None) -> None: ...
 
 
-# name: (label, min, max, step, hint); defaults are the paper's (VPPGains, Performance)
+# name: (label with its unit, min, max, step, hint); defaults are the paper's (VPPGains, Performance)
 GAIN_SLIDERS = {
-    "k": ("k", 0.02, 2.0, 0.01, "field gain k [m/s] of (31); Theorem 1 admits Δ ≤ πk/4"),
-    "ks": ("ks", 0.5, 50.0, 0.5, "proportional gain ks [1/s] of (31)"),
-    "kv": ("Kv", 1.0, 200.0, 1.0, "damping gain Kv [N s/m] of (32)"),
+    "k": ("k [m/s]", 0.02, 2.0, 0.01, "field gain k of (31); Theorem 1 admits Δ ≤ πk/4"),
+    "ks": ("ks [1/s]", 0.5, 50.0, 0.5, "proportional gain ks of (31)"),
+    "kv": ("Kv [N s/m]", 1.0, 200.0, 1.0, "damping gain Kv of (32)"),
 }
-FUNNEL_SLIDERS = {
-    "rho_inf": ("ρ∞", 0.0002, 0.01, 0.0001, "steady funnel half-width ρ∞ [m] of (3)"),
-    "rho0": ("ρ0", 0.002, 0.1, 0.001, "ρ(0) [m] of (3); must exceed ρ∞"),
-    "l": ("l", 1.0, 100.0, 1.0, "funnel decay rate l [1/s] of (3)"),
+FUNNEL_SLIDERS = {  # ρ in mm, as in the readout and the plots (vpp's Performance takes metres: MM converts)
+    "rho_inf": ("ρ∞ [mm]", 0.2, 10.0, 0.1, "steady funnel half-width ρ∞ of (3)"),
+    "rho0": ("ρ0 [mm]", 2.0, 100.0, 1.0, "ρ(0) of (3); must exceed ρ∞"),
+    "l": ("l [1/s]", 1.0, 100.0, 1.0, "funnel decay rate l of (3)"),
 }
+MM = {"rho_inf": 1000.0, "rho0": 1000.0, "l": 1.0}
+"""A funnel slider's value per unit of vpp's (Performance: metres): the sliders show ρ in mm."""
 PUSHES = {
     "+x": (1.0, 0.0, 0.0),
     "−x": (-1.0, 0.0, 0.0),
@@ -86,12 +94,20 @@ CONTROLLERS: dict[str, str] = {entry.label: name for name, entry in LAWS.items()
 """The controller menu: label (vpp.laws, the one table of labels) -> law name, in the registry's menu order."""
 COMPARE_WITH = {lab: name for lab, name in CONTROLLERS.items() if name != "vpp"}
 """The laws the comparison offers."""
+PANEL_TITLE = "vpp · live demonstrator"
+"""The control panel's title (short enough for its title bar)."""
 CONTROL_WIDTH = 330
 """Width of the docked control panel [px]."""
 PLOTS_WIDTH = 420
 """Width of the docked plots panel [px]."""
 COSTLY, WATCHER = Role.COSTLY, Role.WATCHER
 """What a widget means to the guard (app.page.roles), given where it is made below."""
+
+
+def new_tab_link(url: str, text: str) -> str:
+    """A link that opens in a new tab (the demonstrator's own session stays in this one)."""
+    safe = url.replace("&", "&amp;").replace('"', "&quot;").replace("<", "&lt;")
+    return f'<a href="{safe}" target="_blank" rel="noopener">{text}</a>'
 
 
 def _keyword(setter: Callable[..., Any], name: str) -> Callable[[Any], Any]:
@@ -161,14 +177,20 @@ class Panel:
 
         gui.main_panel.dock_right()
         gui.main_panel.set_width(CONTROL_WIDTH)
+        gui.set_panel_label(PANEL_TITLE)
         self.readouts = readouts if readouts is not None else Readouts(gui)
+        self.lessons = lessons
 
         # ---------------------------------------------------------- common path, on top
+        self.style = gui.add_html(style_html())
+        self.lessons_line = gui.add_markdown(self._lessons_line(None)) if lessons is not None else None
         self.status = gui.add_markdown("")
-        self.run = gui.add_button_group("run", ("Pause", "Step", "Reset"), hint="pause / resume, advance 10 ms, back to t = 0")
+        # no hints on the two button groups: a tooltip stays up after a click, over the status line
+        self.run = gui.add_button_group("run", ("Pause", "Step", "Reset"))
         self.run.on_click(lambda e: self._run_button(e.target.value))
-        self.push = gui.add_button_group("Push", tuple(PUSHES), hint="the tanh pulse along that axis, now (to every arm)")
+        self.push = gui.add_button_group("Push", tuple(PUSHES))
         self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
+        self.phone_plot = PhonePlot(gui)
         self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
         self._bind(self.amplitude, lambda v: session.set_push(amplitude=v))
         self.scenario = gui.add_dropdown("scenario", tuple(SCENARIO_LABELS), hint="the paper's experiments: restart and run one")
@@ -217,9 +239,9 @@ class Panel:
                 gui.add_checkbox("loop trajectory", initial_value=session.loop, hint="out and back forever (restarts the run)"), COSTLY
             )
             self._bind(self.loop, session.set_loop)
-            self.speed = gui.add_slider("speed", min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
+            self.speed = gui.add_slider("speed [×]", min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
             self._bind(self.speed, session.set_speed)
-            self.delay = gui.add_slider("delay", min=0.0, max=0.5, step=0.001, initial_value=session.delay,
+            self.delay = gui.add_slider("delay [s]", min=0.0, max=0.5, step=0.001, initial_value=session.delay,
                                         hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
             self._bind(self.delay, lambda v: session.set_controller(session.controller_name, v))
         with tabs.add_tab("Record"):
@@ -229,20 +251,24 @@ class Panel:
             )
             csv.on_click(lambda e: download(e.client, "vpp-session.csv", session.csv()))
             self.replay = mark(
-                gui.add_button("Save replay", hint="the recording (both arms with Compare on) as a 3D replay that plays offline"), COSTLY
+                gui.add_button("Save replay", hint="the recording (both arms with Compare on) as a 3D replay that plays offline"),
+                COSTLY | WATCHER,  # a watcher may take a replay too; at most one costly action a second, as any
             )
             self.replay.on_click(lambda e: self._save_replay(e.client, download))
             self.timeline = gui.add_slider("timeline [s]", min=0.0, max=1.0, step=0.01, initial_value=1.0, disabled=True,
                                            hint="pause, then scrub the last 30 s")  # fmt: skip
             self.timeline.on_update(lambda e: None if self._is_quiet() else session.scrub(self.timeline.value))
 
-        self.lessons = lessons
         if lessons is not None:
+            route = self._route()
             with tabs.add_tab("Lessons"):
                 gui.add_markdown(
-                    "The paper's theorems step by step, each lesson a page of its own "
+                    "The paper's theorems step by step, each lesson a page of its own in a new tab "
                     "(text, live widgets, and a headless check):  \n"
-                    + "  \n".join(f"{n}. {c['title']}" for n, c in sorted(lessons.lessons.items()))
+                    + "  \n".join(
+                        f"{n}. " + (new_tab_link(f"{route}{n}/", c["title"]) if route else c["title"])
+                        for n, c in sorted(lessons.lessons.items())
+                    )
                 )
                 self.lesson_choice = mark(gui.add_dropdown("lesson", options=[lessons.title(n) for n in sorted(lessons.lessons)]), WATCHER)
                 self.lesson_open = mark(gui.add_button("Open lesson", hint="start the lesson's page (once) and show its link"), WATCHER)
@@ -259,10 +285,29 @@ class Panel:
             done=lambda: setattr(self.replay, "disabled", False),
         )
 
+    def _route(self) -> str | None:
+        """The path the lesson pages are served under on this page's own port, None if each is started first."""
+        route = getattr(self.lessons, "route", None)
+        return route if isinstance(route, str) else None
+
+    def _lessons_line(self, opened: tuple[int, str] | None) -> str:
+        """The top line: every lesson linked (in a new tab) when their path is known, else a pointer to the
+        Lessons tab (and the lesson last opened there)."""
+        assert self.lessons is not None
+        route = self._route()
+        if route is not None:
+            links = " · ".join(new_tab_link(f"{route}{n}/", str(n)) for n in sorted(self.lessons.lessons))
+            return f"**Lessons ↗** {links} (each in a new tab; titles in the Lessons tab)"
+        head = "**Lessons ↗** the theorems step by step: pick one in the Lessons tab below (it opens in a new tab)"
+        if opened is not None:
+            head += f"; {new_tab_link(opened[1], self.lessons.title(opened[0]) + ' ↗')}"
+        return head
+
     def _funnel_slider(self, gui: Any, name: str, f0: Performance) -> None:
         label, lo, hi, step_, hint = FUNNEL_SLIDERS[name]
-        s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=getattr(f0, name), hint=hint)
-        self._bind(s, _keyword(self.session.set_performance, name))
+        per = MM[name]
+        s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=round(getattr(f0, name) * per, 6), hint=hint)
+        self._bind(s, lambda v: self.session.set_performance(**{name: float(v) / per}))
         setattr(self, f"funnel_{name}", s)
 
     def _open_lesson(self, client: Any) -> None:
@@ -280,7 +325,9 @@ class Panel:
                 self.lesson_link.content = ""
                 self._notify("lesson: refused", f"{launcher.title(n)}: {exc}", client)
             else:
-                self.lesson_link.content = f"**{launcher.title(n)}**: [{url}]({url})"
+                self.lesson_link.content = f"**{launcher.title(n)}** (a new tab): {new_tab_link(url, url)}"
+                if self.lessons_line is not None:
+                    self.lessons_line.content = self._lessons_line((n, url))
             finally:
                 self.lesson_open.disabled = False
 

@@ -7,6 +7,14 @@ POINTS points (keeping each stretch's largest |x|, so a 0.1 s pulse keeps its
 peak). Data go out as float32. With a comparison lane the time plots overlay
 its series dashed, sampled at the same instants; the plots are rebuilt when
 the comparison is switched on or off.
+
+Each push stays marked on every time plot while it is in the window: a
+"push" series (magenta, the pulse arrows' colour) drawn where a pulse acts
+(a bar at the top of the x and e plots, on a fixed scale of its own; |F| of
+the pulse on the force plot), and a line under the x plot names each push in
+the window with its amplitude and time ("push 40 N at t = 1.23 s"; measured
+on the recording). The series' labels never change: a new label rebuilds a
+uPlot in the browser, which then loses its rolling time range.
 """
 
 from __future__ import annotations
@@ -31,9 +39,17 @@ X_CLIP = 3.0
 """The x plot's y range is ±X_CLIP, so ±1 stays readable after a large excursion (e(t) shows it whole)."""
 _LIMIT = uplot.Series(stroke="#888888", width=1, dash=(2.0, 3.0))
 _T_SCALE = {"x": uplot.Scale(time=False)}
-_X_SCALES = {**_T_SCALE, "y": uplot.Scale(auto=False, range=(-X_CLIP, X_CLIP))}
+_PUSH_SCALE = {"push": uplot.Scale(auto=False, range=(0.0, 1.0))}
+"""The push bars' own scale (NaN away from a push; the y scale's automatic range never sees them)."""
+PUSH_BAR = 0.95
+"""Height of the push bars on their scale (near the plot's top)."""
+_X_SCALES = {**_T_SCALE, "y": uplot.Scale(auto=False, range=(-X_CLIP, X_CLIP)), **_PUSH_SCALE}
 _LEGEND = uplot.Legend(show=True, live=False)
 _F32 = np.float32
+PUSH_RGB = "#dc0096"
+"""The push marks' colour (the pulse arrows' in the scene, viewer.arm.FORCES)."""
+PUSH_MIN_N = 0.05
+"""A pulse force below this is no push [N] (viewer.arm.MIN_FORCE)."""
 
 
 def _line(label: str, stroke: str, twin: bool = False) -> uplot.Series:
@@ -56,6 +72,31 @@ def _f32(*arrays: NDArray[np.float64]) -> tuple[NDArray[np.float32], ...]:
     return tuple(np.ascontiguousarray(a, dtype=_F32) for a in arrays)
 
 
+def _push_series(label: str = "push", bar: bool = True) -> uplot.Series:
+    """The push marks: a bar at the top on the push scale, or (``bar`` False) the pulse's |F| on the plot's y scale."""
+    s = uplot.Series(label=label, stroke=PUSH_RGB, width=4 if bar else 2, points=uplot.Series_Points(show=bar, size=6, fill=PUSH_RGB))
+    if bar:
+        s["scale"] = "push"
+    return s
+
+
+def pushes(w: RunResult) -> list[tuple[float, float]]:
+    """The pushes (pulses) of a window: (when it began [s], its peak |F| [N]) of each stretch of rows where a pulse acts."""
+    f = np.linalg.norm(w.force("pulse"), axis=1)
+    on = f >= PUSH_MIN_N
+    if not on.any():
+        return []
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], on, [False]]).astype(int)))
+    return [(float(w.t[a]), float(f[a:b].max())) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def push_label(found: list[tuple[float, float]]) -> str:
+    """The line under the x plot: each push of the window, its amplitude and when it began."""
+    if not found:
+        return f"_Push marks (magenta on every plot): none in the last {WINDOW_S:g} s._"
+    return "**Push marks** (magenta on every plot): " + ", ".join(f"**{a:.3g} N** at t = {t:.2f} s" for t, a in found)
+
+
 def send(handle: Any, arrays: tuple[NDArray[np.float64], ...]) -> None:
     """Replace a uPlot's data, sent as float32 (half the bytes of float64; viser's own setter casts to float64,
     so the update goes through app.viser_private)."""
@@ -69,6 +110,8 @@ class Plots:
         self.gui = gui
         self.handles: list[Any] = []
         self.twin: str | None = None
+        self.marks: Any = None
+        self._push_label = ""
         self.build(twin)
 
     def build(self, twin: str | None) -> None:
@@ -77,12 +120,16 @@ class Plots:
             h.remove()
         self.twin = twin
         gui, n2 = self.gui, np.zeros(2, dtype=_F32)
+        if self.marks is None:
+            self.marks = gui.add_markdown(push_label([]), order=1.5)
+            self._push_label = push_label([])
         xyz = tuple(zip("xyz", AXIS_RGB, strict=True))
-        dashed = tuple(_line(f"{a} ({twin})", c, twin=True) for a, c in xyz) if twin else ()
-        ntw = len(dashed)
+        ntw = 3 if twin else 0
+        push = _push_series()
         self.x = gui.add_uplot(
-            (n2,) * (6 + ntw),
-            (uplot.Series(label="t [s]"), *(_line(f"x_{a}", c) for a, c in xyz), _limit("+1"), _limit("−1"), *dashed),
+            (n2,) * (7 + ntw),
+            (uplot.Series(label="t [s]"), *(_line(f"x_{a}", c) for a, c in xyz), _limit("+1"), _limit("−1"),
+             *(_line(f"x_{a} ({twin})", c, twin=True) for a, c in xyz if twin), push),
             title=X_TITLE, scales=_X_SCALES, axes=_axes("t [s]", "x [-]"), legend=_LEGEND, aspect=2.0, order=1.0,
         )  # fmt: skip
         marker = uplot.Series_Points(show=True, size=9)
@@ -99,16 +146,16 @@ class Plots:
             axes=_axes("x [-]", "V [-]"), legend=_LEGEND, aspect=2.4, order=2.0,
         )  # fmt: skip
         self.e = gui.add_uplot(
-            (n2,) * (6 + ntw),
+            (n2,) * (7 + ntw),
             (uplot.Series(label="t [s]"), *(_line(f"e_{a}", c) for a, c in xyz), _limit("+ρ"), _limit("−ρ"),
-             *(_line(f"{a} ({twin})", c, twin=True) for a, c in xyz if twin)),
+             *(_line(f"e_{a} ({twin})", c, twin=True) for a, c in xyz if twin), push),
             title="error e = p − pd and the funnel ±ρ(t) [mm]",
-            scales=_T_SCALE, axes=_axes("t [s]", "e [mm]"), legend=_LEGEND, aspect=2.0, order=4.0,
+            scales={**_T_SCALE, **_PUSH_SCALE}, axes=_axes("t [s]", "e [mm]"), legend=_LEGEND, aspect=2.0, order=4.0,
         )  # fmt: skip
         self.f = gui.add_uplot(
-            (n2,) * (3 + (1 if twin else 0)),
+            (n2,) * (4 + (1 if twin else 0)),
             (uplot.Series(label="t [s]"), _line("|Fc|", "#ff7f0e"), _limit("Kv·πk/4 (estimate)"),
-             *((_line(f"|Fc| ({twin})", "#ff7f0e", twin=True),) if twin else ())),
+             *((_line(f"|Fc| ({twin})", "#ff7f0e", twin=True),) if twin else ()), _push_series("push |F|", bar=False)),
             title="contact / applied force |Fc| [N]",
             scales=_T_SCALE, axes=_axes("t [s]", "|Fc| [N]"), legend=_LEGEND, aspect=2.0, order=5.0,
         )  # fmt: skip
@@ -124,13 +171,58 @@ class Plots:
         xs: tuple[NDArray[np.float64], ...] = (t, *w.x.T, ones, -ones)
         es: tuple[NDArray[np.float64], ...] = (t, *e_mm.T, rho_mm, -rho_mm)
         fs: tuple[NDArray[np.float64], ...] = (t, f, force_level * ones)
-        if self.twin is not None and tw is not None:
-            xs += tuple(tw.x.T)
-            es += tuple((tw.e * 1e3).T)
-            fs += (np.linalg.norm(tw.fc, axis=1),)
+        if self.twin is not None:
+            twin_ok = tw is not None and len(tw.t) == len(t)
+            nan = np.full_like(t, np.nan)
+            xs += tuple(tw.x.T) if twin_ok and tw is not None else (nan,) * 3
+            es += tuple((tw.e * 1e3).T) if twin_ok and tw is not None else (nan,) * 3
+            fs += (np.linalg.norm(tw.fc, axis=1) if twin_ok and tw is not None else nan,)
+        pulse = np.linalg.norm(w.force("pulse"), axis=1)
+        bar = np.where(pulse >= PUSH_MIN_N, PUSH_BAR, np.nan)
+        xs += (bar,)
+        es += (bar,)
+        fs += (pulse,)
+        label = push_label(pushes(w))
+        if label != self._push_label:  # a push entered or left the window
+            self._push_label = label
+            self.marks.content = label
         send(self.x, xs)
         send(self.e, es)
         send(self.f, fs)
 
     def update_potential(self, x: NDArray[np.float64], d0: InvariantSet | None) -> None:
         send(self.v, potential_series(x, d0))
+
+
+class PhonePlot:
+    """A compact x(t) plot in the control panel, shown on a phone only (a tab narrower than tall): there the docked
+    plots are a folded section at the bottom of the sheet, and the arm, the Push buttons and this plot are on
+    screen together. It is sent data only while shown."""
+
+    HEIGHT = 150
+    """Its height [px]."""
+
+    def __init__(self, gui: Any) -> None:
+        n2 = np.zeros(2, dtype=_F32)
+        xyz = tuple(zip("xyz", AXIS_RGB, strict=True))
+        self.handle = gui.add_uplot(
+            (n2,) * 7,
+            (uplot.Series(label="t [s]"), *(_line(f"x_{a}", c) for a, c in xyz), _limit("+1"), _limit("−1"), _push_series()),
+            title="x = e/ρ against ±1 (live)", scales=_X_SCALES, axes=_axes("t [s]", "x [-]"),
+            legend=uplot.Legend(show=False), height=self.HEIGHT, visible=False,
+        )  # fmt: skip
+        self.shown = False
+
+    def show(self, shown: bool) -> None:
+        if shown != self.shown:
+            self.handle.visible = shown
+            self.shown = shown
+
+    def update(self, w: RunResult) -> None:
+        """The last seconds of x from a window of the recording (nothing while hidden)."""
+        if not self.shown:
+            return
+        t = w.t
+        ones = np.ones_like(t)
+        on = np.linalg.norm(w.force("pulse"), axis=1) >= PUSH_MIN_N
+        send(self.handle, (t, *w.x.T, ones, -ones, np.where(on, PUSH_BAR, np.nan)))

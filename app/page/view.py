@@ -55,8 +55,9 @@ class View:
         self.session = session
         self.driver: viser.ClientHandle | None = None  # shared: the tab that drives (its refusals go to it only); None: every tab
         self.scene = SceneView(scope, on_drag=self._drag)
+        self.own_panel: Panel | None = None  # the panel of a tab of its own (a phone's compact x plot is in it)
         if panel is None:
-            own = Panel(scope.gui, session, self.notify, self.download, lessons)
+            own = self.own_panel = Panel(scope.gui, session, self.notify, self.download, lessons)
             panel, readouts = own, readouts or own.readouts
         if readouts is None:
             raise TypeError("a view given a panel is given the readouts it draws too")
@@ -172,6 +173,8 @@ class View:
                 self._shape_known = True
                 if self._portrait():
                     self._frame_camera(robot, task.path)
+                    if self.own_panel is not None:  # a phone: the compact x plot beside the Push buttons
+                        self.own_panel.phone_plot.show(True)
             if snap.twin_fault != self._twin_fault:  # the comparison's law failed, or a restart cleared it
                 if snap.twin_fault is not None:
                     self.notify("comparison stopped", snap.twin_fault)
@@ -184,6 +187,8 @@ class View:
                 self.frames += 1
             if snap.window is not None:
                 self.readouts.plots.update(snap.window, th.force_limit, snap.twin_window)
+                if self.own_panel is not None:
+                    self.own_panel.phone_plot.update(snap.window)
                 self._plotted_t = snap.t
                 self.plot_frames += 1
             if changed:
