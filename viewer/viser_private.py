@@ -34,6 +34,10 @@ viser 1.1
   removing one, so a busy loop (watchers' camera messages at 30 Hz) sometimes raised "deque mutated during
   iteration" into the ticker. Each buffer's event is replaced by one whose ``set`` from another thread is only
   scheduled on its loop (viser schedules it there anyway). Public replacement: a thread-safe push in viser.
+* :func:`resend_value`: a refused edit (a watcher's, or a value out of bounds) must be undone in the tab that
+  typed it, whose box shows what it typed; the server's value did not change, so the public setter, which
+  skips an unchanged value (and would run the widget's callbacks), sends nothing. Public replacement: a
+  ``GuiInputHandle.sync()`` (send the current value again).
 * :func:`on_every_new_server`: the lesson pages build their own ``ViserServer``; run under the app, each
   must be guarded as soon as it exists, so the constructor is wrapped. Public replacement: a server
   factory argument in the lessons' ``Page`` (or a global hook in viser).
@@ -193,6 +197,12 @@ def loop_safe_message_events() -> None:
 
     cls.__init__ = init_loop_safe  # type: ignore[method-assign]
     cls._vpp_loop_safe = True  # type: ignore[attr-defined]
+
+
+def resend_value(handle: Any) -> None:
+    """Send a widget's current value to its GUI's tab(s) again, without running its callbacks (a refused edit undone)."""
+    impl = handle._impl
+    impl.gui_api._websock_interface.queue_message(_messages.GuiUpdateMessage(impl.uuid, {"value": impl.value}))
 
 
 # ---------------------------------------------------------------------- every server of a process

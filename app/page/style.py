@@ -4,6 +4,7 @@ viser renders a GUI html element as given, and a ``<style>`` element applies to 
 below reach viser's own layout without any private API. They are plain CSS over viser's Mantine classes:
 
 - the Push and run button groups keep one row in the 330 px panel (less padding per button);
+- the number box of a disabled slider (a watcher's) takes no clicks: viser disables the slider, not its box;
 - on a phone (below viser's mobile breakpoint, 576 px wide): the bottom sheet spans the screen's width (viser
   makes it 20em wide, inline) and its height leaves the upper part of the screen to the arm; every button,
   tab, input and checkbox is at least TOUCH_PX tall.
@@ -24,6 +25,7 @@ SHEET_MAX = "52%"
 
 PAGE_CSS = f"""
 button[data-size="compact-xs"] {{ --button-padding-x: 0.3rem !important; }}
+.mantine-Slider-root[data-disabled] + .mantine-NumberInput-root {{ pointer-events: none; opacity: 0.6; }}
 @media (max-width: {PHONE_MAX_PX}px) {{
   div[style*="max-height: 60%"] {{ width: 100vw !important; max-height: {SHEET_MAX} !important; }}
   div[style*="max-height: 60%"] div[style*="width: 20em"] {{ width: 100vw !important; }}

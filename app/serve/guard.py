@@ -362,6 +362,7 @@ class Tab:
             if handle is None or Role.WATCHER not in role_of(handle):
                 label = None if handle is None else vp.widget_state(handle).props.label
                 why = f"{label or type(message).__name__}: this tab watches; the teacher's tab drives this shared demonstrator"
+                self._undo(handle)
                 return self.refuse(why, notify=True, title="watching")
         if isinstance(message, vp.GuiUpdateMessage):
             updates = message.updates
@@ -373,6 +374,7 @@ class Tab:
                 return self.refuse(f"an update of unknown widget {short(message.uuid)}")
             refusal = check_value(handle, updates["value"])
             if refusal is not None:
+                self._undo(handle)
                 return self.refuse(refusal, notify=True)
             state = vp.widget_state(handle)
             if not state.is_button:
@@ -385,6 +387,14 @@ class Tab:
         if isinstance(message, COALESCED):
             return self._coalesce(f"{type(message).__name__}:{getattr(message, 'uuid', '')}", message)
         self.dispatch(message)
+
+    def _undo(self, handle: Any) -> None:
+        """The tab's box back to the widget's value (a refused edit shows what was typed until the server says otherwise)."""
+        if handle is not None and not vp.widget_state(handle).is_button:
+            try:
+                vp.resend_value(handle)
+            except Exception:  # a widget removed meanwhile: nothing to undo
+                pass
 
     def _click(self, message: Any, every: float = CLICK_EVERY_S) -> None:
         now = time.monotonic()
