@@ -48,7 +48,7 @@ def test_the_image_runs_as_a_user_checks_its_health_and_copies_only_the_package(
     for path in (".git", "tests", "benchmarks", "**/__pycache__"):
         assert path in ignored
     copied = re.findall(r"^COPY\s+(\S+)", text, re.M)
-    assert set(copied) <= {"pyproject.toml", "README.md", "vpp", "viewer", "app", "lessons", "docs"}  # docs: the lessons read it (package data)
+    assert set(copied) <= {"pyproject.toml", "README.md", "vpp", "viewer", "app", "lessons", "docs"}  # docs: lesson data
 
 
 @pytest.mark.slow
