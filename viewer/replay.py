@@ -8,6 +8,9 @@ arrows, the trail) on a ViserServer of its own (127.0.0.1, a port the system pic
 connects), records what the scene sends through viser's scene serializer, one frame every 1/FPS s of
 simulated time, and returns ``StateSerializer.as_html()``: one self-contained file (viser's client, about
 0.8 MB, with the recording inlined) that plays the motion with a timeline from ``file://`` or any static host.
+Beside the scene the file shows the run's title (law, robot) and gains, the clock and x(t) against ±1 with a
+cursor in step with the player's timeline (viewer.replay_overlay). The player loops at the last frame (no hold
+after it: its counter ends where the run ends).
 
 Poses are Pinocchio's forward kinematics of the recorded q (the SceneView's visualiser displays q), so a
 replay shows exactly what was simulated.
@@ -22,6 +25,7 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
+from viewer.replay_overlay import overlay_html
 from viewer.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
 from vpp.records import Record, Recording, RunResult
 from vpp.robot import fresh_robot
@@ -85,17 +89,22 @@ def _record(server: viser.ViserServer, rec: Recording, fps: float) -> str:
     stopped = rec.twin_stopped_at
     if stopped is None and rec.twin is not None and rec.twin.t[-1] < rec.run.t[-1] - 1.0 / fps:
         stopped = float(rec.twin.t[-1])  # its recording ends before the chosen law's: it stopped there
-    for k, (row, twin_row) in enumerate(replay_frames(rec, fps)):
+    frames = replay_frames(rec, fps)
+    for k, (row, twin_row) in enumerate(frames):
         if k:
             serializer.insert_sleep(1.0 / fps)
         t = row.t
         scene.twin_stopped = stopped is not None and t > stopped
         trail = _trail(rec.run, t) if k == 0 or scene.wants_trail() else None
         scene.update(row, rec.rho_inf, twin_row=twin_row, trail=trail)
-    serializer.insert_sleep(1.0)  # the last pose held a second before the player loops
     html = serializer.as_html()
     title = rec.title.replace("&", "&amp;").replace("<", "&lt;")
-    return html.replace("<title>Viser</title>", f"<title>{title}</title>", 1)
+    html = html.replace("<title>Viser</title>", f"<title>{title}</title>", 1)
+    ts = np.array([row.t for row, _ in frames])
+    xs = np.array([(np.asarray(row.p) - np.asarray(row.pd)) / row.rho for row, _ in frames])
+    overlay = overlay_html(rec.title, rec.gains or "", ts, xs)
+    head, body, tail = html.rpartition("</body>")
+    return head + overlay + body + tail if body else html + overlay
 
 
 def _path(run: RunResult) -> NDArray[np.float64]:
