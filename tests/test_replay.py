@@ -98,6 +98,7 @@ def loaded(opened: Opened) -> None:
     page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
     page.locator("input").first.wait_for(timeout=LOAD_S * 1000)
     wait_for(lambda: player_time(page) > 0.0, LOAD_S, "the replay to play")
+    page.add_style_tag(content="#vpp-overlay { display: none; }")  # the scene alone is compared (its x(t) differs by run)
     time.sleep(1.0)  # the scene fades in
 
 
@@ -220,6 +221,7 @@ def test_save_replay_downloads_a_replay_of_the_tab_that_plays_offline(browser: A
     ctx, page, session = open_page(browser, app)
     with ctx:
         wait_for(lambda: session.t > 1.0, 20.0, "a second of the run")
+        session.set_push(amplitude=40.0)  # Fig. 5's pulse (the default is Fig. 4's 10 N, which displaces the arm ~0.4 mm)
         push_button(page, "+x").click()
         wait_for(lambda: session.last_disturbance_t is not None, 10.0, "the push")
         pushed = float(session.last_disturbance_t or 0.0)
@@ -244,3 +246,45 @@ def test_save_replay_downloads_a_replay_of_the_tab_that_plays_offline(browser: A
     ref_path.write_text(replay_html(ref.recording()), encoding="utf-8")
     t0 = float(recorded.run.t[0])
     check_replay(browser, path, ref_path, before=pushed - t0 - 0.3, pulse=pushed - t0 + 0.12, folder=tmp_path)
+
+
+# ---------------------------------------------------------------------- beside the scene (issue 25)
+def test_a_replay_carries_its_title_gains_and_x_plot(pulse_run: Any) -> None:
+    """The overlay: the run's title and gains, a clock, x_x, x_y, x_z of the whole run against ±1, in the one file."""
+    rec = Recording("paper", pulse_run, "VPP (proposed)", 1e-3, title="vpp replay: VPP (proposed) on the paper arm", gains="k 0.4 m/s")
+    html = replay_html(rec)
+    assert html.count('id="vpp-overlay"') == 1 and "vpp replay: VPP (proposed) on the paper arm</h1>" in html and "k 0.4 m/s" in html
+    assert html.count("<polyline") == 3 and 'id="vpp-clock"' in html and "MutationObserver" in html
+    assert "http://" not in html.split('id="vpp-overlay"')[1].replace("http://www.w3.org/2000/svg", "")  # nothing from outside
+
+
+@pytest.mark.slow
+def test_the_replays_clock_and_cursor_follow_its_timeline_which_ends_with_the_run(browser: Any, pulse_run: Any, tmp_path: Path) -> None:
+    """In Chromium: the timeline spans the run (no hold after it), the clock reads the run's time where the player is
+    (paused and moved by its time box), the cursor moves with it, and the speed box shows "1x" whole."""
+    rec = Recording("paper", pulse_run, "VPP (proposed)", 1e-3, title="vpp replay: VPP (proposed) on the paper arm", gains="k 0.4 m/s")
+    path = tmp_path / "replay.html"
+    path.write_text(replay_html(rec), encoding="utf-8")
+    span = float(frame_times(pulse_run)[-1] - pulse_run.t[0])
+    with Opened(browser, path) as o:
+        page = o.page
+        page.locator("#vpp-overlay").wait_for(timeout=LOAD_S * 1000)
+        end = "document.querySelector('[role=slider]')?.getAttribute('aria-valuemax')"
+        wait_for(lambda: page.evaluate(end) is not None, LOAD_S, "the timeline")
+        assert float(page.evaluate(end)) == pytest.approx(span, abs=0.02)
+        page.locator("input").first.wait_for(timeout=LOAD_S * 1000)
+        page.locator("canvas").last.click(position={"x": 5, "y": 5})
+        page.keyboard.press("Space")  # pause
+        cursors = []
+        for t in (0.3, 1.2):
+            page.locator("input").first.fill(f"{t:.2f}")
+            want = f"t = {float(pulse_run.t[0]) + t:.2f} s"
+            wait_for(lambda want=want: page.locator("#vpp-clock").text_content() == want, 10.0, f"the clock at {want}")
+            cursors.append(float(page.locator("#vpp-cursor").get_attribute("x1") or "nan"))
+        assert cursors[1] > cursors[0] + 10
+        fits = page.evaluate(
+            "[...document.querySelectorAll('input')].filter(e => e.value === '1x').map(e => e.scrollWidth <= e.clientWidth)"
+        )  # noqa: E501
+        assert fits and all(fits), f"the speed box: {fits}"
+        page.screenshot(path=str(tmp_path / "replay-overlay.png"))
+        assert not o.errors
