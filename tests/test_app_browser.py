@@ -8,6 +8,7 @@ page loads take a few seconds.
 from __future__ import annotations
 
 import io
+import re
 import socket
 import time
 from typing import Any
@@ -51,7 +52,12 @@ def open_tab(page: Any, name: str) -> None:
 
 
 def slider_id(page: Any, label: str) -> str:
-    return page.locator(f'label:text-is("{label}")').first.get_attribute("for")
+    return label_of(page, label).get_attribute("for")
+
+
+def label_of(page: Any, label: str) -> Any:
+    """The widget label whose whole text is ``label`` (a regular expression: Playwright's :text-is() misreads "k [m/s]")."""
+    return page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
 
 
 def set_number(page: Any, label: str, value: float) -> None:
@@ -145,6 +151,7 @@ def test_two_pages_have_independent_sessions(browser: Any, app: App) -> None:
         assert a is not b and a.sim is not b.sim
         press_slider(page_a, "k [m/s]", "ArrowRight", 10)
         wait_for(lambda: abs(a.gains.k - 0.5) < 1e-9, 10.0, "k = 0.5 on page A")
+        a.set_push(amplitude=60.0)  # out of the funnel (the default is Fig. 4's 10 N, which stays inside)
         t0 = b.t
         push_button(page_a, "+x").click()
         wait_for(lambda: np.abs(x_since(a, t0).x).max() > 1.0, 10.0, "A pushed out of its funnel")
@@ -265,8 +272,10 @@ def test_lessons_menu_opens_a_lesson_page(browser: Any, app: App) -> None:
     ctx, page, _ = open_page(browser, app)
     try:
         open_tab(page, "Lessons")
+        label_of(page, "lesson").click()
+        page.get_by_role("option", name="Lesson 1: The funnel").click()  # the menu starts at lesson 0, the toolkit
         page.get_by_role("button", name="Open lesson").click()
-        link = page.locator('a[href^="http://127.0.0.1:"]').first
+        link = page.locator('a[target="_blank"][href^="http://127.0.0.1:"]').first  # a lesson opens in a new tab
         link.wait_for(timeout=LOAD_S * 1000)
         href = link.get_attribute("href")
         assert href is not None

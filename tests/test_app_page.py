@@ -15,9 +15,10 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_app_browser import LOAD_S, open_page, push_button, wait_for
+from test_app_browser import LOAD_S, label_of, open_page, push_button, slider_id, wait_for
 
 from app.page.plots import X_TITLE
+from app.scripted import free_port
 from app.serve.server import App
 
 pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
@@ -125,7 +126,7 @@ def test_compare_runs_a_second_arm_and_a_push_reaches_both(browser: Any, app: Ap
     """Compare with the stiff impedance, push 40 N: both lanes feel it; VPP yields (|e| tens of mm), the stiff law holds."""
     ctx, page, session = open_page(browser, app)
     with ctx:
-        page.locator('label:text-is("Compare")').first.click()
+        label_of(page, "Compare").click()
         wait_for(lambda: session.twin is not None, 10.0, "the comparison lane")
         wait_for(lambda: session.t > 0.5, 10.0, "the restarted run")
         plot(page, "(stiff impedance)").wait_for(timeout=10_000)  # the plots have the dashed series of the comparison
@@ -133,6 +134,7 @@ def test_compare_runs_a_second_arm_and_a_push_reaches_both(browser: Any, app: Ap
         rebuilds, frames = view.rebuilds, view.frames
         wait_for(lambda: view.frames > frames + 10, 10.0, "frames after the rebuild")
         assert view.rebuilds == rebuilds  # the comparison was built once, not on every frame
+        session.set_push(amplitude=40.0)  # Fig. 5's pulse (the default is Fig. 4's 10 N)
         push_button(page, "+x").click()
         wait_for(lambda: len(session.since_disturbance()) == 2 and session.t > session.last_disturbance_t + 0.5, 10.0, "the push")  # type: ignore[operator]
         vpp_, stiff = session.since_disturbance()
@@ -145,7 +147,7 @@ def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) 
     """Scenario Fig. 5: the run restarts, the 40 N pulse comes at 0.95 s, the caption says what to watch, the run pauses at 3 s."""
     ctx, page, session = open_page(browser, app)
     with ctx:
-        page.locator('label:text-is("scenario")').first.click()
+        label_of(page, "scenario").click()
         page.get_by_role("option", name="Fig. 5: 40 N pulse (contact reaction)").click()
         page.get_by_role("button", name="Run scenario").click()
         wait_for(lambda: session.scenario is not None and session.scenario.name == "fig5", 10.0, "the scenario")
@@ -155,3 +157,157 @@ def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) 
         w = session.ring.window(3.0, 3.0, 100_000)
         assert w.mode.any() and np.abs(w.force("pulse")[:, 0]).max() == pytest.approx(40.0, rel=0.01)
         page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=10_000)
+
+
+# ----------------------------------------------------------------------------- a teacher's first ten minutes (issue 25)
+def view_of(app: App, session: Any) -> Any:
+    return next(v for v in app.views.values() if v.session is session)
+
+
+def test_nothing_silent_a_push_on_a_paused_run_plays_and_restarts_keep_playing(browser: Any, app: App, tmp_path: Any) -> None:
+    """1366x768: Pause, then a push plays the run; a scenario's end says so; Reset after it plays from t = 0; Compare and a
+    robot switch keep the play state; the default pulse is Fig. 4's 10 N, Fig. 5's caption says why x_x goes to -3."""
+    ctx, page, session = open_page(browser, app, 1366, 768)
+    with ctx:
+        box = page.locator(f'[id="{slider_id(page, "pulse amplitude [N]")}"]').locator("xpath=..").locator("input").last
+        assert box.input_value() == "10"
+        page.get_by_role("button", name="Pause", exact=True).first.click()
+        wait_for(lambda: not session.playing, 10.0, "the pause")
+        t0 = session.t
+        push_button(page, "+x").click()
+        wait_for(lambda: session.playing and session.t > t0 + 0.3, 10.0, "the push to play the paused run")
+        page.get_by_role("button", name="Pause", exact=True).first.wait_for(timeout=10_000)
+        marks = page.locator("p").filter(has_text="Push marks")
+        marks.filter(has_text=re.compile(r"(9\.\d+|10(\.0+)?) N\s*at t =")).first.wait_for(timeout=20_000)
+        page.screenshot(path=str(tmp_path / "pushed.png"))
+        label_of(page, "scenario").click()
+        page.get_by_role("option", name="Fig. 5: 40 N pulse (contact reaction)").click()
+        page.get_by_role("button", name="Run scenario").click()
+        page.get_by_text("the arm yields to the push", exact=False).first.wait_for(timeout=10_000)
+        wait_for(lambda: not session.playing and session.t == pytest.approx(3.0), 30.0, "the scenario's end")
+        page.get_by_text("Scenario ended", exact=False).first.wait_for(timeout=10_000)
+        page.get_by_role("button", name="Reset", exact=True).first.click()
+        wait_for(lambda: session.playing and 0.0 < session.t < 2.0, 10.0, "Reset to play (the scenario's pause was not the teacher's)")
+        label_of(page, "Compare").click()
+        wait_for(lambda: session.twin is not None and session.playing, 10.0, "Compare, still playing")
+        page.get_by_role("button", name="Pause", exact=True).first.click()
+        wait_for(lambda: not session.playing, 10.0, "the pause")
+        label_of(page, "Compare").click()
+        wait_for(lambda: session.twin is None, 10.0, "Compare off")
+        assert not session.playing  # the teacher had paused it: still paused
+
+
+def test_the_funnel_is_never_larger_than_the_arm_and_a_push_stays_visible(browser: Any, app: App) -> None:
+    """After Reset (t = 0, ρ0 = 20 mm) the box is at most a quarter of the arm, its factor written beside it; a push's
+    arrow is held at its peak, labelled, fading after the pulse; the comparison's e series is named e_x (…)."""
+    from viewer.scene import ARM_FRACTION, arm_size
+    from vpp.robot import fresh_robot
+
+    ctx, page, session = open_page(browser, app, 1366, 768)
+    with ctx:
+        view = view_of(app, session)
+        page.get_by_role("button", name="Pause", exact=True).first.click()
+        page.get_by_role("button", name="Reset", exact=True).first.click()
+        wait_for(lambda: session.t == 0.0 and view._shown_t == 0.0, 10.0, "the reset, shown")
+        side = float(view.scene.funnel.dimensions[0])
+        assert side <= ARM_FRACTION * arm_size(fresh_robot("paper")) + 1e-9
+        assert view.scene.funnel_label.text.startswith("funnel ×2\n")  # ρ0 = 20 mm drawn ×2 (×50 would be 2 m)
+        push_button(page, "+x").click()  # plays the paused run
+        wait_for(lambda: session.last_disturbance_t is not None and session.t > session.last_disturbance_t + 0.6, 10.0, "after the pulse")
+        arrows = view.scene.forces
+        assert arrows._shown["pulse"] and arrows.labels["pulse"].text == "pulse peak 10.0 N"  # held 0.5 s after it ended
+        wait_for(lambda: session.t > session.last_disturbance_t + 2.2, 10.0, "the fade's end")  # type: ignore[operator]
+        wait_for(lambda: not arrows._shown["pulse"], 5.0, "the arrow gone after its fade")
+        label_of(page, "Compare").click()
+        plot(page, "e_x (stiff impedance)").wait_for(timeout=20_000)
+
+
+def test_units_lessons_and_the_small_things_at_1366(browser: Any, app: App, tmp_path: Any) -> None:
+    """Every slider label carries its unit (ρ in mm: ρ0 reads 20); the title is whole; the Push buttons are one row;
+    no tooltip over the status line after a click; Lessons ↗ is seen without scrolling and a lesson opens in a new tab."""
+    ctx, page, session = open_page(browser, app, 1366, 768)
+    with ctx:
+        labels: set[str] = set()
+        for tab in ("Funnel", "Push", "Task", "Record"):  # a tab's widgets are in the page while it is open
+            page.get_by_role("tab", name=tab, exact=True).first.click()
+            labels |= set(
+                page.evaluate(
+                    "[...document.querySelectorAll('label')]"
+                    ".filter(l => document.getElementById(l.htmlFor)?.querySelector('[role=slider]'))"
+                    ".map(l => l.textContent)"
+                )
+            )
+        assert {"speed [×]", "delay [s]", "l [1/s]", "timeline [s]"} <= labels, labels
+        assert len(labels) >= 12 and all(re.search(r"\[[^\]]+\]$", t) for t in labels), labels
+        page.get_by_role("tab", name="Funnel", exact=True).first.click()
+        box = page.locator(f'[id="{slider_id(page, "ρ0 [mm]")}"]').locator("xpath=..").locator("input").last
+        assert box.input_value() == "20"
+        page.get_by_text("vpp · live demonstrator", exact=True).first.wait_for(timeout=10_000)
+        ys = {a: push_button(page, a).bounding_box()["y"] for a in ("+x", "−z")}  # type: ignore[index]
+        assert abs(ys["+x"] - ys["−z"]) < 2, ys
+        page.get_by_role("button", name="Reset", exact=True).first.hover()
+        page.get_by_role("button", name="Reset", exact=True).first.click()
+        page.wait_for_timeout(800)
+        assert not page.locator('[role="tooltip"]').is_visible()
+        line = page.get_by_text("Lessons ↗", exact=False).first
+        assert inside(line.bounding_box(), 1366, 768)
+        page.get_by_role("tab", name="Lessons", exact=True).first.click()
+        page.get_by_role("button", name="Open lesson").click()
+        link = page.locator('a[target="_blank"][href^="http://127.0.0.1:"]').first
+        link.wait_for(timeout=LOAD_S * 1000)
+        with ctx.expect_page(timeout=LOAD_S * 1000) as new:
+            link.click()
+        assert new.value.url.rstrip("/") == (link.get_attribute("href") or "").rstrip("/")
+        new.value.wait_for_selector("canvas", timeout=LOAD_S * 1000)
+        assert push_button(page, "+x").is_visible()  # the demonstrator's own tab is still there
+        page.screenshot(path=str(tmp_path / "desk.png"))
+
+
+def test_a_phone_shows_the_arm_the_push_buttons_and_a_live_plot_together(browser: Any, app: App, tmp_path: Any) -> None:
+    """390x844: without scrolling, the scene above the sheet, the Push buttons and the compact x(t) plot on screen; the
+    sheet spans the width; touch targets at least 40 px tall."""
+    from app.page.style import TOUCH_PX
+
+    w, h = 390, 844
+    ctx, page, session = open_page(browser, app, w, h, phone=True)
+    with ctx:
+        phone = page.locator(".uplot", has_text="x = e/ρ against ±1 (live)").first
+        phone.wait_for(timeout=LOAD_S * 1000)
+        buttons = {a: push_button(page, a).bounding_box() for a in ("+x", "−x", "+y", "−y", "+z", "−z")}
+        for name, b in {**buttons, "x(t)": phone.bounding_box()}.items():
+            assert inside(b, w, h), f"{name} is not on screen: {b}"
+        top = min(b["y"] for b in buttons.values() if b is not None)
+        assert top > 0.3 * h  # the upper part of the screen is the scene's: the arm
+        for name in ("Pause", "Reset", "+x", "Run scenario"):
+            b = page.get_by_role("button", name=name, exact=True).first.bounding_box()
+            assert b is not None and b["height"] >= TOUCH_PX - 0.5, f"{name}: {b}"
+        sheet = page.get_by_role("button", name="Pause", exact=True).first.evaluate(
+            "e => { while (e && getComputedStyle(e).position !== 'fixed') e = e.parentElement;"
+            " return e ? e.getBoundingClientRect().width : 0 }"
+        )
+        assert sheet >= w - 1
+        page.screenshot(path=str(tmp_path / "phone.png"))
+
+
+def test_a_watchers_refused_edit_shows_the_teachers_value_and_a_watcher_saves_a_replay(browser: Any) -> None:
+    """Shared, with a teacher: a watcher's typed k is refused and its box shows the teacher's k again; Save replay works."""
+    shared = App(port=free_port(), shared=True, teacher_key="the-teacher").start()  # a tab without the front's key watches
+    try:
+        ctx = browser.new_context(viewport={"width": 1366, "height": 768}, accept_downloads=True)
+        page = ctx.new_page()
+        page.goto(shared.url)
+        page.get_by_text("You are watching", exact=False).first.wait_for(timeout=LOAD_S * 1000)
+        box = page.locator(f'[id="{slider_id(page, "k [m/s]")}"]').locator("xpath=..").locator("input").last
+        wait_for(lambda: box.input_value() == "0.4", 20.0, "the teacher's k")
+        box.fill("1", force=True)  # viser leaves a disabled slider's box editable (the page's CSS only stops clicks)
+        box.press("Enter")
+        page.get_by_text("this tab watches", exact=False).first.wait_for(timeout=10_000)
+        wait_for(lambda: box.input_value() == "0.4", 10.0, "the teacher's k back in the box")
+        assert shared.sessions["shared"].gains.k == pytest.approx(0.4)
+        page.get_by_role("tab", name="Record", exact=True).first.click()
+        with page.expect_download(timeout=60_000) as info:
+            page.get_by_role("button", name="Save replay").click()
+        assert info.value.suggested_filename.startswith("vpp-replay_")
+        ctx.close()
+    finally:
+        shared.stop()

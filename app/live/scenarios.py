@@ -5,7 +5,7 @@ comparison) the disturbances of vpp.scenarios at the paper's instants. The
 fixed ones pause at the end of the paper's run so the plots hold the whole
 experiment; the threshold ramp (vpp.scenarios.Ramp) adds one pulse after the
 other until the chosen law leaves its funnel, then reports that pulse's
-amplitude. The caption is one line saying what to watch.
+amplitude. The caption says what to watch and why it looks as it does; the end of a run says so (``result``).
 
 A scenario acts on what it is given through :class:`Stage` (a Session is one):
 it reads the lanes and the time, adds disturbances and pauses the run; it
