@@ -46,6 +46,7 @@ from typing import Any
 
 from server import cpu_seconds, start_app  # benchmarks/server.py (this script's folder is on sys.path)
 
+from app.page.panel import SPEED
 from app.scripted import CAMERA, ScriptedTab, click, encode, free_port, update
 
 FLOODS = ("none", "obstacle", "push", "reset", "lesson", "speed", "robot", "camera", "junk", "forged", "big")
@@ -64,18 +65,18 @@ def messages(kind: str, tab: ScriptedTab, n: int) -> list[bytes]:
     if kind == "reset":  # the "Reset" button of the run group
         return [update(u["run"], value="Reset")] * n
     if kind == "speed":
-        return [update(u["speed"], value=0.5 + (i % 2)) for i in range(n)]
+        return [update(u[SPEED], value=0.5 + (i % 2)) for i in range(n)]
     if kind == "robot":
         return [update(u["robot"], value=("ur5", "paper")[i % 2]) for i in range(n)]
     if kind == "camera":
         cam = CAMERA.as_serializable_dict()
         return [encode({**cam, "position": (1.5 + 1e-3 * (i % 100), -1.1, 1.1)}) for i in range(n)]
     if kind == "junk":
-        return [update(u["speed"], value="x" * 1000)] * n
+        return [update(u[SPEED], value="x" * 1000)] * n
     if kind == "forged":
-        return [update(u["speed"], update_cb=[], sync_cb=None)] * n
+        return [update(u[SPEED], update_cb=[], sync_cb=None)] * n
     if kind == "big":
-        return [update(u["speed"], value="x" * 60_000)] * max(1, n // 100)
+        return [update(u[SPEED], value="x" * 60_000)] * max(1, n // 100)
     raise ValueError(kind)
 
 

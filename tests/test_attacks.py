@@ -27,6 +27,7 @@ import viser
 from playwright.sync_api import Error as PlaywrightError
 from websockets.frames import Frame, Opcode
 
+from app.page.panel import SPEED
 from app.scripted import CAMERA, TabThread, click, encode, free_port, get, update, wait_for
 from app.serve.front import Front
 from app.serve.relay import FIRST_MESSAGE_S
@@ -360,14 +361,14 @@ def test_in_shared_mode_the_teacher_drives_and_a_student_only_watches() -> None:
             TabThread(url, {"Cookie": "vpp_teacher=1.forged"}, source="127.0.0.60").start() as student,
         ):
             for tab in (teacher, student):
-                tab.wait_for(lambda t: "speed" in t.uuid and len(t.sim) >= 2, 60, "the panel and the shared run")
+                tab.wait_for(lambda t: SPEED in t.uuid and len(t.sim) >= 2, 60, "the panel and the shared run")
             su, tu = student.tab.uuid, teacher.tab.uuid
-            assert student.tab.disabled.get(su["speed"]) and student.tab.disabled.get(su["robot"])
-            assert not teacher.tab.disabled.get(tu["speed"])
+            assert student.tab.disabled.get(su[SPEED]) and student.tab.disabled.get(su["robot"])
+            assert not teacher.tab.disabled.get(tu[SPEED])
             assert any("watching" in m for m in student.tab.markdown) and any("You drive" in m for m in teacher.tab.markdown)
             t_before = teacher.tab.sim[-1][1]
             for _ in range(5):  # the student: Reset five times a second, speed 0.1, a forged drag refusal flood
-                student.send(update(su["run"], value="Reset"), update(su["speed"], value=0.1), click(su["Spring obstacle"]))
+                student.send(update(su["run"], value="Reset"), update(su[SPEED], value=0.1), click(su["Spring obstacle"]))
                 time.sleep(0.2)
             student.wait_for(lambda t: any(n[0] == "watching" for n in t.notifications), 10, "the student's refusal")
             time.sleep(1.0)
@@ -377,8 +378,8 @@ def test_in_shared_mode_the_teacher_drives_and_a_student_only_watches() -> None:
             assert "· 1× ·" in status, status  # the student's speed 0.1 did not reach the shared run
             assert not teacher.tab.notifications, teacher.tab.notifications  # refusals go to the tab that caused them
             assert len(student.tab.notifications) <= 3  # at most one a second
-            teacher.send(update(tu["speed"], value=0.5))
-            student.wait_for(lambda t: t.values.get(su["speed"]) == 0.5, 10, "the student's slider to follow the teacher's")
+            teacher.send(update(tu[SPEED], value=0.5))
+            student.wait_for(lambda t: t.values.get(su[SPEED]) == 0.5, 10, "the student's slider to follow the teacher's")
             student.wait_for(lambda t: any("0.5×" in m for m in t.markdown[-10:]), 10, "the shared run at 0.5x")
     finally:
         f.stop()

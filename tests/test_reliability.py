@@ -23,6 +23,7 @@ from typing import Any
 
 import pytest
 
+from app.page.panel import SPEED
 from app.scripted import TabThread, click, encode, free_port, update, wait_for
 from app.serve import guard
 from app.serve.server import App, fair_share
@@ -51,7 +52,7 @@ def opened_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
     """A scripted tab with its widgets received, closed on leaving: (tab, its session) (the shared one with --shared)."""
     before = set(a.sessions)
     with TabThread(ws_url(a)).start() as tab:
-        tab.wait_for(lambda t: "Spring obstacle" in t.uuid and "speed" in t.uuid, what="the panel")
+        tab.wait_for(lambda t: "Spring obstacle" in t.uuid and SPEED in t.uuid, what="the panel")
         if a.shared:
             yield tab, a.sessions["shared"]
             return
@@ -70,7 +71,7 @@ def settle(seconds: float = 0.4) -> None:
 @pytest.mark.slow
 def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: App, caplog: pytest.LogCaptureFixture) -> None:
     with opened_tab(app) as (tab, s):
-        speed = tab.tab.uuid["speed"]
+        speed = tab.tab.uuid[SPEED]
         with caplog.at_level(logging.WARNING, logger="vpp-app"):
             tab.send(update(speed, update_cb=[], sync_cb=None))
             tab.send(update(speed, value=0.5, min=-1e9))  # a value with a forged bound: refused as a whole
@@ -86,7 +87,7 @@ def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: A
 def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App) -> None:
     """--shared: a forged {"update_cb": ...} used to make the shared slider ignore every tab until restart."""
     with opened_tab(shared) as (a, s), opened_tab(shared) as (b, _):
-        speed = a.tab.uuid["speed"]
+        speed = a.tab.uuid[SPEED]
         a.send(update(speed, update_cb=[], _impl=None))
         settle()
         b.send(update(speed, value=1.5))
@@ -109,7 +110,7 @@ def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App
 @pytest.mark.slow
 def test_a_bad_slider_value_is_refused_with_a_notification(app: App, value: Any, why: str) -> None:
     with opened_tab(app) as (tab, s):
-        tab.send(update(tab.tab.uuid["speed"], value=value))
+        tab.send(update(tab.tab.uuid[SPEED], value=value))
         notes = tab.wait_for(lambda t: [n for n in t.notifications if "refused" in n[0]], 10, "a refusal notification")
         assert why in notes[0][1]
         assert s.speed == 1.0
@@ -144,11 +145,11 @@ def test_a_disabled_widget_takes_no_value(app: App) -> None:
 @pytest.mark.slow
 def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
     with opened_tab(app) as (a, sa), opened_tab(app) as (b, sb):
-        assert a.tab.uuid["speed"] != b.tab.uuid["speed"]
-        b.send(update(a.tab.uuid["speed"], value=0.3))  # B forges A's widget
+        assert a.tab.uuid[SPEED] != b.tab.uuid[SPEED]
+        b.send(update(a.tab.uuid[SPEED], value=0.3))  # B forges A's widget
         settle()
         assert sa.speed == 1.0 and sb.speed == 1.0
-        a.send(update(a.tab.uuid["speed"], value=0.3))
+        a.send(update(a.tab.uuid[SPEED], value=0.3))
         settle()
         assert sa.speed == 0.3 and sb.speed == 1.0  # tabs are isolated
 
@@ -174,7 +175,7 @@ def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCa
     """A string of 60 kB (under the size limit) as a slider value, 50 times: a few short lines, not 3 MB of log."""
     with opened_tab(app) as (tab, _):
         with caplog.at_level(logging.INFO):
-            tab.send(*[update(tab.tab.uuid["speed"], value="x" * 60_000)] * 50)
+            tab.send(*[update(tab.tab.uuid[SPEED], value="x" * 60_000)] * 50)
             settle(1.0)
         text = caplog.text
         assert "refused" in text
@@ -185,13 +186,13 @@ def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCa
 @pytest.mark.slow
 def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
     with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
-        a.send(update(a.tab.uuid["speed"], value="x" * (guard.MAX_MESSAGE_BYTES + 1)))
+        a.send(update(a.tab.uuid[SPEED], value="x" * (guard.MAX_MESSAGE_BYTES + 1)))
         a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
         assert "1009" in str(a.tab.closed)
         t0 = sb.t
         settle(0.5)
         assert sb.t > t0  # the other tab's session runs on
-        b.send(update(b.tab.uuid["speed"], value=0.5))
+        b.send(update(b.tab.uuid[SPEED], value=0.5))
         settle()
         assert sb.speed == 0.5
 
@@ -210,7 +211,7 @@ def test_malformed_msgpack_closes_only_its_sender(app: App) -> None:
 def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
-        tab.send(update(tab.tab.uuid["speed"], value=0.5))
+        tab.send(update(tab.tab.uuid[SPEED], value=0.5))
         settle()
         assert s.speed == 0.5 and tab.tab.closed is None
 
@@ -223,7 +224,7 @@ def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
         t0 = time.monotonic()
         tab.send(*[click(tab.tab.uuid["Spring obstacle"])] * 500)
         speeds = [0.1 + 0.001 * i for i in range(200)] + [0.7]
-        tab.send(*[update(tab.tab.uuid["speed"], value=v) for v in speeds])
+        tab.send(*[update(tab.tab.uuid[SPEED], value=v) for v in speeds])
         tab.wait_for(lambda t: s.speed == 0.7, 30, "the last speed")
         elapsed = time.monotonic() - t0
         n = sum(isinstance(d, SpringObstacle) for d in s.sim.disturbances)

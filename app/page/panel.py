@@ -39,6 +39,10 @@ from vpp.robot import robot_names
 Notify = Callable[[str, str, Any], None]  # (title, body, client or None)
 
 
+SPEED = "speed [×]"
+"""The speed slider's label (scripted tabs in the tests and benchmarks find it by it)."""
+
+
 class LessonMenu(Protocol):
     """The lessons the panel's Lessons tab offers (the server layer provides one: app.serve.lessons).
 
@@ -239,7 +243,7 @@ class Panel:
                 gui.add_checkbox("loop trajectory", initial_value=session.loop, hint="out and back forever (restarts the run)"), COSTLY
             )
             self._bind(self.loop, session.set_loop)
-            self.speed = gui.add_slider("speed [×]", min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
+            self.speed = gui.add_slider(SPEED, min=0.1, max=2.0, step=0.1, initial_value=1.0, hint="simulated seconds per second")
             self._bind(self.speed, session.set_speed)
             self.delay = gui.add_slider("delay [s]", min=0.0, max=0.5, step=0.001, initial_value=session.delay,
                                         hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
