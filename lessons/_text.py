@@ -61,13 +61,16 @@ SITE_PAGES = {
     "docs/REPRODUCTION.md": "reproduction.html",
 }
 """The texts a lesson links that the static site holds as pages (lessons.site)."""
+FRONT_PAGES = {"lessons/GLOSSARY.md": "/lessons/glossary/", "docs/model.md": "/docs/model/"}
+"""The texts a lesson links that the app's front serves itself, read-only, beside the lesson pages (/lessons/N/)."""
 
 
 def live_links(markdown: str, base: str, site_url: str | None = None) -> str:
     """A text's links as the live page (served at /lessons/N/ by the app's front) can follow them: another lesson's
     text -> its live page (/lessons/N/); the glossary, the model, the tutorial's README and the reproduction -> their pages on the static
-    site at ``site_url``, or (no site) plain words (the live page shows the glossary and the model as tabs beside the
-    text, with the tutorial's README); other files of the repository -> plain words. Images and absolute links are kept."""
+    site at ``site_url``; with no site, the glossary and the model -> the pages the front serves (FRONT_PAGES), the rest
+    plain words (the live page also shows the glossary, the model and the tutorial's README as tabs beside the text);
+    other files of the repository -> plain words. Images and absolute links are kept."""
 
     def sub(m: re.Match[str]) -> str:
         bang, text, target = m.groups()
@@ -80,6 +83,8 @@ def live_links(markdown: str, base: str, site_url: str | None = None) -> str:
             return f"[{text}](/lessons/{int(lesson.group(1))}/)"
         if path in SITE_PAGES and site_url:
             return f"[{text}]({site_url.rstrip('/')}/{SITE_PAGES[path]}{'#' + anchor if anchor else ''})"
+        if path in FRONT_PAGES and not site_url:
+            return f"[{text}]({FRONT_PAGES[path]})"
         return text
 
     return MD_LINK.sub(sub, markdown)

@@ -195,14 +195,18 @@ def test_the_terminal_grades_an_answer_and_asks_every_exercise(capsys: Any) -> N
 
 
 def test_live_links_resolve_on_the_live_page() -> None:
-    """Another lesson -> its live page; the glossary and the model -> the site's pages if given, else plain words
-    (the page shows them as tabs); images kept."""
+    """Another lesson -> its live page; the glossary and the model -> the site's pages if given, else the pages the
+    front serves (app.serve.docs); other repository files plain words; images kept."""
+    from app.serve.docs import ROUTES
+
     text = "[lesson 4](04_theorem1.md), [the glossary](GLOSSARY.md#k), [§3](../docs/model.md), ![f](figures/a.png), [w](https://x.org)"
-    assert live_links(text, "lessons/01_funnel.md") == "[lesson 4](/lessons/4/), the glossary, §3, ![f](figures/a.png), [w](https://x.org)"
+    live = live_links(text, "lessons/01_funnel.md")
+    assert live == "[lesson 4](/lessons/4/), [the glossary](/lessons/glossary/), [§3](/docs/model/), ![f](figures/a.png), [w](https://x.org)"
+    assert {"/lessons/glossary/", "/docs/model/"} <= set(ROUTES)  # the front serves both
     linked = live_links(text, "lessons/01_funnel.md", "https://site.example/vpp/")
     assert "[the glossary](https://site.example/vpp/glossary.html#k)" in linked and "[§3](https://site.example/vpp/model.html)" in linked
     for n, _ in LESSONS:  # every relative link of every text becomes one of those
         for target in re.findall(
             r"\]\(([^)\s]+)\)", re.sub(r"!\[[^\]]*\]\([^)]*\)", "", live_links(markdown_text(load(n)), f"lessons/{load(n).MARKDOWN}"))
         ):
-            assert target.startswith(("/lessons/", "http", "#")), (n, target)
+            assert re.fullmatch(r"/lessons/\d+/", target) or target in ROUTES or target.startswith(("http", "#")), (n, target)
