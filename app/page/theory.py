@@ -94,6 +94,9 @@ def readout_markdown(
     ``proven``: Theorem 2's two proven levels (:func:`proven_level`), None for a law the theorem is not about.
     """
     lines = [
+        f"**In short:** a push held on the hand up to about **{th.force_limit:.3g} N** leaves the arm stiff (every |x_i| < 1, "
+        "the nominal mode); a harder one makes it yield (contact reaction), and it comes back once the push ends. "
+        "The lines below are where that number comes from.",
         "**Force levels** on the end effector:",
         f"- proven (Theorem 2, over the task's poses, once (40)'s transient has passed and with every x_i in D0 then): "
         f"**{proven[0]:.3g} N** by (41), **{proven[1]:.3g} N** by the invariance of a sublevel set of L"
@@ -105,7 +108,10 @@ def readout_markdown(
     if th.d0 is None:
         lines.append("ℓ, ς2: **no invariant set** (Δ > h_M·k): contact reaction")
     else:
-        lines.append(f"ℓ = {th.d0.ell:.3f}, ς2 = {th.d0.varsigma2:.3f} (D0 = [−ς2, ς2])")
+        lines.append(
+            f"ς2 = {th.d0.varsigma2:.3f}: under this Δ, x stays within ±ς2 (the set D0); "
+            f"ℓ = 1 − ς2 = {th.d0.ell:.3f} (24): the margin D0 keeps from the funnel's edge |x| = 1"
+        )
     if th.rho0_min is None:
         lines.append("Remark 1: no ς2, no nominal start")
     else:
