@@ -191,7 +191,10 @@ def snapped(handle: Any, value: Any) -> Any:
     places = max(0, -exponent) if isinstance(exponent, int) else 12
 
     def snap(v: float) -> float:
-        out = min(max(round(origin + round((v - origin) / step) * step, places), lo), hi)
+        steps = (v - origin) / step
+        if not math.isfinite(steps):  # 1e308 in steps of 0.1: left as sent, for the widget's own check to refuse
+            return v
+        out = min(max(round(origin + round(steps) * step, places), lo), hi)
         return int(out) if isinstance(v, int) and float(out).is_integer() else out
 
     if _number(value):
