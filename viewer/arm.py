@@ -209,7 +209,9 @@ class Arrows:
             self.arrows[name] = scene.add_arrows(
                 f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
             )
-            self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1)
+            # the comparison's labels hang below their tips, the main arm's above: two arms pushed alike do not print over each other
+            anchor = "top-left" if light else "bottom-left"
+            self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1, anchor=anchor)
             self._shown[name] = False
             self._held[name] = _Held()
 

@@ -24,7 +24,7 @@ W, H = 320, 150
 AXIS_RGB = ("#d62728", "#2ca02c", "#1f77b4")
 
 _CSS = """
-#vpp-overlay { position: fixed; top: 8px; left: 8px; z-index: 20; background: rgba(255,255,255,0.92);
+#vpp-overlay { position: fixed; top: 8px; right: 8px; z-index: 20; background: rgba(255,255,255,0.92);
   border: 1px solid #ddd; border-radius: 4px; padding: 6px 8px; font: 12px sans-serif; color: #222;
   max-width: min(340px, calc(100vw - 32px)); pointer-events: none; }
 #vpp-overlay h1 { font-size: 13px; margin: 0 0 2px 0; }
