@@ -399,29 +399,36 @@ def _free_elsewhere(lock: Any) -> bool:
 
 
 def test_a_gain_or_funnel_edit_computes_outside_the_session_lock(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The control rate and the readout's sampled-data figures are computed with Session.lock free: the ticker
-    (which advances under that lock) never waits on a computing callback."""
+    """The control rate is computed with Session.lock free, and the readout's sampled-data figures in the check pool's
+    thread (app.live.checks), never in the edit's: the ticker (which advances under that lock) never waits on a
+    computing callback, nor the callback on the check."""
+    import threading
+
+    from app.live import checks
     from app.live import lane as lane_mod
     from app.live.session import Session
 
     s = Session()
-    seen: list[tuple[str, bool]] = []
-    rate_for, stability = lane_mod.Lane.rate_for, lane_mod.zoh_stability
+    seen: list[tuple[str, bool, str]] = []
+    rate_for, check = lane_mod.Lane.rate_for, checks.check
 
     def spy_rate(self: Any, *a: Any) -> float:
-        seen.append(("rate", _free_elsewhere(s.lock)))
+        seen.append(("rate", _free_elsewhere(s.lock), threading.current_thread().name))
         return rate_for(self, *a)
 
-    def spy_stability(*a: Any, **k: Any) -> Any:
-        seen.append(("stability", _free_elsewhere(s.lock)))
-        return stability(*a, **k)
+    def spy_check(key: Any) -> Any:
+        seen.append(("stability", _free_elsewhere(s.lock), threading.current_thread().name))
+        return check(key)
 
     monkeypatch.setattr(lane_mod.Lane, "rate_for", spy_rate)
-    monkeypatch.setattr(lane_mod, "zoh_stability", spy_stability)
+    monkeypatch.setattr(checks, "check", spy_check)
     s.set_gains(k=0.7)
     s.set_performance(rho_inf=0.004)
-    assert {kind for kind, _ in seen} == {"rate", "stability"}
-    assert all(free for _, free in seen), seen
+    assert s.checks.settle()
+    assert {kind for kind, _, _ in seen} == {"rate", "stability"}
+    assert all(free for _, free, _ in seen), seen
+    here = threading.current_thread().name
+    assert all((thread == here) == (kind == "rate") for kind, _, thread in seen), seen  # the checks ran in the pool
     assert s.gains.k == 0.7 and s.performance.rho_inf == 0.004
     assert s.control_hz == lane_mod.control_rate("vpp", "paper", s.gains, s.performance)
 
@@ -443,38 +450,110 @@ def test_the_closed_form_control_rate_is_vpps_verdict() -> None:
                     assert control_rate(name, "paper", g, p) == by_eigenvalues(name, robot, g, p)
 
 
-def test_the_latest_gains_are_warmed_once_while_one_computes() -> None:
-    """Warmer: an edit arriving while another one's figures are computed leaves its values and returns; the thread
-    computing takes the latest values next (a drag coalesces to its last value)."""
+def test_the_latest_gains_are_checked_once_while_one_computes_and_the_asker_pays() -> None:
+    """StabilityChecks: an ask arriving while another one's figures are computed replaces any ask still waiting and
+    returns at once; the pool takes the latest values next (a drag coalesces to its last value); each check's CPU
+    time is charged to the payer of the edit that asked (app.live.costs)."""
     import threading
 
-    from app.live import lane as lane_mod
+    from app.live import checks
+    from app.live.costs import Payer
     from vpp.controllers import VPPGains
     from vpp.performance import Performance
 
-    w = lane_mod.Warmer()
+    c = checks.StabilityChecks()
     gate, inside = threading.Event(), threading.Event()
     done: list[float] = []
-    real = lane_mod.zoh_stability
+    real = checks.check
+    paid: dict[str, float] = {}
 
-    def slow(name: str, robot: Any, gains: VPPGains, perf: Performance, rate: float) -> Any:
+    def slow(key: checks.Key) -> Any:
         inside.set()
         gate.wait(5)
-        done.append(gains.k)
-        return real(name, robot, gains, perf, rate)
+        assert key.gains is not None
+        done.append(key.gains.k)
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < 0.02:  # some CPU to charge
+            pass
+        return real(key)
 
-    lane_mod.zoh_stability = slow  # type: ignore[assignment]
+    def payer(addr: str) -> Payer:
+        return Payer(addr, lambda s: paid.__setitem__(addr, paid.get(addr, 0.0) + s))
+
+    def key(k: float) -> checks.Key:
+        return checks.key_of("vpp", "paper", VPPGains(k=k), Performance(), 1000.0)
+
+    checks.check = slow  # type: ignore[assignment]
     try:
-        first = threading.Thread(target=w.want, args=("vpp", "paper", VPPGains(k=0.5), Performance(), 1000.0))
-        first.start()
-        inside.wait(5)
-        for k in (0.6, 0.7, 0.8):  # return at once: the first thread computes
-            w.want("vpp", "paper", VPPGains(k=k), Performance(), 1000.0)
+        c.want(key(0.51), payer("10.0.0.1"))
+        assert inside.wait(5)
+        for k in (0.61, 0.71, 0.81):  # return at once: the pool computes 0.51 meanwhile
+            t0 = time.monotonic()
+            c.want(key(k), payer("10.0.0.2"))
+            assert time.monotonic() - t0 < 0.5
+        assert c.get(key(0.81)) is None  # not known yet: the readout says "checking…"
         gate.set()
-        first.join(10)
+        assert c.settle()
     finally:
-        lane_mod.zoh_stability = real  # type: ignore[assignment]
-    assert done == [0.5, 0.8]
+        checks.check = real  # type: ignore[assignment]
+    assert done == [0.51, 0.81]
+    assert c.known(key(0.81)) is not None and c.known(key(0.71)) is None
+    assert paid.get("10.0.0.1", 0.0) >= 0.02 and paid.get("10.0.0.2", 0.0) >= 0.02
+
+
+def test_the_ticker_never_checks_stability_it_reads_the_pools_result(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A view's publish (the ticker) never calls vpp.sampling.zoh_stability: its readout shows "checking…" until the
+    pool has the figures, then the figures."""
+    import threading
+
+    import viser
+
+    from app.live import checks
+    from app.live.session import Session
+    from app.page import theory
+    from app.page.view import View
+
+    calls: list[str] = []
+    real = checks.zoh_stability
+
+    def spy(*a: Any, **k: Any) -> Any:
+        calls.append(threading.current_thread().name)
+        return real(*a, **k)
+
+    monkeypatch.setattr(checks, "zoh_stability", spy)
+    monkeypatch.setattr(theory, "zoh_stability", spy)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        s = Session()
+        gate = threading.Event()
+        slow_check = checks.check
+
+        def held(key: Any) -> Any:
+            gate.wait(5)
+            return slow_check(key)
+
+        monkeypatch.setattr(checks, "check", held)
+        s.set_gains(k=0.93)  # asks the pool, which waits on the gate
+        view = View(server, s, server)
+        for _ in range(view_mod_readout_every()):
+            view.publish(None)
+        assert theory.CHECKING in str(view.readouts.readout.content)
+        gate.set()
+        assert s.checks.settle()
+        for _ in range(view_mod_readout_every()):
+            view.publish(None)
+        text = str(view.readouts.readout.content)
+        assert theory.CHECKING not in text and "spectral radius" in text
+        here = threading.current_thread().name
+        assert calls and here not in calls, calls  # every zoh_stability ran in the pool's thread
+    finally:
+        server.stop()
+
+
+def view_mod_readout_every() -> int:
+    from app.page.view import READOUT_EVERY
+
+    return READOUT_EVERY
 
 
 def test_a_csv_is_built_outside_the_lock_once_per_recording_state(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -20,7 +20,6 @@ from vpp.laws import CONTROL_RATES, law, make_controller
 from vpp.performance import Performance
 from vpp.robot import fresh_robot
 from vpp.sampling import control_rate as _control_rate
-from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, Simulation
 from vpp.task_inertia import task_lambdas
 from vpp.trajectory import Quintic
@@ -57,42 +56,6 @@ def control_rate(name: str, robot_name: str, gains: VPPGains | None = None, perf
         return _control_rate(name, fresh_robot(robot_name), None, None)  # one figure per law and robot: vpp remembers it
     critical = vpp_critical_rate_hz(gains or VPPGains(), performance or Performance(), lambda_min(robot_name))
     return next((rate for rate in CONTROL_RATES if rate > critical), CONTROL_RATES[-1])
-
-
-class Warmer:
-    """The readout's sampled-data figures (vpp.sampling.zoh_stability, ~10 ms a new value: its margins are bisected)
-    computed ahead, in the thread of the edit that changed them, outside the session's lock, one at a time per
-    session and for the latest values only: an edit arriving while one is computed leaves its values for that
-    thread to compute next, and returns. vpp remembers the figures, so the readout (on the ticker) finds them."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._want: tuple[str, str, VPPGains, Performance, float] | None = None
-        self._busy = False
-        self.computed = 0  # figures computed (a figure for tests)
-
-    def want(self, controller: str, robot_name: str, gains: VPPGains, performance: Performance, rate: float) -> None:
-        if not law(controller).takes_vpp_gains:
-            return  # the impedance laws' figures do not follow the sliders (one per law and robot)
-        with self._lock:
-            self._want = (controller, robot_name, gains, performance, rate)
-            if self._busy:
-                return
-            self._busy = True
-        try:
-            while True:
-                with self._lock:
-                    key, self._want = self._want, None
-                    if key is None:
-                        self._busy = False
-                        return
-                controller, robot_name, gains, performance, rate = key
-                zoh_stability(controller, fresh_robot(robot_name), gains, performance, rate)
-                self.computed += 1
-        except BaseException:
-            with self._lock:
-                self._busy = False
-            raise
 
 
 def ring_copy(ring: Ring) -> Ring:

@@ -26,23 +26,25 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from app.live.lane import Lane, Since, Warmer, law_label, ring_copy
+from app.live import costs, export
+from app.live.checks import Key, StabilityChecks, key_of
+from app.live.lane import Lane, Since
 from app.live.record import Ring
 from app.live.scenarios import ScenarioRun
-from vpp import theorem2
+from app.live.snapshot import Snapshot, Task, Wants, take, task_facts
 from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
 from vpp.experiments import paper_obstacle
 from vpp.laws import law, make_controller
 from vpp.performance import Performance
-from vpp.records import Record, Recording, RunResult
+from vpp.records import Record, Recording
 from vpp.robot import fresh_robot
 from vpp.scenarios import PULSE_N
 from vpp.trajectory import Quintic
@@ -53,123 +55,14 @@ looks at the run after each piece, the comparison follows after each)."""
 CATCH_UP_S = 1.0
 """Longest wall-clock gap one advance catches up on [s]; beyond it the simulation slows down."""
 
+PLAIN = Wants()
+"""A snapshot's default asks: the state only (and what a task rebuilt carries)."""
+
 STEP_S = 0.01
 """Simulated time of the single-step button [s]."""
 
 TRAJECTORY_T = 3.0
 """Duration of one leg of the quintic [s] (the paper's)."""
-
-PATH_POINTS = 60
-"""Points of the desired path a Task carries."""
-
-_mp_ranges: dict[tuple[Any, ...], tuple[float, float]] = {}
-_mp_lock = threading.Lock()
-
-
-def mp_range(robot_name: str, robot: Any, traj: Quintic) -> tuple[float, float]:
-    """theorem2.mp_eigen_range of a task, remembered per process by robot name and trajectory (the app's robots
-    are unmodified copies of their model, so one name is one inertia; its inverse kinematics along the path is
-    a fifth of a UR5 rebuild otherwise)."""
-    key = (robot_name, tuple(traj.p0), tuple(traj.pf), traj.T, traj.loop)
-    with _mp_lock:
-        hit = _mp_ranges.get(key)
-    if hit is None:
-        hit = theorem2.mp_eigen_range(robot, traj)
-        with _mp_lock:
-            if len(_mp_ranges) > 256:
-                _mp_ranges.clear()
-            _mp_ranges[key] = hit
-    return hit
-
-
-@dataclass(frozen=True)
-class Task:
-    """What a snapshot carries that changes only when the task is rebuilt (``revision`` counts the rebuilds).
-
-    robot_name: the arm (the page loads its own copy: app.live.lane.fresh_robot); target: p_df [m];
-    path: the desired path over one leg (n, 3) [m]; mp_range: (lam_min, lam_max) of Mp over the task's poses [kg]
-    (vpp.theorem2); initial_error: |e(0)|, the largest offset of the start pose from the path's start [m];
-    twin_label: the comparison law's label, None without one.
-    """
-
-    revision: int
-    robot_name: str
-    target: tuple[float, float, float]
-    path: NDArray[np.float64]
-    mp_range: tuple[float, float]
-    initial_error: float
-    twin_label: str | None
-
-
-@dataclass(frozen=True)
-class Wants:
-    """What a page asks of this frame's snapshot beyond the state (each is a pass over a ring).
-
-    revision: the task the page has drawn (a snapshot of another one carries its windows and trail);
-    plot: a plot tick: the plot windows (window_s long, at most points) if the shown instant is not
-    plotted_t (while paused: on every frame until it is); trail: the end-effector trail (trail_s, trail_points);
-    text: the readout's figures (since, twin_stopped_at).
-    """
-
-    revision: int = -1
-    plot: bool = False
-    plotted_t: float | None = None
-    window_s: float = 5.0
-    points: int = 120
-    trail: bool = False
-    trail_s: float = 1.0
-    trail_points: int = 20
-    text: bool = False
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """The session at one instant, as the page shows it (immutable; arrays are copies).
-
-    row, twin_row: the shown recorded instant of each lane (vpp.records.Record): the scrubbed instant while
-    paused, else the newest (the comparison's at the same instant); window, twin_window, trail: as asked
-    (:class:`Wants`), else None; since: per lane, peak |Fc| and largest |e| since the last disturbance
-    began (measured; asked with ``text``); span: (oldest, newest) t of the chosen law's recording;
-    twin_fault: why the comparison stopped; twin_stopped_at: when (asked with ``text``).
-    """
-
-    task: Task
-    t: float
-    row: Record
-    twin_row: Record | None
-    window: RunResult | None
-    twin_window: RunResult | None
-    trail: NDArray[np.float64] | None
-    gains: VPPGains
-    performance: Performance
-    controller: str
-    compare: str | None
-    playing: bool
-    speed: float
-    control_hz: float
-    since: tuple[Since, ...]
-    since_t: float | None
-    caption: str | None
-    result: str | None
-    twin_fault: str | None
-    twin_stopped_at: float | None
-    span: tuple[float, float] | None
-
-    @property
-    def label(self) -> str:
-        """The chosen law's label."""
-        return law_label(self.controller)
-
-    @property
-    def x(self) -> NDArray[np.float64]:
-        """The shown instant's modulated error x = e / rho (3,)."""
-        r = self.row
-        return (np.asarray(r.p) - np.asarray(r.pd)) / r.rho
-
-    @property
-    def fc(self) -> NDArray[np.float64]:
-        """The shown instant's total Fc (3,) [N]."""
-        return np.asarray(self.row.fc)
 
 
 class Session:
@@ -199,8 +92,8 @@ class Session:
         self.last_disturbance_t: float | None = None
         self._drags: list[tuple[Lane, UserSpring]] = []
         self.twin: Lane | None = None
-        self._warmer = Warmer()  # the readout's figures for new gains, computed outside the lock
-        self._csv: tuple[tuple[Any, ...], bytes] | None = None  # (the recording's state, its CSV): built once per state
+        self.checks = StabilityChecks()  # the readout's sampled-data figures, checked in a bounded pool (latest values only)
+        self._csv = export.CsvCache()  # the recording's CSV, built once per recording state
         self._task: Task | None = None  # the task's facts, computed once per revision (by the first snapshot)
         self._build(robot, None)
 
@@ -310,7 +203,8 @@ class Session:
     # ------------------------------------------------------------------ controller, gains, funnel (live)
     def set_gains(self, **changes: float) -> VPPGains:
         """Replace k, ks and/or kv (VPPGains validates them). The control rate they need is found outside the lock,
-        and so are the readout's sampled-data figures (Warmer: the latest values only), so the ticker never waits."""
+        and the readout's sampled-data figures are asked of the bounded check pool (app.live.checks: the latest values
+        only, paid by the edit's payer), so neither the ticker nor the edit waits on them."""
         with self.lock:
             gains, perf = replace(self.gains, **changes), self.performance
             plan = [(lane, lane.controller_name) for lane in self.lanes]
@@ -320,8 +214,8 @@ class Session:
             self.gains = gains
             for lane in self.lanes:
                 lane.set_gains(gains, perf, rates.get((id(lane), lane.controller_name)) if same else None)
-            warm = (self.controller_name, self.robot_name, gains, perf, self.lane.control_hz)
-        self._warmer.want(*warm)
+            key = key_of(self.controller_name, self.robot_name, gains, perf, self.lane.control_hz)
+        self.checks.want(key, costs.payer())
         return gains
 
     def set_performance(self, **changes: float) -> Performance:
@@ -335,8 +229,8 @@ class Session:
             self.performance = perf
             for lane in self.lanes:
                 lane.set_performance(self.gains, perf, rates.get((id(lane), lane.controller_name)) if same else None)
-            warm = (self.controller_name, self.robot_name, self.gains, perf, self.lane.control_hz)
-        self._warmer.want(*warm)
+            key = key_of(self.controller_name, self.robot_name, self.gains, perf, self.lane.control_hz)
+        self.checks.want(key, costs.payer())
         return perf
 
     def set_controller(self, name: str, delay: float | None = None) -> None:
@@ -351,6 +245,8 @@ class Session:
             self.delay = d
             if self.twin is not None and law(self.twin.controller_name).switches:
                 self.twin.set_controller("switched", self.gains, d, self.performance)
+            key = key_of(name, self.robot_name, self.gains, self.performance, self.lane.control_hz)
+        self.checks.want(key, costs.payer())  # the readout's figures for the new law, paid by who switched
 
     def set_compare(self, name: str | None) -> None:
         """Run a second law (a make_controller name) beside the chosen one, or stop (None); restarts the run."""
@@ -489,59 +385,23 @@ class Session:
             self.scrub_t = None if (t is None or self.playing) else float(t)
 
     # ------------------------------------------------------------------ reading
-    def snapshot(self, wants: Wants = Wants()) -> Snapshot:
-        """The session now, as the page shows it, with what ``wants`` asks for (one pass under the lock)."""
+    def snapshot(self, wants: Wants = PLAIN) -> Snapshot:
+        """The session now, as the page shows it, with what ``wants`` asks for (one pass under the lock:
+        app.live.snapshot.take)."""
         with self.lock:
             task = self._task
             if task is None or task.revision != self.revision:
-                task = self._task = self._task_facts()
-            twin = self.twin
-            row = self.shown_row()
-            twin_row = self.shown_row(twin) if twin is not None else None
-            t = row.t
-            rebuilt = task.revision != wants.revision
-            plot = (rebuilt or t != wants.plotted_t) and (rebuilt or wants.plot or not self.playing)
-            window = self.lane.ring.window(t, wants.window_s, wants.points) if plot else None
-            twin_window = twin.ring.sample(window.t) if window is not None and twin is not None else None
-            trail = self.lane.ring.trail(t, wants.trail_s, wants.trail_points) if wants.trail or rebuilt else None
-            text = wants.text or rebuilt
-            fault = self.twin_fault
-            return Snapshot(
-                task=task,
-                t=t,
-                row=row,
-                twin_row=twin_row,
-                window=window,
-                twin_window=twin_window,
-                trail=trail,
-                gains=self.gains,
-                performance=self.performance,
-                controller=self.controller_name,
-                compare=self.compare,
-                playing=self.playing,
-                speed=self.speed,
-                control_hz=self.lane.control_hz,
-                since=tuple(self.since_disturbance()) if text else (),
-                since_t=self.last_disturbance_t,
-                caption=None if self.scenario is None else self.scenario.caption,
-                result=None if self.scenario is None else self.scenario.result,
-                twin_fault=fault,
-                twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
-                span=self.lane.ring.span(),
-            )
+                task = self._task = task_facts(self)
+            return take(self, task, wants)
 
-    def _task_facts(self) -> Task:
-        robot, traj = self.lane.sim.robot, self.trajectory
-        target = self.target
-        return Task(
-            revision=self.revision,
-            robot_name=self.robot_name,
-            target=(float(target[0]), float(target[1]), float(target[2])),
-            path=self.path(PATH_POINTS),
-            mp_range=mp_range(self.robot_name, robot, traj),
-            initial_error=float(np.max(np.abs(theorem2.initial_error(robot, traj)))),
-            twin_label=None if self.twin is None else self.twin.label,
-        )
+    def stability_key(self, snap: Snapshot) -> Key:
+        """What the sampled-data figures of ``snap``'s loop depend on (app.live.checks)."""
+        return key_of(snap.controller, snap.task.robot_name, snap.gains, snap.performance, snap.control_hz)
+
+    def stability(self, snap: Snapshot) -> Any:
+        """vpp.sampling.zoh_stability of ``snap``'s loop if it is known, else None (it is being checked: the readout
+        says so); never computed here (app.live.checks)."""
+        return self.checks.get(self.stability_key(snap))
 
     def shown_row(self, lane: Lane | None = None) -> Record:
         """The recorded instant the page shows: the scrubbed one while paused, else the newest (of ``lane``, default the chosen law's)."""
@@ -570,38 +430,14 @@ class Session:
             return np.array([traj(float(t))[0] for t in ts])
 
     def recording(self) -> Recording:
-        """The recording as a replay shows it (copies): the robot, the chosen law's run and label, the
-        comparison's (None without one) and when its law failed (None if it runs), the desired path, rho_inf
-        [m], and the law's gains as the replay's subtitle."""
-        with self.lock:
-            twin = self.twin
-            label = self.lane.label
-            g, perf = self.gains, self.performance
-            gains = f"k {g.k:g} m/s, ks {g.ks:g} 1/s, Kv {g.kv:g} N s/m, ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm"
-            return Recording(
-                robot=self.robot_name,
-                run=self.lane.ring.run(),
-                label=label,
-                rho_inf=float(perf.rho_inf),
-                twin=None if twin is None else twin.ring.run(),
-                twin_label=None if twin is None else twin.label,
-                twin_stopped_at=float(twin.sim.t) if twin is not None and twin.fault is not None else None,
-                path=self.path(PATH_POINTS),
-                title=f"vpp replay: {label}" + (f" vs {twin.label}" if twin is not None else "") + f" on the {self.robot_name} arm",
-                gains=gains if law(self.controller_name).takes_vpp_gains else f"ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm",
-            )
+        """The recording as a replay shows it (copies; app.live.export.recording)."""
+        return export.recording(self)
+
+    def recording_and_state(self) -> tuple[Recording, export.State]:
+        """The recording and the state it is of (equal states: equal replays; app.live.export.state)."""
+        return export.recording_and_state(self)
 
     def csv(self) -> bytes:
-        """The recording of the chosen law, and the comparison's beside it (cmp_ columns) while it runs."""
-        with self.lock:  # the rings copied under the lock, the text made outside it, once per recording state
-            lane, twin = self.lane, self.twin
-            theirs = None if twin is None else (twin.label, twin.ring.last_t())
-            state = (self.revision, id(lane), lane.ring.last_t(), len(lane.ring), theirs)
-            if self._csv is not None and self._csv[0] == state:
-                return self._csv[1]
-            ring, label = ring_copy(lane.ring), lane.label
-            other = None if twin is None else (twin.label, ring_copy(twin.ring))
-        text = ring.csv(label, other)
-        with self.lock:
-            self._csv = (state, text)
-        return text
+        """The recording of the chosen law, and the comparison's beside it (cmp_ columns) while it runs: made outside
+        the lock, once per recording state (app.live.export.CsvCache)."""
+        return self._csv.csv(self)

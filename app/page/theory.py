@@ -67,10 +67,22 @@ def stability(controller: str, robot: Any, gains: VPPGains, perf: Performance, c
     return zoh_stability(controller, robot, gains if own else None, perf if own else None, control_hz)
 
 
-def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any) -> str:
-    """The control rate and what vpp.sampling.zoh_stability says of the sampled loop there (a warning if unstable)."""
+CHECKING = "checking…"
+"""What the sampled-data line says while its figures are being computed (the live page never computes them on its ticker)."""
+COMPUTE = object()
+"""``st`` default of :func:`sampling_line` and :func:`readout_markdown`: compute the figures here (a script, a test)."""
+
+
+def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any, st: Any = COMPUTE) -> str:
+    """The control rate and what vpp.sampling.zoh_stability says of the sampled loop there (a warning if unstable).
+
+    ``st``: the figures (a Stability) if the caller has them, None while they are being checked (the line says
+    CHECKING), by default computed here."""
     head = f"Control {control_hz / 1000:g} kHz, zero-order hold"
-    st = stability(controller, robot, gains, perf, control_hz)
+    if st is None:
+        return f"{head}: spectral radius {CHECKING}"
+    if st is COMPUTE:
+        st = stability(controller, robot, gains, perf, control_hz)
     margin = "; estimated on the linearised loop (vpp.sampling): "
     margin += f"unstable from k = {st.critical_k:.3g} m/s at this rate, " if st.critical_k is not None else ""
     margin += f"stable above {st.critical_rate_hz:.0f} Hz" if st.critical_rate_hz is not None else ""
@@ -88,10 +100,12 @@ def readout_markdown(
     control_hz: float,
     proven: tuple[float, float] | None,
     robot: Any,
+    st: Any = COMPUTE,
 ) -> str:
     """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis.
 
-    ``proven``: Theorem 2's two proven levels (:func:`proven_level`), None for a law the theorem is not about.
+    ``proven``: Theorem 2's two proven levels (:func:`proven_level`), None for a law the theorem is not about;
+    ``st``: the sampled loop's figures as :func:`sampling_line` takes them.
     """
     lines = [
         f"**In short:** a push held on the hand up to about **{th.force_limit:.3g} N** leaves the arm stiff (every |x_i| < 1, "
@@ -121,7 +135,7 @@ def readout_markdown(
         )
     if not LAWS[controller].theorem1:
         lines.append(f"_Theorems 1 and 2 are about the VPP law; running {LAWS[controller].label}._")
-    lines.append(sampling_line(controller, gains, perf, control_hz, robot))
+    lines.append(sampling_line(controller, gains, perf, control_hz, robot, st))
     return "  \n".join(lines)
 
 

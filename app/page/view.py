@@ -227,7 +227,8 @@ class View:
         response = mode_markdown(x) + "  \n" + response_markdown(snap.since, snap.since_t, stopped) + why
         self._text("response", self.readouts.response, response)
         theorem1 = LAWS[snap.controller].theorem1
+        st = self.session.stability(snap)  # None while the bounded pool checks it: never computed on the ticker
         readout = readout_markdown(
-            th, snap.gains, snap.performance, snap.controller, x, snap.control_hz, proven if theorem1 else None, robot
+            th, snap.gains, snap.performance, snap.controller, x, snap.control_hz, proven if theorem1 else None, robot, st
         )
         self._text("readout", self.readouts.readout, readout)

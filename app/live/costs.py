@@ -1,0 +1,69 @@
+"""Who pays for work done on a tab's behalf: the payer of the callback running in this thread (no viser here).
+
+The server (app.serve.guard) runs each callback a tab's message causes as :func:`paying` its tab's
+:class:`Payer` (the address the costs are charged to, and how to charge it); work handed on to another thread
+(a bounded pool's check, a replay's build) takes :func:`payer` with it and charges what it measured there, so
+what a tab causes is paid by its address wherever it runs. Outside a callback (tests, the ticker) nobody pays.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Payer:
+    """``key``: who pays (the address of the tab that caused the work); ``charge(cpu_seconds)`` charges it."""
+
+    key: str
+    charge: Callable[[float], None]
+
+
+_current = threading.local()
+
+
+def payer() -> Payer | None:
+    """The payer of the callback running in this thread (None outside one)."""
+    return getattr(_current, "payer", None)
+
+
+@contextlib.contextmanager
+def paying(p: Payer | None) -> Iterator[None]:
+    """Run the block as ``p``'s work (restored after)."""
+    before = payer()
+    _current.payer = p
+    try:
+        yield
+    finally:
+        _current.payer = before
+
+
+SELF_CHARGED = "vpp_self_charged"
+"""The attribute (True) of a thread that charges its own CPU time (:func:`charged`): the guard's tracker of the
+threads a callback starts (app.serve.budget.ThreadCharges) leaves it alone, so it is not charged twice."""
+
+
+def self_charged(thread: threading.Thread) -> threading.Thread:
+    """``thread``, marked as charging its own CPU time (set before it starts)."""
+    setattr(thread, SELF_CHARGED, True)
+    return thread
+
+
+def charged(p: Payer | None, work: Callable[[], object]) -> float:
+    """Run ``work`` in this thread, charge its CPU time (this thread's clock) to ``p``, and return that time [s]."""
+    t0 = time.thread_time()
+    try:
+        with paying(p):
+            work()
+    finally:
+        used = time.thread_time() - t0
+        if p is not None:
+            try:
+                p.charge(used)
+            except Exception:  # a charge must never break the work
+                pass
+    return used

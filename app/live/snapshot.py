@@ -1,0 +1,218 @@
+"""What the page reads of a session: one immutable :class:`Snapshot` per frame, the :class:`Task` facts it carries
+(computed once per rebuild of the task), and :class:`Wants`, what a frame asks for beyond the state.
+
+:func:`take` builds a snapshot from a session under its lock (app.live.session.Session.snapshot calls it); the
+page reads a session through it only (no reach into lanes, rings or simulations).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from app.live.lane import Lane, Since, law_label
+from app.live.scenarios import ScenarioRun
+from vpp import theorem2
+from vpp.controllers import VPPGains
+from vpp.performance import Performance
+from vpp.records import Record, RunResult
+from vpp.trajectory import Quintic
+
+PATH_POINTS = 60
+"""Points of the desired path a Task carries."""
+
+
+class Live(Protocol):
+    """What a snapshot and an export read of a session (app.live.session.Session provides it; no import cycle)."""
+
+    lock: threading.RLock
+    lane: Lane
+    twin: Lane | None
+    revision: int
+    robot_name: str
+    target: Any
+    trajectory: Quintic
+    gains: VPPGains
+    performance: Performance
+    controller_name: str
+    compare: str | None
+    playing: bool
+    speed: float
+    scenario: ScenarioRun | None
+    last_disturbance_t: float | None
+
+    @property
+    def twin_fault(self) -> str | None: ...
+
+    def shown_row(self, lane: Lane | None = None) -> Record: ...
+
+    def since_disturbance(self) -> list[Since]: ...
+
+    def path(self, n: int = 60) -> NDArray[np.float64]: ...
+
+
+_mp_ranges: dict[tuple[Any, ...], tuple[float, float]] = {}
+_mp_lock = threading.Lock()
+
+
+def mp_range(robot_name: str, robot: Any, traj: Quintic) -> tuple[float, float]:
+    """theorem2.mp_eigen_range of a task, remembered per process by robot name and trajectory (the app's robots
+    are unmodified copies of their model, so one name is one inertia; its inverse kinematics along the path is
+    a fifth of a UR5 rebuild otherwise)."""
+    key = (robot_name, tuple(traj.p0), tuple(traj.pf), traj.T, traj.loop)
+    with _mp_lock:
+        hit = _mp_ranges.get(key)
+    if hit is None:
+        hit = theorem2.mp_eigen_range(robot, traj)
+        with _mp_lock:
+            if len(_mp_ranges) > 256:
+                _mp_ranges.clear()
+            _mp_ranges[key] = hit
+    return hit
+
+
+@dataclass(frozen=True)
+class Task:
+    """What a snapshot carries that changes only when the task is rebuilt (``revision`` counts the rebuilds).
+
+    robot_name: the arm (the page loads its own copy: app.live.lane.fresh_robot); target: p_df [m];
+    path: the desired path over one leg (n, 3) [m]; mp_range: (lam_min, lam_max) of Mp over the task's poses [kg]
+    (vpp.theorem2); initial_error: |e(0)|, the largest offset of the start pose from the path's start [m];
+    twin_label: the comparison law's label, None without one.
+    """
+
+    revision: int
+    robot_name: str
+    target: tuple[float, float, float]
+    path: NDArray[np.float64]
+    mp_range: tuple[float, float]
+    initial_error: float
+    twin_label: str | None
+
+
+@dataclass(frozen=True)
+class Wants:
+    """What a page asks of this frame's snapshot beyond the state (each is a pass over a ring).
+
+    revision: the task the page has drawn (a snapshot of another one carries its windows and trail);
+    plot: a plot tick: the plot windows (window_s long, at most points) if the shown instant is not
+    plotted_t (while paused: on every frame until it is); trail: the end-effector trail (trail_s, trail_points);
+    text: the readout's figures (since, twin_stopped_at).
+    """
+
+    revision: int = -1
+    plot: bool = False
+    plotted_t: float | None = None
+    window_s: float = 5.0
+    points: int = 120
+    trail: bool = False
+    trail_s: float = 1.0
+    trail_points: int = 20
+    text: bool = False
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The session at one instant, as the page shows it (immutable; arrays are copies).
+
+    row, twin_row: the shown recorded instant of each lane (vpp.records.Record): the scrubbed instant while
+    paused, else the newest (the comparison's at the same instant); window, twin_window, trail: as asked
+    (:class:`Wants`), else None; since: per lane, peak |Fc| and largest |e| since the last disturbance
+    began (measured; asked with ``text``); span: (oldest, newest) t of the chosen law's recording;
+    twin_fault: why the comparison stopped; twin_stopped_at: when (asked with ``text``).
+    """
+
+    task: Task
+    t: float
+    row: Record
+    twin_row: Record | None
+    window: RunResult | None
+    twin_window: RunResult | None
+    trail: NDArray[np.float64] | None
+    gains: VPPGains
+    performance: Performance
+    controller: str
+    compare: str | None
+    playing: bool
+    speed: float
+    control_hz: float
+    since: tuple[Since, ...]
+    since_t: float | None
+    caption: str | None
+    result: str | None
+    twin_fault: str | None
+    twin_stopped_at: float | None
+    span: tuple[float, float] | None
+
+    @property
+    def label(self) -> str:
+        """The chosen law's label."""
+        return law_label(self.controller)
+
+    @property
+    def x(self) -> NDArray[np.float64]:
+        """The shown instant's modulated error x = e / rho (3,)."""
+        r = self.row
+        return (np.asarray(r.p) - np.asarray(r.pd)) / r.rho
+
+    @property
+    def fc(self) -> NDArray[np.float64]:
+        """The shown instant's total Fc (3,) [N]."""
+        return np.asarray(self.row.fc)
+
+
+def task_facts(s: Live) -> Task:
+    """The facts of the session's task now (call under its lock; once per revision: Session caches them)."""
+    robot, traj = s.lane.sim.robot, s.trajectory
+    target = s.target
+    return Task(
+        revision=s.revision,
+        robot_name=s.robot_name,
+        target=(float(target[0]), float(target[1]), float(target[2])),
+        path=s.path(PATH_POINTS),
+        mp_range=mp_range(s.robot_name, robot, traj),
+        initial_error=float(np.max(np.abs(theorem2.initial_error(robot, traj)))),
+        twin_label=None if s.twin is None else s.twin.label,
+    )
+
+
+def take(s: Live, task: Task, wants: Wants) -> Snapshot:
+    """The session now, as the page shows it, with what ``wants`` asks for (call under its lock: one pass)."""
+    twin = s.twin
+    row = s.shown_row()
+    twin_row = s.shown_row(twin) if twin is not None else None
+    t = row.t
+    rebuilt = task.revision != wants.revision
+    plot = (rebuilt or t != wants.plotted_t) and (rebuilt or wants.plot or not s.playing)
+    window = s.lane.ring.window(t, wants.window_s, wants.points) if plot else None
+    twin_window = twin.ring.sample(window.t) if window is not None and twin is not None else None
+    trail = s.lane.ring.trail(t, wants.trail_s, wants.trail_points) if wants.trail or rebuilt else None
+    text = wants.text or rebuilt
+    fault = s.twin_fault
+    return Snapshot(
+        task=task,
+        t=t,
+        row=row,
+        twin_row=twin_row,
+        window=window,
+        twin_window=twin_window,
+        trail=trail,
+        gains=s.gains,
+        performance=s.performance,
+        controller=s.controller_name,
+        compare=s.compare,
+        playing=s.playing,
+        speed=s.speed,
+        control_hz=s.lane.control_hz,
+        since=tuple(s.since_disturbance()) if text else (),
+        since_t=s.last_disturbance_t,
+        caption=None if s.scenario is None else s.scenario.caption,
+        result=None if s.scenario is None else s.scenario.result,
+        twin_fault=fault,
+        twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
+        span=s.lane.ring.span(),
+    )
