@@ -748,3 +748,100 @@ def test_an_address_in_debt_waits_and_its_neighbour_does_not(app: App) -> None:
         assert sa.speed == 1.0  # still waiting
         a.wait_for(lambda t: any(n[0] == "waiting" for n in t.notifications), 5, "the notice")
         wait_for(lambda: sa.speed == 0.5, 10, "the edit once the debt is paid")
+
+
+# ----------------------------------------------------------------------------- issue 27, round 2: exports cost their sender
+def test_the_csv_and_replay_buttons_are_costly_and_a_watchers() -> None:
+    """Download CSV is marked COSTLY (one costly action a second per tab, its CPU charged) as Save replay is; a
+    watcher may use both."""
+    import viser
+
+    from app.live.session import Session
+    from app.page.panel import Panel
+    from app.page.roles import Role, role_of
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        panel = Panel(server.gui, Session(), lambda *a: None, lambda *a: None)
+        for button in (panel.csv, panel.replay):
+            assert role_of(button) == Role.COSTLY | Role.WATCHER
+    finally:
+        server.stop()
+
+
+def test_one_export_in_flight_per_address_and_none_within_its_cost_window() -> None:
+    """app.page.replay.Exports: a second export of an address while one is in flight is refused (with a reason), so is
+    one within the last one's cost window (its CPU time over EXPORT_SHARE, at least MIN_GAP_S); another address is not."""
+    from app.page import replay
+
+    gate = replay.Exports()
+    assert gate.begin("10.0.0.1", "CSV") is None
+    busy = gate.begin("10.0.0.1", "replay")
+    assert busy is not None and "CSV" in busy
+    assert gate.begin("10.0.0.2", "CSV") is None  # a neighbour is not held up
+    gate.end("10.0.0.1", 0.5)  # 0.5 CPU-s: a window of 2 s at a quarter of a core
+    later = gate.begin("10.0.0.1", "CSV")
+    assert later is not None and "try again" in later
+    gate._free_at["10.0.0.1"] = time.monotonic() - 1.0  # the window has passed
+    assert gate.begin("10.0.0.1", "CSV") is None
+    assert gate.refused == 2
+    assert replay.MIN_GAP_S >= 1.0 and 0.5 / replay.EXPORT_SHARE == 2.0
+
+
+def test_a_csv_click_goes_through_the_gate_and_is_the_state_at_the_click() -> None:
+    """download_csv: a paused run's CSV is made once and served again; a second click of the same address within the
+    cost window is refused with a notice and costs nothing (no CSV made, nothing sent)."""
+    from app.live.costs import Payer, paying
+    from app.live.session import Session
+    from app.page import replay
+
+    s = Session()
+    s.advance(0.2)
+    s.set_playing(False)
+    sent: list[bytes] = []
+    refusals: list[str] = []
+    replay.EXPORTS._free_at.clear()
+    with paying(Payer("10.9.0.1", lambda sec: None)):
+        assert replay.download_csv(None, s, lambda name, data: sent.append(data), refusals.append)
+        assert not replay.download_csv(None, s, lambda name, data: sent.append(data), refusals.append)
+    with paying(Payer("10.9.0.2", lambda sec: None)):  # another computer: the same state, served from the cache
+        assert replay.download_csv(None, s, lambda name, data: sent.append(data), refusals.append)
+    assert len(sent) == 2 and sent[0] is sent[1] and s._csv.built == 1
+    assert len(refusals) == 1 and "try again" in refusals[0]
+
+
+def test_a_replay_is_built_once_per_recording_state_charged_to_its_payer_one_in_flight() -> None:
+    """save_in_background: the replay of a paused run is built once and served again; its thread's CPU time is charged
+    to the click's payer; while one is built, the same address's next click is refused."""
+    import threading
+
+    from app.live.costs import Payer, paying
+    from app.live.session import Session
+    from app.page import replay
+
+    s = Session()
+    s.advance(0.3)
+    s.set_playing(False)
+    paid: dict[str, float] = {}
+    sent: list[bytes] = []
+    refusals: list[str] = []
+    replay.EXPORTS._free_at.clear()
+    built = replay.REPLAYS.built
+
+    def payer(addr: str) -> Payer:
+        return Payer(addr, lambda sec: paid.__setitem__(addr, paid.get(addr, 0.0) + sec))
+
+    def save(addr: str) -> threading.Thread | None:
+        with paying(payer(addr)):
+            return replay.save_in_background(s, lambda n, d: sent.append(d), refusals.append, client=None, refused=refusals.append)
+
+    first = save("10.8.0.1")
+    again = save("10.8.0.1")  # while the first is built (or within its cost window): refused
+    assert first is not None and again is None and len(refusals) == 1
+    first.join(30)
+    second = save("10.8.0.2")  # another address, the same paused recording: served from the cache
+    assert second is not None
+    second.join(30)
+    assert len(sent) == 2 and sent[0] is sent[1] and replay.REPLAYS.built == built + 1
+    assert paid["10.8.0.1"] > paid.get("10.8.0.2", 0.0) and paid["10.8.0.1"] > 0.01  # the build, charged to who caused it
+    assert replay.EXPORTS.in_flight() == 0

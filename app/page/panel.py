@@ -27,7 +27,7 @@ from app.live.lane import law_label
 from app.live.scenarios import SCENARIO_LABELS
 from app.live.session import Session, Snapshot
 from app.page.plots import PhonePlot, Plots
-from app.page.replay import save_in_background
+from app.page.replay import download_csv, save_in_background
 from app.page.roles import Role, mark
 from app.page.style import style_html
 from vpp.controllers import VPPGains
@@ -249,11 +249,11 @@ class Panel:
                                         hint="switched impedance: time from contact to the compliant gains [s]")  # fmt: skip
             self._bind(self.delay, lambda v: session.set_controller(session.controller_name, v))
         with tabs.add_tab("Record"):
-            csv = mark(
+            self.csv = csv = mark(
                 gui.add_button("Download CSV", hint="the last 30 s at 100 Hz; with Compare on, the comparison beside it (cmp_ columns)"),
-                WATCHER,
+                COSTLY | WATCHER,  # ~45 ms and 0.9 MB a click: one costly action a second, one file in flight per address
             )
-            csv.on_click(lambda e: download(e.client, "vpp-session.csv", session.csv()))
+            csv.on_click(lambda e: self._download_csv(e.client, download))
             self.replay = mark(
                 gui.add_button("Save replay", hint="the recording (both arms with Compare on) as a 3D replay that plays offline"),
                 COSTLY | WATCHER,  # a watcher may take a replay too; at most one costly action a second, as any
@@ -279,14 +279,23 @@ class Panel:
                 self.lesson_link = gui.add_markdown("")
                 self.lesson_open.on_click(lambda e: self._open_lesson(e.client))
 
+    def _download_csv(self, client: Any, download: Callable[[Any, str, bytes], None]) -> None:
+        """The recording's CSV at the click, through the exports' gate (app.page.replay: one file in flight per address)."""
+        download_csv(client, self.session, lambda name, data: download(client, name, data), self._refused_export(client))
+
+    def _refused_export(self, client: Any) -> Callable[[str], None]:
+        return lambda why: self._notify("download: wait", why, client)
+
     def _save_replay(self, client: Any, download: Callable[[Any, str, bytes], None]) -> None:
         """Build the replay of the session's recording in a thread of its own (app.page.replay), then download it."""
         self.replay.disabled = True
         save_in_background(
-            self.session.recording(),
+            self.session,
             send=lambda name, data: download(client, name, data),
             failed=lambda message: self._notify("replay: failed", message, client),
             done=lambda: setattr(self.replay, "disabled", False),
+            client=client,
+            refused=self._refused_export(client),
         )
 
     def _route(self) -> str | None:

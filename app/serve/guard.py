@@ -55,6 +55,7 @@ from typing import Any
 
 import viser
 
+from app.live import costs
 from app.page.roles import Role, role_of
 from app.serve.budget import MAX_WAIT_S, THREADS, Budgets
 from app.serve.limits import Bucket
@@ -148,8 +149,12 @@ def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Ca
     def run() -> Any:
         t0 = time.thread_time()
         before = set(threading.enumerate())
+        opts0 = options()
+        addr = None if opts0 is None else opts0.addresses.get(sender, f"tab {sender}")
+        payer = None if opts0 is None or addr is None else costs.Payer(addr, functools.partial(opts0.account, sender))
         try:
-            return fn()
+            with costs.paying(payer):  # work it hands to another thread (a check, a replay) is paid by this tab's address
+                return fn()
         finally:
             try:
                 opts = options()
@@ -157,7 +162,8 @@ def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Ca
                     opts.account(sender, time.thread_time() - t0)
                     account = functools.partial(opts.account, sender)
                     for thread in set(threading.enumerate()) - before:  # started by this callback (or, rarely, beside it)
-                        THREADS.track(thread, account)
+                        if not getattr(thread, costs.SELF_CHARGED, False):  # a replay's thread charges itself
+                            THREADS.track(thread, account)
             except Exception:  # a charge must never break a callback
                 pass
 
