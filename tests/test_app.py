@@ -746,3 +746,28 @@ def test_the_default_push_is_the_default_scenarios_pulse() -> None:
     from vpp.scenarios import PULSE_N
 
     assert Session().pulse_amplitude == PULSE_N[next(iter(SCENARIO_LABELS.values()))] == 10.0
+
+
+@pytest.mark.slow
+def test_a_robot_switch_sends_every_parts_pose_even_the_default() -> None:
+    """The paper arm's base sits 0.15 m below its root, the UR5's at it: after a switch in the same tab the UR5's
+    base plate (a node of the same name) must be sent to (0, 0, 0), or the browser keeps the old pose (it floated)."""
+    from unittest.mock import patch
+
+    import viser
+
+    import viewer.arm
+    from viewer.scene import SceneView
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        view = SceneView(server, on_drag=lambda anchor: None)
+        view.load_robot(Session("paper").sim.robot, Session("paper").path())
+        ur5 = Session("ur5")
+        with patch("viewer.arm.send_position", wraps=viewer.arm.send_position) as positions:
+            view.load_robot(ur5.sim.robot, ur5.path())
+        sent = {h.name: list(p) for (h, p), _ in positions.call_args_list}
+        base = next(name for name in sent if name.endswith("/base_link_0"))
+        assert sent[base] == [0.0, 0.0, 0.0]
+    finally:
+        server.stop()

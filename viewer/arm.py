@@ -113,9 +113,9 @@ class ScopedVisualizer(MeshFilesOnce, ViserVisualizer):
         if j not in self._joints:
             name = f"{prefix if j == 0 else self._joint_node(int(self.model.parents[j]), prefix)}/joint{j}"
             joint = _Joint(self.viewer.scene.add_frame(name, show_axes=False), j == 0 or _turns_in_place(self.model.joints[j]))
-            if joint.fixed:  # where it stays on its parent (the universe does not move)
+            if joint.fixed:  # where it stays on its parent (the universe does not move); sent even if (0, 0, 0), as above
                 joint.position = self.model.jointPlacements[j].translation.tolist()
-                joint.node.position = joint.position
+                send_position(joint.node, joint.position)
             self._joints[j] = joint
         return str(self._joints[j].node.name)
 
@@ -133,7 +133,10 @@ class ScopedVisualizer(MeshFilesOnce, ViserVisualizer):
         M = geometry_object.placement  # of the geometry on its joint
         x, y, z, w = pin.Quaternion(M.rotation).coeffs().tolist()
         node = self.frames[f"{parent}/{geometry_object.name}"]
-        node.position, node.wxyz = M.translation.tolist(), (w, x, y, z)
+        # sent even when it equals viser's default: a tab that showed another robot keeps a node of the same name's
+        # old pose otherwise (the UR5's base plate stayed where the paper arm's base sits, 0.15 m below)
+        send_position(node, M.translation.tolist())
+        send_wxyz(node, [w, x, y, z])
         if getattr(node, "opacity", None) == 1.0:
             # Pinocchio passes every colour's alpha; viser draws any part given an opacity in the transparent
             # pass, sorted by distance, where the translucent funnel box drawn first hid the end-effector
