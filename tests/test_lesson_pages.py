@@ -201,7 +201,9 @@ def test_live_links_resolve_on_the_live_page() -> None:
 
     text = "[lesson 4](04_theorem1.md), [the glossary](GLOSSARY.md#k), [§3](../docs/model.md), ![f](figures/a.png), [w](https://x.org)"
     live = live_links(text, "lessons/01_funnel.md")
-    assert live == "[lesson 4](/lessons/4/), [the glossary](/lessons/glossary/), [§3](/docs/model/), ![f](figures/a.png), [w](https://x.org)"
+    assert (
+        live == "[lesson 4](/lessons/4/), [the glossary](/lessons/glossary/), [§3](/docs/model/), ![f](figures/a.png), [w](https://x.org)"
+    )
     assert {"/lessons/glossary/", "/docs/model/"} <= set(ROUTES)  # the front serves both
     linked = live_links(text, "lessons/01_funnel.md", "https://site.example/vpp/")
     assert "[the glossary](https://site.example/vpp/glossary.html#k)" in linked and "[§3](https://site.example/vpp/model.html)" in linked
