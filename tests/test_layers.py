@@ -1,14 +1,20 @@
-"""The architecture of app/ as a contract: which layer imports which, no import cycles, and private APIs of
-dependencies in one module only (viewer/viser_private.py).
+"""The architecture as a contract: the packages point one way, app/'s layers likewise, no import cycles, and
+private APIs of dependencies in one module only (viewer/viser_private.py).
+
+The packages, lowest first: vpp (the library: no viser, no app, no lessons) <- viewer (the viser drawing that the
+app's pages, the lesson pages and the replays share) <- lessons (never the app) <- app (it serves the lessons).
 
 The layers (app/__init__.py): live (the session; no viser) <- page (what a tab shows) <- serve (processes,
 sockets, limits). Imports are read from the source (ast), including the ones inside functions and under
-TYPE_CHECKING: a dependency is a dependency wherever it is written.
+TYPE_CHECKING: a dependency is a dependency wherever it is written; so is a module started as ``python -m NAME``
+(an argument list holding "-m" and the module's name) or by ``importlib.import_module``.
 """
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -46,7 +52,62 @@ def imports(path: Path) -> set[str]:
                 base = ".".join([*up, base] if base else up)
             found.add(base)
             found.update(f"{base}.{alias.name}" for alias in node.names)  # `from app.live import session`
+        elif isinstance(node, (ast.List, ast.Tuple)):  # [sys.executable, "-m", "app.serve.lessons", ...]
+            for a, b in zip(node.elts, node.elts[1:], strict=False):
+                if isinstance(a, ast.Constant) and a.value == "-m" and isinstance(b, ast.Constant) and isinstance(b.value, str):
+                    found.add(b.value)
+        elif isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) == "import_module" and node.args:
+            arg = node.args[0]
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                found.add(arg.value)
+            elif isinstance(arg, ast.JoinedStr) and isinstance(head := arg.values[0], ast.Constant) and isinstance(head.value, str):
+                found.add(head.value.rstrip("."))  # f"lessons.{name}"
     return found
+
+
+ORDER = ("vpp", "viewer", "lessons", "app")
+"""The packages, lowest first: each may import itself and the ones before it."""
+
+
+def package_edges() -> dict[str, set[tuple[str, str]]]:
+    """For each package, (file, module of another of the project's packages) it uses."""
+    out: dict[str, set[tuple[str, str]]] = {p: set() for p in ORDER}
+    for package in ORDER:
+        for path in sources(package):
+            for m in imports(path):
+                top = m.split(".")[0]
+                if top in ORDER and top != package:
+                    out[package].add((str(path.relative_to(ROOT)), m))
+    return out
+
+
+@pytest.mark.parametrize("package", ORDER)
+def test_a_package_uses_only_the_packages_below_it(package: str) -> None:
+    allowed = set(ORDER[: ORDER.index(package)])
+    bad = sorted((f, m) for f, m in package_edges()[package] if m.split(".")[0] not in allowed)
+    assert not bad, f"{package} may use only {sorted(allowed) or 'none of the others'}; it uses: {bad}"
+
+
+def test_the_package_checker_sees_every_kind_of_use() -> None:
+    """Not blind: the app is seen serving the lessons, a lesson page drawing with viewer, the lesson pool launching."""
+    found = package_edges()
+    assert any(m.startswith("lessons") for _, m in found["app"]), "the app serves the lessons: an edge app -> lessons exists"
+    assert any(m.startswith("viewer") for _, m in found["lessons"]), "the lesson pages draw with viewer"
+    launched = {m for p in sources("app") for m in imports(p)}
+    assert "app.serve.lessons" in launched, "the lesson pool's `python -m app.serve.lessons` launch is read"
+
+
+def test_importing_the_library_loads_no_gui() -> None:
+    """``import vpp`` (and every module of vpp) loads neither viser nor the app, the lessons or viewer."""
+    mods = [module_name(p) for p in sources("vpp") if p.name != "__main__.py"]
+    code = (
+        "import importlib, sys\n"
+        f"for m in {mods!r}: importlib.import_module(m)\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('viser', 'app', 'lessons', 'viewer'))\n"
+        "print(bad)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
 
 def layer(module: str) -> str | None:
