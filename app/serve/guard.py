@@ -29,7 +29,8 @@ lets through only what the tab's own widgets can send:
 - a message's fields have the shapes viser's types give them (a uuid is a string, a position three finite
   numbers...): anything else is refused as malformed, like a message that does not decode;
 - what a tab's callbacks cost in CPU time, and the threads they start, is charged to its address
-  (app.serve.budget); while that address is in debt its messages wait (the sender waits, with a notice);
+  (app.serve.budget), and so is the event loop's own work on each of its messages (decoding, these checks, the
+  dispatch); while that address is in debt its messages wait (the sender waits, with a notice);
 - a read-only tab (``read_only``: a watcher of a shared demonstrator) may only
   move its camera and use the widgets marked ``Role.WATCHER``; anything else is refused, with a
   notification to that tab only;
@@ -492,6 +493,7 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
                 tab.refuse("a text frame (viser speaks binary); closing the connection")
                 await websocket.close(1003, "binary messages only")
                 return
+            t0 = time.thread_time()
             try:
                 message = message_class.deserialize(raw)
             except Exception as exc:  # not viser's format: this connection only is closed
@@ -505,6 +507,7 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
                     tab.tell("waiting", why)
                     await asyncio.sleep(owed)
             tab.take(message)
+            tab.options.account(tab.client_id, time.thread_time() - t0)  # the loop's own work for it: decoding, checks, dispatch
     finally:
         tab.close()
 
