@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import math
 import sys
 from collections.abc import Sequence
@@ -12,6 +11,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
+from lessons._between import TRACE_SECONDS, TRACE_SUBSTEPS, between_figure, envelope, measured_growth, traced
 from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
 from lessons.l02_barrier import attempt
@@ -19,11 +19,9 @@ from vpp.controllers import VPPGains
 from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import is_nominal
 from vpp.performance import Performance
-from vpp.plant_trace import PlantTrace
-from vpp.records import RunResult
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
-from vpp.simulation import SimConfig, run, run_traced
+from vpp.simulation import SimConfig, run
 from vpp.task_inertia import lambda_min_along_task, task_lambdas
 from vpp.trajectory import paper_trajectory
 from vpp.zoh_loop import funnel_rate, mode_radii, vpp_critical_k, vpp_critical_rate_hz, zoh_map
@@ -97,40 +95,6 @@ EXERCISES = (
         hint="k_c = (2 f - Kv/lambda_min - ks) rho_inf / h'(0), h'(0) = pi^2/4",
     ),
 )
-
-TRACE_SECONDS = 8.0
-"""Traced no-push runs last this long [s]: the task (3 s), then 5 s holding its end pose, where an unstable mode grows."""
-TRACE_SUBSTEPS = 8
-"""Plant steps per control period in the traced runs: what the plant does between two control instants."""
-LINEAR_TOP = 1e-3
-"""The growth of an unstable mode is fitted while its envelope (max ||x|| over a control period) is below this: linear regime."""
-
-
-@functools.cache
-def traced(k: float, kv: float, hz: float) -> tuple[RunResult, PlantTrace]:
-    """The no-push run of the paper's task at ``hz`` with the plant recorded after every one of TRACE_SUBSTEPS steps a period."""
-    config = SimConfig(control_dt=1.0 / hz, substeps=TRACE_SUBSTEPS)
-    return run_traced(TRACE_SECONDS, load("paper"), "vpp", gains=VPPGains(k=k, kv=kv), config=config)
-
-
-def envelope(trace: PlantTrace) -> tuple[np.ndarray, np.ndarray]:
-    """(t at the end of each control period, max ||x|| over the plant steps of that period): what the samples may hide."""
-    n = TRACE_SUBSTEPS
-    m = (trace.t.size // n) * n
-    e = np.linalg.norm(trace.x[:m], axis=1).reshape(-1, n).max(axis=1)
-    return trace.t[:m].reshape(-1, n)[:, -1], e
-
-
-def measured_growth(trace: PlantTrace, after: float) -> tuple[float, float, float]:
-    """(growth rate [1/s], window start, window end): a least-squares line through ln(envelope) once the pose is held
-    (t >= ``after``), from 0.1 s past the envelope's minimum to where it reaches LINEAR_TOP (measured)."""
-    t, e = envelope(trace)
-    hold = np.flatnonzero(t >= after)
-    i0 = int(hold[0] + np.argmin(e[hold]))
-    w = (np.arange(t.size) >= i0) & (t >= t[i0] + 0.1) & (e <= LINEAR_TOP)
-    if int(w.sum()) < 20:
-        return math.nan, math.nan, math.nan
-    return float(np.polyfit(t[w], np.log(e[w]), 1)[0]), float(t[w][0]), float(t[w][-1])
 
 
 def model_growth(gains: VPPGains, hz: float, lam: float) -> float:
@@ -370,46 +334,7 @@ def figures() -> dict[str, Figure]:
     ax2.set_ylabel("largest |z| over the task")
     ax2.set_title("the paper's gains: the rate it needs", fontsize=9)
     ax2.legend(fontsize=6.5)
-    return {"l09_margins.png": fig, "l09_between.png": between_figure(robot, g, st.critical_k or math.nan)}
-
-
-def between_figure(robot: Robot, g: VPPGains, crit_k: float) -> Figure:
-    """l09_between.png: the boundary along the task; the envelope of x between samples at 570 Hz and 1 kHz against the model's
-    growth; x_x in a few control periods at 570 Hz, the plant after every step and the samples."""
-    t_task, lam_task = lambda_min_along_task(robot)
-    t_end = paper_trajectory(robot).T
-    fig = Figure(figsize=(9.6, 3.0), layout="constrained")
-    ax0, ax1, ax2 = fig.subplots(1, 3)
-    ax0.plot(t_task, [vpp_critical_rate_hz(g, Performance(), float(lam)) for lam in lam_task], "o-", ms=3)
-    ax0.axhline(570.0, color="C3", ls=":", lw=0.8, label="570 Hz")
-    ax0.set_xlabel("t along the task [s]")
-    ax0.set_ylabel("critical rate [Hz]")
-    ax0.set_title("(a + Kv/lambda_min)/2 along the task", fontsize=8)
-    ax0.legend(fontsize=6.5)
-    for hz, col in ((570.0, "C3"), (1000.0, "C0")):
-        _, tr = traced(g.k, g.kv, hz)
-        t_env, env = envelope(tr)
-        ax1.semilogy(t_env, env, color=col, lw=0.8, label=f"{hz:.0f} Hz: max ||x|| between samples")
-    meas, w0, w1 = measured_growth(traced(g.k, g.kv, 570.0)[1], t_end)
-    rate = model_growth(g, 570.0, float(lam_task[-1]))
-    t_env, env = envelope(traced(g.k, g.kv, 570.0)[1])
-    e0 = float(np.interp(w0, t_env, env))
-    ts = np.linspace(w0, w1, 50)
-    ax1.semilogy(ts, e0 * np.exp(rate * (ts - w0)), "k--", lw=1.0, label=f"model: growth {rate:.2f} 1/s")
-    ax1.axvline(t_end, color="0.6", ls=":", lw=0.8)
-    ax1.set_ylim(1e-12, 3.0)
-    ax1.set_xlabel("t [s]")
-    ax1.set_title("no push: the end pose's mode grows at 570 Hz", fontsize=8)
-    ax1.legend(fontsize=6.5, loc="lower right")
-    res, tr = traced(g.k, g.kv, 570.0)
-    w = (tr.t >= TRACE_SECONDS - 0.02) & (tr.t <= TRACE_SECONDS)
-    ax2.plot(tr.t[w], tr.x[w, 0], "-", color="C3", lw=1.0, label="x_x, plant after every step")
-    ws = (res.t >= TRACE_SECONDS - 0.02) & (res.t <= TRACE_SECONDS)
-    ax2.plot(res.t[ws], res.x[ws, 0], "o", color="k", ms=3, label="x_x at the control instants")
-    ax2.set_xlabel("t [s]")
-    ax2.set_title("570 Hz, last 20 ms: hidden by the samples", fontsize=8)
-    ax2.legend(fontsize=6.5, loc="lower right")
-    return fig
+    return {"l09_margins.png": fig, "l09_between.png": between_figure(robot, g, lambda lam: model_growth(g, 570.0, lam))}
 
 
 def build(page: Page) -> None:
