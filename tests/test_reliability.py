@@ -501,6 +501,25 @@ def test_the_latest_gains_are_checked_once_while_one_computes_and_the_asker_pays
     assert paid.get("10.0.0.1", 0.0) >= 0.02 and paid.get("10.0.0.2", 0.0) >= 0.02
 
 
+def test_the_check_thread_rests_after_each_check_so_a_flood_of_values_gets_a_share_of_the_time(monkeypatch: pytest.MonkeyPatch) -> None:
+    """After a check of t seconds the check thread sleeps t (1 - DUTY) / DUTY (at most REST_MAX_S) before the next:
+    every new slider value is a new check, and back to back they would take the interpreter from the ticker."""
+    from app.live import checks
+    from vpp.controllers import VPPGains
+    from vpp.performance import Performance
+
+    clock = iter([10.0, 10.012, 20.0, 21.0])  # a check of 12 ms, then one of 1 s
+    rests: list[float] = []
+    monkeypatch.setattr(checks.time, "perf_counter", lambda: next(clock))
+    monkeypatch.setattr(checks.time, "sleep", rests.append)
+    monkeypatch.setattr(checks, "check", lambda key: None)
+    c = checks.StabilityChecks()
+    for k in (0.5, 0.6):  # run in this thread, as the pool's job does
+        c._want = (checks.key_of("vpp", "paper", VPPGains(k=k), Performance(), 1000.0), None)
+        c._run()
+    assert rests == [pytest.approx(0.012 * (1 - checks.DUTY) / checks.DUTY), checks.REST_MAX_S]
+
+
 def test_the_ticker_never_checks_stability_it_reads_the_pools_result(monkeypatch: pytest.MonkeyPatch) -> None:
     """A view's publish (the ticker) never calls vpp.sampling.zoh_stability: its readout shows "checking…" until the
     pool has the figures, then the figures."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import threading
+import time
 from typing import NamedTuple
 
 from app.live import costs
@@ -28,6 +29,11 @@ KEPT = 64
 
 POOL = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="vpp-check")
 """The process's check thread: at most one check at a time over every session."""
+DUTY = 0.25
+"""The check thread's share of the time at most: after a check of t seconds it rests t (1 - DUTY) / DUTY (at most
+REST_MAX_S). Its Python holds the interpreter's lock as the ticker's does, so a flood of new slider values
+(every one a new check) would otherwise take the ticker's time from every tab of the process."""
+REST_MAX_S = 0.2
 
 
 class Key(NamedTuple):
@@ -104,10 +110,13 @@ class StabilityChecks:
             def work(key: Key = key, out: list[Stability] = out) -> None:
                 out.append(check(key))
 
+            t0 = time.perf_counter()
             try:
                 costs.charged(payer, work)
             except Exception:  # a figure that cannot be computed: the readout keeps saying "checking…"
                 continue
+            finally:
+                time.sleep(min(REST_MAX_S, (time.perf_counter() - t0) * (1.0 - DUTY) / DUTY))
             with self._lock:
                 self._known[key] = out[0]
                 while len(self._known) > KEPT:
@@ -116,8 +125,6 @@ class StabilityChecks:
 
     def settle(self, timeout: float = 10.0) -> bool:
         """Wait until nothing is asked for or running (tests); True if so."""
-        import time
-
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self._lock:
