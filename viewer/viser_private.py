@@ -164,11 +164,21 @@ def send_plot_data(handle: Any, data: tuple[Any, ...]) -> None:
 
 # ---------------------------------------------------------------------- viser's message buffers, from any thread
 class LoopSafeEvent(asyncio.Event):
-    """An asyncio.Event whose ``set`` from a thread other than its loop's is scheduled on that loop (never run there)."""
+    """An asyncio.Event whose ``set`` from a thread other than its loop's is scheduled on that loop (never run there).
+
+    One scheduled set at a time: the ticker pushes thousands of messages a second, and each
+    ``call_soon_threadsafe`` writes to the loop's wake-up pipe (5 % of a worker's time at 12 tabs); while a set is
+    on its way, or the event is set (viser's consumer clears it before it reads the buffer), another adds nothing.
+    """
 
     def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
         super().__init__()
         self.home = loop
+        self._pending = False
+
+    def _set_here(self) -> None:
+        self._pending = False
+        super().set()
 
     def set(self) -> None:
         try:
@@ -178,10 +188,13 @@ class LoopSafeEvent(asyncio.Event):
         if running is self.home:
             super().set()
             return
+        if self._pending or self.is_set():
+            return
+        self._pending = True
         try:
-            self.home.call_soon_threadsafe(super().set)
+            self.home.call_soon_threadsafe(self._set_here)
         except RuntimeError:  # the loop is closed (teardown): nobody waits
-            pass
+            self._pending = False
 
 
 def loop_safe_message_events() -> None:

@@ -56,6 +56,25 @@ def _row(rec: Record) -> list[float]:
     return [rec.t, *rec.q.tolist(), *rec.p, *rec.pd, rec.rho, *rec.fc, *rec.u, *split, *rec.v.tolist(), *s]
 
 
+def _record(row: NDArray[np.float64]) -> Record:
+    """One ring entry as a vpp.records.Record (what a frame draws; made straight from the entry, every frame)."""
+    r = row.tolist()
+    s = r[_S : _S + 3]
+    split = {k: r[_SPLIT + 3 * i : _SPLIT + 3 * i + 3] for i, k in enumerate(FORCE_KINDS)}
+    return Record(
+        r[_T],
+        row[_Q : _Q + 3].copy(),
+        row[_QD : _QD + 3].copy(),
+        r[_P : _P + 3],
+        r[_PD : _PD + 3],
+        r[_RHO],
+        None if s[0] != s[0] else s,  # NaN: a law without s
+        r[_FC : _FC + 3],
+        r[_U : _U + 3],
+        {k: f for k, f in split.items() if f != [0.0, 0.0, 0.0]},
+    )
+
+
 def _run(rows: NDArray[np.float64]) -> RunResult:
     """Ring entries as a run (views into ``rows``)."""
     split = {k: rows[:, _SPLIT + 3 * i : _SPLIT + 3 * i + 3] for i, k in enumerate(FORCE_KINDS)}
@@ -99,7 +118,7 @@ class Ring:
         """The newest instant, or None if empty."""
         if self._n == 0:
             return None
-        return _run(self._a[[(self._n - 1) % self.capacity]].copy()).record(0)
+        return _record(self._a[(self._n - 1) % self.capacity])
 
     def _rows(self, n: int | None = None) -> NDArray[np.float64]:
         """The newest ``n`` entries (all if None), oldest first (a copy)."""
@@ -127,7 +146,7 @@ class Ring:
         if rows.shape[0] == 0:
             return None
         i = int(np.searchsorted(rows[:, _T], t, side="right")) - 1
-        return _run(rows[[max(i, 0)]]).record(0)
+        return _record(rows[max(i, 0)])
 
     def window(self, t_end: float, length: float, max_points: int) -> RunResult:
         """Instants with t_end - length <= t <= t_end, thinned to at most ``max_points`` (see :func:`thin`)."""
