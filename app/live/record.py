@@ -149,7 +149,7 @@ class Ring:
         return _record(rows[max(i, 0)])
 
     def window(self, t_end: float, length: float, max_points: int) -> RunResult:
-        """Instants with t_end - length <= t <= t_end, thinned to at most ``max_points`` (see :func:`thin`)."""
+        """Instants with t_end - length <= t <= t_end, thinned to at most ``max_points`` (see :func:`_thin`)."""
         rows = self._recent(t_end, length)
         t = rows[:, _T]
         lo = int(np.searchsorted(t, t_end - length, side="left"))
