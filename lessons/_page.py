@@ -28,6 +28,7 @@ from lessons._claims import CheckFailed, Claims, Lines
 from lessons._text import live_links, render_html, source
 from lessons.exercises import Exercise, verdict
 from viewer.scene import plain_lighting
+from viewer.style import style_html
 
 __all__ = ["CheckFailed", "Claims", "Lines", "Page", "LessonServer", "start_page", "lesson_main", "run_check", "markdown_text"]
 
@@ -235,6 +236,7 @@ class Page:
         self.text_panel.dock_left()
         self.text_panel.set_width(480)
         gui.main_panel.dock_right()
+        self.style = gui.add_html(style_html())  # the demonstrator's phone layout and touch targets (viewer.style)
         self.status = gui.add_markdown("")
         self._workers: list[Worker] = []
         self._arms: list[ArmView] = []

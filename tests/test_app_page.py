@@ -266,7 +266,7 @@ def test_units_lessons_and_the_small_things_at_1366(browser: Any, app: App, tmp_
 def test_a_phone_shows_the_arm_the_push_buttons_and_a_live_plot_together(browser: Any, app: App, tmp_path: Any) -> None:
     """390x844: without scrolling, the scene above the sheet, the Push buttons and the compact x(t) plot on screen; the
     sheet spans the width; touch targets at least 40 px tall."""
-    from app.page.style import TOUCH_PX
+    from viewer.style import TOUCH_PX
 
     w, h = 390, 844
     ctx, page, session = open_page(browser, app, w, h, phone=True)

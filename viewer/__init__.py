@@ -2,6 +2,7 @@
 
   arm            an arm in a scene (Pinocchio's ViserVisualizer in one scope), its force arrows, pose updates
   scene          the 3D scene of a run: arms, desired path, magnified funnel, trail, drag gizmo; the lighting
+  style          the pages' style sheet (phone layout, touch targets), for the app's panel and the lesson pages
   replay         a recorded run (vpp.records.Recording) as one standalone HTML replay
   viser_private  every use of a private viser or Pinocchio API, each with what it is for and the public API
                  that would replace it (the app's server uses it too)

@@ -1,4 +1,5 @@
-"""The page's own style sheet: a ``<style>`` element the control panel carries (viser's public ``gui.add_html``).
+"""The pages' own style sheet: a ``<style>`` element the demonstrator's control panel and every lesson page carry
+(viser's public ``gui.add_html``).
 
 viser renders a GUI html element as given, and a ``<style>`` element applies to the whole page, so the rules
 below reach viser's own layout without any private API. They are plain CSS over viser's Mantine classes:

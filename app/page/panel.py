@@ -29,7 +29,7 @@ from app.live.session import Session, Snapshot
 from app.page.plots import PhonePlot, Plots
 from app.page.replay import download_csv, save_in_background
 from app.page.roles import Role, mark
-from app.page.style import style_html
+from viewer.style import style_html
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.laws import LAWS
