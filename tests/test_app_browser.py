@@ -41,6 +41,14 @@ def open_page(browser: Any, app: App, width: int = 1280, height: int = 720, phon
     return ctx, page, session
 
 
+def pause(page: Any, session: Session) -> None:
+    """Click Pause, as a person would, and wait for the session to stop. For the checks of layout: a still scene is not
+    drawn again, and software WebGL no longer takes each of Playwright's steps 0.5 s of waiting for a frame."""
+    page.get_by_role("button", name="Pause", exact=True).first.click()
+    wait_for(lambda: not session.playing, 10.0, "the pause")
+    page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=10_000)
+
+
 def push_button(page: Any, axis: str) -> Any:
     """The Push button of one axis (a button of the "Push" group)."""
     return page.get_by_role("button", name=axis, exact=True).first

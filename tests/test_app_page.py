@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_app_browser import LOAD_S, label_of, open_page, push_button, slider_id, wait_for
+from test_app_browser import LOAD_S, label_of, open_page, pause, push_button, slider_id, wait_for
 
 from app.page.plots import X_TITLE
 from app.scripted import free_port
@@ -43,7 +43,7 @@ TABBED = {  # control label -> the tab it is folded in (None: always shown)
     "delay [s]": "Task",
     "timeline [s]": "Record",
 }
-BUTTONS = {"Pause": None, "Step": None, "Reset": None, "+x": None, "−z": None, "Run scenario": None,
+BUTTONS = {"Play": None, "Step": None, "Reset": None, "+x": None, "−z": None, "Run scenario": None,
            "Spring obstacle": "Push", "Push along direction": "Push", "Download CSV": "Record"}  # fmt: skip
 
 
@@ -69,6 +69,7 @@ def test_scene_x_plot_v_plot_and_push_are_on_screen_at_load(browser: Any, app: A
     ctx, page, session = open_page(browser, app, w, h)
     with ctx:
         plot(page, X_TITLE).wait_for(timeout=LOAD_S * 1000)
+        pause(page, session)  # the layout is the same paused; the checks below then wait for no frames
         boxes = {
             "x(t) plot": plot(page, X_TITLE).bounding_box(),
             "V(x) plot": plot(page, V_TITLE).bounding_box(),
@@ -97,10 +98,12 @@ def test_scene_x_plot_v_plot_and_push_are_on_screen_at_load(browser: Any, app: A
 
 
 def test_a_phone_reaches_every_control(browser: Any, app: App) -> None:
-    """390x844 (viser's mobile bottom sheet): each control can be brought inside the viewport, tabs opened as needed."""
+    """390x844 (viser's mobile bottom sheet): each control can be brought inside the viewport, tabs opened as needed
+    (the run paused first: its first button then reads Play)."""
     w, h = 390, 844
     ctx, page, session = open_page(browser, app, w, h, phone=True)
     with ctx:
+        pause(page, session)
         for name, tab in [*TABBED.items(), *BUTTONS.items()]:
             if tab is not None:
                 tab_el = page.get_by_role("tab", name=tab, exact=True).first
@@ -227,6 +230,7 @@ def test_units_lessons_and_the_small_things_at_1366(browser: Any, app: App, tmp_
     no tooltip over the status line after a click; Lessons ↗ is seen without scrolling and a lesson opens in a new tab."""
     ctx, page, session = open_page(browser, app, 1366, 768)
     with ctx:
+        pause(page, session)  # nothing here needs the run to move (Reset below keeps it paused)
         labels: set[str] = set()
         for tab in ("Funnel", "Push", "Task", "Record"):  # a tab's widgets are in the page while it is open
             page.get_by_role("tab", name=tab, exact=True).first.click()
@@ -273,15 +277,16 @@ def test_a_phone_shows_the_arm_the_push_buttons_and_a_live_plot_together(browser
     with ctx:
         phone = page.locator(".uplot", has_text="x = e/ρ against ±1 (live)").first
         phone.wait_for(timeout=LOAD_S * 1000)
+        pause(page, session)  # the layout is the same paused (the first run button then reads Play)
         buttons = {a: push_button(page, a).bounding_box() for a in ("+x", "−x", "+y", "−y", "+z", "−z")}
         for name, b in {**buttons, "x(t)": phone.bounding_box()}.items():
             assert inside(b, w, h), f"{name} is not on screen: {b}"
         top = min(b["y"] for b in buttons.values() if b is not None)
         assert top > 0.3 * h  # the upper part of the screen is the scene's: the arm
-        for name in ("Pause", "Reset", "+x", "Run scenario"):
+        for name in ("Play", "Reset", "+x", "Run scenario"):
             b = page.get_by_role("button", name=name, exact=True).first.bounding_box()
             assert b is not None and b["height"] >= TOUCH_PX - 0.5, f"{name}: {b}"
-        sheet = page.get_by_role("button", name="Pause", exact=True).first.evaluate(
+        sheet = page.get_by_role("button", name="Play", exact=True).first.evaluate(
             "e => { while (e && getComputedStyle(e).position !== 'fixed') e = e.parentElement;"
             " return e ? e.getBoundingClientRect().width : 0 }"
         )

@@ -52,12 +52,15 @@ HEMISPHERE = 2.0
 
 
 def plain_lighting(scene: Any) -> None:
-    """No environment map, a hemisphere light in its place (a scope's scene API: a server's or a tab's).
+    """No environment map, a hemisphere light in its place, and no shadows (a scope's scene API: a server's or a tab's).
 
-    viser's default environment map is prefiltered in the browser, which holds a software-rendered WebGL (a
-    laptop or a VM without GPU acceleration, and every headless test) for about 15 s after the page opens.
+    Both are for a software-rendered WebGL (a laptop or a VM without GPU acceleration, and every headless test):
+    viser's default environment map is prefiltered in the browser, which holds such a page for about 15 s after
+    it opens; and the default light's cascaded shadow maps (three passes before the scene's own) take about half
+    of each frame there (benchmarks/page.py measures the page's frame rate and how long it takes to answer).
     """
     scene.configure_environment_map(hdri=None)
+    scene.configure_default_lights(enabled=True, cast_shadow=False)
     scene.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 130), intensity=HEMISPHERE)
 
 
