@@ -659,6 +659,55 @@ def test_viser_message_events_are_set_on_their_loop_only() -> None:
     event.set()  # from this thread, not the loop's
     assert woke.wait(5)
     thread.join(5)
+
+
+def test_a_ticks_pushes_wake_the_loop_once_and_every_buffer_is_read() -> None:
+    """viewer.viser_private.wakeups_batched (the ticker's tick): 20 views' atomic blocks of pushes from the ticker's thread
+    wake their loop with one scheduled call, not 20 (viser's atomic_end schedules one each), and every consumer wakes."""
+    import asyncio
+    import threading
+
+    from viser.infra._async_message_buffer import AsyncMessageBuffer
+
+    from viewer import viser_private as vp
+
+    vp.loop_safe_message_events()
+    loop = asyncio.new_event_loop()
+    buffers = [AsyncMessageBuffer(loop, persistent_messages=False) for _ in range(20)]
+    woke: list[int] = []
+    ready = threading.Event()
+
+    async def waiters() -> None:
+        async def one(i: int) -> None:
+            await buffers[i].message_event.wait()
+            woke.append(i)
+
+        tasks = [asyncio.ensure_future(one(i)) for i in range(len(buffers))]
+        ready.set()
+        await asyncio.wait_for(asyncio.gather(*tasks), 5)
+
+    calls = []
+    schedule = loop.call_soon_threadsafe
+
+    def counted(*args: Any, **kwargs: Any) -> Any:
+        calls.append(args[0])
+        return schedule(*args, **kwargs)
+
+    loop.call_soon_threadsafe = counted  # type: ignore[method-assign]
+    thread = threading.Thread(target=loop.run_until_complete, args=(waiters(),))
+    thread.start()
+    assert ready.wait(5)
+    time.sleep(0.1)
+    with vp.wakeups_batched():
+        for b in buffers:
+            b.atomic_start()  # what a view's publish does, from this thread: an atomic block of pushes
+            b.message_event.set()  # what a push does
+            b.message_event.set()  # a second message of the same frame adds nothing
+            b.atomic_end()
+        assert woke == [] and calls == []  # held until the tick ends
+    thread.join(5)
+    loop.close()
+    assert len(calls) == 1 and sorted(woke) == list(range(20))
     loop.close()
 
 

@@ -230,14 +230,19 @@ class Arrows:
     def update(self, rec: Record, shown: bool = True) -> None:
         """Each force of the recorded instant as an arrow at the end effector (none if not ``shown``); a force that
         ended is held at its peak, fading (FADE_S)."""
-        p = np.asarray(rec.p)
+        p: NDArray[np.float64] | None = None
         t = float(rec.t)
         for name, _ in FORCES:
             held = self._held[name]
             if t < held.last_t - 1e-9 or not shown:  # the time went back (a restart, scrubbing): nothing is held
                 self._held[name] = held = _Held()
             held.last_t = t
-            f = -np.asarray(rec.fc_by_kind.get(name, _ZERO))  # the force on the robot
+            present = rec.fc_by_kind.get(name)
+            if present is None and held.force is None and not self._shown[name]:
+                continue  # no such force, none held, no arrow drawn: the frame of nearly every tab, at no cost
+            if p is None:
+                p = np.asarray(rec.p)
+            f = -np.asarray(present if present is not None else _ZERO)  # the force on the robot
             mag = math.hypot(f[0], f[1], f[2])
             show = shown and mag >= MIN_FORCE
             if show:

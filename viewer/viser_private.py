@@ -33,7 +33,11 @@ viser 1.1
   besides scheduling it on the event loop; ``Event.set`` walks the event's waiters while the loop may be adding or
   removing one, so a busy loop (watchers' camera messages at 30 Hz) sometimes raised "deque mutated during
   iteration" into the ticker. Each buffer's event is replaced by one whose ``set`` from another thread is only
-  scheduled on its loop (viser schedules it there anyway). Public replacement: a thread-safe push in viser.
+  scheduled on its loop (viser schedules it there anyway). Within :func:`wakeups_batched` (the ticker's tick) those
+  schedules are held and made at the end, one per loop for every buffer pushed to: a wake-up per tick, not one per
+  tab and frame (each writes to the loop's wake-up pipe: 10 % of a worker's time at 10 tabs each). Public
+  replacement: a thread-safe push in viser (with a batch of pushes). ``atomic_end`` is replaced by the same code
+  waking its consumer through the event.
 * :func:`resend_value`: a refused edit (a watcher's, or a value out of bounds) must be undone in the tab that
   typed it, whose box shows what it typed; the server's value did not change, so the public setter, which
   skips an unchanged value (and would run the widget's callbacks), sends nothing. Public replacement: a
@@ -53,7 +57,9 @@ Pinocchio 3/4
 from __future__ import annotations
 
 import asyncio
+import threading
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import viser
@@ -191,10 +197,46 @@ class LoopSafeEvent(asyncio.Event):
         if self._pending or self.is_set():
             return
         self._pending = True
+        held = getattr(_batch, "events", None)
+        if held is not None:  # inside wakeups_batched: scheduled with the others at its end
+            held.append(self)
+            return
         try:
             self.home.call_soon_threadsafe(self._set_here)
         except RuntimeError:  # the loop is closed (teardown): nobody waits
             self._pending = False
+
+
+_batch = threading.local()
+
+
+def _set_all(events: list[LoopSafeEvent]) -> None:
+    for event in events:
+        event._set_here()
+
+
+@contextmanager
+def wakeups_batched() -> Iterator[None]:
+    """Within, a :class:`LoopSafeEvent` set from this thread is held; at the end, every held event is set with one
+    ``call_soon_threadsafe`` per event loop (the ticker: one wake-up of the server's loop per tick)."""
+    if getattr(_batch, "events", None) is not None:  # nested: the outer one schedules
+        yield
+        return
+    _batch.events = []
+    try:
+        yield
+    finally:
+        held: list[LoopSafeEvent] = _batch.events
+        _batch.events = None
+        by_loop: dict[asyncio.AbstractEventLoop, list[LoopSafeEvent]] = {}
+        for event in held:
+            by_loop.setdefault(event.home, []).append(event)
+        for loop, events in by_loop.items():
+            try:
+                loop.call_soon_threadsafe(_set_all, events)
+            except RuntimeError:  # the loop is closed (teardown): nobody waits
+                for event in events:
+                    event._pending = False
 
 
 def loop_safe_message_events() -> None:
@@ -208,7 +250,17 @@ def loop_safe_message_events() -> None:
         init(self, *args, **kwargs)
         self.message_event = LoopSafeEvent(self.event_loop)
 
+    def atomic_end_loop_safe(self: Any) -> None:
+        """viser's ``atomic_end``, whose wake-up of the consumer goes through the event (batched in a tick) instead of
+        a ``call_soon_threadsafe`` of its own for every block."""
+        with self.buffer_lock:
+            self.atomic_counter -= 1
+            should_flush = self.atomic_counter == 0
+        if should_flush:
+            self.message_event.set()
+
     cls.__init__ = init_loop_safe  # type: ignore[method-assign]
+    cls.atomic_end = atomic_end_loop_safe  # type: ignore[method-assign]
     cls._vpp_loop_safe = True  # type: ignore[attr-defined]
 
 

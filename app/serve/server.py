@@ -242,7 +242,8 @@ class App:
         while not self._stop.is_set():
             t0 = time.perf_counter()
             try:
-                self._tick_all()
+                with vp.wakeups_batched():  # the server's loop woken once for this tick's messages, not once per tab
+                    self._tick_all()
             except Exception:  # the ticker must outlive any one fault: every tab of this process depends on it
                 log.exception("a tick failed; the ticker goes on")
             self.ticks += 1
