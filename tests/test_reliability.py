@@ -47,12 +47,17 @@ def ws_url(a: App) -> str:
     return f"ws://127.0.0.1:{a.server.get_port()}"
 
 
+def panel_received(t: Any) -> bool:
+    """The panel's widgets arrive as they are made: its first tab's (Push), then Task's (speed) and Record's (timeline)."""
+    return all(label in t.uuid for label in ("Spring obstacle", SPEED, "timeline [s]"))
+
+
 @contextlib.contextmanager
 def opened_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
     """A scripted tab with its widgets received, closed on leaving: (tab, its session) (the shared one with --shared)."""
     before = set(a.sessions)
     with TabThread(ws_url(a)).start() as tab:
-        tab.wait_for(lambda t: "Spring obstacle" in t.uuid and SPEED in t.uuid, what="the panel")
+        tab.wait_for(panel_received, what="the panel")
         if a.shared:
             yield tab, a.sessions["shared"]
             return
@@ -752,7 +757,7 @@ def own_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
     """A scripted tab of its own session (not shared), its panel received: (tab, its session)."""
     before = set(a.sessions)
     with TabThread(ws_url(a)).start() as tab:
-        tab.wait_for(lambda t: "Spring obstacle" in t.uuid, what="the panel")
+        tab.wait_for(panel_received, what="the panel")
         wait_for(lambda: set(a.sessions) - before, 20, "its session")
         (key,) = set(a.sessions) - before
         yield tab, a.sessions[key]
@@ -805,7 +810,7 @@ def test_an_address_in_debt_waits_and_its_neighbour_does_not(app: App) -> None:
     assert options is not None
     with TabThread(ws_url(app)).start() as a, TabThread(ws_url(app), source="127.0.0.3").start() as b:
         for tab in (a, b):
-            tab.wait_for(lambda t: "Spring obstacle" in t.uuid, what="the panel")
+            tab.wait_for(panel_received, what="the panel")
         wait_for(lambda: len(app.sessions) >= 2, 10, "two sessions")
         options.budgets.charge("127.0.0.1", 0.25 * 4 + 2.0)  # 4 s of debt at CPU_RATE
         by_addr = {addr: cid for cid, addr in options.addresses.items()}
