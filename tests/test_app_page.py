@@ -121,7 +121,13 @@ def test_a_phone_reaches_every_control(browser: Any, app: App) -> None:
         page.get_by_text("Plots", exact=True).first.scroll_into_view_if_needed()
         page.get_by_text("Plots", exact=True).first.click()
         x = plot(page, X_TITLE)
-        x.scroll_into_view_if_needed(timeout=30_000)
+        for _ in range(5):  # the opened section may mount its plots again: a node detached mid-scroll is looked up anew
+            try:
+                x.scroll_into_view_if_needed(timeout=10_000)
+                break
+            except Exception as exc:  # Playwright's Error (imported only where Chromium runs)
+                if "not attached" not in str(exc):
+                    raise
         assert inside(x.bounding_box(), w, h)
 
 
