@@ -11,6 +11,9 @@ send what a page sends (a click, a value) or what a forged page could.
 It is a client: it imports nothing of the server (viser's camera message is
 named in viewer.viser_private, the one home of viser's private names).
 
+:data:`CHROMIUM` and :data:`CHROMIUM_ARGS`: the real browser the tests and benchmarks/page.py drive (Debian's
+Chromium through Playwright, whose own download does not work here).
+
 ``python -m app.scripted flood WS_URL LABEL N [VALUE,...]`` and ``... toggle WS_URL SECONDS RATE`` run a
 forging tab in a process of its own (the tests' and benchmarks' attackers).
 """
@@ -38,6 +41,16 @@ CAMERA = ViewerCameraMessage(
     wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.5, -1.1, 1.1), fov=1.0, near=0.01, far=100.0,
     image_height=720, image_width=1280, look_at=(0.25, 0.25, 0.35), up_direction=(0.0, 0.0, 1.0),
 )  # fmt: skip
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
 SIM_T = re.compile(r"t = \*\*(-?[0-9.]+) s\*\*")
 _LOCAL = threading.local()  # a ZstdDecompressor must not be shared by threads (concurrent use corrupts its output)
 

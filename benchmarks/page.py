@@ -25,12 +25,9 @@ import sys
 import time
 from typing import Any
 
-from app.scripted import free_port, wait_for
+from app.scripted import CHROMIUM, CHROMIUM_ARGS, free_port, wait_for
 from app.serve.server import App
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        "--no-first-run", "--disable-quic"]  # fmt: skip
 FRAMES = """(ms) => new Promise(done => { const t0 = performance.now(); let n = 0, last = t0, worst = 0;
   function frame(t) { n++; worst = Math.max(worst, t - last); last = t;
     if (t - t0 < ms) requestAnimationFrame(frame); else done([n * 1000 / (t - t0), worst]); }
@@ -91,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict[str, Any]] = []
     try:
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
             for size in args.sizes.split(","):
                 rows += one_size(browser, app, size, args)
             browser.close()

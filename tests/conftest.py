@@ -14,18 +14,7 @@ from typing import Any
 
 import pytest
 
-from app.scripted import free_port
-
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-]
+from app.scripted import CHROMIUM, CHROMIUM_ARGS, free_port
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
