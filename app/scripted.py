@@ -12,7 +12,8 @@ It is a client: it imports nothing of the server (viser's camera message is
 named in viewer.viser_private, the one home of viser's private names).
 
 :data:`CHROMIUM` and :data:`CHROMIUM_ARGS`: the real browser the tests and benchmarks/page.py drive (Debian's
-Chromium through Playwright, whose own download does not work here).
+Chromium through Playwright, whose own download does not work here). :data:`LEAN_ARGS` and :func:`lean` make its
+software WebGL cheaper for the tests (below).
 
 ``python -m app.scripted flood WS_URL LABEL N [VALUE,...]`` and ``... toggle WS_URL SECONDS RATE`` run a
 forging tab in a process of its own (the tests' and benchmarks' attackers).
@@ -51,8 +52,21 @@ CHROMIUM_ARGS = [
     "--no-first-run",
     "--disable-quic",
 ]
+LEAN_ARGS = ["--webgl-antialiasing-mode=none"]
+"""For the tests' browser: WebGL without multisampling. Chromium here draws WebGL in software (SwiftShader), and every
+step Playwright takes waits for the page's main thread, busy drawing the scene while a run plays; the tests check
+what the page shows and does, not how smooth its edges are. benchmarks/page.py measures the page as a person's
+browser draws it (no LEAN_ARGS), with an option to measure these settings."""
+LEAN_QUERY = "fixedDpr=0.5"
+"""viser's client option (read from the page's address) that fixes the 3D canvas's resolution to half a CSS pixel per
+pixel: a quarter of the pixels to draw. The page's layout, in CSS pixels, is the same."""
 SIM_T = re.compile(r"t = \*\*(-?[0-9.]+) s\*\*")
 _LOCAL = threading.local()  # a ZstdDecompressor must not be shared by threads (concurrent use corrupts its output)
+
+
+def lean(url: str) -> str:
+    """``url`` with :data:`LEAN_QUERY` added (for a page the tests open in Chromium)."""
+    return url + ("&" if "?" in url else "?") + LEAN_QUERY
 
 
 def _decompressor() -> zstandard.ZstdDecompressor:

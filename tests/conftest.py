@@ -4,26 +4,60 @@ of the live app. The helpers tests share (scripted tabs, free ports, polling, HT
 Browser tests need /usr/bin/chromium (``apt-get install chromium``; .ci/run
 installs it). Without it they are skipped on a developer machine, and fail
 under CI (CI=true), so a green CI always ran them.
+
+Two lanes (pytest-xdist, ``-n 2 --dist loadgroup`` in pyproject): the tests marked ``live`` (a browser, a server, a
+measured real time) run one after another in one worker at normal priority; every other test (computations: the
+lessons' checks, bisections, sweeps, the CLI) runs in the other worker under Linux's SCHED_IDLE policy, so it only
+takes the processor time the live lane leaves idle and never slows what the live lane measures. ``-n 0`` runs
+everything in one process, as before.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Iterator
 from typing import Any
 
+import hypothesis
 import pytest
 
-from app.scripted import CHROMIUM, CHROMIUM_ARGS, free_port
+from app.scripted import CHROMIUM, CHROMIUM_ARGS, LEAN_ARGS, free_port
+
+# No per-example deadline: speed is for the benchmarks, and the compute lane runs at idle priority.
+hypothesis.settings.register_profile("suite", deadline=None)
+hypothesis.settings.load_profile("suite")
+
+SERVING = {"browser", "app"}
 
 
+def is_live(item: pytest.Item) -> bool:
+    """Marked ``live``, or asks for a browser or the app."""
+    return item.get_closest_marker("live") is not None or bool(SERVING & set(getattr(item, "fixturenames", ())))
+
+
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The quick tier (``-m "not slow"``) holds no browser and no server: a test that asks for ``browser`` or ``app``
-    without the ``slow`` marker is a collection error, not a slow quick tier."""
-    serving = {"browser", "app"}
-    unmarked = [i.nodeid for i in items if serving & set(getattr(i, "fixturenames", ())) and i.get_closest_marker("slow") is None]
+    without the ``slow`` marker is a collection error, not a slow quick tier.
+
+    Every test gets its lane as an xdist group, ``live`` or ``compute``: one worker takes each."""
+    unmarked = [i.nodeid for i in items if SERVING & set(getattr(i, "fixturenames", ())) and i.get_closest_marker("slow") is None]
     if unmarked:
         raise pytest.UsageError("mark these @pytest.mark.slow (they start a browser or the app): " + ", ".join(unmarked))
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group("live" if is_live(item) else "compute"))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """With two workers or more, the worker of the compute lane runs at SCHED_IDLE from its first test on (set before
+    the test's fixtures; what it starts, threads and subprocesses, inherits it). A worker never leaves SCHED_IDLE
+    (Linux lets only a privileged process do that), so with one worker nothing is lowered."""
+    if int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) < 2 or is_live(item) or not sys.platform.startswith("linux"):
+        return
+    if os.sched_getscheduler(0) != os.SCHED_IDLE:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
 
 
 @pytest.fixture(scope="session")
@@ -35,7 +69,7 @@ def browser() -> Iterator[object]:
         pytest.skip(f"{CHROMIUM} not installed (apt-get install chromium)")
     sync_api = pytest.importorskip("playwright.sync_api")
     with sync_api.sync_playwright() as pw:  # Playwright gives the browser a fresh temporary profile
-        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS + LEAN_ARGS)
         try:
             yield b
         finally:

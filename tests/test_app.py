@@ -499,6 +499,7 @@ def test_dockerfile_installs_the_package_and_serves_on_8080() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.live
 def test_the_server_stops_and_frees_its_port() -> None:
     port = free_port()
     app = App(port=port).start()
@@ -509,6 +510,7 @@ def test_the_server_stops_and_frees_its_port() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.live
 def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
     """The app's Lessons menu: a lesson's page starts on demand, serves its text, is reused, and stops with the app."""
     import urllib.request
@@ -638,10 +640,12 @@ def test_mesh_files_are_read_once_per_process() -> None:
     try:
         s = Session("ur5")
         SceneView(server, on_drag=lambda anchor: None).load_robot(s.sim.robot, s.path(), twin="stiff impedance")
-        # counted after the first build: an App of an earlier test may still be warming the caches in its own thread
+        # counted after the first build: an App of an earlier test may still be warming the caches in its own thread.
+        # The first build read the meshes (the solid arm as GLB or in the arm's colours as triangles: which one depends
+        # on the model's colours) unless an earlier test of this process did.
         glb, tri = arm._glb.cache_info().misses, arm._triangles.cache_info().misses
         files = {g.meshPath for g in s.sim.robot.visual_model.geometryObjects if g.meshPath.endswith(".dae")}
-        assert 0 < len(files) and glb >= 1 and tri >= 1
+        assert 0 < len(files) and glb + tri >= 1
         SceneView(server, on_drag=lambda anchor: None).load_robot(s.sim.robot, s.path(), twin="stiff impedance")
         assert (arm._glb.cache_info().misses, arm._triangles.cache_info().misses) == (glb, tri)
     finally:

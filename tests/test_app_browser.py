@@ -18,11 +18,11 @@ import pytest
 
 from app.live import record as R
 from app.live.session import Session
-from app.scripted import free_port, wait_for
+from app.scripted import free_port, lean, wait_for
 from app.serve.server import App
 from vpp.records import RunResult
 
-pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
+pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here drives a real Chromium on a running app
 
 LOAD_S = 60.0
 
@@ -32,7 +32,7 @@ def open_page(browser: Any, app: App, width: int = 1280, height: int = 720, phon
     before = set(app.sessions)
     ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True, is_mobile=phone, has_touch=phone)
     page = ctx.new_page()
-    page.goto(app.url)
+    page.goto(lean(app.url))
     page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
     (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
     session = app.sessions[key]
@@ -76,11 +76,12 @@ def set_number(page: Any, label: str, value: float) -> None:
 
 
 def press_slider(page: Any, label: str, key: str, times: int) -> None:
-    """Focus the slider's thumb and move it with the keyboard (one step per key press)."""
+    """Focus the slider's thumb and move it with the keyboard (one step per key press), as a person does: the keys go to
+    the focused thumb (Playwright's ``locator.press`` would wait for the thumb to hold still over two frames first)."""
     thumb = page.locator(f'[id="{slider_id(page, label)}"] [role="slider"]')
     thumb.focus()
     for _ in range(times):
-        thumb.press(key)
+        page.keyboard.press(key)
 
 
 def x_since(session: Session, t0: float) -> RunResult:
@@ -223,7 +224,7 @@ def test_shared_mode_gives_every_tab_one_simulation(browser: Any) -> None:
 def open_shared(browser: Any, app: App) -> tuple[Any, Any, None]:
     ctx = browser.new_context(viewport={"width": 1400, "height": 900})
     page = ctx.new_page()
-    page.goto(app.url)
+    page.goto(lean(app.url))
     push_button(page, "+x").wait_for(timeout=LOAD_S * 1000)
     return ctx, page, None
 
@@ -261,7 +262,7 @@ def test_workers_behind_one_port_each_take_a_tab(browser: Any) -> None:
         ctx = browser.new_context(viewport={"width": 1200, "height": 800})
         pages = [ctx.new_page(), ctx.new_page()]
         for page in pages:
-            page.goto(front.url)
+            page.goto(lean(front.url))
             push_button(page, "+x").wait_for(timeout=LOAD_S * 1000)
         wait_for(lambda: front.tabs() == [1, 1], 20.0, "one tab per worker")
         pages[0].close()
@@ -288,7 +289,7 @@ def test_lessons_menu_opens_a_lesson_page(browser: Any, app: App) -> None:
         href = link.get_attribute("href")
         assert href is not None
         lesson = ctx.new_page()
-        lesson.goto(href)
+        lesson.goto(lean(href))
         lesson.get_by_text("The funnel").first.wait_for(timeout=LOAD_S * 1000)
     finally:
         ctx.close()

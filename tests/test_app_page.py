@@ -18,10 +18,10 @@ import pytest
 from test_app_browser import LOAD_S, label_of, open_page, pause, push_button, slider_id, wait_for
 
 from app.page.plots import X_TITLE
-from app.scripted import free_port
+from app.scripted import free_port, lean
 from app.serve.server import App
 
-pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
+pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here drives a real Chromium on a running app
 
 V_TITLE = "potential V(x)"
 TABBED = {  # control label -> the tab it is folded in (None: always shown)
@@ -306,7 +306,7 @@ def test_a_watchers_refused_edit_shows_the_teachers_value_and_a_watcher_saves_a_
     try:
         ctx = browser.new_context(viewport={"width": 1366, "height": 768}, accept_downloads=True)
         page = ctx.new_page()
-        page.goto(shared.url)
+        page.goto(lean(shared.url))
         page.get_by_text("You are watching", exact=False).first.wait_for(timeout=LOAD_S * 1000)
         box = page.locator(f'[id="{slider_id(page, "k [m/s]")}"]').locator("xpath=..").locator("input").last
         wait_for(lambda: box.input_value() == "0.4", 20.0, "the teacher's k")

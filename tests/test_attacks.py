@@ -32,7 +32,7 @@ from app.scripted import CAMERA, TabThread, click, encode, free_port, get, updat
 from app.serve.front import Front
 from app.serve.relay import FIRST_MESSAGE_S
 
-pytestmark = pytest.mark.slow  # every test here starts the app (a front and its workers, or a worker) and attacks it
+pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here starts the app (a front and its workers, or a worker) and attacks it
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -408,7 +408,7 @@ def test_token_redirects_stay_local_odd_tokens_work_and_guesses_are_limited(brow
         ctx = browser.new_context(viewport={"width": 1366, "height": 768})
         try:
             page = ctx.new_page()
-            page.goto(f.url)
+            page.goto(f.url)  # the printed address, exactly (its token leaves the address bar)
             assert page.url == f"http://127.0.0.1:{f.port}/"  # the token left the address bar
             page.get_by_role("button", name="+x", exact=True).wait_for(timeout=90_000)
             asked: list[str] = []

@@ -27,6 +27,7 @@ from app.scripted import wait_for as wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 HAPROXY = shutil.which("haproxy") or "/usr/sbin/haproxy"
+pytestmark = pytest.mark.live  # haproxy in front of running instances
 
 
 def haproxy() -> str:

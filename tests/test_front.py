@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pytest
 
-from app.scripted import TabThread, click, free_port, get, port_is_free, update, wait_for
+from app.scripted import TabThread, click, free_port, get, lean, port_is_free, update, wait_for
 from app.serve.front import Front
 
-pytestmark = pytest.mark.slow  # every test here starts the front (python -m app: worker and lesson processes)
+pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here starts the front (python -m app: worker and lesson processes)
 
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = "s3cret-classroom"
@@ -340,10 +340,10 @@ def test_chromium_opens_the_printed_address_then_a_lesson_page_on_the_same_port(
     ctx = browser.new_context(viewport={"width": 1366, "height": 768})  # type: ignore[attr-defined]
     try:
         page = ctx.new_page()
-        page.goto(front.url)
+        page.goto(front.url)  # the printed address, exactly
         assert page.url.rstrip("/").endswith(str(front.port))  # the token left the address bar
         page.get_by_role("button", name="+x", exact=True).wait_for(timeout=90_000)
-        page.goto(f"http://127.0.0.1:{front.port}/lessons/2/")
+        page.goto(lean(f"http://127.0.0.1:{front.port}/lessons/2/"))
         page.get_by_text("barrier", exact=False).first.wait_for(timeout=90_000)
         page.wait_for_selector("canvas", timeout=90_000)
         shut_out = browser.new_context()  # type: ignore[attr-defined]

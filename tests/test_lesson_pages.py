@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from app.scripted import free_port
+from app.scripted import free_port, lean
 from lessons import LESSONS, load
 from lessons._page import HOME, markdown_text, start_page
 from lessons._text import fill, live_links, render_html, stale
@@ -46,7 +46,7 @@ def test_lesson_page_shows_mathml_in_chromium(browser: object) -> None:
     try:
         tab = browser.new_page(viewport={"width": 1366, "height": 768})  # type: ignore[attr-defined]
         try:
-            tab.goto(f"http://127.0.0.1:{port}/", timeout=30_000)
+            tab.goto(lean(f"http://127.0.0.1:{port}/"), timeout=30_000)
             tab.locator(".lesson math").first.wait_for(timeout=30_000)
             assert tab.locator(".lesson math").count() >= 10
             text = tab.locator(".lesson").first.inner_text()
@@ -90,6 +90,7 @@ def _owner(pages: list[Any], uuid: str) -> Any:
 
 
 @pytest.mark.slow
+@pytest.mark.live
 def test_two_tabs_have_their_own_widgets_and_state() -> None:
     """Two tabs of lesson 1: each its own widgets (other uuids); tab A's FE = 40 N is not tab B's, whose readout stays at 10 N."""
     from app.scripted import update, wait_for
@@ -117,6 +118,7 @@ def test_two_tabs_have_their_own_widgets_and_state() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.live
 def test_a_heavy_computation_in_one_tab_stalls_no_other_tab() -> None:
     """Lesson 7: tab A starts the six bisections; while they run, tab B's k change is computed and shown (its own worker)."""
     from app.scripted import click, update, wait_for
@@ -158,6 +160,7 @@ class _Lesson:
 
 
 @pytest.mark.slow
+@pytest.mark.live
 def test_the_live_page_grades_an_answer_and_links_back_to_the_demonstrator() -> None:
     from app.scripted import click, update
 

@@ -12,7 +12,7 @@ from types import ModuleType
 
 import pytest
 
-from app.scripted import free_port
+from app.scripted import free_port, lean
 from lessons import LESSONS, catalog, load, modules
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
 from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, repo_path, source, stale, unit, unmarked_decimals, write_figures
@@ -181,7 +181,7 @@ def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
     try:
         tab = browser.new_page()  # type: ignore[attr-defined]
         try:
-            tab.goto(f"http://127.0.0.1:{port}/", timeout=30_000)
+            tab.goto(lean(f"http://127.0.0.1:{port}/"), timeout=30_000)
             tab.get_by_text("Lesson 1 — The funnel").first.wait_for(timeout=30_000)
             tab.get_by_text("the performance function (3)", exact=False).first.wait_for(timeout=30_000)
             # the readout is written by the background worker after running the 10 N pulse experiment
@@ -200,7 +200,7 @@ def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.slow
+@pytest.mark.live
 def test_pages_build_headless() -> None:
     """Every lesson page builds for a tab (a scripted one: widgets, plots, the arm) and stops cleanly without a browser."""
     from app.scripted import TabThread, wait_for

@@ -31,6 +31,7 @@ from vpp.disturbances import Pulse, SpringObstacle
 from vpp.errors import InvalidParameter
 
 HERE = Path(__file__).resolve().parent
+pytestmark = pytest.mark.live  # sessions, threads and loops that run against the clock (fair share, pacing, real time)
 
 
 @pytest.fixture(scope="module")

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 import app.serve.server as server_module
-from app.scripted import TabThread, free_port, wait_for
+from app.scripted import TabThread, free_port, lean, wait_for
 from app.serve.server import App
 from vpp.robot import robot_names
 
-pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
+pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here drives a real Chromium on a running app
 
 LOAD_S = 90.0
 SHOTS = Path("/tmp/vpp-screenshots")
@@ -40,7 +40,7 @@ def test_every_robot_is_drawn_runs_and_takes_a_push_in_chromium(browser: Any, ap
     ctx = browser.new_context(viewport={"width": 1366, "height": 768})
     try:
         page = ctx.new_page()
-        page.goto(app.url)
+        page.goto(lean(app.url))
         page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
         (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
         view = app.views[key]
@@ -93,7 +93,7 @@ def test_a_view_that_cannot_be_built_says_why_in_the_page(browser: Any, monkeypa
         ctx = browser.new_context(viewport={"width": 1366, "height": 768})
         try:
             page = ctx.new_page()
-            page.goto(a.url)
+            page.goto(lean(a.url))
             page.get_by_text("ImportError: pycollada is needed", exact=False).first.wait_for(timeout=LOAD_S * 1000)
         finally:
             ctx.close()
