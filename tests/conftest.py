@@ -7,15 +7,18 @@ under CI (CI=true), so a green CI always ran them.
 
 Two lanes (pytest-xdist, ``-n 2 --dist loadgroup`` in pyproject): the tests marked ``live`` (a browser, a server, a
 measured real time) run one after another in one worker at normal priority; every other test (computations: the
-lessons' checks, bisections, sweeps, the CLI) runs in the other worker under Linux's SCHED_IDLE policy, so it only
-takes the processor time the live lane leaves idle and never slows what the live lane measures. ``-n 0`` runs
-everything in one process, as before.
+lessons' checks, bisections, sweeps, the CLI) runs in the other worker under Linux's SCHED_IDLE policy, so it takes
+the processor time the live lane leaves idle and yields at once when a live test's process wakes. It is not free:
+measured on the 2-core VM, the page tests (tests/test_app_page.py) took 60 s alone and 70 s beside a SCHED_IDLE
+busy loop (four runs each; a busy neighbour core still costs the browser's threads). The real-time checks keep their
+margins. ``-n 0`` runs everything in one process, at normal priority.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import warnings
 from collections.abc import Iterator
 from typing import Any
 
@@ -57,7 +60,10 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
     if int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) < 2 or is_live(item) or not sys.platform.startswith("linux"):
         return
     if os.sched_getscheduler(0) != os.SCHED_IDLE:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        try:
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        except OSError as e:  # a sandbox that forbids it: the lane runs at normal priority, slower live tests
+            warnings.warn(f"the compute lane stays at normal priority: {e}", stacklevel=1)
 
 
 @pytest.fixture(scope="session")
