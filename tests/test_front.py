@@ -367,3 +367,31 @@ def test_idle_sockets_on_the_front_do_not_block_a_real_tab(front: Front) -> None
     finally:
         for c in idle:
             c.close()
+
+
+def test_a_stopped_prober_ends_its_probes_in_flight() -> None:
+    """The front's prober, stopped (cancelled) while a probe waits on a port that accepts and never answers, has ended
+    that probe when it returns: none is left for the closing loop to drop half-run (which printed "Exception ignored
+    in: <coroutine object Probes.probe_one>" at a front's stop)."""
+    import asyncio
+
+    from app.serve.supervision import Probes, WorkerTarget
+
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", 0))
+    silent.listen()
+    port = silent.getsockname()[1]
+
+    async def stop_mid_probe() -> list[asyncio.Task[object]]:
+        probes = Probes()
+        prober = asyncio.create_task(probes.forever(lambda: [(WorkerTarget(1), port, lambda: None)]))
+        await asyncio.sleep(0.3)
+        assert probes.probed[WorkerTarget(1)].waiting  # connected, waiting for an answer
+        prober.cancel()
+        await asyncio.gather(prober, return_exceptions=True)
+        return [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+
+    try:
+        assert asyncio.run(stop_mid_probe()) == []
+    finally:
+        silent.close()

@@ -219,8 +219,10 @@ class Front:
     async def _close(self) -> None:
         if self._server is not None:
             self._server.close()
-        for task in list(self._tasks):
+        tasks = list(self._tasks)
+        for task in tasks:
             task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)  # each ends (its finally runs) before the loop closes
         if self._server is not None:
             await self._server.wait_closed()
 

@@ -235,9 +235,10 @@ class Probes:
             while True:
                 await asyncio.gather(*(self.watch(*t, tasks) for t in targets()), return_exceptions=True)
                 await asyncio.sleep(WATCH_S)
-        finally:
+        finally:  # stopped (cancelled): end the probes in flight here, not when the closed loop drops them
             for task in list(tasks):
                 task.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
 
 
 def targets(workers: Workers, pool: LessonPool) -> list[Probe]:
