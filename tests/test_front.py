@@ -374,6 +374,7 @@ def test_a_stopped_prober_ends_its_probes_in_flight() -> None:
     that probe when it returns: none is left for the closing loop to drop half-run (which printed "Exception ignored
     in: <coroutine object Probes.probe_one>" at a front's stop)."""
     import asyncio
+    import concurrent.futures
 
     from app.serve.supervision import Probes, WorkerTarget
 
@@ -391,7 +392,8 @@ def test_a_stopped_prober_ends_its_probes_in_flight() -> None:
         await asyncio.gather(prober, return_exceptions=True)
         return [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
 
-    try:
-        assert asyncio.run(stop_mid_probe()) == []
+    try:  # a loop of its own in a thread of its own (Playwright's sync API may be running one in this thread)
+        with concurrent.futures.ThreadPoolExecutor(1) as one:
+            assert one.submit(asyncio.run, stop_mid_probe()).result(timeout=30) == []
     finally:
         silent.close()

@@ -516,8 +516,10 @@ def test_the_check_thread_rests_after_each_check_so_a_flood_of_values_gets_a_sha
 
     clock = iter([10.0, 10.012, 20.0, 21.0])  # a check of 12 ms, then one of 1 s
     rests: list[float] = []
-    monkeypatch.setattr(checks.time, "perf_counter", lambda: next(clock))
-    monkeypatch.setattr(checks.time, "sleep", rests.append)
+    # the check module's clock only: patching the time module itself would stop every other thread of this process
+    # (the ticker of this file's app, which then dies at its next tick's perf_counter)
+    clock_only = types.SimpleNamespace(perf_counter=lambda: next(clock), sleep=rests.append, monotonic=time.monotonic)
+    monkeypatch.setattr(checks, "time", clock_only)
     monkeypatch.setattr(checks, "check", lambda key: None)
     c = checks.StabilityChecks()
     for k in (0.5, 0.6):  # run in this thread, as the pool's job does
