@@ -56,7 +56,7 @@ LEAN_ARGS = ["--webgl-antialiasing-mode=none"]
 """For the tests' browser: WebGL without multisampling. Chromium here draws WebGL in software (SwiftShader), and every
 step Playwright takes waits for the page's main thread, busy drawing the scene while a run plays; the tests check
 what the page shows and does, not how smooth its edges are. benchmarks/page.py measures the page as a person's
-browser draws it (no LEAN_ARGS), with an option to measure these settings."""
+browser draws it, and with ``--lean`` as the tests draw it."""
 LEAN_QUERY = "fixedDpr=0.5"
 """viser's client option (read from the page's address) that fixes the 3D canvas's resolution to half a CSS pixel per
 pixel: a quarter of the pixels to draw. The page's layout, in CSS pixels, is the same."""

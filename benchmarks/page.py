@@ -12,7 +12,7 @@ a laptop or a VM without GPU acceleration does. For each window size, once the r
 
 Then the same with the run paused (nothing to draw: the page's cost without the scene).
 
-Usage: python benchmarks/page.py [--seconds 4] [--sizes 1366x768,390x844] [--scale 1] [--json]
+Usage: python benchmarks/page.py [--seconds 4] [--sizes 1366x768,390x844] [--scale 1] [--lean] [--json]
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import sys
 import time
 from typing import Any
 
-from app.scripted import CHROMIUM, CHROMIUM_ARGS, free_port, wait_for
+from app.scripted import CHROMIUM, CHROMIUM_ARGS, LEAN_ARGS, free_port, lean, wait_for
 from app.serve.server import App
 
 FRAMES = """(ms) => new Promise(done => { const t0 = performance.now(); let n = 0, last = t0, worst = 0;
@@ -57,7 +57,8 @@ def one_size(browser: Any, app: App, size: str, args: argparse.Namespace) -> lis
     ctx = browser.new_context(viewport={"width": w, "height": h}, is_mobile=phone, has_touch=phone, device_scale_factor=args.scale)
     page = ctx.new_page()
     before = set(app.sessions)
-    page.goto(app.url + args.query)
+    url = app.url + args.query
+    page.goto(lean(url) if args.lean else url)
     (key,) = wait_for(lambda: list(set(app.sessions) - before), 60.0, "the tab's session")
     session = app.sessions[key]
     page.get_by_role("button", name="Pause", exact=True).first.wait_for(timeout=60_000)
@@ -77,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default="1366x768,390x844")
     ap.add_argument("--scale", type=float, default=1.0, help="the device pixel ratio of the window (a phone's is 2-3)")
     ap.add_argument("--query", default="", help="appended to the page's address, e.g. '?fixedDpr=1' (viser's client options)")
+    ap.add_argument("--lean", action="store_true", help="the test suite's canvas: app.scripted's LEAN_ARGS and lean()")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if not os.path.exists(CHROMIUM):
@@ -88,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict[str, Any]] = []
     try:
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS + (LEAN_ARGS if args.lean else []))
             for size in args.sizes.split(","):
                 rows += one_size(browser, app, size, args)
             browser.close()

@@ -34,9 +34,14 @@ hypothesis.settings.load_profile("suite")
 SERVING = {"browser", "app"}
 
 
+def serves(item: pytest.Item) -> bool:
+    """Asks for a browser or the app."""
+    return bool(SERVING & set(getattr(item, "fixturenames", ())))
+
+
 def is_live(item: pytest.Item) -> bool:
-    """Marked ``live``, or asks for a browser or the app."""
-    return item.get_closest_marker("live") is not None or bool(SERVING & set(getattr(item, "fixturenames", ())))
+    """Marked ``live``, or :func:`serves`."""
+    return item.get_closest_marker("live") is not None or serves(item)
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -45,7 +50,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     without the ``slow`` marker is a collection error, not a slow quick tier.
 
     Every test gets its lane as an xdist group, ``live`` or ``compute``: one worker takes each."""
-    unmarked = [i.nodeid for i in items if SERVING & set(getattr(i, "fixturenames", ())) and i.get_closest_marker("slow") is None]
+    unmarked = [i.nodeid for i in items if serves(i) and i.get_closest_marker("slow") is None]
     if unmarked:
         raise pytest.UsageError("mark these @pytest.mark.slow (they start a browser or the app): " + ", ".join(unmarked))
     for item in items:
