@@ -4,13 +4,13 @@
 FROM python:3.11-slim
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
 WORKDIR /src
-COPY pyproject.toml README.md ./
+COPY pyproject.toml setup.py MANIFEST.in README.md CHANGELOG.md CONTRIBUTING.md ./
 COPY vpp ./vpp
 COPY viewer ./viewer
 COPY app ./app
 COPY lessons ./lessons
-# docs/ is read by the lessons and the static site: lessons/repo/ links to it and to README.md, and pip copies the
-# files those links point at into the package (python -m lessons --site OUT works in the image, from any folder)
+# docs/ is read by the lessons and the static site: setup.py copies it, the README, the CHANGELOG and CONTRIBUTING
+# into the package (lessons/repo/) when pip builds the wheel (python -m lessons --site OUT works in the image, from any folder)
 COPY docs ./docs
 # pip install brings the robots' meshes (example-robot-data) and their readers (pycollada for the UR5's COLLADA
 # files); the second line fails the build if a mesh of a robot the app offers cannot be read

@@ -25,6 +25,7 @@ from typing import NoReturn
 from app.serve.front import Front
 from app.serve.lessons import LessonLinks
 from app.serve.pool import LESSON_IDLE_S, MAX_LESSONS
+from app.serve.processes import watch_lifeline
 from app.serve.server import RATE_HZ, App
 from app.serve.workers import TEACHER_KEY_ENV, WORKER_READY
 from vpp.cli.options import float_arg, int_arg, positive_float
@@ -115,7 +116,8 @@ def default_workers() -> int:
 
 
 def run_worker(args: argparse.Namespace) -> int:
-    """A worker of app.serve.front: an App on 127.0.0.1, its port on stdout, until stdin closes."""
+    """A worker of app.serve.front: an App on 127.0.0.1, its port on stdout, until stdin closes or the front ends."""
+    watch_lifeline()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the front's to handle
     key = os.environ.pop(TEACHER_KEY_ENV, None)  # --shared under the front: the key that marks the teacher's tab
     app = App(

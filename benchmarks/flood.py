@@ -258,7 +258,6 @@ def _raw_tab(port: int, source: str, first: bool = True) -> tuple[Any, bytes]:
 
 def attack(kind: str, seconds: float) -> dict[str, Any]:
     """One attack against a fresh app (``python -m app --workers 1`` of the current directory); its figures."""
-    import resource
     import socket
     import subprocess
 
@@ -267,8 +266,9 @@ def attack(kind: str, seconds: float) -> dict[str, Any]:
 
     port = free_port()
     cmd = [sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--max-tabs", "100"]
-    limit = (lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (1024, 1024))) if kind == "halfheads" else None
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=limit)
+    if kind == "halfheads":  # util-linux's prlimit sets the file limit, then execs the app
+        cmd = ["prlimit", "--nofile=1024:1024", *cmd]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert proc.stdout is not None and proc.stderr is not None
     proc.stdout.readline()
     log = bytearray()

@@ -16,8 +16,8 @@ embeds them as ``![caption](figures/lNN_what.png)``.
 
 Files: everything a text links or embeds is read by its path in the repository through :func:`source`
 (importlib.resources, so an installed package reads the same files as a checkout): ``lessons/...`` from the
-package, ``docs/...`` and ``README.md`` through the package's ``repo/`` folder (symlinks to the repository's
-own files in a checkout, copies of them in a wheel).
+package; ``docs/...``, ``README.md``, ``CHANGELOG.md`` and ``CONTRIBUTING.md`` from the checkout where the package is
+imported from one, else from the package's ``repo/`` folder (setup.py copies them there when the wheel is built).
 
 The page renders the same Markdown with markdown-it-py; ``$...$`` and ``$$...$$``
 become MathML (latex2mathml), which Chromium displays natively.
@@ -33,9 +33,11 @@ import re
 from collections.abc import Callable, Mapping
 from functools import lru_cache
 from importlib import resources
-from importlib.resources.abc import Traversable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # importlib.resources.abc is Python 3.11's; the annotations are strings (PEP 563)
+    from importlib.resources.abc import Traversable
 
 NUMBER = re.compile(r"(−?-?[0-9][0-9.]*(?:e[+−-]?[0-9]+)?)<!--=(\w+)-->")
 """A quoted number and its key."""
@@ -90,15 +92,28 @@ def live_links(markdown: str, base: str, site_url: str | None = None) -> str:
     return MD_LINK.sub(sub, markdown)
 
 
+REPO_FILES = ("README.md", "CHANGELOG.md", "CONTRIBUTING.md")
+"""The repository's documents at its top that the lessons and the site read (with docs/)."""
+
+
+def _checkout() -> Path | None:
+    """The checkout this package is imported from (an editable install or the source tree), or None (installed)."""
+    return ROOT if (ROOT / "pyproject.toml").is_file() and (ROOT / "lessons" / "__init__.py").is_file() else None
+
+
 def source(path: str) -> Traversable | None:
     """A repository file the lessons read ("lessons/GLOSSARY.md", "lessons/figures/x.png", "docs/model.md",
-    "README.md"), from the installed package; None if it is not shipped (or not a file)."""
+    "README.md"), from the installed package; None if it is not shipped (or not a file).
+
+    The README, CHANGELOG, CONTRIBUTING and docs/ are package data of a regular install (setup.py copies them into
+    ``lessons/repo/`` when the wheel is built); in a checkout they are read where they are."""
     parts = posixpath.normpath(path).split("/")
     root = resources.files("lessons")
     if parts[0] == "lessons" and len(parts) > 1:
-        found = root.joinpath(*parts[1:])
-    elif parts[0] == "docs" or parts == ["README.md"]:
-        found = root.joinpath("repo", *parts)
+        found: Traversable = root.joinpath(*parts[1:])
+    elif (parts[0] == "docs" and len(parts) > 1) or (len(parts) == 1 and parts[0] in REPO_FILES):
+        checkout = _checkout()
+        found = checkout.joinpath(*parts) if checkout is not None else root.joinpath("repo", *parts)
     else:
         return None
     return found if found.is_file() else None

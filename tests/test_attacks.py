@@ -11,7 +11,6 @@ import concurrent.futures
 import json
 import logging
 import os
-import resource
 import signal
 import socket
 import subprocess
@@ -313,12 +312,12 @@ def test_idle_half_heads_under_a_1024_file_limit(tmp_path: Path) -> None:
     log_path = tmp_path / "stderr.txt"
     with open(log_path, "wb") as err:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--max-tabs", "10"],
+            # util-linux's prlimit sets the limit and execs the app: no code of ours runs between fork and exec
+            ["prlimit", "--nofile=1024:1024", sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--max-tabs", "10"],
             cwd=ROOT,
             stdout=subprocess.PIPE,
             stderr=err,
             text=True,
-            preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (1024, 1024)),
         )
     idle: list[socket.socket] = []
     try:

@@ -1,5 +1,5 @@
 """A regular install: the wheel built from what the Dockerfile copies into its image (its COPY lines, symlinks kept as
-docker keeps them), installed outside the checkout, serves every lesson's text with its figures and builds the static
+docker keeps them: there are none), installed outside the checkout, serves every lesson's text with its figures and builds the static
 site from another folder (every file read as package data, none by a path into the checkout). The system's
 dependencies are reused (``--no-deps``), so nothing is downloaded but the build backend."""
 
@@ -10,6 +10,7 @@ import re
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -77,10 +78,15 @@ def test_the_installed_wheel_serves_the_lessons_and_builds_the_site(tmp_path: Pa
     wheels, target, elsewhere = tmp_path / "wheels", tmp_path / "target", tmp_path / "elsewhere"
     elsewhere.mkdir()
     context = docker_context(tmp_path / "context")
-    assert (context / "lessons" / "repo" / "docs").is_symlink() and (context / "pyproject.toml").is_file()
+    assert not [f for f in context.rglob("*") if f.is_symlink()] and (context / "pyproject.toml").is_file()
     pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input"]
     subprocess.run([*pip, "wheel", "--no-deps", ".", "-w", str(wheels)], cwd=context, check=True, capture_output=True, timeout=600)
     (wheel,) = wheels.glob("vpp-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+    assert {f"{pkg}/py.typed" for pkg in ("vpp", "viewer", "app", "lessons")} <= names
+    assert {"lessons/repo/README.md", "lessons/repo/docs/model.md", "lessons/repo/docs/fig4.csv"} <= names
+    assert not [n for n in names if n.startswith(("testkit/", "tests/", "benchmarks/")) or n == "app/scripted.py"], sorted(names)
     subprocess.run([*pip, "install", "--no-deps", "--target", str(target), str(wheel)], check=True, capture_output=True, timeout=300)
     assert not (target / "docs").exists(), "the wheel installs packages only, no loose docs/ folder"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"PYTHONPATH": str(target), "PYTHONSAFEPATH": "1"}

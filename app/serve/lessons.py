@@ -62,8 +62,10 @@ def run_guarded(argv: list[str]) -> int:
     import runpy
 
     from app.serve import guard
+    from app.serve.processes import watch_lifeline
     from viewer import viser_private
 
+    watch_lifeline()  # the page ends with the front that started it
     viser_private.loop_safe_message_events()  # as the app: messages pushed from a lesson's own threads
     viser_private.on_every_new_server(guard.guard)
     module, sys.argv = argv[0], argv

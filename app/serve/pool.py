@@ -6,9 +6,8 @@ main, its viser server guarded: app.serve.lessons.run_guarded) the first time
 somebody asks for it, on a free port of the pool's host, and reused
 afterwards. Pools sharing a registry directory (a port file per lesson, under
 a file lock) never start the same lesson twice. A page never outlives the
-process that started it (Linux: the kernel kills it when its parent dies,
-even by ``kill -9``; the pages are started from one long-lived thread, since
-that signal follows the thread that forked: app.serve.processes), and
+process that started it (it ends when its lifeline pipe to its parent closes,
+even after a ``kill -9`` of the parent: app.serve.processes), and
 :meth:`LessonPool.stop` stops every page the pool started.
 
 Under the front (app.serve.front) the pool also keeps, per lesson, when it was

@@ -1,7 +1,7 @@
 """The front's worker processes: ``python -m app --worker``, each an App on a port of its own.
 
 A worker prints WORKER_READY and its port once it listens, and stops when its stdin closes (the front
-closes it to stop it) or when the front dies (the kernel kills it: app.serve.processes.spawn).
+closes it to stop it) or when the front ends, however it ends (its lifeline: app.serve.processes).
 """
 
 from __future__ import annotations
