@@ -48,8 +48,10 @@ def test_the_image_runs_as_a_user_checks_its_health_and_copies_only_the_package(
     ignored = (ROOT / ".dockerignore").read_text().split()
     for path in (".git", "tests", "benchmarks", "**/__pycache__"):
         assert path in ignored
-    copied = re.findall(r"^COPY\s+(\S+)", text, re.M)
-    assert set(copied) <= {"pyproject.toml", "README.md", "vpp", "viewer", "app", "lessons", "docs"}  # docs: lesson data
+    copied = {src for line in re.findall(r"^COPY\s+(.+)$", text, re.M) for src in line.split()[:-1]}
+    build = {"pyproject.toml", "setup.py", "MANIFEST.in"}
+    data = {"README.md", "CHANGELOG.md", "CONTRIBUTING.md", "docs"}  # what the lessons and the site read (package data)
+    assert copied <= build | data | {"vpp", "viewer", "app", "lessons"}, copied
 
 
 @pytest.mark.slow

@@ -38,6 +38,17 @@ REPRODUCTION_FIGURES = (
 """The reproduction's figures (docs/NAME.png, written by ``vpp figures --out docs``) and their captions."""
 DATA_FILES = tuple(f"docs/{name}.csv" for name, _ in REPRODUCTION_FIGURES) + ("docs/summary.json",)
 """The data the reproduction's Files section names, copied into the site's files/."""
+DOCUMENTS = (
+    ("docs/app.md", "app.html", "The live demonstrator", "what the page shows and does with what you do, shared mode"),
+    ("docs/deploy.md", "deploy.html", "Serving a class", "workers, what one client may cost, a token, Docker, HAProxy"),
+    ("docs/proxy.md", "proxy.html", "A class behind one address", "a trusted proxy, a school's NAT, every per-address limit"),
+    ("docs/cli.md", "cli.html", "The command line", "every `vpp` subcommand, its `--json` keys, what the paper does not say"),
+    ("docs/library.md", "library.html", "The library", "the modules of `vpp`, one per idea of the paper, and its numerics"),
+    ("CONTRIBUTING.md", "contributing.html", "Contributing", "the tests and their tiers, the generated files, benchmarks, layout"),
+    ("CHANGELOG.md", "changelog.html", "Changelog", "what changed, release by release"),
+)
+"""The reference documents the site carries beside the lessons (repository path, page, title, one line), each listed
+in the index's Reference section; one that is not shipped is left out."""
 
 
 @dataclass
@@ -111,6 +122,8 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
         "README.md": "index.html",
         "lessons/README.md": "tutorial.html",
     }
+    documents = [d for d in DOCUMENTS if source(d[0]) is not None]
+    pages |= {path: page for path, page, _, _ in documents}
     links = Links(out, pages)
     nav = [("index.html", "vpp"), *((f"lesson-{n:02d}.html", f"{n}") for n in lessons)]
     nav += [("reproduction.html", "Reproduction"), ("model.html", "Model"), ("glossary.html", "Glossary")]
@@ -208,7 +221,9 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             '<li><a href="model.html">The model</a>: the control law, the arm and the experiments, in the paper\'s equation numbers</li>'
             '<li><a href="glossary.html">Glossary</a>: terms, symbols, units and their names in the code</li>'
             '<li><a href="tutorial.html">About the tutorial</a>: the lessons at a glance, how their times were estimated, '
-            "what to read next</li></ul>"
+            "what to read next</li>"
+            + "".join(f'<li><a href="{page}">{html.escape(title)}</a>: {templates.inline(line)}</li>' for _, page, title, line in documents)
+            + "</ul>"
         )
         write("index.html", head, body, search.search_script(index))
 
@@ -216,7 +231,9 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
     steps += [(f"lesson {n}", partial(lesson_page, n)) for n in lessons]
     steps += [("reproduction", reproduction), ("model", partial(plain, "model.html", "docs/model.md", "The model"))]
     steps += [("glossary", partial(plain, "glossary.html", "lessons/GLOSSARY.md", "Glossary", glossary_md))]
-    steps += [("tutorial", partial(plain, "tutorial.html", "lessons/README.md", "About the tutorial")), ("index", index_page)]
+    steps += [("tutorial", partial(plain, "tutorial.html", "lessons/README.md", "About the tutorial"))]
+    steps += [(page, partial(plain, page, path, title)) for path, page, title, _ in documents]
+    steps += [("index", index_page)]
     (out / "style.css").write_text(templates.CSS, encoding="utf-8")
     for path in DATA_FILES:
         if source(path) is not None:

@@ -149,24 +149,13 @@ def reproduction_markdown(s: Summary) -> str:
 
 
 def readme_section(s: Summary, prefix: str = "docs/") -> str:
-    """The README section of the figure set (figures from ``prefix``, the claims table)."""
-    st = s.setup
+    """The README's short section of the figure set: the command, the four figures and the claims' verdict; the claim
+    table itself, with its pass criteria and the force levels, is REPRODUCTION.md's."""
     n_pass, n = _passed(s)
-    fast, base = st.wall_control_rate_hz, st.control_rate_hz
+    st = s.setup
     return "\n".join(
         [
-            "## Reproducing the paper's simulation results (Section IV)",
-            "",
-            "One headless command runs every experiment of the paper's Section IV and writes the figures, the CSV behind every curve, "
-            "`summary.json` and a reproduction table (under a minute on two cores; `python benchmarks/figures.py` times it):",
-            "",
-            "```sh",
-            "vpp figures --out docs          # add --json for one JSON object; vpp sweep --json for the Fig. 6 sweep alone",
-            "```",
-            "",
-            f"Pulses and the Fig. 6 sweep use {base:g} Hz zero-order-hold control; the obstacle comparison (Fig. 7) runs all four laws at "
-            f"{fast:g} Hz, because the paper's stiff impedance (Kd = 450) is discretely unstable at {base:g} Hz on this arm. "
-            f"The set-ups: [`docs/model.md`]({prefix}model.md) §3.",
+            "## The paper's Section IV, reproduced",
             "",
             "| Fig. 4: FE = 10 N, nominal mode | Fig. 5: FE = 40 N, contact reaction and return |",
             "|---|---|",
@@ -174,16 +163,9 @@ def readme_section(s: Summary, prefix: str = "docs/") -> str:
             f"| **Fig. 6: apparent stiffness, {st.n_amplitudes} amplitudes** | **Fig. 7: interaction force, spring obstacle** |",
             f"| ![Fig. 6]({prefix}fig6.png) | ![Fig. 7]({prefix}fig7.png) |",
             "",
-            f"Also: [`funnel.png`]({prefix}funnel.png) (x_i(t) against ±1 and Theorem 1's ±ς2) and "
-            f"[`potential.png`]({prefix}potential.png) (V, |h| and D0, the paper's Fig. 3).",
-            "",
-            f"**{n_pass} of {n} claims reproduce** (generated from [`summary.json`]({prefix}summary.json); "
-            f"details and notes in [`REPRODUCTION.md`]({prefix}REPRODUCTION.md)):",
-            "",
-            *HEADER,
-            *table_rows(s),
-            "",
-            *force_levels(s)[:-1],
+            f"**{n_pass} of {n} claims of the paper reproduce** under `vpp figures --out docs` (generated from "
+            f"[`summary.json`]({prefix}summary.json)): each claim, the number measured here, its pass criterion, and Theorem 2's "
+            f"force level proven, estimated and measured, in [`REPRODUCTION.md`]({prefix}REPRODUCTION.md).",
         ]
     )
 
