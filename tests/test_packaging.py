@@ -27,6 +27,8 @@ else:  # Python 3.10, the floor
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("vpp", "viewer", "lessons", "app")
 """What the wheel ships (pyproject's packages.find)."""
+NEWER_STDLIB = {"tomllib"}
+"""Standard-library modules of a newer Python than the floor, imported only under a version check."""
 TEST_CODE = ("tests", "testkit", "benchmarks")
 """Code that runs from the checkout only: its libraries are the ``test`` extra's."""
 
@@ -87,7 +89,7 @@ def undeclared(files: list[Path], declared: set[str]) -> dict[str, str]:
     ours = set(PACKAGES) | set(TEST_CODE) | {p.stem for p in files}  # a script's neighbours (benchmarks/server.py)
     bad: dict[str, str] = {}
     for module, where in imported_modules(files).items():
-        if module in sys.stdlib_module_names or module in ours or module == "__future__":
+        if module in sys.stdlib_module_names or module in NEWER_STDLIB or module in ours or module == "__future__":
             continue
         found = providers().get(module, set())
         if not found and _name(module) in declared:  # declared for another Python only (tomli: 3.10)
