@@ -8,6 +8,5 @@ Three layers, one folder each; a layer imports only the ones above it in this li
   serve/  processes, sockets and limits: the worker's ViserServer and ticker, what a tab may send, the front
           port, its workers, the lesson pages (imports page and live)
 
-  scripted       a scripted client of the served page (tabs speaking viser's protocol, HTTP helpers) for the tests and benchmarks
   main           the command line ``vpp-app``
 """

@@ -2,7 +2,7 @@
 
 Starts ``python -m app --workers 1`` (so both tabs share one worker), opens a bystander tab and, for each
 flood, a forging tab that sends its messages as fast as the socket takes them. Both are scripted
-websocket tabs (app/scripted.py) speaking viser's protocol. The bystander's real-time factor is read from
+websocket tabs (testkit/scripted.py) speaking viser's protocol. The bystander's real-time factor is read from
 its own page (the simulated time its status line shows, per wall-clock second) over --seconds from the
 start of the flood, as a mean and as the lowest of 2 s windows; the longest wall-clock gap between two
 frames it received says how long its page stood still. Measured figures, on this machine, with its load.
@@ -28,8 +28,8 @@ measuring their own frames/s and sim/real in alternating attack-off / attack-on 
   reload:  four loops of connect -> first frame -> close, from one address;
   lessons: GETs of /lessons/4/ ... /9/ in turn, one a second, from one address.
 Run from another checkout (``cd OLD && PYTHONPATH=OLD python /path/to/benchmarks/flood.py --attacks ...``) for the
-figures before a change (the scripted tabs are imported from that checkout's app/scripted.py: one older than that
-module needs a copy of it).
+figures before a change: the app (and its labels) come from OLD, the scripted tabs from this script's checkout
+(testkit/, which it appends to sys.path after PYTHONPATH).
 
 Usage: python benchmarks/flood.py [--floods obstacle,push,...] [--count 10000] [--seconds 10] [--attacks ping,...] [--json]
 """
@@ -42,13 +42,17 @@ import json
 import statistics
 import sys
 import time
+from pathlib import Path
 from typing import Any
+
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # the checkout (after PYTHONPATH): testkit is not installed
 
 from server import cpu_seconds, start_app  # benchmarks/server.py (this script's folder is on sys.path)
 
 from app.page.panel import SPEED
-from app.scripted import CAMERA, ScriptedTab, click, encode, free_port, update
+from testkit.scripted import CAMERA, ScriptedTab, click, encode, free_port, update
 
+ROOT = Path(__file__).resolve().parents[1]
 FLOODS = ("none", "obstacle", "push", "reset", "lesson", "speed", "robot", "camera", "junk", "forged", "big")
 REQUIRED = 0.95
 
@@ -306,7 +310,8 @@ def attack(kind: str, seconds: float) -> dict[str, Any]:
                     s.close()
                 else:
                     toggler = subprocess.Popen(
-                        [sys.executable, "-m", "app.scripted", "toggle", url, str(seconds), "30"],
+                        [sys.executable, "-m", "testkit.scripted", "toggle", url, str(seconds), "30"],
+                        cwd=ROOT,
                         stdout=subprocess.PIPE,
                         text=True,
                     )

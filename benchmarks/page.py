@@ -23,10 +23,13 @@ import os
 import statistics
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
-from app.scripted import CHROMIUM, CHROMIUM_ARGS, LEAN_ARGS, free_port, lean, wait_for
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # the checkout (after PYTHONPATH): testkit is not installed
+
 from app.serve.server import App
+from testkit.scripted import CHROMIUM, CHROMIUM_ARGS, LEAN_ARGS, free_port, lean, wait_for
 
 FRAMES = """(ms) => new Promise(done => { const t0 = performance.now(); let n = 0, last = t0, worst = 0;
   function frame(t) { n++; worst = Math.max(worst, t - last); last = t;
@@ -78,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default="1366x768,390x844")
     ap.add_argument("--scale", type=float, default=1.0, help="the device pixel ratio of the window (a phone's is 2-3)")
     ap.add_argument("--query", default="", help="appended to the page's address, e.g. '?fixedDpr=1' (viser's client options)")
-    ap.add_argument("--lean", action="store_true", help="the test suite's canvas: app.scripted's LEAN_ARGS and lean()")
+    ap.add_argument("--lean", action="store_true", help="the test suite's canvas: testkit.scripted's LEAN_ARGS and lean()")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if not os.path.exists(CHROMIUM):

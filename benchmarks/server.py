@@ -44,15 +44,18 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # the checkout (after PYTHONPATH): testkit is not installed
 
 import msgspec.msgpack
 import numpy as np
 import viser
 import websockets.asyncio.client
 
-from app.scripted import CAMERA, free_port
-from app.scripted import decode_with_buffers as decode
+from testkit.scripted import CAMERA, free_port
+from testkit.scripted import decode_with_buffers as decode
 
 REQUIRED_SESSIONS, REQUIRED_RATIO, REQUIRED_HZ, REQUIRED_KB = 30, 0.99, 25.0, 100.0
 X_PLOT_TITLE = "modulated error"  # start of the x_i(t) plot's title (app/page/plots.py)

@@ -1,7 +1,7 @@
 """Soak benchmark: N scripted tabs on the app for M minutes; memory, file descriptors and real time over time.
 
 Starts ``python -m app`` (the front and its workers; extra app arguments after ``--``), opens --tabs
-scripted websocket tabs (app/scripted.py, viser's protocol as the page speaks it) and keeps them busy as
+scripted websocket tabs (testkit/scripted.py, viser's protocol as the page speaks it) and keeps them busy as
 people would: each clicks the push "+x" every --push seconds (staggered) and one tab in turn moves its
 pulse amplitude slider. Every --every seconds it prints, for every process of the app (front, workers, lesson
 pages), the resident memory (VmRSS) and the open file descriptors, and the slowest tab's real-time factor
@@ -19,12 +19,16 @@ import argparse
 import asyncio
 import json
 import os
+import sys
 import time
+from pathlib import Path
 from typing import Any
+
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # the checkout (after PYTHONPATH): testkit is not installed
 
 from server import descendants, start_app  # benchmarks/server.py (this script's folder is on sys.path)
 
-from app.scripted import ScriptedTab, free_port, update
+from testkit.scripted import ScriptedTab, free_port, update
 
 
 def kind(pid: int, front: int) -> str:

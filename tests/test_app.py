@@ -19,8 +19,8 @@ from app.live.session import Session
 from app.main import build_parser, main
 from app.page.panel import CONTROLLERS
 from app.page.theory import X_RANGE, mode_markdown, potential_series, readout_markdown, theory
-from app.scripted import free_port, port_is_free
 from app.serve.server import App
+from testkit.scripted import free_port, port_is_free
 from vpp.controllers import VPPGains
 from vpp.disturbances import UserSpring
 from vpp.errors import InvalidParameter, UnreachableTarget
@@ -499,7 +499,6 @@ def test_dockerfile_installs_the_package_and_serves_on_8080() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_the_server_stops_and_frees_its_port() -> None:
     port = free_port()
     app = App(port=port).start()
@@ -510,7 +509,6 @@ def test_the_server_stops_and_frees_its_port() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_lesson_launcher_starts_a_lesson_once_and_stops_it() -> None:
     """The app's Lessons menu: a lesson's page starts on demand, serves its text, is reused, and stops with the app."""
     import urllib.request

@@ -18,11 +18,11 @@ import pytest
 
 from app.live import record as R
 from app.live.session import Session
-from app.scripted import free_port, lean, wait_for
 from app.serve.server import App
+from testkit.scripted import free_port, lean, wait_for
 from vpp.records import RunResult
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here drives a real Chromium on a running app
+pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
 
 LOAD_S = 60.0
 
@@ -233,7 +233,7 @@ def test_the_server_stops_and_frees_its_port_with_a_page_open(browser: Any) -> N
     """After stop() nothing listens and a new app gets the same port back.
 
     (The browser's closed connections linger in TIME-WAIT on the server's
-    side, which only a bind without SO_REUSEADDR, like app.scripted.port_is_free, minds.)
+    side, which only a bind without SO_REUSEADDR, like testkit.scripted.port_is_free, minds.)
     """
     port = free_port()
     a = App(port=port).start()

@@ -18,10 +18,10 @@ import pytest
 from test_app_browser import LOAD_S, label_of, open_page, pause, push_button, slider_id, wait_for
 
 from app.page.plots import X_TITLE
-from app.scripted import free_port, lean
 from app.serve.server import App
+from testkit.scripted import free_port, lean
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here drives a real Chromium on a running app
+pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
 
 V_TITLE = "potential V(x)"
 TABBED = {  # control label -> the tab it is folded in (None: always shown)

@@ -28,11 +28,11 @@ from playwright.sync_api import Error as PlaywrightError
 from websockets.frames import Frame, Opcode
 
 from app.page.panel import SPEED
-from app.scripted import CAMERA, TabThread, click, encode, free_port, get, update, wait_for
 from app.serve.front import Front
 from app.serve.relay import FIRST_MESSAGE_S
+from testkit.scripted import CAMERA, TabThread, click, encode, free_port, get, update, wait_for
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here starts the app (a front and its workers, or a worker) and attacks it
+pytestmark = pytest.mark.slow  # every test here starts the app (a front and its workers, or a worker) and attacks it
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -233,7 +233,7 @@ def test_robot_and_compare_toggling_beside_an_honest_tab(app: Any) -> None:
         if base_rate < 0.95 or base_fps < 25:
             pytest.skip(f"without the flood the honest tab ran at {base_rate:.2f}x, {base_fps:.0f} frames/s: too loaded to measure")
         mine = set(app.views) - before
-        toggler = subprocess.Popen([sys.executable, "-m", "app.scripted", "toggle", url, "8", "30"], stdout=subprocess.PIPE, text=True)
+        toggler = subprocess.Popen([sys.executable, "-m", "testkit.scripted", "toggle", url, "8", "30"], stdout=subprocess.PIPE, text=True)
         try:
             assert toggler.stdout is not None and toggler.stdout.readline().startswith("toggling")
             t1 = time.monotonic()

@@ -22,12 +22,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from app.scripted import TabThread, free_port, get
-from app.scripted import wait_for as wait_until
+from testkit.scripted import TabThread, free_port, get
+from testkit.scripted import wait_for as wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 HAPROXY = shutil.which("haproxy") or "/usr/sbin/haproxy"
-pytestmark = pytest.mark.live  # haproxy in front of running instances
 
 
 def haproxy() -> str:

@@ -1,7 +1,7 @@
 """The app's one port (app.serve.front): token, health, lesson pages routed, the tab limit, supervised workers,
 and nothing left behind after any process of the app is killed.
 
-A Front starts real worker processes (``python -m app --worker``); scripted tabs (app/scripted.py) speak
+A Front starts real worker processes (``python -m app --worker``); scripted tabs (testkit/scripted.py) speak
 viser's protocol through it.
 """
 
@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pytest
 
-from app.scripted import TabThread, click, free_port, get, lean, port_is_free, update, wait_for
 from app.serve.front import Front
+from testkit.scripted import TabThread, click, free_port, get, lean, port_is_free, update, wait_for
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here starts the front (python -m app: worker and lesson processes)
+pytestmark = pytest.mark.slow  # every test here starts the front (python -m app: worker and lesson processes)
 
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = "s3cret-classroom"
@@ -60,7 +60,7 @@ def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None, 
     return tab
 
 
-wait_until = wait_for  # the suite's one poller (app.scripted)
+wait_until = wait_for  # the suite's one poller (testkit.scripted)
 
 
 # ----------------------------------------------------------------------------- token and health

@@ -8,11 +8,11 @@ from typing import Any
 
 import pytest
 
-from app.scripted import free_port, lean
 from lessons import LESSONS, load
 from lessons._page import HOME, markdown_text, start_page
 from lessons._text import fill, live_links, render_html, stale
 from lessons.exercises import Exercise
+from testkit.scripted import free_port, lean
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -64,13 +64,13 @@ def test_lesson_page_shows_mathml_in_chromium(browser: object) -> None:
 
 
 def _tab(port: int) -> Any:
-    from app.scripted import TabThread
+    from testkit.scripted import TabThread
 
     return TabThread(f"ws://127.0.0.1:{port}/").start()
 
 
 def _page_of(server: Any, n: int, timeout: float = 30.0) -> list[Any]:
-    from app.scripted import wait_for
+    from testkit.scripted import wait_for
 
     return list(wait_for(lambda: len(server.tabs) >= n and list(server.tabs.values()), timeout=timeout, what=f"{n} tab(s) built"))
 
@@ -90,10 +90,9 @@ def _owner(pages: list[Any], uuid: str) -> Any:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_two_tabs_have_their_own_widgets_and_state() -> None:
     """Two tabs of lesson 1: each its own widgets (other uuids); tab A's FE = 40 N is not tab B's, whose readout stays at 10 N."""
-    from app.scripted import update, wait_for
+    from testkit.scripted import update, wait_for
 
     server = start_page(load(1), "127.0.0.1", free_port())
     a = b = None
@@ -118,10 +117,9 @@ def test_two_tabs_have_their_own_widgets_and_state() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_a_heavy_computation_in_one_tab_stalls_no_other_tab() -> None:
     """Lesson 7: tab A starts the six bisections; while they run, tab B's k change is computed and shown (its own worker)."""
-    from app.scripted import click, update, wait_for
+    from testkit.scripted import click, update, wait_for
 
     server = start_page(load(7), "127.0.0.1", free_port())
     a = b = None
@@ -160,9 +158,8 @@ class _Lesson:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_the_live_page_grades_an_answer_and_links_back_to_the_demonstrator() -> None:
-    from app.scripted import click, update
+    from testkit.scripted import click, update
 
     server = start_page(_Lesson, "127.0.0.1", free_port())  # type: ignore[arg-type]
     t = None

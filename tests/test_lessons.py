@@ -12,10 +12,10 @@ from types import ModuleType
 
 import pytest
 
-from app.scripted import free_port, lean
 from lessons import LESSONS, catalog, load, modules
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
 from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, repo_path, source, stale, unit, unmarked_decimals, write_figures
+from testkit.scripted import free_port, lean
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -200,10 +200,9 @@ def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_pages_build_headless() -> None:
     """Every lesson page builds for a tab (a scripted one: widgets, plots, the arm) and stops cleanly without a browser."""
-    from app.scripted import TabThread, wait_for
+    from testkit.scripted import TabThread, wait_for
 
     for module in modules():
         port = free_port()

@@ -1,5 +1,5 @@
 """What a tab may send to the app (app.serve.guard) and what the others see meanwhile: forged, malformed, oversized,
-too fast. Scripted websocket tabs (app/scripted.py) speak viser's protocol to an in-process App.
+too fast. Scripted websocket tabs (testkit/scripted.py) speak viser's protocol to an in-process App.
 
 The floods' timings are benchmarks (benchmarks/flood.py); here only the bystander check the issue asks
 for: a tab on the same worker keeps >= 0.95x real time while another floods it with forged clicks.
@@ -24,14 +24,13 @@ from typing import Any
 import pytest
 
 from app.page.panel import SPEED
-from app.scripted import TabThread, click, encode, free_port, update, wait_for
 from app.serve import guard
 from app.serve.server import App, fair_share
+from testkit.scripted import TabThread, click, encode, free_port, update, wait_for
 from vpp.disturbances import Pulse, SpringObstacle
 from vpp.errors import InvalidParameter
 
 HERE = Path(__file__).resolve().parent
-pytestmark = pytest.mark.live  # sessions, threads and loops that run against the clock (fair share, pacing, real time)
 
 
 @pytest.fixture(scope="module")
@@ -293,7 +292,7 @@ def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: s
             if baseline < 0.95:  # other work on this machine: what the flood does cannot be told apart
                 pytest.skip(f"without a flood the bystander ran at {baseline:.3f}x real time: the machine is too loaded to measure")
             forger = subprocess.Popen(
-                [sys.executable, "-m", "app.scripted", "flood", ws_url(app), label, "10000", *([values] if values else [])],
+                [sys.executable, "-m", "testkit.scripted", "flood", ws_url(app), label, "10000", *([values] if values else [])],
                 stdout=subprocess.PIPE,
                 text=True,
             )

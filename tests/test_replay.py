@@ -19,7 +19,7 @@ import pytest
 
 from app.live.session import Session
 from app.page.replay import replay_filename
-from app.scripted import wait_for
+from testkit.scripted import wait_for
 from viewer.replay import frame_times, replay_html
 from vpp.records import Recording
 

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 import app.serve.server as server_module
-from app.scripted import TabThread, free_port, lean, wait_for
 from app.serve.server import App
+from testkit.scripted import TabThread, free_port, lean, wait_for
 from vpp.robot import robot_names
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here drives a real Chromium on a running app
+pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
 
 LOAD_S = 90.0
 SHOTS = Path("/tmp/vpp-screenshots")

@@ -15,7 +15,7 @@ named in viewer.viser_private, the one home of viser's private names).
 Chromium through Playwright, whose own download does not work here). :data:`LEAN_ARGS` and :func:`lean` make its
 software WebGL cheaper for the tests (below).
 
-``python -m app.scripted flood WS_URL LABEL N [VALUE,...]`` and ``... toggle WS_URL SECONDS RATE`` run a
+``python -m testkit.scripted flood WS_URL LABEL N [VALUE,...]`` and ``... toggle WS_URL SECONDS RATE`` run a
 forging tab in a process of its own (the tests' and benchmarks' attackers).
 """
 
@@ -331,4 +331,4 @@ if __name__ == "__main__":
     elif len(sys.argv) == 5 and sys.argv[1] == "toggle":
         asyncio.run(_toggle(sys.argv[2], float(sys.argv[3]), float(sys.argv[4])))
     else:
-        raise SystemExit("usage: python -m app.scripted flood WS_URL LABEL N [VALUE,VALUE...] | toggle WS_URL SECONDS RATE")
+        raise SystemExit("usage: python -m testkit.scripted flood WS_URL LABEL N [VALUE,VALUE...] | toggle WS_URL SECONDS RATE")
