@@ -8,7 +8,11 @@ pages), the resident memory (VmRSS) and the open file descriptors, and the slowe
 over the interval (simulated seconds its status line advanced per wall second). At the end: each
 process's growth between the first sample after --warmup and the last. Measured figures.
 
-Usage: python benchmarks/soak.py [--tabs 10] [--minutes 15] [--every 30] [--warmup 60] [--json] [-- APP ARGS]
+--churn S: besides them, every S seconds another tab connects, clicks Push "+x" and closes at once (mid-update, a
+pulse in flight): the steady tabs' real-time factor beside tabs that close mid-run (what
+tests/test_app_browser.py's closing test once asserted, > 0.8x, and now only checks the other run goes on).
+
+Usage: python benchmarks/soak.py [--tabs 10] [--minutes 15] [--every 30] [--warmup 60] [--churn S] [--json] [-- APP ARGS]
        python benchmarks/soak.py --url ws://HOST:PORT/ [--pid PID]   (an app already running: through a
        load balancer, or another version; --pid: its front, for the memory figures)
 """
@@ -64,6 +68,24 @@ def sample(front: int) -> dict[str, dict[str, float]]:
     return out
 
 
+async def churn(url: str, every: float, stop: asyncio.Event, closed: list[int]) -> None:
+    """Every ``every`` s a tab connects, clicks Push "+x" and closes at once (a pulse in flight); ``closed[0]`` counts them."""
+    while not stop.is_set():
+        tab, leave = ScriptedTab(url), asyncio.Event()
+        task = asyncio.create_task(tab.run(leave))
+        while "Push" not in tab.uuid and tab.closed is None and not stop.is_set():
+            await asyncio.sleep(0.05)
+        if tab.closed is None and tab.ws is not None and "Push" in tab.uuid:
+            await tab.ws.send(update(tab.uuid["Push"], value="+x"))
+        leave.set()
+        await task
+        closed[0] += 1
+        try:
+            await asyncio.wait_for(stop.wait(), timeout=every)
+        except asyncio.TimeoutError:
+            pass
+
+
 async def soak(url: str, front: int, args: argparse.Namespace) -> int:
     stop = asyncio.Event()
     tabs = [ScriptedTab(url) for _ in range(args.tabs)]
@@ -72,6 +94,9 @@ async def soak(url: str, front: int, args: argparse.Namespace) -> int:
         if any(t.closed for t in tabs):
             raise SystemExit(f"a tab could not connect: {[t.closed for t in tabs if t.closed]}")
         await asyncio.sleep(0.1)
+    churned = [0]
+    if args.churn:
+        tasks.append(asyncio.create_task(churn(url, args.churn, stop, churned)))
     t_start = time.monotonic()
     end = t_start + 60.0 * args.minutes
     first: dict[str, dict[str, float]] | None = None
@@ -102,6 +127,7 @@ async def soak(url: str, front: int, args: argparse.Namespace) -> int:
             "minute": round((now - t_start) / 60.0, 2),
             "slowest_tab_rtf": round(worst, 3),
             "closed_tabs": sum(1 for t in tabs if t.closed),
+            "churned_tabs": churned[0],
             "machine_load_1min": round(os.getloadavg()[0], 2),  # other work on this machine slows every tab
             "processes": procs,
         }
@@ -133,6 +159,7 @@ async def soak(url: str, front: int, args: argparse.Namespace) -> int:
         "slowest_tab_rtf_mean": round(sum(slowest) / len(slowest), 3) if slowest else None,
         "growth_after_warmup": growth,
         "closed_tabs": sum(1 for t in tabs if t.closed not in (None, "stopped")),
+        "churned_tabs": churned[0],
     }
     print(json.dumps(summary) if args.json else f"summary: {json.dumps(summary)}", flush=True)
     return 0
@@ -145,6 +172,7 @@ def main() -> int:
     ap.add_argument("--every", type=float, default=30.0, help="seconds between samples")
     ap.add_argument("--warmup", type=float, default=60.0, help="seconds before the growth baseline")
     ap.add_argument("--push", type=float, default=10.0, help="seconds between two pushes of one tab")
+    ap.add_argument("--churn", type=float, default=0.0, help="seconds between two tabs that connect, push and close at once (0: none)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--url", default=None, help="soak an app already running at this websocket address")
     ap.add_argument("--pid", type=int, default=0, help="with --url: the pid of its front (memory and fds figures)")

@@ -8,13 +8,12 @@ page loads take a few seconds.
 from __future__ import annotations
 
 import io
-import re
 import socket
-import time
 from typing import Any
 
 import numpy as np
 import pytest
+from helpers import LOAD_S, label_of, open_page, open_tab, push_button, slider_id
 
 from app.live import record as R
 from app.live.session import Session
@@ -23,49 +22,6 @@ from testkit.scripted import free_port, lean, wait_for
 from vpp.records import RunResult
 
 pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
-
-LOAD_S = 60.0
-
-
-def open_page(browser: Any, app: App, width: int = 1280, height: int = 720, phone: bool = False) -> tuple[Any, Any, Session]:
-    """A new tab on the app; returns (context, page, its session) once the session runs."""
-    before = set(app.sessions)
-    ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True, is_mobile=phone, has_touch=phone)
-    page = ctx.new_page()
-    page.goto(lean(app.url))
-    page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
-    (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
-    session = app.sessions[key]
-    push_button(page, "+x").wait_for(timeout=LOAD_S * 1000)
-    wait_for(lambda: session.t > 0.2, 20.0, "the session to run")
-    return ctx, page, session
-
-
-def pause(page: Any, session: Session) -> None:
-    """Click Pause, as a person would, and wait for the session to stop. For the checks of layout: a still scene is not
-    drawn again, and software WebGL no longer takes each of Playwright's steps 0.5 s of waiting for a frame."""
-    page.get_by_role("button", name="Pause", exact=True).first.click()
-    wait_for(lambda: not session.playing, 10.0, "the pause")
-    page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=10_000)
-
-
-def push_button(page: Any, axis: str) -> Any:
-    """The Push button of one axis (a button of the "Push" group)."""
-    return page.get_by_role("button", name=axis, exact=True).first
-
-
-def open_tab(page: Any, name: str) -> None:
-    """Show one tab of the control panel's folded settings (Funnel, Push, Task, Record, Lessons)."""
-    page.get_by_role("tab", name=name, exact=True).first.click()
-
-
-def slider_id(page: Any, label: str) -> str:
-    return label_of(page, label).get_attribute("for")
-
-
-def label_of(page: Any, label: str) -> Any:
-    """The widget label whose whole text is ``label`` (a regular expression: Playwright's :text-is() misreads "k [m/s]")."""
-    return page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
 
 
 def set_number(page: Any, label: str, value: float) -> None:
@@ -94,17 +50,22 @@ def test_page_loads_and_the_3d_canvas_is_not_blank(browser: Any, app: App) -> No
 
     ctx, page, session = open_page(browser, app)
     try:
-        time.sleep(1.0)
         canvas = page.locator("canvas").first
-        png = canvas.screenshot()
-        img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
-        assert img.shape[0] > 300 and img.shape[1] > 300
-        colours = np.unique((img // 16).reshape(-1, 3), axis=0)
-        assert len(colours) > 20, "the canvas shows (almost) one colour"
-        assert img.std() > 5.0
-        # the arm is drawn in its own colours (URDF materials), not only the white background and grey grid
-        saturated = (img.max(axis=2) - img.min(axis=2)) > 60
-        assert saturated.mean() > 0.002
+        seen: list[tuple[int, float, float]] = []
+
+        def drawn() -> bool:
+            """The canvas shows the scene: many colours, contrast, and the arm in its own colours (URDF materials), not
+            only the white background and grey grid (the scene fades in: polled until it shows)."""
+            img = np.asarray(Image.open(io.BytesIO(canvas.screenshot())).convert("RGB"), dtype=float)
+            colours = len(np.unique((img // 16).reshape(-1, 3), axis=0))
+            saturated = float(((img.max(axis=2) - img.min(axis=2)) > 60).mean())
+            seen.append((colours, float(img.std()), saturated))
+            return min(img.shape[:2]) > 300 and colours > 20 and img.std() > 5.0 and saturated > 0.002
+
+        try:
+            wait_for(drawn, LOAD_S, "the scene on the canvas")
+        except AssertionError:
+            raise AssertionError(f"the canvas never showed the scene (colours, std, saturated fraction): {seen[-3:]}") from None
     finally:
         ctx.close()
 
@@ -164,7 +125,8 @@ def test_two_pages_have_independent_sessions(browser: Any, app: App) -> None:
         t0 = b.t
         push_button(page_a, "+x").click()
         wait_for(lambda: np.abs(x_since(a, t0).x).max() > 1.0, 10.0, "A pushed out of its funnel")
-        time.sleep(0.5)
+        pushed = b.t
+        wait_for(lambda: b.t > pushed + 0.5, 20.0, "B's run half a second on")
         assert b.gains.k == pytest.approx(0.4)
         assert not x_since(b, t0).mode.any()  # B never left the nominal mode
     finally:
@@ -181,10 +143,9 @@ def test_closing_one_page_mid_run_leaves_the_other_running(browser: Any, app: Ap
         ctx_a.close()
         wait_for(lambda: len(app.sessions) == n - 1, 20.0, "the closed tab's session to be freed")
         assert all(s is not a for s in app.sessions.values())
-        t0, w0 = b.t, time.time()
-        time.sleep(1.5)
-        assert b.t - t0 > 0.8 * (time.time() - w0)  # still real time
-        assert push_button(page_b, "+x").is_visible()
+        t0 = b.t
+        wait_for(lambda: b.t > t0 + 1.0, 20.0, "the other page's run to go on")  # its pace is benchmarks/soak.py's (churn)
+        assert b.playing and push_button(page_b, "+x").is_visible()
     finally:
         ctx_b.close()
 

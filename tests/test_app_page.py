@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_app_browser import LOAD_S, label_of, open_page, pause, push_button, slider_id, wait_for
+from helpers import LOAD_S, label_of, open_page, pause, push_button, slider_id
 
 from app.page.plots import X_TITLE
 from app.serve.server import App
-from testkit.scripted import free_port, lean
+from testkit.scripted import free_port, lean, wait_for
 
 pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
 

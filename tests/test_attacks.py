@@ -220,27 +220,19 @@ def test_one_computer_gets_its_share_and_a_second_is_still_admitted(front: Front
 def test_robot_and_compare_toggling_beside_an_honest_tab(app: Any) -> None:
     """A tab (another process) toggles robot and Compare 30 times a second each for 8 s (within the message rate): at
     most one costly change a second is dispatched (so about one rebuild a second), and the honest tab on the same
-    worker keeps real time (measured; skipped when the machine is already too loaded without the flood). Its frame
-    rate beside the toggler is printed, not asserted: a speed figure of the machine is benchmarks/flood.py's
-    (--attacks toggle), not a test's (on a VM running 4x slower than usual it fell to 21-24 frames/s)."""
+    worker sees its run go on meanwhile (its status line's simulated time advances). Its real-time factor and frame
+    rate beside the toggler are benchmarks/flood.py's figures (--attacks toggle), not a test's."""
     url = f"ws://127.0.0.1:{app.server.get_port()}"
     before = set(app.views)
     with TabThread(url).start() as honest:
         honest.wait_for(lambda t: len(t.sim) >= 2, 30, "the honest tab's session")
-        t0 = time.monotonic()
-        time.sleep(3.0)
-        base_rate, base_fps = honest.tab.rate(t0, time.monotonic()), len([f for f in honest.tab.frames if f > t0]) / 3.0
-        if base_rate < 0.95 or base_fps < 25:
-            pytest.skip(f"without the flood the honest tab ran at {base_rate:.2f}x, {base_fps:.0f} frames/s: too loaded to measure")
+        wait_for(lambda: set(app.views) - before, 30, "the honest tab's view")
         mine = set(app.views) - before
         toggler = subprocess.Popen([sys.executable, "-m", "testkit.scripted", "toggle", url, "8", "30"], stdout=subprocess.PIPE, text=True)
         try:
             assert toggler.stdout is not None and toggler.stdout.readline().startswith("toggling")
             t1 = time.monotonic()
-            deadline = time.monotonic() + 10.0  # its widgets reach it a moment before its view is registered
-            while not set(app.views) - before - mine and time.monotonic() < deadline:
-                time.sleep(0.01)
-            (key,) = set(app.views) - before - mine
+            (key,) = wait_for(lambda: set(app.views) - before - mine, 10, "the toggler's view")  # registered after its widgets
             view = app.views[key]
             rebuilds0 = view.rebuilds
             out = toggler.stdout.readline()
@@ -249,11 +241,10 @@ def test_robot_and_compare_toggling_beside_an_honest_tab(app: Any) -> None:
         finally:
             toggler.kill()
             toggler.wait()
-        rate = honest.tab.rate(t1, t2)
-        fps = len([f for f in honest.tab.frames if t1 <= f <= t2]) / (t2 - t1)
-        print(f"honest tab: {rate:.3f}x real time, {fps:.1f} frames/s; toggler: {rebuilds} rebuilds in {t2 - t1:.1f} s, {out.strip()}")
+        shown = [t for w, t in honest.tab.sim if t1 <= w <= t2]
+        print(f"toggler: {rebuilds} rebuilds in {t2 - t1:.1f} s, {out.strip()}")
         assert rebuilds <= (t2 - t1) + 3, rebuilds
-        assert rate >= 0.95, (rate, fps, base_fps)
+        assert len(shown) >= 2 and shown[-1] > shown[0], "the honest tab's run did not go on beside the toggler"
 
 
 # ----------------------------------------------------------------------------- 9. lesson processes
@@ -369,9 +360,10 @@ def test_in_shared_mode_the_teacher_drives_and_a_student_only_watches() -> None:
             t_before = teacher.tab.sim[-1][1]
             for _ in range(5):  # the issue's student: Reset five times a second, speed 0.1, a forged drag refusal flood
                 student.send(update(su["run"], value="Reset"), update(su[SPEED], value=0.1), click(su["Spring obstacle"]))
-                time.sleep(0.2)
+                time.sleep(0.2)  # the stimulus: five times a second
             student.wait_for(lambda t: any(n[0] == "watching" for n in t.notifications), 10, "the student's refusal")
-            time.sleep(1.0)
+            t_sent = teacher.tab.sim[-1][1]
+            teacher.wait_for(lambda t: t.sim[-1][1] > t_sent + 0.5, 30, "the shared run half a second on")
             ts = [t for _, t in teacher.tab.sim]
             assert min(ts[ts.index(t_before) :]) >= t_before, "the student's Reset reached the shared run"
             status = [m for m in teacher.tab.markdown if m.startswith("t = ")][-1]
@@ -437,7 +429,7 @@ def test_with_a_worker_stopped_every_new_tab_is_live_within_5_s() -> None:
     try:
         assert all(lag is not None and lag < 2.0 for lag in health(f.port)["tick_lag_s"])
         os.kill(victim, signal.SIGSTOP)
-        time.sleep(1.0)
+        time.sleep(1.0)  # the stimulus: new tabs from 1 s after the stop
         took = []
         for i in range(6):
             t0 = time.monotonic()

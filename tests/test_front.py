@@ -14,7 +14,6 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -327,10 +326,11 @@ def test_killing_any_process_of_the_app_leaves_nothing_behind(running_app: tuple
     proc.wait(timeout=30)
     wait_until(lambda: not any(running(p) for p in everything), 15, "every process of the app to end")
     # a socket outlives its last process by the kernel's teardown; a process that survived would hold it for good
-    deadline = time.monotonic() + 10.0
-    while (left_ports := listening_ports_of_anyone(ports)) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not left_ports, f"ports still listening 10 s after every process ended: {left_ports}, by {owners(left_ports)}"
+    try:
+        wait_until(lambda: not listening_ports_of_anyone(ports), 10.0, "the ports to close")
+    except AssertionError:
+        left = listening_ports_of_anyone(ports)
+        raise AssertionError(f"ports still listening 10 s after every process ended: {left}, by {owners(left)}") from None
     print(f"{victim}: 0 of {len(everything)} processes and 0 of {len(ports)} listening ports left")
 
 
@@ -386,7 +386,10 @@ def test_a_stopped_prober_ends_its_probes_in_flight() -> None:
     async def stop_mid_probe() -> list[asyncio.Task[object]]:
         probes = Probes()
         prober = asyncio.create_task(probes.forever(lambda: [(WorkerTarget(1), port, lambda: None)]))
-        await asyncio.sleep(0.3)
+        for _ in range(600):  # polled, up to 30 s: the probe connects, then waits for an answer
+            if WorkerTarget(1) in probes.probed and probes.probed[WorkerTarget(1)].waiting:
+                break
+            await asyncio.sleep(0.05)
         assert probes.probed[WorkerTarget(1)].waiting  # connected, waiting for an answer
         prober.cancel()
         await asyncio.gather(prober, return_exceptions=True)

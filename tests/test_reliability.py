@@ -1,8 +1,9 @@
 """What a tab may send to the app (app.serve.guard) and what the others see meanwhile: forged, malformed, oversized,
 too fast. Scripted websocket tabs (testkit/scripted.py) speak viser's protocol to an in-process App.
 
-The floods' timings are benchmarks (benchmarks/flood.py); here only the bystander check the issue asks
-for: a tab on the same worker keeps >= 0.95x real time while another floods it with forged clicks.
+No timings: a refusal is seen (a notification, a log line) or a later message of the same tab applies (a tab's
+messages are taken in order, so the earlier ones were taken by then). The floods' figures, a bystander's real-time
+factor among them, are benchmarks/flood.py's.
 """
 
 from __future__ import annotations
@@ -61,15 +62,19 @@ def opened_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
         if a.shared:
             yield tab, a.sessions["shared"]
             return
-        deadline = time.monotonic() + 20
-        while not set(a.sessions) - before and time.monotonic() < deadline:
-            time.sleep(0.05)
-        (key,) = set(a.sessions) - before
+        (key,) = wait_for(lambda: set(a.sessions) - before, 20, "its session")
         yield tab, a.sessions[key]
 
 
-def settle(seconds: float = 0.4) -> None:
-    time.sleep(seconds)
+def view_of(a: App, s: Any) -> Any:
+    """The view (app.page.view.View) that shows session ``s``."""
+    return next(v for v in a.views.values() if v.session is s)
+
+
+def runs_on(s: Any, seconds: float = 0.2, timeout: float = 20.0) -> None:
+    """Session ``s`` advances by ``seconds`` of simulated time (within a generous ``timeout`` of wall clock)."""
+    t0 = s.t
+    wait_for(lambda: s.t > t0 + seconds, timeout, f"the session to run {seconds} s on")
 
 
 # ----------------------------------------------------------------------------- only values, of the widget's type
@@ -80,12 +85,10 @@ def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: A
         with caplog.at_level(logging.WARNING, logger="vpp-app"):
             tab.send(update(speed, update_cb=[], sync_cb=None))
             tab.send(update(speed, value=0.5, min=-1e9))  # a value with a forged bound: refused as a whole
-            settle()
+            wait_for(lambda: caplog.text.count("a tab sets only values") >= 2, 10, "both refusals")
         assert s.speed == 1.0
-        assert "a tab sets only values" in caplog.text
         tab.send(update(speed, value=0.5))
-        settle()
-        assert s.speed == 0.5  # the widget still works
+        wait_for(lambda: s.speed == 0.5, 10, "the value")  # the widget still works
 
 
 @pytest.mark.slow
@@ -93,11 +96,10 @@ def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App
     """--shared: a forged {"update_cb": ...} used to make the shared slider ignore every tab until restart."""
     with opened_tab(shared) as (a, s), opened_tab(shared) as (b, _):
         speed = a.tab.uuid[SPEED]
-        a.send(update(speed, update_cb=[], _impl=None))
-        settle()
+        a.send(update(speed, update_cb=[], _impl=None), update(speed, value=0.5))
+        wait_for(lambda: s.speed == 0.5, 10, "A's value after its forged message")
         b.send(update(speed, value=1.5))
-        settle()
-        assert s.speed == 1.5
+        wait_for(lambda: s.speed == 1.5, 10, "B's value")
 
 
 @pytest.mark.parametrize(
@@ -126,16 +128,19 @@ def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
     with opened_tab(app) as (tab, s):
         u = tab.tab.uuid
         target, robot = s.target, s.robot_name
+
+        def notified(text: str) -> Any:
+            return tab.wait_for(lambda t: any(text in b for _, b in t.notifications), 10, f"the notification {text!r}")
+
         tab.send(update(u["target p_df [m]"], value=[0.1, 0.2]))  # two of three
-        settle(1.1)
+        notified("takes 3 values")
+        time.sleep(guard.NOTIFY_EVERY_S)  # the stimulus's spacing: a tab is notified at most once per NOTIFY_EVERY_S
         tab.send(update(u["robot"], value="a robot that does not exist"))  # not one of the dropdown's options
-        settle(1.1)
-        tab.send(update(u["Spring obstacle"], value="yes"))  # a click is True
-        settle()
+        notified("has no option")
+        tab.send(update(u["Spring obstacle"], value="yes"), update(u[SPEED], value=0.5))  # a click is True
+        wait_for(lambda: s.speed == 0.5, 10, "the value sent after the forged click")
         assert s.target == target and s.robot_name == robot
         assert not any(isinstance(d, SpringObstacle) for d in s.sim.disturbances)
-        bodies = " | ".join(b for _, b in tab.tab.notifications)
-        assert "takes 3 values" in bodies and "has no option" in bodies
 
 
 @pytest.mark.slow
@@ -151,12 +156,12 @@ def test_a_disabled_widget_takes_no_value(app: App) -> None:
 def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
     with opened_tab(app) as (a, sa), opened_tab(app) as (b, sb):
         assert a.tab.uuid[SPEED] != b.tab.uuid[SPEED]
-        b.send(update(a.tab.uuid[SPEED], value=0.3))  # B forges A's widget
-        settle()
-        assert sa.speed == 1.0 and sb.speed == 1.0
+        b.send(update(a.tab.uuid[SPEED], value=0.3), update(b.tab.uuid[SPEED], value=0.7))  # B forges A's widget, then its own
+        wait_for(lambda: sb.speed == 0.7, 10, "B's own value")
+        assert sa.speed == 1.0
         a.send(update(a.tab.uuid[SPEED], value=0.3))
-        settle()
-        assert sa.speed == 0.3 and sb.speed == 1.0  # tabs are isolated
+        wait_for(lambda: sa.speed == 0.3, 10, "A's value")
+        assert sb.speed == 0.7  # tabs are isolated
 
 
 @pytest.mark.slow
@@ -168,7 +173,8 @@ def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
         unit("direction", (1e308, 1e308, 1e308))
     with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid["pulse direction"], value=[1e308, 1e308, 1e308]))
-        settle()
+        panel = view_of(app, s).own_panel
+        wait_for(lambda: tuple(panel.direction.value) == (1e308, 1e308, 1e308), 10, "the direction")
         tab.send(click(tab.tab.uuid["Push along direction"]))
         tab.wait_for(lambda t: any("too large" in b for _, b in t.notifications), 10, "the refusal")
         assert not any(isinstance(d, Pulse) for d in s.sim.disturbances)
@@ -178,10 +184,10 @@ def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
 @pytest.mark.slow
 def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCaptureFixture) -> None:
     """A string of 60 kB (under the size limit) as a slider value, 50 times: a few short lines, not 3 MB of log."""
-    with opened_tab(app) as (tab, _):
+    with opened_tab(app) as (tab, s):
         with caplog.at_level(logging.INFO):
-            tab.send(*[update(tab.tab.uuid[SPEED], value="x" * 60_000)] * 50)
-            settle(1.0)
+            tab.send(*[update(tab.tab.uuid[SPEED], value="x" * 60_000)] * 50, update(tab.tab.uuid[SPEED], value=0.5))
+            wait_for(lambda: s.speed == 0.5, 20, "the good value sent after the 50")
         text = caplog.text
         assert "refused" in text
         assert len(text) < 50 * 400  # at most a few hundred bytes per refusal, and most are not logged
@@ -194,12 +200,9 @@ def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
         a.send(update(a.tab.uuid[SPEED], value="x" * (guard.MAX_MESSAGE_BYTES + 1)))
         a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
         assert "1009" in str(a.tab.closed)
-        t0 = sb.t
-        settle(0.5)
-        assert sb.t > t0  # the other tab's session runs on
+        runs_on(sb)  # the other tab's session runs on
         b.send(update(b.tab.uuid[SPEED], value=0.5))
-        settle()
-        assert sb.speed == 0.5
+        wait_for(lambda: sb.speed == 0.5, 10, "the other tab's value")
 
 
 @pytest.mark.slow
@@ -207,9 +210,7 @@ def test_malformed_msgpack_closes_only_its_sender(app: App) -> None:
     with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
         a.send(b"\xc1\xff not msgpack")
         a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
-        t0 = sb.t
-        settle(0.5)
-        assert sb.t > t0
+        runs_on(sb)
 
 
 @pytest.mark.slow
@@ -217,8 +218,8 @@ def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
         tab.send(update(tab.tab.uuid[SPEED], value=0.5))
-        settle()
-        assert s.speed == 0.5 and tab.tab.closed is None
+        wait_for(lambda: s.speed == 0.5, 10, "the value after them")
+        assert tab.tab.closed is None
 
 
 # ----------------------------------------------------------------------------- how fast
@@ -259,9 +260,8 @@ def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
         view1.publish = publish_and_close  # type: ignore[method-assign]
         wait_for(lambda: closed, what="the mid-tick close")
         t0, ticks0 = s1.t, app.ticks
-        time.sleep(1.0)
+        wait_for(lambda: app.ticks > ticks0 + 10 and s1.t > t0 + 0.5, 30, "ten ticks and half a second of the run")
         assert app._thread is not None and app._thread.is_alive(), "the ticker died"
-        assert app.ticks > ticks0 + 10 and s1.t > t0 + 0.5, (app.ticks - ticks0, s1.t - t0)
 
 
 def test_fair_share_slows_only_the_sessions_over_their_share() -> None:
@@ -278,19 +278,15 @@ def test_fair_share_slows_only_the_sessions_over_their_share() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("label, values", [("Spring obstacle", None), ("robot", "ur5,paper")])
-def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: str, values: str | None) -> None:
+def test_a_bystander_runs_on_while_another_tab_floods(app: App, label: str, values: str | None) -> None:
     """The issue's attack: 10,000 forged "Spring obstacle" clicks from one tab (another process); and 10,000 robot
-    menu changes (a scene rebuild each). The other tab on this App (same process, same ticker) keeps >= 0.95x real
-    time over the 8 s after the flood starts (measured)."""
+    menu changes (a scene rebuild each). While the forger is still connected, the other tab on this App (same process,
+    same ticker) sees its run go on: its session advances a second and its page (the status line) shows it; a
+    value it sends applies. How close to real time the bystander stays is benchmarks/flood.py's figure (--floods
+    obstacle,robot; it asks >= 0.95x)."""
     with opened_tab(app) as (bystander, s):
         forger = None
         try:
-            settle(1.0)
-            w0, t0 = time.perf_counter(), s.t
-            time.sleep(3.0)
-            baseline = (s.t - t0) / (time.perf_counter() - w0)
-            if baseline < 0.95:  # other work on this machine: what the flood does cannot be told apart
-                pytest.skip(f"without a flood the bystander ran at {baseline:.3f}x real time: the machine is too loaded to measure")
             forger = subprocess.Popen(
                 [sys.executable, "-m", "testkit.scripted", "flood", ws_url(app), label, "10000", *([values] if values else [])],
                 stdout=subprocess.PIPE,
@@ -298,11 +294,12 @@ def test_a_bystander_keeps_real_time_while_another_tab_floods(app: App, label: s
             )
             assert forger.stdout is not None
             assert forger.stdout.readline().startswith("flooding")
-            w0, t0 = time.perf_counter(), s.t
-            time.sleep(8.0)
-            w1, t1 = time.perf_counter(), s.t
-            ratio = (t1 - t0) / (w1 - w0)
-            assert ratio >= 0.95, f"the bystander ran at {ratio:.3f}x real time during the flood"
+            shown = len(bystander.tab.sim)
+            runs_on(s, 1.0, 60.0)
+            bystander.wait_for(lambda t: len(t.sim) > shown + 1 and t.sim[-1][1] > t.sim[shown][1], 30, "its page to show the run")
+            bystander.send(update(bystander.tab.uuid[SPEED], value=0.5))
+            wait_for(lambda: s.speed == 0.5, 30, "the bystander's value during the flood")
+            assert forger.poll() is None, "the forger left before the checks: nothing was measured beside it"
         finally:
             if forger is not None:
                 forger.kill()
@@ -328,9 +325,7 @@ def test_idle_sockets_do_not_block_a_real_tab(app: App) -> None:
     idle = [socket.create_connection(("127.0.0.1", app.server.get_port()), timeout=5) for _ in range(200)]
     try:
         with opened_tab(app) as (_, s):
-            t0 = s.t
-            settle(0.5)
-            assert s.t > t0
+            runs_on(s)
     finally:
         for c in idle:
             c.close()
@@ -343,6 +338,7 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -
     before = set(app.sessions)
     add = app._add_view
     seen: list[Any] = []
+    built: list[Any] = []
 
     def add_after_the_tab_closed(key: Any, scope: Any, session: Any) -> None:
         seen.append(key)
@@ -350,13 +346,13 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -
         assert app.server is not None
         wait_for(lambda: key not in app.server.get_clients(), 10.0, "the server forgetting the tab")
         add(key, scope, session)
+        built.append(key)
 
     app._add_view = add_after_the_tab_closed  # type: ignore[method-assign]
     try:
         tab = TabThread(ws_url(app)).start()
-        wait_for(lambda: seen, 20.0, "the connect callback")
-        time.sleep(0.5)
-        assert set(app.sessions) == before, "the closed tab's session was kept (and ticked forever)"
+        wait_for(lambda: built, 30.0, "the connect callback to build the view")
+        wait_for(lambda: set(app.sessions) == before, 10.0, "no session left: the closed tab's session was kept (and ticked forever)")
     finally:
         app._add_view = add  # type: ignore[method-assign]
         tab.stop()
@@ -368,10 +364,7 @@ def test_connect_churn_frees_the_sessions(app: App) -> None:
     for _ in range(30):
         with TabThread(ws_url(app)).start() as tab:
             tab.wait_for(lambda t: t.received > 0, 20, "the first frame")
-    deadline = time.monotonic() + 10
-    while len(app.sessions) > before and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert len(app.sessions) == before
+    wait_for(lambda: len(app.sessions) == before, 20, "every session to be freed")
 
 
 @pytest.mark.slow
@@ -474,7 +467,7 @@ def test_the_latest_gains_are_checked_once_while_one_computes_and_the_asker_pays
 
     def slow(key: checks.Key) -> Any:
         inside.set()
-        gate.wait(5)
+        gate.wait(60)
         assert key.gains is not None
         done.append(key.gains.k)
         t0 = time.thread_time()
@@ -493,9 +486,8 @@ def test_the_latest_gains_are_checked_once_while_one_computes_and_the_asker_pays
         c.want(key(0.51), payer("10.0.0.1"))
         assert inside.wait(5)
         for k in (0.61, 0.71, 0.81):  # return at once: the pool computes 0.51 meanwhile
-            t0 = time.monotonic()
             c.want(key(k), payer("10.0.0.2"))
-            assert time.monotonic() - t0 < 0.5
+            assert done == [], "want() waited for the check in flight"  # it is held at the gate until set below
         assert c.get(key(0.81)) is None  # not known yet: the readout says "checking…"
         gate.set()
         assert c.settle()
@@ -662,7 +654,7 @@ def test_viser_message_events_are_set_on_their_loop_only() -> None:
 
     thread = threading.Thread(target=loop.run_until_complete, args=(waiter(),))
     thread.start()
-    time.sleep(0.2)
+    wait_for(lambda: event._waiters, 10, "the loop's waiter")  # asyncio.Event's own list of waiters
     event.set()  # from this thread, not the loop's
     assert woke.wait(5)
     thread.join(5)
@@ -704,7 +696,7 @@ def test_a_ticks_pushes_wake_the_loop_once_and_every_buffer_is_read() -> None:
     thread = threading.Thread(target=loop.run_until_complete, args=(waiters(),))
     thread.start()
     assert ready.wait(5)
-    time.sleep(0.1)
+    wait_for(lambda: all(b.message_event._waiters for b in buffers), 10, "the loop's 20 waiters")  # asyncio.Event's own list
     with vp.wakeups_batched():
         for b in buffers:
             b.atomic_start()  # what a view's publish does, from this thread: an atomic block of pushes
@@ -782,9 +774,10 @@ def test_malformed_uuids_and_oversized_arrays_are_refused_in_one_line(app: App, 
         for _ in range(3):
             tab.send(encode({"type": "GuiUpdateMessage", "uuid": ["x"], "updates": {"value": 1}}))
             tab.send(encode({"type": "ViewerCameraMessage", **camera}))
-        settle(1.0)
+        tab.send(update(uuid_of(tab, "speed"), value=0.5))
+        wait_for(lambda: s.speed == 0.5, 10, "the value sent after them")
         t0 = s.t
-        tab.wait_for(lambda t: s.t > t0 + 0.2, 10, "the session to go on")
+        tab.wait_for(lambda t: s.t > t0 + 0.2, 20, "the session to go on")
         assert tab.tab.closed is None
     lines = [r for r in caplog.records if "malformed" in r.getMessage()]
     assert 2 <= len(lines) <= guard.LOG_BURST

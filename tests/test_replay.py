@@ -1,156 +1,24 @@
 """The recorder (viewer.replay): a recorded run -> a standalone HTML replay, and "Save replay" in the live app.
 
-A replay is opened in Chromium from ``file://`` with every request outside its folder blocked and counted:
-it must load nothing from outside, log no console error, change while it plays, and show the arm displaced at
-the pulse. Displaced is a comparison of pixels at the same instant against a replay of the same run without
-the push: identical before the push (a few pixels of antialiasing), far apart at it. The helpers here are
-shared with tests/test_site.py.
+A replay is opened in Chromium from ``file://`` and checked by tests/helpers.py's check_replay (as the site's are,
+tests/test_site.py): nothing loaded from outside, no console error, it changes while it plays, and the arm is
+displaced at the pulse against a replay of the same run without the push.
 """
 
 from __future__ import annotations
 
-import io
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from helpers import LOAD_S, Opened, check_replay, open_page, open_tab, push_button
 
 from app.live.session import Session
 from app.page.replay import replay_filename
 from testkit.scripted import wait_for
 from viewer.replay import frame_times, replay_html
 from vpp.records import Recording
-
-LOAD_S = 60.0
-SCENE = {"x": 0, "y": 0, "width": 800, "height": 540}
-"""The part of an 800x600 viewport above viser's playback bar."""
-SAME_MAX = 0.003
-"""Largest fraction of changed 2x2 blocks between two renders of the same state (antialiasing, a label's edge)."""
-MOVED_MIN = 0.005
-"""Smallest fraction of changed 2x2 blocks that counts as a visible change (about 500 blocks of 108 000)."""
-
-
-class Opened:
-    """A file opened in its own browser context, every request outside ``folder`` blocked and counted."""
-
-    def __init__(
-        self, browser: Any, path: Path, folder: Path | None = None, width: int = 800, height: int = 600, stub: str | None = None
-    ) -> None:
-        """``stub``: a subfolder whose files are answered with an empty page (a page's replay iframes, opened on their own)."""
-        self.ctx = browser.new_context(viewport={"width": width, "height": height})
-        self.page = self.ctx.new_page()
-        self.outside: list[str] = []
-        self.errors: list[str] = []
-        root = (folder or path.parent).resolve().as_uri() + "/"
-
-        def route(r: Any) -> None:
-            url = r.request.url
-            if stub is not None and url.startswith(root + stub):
-                r.fulfill(status=200, content_type="text/html", body="<!doctype html><title>stub</title>")
-            elif url.startswith((root, "data:", "blob:")):
-                r.continue_()
-            else:
-                self.outside.append(url)
-                r.abort()
-
-        self.page.route("**/*", route)
-        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
-        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
-        self.page.goto(path.resolve().as_uri())
-
-    def __enter__(self) -> Opened:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.ctx.close()
-
-
-def shot(page: Any) -> np.ndarray:
-    from PIL import Image
-
-    return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=SCENE))).convert("RGB")).astype(np.int16)
-
-
-def changed(a: np.ndarray, b: np.ndarray) -> float:
-    """The fraction of 2x2 pixel blocks whose mean colours differ by more than 40 levels in some channel.
-
-    Blocks, not pixels: viser lowers a slow page's render resolution by itself (a canvas of 700x490 for an 800x560
-    view, seen under software WebGL), and the upscaled picture moves every edge by a fraction of a pixel; the same
-    scene at two resolutions then differed in 0.2-0.3 % of its pixels, in 0.005 % of its blocks.
-    """
-    h, w = (min(a.shape[0], b.shape[0]) // 2) * 2, (min(a.shape[1], b.shape[1]) // 2) * 2
-
-    def blocks(x: np.ndarray) -> np.ndarray:
-        return x[:h, :w].reshape(h // 2, 2, w // 2, 2, x.shape[2]).mean(axis=(1, 3))
-
-    return float((np.abs(blocks(a) - blocks(b)).max(axis=2) > 40).mean())
-
-
-def player_time(page: Any) -> float:
-    return float(page.locator("input").first.input_value() or "nan")
-
-
-def loaded(opened: Opened) -> None:
-    """Wait until the player shows its time box and has played a little."""
-    page = opened.page
-    page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
-    page.locator("input").first.wait_for(timeout=LOAD_S * 1000)
-    wait_for(lambda: player_time(page) > 0.0, LOAD_S, "the replay to play")
-    page.add_style_tag(content="#vpp-overlay { display: none; }")  # the scene alone is compared (its x(t) differs by run)
-    time.sleep(1.0)  # the scene fades in
-
-
-def seek(page: Any, t: float) -> np.ndarray:
-    """Pause the player at ``t`` (its time box) and return the rendered scene."""
-    box = page.locator("input").first
-    if not page.evaluate("window.__vppPaused === true"):  # a playing player re-renders its time box every frame
-        page.locator("canvas").last.click(position={"x": 5, "y": 5})  # focus off the inputs: the space bar pauses
-        page.keyboard.press("Space")
-        page.evaluate("window.__vppPaused = true")
-    box.fill(f"{t:.2f}")
-    wait_for(lambda: abs(player_time(page) - t) < 0.06, 10.0, f"the player at t = {t}")
-    return settled(page)
-
-
-def settled(page: Any, timeout: float = 8.0) -> np.ndarray:
-    """The scene once two renders 0.3 s apart agree (software WebGL takes a moment to draw a new state)."""
-    last = shot(page)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        time.sleep(0.3)
-        now = shot(page)
-        if changed(last, now) < 1e-4:
-            return now
-        last = now
-    return last
-
-
-def check_replay(browser: Any, path: Path, reference: Path, before: float, pulse: float, folder: Path | None = None) -> dict[str, float]:
-    """The checks of a replay against the replay of the same run without the push (player times ``before`` the push and at
-    its ``pulse``): nothing from outside, no console error, it moves while playing, same scene before the push, the arm
-    displaced at it. Returns the measured fractions."""
-    out: dict[str, float] = {}
-    frames = {}
-    for name, p in (("replay", path), ("reference", reference)):
-        with Opened(browser, p, folder) as o:
-            loaded(o)
-            if name == "replay":
-                a = shot(o.page)
-                time.sleep(1.0)
-                out["playing"] = changed(a, shot(o.page))
-            frames[name] = (seek(o.page, before), seek(o.page, pulse))
-            assert not o.outside, f"{p.name} requested outside its folder: {o.outside[:5]}"
-            assert not o.errors, f"{p.name} logged console errors: {o.errors[:5]}"
-    out["before"] = changed(frames["replay"][0], frames["reference"][0])
-    out["pulse"] = changed(frames["replay"][1], frames["reference"][1])
-    print(f"{path.name} against {reference.name}: fraction of the scene's 2x2 blocks changed {out}")
-    assert out["playing"] > MOVED_MIN, f"{path.name}: the scene did not change in 1 s of playing ({out})"
-    assert out["before"] < SAME_MAX, f"{path.name}: before the push it differs from the run without it ({out})"
-    assert out["pulse"] > MOVED_MIN and out["pulse"] > 5 * out["before"], f"{path.name}: the arm is not displaced at the pulse ({out})"
-    return out
-
 
 # ---------------------------------------------------------------------- the recorder, headless
 
@@ -216,8 +84,6 @@ def test_the_session_hands_out_copies_of_both_lanes() -> None:
 
 @pytest.mark.slow
 def test_save_replay_downloads_a_replay_of_the_tab_that_plays_offline(browser: Any, app: Any, tmp_path: Path) -> None:
-    from test_app_browser import open_page, open_tab, push_button
-
     ctx, page, session = open_page(browser, app)
     with ctx:
         wait_for(lambda: session.t > 1.0, 20.0, "a second of the run")

@@ -3,9 +3,9 @@ in Chromium from ``file://`` with every request outside the folder blocked and c
 
 Every page renders its math (MathML, no raw ``$``), logs no console error and loads nothing from outside; every
 local link (anchors included) resolves in the folder; the replays of lesson 2 and of Fig. 5 play and show the arm
-displaced at the pulse (pixels compared at the same instant with a replay of the same run without the push, as
-in tests/test_replay.py); an answer box grades what is typed by lessons.exercises' rule; the index's search finds
-pages, sections and glossary terms.
+displaced at the pulse (pixels compared at the same instant with a replay of the same run without the push:
+tests/helpers.py's check_replay, as for tests/test_replay.py); an answer box grades what is typed by lessons.exercises'
+rule; the index's search finds pages, sections and glossary terms.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from test_replay import Opened, check_replay
+from helpers import Opened, check_replay
 
 from lessons import site as S
 from lessons.exercises import Exercise, right
