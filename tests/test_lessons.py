@@ -6,7 +6,6 @@ import re
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 from types import ModuleType
 
@@ -15,7 +14,7 @@ import pytest
 from lessons import LESSONS, catalog, load, modules
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
 from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, repo_path, source, stale, unit, unmarked_decimals, write_figures
-from testkit.scripted import free_port, lean
+from testkit.scripted import free_port, lean, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -159,17 +158,21 @@ def _wait_port_free(port: int, timeout: float = 10.0) -> bool:
     was connected, because the closed connections sit in TIME_WAIT; what matters
     is that the server stopped listening.
     """
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
+
+    def refused() -> bool:
         try:
             with socket.create_connection(("127.0.0.1", port), timeout=1.0):
-                pass
+                return False
         except ConnectionRefusedError:
             return True
         except OSError:
-            pass
-        time.sleep(0.1)
-    return False
+            return False
+
+    try:
+        wait_for(refused, timeout, f"nothing to listen on port {port}")
+    except AssertionError:
+        return False
+    return True
 
 
 @pytest.mark.slow
