@@ -228,7 +228,8 @@ def test_robot_and_compare_toggling_beside_an_honest_tab(app: Any) -> None:
         honest.wait_for(lambda t: len(t.sim) >= 2, 30, "the honest tab's session")
         wait_for(lambda: set(app.views) - before, 30, "the honest tab's view")
         mine = set(app.views) - before
-        toggler = subprocess.Popen([sys.executable, "-m", "testkit.scripted", "toggle", url, "8", "30"], stdout=subprocess.PIPE, text=True)
+        toggle = [sys.executable, "-m", "testkit.scripted", "toggle", url, "8", "30"]
+        toggler = subprocess.Popen(toggle, cwd=ROOT, stdout=subprocess.PIPE, text=True)
         try:
             assert toggler.stdout is not None and toggler.stdout.readline().startswith("toggling")
             t1 = time.monotonic()

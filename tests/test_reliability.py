@@ -289,6 +289,7 @@ def test_a_bystander_runs_on_while_another_tab_floods(app: App, label: str, valu
         try:
             forger = subprocess.Popen(
                 [sys.executable, "-m", "testkit.scripted", "flood", ws_url(app), label, "10000", *([values] if values else [])],
+                cwd=HERE.parent,  # the checkout's root: testkit is not installed
                 stdout=subprocess.PIPE,
                 text=True,
             )
