@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_app_browser import LOAD_S, label_of, open_page, pause, push_button, slider_id, wait_for
+from helpers import LOAD_S, label_of, open_page, pause, push_button, slider_id
 
 from app.page.plots import X_TITLE
-from app.scripted import free_port, lean
 from app.serve.server import App
+from testkit.scripted import free_port, lean, wait_for
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here drives a real Chromium on a running app
+pytestmark = pytest.mark.slow  # every test here drives a real Chromium on a running app
 
 V_TITLE = "potential V(x)"
 TABBED = {  # control label -> the tab it is folded in (None: always shown)

@@ -1,7 +1,7 @@
 """The app's one port (app.serve.front): token, health, lesson pages routed, the tab limit, supervised workers,
 and nothing left behind after any process of the app is killed.
 
-A Front starts real worker processes (``python -m app --worker``); scripted tabs (app/scripted.py) speak
+A Front starts real worker processes (``python -m app --worker``); scripted tabs (testkit/scripted.py) speak
 viser's protocol through it.
 """
 
@@ -14,16 +14,15 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-from app.scripted import TabThread, click, free_port, get, lean, port_is_free, update, wait_for
 from app.serve.front import Front
+from testkit.scripted import TabThread, click, free_port, get, lean, port_is_free, update, wait_for
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # every test here starts the front (python -m app: worker and lesson processes)
+pytestmark = pytest.mark.slow  # every test here starts the front (python -m app: worker and lesson processes)
 
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = "s3cret-classroom"
@@ -60,7 +59,7 @@ def live_tab(port: int, path: str = "/", headers: dict[str, str] | None = None, 
     return tab
 
 
-wait_until = wait_for  # the suite's one poller (app.scripted)
+wait_until = wait_for  # the suite's one poller (testkit.scripted)
 
 
 # ----------------------------------------------------------------------------- token and health
@@ -327,10 +326,11 @@ def test_killing_any_process_of_the_app_leaves_nothing_behind(running_app: tuple
     proc.wait(timeout=30)
     wait_until(lambda: not any(running(p) for p in everything), 15, "every process of the app to end")
     # a socket outlives its last process by the kernel's teardown; a process that survived would hold it for good
-    deadline = time.monotonic() + 10.0
-    while (left_ports := listening_ports_of_anyone(ports)) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not left_ports, f"ports still listening 10 s after every process ended: {left_ports}, by {owners(left_ports)}"
+    try:
+        wait_until(lambda: not listening_ports_of_anyone(ports), 10.0, "the ports to close")
+    except AssertionError:
+        left = listening_ports_of_anyone(ports)
+        raise AssertionError(f"ports still listening 10 s after every process ended: {left}, by {owners(left)}") from None
     print(f"{victim}: 0 of {len(everything)} processes and 0 of {len(ports)} listening ports left")
 
 
@@ -386,7 +386,10 @@ def test_a_stopped_prober_ends_its_probes_in_flight() -> None:
     async def stop_mid_probe() -> list[asyncio.Task[object]]:
         probes = Probes()
         prober = asyncio.create_task(probes.forever(lambda: [(WorkerTarget(1), port, lambda: None)]))
-        await asyncio.sleep(0.3)
+        for _ in range(600):  # polled, up to 30 s: the probe connects, then waits for an answer
+            if WorkerTarget(1) in probes.probed and probes.probed[WorkerTarget(1)].waiting:
+                break
+            await asyncio.sleep(0.05)
         assert probes.probed[WorkerTarget(1)].waiting  # connected, waiting for an answer
         prober.cancel()
         await asyncio.gather(prober, return_exceptions=True)

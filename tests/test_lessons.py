@@ -6,16 +6,15 @@ import re
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 from types import ModuleType
 
 import pytest
 
-from app.scripted import free_port, lean
 from lessons import LESSONS, catalog, load, modules
 from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
 from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, repo_path, source, stale, unit, unmarked_decimals, write_figures
+from testkit.scripted import free_port, lean, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -159,17 +158,21 @@ def _wait_port_free(port: int, timeout: float = 10.0) -> bool:
     was connected, because the closed connections sit in TIME_WAIT; what matters
     is that the server stopped listening.
     """
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
+
+    def refused() -> bool:
         try:
             with socket.create_connection(("127.0.0.1", port), timeout=1.0):
-                pass
+                return False
         except ConnectionRefusedError:
             return True
         except OSError:
-            pass
-        time.sleep(0.1)
-    return False
+            return False
+
+    try:
+        wait_for(refused, timeout, f"nothing to listen on port {port}")
+    except AssertionError:
+        return False
+    return True
 
 
 @pytest.mark.slow
@@ -200,10 +203,9 @@ def test_lesson_page_serves_its_text_and_live_numbers(browser: object) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_pages_build_headless() -> None:
     """Every lesson page builds for a tab (a scripted one: widgets, plots, the arm) and stops cleanly without a browser."""
-    from app.scripted import TabThread, wait_for
+    from testkit.scripted import TabThread, wait_for
 
     for module in modules():
         port = free_port()
