@@ -9,7 +9,7 @@ send what a page sends (a click, a value) or what a forged page could.
 :class:`TabThread` runs one in a thread of its own for synchronous tests.
 
 It is a client: it imports nothing of the server (viser's camera message is
-named in viewer.viser_private, the one home of viser's private names).
+named in app.serve.viser_hooks, the one home of viser's private names).
 
 :data:`CHROMIUM` and :data:`CHROMIUM_ARGS`: the real browser the tests and benchmarks/page.py drive (Debian's
 Chromium through Playwright, whose own download does not work here). :data:`LEAN_ARGS` and :func:`lean` make its
@@ -36,7 +36,7 @@ import websockets
 import websockets.asyncio.client
 import zstandard
 
-from viewer.viser_private import ViewerCameraMessage
+from app.serve.viser_hooks import ViewerCameraMessage
 
 CAMERA = ViewerCameraMessage(
     wxyz=(1.0, 0.0, 0.0, 0.0), position=(1.5, -1.1, 1.1), fov=1.0, near=0.01, far=100.0,

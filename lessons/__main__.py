@@ -10,8 +10,8 @@ from importlib import resources
 from pathlib import Path
 
 from lessons import LESSONS, load
-from lessons._page import lesson_main, run_check
 from lessons._text import FIGURE_DIR, fill, write_figures
+from lessons.kit import lesson_main, run_check
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 from types import ModuleType
 
 from lessons._claims import CheckFailed
+from lessons._page import ServerFactory, plain_server, start_page
 from lessons.exercises import Exercise, by_key, right, verdict
 
 SITE_URL_ENV = "VPP_SITE_URL"
@@ -78,10 +79,8 @@ def answer(exercises: Sequence[Exercise], key: str, typed: str) -> int:
     return 0 if right(known[key], typed) else 1
 
 
-def lesson_main(module: ModuleType, argv: Sequence[str] | None = None) -> int:
-    """The command line of one lesson (see the module's docstring)."""
-    from lessons._page import start_page
-
+def lesson_main(module: ModuleType, argv: Sequence[str] | None = None, server_factory: ServerFactory = plain_server) -> int:
+    """The command line of one lesson (see the module's docstring); its page is served on ``server_factory``'s server."""
     parser = argparse.ArgumentParser(prog=f"python -m {module.__name__}", description=f"Lesson {module.NUMBER}: {module.TITLE}")
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="run the lesson's experiment headless and assert its claims")
@@ -107,7 +106,7 @@ def lesson_main(module: ModuleType, argv: Sequence[str] | None = None) -> int:
         return 0
     if args.answer:
         return answer(exercises, *args.answer)
-    page = start_page(module, args.host, args.port, args.site_url)
+    page = start_page(module, args.host, args.port, args.site_url, server_factory)
     print(f"Lesson {module.NUMBER}: {module.TITLE} -> http://{args.host}:{page.port}  (Ctrl-C to stop)", flush=True)
 
     def _terminate(signum: int, frame: object) -> None:

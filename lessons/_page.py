@@ -2,11 +2,12 @@
 
 A lesson module defines NUMBER, TITLE, MARKDOWN (a file name next to it), ``check() -> list[str]`` (raises
 :class:`CheckFailed`), ``build(page)`` (adds its widgets to a :class:`Page`) and, optionally, ``EXERCISES``
-(lessons.exercises). ``build`` runs once per tab, when the tab connects (viser's per-client GUI and scene, as the
-demonstrator's tabs): student A's slider is never student B's. A tab's computations run in its own worker threads,
+(lessons.exercises); it imports what it uses from lessons.kit, the lessons' public kit. ``build`` runs once per
+tab, when the tab connects (viser's per-client GUI and scene, as the demonstrator's tabs): student A's slider is
+never student B's. A tab's computations run in its own worker threads,
 one at a time per tab (they share the tab's Robot), at most COMPUTE_SLOTS at once in the process, never in viser's
 event loop: a tab that starts lesson 7's bisections slows no other tab's widgets. The terminal side
-(``--check``, ``--exercises``, ``--answer``) is lessons._cli's.
+(``--check``, ``--exercises``, ``--answer``) is lessons._cli's, which imports this module (never the other way).
 """
 
 from __future__ import annotations
@@ -24,13 +25,12 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from lessons._claims import CheckFailed, Claims, Lines
 from lessons._text import live_links, render_html, source
 from lessons.exercises import Exercise, verdict
 from viewer.scene import plain_lighting
 from viewer.style import style_html
 
-__all__ = ["CheckFailed", "Claims", "Lines", "Page", "LessonServer", "start_page", "lesson_main", "run_check", "markdown_text"]
+__all__ = ["Page", "LessonServer", "ServerFactory", "plain_server", "start_page", "markdown_text", "downsample"]
 
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#7f7f7f")
 MAX_POINTS = 600
@@ -308,13 +308,31 @@ class Page:
             a.stop(wait)
 
 
-class LessonServer:
-    """A lesson's viser server: a :class:`Page` built for every tab that connects, stopped when it leaves."""
+ServerFactory = Callable[[str, int], viser.ViserServer]
+"""Makes a lesson page's viser server from (host, port): :func:`plain_server`, or one of the caller's (the app's
+installs its guard on the server it makes, app.serve.lessons)."""
 
-    def __init__(self, module: ModuleType, host: str = "127.0.0.1", port: int = 8080, site_url: str | None = None) -> None:
+
+def plain_server(host: str, port: int) -> viser.ViserServer:
+    """A viser server as viser makes it (quiet): the lesson's own command line serves with this."""
+    return viser.ViserServer(host=host, port=port, verbose=False)
+
+
+class LessonServer:
+    """A lesson's viser server (``server_factory(host, port)``'s): a :class:`Page` built for every tab that connects,
+    stopped when it leaves."""
+
+    def __init__(
+        self,
+        module: ModuleType,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        site_url: str | None = None,
+        server_factory: ServerFactory = plain_server,
+    ) -> None:
         self.module = module
         self.site_url = site_url
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.server = server_factory(host, port)
         plain_lighting(self.server.scene)
         self.tabs: dict[int, Page] = {}
         self.errors: list[str] = []
@@ -351,18 +369,13 @@ class LessonServer:
         self.server.stop()
 
 
-def start_page(module: ModuleType, host: str = "127.0.0.1", port: int = 8080, site_url: str | None = None) -> LessonServer:
-    """Serve the lesson's page (non-blocking; each tab gets its own page when it connects); ``stop()`` frees the port."""
-    return LessonServer(module, host, port, site_url)
-
-
-def run_check(module: ModuleType) -> int:
-    from lessons._cli import run_check as run
-
-    return run(module)
-
-
-def lesson_main(module: ModuleType, argv: Sequence[str] | None = None) -> int:
-    from lessons._cli import lesson_main as main
-
-    return main(module, argv)
+def start_page(
+    module: ModuleType,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    site_url: str | None = None,
+    server_factory: ServerFactory = plain_server,
+) -> LessonServer:
+    """Serve the lesson's page (non-blocking; each tab gets its own page when it connects) on the server
+    ``server_factory(host, port)`` makes; ``stop()`` frees the port."""
+    return LessonServer(module, host, port, site_url, server_factory)

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import brentq
 
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter
 from vpp.experiments import paper_pulse, pulse_experiment, threshold

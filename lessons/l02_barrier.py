@@ -11,8 +11,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.optimize import brentq
 
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from vpp.controllers import VPPGains
 from vpp.errors import FunnelViolation, SimulationDiverged
 from vpp.experiments import paper_pulse

@@ -9,8 +9,8 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from vpp.transformation import C_H, H_M, T, T_prime, V, h, h_prime
 
 NUMBER = 3

@@ -9,8 +9,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import balance, invariant_set, invariant_set_numeric, max_disturbance, max_disturbance_with_ks
 from vpp.performance import Performance

@@ -10,8 +10,8 @@ import numpy as np
 import viser.transforms as vtf
 from matplotlib.figure import Figure
 
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from vpp.experiments import pulse_experiment
 from vpp.robot import Robot, load
 from vpp.simulation import run

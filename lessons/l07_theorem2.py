@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from vpp.controllers import VPPGains
 from vpp.experiments import DURATIONS_S, Threshold, paper_pulse, pulse_experiment, threshold, threshold_by_duration
 from vpp.invariant_set import max_disturbance, max_disturbance_with_ks

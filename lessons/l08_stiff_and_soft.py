@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from vpp.controllers import STIFF, VPPGains
 from vpp.disturbances import Pulse, SpringObstacle
 from vpp.experiments import paper_pulse, pulse_experiment, wall_experiment

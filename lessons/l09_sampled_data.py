@@ -12,8 +12,8 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
 from lessons._between import TRACE_SECONDS, TRACE_SUBSTEPS, between_figure, envelope, measured_growth, traced
-from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
+from lessons.kit import Claims, Page, lesson_main
 from lessons.l02_barrier import attempt
 from vpp.controllers import VPPGains
 from vpp.errors import FunnelViolation, SimulationDiverged

@@ -1,5 +1,6 @@
 """The architecture as a contract: the packages point one way, app/'s layers likewise, no import cycles, and
-private APIs of dependencies in one module only (viewer/viser_private.py).
+private APIs of dependencies only in the two modules that say why (viewer/viser_private.py: the drawing's;
+app/serve/viser_hooks.py: the server's).
 
 The packages, lowest first: vpp (the library: no viser, no app, no lessons) <- viewer (the viser drawing that the
 app's pages, the lesson pages and the replays share) <- lessons (never the app) <- app (it serves the lessons).
@@ -22,7 +23,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("app", "lessons", "viewer", "vpp")
-PRIVATE_HOME = "viewer/viser_private.py"
+PRIVATE_HOMES = ("viewer/viser_private.py", "app/serve/viser_hooks.py")
+"""The modules that reach into private APIs of viser and Pinocchio, each saying why and what public API would do."""
 
 
 def sources(*packages: str) -> Iterator[Path]:
@@ -37,19 +39,29 @@ def module_name(path: Path) -> str:
     return ".".join(parts)
 
 
+def _package(path: Path) -> str:
+    return module_name(path) if path.name == "__init__.py" else module_name(path).rpartition(".")[0]
+
+
+def _from(node: ast.ImportFrom, package: str) -> str:
+    """The absolute name of the module a ``from ... import`` reads (a relative one resolved against ``package``)."""
+    base = node.module or ""
+    if node.level:
+        up = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+        base = ".".join([*up, base] if base else up)
+    return base
+
+
 def imports(path: Path) -> set[str]:
     """Every module ``path`` imports (absolute names; a relative import resolved against its package)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    package = module_name(path) if path.name == "__init__.py" else module_name(path).rpartition(".")[0]
+    package = _package(path)
     found: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                up = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                base = ".".join([*up, base] if base else up)
+            base = _from(node, package)
             found.add(base)
             found.update(f"{base}.{alias.name}" for alias in node.names)  # `from app.live import session`
         elif isinstance(node, (ast.List, ast.Tuple)):  # [sys.executable, "-m", "app.serve.lessons", ...]
@@ -143,28 +155,69 @@ def test_a_layer_imports_only_the_layers_below_it(path: Path) -> None:
         assert not bad, f"{path.name} (page) imports {sorted(bad)}"
 
 
-def test_no_import_cycle_between_the_modules_of_the_app() -> None:
-    """The module import graph of app/ (every import, wherever written) has no cycle."""
-    modules = {module_name(p): p for p in sources("app")}
-    graph = {m: {i for i in imports(p) if i in modules and i != m} for m, p in modules.items()}
-    # a package's __init__ imported as a prefix of `from app.live import session` is not an edge to itself
+def import_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """A cycle of ``graph`` (module -> the modules it imports), as the path that closes it; None if it has none."""
     state: dict[str, int] = {}
     stack: list[str] = []
 
-    def visit(m: str) -> None:
+    def visit(m: str) -> list[str] | None:
         state[m] = 1
         stack.append(m)
         for n in sorted(graph[m]):
             if state.get(n) == 1:
-                raise AssertionError("import cycle: " + " -> ".join([*stack[stack.index(n) :], n]))
-            if n not in state:
-                visit(n)
+                return [*stack[stack.index(n) :], n]
+            if n not in state and (found := visit(n)) is not None:
+                return found
         stack.pop()
         state[m] = 2
+        return None
 
     for m in sorted(graph):
-        if m not in state:
-            visit(m)
+        if m not in state and (found := visit(m)) is not None:
+            return found
+    return None
+
+
+def module_graph(*packages: str) -> dict[str, set[str]]:
+    """The module import graph of ``packages`` (every import, wherever written, lazy ones included).
+
+    ``from vpp.reproduce import progress`` is an edge to the module vpp.reproduce.progress, not to the package's
+    __init__ (which Python has begun to run already when one of its modules imports a sibling so), unless the same
+    file imports a name of the __init__ itself."""
+    modules = {module_name(p): p for p in sources(*packages)}
+
+    def edges(m: str, path: Path) -> set[str]:
+        only_submodules: set[str] = set()
+        names_of: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                base = _from(node, _package(path))
+                subs = all(f"{base}.{a.name}" in modules for a in node.names)
+                (only_submodules if subs else names_of).add(base)
+        return {i for i in imports(path) if i in modules and i != m} - (only_submodules - names_of)
+
+    return {m: edges(m, p) for m, p in modules.items()}
+
+
+def test_no_import_cycle_between_the_modules_of_the_four_packages() -> None:
+    """The module import graph of vpp, viewer, lessons and app together (every import, wherever written: one inside a
+    function closes a cycle as well) has no cycle."""
+    graph = module_graph(*PACKAGES)
+    assert {"vpp", "viewer", "lessons", "app"} <= {m.split(".")[0] for m in graph}
+    cycle = import_cycle(graph)
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+def test_the_cycle_checker_sees_a_cycle() -> None:
+    """Not blind: the old lessons._cli <-> lessons._page circle (each imported the other inside a function) is one, and
+    so is any loop through several modules."""
+    assert import_cycle({"lessons._cli": {"lessons._page"}, "lessons._page": {"lessons._cli"}}) == [
+        "lessons._cli",
+        "lessons._page",
+        "lessons._cli",
+    ]
+    assert import_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) is not None
+    assert import_cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
 
 
 STDLIB_PUBLIC = {"_exit", "_replace", "_asdict", "_fields", "_make"}
@@ -173,10 +226,10 @@ STDLIB_PUBLIC = {"_exit", "_replace", "_asdict", "_fields", "_make"}
 
 def project_names() -> set[str]:
     """Every name the project itself defines (modules, functions, classes, attributes it assigns, module globals),
-    but for what viewer/viser_private.py defines: a private name in this set is the project's own."""
+    but for what the modules of private uses define: a private name in this set is the project's own."""
     names: set[str] = set()
     for path in sources(*PACKAGES):
-        if str(path.relative_to(ROOT)) == PRIVATE_HOME:
+        if str(path.relative_to(ROOT)) in PRIVATE_HOMES:
             continue
         names.add(path.stem)
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
@@ -210,19 +263,30 @@ def private_uses(path: Path, own: set[str]) -> list[str]:
 
 
 def test_private_apis_of_dependencies_live_in_one_module() -> None:
-    """No module of app/, lessons/, viewer/ or vpp/ but viewer/viser_private.py reaches into a private name of another module."""
+    """No module of app/, lessons/, viewer/ or vpp/ but the two of PRIVATE_HOMES reaches into a private name of another
+    module, and each of those says why it exists."""
     own = project_names()
     found = {
         str(p.relative_to(ROOT)): uses
         for p in sources(*PACKAGES)
-        if str(p.relative_to(ROOT)) != PRIVATE_HOME and (uses := private_uses(p, own))
+        if str(p.relative_to(ROOT)) not in PRIVATE_HOMES and (uses := private_uses(p, own))
     }
-    assert not found, f"private names outside {PRIVATE_HOME}: {found}"
-    assert len(private_uses(ROOT / PRIVATE_HOME, own)) >= 10, "the checker finds the private names where they are (it is not blind)"
+    assert not found, f"private names outside {PRIVATE_HOMES}: {found}"
+    for home in PRIVATE_HOMES:
+        assert len(private_uses(ROOT / home, own)) >= 5, f"the checker finds the private names in {home} (it is not blind)"
+        doc = ast.get_docstring(ast.parse((ROOT / home).read_text(encoding="utf-8"))) or ""
+        assert "Why this module exists" in doc and "Proposed:" in doc, f"{home} says why it exists and what public API would do"
+
+
+def test_no_dependency_is_monkeypatched_with_a_type_ignore() -> None:
+    """No ``# type: ignore[method-assign]`` in the packages: no method of viser (or of anything) is replaced behind
+    mypy's back; a class of viser's is extended by a subclass (app.serve.viser_hooks)."""
+    found = [str(p.relative_to(ROOT)) for p in sources(*PACKAGES) if "ignore[method-assign]" in p.read_text(encoding="utf-8")]
+    assert not found, found
 
 
 def test_the_version_pins_name_the_module_of_private_uses() -> None:
-    """viser and pin have upper bounds in pyproject.toml, and the comment beside them names viewer/viser_private.py."""
+    """viser and pin have upper bounds in pyproject.toml, and the comment beside them names the modules of private uses."""
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     deps = text.split("dependencies = [", 1)[1].split("]", 1)[0]
     for name in ("viser", "pin"):

@@ -10,9 +10,9 @@ import pytest
 
 from app.scripted import free_port, lean
 from lessons import LESSONS, load
-from lessons._page import HOME, markdown_text, start_page
 from lessons._text import fill, live_links, render_html, stale
 from lessons.exercises import Exercise
+from lessons.kit import HOME, markdown_text, start_page
 
 ROOT = Path(__file__).resolve().parents[1]
 

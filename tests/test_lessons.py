@@ -14,8 +14,8 @@ import pytest
 
 from app.scripted import free_port, lean
 from lessons import LESSONS, catalog, load, modules
-from lessons._page import CheckFailed, Claims, markdown_text, run_check, start_page
 from lessons._text import FIGURE_DIR, agrees, figure_names, images, marked, repo_path, source, stale, unit, unmarked_decimals, write_figures
+from lessons.kit import CheckFailed, Claims, markdown_text, run_check, start_page
 
 ROOT = Path(__file__).resolve().parents[1]
 

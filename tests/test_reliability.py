@@ -641,18 +641,18 @@ def test_a_callbacks_threads_are_charged_to_its_address() -> None:
 
 
 def test_viser_message_events_are_set_on_their_loop_only() -> None:
-    """viewer.viser_private.loop_safe_message_events: a push from the ticker's thread schedules the event's set on the
+    """app.serve.viser_hooks.loop_safe_message_events: a push from the ticker's thread schedules the event's set on the
     loop (the waiters' deque is never walked from another thread) and still wakes the loop's waiter."""
     import asyncio
     import threading
 
-    from viser.infra._async_message_buffer import AsyncMessageBuffer
+    from viser.infra import _infra
 
-    from viewer import viser_private as vp
+    from app.serve import viser_hooks as vp
 
     vp.loop_safe_message_events()
     loop = asyncio.new_event_loop()
-    buffer = AsyncMessageBuffer(loop, persistent_messages=False)
+    buffer = _infra.AsyncMessageBuffer(loop, persistent_messages=False)  # as viser's server makes one
     event = buffer.message_event
     assert isinstance(event, vp.LoopSafeEvent)
     woke = threading.Event()
@@ -670,18 +670,18 @@ def test_viser_message_events_are_set_on_their_loop_only() -> None:
 
 
 def test_a_ticks_pushes_wake_the_loop_once_and_every_buffer_is_read() -> None:
-    """viewer.viser_private.wakeups_batched (the ticker's tick): 20 views' atomic blocks of pushes from the ticker's thread
+    """app.serve.viser_hooks.wakeups_batched (the ticker's tick): 20 views' atomic blocks of pushes from the ticker's thread
     wake their loop with one scheduled call, not 20 (viser's atomic_end schedules one each), and every consumer wakes."""
     import asyncio
     import threading
 
-    from viser.infra._async_message_buffer import AsyncMessageBuffer
+    from viser.infra import _infra
 
-    from viewer import viser_private as vp
+    from app.serve import viser_hooks as vp
 
     vp.loop_safe_message_events()
     loop = asyncio.new_event_loop()
-    buffers = [AsyncMessageBuffer(loop, persistent_messages=False) for _ in range(20)]
+    buffers = [_infra.AsyncMessageBuffer(loop, persistent_messages=False) for _ in range(20)]
     woke: list[int] = []
     ready = threading.Event()
 

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHECK = """
 import re, lessons
 from lessons import LESSONS, load
-from lessons._page import markdown_text
+from lessons.kit import markdown_text
 from lessons._text import render_html
 assert "site-packages" in lessons.__file__ or {target!r} in lessons.__file__, lessons.__file__
 for n, _ in LESSONS:

@@ -99,7 +99,7 @@ def push_label(found: list[tuple[float, float]]) -> str:
 
 def send(handle: Any, arrays: tuple[NDArray[np.float64], ...]) -> None:
     """Replace a uPlot's data, sent as float32 (half the bytes of float64; viser's own setter casts to float64,
-    so the update goes through app.viser_private)."""
+    so the update goes through viewer.viser_private)."""
     send_plot_data(handle, _f32(*arrays))
 
 

@@ -4,7 +4,7 @@ viser dispatches every message a tab sends: any property of any widget
 (``{"update_cb": ...}`` as well as ``{"value": ...}``), any value type (a
 failed cast logs a traceback that quotes the value), as fast as the socket
 delivers. The guard replaces viser's per-connection read loop (through
-app.viser_private, which says why) for the servers the app registers, and
+app.serve.viser_hooks, which says why) for the servers the app registers, and
 lets through only what the tab's own widgets can send:
 
 - a message is at most MAX_MESSAGE_BYTES long (websockets closes the sender's
@@ -56,11 +56,11 @@ import viser
 
 from app.live import costs
 from app.page.roles import Role, role_of
+from app.serve import viser_hooks as vp
 from app.serve.budget import MAX_WAIT_S, THREADS, Budgets
 from app.serve.limits import Bucket
 from app.serve.values import check_value, malformed, short, snapped
 from app.serve.workers import CLIENT_HEADER
-from viewer import viser_private as vp
 
 MAX_MESSAGE_BYTES = 64 * 1024
 RATE = 200.0

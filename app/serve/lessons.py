@@ -6,14 +6,18 @@ stopped when idle). Under ``vpp-app`` the front owns the pool and serves
 lesson n's page under ``/lessons/n/`` of the app's one port; the workers'
 menus only link there (:class:`LessonLinks`). A page is started as
 ``python -m app.serve.lessons lessons.lNN_name --host H --port P``: the
-lesson's own main, with its viser server under app.serve.guard (what a tab
-may send, and how fast), as the app's.
+lesson's own command line (lessons.kit.lesson_main), given a server factory
+(:func:`guarded_server`) that puts the server it makes under app.serve.guard
+(what a tab may send, and how fast), as the app's.
 """
 
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import viser
 
 ROUTE = "/lessons/"
 """Path under which the front serves lesson pages: ROUTE + "3/" is lesson 3."""
@@ -57,21 +61,28 @@ class LessonLinks(LessonCatalog):
         return f"{self.route}{n}/"
 
 
-def run_guarded(argv: list[str]) -> int:
-    """``python -m app.serve.lessons MODULE ARGS...``: run lesson MODULE's main with every viser server it makes guarded."""
-    import runpy
-
+def guarded_server(host: str, port: int) -> viser.ViserServer:
+    """A lesson page's viser server (a lessons.kit.ServerFactory), under app.serve.guard from its first tab on."""
     from app.serve import guard
-    from viewer import viser_private
+    from lessons.kit import plain_server
 
-    viser_private.loop_safe_message_events()  # as the app: messages pushed from a lesson's own threads
-    viser_private.on_every_new_server(guard.guard)
-    module, sys.argv = argv[0], argv
+    server = plain_server(host, port)
+    guard.guard(server)
+    return server
+
+
+def run_guarded(argv: list[str]) -> int:
+    """``python -m app.serve.lessons MODULE ARGS...``: lesson MODULE's command line, its page on a guarded server."""
+    import importlib
+
+    from app.serve import viser_hooks
+    from lessons.kit import lesson_main
+
+    viser_hooks.loop_safe_message_events()  # as the app: messages pushed from a lesson's own threads
     try:
-        runpy.run_module(module, run_name="__main__", alter_sys=True)
-    except SystemExit as exc:
+        return lesson_main(importlib.import_module(argv[0]), argv[1:], server_factory=guarded_server)
+    except SystemExit as exc:  # argparse's --help and usage errors
         return int(exc.code or 0) if not isinstance(exc.code, str) else 1
-    return 0
 
 
 if __name__ == "__main__":

@@ -51,12 +51,12 @@ from app.live.session import CATCH_UP_S, Session
 from app.page.shared import SharedPanels
 from app.page.view import View
 from app.serve import guard
+from app.serve import viser_hooks as vp
 from app.serve.hosts import browser_host
 from app.serve.lessons import LessonCatalog
 from app.serve.limits import RateLog
 from app.serve.pool import LessonPool
 from app.serve.workers import HEARTBEAT_ENV, TEACHER_HEADER
-from viewer import viser_private as vp
 from viewer.arm import warm_meshes
 from vpp.robot import robot_names
 
@@ -124,7 +124,7 @@ class App:
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
-        vp.loop_safe_message_events()  # the ticker pushes messages from its own thread (see viewer.viser_private)
+        vp.loop_safe_message_events()  # the ticker pushes messages from its own thread (see app.serve.viser_hooks)
         warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
         # every other robot a tab may switch to, beside the first tabs: its first use must not stall its neighbours' frames
         threading.Thread(target=_warm_every_robot, name="vpp-warm", daemon=True).start()
