@@ -146,7 +146,10 @@ class SharedPanels:
         view = self.shared_view
         client.gui.add_markdown(TEACHER_NOTE if teacher else WATCHER_NOTE, order=-100.0)
         panel = Panel(client.gui, view.session, view.notify, view.download, self.lessons, read_only=not teacher, readouts=self.readouts)
-        inputs = {vp.widget_state(h).props.label: h for h in vp.gui_input_handles(client.gui) if not vp.widget_state(h).is_button}
+        # Any: mypy does not see viser's ``value`` setter (viser defines it apart from its getter)
+        inputs: dict[str, Any] = {
+            vp.widget_state(h).props.label: h for h in vp.gui_input_handles(client.gui) if not vp.widget_state(h).is_button
+        }
         with panel.quiet():
             for label, value in list(self._mirror.items()):
                 if label in inputs:
