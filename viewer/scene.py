@@ -93,7 +93,10 @@ def arm_size(robot: Robot) -> float:
     return float(np.linalg.norm(joints.max(axis=0) - joints.min(axis=0)))
 
 
-def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> tuple[tuple[float, ...], tuple[float, ...]]:
+Point = tuple[float, float, float]
+
+
+def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> tuple[Point, Point]:
     """(camera position, look-at) showing the arm at its start pose and the desired path.
 
     ``portrait``: a phone, whose lower part the control sheet covers: farther, and the arm in the upper part.
@@ -107,7 +110,7 @@ def framing(robot: Robot, path: NDArray[np.float64], portrait: bool = False) -> 
     if portrait:
         centre = centre - np.array([0.0, 0.0, 0.9 * radius])
     eye = centre + distance * direction / np.linalg.norm(direction)
-    return tuple(eye.tolist()), tuple(centre.tolist())
+    return (float(eye[0]), float(eye[1]), float(eye[2])), (float(centre[0]), float(centre[1]), float(centre[2]))
 
 
 class SceneView:

@@ -8,14 +8,12 @@ changes every tick, so each export is the state at its click).
 
 from __future__ import annotations
 
-from typing import Any
-
 from app.live.lane import ring_copy
 from app.live.snapshot import PATH_POINTS, Live
 from vpp.laws import law
 from vpp.records import Recording
 
-State = tuple[Any, ...]
+State = tuple[object, ...]
 """What a recording's content depends on (equal states: equal exports)."""
 
 

@@ -27,10 +27,9 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.live import costs, export
 from app.live.checks import Key, StabilityChecks, key_of
@@ -46,7 +45,9 @@ from vpp.laws import law, make_controller
 from vpp.performance import Performance
 from vpp.records import Record, Recording
 from vpp.robot import fresh_robot
+from vpp.sampling import Stability
 from vpp.scenarios import PULSE_N
+from vpp.simulation import Simulation
 from vpp.trajectory import Quintic
 
 MAX_FRAME_S = 0.1
@@ -98,7 +99,7 @@ class Session:
         self._build(robot, None)
 
     # ------------------------------------------------------------------ build
-    def _build(self, robot_name: str, target: Any) -> None:
+    def _build(self, robot_name: str, target: ArrayLike | None) -> None:
         robot = fresh_robot(robot_name)
         spec = robot.spec
         pf = spec.target if target is None else check_vector3("target", target)
@@ -131,7 +132,7 @@ class Session:
         return [self.lane] if self.twin is None else [self.lane, self.twin]
 
     @property
-    def sim(self) -> Any:
+    def sim(self) -> Simulation:
         """The chosen law's vpp.Simulation (for tests and benchmarks; the page reads snapshots)."""
         return self.lane.sim
 
@@ -263,7 +264,7 @@ class Session:
         with self.lock:
             self._build(name, None)
 
-    def set_target(self, target: Any) -> None:
+    def set_target(self, target: ArrayLike) -> None:
         """A new p_df, refused (UnreachableTarget, SingularConfiguration) if IK finds no pose."""
         with self.lock:
             self._build(self.robot_name, target)
@@ -294,7 +295,7 @@ class Session:
         self.last_disturbance_t = start
         self.scrub_t = None
 
-    def push(self, direction: Any, amplitude: float | None = None, width: float | None = None) -> Pulse:
+    def push(self, direction: ArrayLike, amplitude: float | None = None, width: float | None = None) -> Pulse:
         """Inject the tanh pulse now, pushing the end effector along ``direction`` (so Fc = -A n)."""
         with self.lock:
             n = unit("direction", direction)
@@ -330,7 +331,7 @@ class Session:
         with self.lock:
             self.drag_stiffness = check_positive("drag stiffness", stiffness)
 
-    def drag(self, anchor: Any | None) -> None:
+    def drag(self, anchor: ArrayLike | None) -> None:
         """Pull each end effector toward ``anchor`` with a spring of drag_stiffness (None: let go)."""
         with self.lock:
             spring = None if anchor is None else UserSpring(anchor=check_vector3("anchor", anchor), stiffness=self.drag_stiffness)
@@ -398,7 +399,7 @@ class Session:
         """What the sampled-data figures of ``snap``'s loop depend on (app.live.checks)."""
         return key_of(snap.controller, snap.task.robot_name, snap.gains, snap.performance, snap.control_hz)
 
-    def stability(self, snap: Snapshot) -> Any:
+    def stability(self, snap: Snapshot) -> Stability | None:
         """vpp.sampling.zoh_stability of ``snap``'s loop if it is known, else None (it is being checked: the readout
         says so); never computed here (app.live.checks)."""
         return self.checks.get(self.stability_key(snap))

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +20,7 @@ from vpp import theorem2
 from vpp.controllers import VPPGains
 from vpp.performance import Performance
 from vpp.records import Record, RunResult
+from vpp.robot import Robot
 from vpp.trajectory import Quintic
 
 PATH_POINTS = 60
@@ -34,7 +35,7 @@ class Live(Protocol):
     twin: Lane | None
     revision: int
     robot_name: str
-    target: Any
+    target: tuple[float, float, float]
     trajectory: Quintic
     gains: VPPGains
     performance: Performance
@@ -55,11 +56,11 @@ class Live(Protocol):
     def path(self, n: int = 60) -> NDArray[np.float64]: ...
 
 
-_mp_ranges: dict[tuple[Any, ...], tuple[float, float]] = {}
+_mp_ranges: dict[tuple[object, ...], tuple[float, float]] = {}
 _mp_lock = threading.Lock()
 
 
-def mp_range(robot_name: str, robot: Any, traj: Quintic) -> tuple[float, float]:
+def mp_range(robot_name: str, robot: Robot, traj: Quintic) -> tuple[float, float]:
     """theorem2.mp_eigen_range of a task, remembered per process by robot name and trajectory (the app's robots
     are unmodified copies of their model, so one name is one inertia; its inverse kinematics along the path is
     a fifth of a UR5 rebuild otherwise)."""

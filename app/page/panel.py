@@ -23,6 +23,8 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any, Protocol
 
+import viser
+
 from app.live.lane import law_label
 from app.live.scenarios import SCENARIO_LABELS
 from app.live.session import Session, Snapshot
@@ -36,7 +38,8 @@ from vpp.laws import LAWS
 from vpp.performance import Performance
 from vpp.robot import robot_names
 
-Notify = Callable[[str, str, Any], None]  # (title, body, client or None)
+Download = Callable[["viser.ClientHandle | None", str, bytes], None]  # (client or None, file name, content)
+Notify = Callable[[str, str, "viser.ClientHandle | None"], None]  # (title, body, client or None)
 
 
 SPEED = "speed [×]"
@@ -114,7 +117,7 @@ def new_tab_link(url: str, text: str) -> str:
     return f'<a href="{safe}" target="_blank" rel="noopener">{text}</a>'
 
 
-def _keyword(setter: Callable[..., Any], name: str) -> Callable[[Any], Any]:
+def _keyword(setter: Callable[..., object], name: str) -> Callable[[object], object]:
     """value -> setter(name=value)."""
     return lambda value: setter(**{name: value})
 
@@ -141,7 +144,7 @@ class Readouts:
     the view draws once a frame (each tab keeps a control panel of its own).
     """
 
-    def __init__(self, gui: Any) -> None:
+    def __init__(self, gui: viser.GuiApi) -> None:
         self.panel = gui.add_panel()
         self.tab = self.panel.add_tab("Plots")
         with self.tab:
@@ -162,10 +165,10 @@ class Panel:
 
     def __init__(
         self,
-        gui: Any,
+        gui: Any,  # untyped: mypy reads viser's widget ``value`` as read-only (its setter is defined apart from its getter)
         session: Session,
         notify: Notify,
-        download: Callable[[Any, str, bytes], None],
+        download: Download,
         lessons: LessonMenu | None = None,
         read_only: bool = False,
         readouts: Readouts | None = None,
@@ -279,14 +282,14 @@ class Panel:
                 self.lesson_link = gui.add_markdown("")
                 self.lesson_open.on_click(lambda e: self._open_lesson(e.client))
 
-    def _download_csv(self, client: Any, download: Callable[[Any, str, bytes], None]) -> None:
+    def _download_csv(self, client: viser.ClientHandle | None, download: Download) -> None:
         """The recording's CSV at the click, through the exports' gate (app.page.replay: one file in flight per address)."""
         download_csv(client, self.session, lambda name, data: download(client, name, data), self._refused_export(client))
 
-    def _refused_export(self, client: Any) -> Callable[[str], None]:
+    def _refused_export(self, client: viser.ClientHandle | None) -> Callable[[str], None]:
         return lambda why: self._notify("download: wait", why, client)
 
-    def _save_replay(self, client: Any, download: Callable[[Any, str, bytes], None]) -> None:
+    def _save_replay(self, client: viser.ClientHandle | None, download: Download) -> None:
         """Build the replay of the session's recording in a thread of its own (app.page.replay), then download it."""
         self.replay.disabled = True
         save_in_background(
@@ -316,14 +319,14 @@ class Panel:
             head += f"; {new_tab_link(opened[1], self.lessons.title(opened[0]) + ' ↗')}"
         return head
 
-    def _funnel_slider(self, gui: Any, name: str, f0: Performance) -> None:
+    def _funnel_slider(self, gui: viser.GuiApi, name: str, f0: Performance) -> None:
         label, lo, hi, step_, hint = FUNNEL_SLIDERS[name]
         per = MM[name]
         s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=round(getattr(f0, name) * per, 6), hint=hint)
         self._bind(s, lambda v: self.session.set_performance(**{name: float(v) / per}))
         setattr(self, f"funnel_{name}", s)
 
-    def _open_lesson(self, client: Any) -> None:
+    def _open_lesson(self, client: viser.ClientHandle | None) -> None:
         """Start the chosen lesson's page in the background; show its link when it listens."""
         launcher = self.lessons
         assert launcher is not None
@@ -359,10 +362,10 @@ class Panel:
     def _is_quiet(self) -> bool:
         return bool(getattr(self._quiet, "on", False))
 
-    def _bind(self, handle: Any, apply: Callable[[Any], Any]) -> None:
+    def _bind(self, handle: Any, apply: Callable[[Any], object]) -> None:
         good = {"value": handle.value}
 
-        def on_update(event: Any) -> None:
+        def on_update(event: viser.GuiEvent[Any]) -> None:
             if self._is_quiet():
                 return
             value = handle.value
@@ -374,7 +377,7 @@ class Panel:
 
         handle.on_update(on_update)
 
-    def _guarded(self, what: str, action: Callable[[], Any], client: Any) -> bool:
+    def _guarded(self, what: str, action: Callable[[], object], client: viser.ClientHandle | None) -> bool:
         try:
             action()
         except VppError as exc:
@@ -413,7 +416,7 @@ class Panel:
                     self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
                     self.timeline.value = span[1]
 
-    def _run_scenario(self, client: Any) -> None:
+    def _run_scenario(self, client: viser.ClientHandle | None) -> None:
         chosen = str(self.scenario.value)
         if self._guarded("scenario", lambda: self.session.run_scenario(_choice(SCENARIO_LABELS, chosen, "scenario")), client):
             self.show_playing(*self.session.playing_and_span())

@@ -22,6 +22,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import viser
 from numpy.typing import NDArray
 from viser import uplot
 
@@ -97,7 +98,7 @@ def push_label(found: list[tuple[float, float]]) -> str:
     return "**Push marks** (magenta on every plot): " + ", ".join(f"**{a:.3g} N** at t = {t:.2f} s" for t, a in found)
 
 
-def send(handle: Any, arrays: tuple[NDArray[np.float64], ...]) -> None:
+def send(handle: viser.GuiUplotHandle, arrays: tuple[NDArray[np.float64], ...]) -> None:
     """Replace a uPlot's data, sent as float32 (half the bytes of float64; viser's own setter casts to float64,
     so the update goes through viewer.viser_private)."""
     send_plot_data(handle, _f32(*arrays))
@@ -106,11 +107,11 @@ def send(handle: Any, arrays: tuple[NDArray[np.float64], ...]) -> None:
 class Plots:
     """The uPlot handles of one view, built into the current GUI container."""
 
-    def __init__(self, gui: Any, twin: str | None = None) -> None:
+    def __init__(self, gui: viser.GuiApi, twin: str | None = None) -> None:
         self.gui = gui
-        self.handles: list[Any] = []
+        self.handles: list[viser.GuiUplotHandle] = []
         self.twin: str | None = None
-        self.marks: Any = None
+        self.marks: Any = None  # the push marks' markdown (a viser.GuiMarkdownHandle once built)
         self._push_label = ""
         self.build(twin)
 
@@ -202,7 +203,7 @@ class PhonePlot:
     HEIGHT = 150
     """Its height [px]."""
 
-    def __init__(self, gui: Any) -> None:
+    def __init__(self, gui: viser.GuiApi) -> None:
         n2 = np.zeros(2, dtype=_F32)
         xyz = tuple(zip("xyz", AXIS_RGB, strict=True))
         self.handle = gui.add_uplot(

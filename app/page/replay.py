@@ -16,7 +16,8 @@ import threading
 import time
 import weakref
 from collections.abc import Callable
-from typing import Any
+
+import viser
 
 from app.live import costs
 from app.live.export import State
@@ -44,7 +45,7 @@ def replay_filename(recorded: Recording, stamp: str) -> str:
     return f"vpp-replay_{law}{vs}_{recorded.robot}_{stamp}.html"
 
 
-def payer_key(client: Any) -> str:
+def payer_key(client: viser.ClientHandle | None) -> str:
     """Who an export is counted against: the payer of the running callback (its address), else the tab itself."""
     p = costs.payer()
     return p.key if p is not None else f"tab {getattr(client, 'client_id', id(client))}"
@@ -113,7 +114,9 @@ class ReplayCache:
 REPLAYS = ReplayCache()
 
 
-def download_csv(client: Any, session: Session, send: Callable[[str, bytes], None], refused: Callable[[str], None]) -> bool:
+def download_csv(
+    client: viser.ClientHandle | None, session: Session, send: Callable[[str, bytes], None], refused: Callable[[str], None]
+) -> bool:
     """The CSV for ``client`` (in its click's callback: its CPU is the callback's, charged by the guard), through the
     gate; True if sent. The CSV is the recording's state at the click (made once per state: app.live.export)."""
     key = payer_key(client)
@@ -134,7 +137,7 @@ def save_in_background(
     send: Callable[[str, bytes], None],
     failed: Callable[[str], None],
     done: Callable[[], None] = lambda: None,
-    client: Any = None,
+    client: viser.ClientHandle | None = None,
     refused: Callable[[str], None] | None = None,
 ) -> threading.Thread | None:
     """Through the gate, build the replay of ``session``'s recording at this instant in a thread of its own (never on

@@ -114,7 +114,7 @@ class ReadOnly:
             self.seen = ids
 
 
-def read_only_widgets(handles: Iterable[viser.GuiInputHandle[Any]]) -> None:
+def read_only_widgets(handles: Iterable[vp.InputHandle]) -> None:
     """Show a watcher's widgets disabled, its button groups (run, Push) hidden, but those marked ``Role.WATCHER``
     (its download and lesson link); the guard refuses what it sends anyway."""
     for handle in handles:
@@ -137,7 +137,7 @@ class SharedPanels:
         self.readouts = Readouts(server.gui)  # the plots and readout: one, on every tab, drawn once a frame
         self.shared_view = View(server, session, server, lessons, panel=self.fan_out, readouts=self.readouts)
         self.teachers: set[int] = set()  # client ids of the tabs that drive
-        self._mirror: dict[str, Any] = {}  # label -> the driving panel's last value
+        self._mirror: dict[str, object] = {}  # label -> the driving panel's last value
         self._panels: dict[int, tuple[Panel, dict[str, Any]]] = {}  # tab -> its panel, its inputs by label
 
     def connect(self, client: viser.ClientHandle, teacher: bool) -> None:
@@ -146,7 +146,7 @@ class SharedPanels:
         view = self.shared_view
         client.gui.add_markdown(TEACHER_NOTE if teacher else WATCHER_NOTE, order=-100.0)
         panel = Panel(client.gui, view.session, view.notify, view.download, self.lessons, read_only=not teacher, readouts=self.readouts)
-        # Any: mypy does not see viser's ``value`` setter (viser defines it apart from its getter)
+        # untyped: mypy does not see viser's ``value`` setter (viser defines it apart from its getter)
         inputs: dict[str, Any] = {
             vp.widget_state(h).props.label: h for h in vp.gui_input_handles(client.gui) if not vp.widget_state(h).is_button
         }
@@ -164,7 +164,7 @@ class SharedPanels:
             self.fan_out.add(client.client_id, panel, after=ReadOnly(client.gui))
         self._panels[client.client_id] = (panel, inputs)
 
-    def _mirror_value(self, label: str, value: Any) -> None:
+    def _mirror_value(self, label: str, value: object) -> None:
         """A value of the driving panel (set by the teacher, or by the panel itself): every other panel follows it."""
         self._mirror[label] = value
         for cid, (panel, inputs) in list(self._panels.items()):

@@ -24,6 +24,7 @@ from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
 from vpp.laws import LAWS
 from vpp.performance import Performance
+from vpp.robot import Robot
 from vpp.sampling import Stability, zoh_stability
 from vpp.theorem2 import force_level_estimate, invariance_force_level, proven_force_level, velocity_disturbance
 from vpp.transformation import V
@@ -61,7 +62,7 @@ def theory(gains: VPPGains, fc: NDArray[np.float64], e0: float) -> Theory:
     return Theory(max_disturbance(gains.k), force_level_estimate(gains), delta, d0, rho0_min)
 
 
-def stability(controller: str, robot: Any, gains: VPPGains, perf: Performance, control_hz: float) -> Stability:
+def stability(controller: str, robot: Robot, gains: VPPGains, perf: Performance, control_hz: float) -> Stability:
     """vpp.sampling.zoh_stability of the running loop (vpp remembers it: it linearises over the task's poses)."""
     own = LAWS[controller].takes_vpp_gains  # the impedance laws have gains of their own
     return zoh_stability(controller, robot, gains if own else None, perf if own else None, control_hz)
@@ -73,7 +74,7 @@ COMPUTE = object()
 """``st`` default of :func:`sampling_line` and :func:`readout_markdown`: compute the figures here (a script, a test)."""
 
 
-def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Any, st: Any = COMPUTE) -> str:
+def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Robot, st: Any = COMPUTE) -> str:
     """The control rate and what vpp.sampling.zoh_stability says of the sampled loop there (a warning if unstable).
 
     ``st``: the figures (a Stability) if the caller has them, None while they are being checked (the line says
@@ -99,7 +100,7 @@ def readout_markdown(
     x: NDArray[np.float64],
     control_hz: float,
     proven: tuple[float, float] | None,
-    robot: Any,
+    robot: Robot,
     st: Any = COMPUTE,
 ) -> str:
     """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis.

@@ -13,10 +13,10 @@ READOUT_EVERY ticks.
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 import viser
+from numpy.typing import NDArray
 
 from app.live.lane import fresh_robot, law_label
 from app.live.session import Session, Snapshot, Wants
@@ -40,9 +40,9 @@ class View:
 
     def __init__(
         self,
-        scope: Any,
+        scope: viser.ViserServer | viser.ClientHandle,
         session: Session,
-        server: Any,
+        server: viser.ViserServer,
         lessons: LessonMenu | None = None,
         panel: PanelShows | None = None,
         readouts: Readouts | None = None,
@@ -71,7 +71,7 @@ class View:
         self.robot: Robot | None = None  # the page's own copy of the task's arm (its visual model, framing, the readout)
         self._texts: dict[str, str] = {}
         self._twin_fault: str | None = None  # the comparison's failure last shown
-        self._theory: tuple[tuple[Any, ...], Theory] | None = None  # (gains, Fc, |e(0)|) and what vpp said of it
+        self._theory: tuple[tuple[object, ...], Theory] | None = None  # (gains, Fc, |e(0)|) and what vpp said of it
         self._framed: str | None = None  # the robot the camera was framed on
         self._shape_known = False  # the tab's shape was used to frame the camera
         self._camera_reported = False  # the tab has reported its camera (so its shape) at least once
@@ -84,7 +84,7 @@ class View:
         self.last_advance = time.perf_counter()  # wall clock of the session's last advance
 
     # ------------------------------------------------------------------ scope helpers
-    def notify(self, title: str, body: str, client: Any = None) -> None:
+    def notify(self, title: str, body: str, client: viser.ClientHandle | None = None) -> None:
         """A notification to ``client``, else to the scope's tab, else (shared) to every tab."""
         targets = (
             [client] if client is not None else [self.scope] if hasattr(self.scope, "client_id") else self.server.get_clients().values()
@@ -92,17 +92,17 @@ class View:
         for c in targets:
             c.add_notification(title, body, auto_close_seconds=8.0, color="red" if "refused" in title or "reset" in title else None)
 
-    def download(self, client: Any, filename: str, content: bytes) -> None:
+    def download(self, client: viser.ClientHandle | None, filename: str, content: bytes) -> None:
         target = client if client is not None else self.scope
         target.send_file_download(filename, content, save_immediately=True)
 
-    def _drag(self, anchor: Any) -> None:
+    def _drag(self, anchor: NDArray[np.float64] | None) -> None:
         try:
             self.session.drag(anchor)
         except Exception as exc:  # a bad gizmo pose must not kill the callback thread
             self.notify("drag: refused", str(exc), self.driver)
 
-    async def _camera_report(self, camera: Any) -> None:
+    async def _camera_report(self, camera: viser.CameraHandle) -> None:
         """viser calls this on every camera message of the tab (in its event loop: no thread per report)."""
         self._camera_reported = True
 
@@ -113,7 +113,7 @@ class View:
             return None
         return bool(cam.image_width < cam.image_height)
 
-    def _frame_camera(self, robot: Any, path: Any) -> None:
+    def _frame_camera(self, robot: Robot, path: np.ndarray) -> None:
         eye, centre = framing(robot, path, portrait=bool(self._portrait()))
         cams = [self.scope.camera] if hasattr(self.scope, "camera") else [c.camera for c in self.server.get_clients().values()]
         if not hasattr(self.scope, "camera"):
@@ -122,7 +122,7 @@ class View:
             cam.up_direction = (0.0, 0.0, 1.0)
             cam.position, cam.look_at = eye, centre
 
-    def _text(self, key: str, handle: Any, content: str) -> None:
+    def _text(self, key: str, handle: viser.GuiMarkdownHandle, content: str) -> None:
         """Send a markdown only when its text changed."""
         if self._texts.get(key) != content:
             handle.content = content

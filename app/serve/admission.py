@@ -27,7 +27,6 @@ import itertools
 import os
 import re
 from dataclasses import dataclass
-from typing import Any
 
 from app.serve import docs
 from app.serve.lessons import ROUTE
@@ -88,7 +87,7 @@ class Admission:
         tabs_per_client: int | None,
         refused: collections.Counter[str],
         log_once: Warn,
-        tasks: set[asyncio.Task[Any]],
+        tasks: set[asyncio.Task[object]],
     ) -> None:
         self.workers, self.pool, self.probes = workers, pool, probes
         self.max_tabs, self.tabs_per_client = max_tabs, tabs_per_client
@@ -255,7 +254,7 @@ def _unavailable(n: int, exc: BaseException) -> bytes:
     return page("503 Service Unavailable", "Lesson unavailable", escape(f"Lesson {n}: {exc}"))
 
 
-def _current() -> asyncio.Task[Any]:
+def _current() -> asyncio.Task[object]:
     task = asyncio.current_task()
     assert task is not None
     return task

@@ -98,7 +98,7 @@ class Front:
         self.lessons = LessonPool("127.0.0.1", max_lessons=max_lessons, idle_s=lesson_idle_s, on_stopped=self._lesson_stopped)
         self._workers = Workers(robot, self.rate, self.shared, self.auth.teacher_key)
         self._log_once = RateLog(log, LOG_EVERY_S)
-        self._tasks: set[asyncio.Task[Any]] = set()
+        self._tasks: set[asyncio.Task[object]] = set()
         self.admission = Admission(
             self._workers.workers, self.lessons, self.probes, max_tabs, self.tabs_per_client, self.refused, self._log_once, self._tasks
         )

@@ -50,7 +50,6 @@ import threading
 import time
 import warnings
 from collections.abc import Callable
-from typing import Any
 
 import viser
 
@@ -135,14 +134,14 @@ def unguard(server: viser.ViserServer) -> None:
         _servers.pop(server, None)
 
 
-def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Callable[[], Any]:
+def _charged(fn: vp.Job, options: Callable[[], Options | None]) -> vp.Job:
     """``fn`` (a callback job viser submits to its threads), its CPU time charged to the tab that caused it, if any,
     and so is the CPU time of each thread it starts (read while that thread runs: app.serve.budget.ThreadCharges)."""
     sender = _sender.get()
     if sender is None:
         return fn
 
-    def run() -> Any:
+    def run() -> object:
         t0 = time.thread_time()
         before = set(threading.enumerate())
         opts0 = options()
@@ -169,15 +168,17 @@ def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Ca
 class Tab:
     """The guard of one connection: what it has sent, what waits to be dispatched."""
 
-    def __init__(self, server: viser.ViserServer, client_id: int, dispatch: Callable[[Any], None], options: Options | None = None) -> None:
+    def __init__(
+        self, server: viser.ViserServer, client_id: int, dispatch: Callable[[vp.Message], None], options: Options | None = None
+    ) -> None:
         self.server, self.client_id, self.dispatch = server, client_id, dispatch
         self.options = options or Options()
         self.addr = address(server, client_id)
         self.options.addresses[client_id] = self.addr
         self.bucket = Bucket(RATE, BURST)
         self.last: dict[str, float] = {}  # key -> monotonic time of the last dispatch
-        self.pending: dict[str, Any] = {}  # key -> newest message not yet dispatched
-        self.costly: dict[str, Any] = {}  # costly widget (or button) -> its newest change not yet dispatched, in order
+        self.pending: dict[str, vp.Message] = {}  # key -> newest message not yet dispatched
+        self.costly: dict[str, vp.Message] = {}  # costly widget (or button) -> its newest change not yet dispatched, in order
         self.timers: dict[str, asyncio.TimerHandle] = {}
         self.logged, self.log_t, self.notify_t = 0, 0.0, 0.0
         self.refused = 0
@@ -210,7 +211,7 @@ class Tab:
         """Seconds this tab's address must wait before its next message is taken (its CPU budget is spent)."""
         return min(self.options.budgets.wait(self.addr), MAX_WAIT_S)
 
-    def _handle(self, uuid: Any) -> Any:
+    def _handle(self, uuid: str) -> vp.InputHandle | None:
         if not isinstance(uuid, str):
             return None
         client = vp.connected_client(self.server, self.client_id)
@@ -224,7 +225,7 @@ class Tab:
         ro = self.options.read_only
         return ro is not None and ro(self.client_id)
 
-    def take(self, message: Any) -> None:
+    def take(self, message: vp.Message) -> None:
         """Dispatch, coalesce, or refuse one decoded message."""
         if not isinstance(message, ALLOWED):
             return self.refuse(f"a {type(message).__name__} (the app takes none)")
@@ -262,7 +263,7 @@ class Tab:
             return self._coalesce(f"{type(message).__name__}:{getattr(message, 'uuid', '')}", message)
         self.dispatch(message)
 
-    def _undo(self, handle: Any) -> None:
+    def _undo(self, handle: vp.InputHandle | None) -> None:
         """The tab's box back to the widget's value (a refused edit shows what was typed until the server says otherwise)."""
         if handle is not None and not vp.widget_state(handle).is_button:
             try:
@@ -270,7 +271,7 @@ class Tab:
             except Exception:  # a widget removed meanwhile: nothing to undo
                 pass
 
-    def _click(self, message: Any, every: float = CLICK_EVERY_S) -> None:
+    def _click(self, message: vp.GuiUpdateMessage, every: float = CLICK_EVERY_S) -> None:
         now = time.monotonic()
         key = f"click:{message.uuid}:{message.updates['value']}"  # each button of a group is a button
         if now - self.last.get(key, -math.inf) < every:
@@ -279,7 +280,7 @@ class Tab:
         self.last[key] = now
         self.dispatch(message)
 
-    def _coalesce(self, key: str, message: Any, every: float = COALESCE_S) -> None:
+    def _coalesce(self, key: str, message: vp.Message, every: float = COALESCE_S) -> None:
         now = time.monotonic()
         wait = self.last.get(key, -math.inf) + every - now
         if wait <= 0.0 and key not in self.pending:
@@ -290,7 +291,7 @@ class Tab:
         if key not in self.timers:
             self.timers[key] = asyncio.get_running_loop().call_later(max(wait, 0.0), self._flush, key)
 
-    def _costly(self, key: str, message: Any) -> None:
+    def _costly(self, key: str, message: vp.Message) -> None:
         """One costly change per COSTLY_EVERY_S from this tab, over all costly widgets: the others wait in order (the
         latest value of each widget, one click of each button)."""
         now = time.monotonic()
@@ -330,7 +331,7 @@ class Tab:
         self.costly.clear()
 
 
-def _owner(websocket: Any) -> tuple[viser.ViserServer, int, Options] | None:
+def _owner(websocket: vp.Connection) -> tuple[viser.ViserServer, int, Options] | None:
     with _lock:
         servers = list(_servers.items())
     for server, options in servers:
@@ -340,7 +341,9 @@ def _owner(websocket: Any) -> tuple[viser.ViserServer, int, Options] | None:
     return None
 
 
-async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None], message_class: Any) -> None:
+async def _guarded_consumer(
+    websocket: vp.Connection, handle_message: Callable[[vp.Message], None], message_class: type[vp.Message]
+) -> None:
     owner = _owner(websocket)
     if owner is None:  # a viser server the app did not register: viser's own loop
         return await vp.viser_message_consumer(websocket, handle_message, message_class)

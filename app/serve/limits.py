@@ -12,7 +12,6 @@ import errno
 import logging
 import resource
 import time
-from typing import Any
 
 EXHAUSTED = frozenset((errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM))
 """errno values that say this process (or the machine) is out of files, buffers or memory."""
@@ -57,7 +56,7 @@ class RateLog:
         self._t: dict[str, float] = {}
         self._n: collections.Counter[str] = collections.Counter()
 
-    def __call__(self, key: str, text: str, *args: Any) -> None:
+    def __call__(self, key: str, text: str, *args: object) -> None:
         self._n[key] += 1
         now = time.monotonic()
         if now - self._t.get(key, -self.every_s) >= self.every_s:

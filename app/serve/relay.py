@@ -22,8 +22,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import socket
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Coroutine
 
 from websockets.frames import Frame, Opcode
 from websockets.protocol import SERVER, Protocol
@@ -178,7 +177,7 @@ async def relay(
     upgraded = is_tab and first.startswith(b"HTTP/1.1 101")
     try:
         await send(writer, first)
-        up: Any = frames(reader, up_writer, warn, on_message) if upgraded else pipe(reader, up_writer)
+        up: Coroutine[object, object, None] = frames(reader, up_writer, warn, on_message) if upgraded else pipe(reader, up_writer)
         await asyncio.gather(up, pipe(up_reader, writer))
     except (asyncio.CancelledError, Stalled, ConnectionError, OSError):
         pass

@@ -175,6 +175,7 @@ class App:
 
     # ------------------------------------------------------------------ clients
     def _add_view(self, key: ViewKey, scope: viser.ViserServer | viser.ClientHandle, session: Session) -> None:
+        assert self.server is not None  # started
         view = View(scope, session, self.server, self.lessons)
         with self._views_lock:
             self.views[key] = view

@@ -13,7 +13,7 @@ import dataclasses
 import decimal
 import math
 import typing
-from typing import Any
+from typing import Any, TypeGuard
 
 from viewer import viser_private as vp
 
@@ -23,23 +23,23 @@ SHORT = 60
 """Characters of a refused value quoted in a log line or a notification."""
 
 
-def short(value: Any) -> str:
+def short(value: object) -> str:
     """A bounded description of a value (type and the start of its repr)."""
     text = repr(value) if not isinstance(value, (str, bytes)) or len(value) < SHORT else repr(value[:SHORT]) + "..."
     return f"{type(value).__name__} {text[: SHORT + 10]}"
 
 
-def _number(x: Any) -> bool:
+def _number(x: object) -> TypeGuard[float]:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def snapped(handle: Any, value: Any) -> Any:
+def snapped(handle: vp.InputHandle, value: object) -> object:
     """``value`` (already checked) on its widget's step grid: min + n step, rounded to the step's decimals, within
     [min, max] (a number, or each number of a tuple); unchanged for a widget without a numeric step."""
     props = vp.widget_state(handle).props
-    step_: Any = getattr(props, "step", None)
-    lo_: Any = getattr(props, "min", None)
-    hi_: Any = getattr(props, "max", None)
+    step_: object = getattr(props, "step", None)
+    lo_: object = getattr(props, "min", None)
+    hi_: object = getattr(props, "max", None)
     if not _number(step_) or not step_ > 0.0:
         return value
     step = float(step_)
@@ -66,7 +66,7 @@ def snapped(handle: Any, value: Any) -> Any:
 _SHAPES: dict[type, dict[str, Any]] = {}
 
 
-def malformed(message: Any) -> str | None:
+def malformed(message: Any) -> str | None:  # a decoded dataclass of viser._messages
     """Why a decoded message's fields do not have the shapes its type declares (None: they do): strings where viser
     says str, finite numbers where it says float or int, tuples of the declared length (a uuid that is a list, a
     camera of 5,000 coordinates...)."""
@@ -112,7 +112,7 @@ def _shape(value: Any, hint: Any, depth: int = 0) -> str | None:
     return None  # Any, dicts (a GUI update's values are checked against its widget), literals, bytes
 
 
-def check_value(handle: Any, value: Any) -> str | None:
+def check_value(handle: vp.InputHandle, value: object) -> str | None:
     """Why a tab may not set ``handle`` to ``value`` (None: it may)."""
     impl = vp.widget_state(handle)
     props = impl.props

@@ -61,20 +61,25 @@ from __future__ import annotations
 import asyncio
 import functools
 import threading
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Awaitable, Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
-from typing import Any
+from typing import ParamSpec, TypeVar, cast
 
 import viser
 from viser import _messages
 from viser.infra import _async_message_buffer, _infra
+from websockets.asyncio.server import ServerConnection
 
 from viewer.viser_private import InputHandle
 from viewer.viser_private import gui_input_handle as gui_input_handle  # the guard reads the widget a message is for
 from viewer.viser_private import widget_state as widget_state
 
 # ---------------------------------------------------------------------- viser's wire messages
+Message = _infra.Message
+"""What a tab sends and viser's read loop decodes (each class below is one)."""
+Connection = ServerConnection
+"""A tab's websocket, as viser's server holds it (the websockets library's)."""
 ViewerCameraMessage = _messages.ViewerCameraMessage
 GuiUpdateMessage = _messages.GuiUpdateMessage
 GuiButtonHoldMessage = _messages.GuiButtonHoldMessage
@@ -102,12 +107,12 @@ viser_message_consumer = _infra._message_consumer
 """viser's own per-connection read loop (for servers the guard does not watch)."""
 
 
-def replace_message_consumer(consumer: Callable[..., Any]) -> None:
+def replace_message_consumer(consumer: Callable[[Connection, Callable[[Message], None], type[Message]], Awaitable[None]]) -> None:
     """Make ``consumer`` viser's per-connection read loop, for every connection from now on (of every server)."""
     _infra._message_consumer = consumer  # type: ignore[assignment]
 
 
-def live_connections(server: viser.ViserServer) -> Iterator[tuple[int, Any]]:
+def live_connections(server: viser.ViserServer) -> Iterator[tuple[int, Connection]]:
     """(client id, websocket connection) of every tab connected to ``server``."""
     for client_id, connection in list(server._websock_server._live_connections.items()):
         yield int(client_id), connection
@@ -119,7 +124,7 @@ def connected_client(server: viser.ViserServer, client_id: int) -> viser.ClientH
 
 
 # ---------------------------------------------------------------------- the request's headers
-def request_headers(server: viser.ViserServer, client_id: int) -> tuple[Mapping[str, str], Any] | None:
+def request_headers(server: viser.ViserServer, client_id: int) -> tuple[Mapping[str, str], Sequence[object]] | None:
     """The headers (a case-insensitive mapping) and the peer address of a connected tab's websocket request:
     ``(headers, (host, port))``; None once it is gone."""
     connection = server._websock_server._live_connections.get(client_id)
@@ -129,7 +134,10 @@ def request_headers(server: viser.ViserServer, client_id: int) -> tuple[Mapping[
 
 
 # ---------------------------------------------------------------------- a cost hook for callbacks
-Job = Callable[[], Any]
+Job = Callable[[], object]
+"""A callback's job, as viser submits it to its threads."""
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
 class _WrappingExecutor(ThreadPoolExecutor):
@@ -137,8 +145,9 @@ class _WrappingExecutor(ThreadPoolExecutor):
 
     wrap: Callable[[Job], Job]
 
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
-        return super().submit(self.wrap(functools.partial(fn, *args, **kwargs)))
+    def submit(self, fn: Callable[P, R], /, *args: P.args, **kwargs: P.kwargs) -> Future[R]:
+        job = self.wrap(functools.partial(fn, *args, **kwargs))
+        return cast("Future[R]", super().submit(job))  # wrap's job returns what the job it wraps returns
 
 
 def wrap_callbacks(server: viser.ViserServer, wrap: Callable[[Job], Job]) -> None:
