@@ -59,6 +59,7 @@ pages and lives with the drawing's hooks.)
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import functools
 import threading
 from collections.abc import Awaitable, Callable, Iterator, Mapping, Sequence
@@ -237,9 +238,11 @@ def wakeups_batched() -> Iterator[None]:
                     event._pending = False
 
 
+@dataclasses.dataclass
 class LoopSafeBuffer(_async_message_buffer.AsyncMessageBuffer):
     """viser's message buffer with a :class:`LoopSafeEvent`, and an ``atomic_end`` that wakes its consumer through that
-    event (batched within a tick) instead of a ``call_soon_threadsafe`` of its own for every block."""
+    event (batched within a tick) instead of a ``call_soon_threadsafe`` of its own for every block. (A dataclass again,
+    as viser's is: its ``__init__`` then runs ``__post_init__``.)"""
 
     def __post_init__(self) -> None:
         self.message_event = LoopSafeEvent(self.event_loop)
