@@ -1,20 +1,21 @@
 """The drawing's hooks into private APIs of viser and Pinocchio: every reach of viewer/ (and of the pages) under them.
 
 Why this module exists: drawing an arm for every tab of a class, 30 times a second, costs more than the public APIs
-of viser 1.1 and Pinocchio 3/4 allow in a few places, and the shared panels must read a GUI's widgets, which viser
+of viser 1.1 and Pinocchio 4.1 allow in a few places, and the shared panels must read a GUI's widgets, which viser
 does not list. These reaches live here, and only here and in app/serve/viser_hooks.py (the server's hooks);
-tests/test_layers.py fails on a private name of a dependency anywhere else. The versions are pinned in
-pyproject.toml (viser 1.1.x, Pinocchio 3.x-4.x; the pins name these modules): a new minor version is checked here
-first. Each hook below is a paragraph that can go to the dependency's issue tracker as it stands: what it does
-today, the public API that would replace the hook, and why the project needs it.
+tests/test_layers.py fails on a private name of a dependency anywhere else. The versions are
+pinned in pyproject.toml (viser 1.1.x, Pinocchio 4.1.x; the comment beside the pins names this module): a new minor
+version is checked here and in app/serve/viser_hooks.py first. Each hook below is a paragraph that can go to the
+dependency's issue tracker as it stands: what it does today, the public API that would replace the hook, and why the
+project needs it.
 
 viser 1.1
 ---------
 **Float32 plot data** (:func:`send_plot_data`). Today ``GuiUplotHandle.data``'s setter casts every array to float64
 before sending, although the client builds typed arrays of any dtype: twice the bytes on the wire. Proposed: a
 ``data`` setter that keeps the arrays' dtype (float32 and float64 at least; or an explicit ``dtype=`` of
-``add_uplot``). The project needs it because every tab's seven plots are updated 10 times a second, and a classroom's
-plots are most of a server's outgoing bytes.
+``add_uplot``). The project needs it because every tab's time plots are updated 10 times a second (app.page.view.PLOT_EVERY
+ticks of 30 Hz), up to POINTS (app.page.plots) points per series each time.
 
 **A pose without the comparison** (:func:`send_position`, :func:`send_wxyz`). Today a scene node's ``position`` and
 ``wxyz`` setters run ``np.allclose`` against the old value before queueing the message; at 30 poses a tick that
@@ -29,7 +30,11 @@ iterator, or a lookup by uuid) and read-only ``handle.props`` / ``handle.removed
 watcher's panel of a shared demonstrator follows the teacher's widget by widget, and the guard checks an incoming
 value against the widget it is for.
 
-Pinocchio 3/4
+(Not a hook, a note for the same tracker: ``_GuiInputHandle.value``'s setter is defined two methods below its getter,
+so mypy takes ``value`` for read-only and refuses ``handle.value = v`` on every typed handle. The app leaves the
+widgets it assigns untyped (the panel's GUI, the shared panels' inputs) until the setter follows its getter.)
+
+Pinocchio 4.1
 -------------
 **A mesh cache** (:class:`MeshFilesOnce`). Today ``ViserVisualizer._add_mesh_from_path`` reads and converts a mesh
 file for every arm it draws (a UR5 costs 0.46 s per tab). Proposed: a mesh cache in ``ViserVisualizer`` (or a public,

@@ -48,9 +48,8 @@ observe or wrap them. Proposed: ``ViserServer(callback_executor=...)`` (any ``co
 project needs it to charge the CPU time a tab's callbacks take to that tab, so the fair share slows the sender of
 costly changes and not its neighbours. Today the pool's class is swapped for a subclass whose ``submit`` wraps.
 
-**A client by its id** (:func:`connected_client`). Today ``ViserServer.get_clients()`` copies the whole mapping under
-a lock; the guard looks a tab up on every message. Proposed: ``ViserServer.get_client(client_id) -> ClientHandle |
-None``. The project needs it to reach a tab's GUI (its notifications, its widgets) on the message path.
+(:func:`connected_client` is public API: ``ViserServer.get_clients()``, which copies the mapping under viser's lock on
+each call; a ``get_client(client_id)`` would spare the guard that copy on every message it looks a tab up for.)
 
 (Reading a GUI's widgets, :func:`viewer.viser_private.widget_state` and ``gui_input_handle(s)``, is shared with the
 pages and lives with the drawing's hooks.)
@@ -120,8 +119,8 @@ def live_connections(server: viser.ViserServer) -> Iterator[tuple[int, Connectio
 
 
 def connected_client(server: viser.ViserServer, client_id: int) -> viser.ClientHandle | None:
-    """The ClientHandle of a connected tab, None once viser has forgotten it."""
-    return server._connected_clients.get(client_id)
+    """The ClientHandle of a connected tab, None once viser has forgotten it (public API, beside the guard's hooks)."""
+    return server.get_clients().get(client_id)
 
 
 # ---------------------------------------------------------------------- the request's headers
