@@ -11,7 +11,8 @@ A lesson module (lessons/lNN_*.py) defines NUMBER, TITLE, MARKDOWN, ``check() ->
   :func:`downsample` (lessons._page);
 - :func:`lesson_main`, :func:`run_check`: the lesson's command line (lessons._cli).
 
-The underscored modules behind it are the kit's implementation: the lesson modules and the app import only this one.
+The underscored modules behind it (lessons._page, lessons._cli, lessons._claims) are the kit's implementation; a lesson
+module imports none of them, only this one.
 """
 
 from __future__ import annotations

@@ -319,3 +319,15 @@ def test_what_a_widget_means_is_not_read_from_its_label(reader: str) -> None:
     assert {"robot", "target p_df [m]", "Download CSV"} <= labels, "the checker finds the panel's labels (it is not blind)"
     spelled = (labels - {""}) & string_constants(ROOT / reader)
     assert not spelled, f"{reader} spells the panel's widget labels {sorted(spelled)}"
+
+
+def test_a_lesson_module_uses_the_lessons_kit() -> None:
+    """Every lesson module (lessons/lNN_*.py) takes its page, claims and command line from lessons.kit, the public kit,
+    never from the modules behind it (lessons._page, lessons._cli, lessons._claims)."""
+    behind = {"lessons._page", "lessons._cli", "lessons._claims"}
+    lessons = sorted((ROOT / "lessons").glob("l[0-9][0-9]_*.py"))
+    assert len(lessons) >= 10, "the checker finds the lesson modules (it is not blind)"
+    for path in lessons:
+        found = imports(path)
+        assert "lessons.kit" in found, f"{path.name} does not import lessons.kit"
+        assert not found & behind, f"{path.name} imports {sorted(found & behind)}: the kit's own modules"

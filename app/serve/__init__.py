@@ -2,6 +2,8 @@
 
   server     the ViserServer of a worker: a Session + View per tab (or one shared), the fair-share ticker
   guard      what a tab may send and how fast (checked, coalesced, rate-limited messages)
+  viser_hooks  the server's reaches into viser's private API (the guard's, the ticker's), each with the public
+             API that would replace it
   web        the little HTTP the front speaks: request heads, answer pages, the token
   processes  child processes that die with the process that started them
   hosts      what a listening address means (every interface or one), written once
