@@ -9,9 +9,9 @@ from typing import Any
 import pytest
 
 from lessons import LESSONS, load
-from lessons._page import HOME, markdown_text, start_page
 from lessons._text import fill, live_links, render_html, stale
 from lessons.exercises import Exercise
+from lessons.kit import HOME, markdown_text, start_page
 from testkit.scripted import free_port, lean
 
 ROOT = Path(__file__).resolve().parents[1]
