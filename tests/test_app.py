@@ -124,7 +124,7 @@ def test_csv_of_a_comparison_holds_both_laws_at_the_same_instants(tmp_path: path
     path.write_bytes(s.csv())
     table = read_csv(path)
     assert set(table) == {*R.CSV_HEADER, *(f"cmp_{c}" for c in R.CSV_HEADER)}
-    t, t_cmp = np.asarray(table["t"]), np.asarray(table["cmp_t"])
+    t, t_cmp = np.asarray(table["t_s"]), np.asarray(table["cmp_t_s"])
     assert np.all(t_cmp <= t + 1e-12) and np.all(t - t_cmp < 2.0 / R.RECORD_HZ)
     x = np.abs(np.asarray(table["x_x"]))
     x_cmp = np.abs(np.asarray(table["cmp_x_x"]))

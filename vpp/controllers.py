@@ -71,13 +71,17 @@ COMPLIANT = ImpedanceGains(kp=400.0, kd=50.0)
 """The paper's compliant impedance (Section IV)."""
 
 
+SWITCH_DELAY_S = 0.2
+"""The switched impedance's delay from contact onset to the compliant gains [s] (the paper's; every default)."""
+
+
 @dataclass(frozen=True)
 class SwitchedGains:
     """Switched impedance: ``stiff`` until contact onset + ``delay`` [s], ``compliant`` after."""
 
     stiff: ImpedanceGains = STIFF
     compliant: ImpedanceGains = COMPLIANT
-    delay: float = 0.2
+    delay: float = SWITCH_DELAY_S
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "delay", check_nonnegative("delay", self.delay))

@@ -55,6 +55,10 @@ class Disturbance(Protocol):
     def on_control_step(self, t: float, p: list[float]) -> None: ...
 
 
+PAPER_PULSE_S = 0.1
+"""How long the paper's pulse lasts [s] (tanh rise at 0.95 s, fall at 1.05 s): every pulse's default width."""
+
+
 @dataclass(frozen=True)
 class Pulse:
     """Smooth pulse Fc(t) = FE/2 [tanh(sigma (t - start)) - tanh(sigma (t - start - width))] n.
@@ -69,7 +73,7 @@ class Pulse:
     amplitude: float
     direction: Vec3 = (1.0, 0.0, 0.0)
     start: float = 0.95
-    width: float = 0.1
+    width: float = PAPER_PULSE_S
     sharpness: float = 100.0
     kind: ClassVar[str] = "pulse"
 
@@ -81,7 +85,7 @@ class Pulse:
         object.__setattr__(self, "sharpness", check_positive("sharpness", self.sharpness))
 
     @classmethod
-    def now(cls, t: float, amplitude: float, direction: Vec3, width: float = 0.1, lead: float = 0.05) -> Pulse:
+    def now(cls, t: float, amplitude: float, direction: Vec3, width: float = PAPER_PULSE_S, lead: float = 0.05) -> Pulse:
         """A pulse injected at time t: its rise is centred ``lead`` s later so it starts smoothly."""
         return cls(amplitude=amplitude, direction=direction, start=t + lead, width=width)
 

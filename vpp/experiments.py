@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vpp.controllers import VPPGains
-from vpp.disturbances import AXES, Pulse, SpringObstacle, Vec3
+from vpp.controllers import SWITCH_DELAY_S, VPPGains
+from vpp.disturbances import AXES, PAPER_PULSE_S, Pulse, SpringObstacle, Vec3
 from vpp.errors import InvalidParameter, check_finite, check_positive
 from vpp.laws import law, make_controller
 from vpp.performance import Performance
@@ -27,9 +27,6 @@ from vpp.trajectory import paper_trajectory
 
 PAPER_DURATION = 3.0
 """Length of every Section IV run [s] (the trajectory's T)."""
-
-PAPER_PULSE_S = 0.1
-"""How long the paper's pulse lasts [s] (tanh rise at 0.95 s, fall at 1.05 s)."""
 
 PULSE_START = 0.95
 """When the paper's pulse rises [s]."""
@@ -242,14 +239,14 @@ WALL_CASES = (
     WallCase("vpp", 0.2, "vpp", "VPP"),
     WallCase("impedance", 0.2, "impedance", "stiff impedance"),
     WallCase("switched", 0.001, "switched_1ms", "switched (0.001 s)"),
-    WallCase("switched", 0.2, "switched_200ms", "switched (0.2 s)"),
+    WallCase("switched", SWITCH_DELAY_S, "switched_200ms", "switched (0.2 s)"),
 )
 """The four laws of the paper's Fig. 7, in the paper's order."""
 
 
 def wall_experiment(
     controller: str = "vpp",
-    delay: float = 0.2,
+    delay: float = SWITCH_DELAY_S,
     robot: Robot | str = "paper",
     gains: VPPGains | None = None,
     performance: Performance | None = None,

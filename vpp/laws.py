@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from vpp.controllers import (
     COMPLIANT,
     STIFF,
+    SWITCH_DELAY_S,
     VPP,
     ClassicalPPC,
     Controller,
@@ -87,6 +88,6 @@ def law(name: str) -> Law:
     return entry
 
 
-def make_controller(name: str, vpp_gains: VPPGains | None = None, delay: float = 0.2) -> Controller:
+def make_controller(name: str, vpp_gains: VPPGains | None = None, delay: float = SWITCH_DELAY_S) -> Controller:
     """A fresh controller by name: 'vpp', 'impedance' (stiff), 'compliant', 'switched' (delay s), 'ppc'."""
     return law(name).build(vpp_gains if vpp_gains is not None else VPPGains(), delay)

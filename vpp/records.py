@@ -19,6 +19,10 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from vpp.columns import FORCE_KINDS, Quantity
+
+__all__ = ["FORCE_KINDS", "NO_FORCES", "Record", "Recording", "RunResult", "Sample"]
+
 NO_FORCES: Mapping[str, list[float]] = MappingProxyType({})
 """The split of Fc when no disturbance is present (read-only)."""
 
@@ -74,10 +78,6 @@ class Sample(NamedTuple):
         x = [ei / r.rho for ei in e]
         mode = (abs(x[0]) >= 1.0, abs(x[1]) >= 1.0, abs(x[2]) >= 1.0)
         return cls(r.t, r.q.tolist(), r.v.tolist(), list(r.p), list(r.pd), e, r.rho, x, r.s, list(r.fc), list(r.u), mode)
-
-
-FORCE_KINDS = ("pulse", "obstacle", "drag")
-"""The kinds of disturbance (vpp.disturbances' ``kind``) whose share of Fc a run keeps apart."""
 
 
 @dataclass(frozen=True)
@@ -166,6 +166,17 @@ class RunResult:
             raise ValueError(f"kind must be one of {', '.join(FORCE_KINDS)}, got {kind!r}")
         f = self.fc_by_kind.get(kind)
         return np.zeros_like(self.fc) if f is None else f
+
+    def series(self, q: Quantity) -> NDArray[np.float64]:
+        """The SI values of a quantity of vpp.columns (N,) or (N, 3): a field, a share of Fc (``fc_pulse``),
+        |Fc| (``fc_norm``) or the mode as 0/1 (``contact``)."""
+        if q.name == "fc_norm":
+            return np.linalg.norm(self.fc, axis=1)
+        if q.name == "contact":
+            return self.mode.astype(float)
+        if q.name.startswith("fc_") and q.name[3:] in FORCE_KINDS:
+            return self.force(q.name[3:])
+        return np.asarray(getattr(self, q.name), dtype=float)
 
     def take(self, idx: NDArray[np.int64] | slice) -> RunResult:
         """The instants ``idx`` (indices in time order, or a slice) as a run of their own."""

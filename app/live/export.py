@@ -12,7 +12,10 @@ from typing import Any
 
 from app.live.lane import ring_copy
 from app.live.snapshot import PATH_POINTS, Live
+from vpp.columns import RHO
+from vpp.controllers import VPPGains
 from vpp.laws import law
+from vpp.performance import Performance
 from vpp.records import Recording
 
 State = tuple[Any, ...]
@@ -28,6 +31,14 @@ def state(s: Live) -> State:
     return (s.revision, id(lane), lane.label, lane.ring.last_t(), len(lane.ring), theirs, s.gains, s.performance)
 
 
+def subtitle(controller: str, gains: VPPGains, perf: Performance) -> str:
+    """A replay's subtitle: the law's gains (if it takes VPP's) and the funnel, each with its unit."""
+    funnel = f"ρ0 {RHO.text(perf.rho0)}, ρ∞ {RHO.text(perf.rho_inf)}"
+    if not law(controller).takes_vpp_gains:
+        return funnel
+    return f"k {gains.k:g} m/s, ks {gains.ks:g} 1/s, Kv {gains.kv:g} N s/m, " + funnel
+
+
 def recording(s: Live) -> Recording:
     """The recording as a replay shows it (copies): the robot, the chosen law's run and label, the comparison's
     (None without one) and when its law failed (None if it runs), the desired path, rho_inf [m], and the law's
@@ -35,19 +46,18 @@ def recording(s: Live) -> Recording:
     with s.lock:
         twin = s.twin
         label = s.lane.label
-        g, perf = s.gains, s.performance
-        gains = f"k {g.k:g} m/s, ks {g.ks:g} 1/s, Kv {g.kv:g} N s/m, ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm"
+        perf = s.performance
         return Recording(
             robot=s.robot_name,
             run=s.lane.ring.run(),
             label=label,
-            rho_inf=float(perf.rho_inf),
+            rho_inf=float(s.performance.rho_inf),
             twin=None if twin is None else twin.ring.run(),
             twin_label=None if twin is None else twin.label,
             twin_stopped_at=float(twin.sim.t) if twin is not None and twin.fault is not None else None,
             path=s.path(PATH_POINTS),
             title=f"vpp replay: {label}" + (f" vs {twin.label}" if twin is not None else "") + f" on the {s.robot_name} arm",
-            gains=gains if law(s.controller_name).takes_vpp_gains else f"ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm",
+            gains=subtitle(s.controller_name, s.gains, perf),
         )
 
 

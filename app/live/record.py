@@ -2,17 +2,21 @@
 
 One entry per recorded control instant (every ``DECIMATION``-th control step), read back as a
 vpp.records.RunResult (named fields: t, q, qd, p, pd, rho, s, Fc, u, Fc split by source; e = p - pd,
-x = e / rho and the mode derived on read) or, one instant, a vpp.records.Record. How an entry is laid
-out in the ring's array is this module's own business. Fc is the force the robot exerts on the
+x = e / rho and the mode derived on read) or, one instant, a vpp.records.Record. An entry is laid out
+as :data:`LAYOUT` says, quantity after quantity of vpp.columns (in SI units); the CSV's columns are that
+table's too (each in its display unit, the unit in its name). Fc is the force the robot exerts on the
 environment (vpp.disturbances); the force *on* the robot is -Fc.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
-from vpp.records import FORCE_KINDS, Record, RunResult
+from vpp import columns as C
+from vpp.records import Record, RunResult
 from vpp.tables import csv_text
 
 RECORD_HZ = 100.0
@@ -20,75 +24,74 @@ RECORD_HZ = 100.0
 SPAN_S = 30.0
 """Length of the ring [s]."""
 
-COLUMNS = (
-    ["t"]
-    + [f"q{i + 1}" for i in range(3)]
-    + [f"p_{a}" for a in "xyz"]
-    + [f"pd_{a}" for a in "xyz"]
-    + ["rho"]
-    + [f"fc_{a}" for a in "xyz"]
-    + [f"u{i + 1}" for i in range(3)]
-    + [f"fc_pulse_{a}" for a in "xyz"]
-    + [f"fc_obstacle_{a}" for a in "xyz"]
-    + [f"fc_drag_{a}" for a in "xyz"]
-)
-"""The CSV's recorded columns (e, x and the mode follow them: CSV_HEADER)."""
-_T, _Q, _P, _PD, _RHO, _FC, _U, _SPLIT = 0, 1, 4, 7, 10, 11, 14, 17  # the ring's array: COLUMNS, then qd and s
-_QD, _S = len(COLUMNS), len(COLUMNS) + 3
-_NCOL = len(COLUMNS) + 6
+LAYOUT = (*C.RECORDED, C.QD, C.S)
+"""The ring's entry, quantity after quantity (vpp.columns), SI units."""
 
-CSV_HEADER = COLUMNS + [f"e_{a}" for a in "xyz"] + [f"x_{a}" for a in "xyz"] + [f"contact_{a}" for a in "xyz"]
-CSV_UNITS = (
-    "units: t [s], q [rad], p/pd/e/rho [m] (metres here; the page shows e and rho in mm), "
-    "fc [N] (force of the robot on the environment; the robot feels -fc), u [N m], x = e/rho [-]"
-)
+
+def _slices(layout: tuple[C.Quantity, ...]) -> dict[str, slice]:
+    """Each quantity's columns in an entry of ``layout``."""
+    at, out = 0, {}
+    for q in layout:
+        out[q.name] = slice(at, at + q.width)
+        at += q.width
+    return out
+
+
+AT = _slices(LAYOUT)
+"""Where each quantity of LAYOUT sits in a ring entry (a slice of its columns)."""
+_NCOL = sum(q.width for q in LAYOUT)
+_T, _RHO = AT["t"].start, AT["rho"].start
+_P, _PD = AT["p"], AT["pd"]
+_SPLIT = tuple((kind, AT[q.name]) for kind, q in C.FC_BY_KIND.items())
+
+CSV_HEADER = C.csv_header()
+"""The CSV's columns (vpp.columns: the recorded quantities, then e, x and the mode), each in its display unit."""
+CSV_UNITS = C.units_note()
 _ZERO = (0.0, 0.0, 0.0)
 _NAN3 = (float("nan"),) * 3
 
 
 def _row(rec: Record) -> list[float]:
-    """The ring's entry of one simulation record (Fc split by kind as the simulation recorded it)."""
+    """The ring's entry of one simulation record (LAYOUT; Fc split by kind as the simulation recorded it)."""
     parts = rec.fc_by_kind
-    split: list[float] = []
-    for kind in FORCE_KINDS:
-        split += parts.get(kind, _ZERO)
-    s = _NAN3 if rec.s is None else rec.s
-    return [rec.t, *rec.q.tolist(), *rec.p, *rec.pd, rec.rho, *rec.fc, *rec.u, *split, *rec.v.tolist(), *s]
+    by: dict[str, Sequence[float]] = {"t": (rec.t,), "q": rec.q.tolist(), "qd": rec.v.tolist(), "p": rec.p, "pd": rec.pd, "rho": (rec.rho,)}
+    by |= {"fc": rec.fc, "u": rec.u, "s": _NAN3 if rec.s is None else rec.s}
+    by |= {q.name: parts.get(kind, _ZERO) for kind, q in C.FC_BY_KIND.items()}
+    return [float(v) for q in LAYOUT for v in by[q.name]]
 
 
 def _record(row: NDArray[np.float64]) -> Record:
     """One ring entry as a vpp.records.Record (what a frame draws; made straight from the entry, every frame)."""
     r = row.tolist()
-    s = r[_S : _S + 3]
-    split = {k: r[_SPLIT + 3 * i : _SPLIT + 3 * i + 3] for i, k in enumerate(FORCE_KINDS)}
+    s = r[AT["s"]]
+    split = {kind: r[at] for kind, at in _SPLIT}
     return Record(
         r[_T],
-        row[_Q : _Q + 3].copy(),
-        row[_QD : _QD + 3].copy(),
-        r[_P : _P + 3],
-        r[_PD : _PD + 3],
+        row[AT["q"]].copy(),
+        row[AT["qd"]].copy(),
+        r[_P],
+        r[_PD],
         r[_RHO],
         None if s[0] != s[0] else s,  # NaN: a law without s
-        r[_FC : _FC + 3],
-        r[_U : _U + 3],
+        r[AT["fc"]],
+        r[AT["u"]],
         {k: f for k, f in split.items() if f != [0.0, 0.0, 0.0]},
     )
 
 
 def _run(rows: NDArray[np.float64]) -> RunResult:
     """Ring entries as a run (views into ``rows``)."""
-    split = {k: rows[:, _SPLIT + 3 * i : _SPLIT + 3 * i + 3] for i, k in enumerate(FORCE_KINDS)}
     return RunResult.of(
         rows[:, _T],
-        rows[:, _Q : _Q + 3],
-        rows[:, _P : _P + 3],
-        rows[:, _PD : _PD + 3],
+        rows[:, AT["q"]],
+        rows[:, _P],
+        rows[:, _PD],
         rows[:, _RHO],
-        rows[:, _FC : _FC + 3],
-        rows[:, _U : _U + 3],
-        qd=rows[:, _QD : _QD + 3],
-        s=rows[:, _S : _S + 3],
-        fc_by_kind=split,
+        rows[:, AT["fc"]],
+        rows[:, AT["u"]],
+        qd=rows[:, AT["qd"]],
+        s=rows[:, AT["s"]],
+        fc_by_kind={kind: rows[:, at] for kind, at in _SPLIT},
     )
 
 
@@ -170,7 +173,7 @@ class Ring:
         t = rows[:, _T]
         rows = rows[int(np.searchsorted(t, t_end - length, side="left")) : int(np.searchsorted(t, t_end, side="right"))]
         stride = max(1, -(-rows.shape[0] // points))
-        return rows[(rows.shape[0] - 1) % stride :: stride, _P : _P + 3] if rows.shape[0] else rows[:, _P : _P + 3]
+        return rows[(rows.shape[0] - 1) % stride :: stride, _P] if rows.shape[0] else rows[:, _P]
 
     def sample(self, ts: NDArray[np.float64]) -> RunResult:
         """For each time of ts, the newest instant at or before it (the oldest one before the ring's start)."""
@@ -195,9 +198,9 @@ class Ring:
 
 
 def _table(w: RunResult) -> NDArray[np.float64]:
-    """A run's columns of CSV_HEADER: the recorded ones, then e, x and the mode (as 0/1)."""
-    split = [w.force(k) for k in FORCE_KINDS]
-    return np.hstack([w.t[:, None], w.q, w.p, w.pd, w.rho[:, None], w.fc, w.u, *split, w.e, w.x, w.mode.astype(float)])
+    """A run's columns of CSV_HEADER (vpp.columns.CSV_QUANTITIES), each in its display unit."""
+    n = len(w)
+    return np.hstack([q.show(w.series(q)).reshape(n, q.width) for q in C.CSV_QUANTITIES])
 
 
 def _thin(rows: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:
@@ -214,6 +217,6 @@ def _thin(rows: NDArray[np.float64], max_points: int) -> NDArray[np.float64]:
     m = body.shape[0] // stride * stride
     head = body[body.shape[0] - m :]  # whole stretches, ending just before the newest entry
     rho = head[:, _RHO : _RHO + 1]
-    x = np.abs(head[:, _P : _P + 3] - head[:, _PD : _PD + 3]) / np.where(rho > 0.0, rho, np.inf)
+    x = np.abs(head[:, _P] - head[:, _PD]) / np.where(rho > 0.0, rho, np.inf)
     pick = np.argmax(x.max(axis=1).reshape(-1, stride), axis=1) + np.arange(0, m, stride)
     return np.vstack([head[pick], rows[-1:]])

@@ -38,8 +38,8 @@ from app.live.lane import Lane, Since
 from app.live.record import Ring
 from app.live.scenarios import ScenarioRun
 from app.live.snapshot import Snapshot, Task, Wants, take, task_facts
-from vpp.controllers import VPPGains
-from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring, unit
+from vpp.controllers import SWITCH_DELAY_S, VPPGains
+from vpp.disturbances import PAPER_PULSE_S, Disturbance, Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
 from vpp.experiments import paper_obstacle
 from vpp.laws import law, make_controller
@@ -77,13 +77,13 @@ class Session:
         self.performance = Performance()
         self.controller_name = "vpp"
         self.compare: str | None = None  # the comparison lane's law, None: off
-        self.delay = 0.2
+        self.delay = SWITCH_DELAY_S
         self.loop = bool(loop)
         self.speed = 1.0
         self.playing = True
         self.wants_play = True  # the play state the person chose (a scenario's end pauses without changing it)
         self.pulse_amplitude = PULSE_N["fig4"]  # [N]: the default scenario's pulse (Fig. 4, nominal)
-        self.pulse_width = 0.1  # [s]
+        self.pulse_width = PAPER_PULSE_S  # [s]
         self.drag_stiffness = 200.0  # [N/m]
         self.scrub_t: float | None = None
         self.faults: list[str] = []

@@ -30,6 +30,7 @@ from app.page.plots import PhonePlot, Plots
 from app.page.replay import download_csv, save_in_background
 from app.page.roles import Role, mark
 from viewer.style import style_html
+from vpp.columns import RHO
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.laws import LAWS
@@ -79,13 +80,13 @@ GAIN_SLIDERS = {
     "ks": ("ks [1/s]", 0.5, 50.0, 0.5, "proportional gain ks of (31)"),
     "kv": ("Kv [N s/m]", 1.0, 200.0, 1.0, "damping gain Kv of (32)"),
 }
-FUNNEL_SLIDERS = {  # ρ in mm, as in the readout and the plots (vpp's Performance takes metres: MM converts)
-    "rho_inf": ("ρ∞ [mm]", 0.2, 10.0, 0.1, "steady funnel half-width ρ∞ of (3)"),
-    "rho0": ("ρ0 [mm]", 2.0, 100.0, 1.0, "ρ(0) of (3); must exceed ρ∞"),
+FUNNEL_SLIDERS = {  # ρ in its display unit (vpp.columns.RHO), as in the readout and the plots (MM converts)
+    "rho_inf": (f"ρ∞ [{RHO.unit}]", 0.2, 10.0, 0.1, "steady funnel half-width ρ∞ of (3)"),
+    "rho0": (f"ρ0 [{RHO.unit}]", 2.0, 100.0, 1.0, "ρ(0) of (3); must exceed ρ∞"),
     "l": ("l [1/s]", 1.0, 100.0, 1.0, "funnel decay rate l of (3)"),
 }
-MM = {"rho_inf": 1000.0, "rho0": 1000.0, "l": 1.0}
-"""A funnel slider's value per unit of vpp's (Performance: metres): the sliders show ρ in mm."""
+MM = {"rho_inf": RHO.scale, "rho0": RHO.scale, "l": 1.0}
+"""A funnel slider's value per unit of vpp's (Performance: metres): the sliders show ρ as the plots do."""
 PUSHES = {
     "+x": (1.0, 0.0, 0.0),
     "−x": (-1.0, 0.0, 0.0),

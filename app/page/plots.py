@@ -27,6 +27,7 @@ from viser import uplot
 
 from app.page.theory import X_RANGE, potential_series
 from viewer.viser_private import send_plot_data
+from vpp.columns import FC_NORM, RHO, E, T, X
 from vpp.invariant_set import InvariantSet
 from vpp.records import RunResult
 
@@ -34,7 +35,7 @@ WINDOW_S = 5.0
 POINTS = 120
 AXIS_RGB = ("#d62728", "#2ca02c", "#1f77b4")  # x, y, z
 TWIN_DASH = (6.0, 4.0)
-X_TITLE = "modulated error x = e/ρ (contact reaction beyond ±1; clipped at ±3)"
+X_TITLE = f"modulated error {X.symbol} = {E.symbol}/{RHO.symbol} (contact reaction beyond ±1; clipped at ±3)"
 X_CLIP = 3.0
 """The x plot's y range is ±X_CLIP, so ±1 stays readable after a large excursion (e(t) shows it whole)."""
 _LIMIT = uplot.Series(stroke="#888888", width=1, dash=(2.0, 3.0))
@@ -66,6 +67,11 @@ def _limit(label: str) -> uplot.Series:
 
 def _axes(x_label: str, y_label: str) -> tuple[uplot.Axis, uplot.Axis]:
     return (uplot.Axis(label=x_label), uplot.Axis(label=y_label, size=48))
+
+
+def _time() -> uplot.Series:
+    """The time series of a time plot, named by vpp.columns (``t [s]``)."""
+    return uplot.Series(label=T.label)
 
 
 def _f32(*arrays: NDArray[np.float64]) -> tuple[NDArray[np.float32], ...]:
@@ -128,55 +134,54 @@ class Plots:
         push = _push_series()
         self.x = gui.add_uplot(
             (n2,) * (7 + ntw),
-            (uplot.Series(label="t [s]"), *(_line(f"x_{a}", c) for a, c in xyz), _limit("+1"), _limit("−1"),
-             *(_line(f"x_{a} ({twin})", c, twin=True) for a, c in xyz if twin), push),
-            title=X_TITLE, scales=_X_SCALES, axes=_axes("t [s]", "x [-]"), legend=_LEGEND, aspect=2.0, order=1.0,
+            (_time(), *(_line(X.column(a).symbol, c) for a, c in xyz), _limit("+1"), _limit("−1"),
+             *(_line(f"{X.column(a).symbol} ({twin})", c, twin=True) for a, c in xyz if twin), push),
+            title=X_TITLE, scales=_X_SCALES, axes=_axes(T.label, X.label), legend=_LEGEND, aspect=2.0, order=1.0,
         )  # fmt: skip
         marker = uplot.Series_Points(show=True, size=9)
         self.v = gui.add_uplot(
             _f32(*potential_series(np.zeros(3), None)),
             (
-                uplot.Series(label="x"),
+                uplot.Series(label=X.symbol),
                 _line("V(x)", "#444444"),
                 uplot.Series(label="D0", stroke="rgba(40,170,90,0.6)", fill="rgba(40,170,90,0.18)", width=1),
-                *(uplot.Series(label=f"x_{a}", stroke=c, width=0, points=uplot.Series_Points(**marker, fill=c)) for a, c in xyz),
+                *(uplot.Series(label=X.column(a).symbol, stroke=c, width=0, points=uplot.Series_Points(**marker, fill=c)) for a, c in xyz),
             ),
             title="potential V(x), invariant set D0 = [−ς2, ς2], live x_i",
             scales={"x": uplot.Scale(time=False, range=(-X_RANGE, X_RANGE)), "y": uplot.Scale(range=(0.0, 1.1))},
-            axes=_axes("x [-]", "V [-]"), legend=_LEGEND, aspect=2.4, order=2.0,
+            axes=_axes(X.label, "V [-]"), legend=_LEGEND, aspect=2.4, order=2.0,
         )  # fmt: skip
         self.e = gui.add_uplot(
             (n2,) * (7 + ntw),
-            (uplot.Series(label="t [s]"), *(_line(f"e_{a}", c) for a, c in xyz), _limit("+ρ"), _limit("−ρ"),
-             *(_line(f"e_{a} ({twin})", c, twin=True) for a, c in xyz if twin), push),
-            title="error e = p − pd and the funnel ±ρ(t) [mm]",
-            scales={**_T_SCALE, **_PUSH_SCALE}, axes=_axes("t [s]", "e [mm]"), legend=_LEGEND, aspect=2.0, order=4.0,
+            (_time(), *(_line(E.column(a).symbol, c) for a, c in xyz), _limit(f"+{RHO.symbol}"), _limit(f"−{RHO.symbol}"),
+             *(_line(f"{E.column(a).symbol} ({twin})", c, twin=True) for a, c in xyz if twin), push),
+            title=f"error {E.symbol} = p − pd and the funnel ±{RHO.symbol}(t) [{E.unit}]",
+            scales={**_T_SCALE, **_PUSH_SCALE}, axes=_axes(T.label, E.label), legend=_LEGEND, aspect=2.0, order=4.0,
         )  # fmt: skip
         self.f = gui.add_uplot(
             (n2,) * (4 + (1 if twin else 0)),
-            (uplot.Series(label="t [s]"), _line("|Fc|", "#ff7f0e"), _limit("Kv·πk/4 (estimate)"),
-             *((_line(f"|Fc| ({twin})", "#ff7f0e", twin=True),) if twin else ()), _push_series("push |F|", bar=False)),
-            title="contact / applied force |Fc| [N]",
-            scales=_T_SCALE, axes=_axes("t [s]", "|Fc| [N]"), legend=_LEGEND, aspect=2.0, order=5.0,
+            (_time(), _line(FC_NORM.symbol, "#ff7f0e"), _limit("Kv·πk/4 (estimate)"),
+             *((_line(f"{FC_NORM.symbol} ({twin})", "#ff7f0e", twin=True),) if twin else ()), _push_series("push |F|", bar=False)),
+            title=f"contact / applied force {FC_NORM.label}",
+            scales=_T_SCALE, axes=_axes(T.label, FC_NORM.label), legend=_LEGEND, aspect=2.0, order=5.0,
         )  # fmt: skip
         self.handles = [self.x, self.v, self.e, self.f]
 
     def update(self, w: RunResult, force_level: float, tw: RunResult | None = None) -> None:
         """The three time plots from a window of the recording (and the comparison's at the same instants)."""
         t = w.t
-        rho_mm = w.rho * 1e3
+        rho = RHO.show(w.rho)  # the plot's units (vpp.columns), as its axis says
         ones = np.ones_like(t)
-        e_mm = w.e * 1e3
-        f = np.linalg.norm(w.fc, axis=1)
+        f = w.series(FC_NORM)
         xs: tuple[NDArray[np.float64], ...] = (t, *w.x.T, ones, -ones)
-        es: tuple[NDArray[np.float64], ...] = (t, *e_mm.T, rho_mm, -rho_mm)
+        es: tuple[NDArray[np.float64], ...] = (t, *E.show(w.e).T, rho, -rho)
         fs: tuple[NDArray[np.float64], ...] = (t, f, force_level * ones)
         if self.twin is not None:
             twin_ok = tw is not None and len(tw.t) == len(t)
             nan = np.full_like(t, np.nan)
             xs += tuple(tw.x.T) if twin_ok and tw is not None else (nan,) * 3
-            es += tuple((tw.e * 1e3).T) if twin_ok and tw is not None else (nan,) * 3
-            fs += (np.linalg.norm(tw.fc, axis=1) if twin_ok and tw is not None else nan,)
+            es += tuple(E.show(tw.e).T) if twin_ok and tw is not None else (nan,) * 3
+            fs += (tw.series(FC_NORM) if twin_ok and tw is not None else nan,)
         pulse = np.linalg.norm(w.force("pulse"), axis=1)
         bar = np.where(pulse >= PUSH_MIN_N, PUSH_BAR, np.nan)
         xs += (bar,)
@@ -207,8 +212,8 @@ class PhonePlot:
         xyz = tuple(zip("xyz", AXIS_RGB, strict=True))
         self.handle = gui.add_uplot(
             (n2,) * 7,
-            (uplot.Series(label="t [s]"), *(_line(f"x_{a}", c) for a, c in xyz), _limit("+1"), _limit("−1"), _push_series()),
-            title="x = e/ρ against ±1 (live)", scales=_X_SCALES, axes=_axes("t [s]", "x [-]"),
+            (_time(), *(_line(X.column(a).symbol, c) for a, c in xyz), _limit("+1"), _limit("−1"), _push_series()),
+            title=f"{X.symbol} = {E.symbol}/{RHO.symbol} against ±1 (live)", scales=_X_SCALES, axes=_axes(T.label, X.label),
             legend=uplot.Legend(show=False), height=self.HEIGHT, visible=False,
         )  # fmt: skip
         self.shown = False

@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from vpp.columns import FC_NORM, RHO, E
 from vpp.controllers import VPPGains
 from vpp.errors import NoInvariantSet
 from vpp.invariant_set import InvariantSet, invariant_set, max_disturbance, min_rho0
@@ -131,7 +132,8 @@ def readout_markdown(
     else:
         ok = perf.rho0 >= th.rho0_min
         lines.append(
-            f"Remark 1: ρ0 = {perf.rho0 * 1e3:.3g} mm {'≥' if ok else '<'} |e(0)|/ς2 = {th.rho0_min * 1e3:.3g} mm {'✓' if ok else '✗'}"
+            f"Remark 1: ρ0 = {RHO.text(perf.rho0, '.3g')} {'≥' if ok else '<'} "
+            f"|e(0)|/ς2 = {RHO.text(th.rho0_min, '.3g')} {'✓' if ok else '✗'}"
         )
     if not LAWS[controller].theorem1:
         lines.append(f"_Theorems 1 and 2 are about the VPP law; running {LAWS[controller].label}._")
@@ -156,7 +158,7 @@ def response_markdown(rows: Sequence[tuple[str, float, float]], since: float | N
     stopped = stopped or {}
     head = f"Since the last disturbance (t = {since:.2f} s), measured:  \n"
     return head + "  \n".join(
-        f"**{law}**: peak |Fc| **{f:.1f} N**, largest |e| **{e * 1e3:.2f} mm**"
+        f"**{law}**: peak |Fc| **{FC_NORM.text(f, '.1f')}**, largest |e| **{E.text(e, '.2f')}**"
         + (f" _(until its law failed at t = {stopped[law]:.2f} s)_" if law in stopped else "")
         for law, f, e in rows
     )

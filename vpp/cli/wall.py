@@ -6,12 +6,12 @@ import argparse
 from typing import Any
 
 from vpp.cli.options import add_command, add_model_options, emit, float_arg, model_setup
+from vpp.controllers import SWITCH_DELAY_S
 from vpp.errors import InvalidParameter
 from vpp.experiments import WALL_CASES, wall_experiment
 from vpp.laws import law
 from vpp.robot import load
 
-DEFAULT_DELAY_S = 0.2
 CONTROLLERS = list(dict.fromkeys(w.controller for w in WALL_CASES))
 """The laws of the obstacle comparison (vpp, impedance, switched)."""
 
@@ -21,7 +21,7 @@ def run(a: argparse.Namespace) -> int:
     entry = law(a.controller)
     if a.delay is not None and not entry.switches:
         raise InvalidParameter("--delay applies only to --controller switched")
-    delay = DEFAULT_DELAY_S if a.delay is None else a.delay
+    delay = SWITCH_DELAY_S if a.delay is None else a.delay
     robot = load(a.robot)
     m, _ = wall_experiment(a.controller, delay, robot, gains, perf, cfg)
     name = a.controller + (f" (delay {delay:g} s)" if entry.switches else "")
@@ -40,6 +40,6 @@ def register(sub: Any) -> None:
     p = add_command(sub, "wall", "the spring-obstacle experiment (Fig. 7)", run)
     p.add_argument("--controller", choices=CONTROLLERS, default="vpp")
     p.add_argument(
-        "--delay", type=float_arg(0.0), default=None, help=f"switching delay [s] for --controller switched (default {DEFAULT_DELAY_S:g})"
+        "--delay", type=float_arg(0.0), default=None, help=f"switching delay [s] for --controller switched (default {SWITCH_DELAY_S:g})"
     )
     add_model_options(p)

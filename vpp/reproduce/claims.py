@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from vpp.columns import E
 from vpp.experiments import WALL_CASES
 from vpp.reproduce.summary import Claim, Summary
 
@@ -28,7 +29,8 @@ Judge = Callable[[Summary], Claim]
 
 
 def _mm(v: float) -> str:
-    return f"{v * 1e3:.3g} mm"
+    """An error [m] as the page and the CSVs show it (vpp.columns.E: mm)."""
+    return E.text(v, ".3g")
 
 
 def _um(v: float) -> str:

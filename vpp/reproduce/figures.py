@@ -71,15 +71,16 @@ def make_figures(out: str | Path, options: FigureOptions | None = None, show_pro
 def _plots(out: Path, s: Summary, tabs: dict[str, Table], step: Callable[[int], object]) -> None:
     from vpp.reproduce import plots as fp  # matplotlib only when figures are drawn
 
-    g = s.setup.gains
+    g, axis = s.setup.gains, s.setup.axis
     rate = f"{s.setup.control_rate_hz:g} Hz ZOH control"
     gains = f"k={g.k:g}, ks={g.ks:g}, Kv={g.kv:g}"
     p10, p40 = s.pulse_10n.d0, s.pulse_40n.d0
-    fp.save(fp.errors_figure("fig4", tabs["fig4"], f"Fig. 4: FE = 10 N pulse, nominal mode (VPP, {gains}, {rate})"), out / "fig4.png")
+    fp.save(fp.errors_figure("fig4", tabs["fig4"], f"Fig. 4: FE = 10 N pulse, nominal mode (VPP, {gains}, {rate})", axis), out / "fig4.png")
     step(1)
     back = s.pulse_40n.back_to_nominal_s
     back_txt = f"back to nominal {back:.2f} s after the pulse" if back is not None else "never back to nominal"
-    fp.save(fp.errors_figure("fig5", tabs["fig5"], f"Fig. 5: FE = 40 N pulse, contact reaction; {back_txt} ({rate})"), out / "fig5.png")
+    title5 = f"Fig. 5: FE = 40 N pulse, contact reaction; {back_txt} ({rate})"
+    fp.save(fp.errors_figure("fig5", tabs["fig5"], title5, axis), out / "fig5.png")
     step(1)
     fig6_title = f"Fig. 6: apparent stiffness over {s.setup.n_amplitudes} pulse amplitudes ({gains}, {rate})"
     fp.save(fp.stiffness_figure(tabs["fig6"], s.threshold.threshold_n, s.paper.threshold_n, fig6_title), out / "fig6.png")

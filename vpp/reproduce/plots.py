@@ -20,6 +20,8 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from vpp.columns import XYZ  # noqa: E402
+from vpp.reproduce.tables import ERRORS, FUNNEL, NEG_FUNNEL, TIME, force_column, funnel_column, wall_column  # noqa: E402
 from vpp.tables import Table  # noqa: E402
 
 
@@ -28,21 +30,21 @@ def _curve(ax: Axes, table_name: str, table: Table, xcol: str, ycol: str, **kw: 
     line.set_gid(f"{table_name}.csv:{xcol}:{ycol}")
 
 
-def errors_figure(name: str, table: Table, title: str) -> Figure:
-    """Fig. 4 / Fig. 5: e1, e2, e3 [mm] inside ±rho(t), and the pulse force."""
+def errors_figure(name: str, table: Table, title: str, axis: str = "x") -> Figure:
+    """Fig. 4 / Fig. 5: e1, e2, e3 [mm] inside ±rho(t), and the pulse force (along ``axis``)."""
     fig, axes = plt.subplots(4, 1, figsize=(7.5, 8.5), sharex=True)
     for i, ax in enumerate(axes[:3]):
-        _curve(ax, name, table, "t_s", f"e{i + 1}_mm", color="k", lw=1.2, label=f"$e_{i + 1}$")
-        _curve(ax, name, table, "t_s", "rho_mm", color="r", ls="--", lw=1.0, label=r"$\pm\rho(t)$")
-        _curve(ax, name, table, "t_s", "neg_rho_mm", color="r", ls="--", lw=1.0)
+        _curve(ax, name, table, TIME, ERRORS[i], color="k", lw=1.2, label=f"$e_{i + 1}$")
+        _curve(ax, name, table, TIME, FUNNEL, color="r", ls="--", lw=1.0, label=r"$\pm\rho(t)$")
+        _curve(ax, name, table, TIME, NEG_FUNNEL, color="r", ls="--", lw=1.0)
         ax.set_ylabel(f"$e_{i + 1}$ [mm]")
         # the error, not the 20 mm start of the funnel, sets the scale (the funnel's start is clipped)
-        late = table["t_s"] >= 0.3
-        span = max(float(np.max(np.abs(table[f"e{i + 1}_mm"]))), float(table["rho_mm"][late].max()) if late.any() else 0.0)
+        late = table[TIME] >= 0.3
+        span = max(float(np.max(np.abs(table[ERRORS[i]]))), float(table[FUNNEL][late].max()) if late.any() else 0.0)
         ax.set_ylim(-1.25 * span, 1.25 * span)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
-    _curve(axes[3], name, table, "t_s", "fc_x_n", color="b", lw=1.2, label="$F_{c,x}$")
+    _curve(axes[3], name, table, TIME, force_column(axis), color="b", lw=1.2, label=f"$F_{{c,{axis}}}$")
     axes[3].set_ylabel("pulse force [N]")
     axes[3].set_xlabel("t [s]")
     axes[3].grid(alpha=0.3)
@@ -80,10 +82,10 @@ def stiffness_figure(table: Table, threshold_n: float, paper_threshold_n: float,
 
 
 WALL_STYLE = {
-    "fc_vpp_n": dict(color="k", ls="-", label="proposed law (VPP)"),
-    "fc_impedance_n": dict(color="r", ls="-", label="high-stiffness impedance"),
-    "fc_switched_200ms_n": dict(color="b", ls="-", label="switched impedance, 0.2 s delay"),
-    "fc_switched_1ms_n": dict(color="b", ls="--", label="switched impedance, 0.001 s delay"),
+    wall_column("vpp"): dict(color="k", ls="-", label="proposed law (VPP)"),
+    wall_column("impedance"): dict(color="r", ls="-", label="high-stiffness impedance"),
+    wall_column("switched_200ms"): dict(color="b", ls="-", label="switched impedance, 0.2 s delay"),
+    wall_column("switched_1ms"): dict(color="b", ls="--", label="switched impedance, 0.001 s delay"),
 }
 
 
@@ -92,7 +94,7 @@ def wall_figure(table: Table, title: str, t_contact: float, duration: float) -> 
     fig, ax = plt.subplots(figsize=(8, 4.5))
     ax.axvspan(t_contact, t_contact + duration, color="0.92", label="obstacle present")
     for col, style in WALL_STYLE.items():
-        _curve(ax, "fig7", table, "t_s", col, lw=1.3, **style)
+        _curve(ax, "fig7", table, TIME, col, lw=1.3, **style)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("interaction force $|F_c|$ [N]")
     ax.set_xlim(t_contact - 0.1, t_contact + duration + 0.3)
@@ -107,8 +109,8 @@ def funnel_figure(table: Table, varsigma2: dict[str, float | None], deltas: dict
     """Modulated errors x_i = e_i / rho against the funnel ±1 and the invariant-set bound ±varsigma2 (Theorem 1)."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, tag, force in ((axes[0], "10n", "10 N"), (axes[1], "40n", "40 N")):
-        for i, color in enumerate(("k", "tab:green", "tab:purple")):
-            _curve(ax, "funnel", table, "t_s", f"x{i + 1}_{tag}", color=color, lw=1.1, label=f"$x_{i + 1}$")
+        for i, (a, color) in enumerate(zip(XYZ, ("k", "tab:green", "tab:purple"), strict=True)):
+            _curve(ax, "funnel", table, TIME, funnel_column(a, tag), color=color, lw=1.1, label=f"$x_{i + 1}$")
         ax.axhline(1.0, color="r", lw=1)
         ax.axhline(-1.0, color="r", lw=1, label=r"$\pm 1$ (funnel)")
         s2 = varsigma2[tag]
