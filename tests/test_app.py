@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from app.live import record as R
-from app.live.lane import control_rate
 from app.live.session import Session
 from app.main import build_parser, main
 from app.page.panel import CONTROLLERS
@@ -27,7 +26,8 @@ from vpp.errors import InvalidParameter, UnreachableTarget
 from vpp.invariant_set import invariant_set
 from vpp.performance import Performance
 from vpp.records import Record
-from vpp.sampling import zoh_stability
+from vpp.robot import fresh_robot
+from vpp.sampling import control_rate, zoh_stability
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -216,7 +216,7 @@ def test_an_unreachable_target_is_refused() -> None:
 
 def test_stiff_impedance_runs_at_a_stable_control_rate_keeping_time() -> None:
     """Kd = 450 at 1 kHz is past the ZOH limit on the paper arm (vpp wall warns), so the app runs it at 2 kHz."""
-    assert control_rate("vpp", "paper") == 1000.0
+    assert control_rate("vpp", fresh_robot("paper")) == 1000.0
     s = Session()
     run_for(s, 0.3)
     t = s.t

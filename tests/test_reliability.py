@@ -413,6 +413,8 @@ def test_a_gain_or_funnel_edit_computes_outside_the_session_lock(monkeypatch: py
     from app.live import checks
     from app.live import lane as lane_mod
     from app.live.session import Session
+    from vpp.robot import fresh_robot
+    from vpp.sampling import control_rate
 
     s = Session()
     seen: list[tuple[str, bool, str]] = []
@@ -436,16 +438,20 @@ def test_a_gain_or_funnel_edit_computes_outside_the_session_lock(monkeypatch: py
     here = threading.current_thread().name
     assert all((thread == here) == (kind == "rate") for kind, _, thread in seen), seen  # the checks ran in the pool
     assert s.gains.k == 0.7 and s.performance.rho_inf == 0.004
-    assert s.control_hz == lane_mod.control_rate("vpp", "paper", s.gains, s.performance)
+    assert s.control_hz == control_rate("vpp", fresh_robot("paper"), s.gains, s.performance)
 
 
 def test_the_closed_form_control_rate_is_vpps_verdict() -> None:
-    """app.live.lane.control_rate (vpp.zoh_loop's boundary) gives vpp.sampling.control_rate's rate (eigenvalues)."""
-    from app.live.lane import control_rate
+    """vpp.sampling.control_rate (vpp.zoh_loop's boundary, in closed form for the VPP family) gives the eigenvalue
+    check's rate: the first of CONTROL_RATES at which zoh_stability over the task's poses is stable."""
     from vpp.controllers import VPPGains
+    from vpp.laws import CONTROL_RATES
     from vpp.performance import Performance
     from vpp.robot import fresh_robot
-    from vpp.sampling import control_rate as by_eigenvalues
+    from vpp.sampling import control_rate, zoh_stability
+
+    def by_eigenvalues(name: str, robot: Any, g: VPPGains, p: Performance) -> float:
+        return next((r for r in CONTROL_RATES if zoh_stability(name, robot, g, p, r).stable), CONTROL_RATES[-1])
 
     robot = fresh_robot("paper")
     for k in (0.1, 0.4, 2.0, 8.0):
@@ -453,7 +459,7 @@ def test_the_closed_form_control_rate_is_vpps_verdict() -> None:
             for rho_inf in (0.002, 0.005):
                 g, p = VPPGains(k=k, kv=kv), Performance(rho_inf=rho_inf)
                 for name in ("vpp", "ppc"):
-                    assert control_rate(name, "paper", g, p) == by_eigenvalues(name, robot, g, p)
+                    assert control_rate(name, robot, g, p) == by_eigenvalues(name, robot, g, p)
 
 
 def test_the_latest_gains_are_checked_once_while_one_computes_and_the_asker_pays() -> None:

@@ -38,7 +38,6 @@ class Law:
     cls:             the controller class
     gains_type:      the type of its ``gains``
     theorem1:        True iff Theorem 1 (and Theorem 2's force levels) are about this law
-    takes_vpp_gains: True iff it is built from the VPP gains (k, ks, Kv) the user edits
     build:           (vpp gains, switching delay [s]) -> a fresh controller
     impedance:       the impedance whose damping mode limits the sampled loop (the stiff one for the switched
                      law), None for the VPP family
@@ -49,9 +48,13 @@ class Law:
     cls: type
     gains_type: type
     theorem1: bool
-    takes_vpp_gains: bool
     build: Callable[[VPPGains, float], Controller]
     impedance: ImpedanceGains | None = None
+
+    @property
+    def takes_vpp_gains(self) -> bool:
+        """True iff it is built from the VPP gains (k, ks, Kv) the user edits (its gains are VPPGains)."""
+        return self.gains_type is VPPGains
 
     @property
     def switches(self) -> bool:
@@ -62,16 +65,15 @@ class Law:
 LAWS: dict[str, Law] = {
     law.name: law
     for law in (
-        Law(name="vpp", label="VPP (proposed)", cls=VPP, gains_type=VPPGains, theorem1=True, takes_vpp_gains=True,
+        Law(name="vpp", label="VPP (proposed)", cls=VPP, gains_type=VPPGains, theorem1=True,
             build=lambda g, d: VPP(g)),
-        Law(name="impedance", label="stiff impedance", cls=Impedance, gains_type=ImpedanceGains, theorem1=False, takes_vpp_gains=False,
+        Law(name="impedance", label="stiff impedance", cls=Impedance, gains_type=ImpedanceGains, theorem1=False,
             build=lambda g, d: Impedance(STIFF), impedance=STIFF),
         Law(name="compliant", label="compliant impedance", cls=Impedance, gains_type=ImpedanceGains, theorem1=False,
-            takes_vpp_gains=False, build=lambda g, d: Impedance(COMPLIANT), impedance=COMPLIANT),
+            build=lambda g, d: Impedance(COMPLIANT), impedance=COMPLIANT),
         Law(name="switched", label="switched impedance", cls=SwitchedImpedance, gains_type=SwitchedGains, theorem1=False,
-            takes_vpp_gains=False, build=lambda g, d: SwitchedImpedance(SwitchedGains(delay=check_nonnegative("delay", d))),
-            impedance=STIFF),
-        Law(name="ppc", label="classical PPC", cls=ClassicalPPC, gains_type=VPPGains, theorem1=False, takes_vpp_gains=True,
+            build=lambda g, d: SwitchedImpedance(SwitchedGains(delay=check_nonnegative("delay", d))), impedance=STIFF),
+        Law(name="ppc", label="classical PPC", cls=ClassicalPPC, gains_type=VPPGains, theorem1=False,
             build=lambda g, d: ClassicalPPC(g)),
     )
 }  # fmt: skip

@@ -34,7 +34,7 @@ from vpp.performance import Performance
 from vpp.robot import Robot
 from vpp.task_inertia import task_lambdas, task_poses
 from vpp.transformation import C_H
-from vpp.zoh_loop import funnel_rate, impedance_blocks, spectral_radius, vpp_blocks, zoh_map
+from vpp.zoh_loop import funnel_rate, impedance_blocks, spectral_radius, vpp_blocks, vpp_critical_rate_hz, zoh_map
 from vpp.zoh_margins import margins
 
 __all__ = [
@@ -201,8 +201,18 @@ def impedance_sampling_ratio(robot: Robot, kd: float, control_dt: float, q: np.n
 
 def control_rate(name: str, robot: Robot, gains: VPPGains | ImpedanceGains | None = None, performance: Performance | None = None) -> float:
     """The control rate a law needs: the first of vpp.laws.CONTROL_RATES at which its linearised
-    zero-order-hold loop (:func:`zoh_stability`) is stable; the fastest if none is."""
-    key = law(name).name
+    zero-order-hold loop (:func:`zoh_stability`) is stable; the fastest if none is.
+
+    For the laws built from VPP's gains (whose rate follows every edit of them) it is read from the boundary in
+    closed form (vpp.zoh_loop.vpp_critical_rate_hz: the linearised loop is stable iff rate > (a + Kv/lambda_min)/2,
+    the theorem that makes it the eigenvalue check's verdict over the task's poses), microseconds instead of ~10 ms
+    per new value; the other laws' rates are the eigenvalue check's, remembered (:func:`zoh_stability`)."""
+    entry = law(name)
+    key = entry.name
+    if entry.takes_vpp_gains:
+        g = gains if isinstance(gains, VPPGains) else VPPGains()
+        critical = vpp_critical_rate_hz(g, performance or Performance(), float(task_lambdas(robot).min()))
+        return next((rate for rate in CONTROL_RATES if rate > critical), CONTROL_RATES[-1])
     for rate in CONTROL_RATES:
         if zoh_stability(key, robot, gains, performance, rate).stable:
             return rate

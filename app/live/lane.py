@@ -8,7 +8,6 @@ both (each lane its own copy: an obstacle latches its contact point per run).
 from __future__ import annotations
 
 import copy
-import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -16,46 +15,17 @@ import numpy as np
 from app.live.record import RECORD_HZ, Ring
 from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance
-from vpp.laws import CONTROL_RATES, law, make_controller
+from vpp.laws import law, make_controller
 from vpp.performance import Performance
 from vpp.robot import fresh_robot
-from vpp.sampling import control_rate as _control_rate
+from vpp.sampling import control_rate
 from vpp.simulation import SimConfig, Simulation
-from vpp.task_inertia import task_lambdas
 from vpp.trajectory import Quintic
-from vpp.zoh_loop import vpp_critical_rate_hz
-
-_lambda_min: dict[str, float] = {}
-_lambda_lock = threading.Lock()
 
 
 def law_label(name: str) -> str:
     """What the page calls a law (vpp.laws is the one table of labels)."""
     return law(name).label
-
-
-def lambda_min(robot_name: str) -> float:
-    """The smallest eigenvalue of Mp over the task's poses [kg] (vpp.task_inertia.task_lambdas), remembered per robot."""
-    with _lambda_lock:
-        lam = _lambda_min.get(robot_name)
-    if lam is None:
-        lam = float(task_lambdas(fresh_robot(robot_name)).min())
-        with _lambda_lock:
-            _lambda_min[robot_name] = lam
-    return lam
-
-
-def control_rate(name: str, robot_name: str, gains: VPPGains | None = None, performance: Performance | None = None) -> float:
-    """vpp.sampling.control_rate of the law on the named robot (the impedance laws have gains of their own).
-
-    For the laws that take VPP's gains (whose rate follows every slider) it is read from the boundary in closed
-    form (vpp.zoh_loop: the linearised loop is stable iff rate > (a + Kv/lambda_min)/2, the theorem that makes it
-    equal to the eigenvalue check over the task's poses, which costs ~10 ms per new value): the first of
-    vpp.laws.CONTROL_RATES above the critical rate, the fastest if none is. Microseconds, so no edit waits on it."""
-    if not law(name).takes_vpp_gains:
-        return _control_rate(name, fresh_robot(robot_name), None, None)  # one figure per law and robot: vpp remembers it
-    critical = vpp_critical_rate_hz(gains or VPPGains(), performance or Performance(), lambda_min(robot_name))
-    return next((rate for rate in CONTROL_RATES if rate > critical), CONTROL_RATES[-1])
 
 
 def ring_copy(ring: Ring) -> Ring:
@@ -83,7 +53,7 @@ class Lane:
     ) -> None:
         self.robot_name = robot_name
         self.controller_name = controller
-        rate = control_rate(controller, robot_name, gains, performance)
+        rate = self.rate_for(gains, performance)
         self.sim = Simulation(
             fresh_robot(robot_name),
             make_controller(controller, gains, delay),
@@ -130,8 +100,12 @@ class Lane:
         self._follow_rate(gains, performance, rate)
 
     def rate_for(self, gains: VPPGains, performance: Performance) -> float:
-        """The control rate this lane's law needs with these gains and funnel (no lock needed: reads only names)."""
-        return control_rate(self.controller_name, self.robot_name, gains, performance)
+        """The control rate this lane's law needs with these gains and funnel (vpp.sampling.control_rate: in closed form
+        for the laws taking VPP's gains, so no edit waits on it; the impedance laws have gains of their own). No lock
+        needed: it reads only names, on a robot of its own."""
+        if not law(self.controller_name).takes_vpp_gains:  # one figure per law and robot: vpp remembers it
+            return control_rate(self.controller_name, fresh_robot(self.robot_name))
+        return control_rate(self.controller_name, fresh_robot(self.robot_name), gains, performance)
 
     def _follow_rate(self, gains: VPPGains, performance: Performance, rate: float | None = None) -> None:
         self.sim.set_control_rate(rate if rate is not None else self.rate_for(gains, performance))

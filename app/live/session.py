@@ -14,8 +14,8 @@ The page reads a session only through :meth:`Session.snapshot`: one immutable
 the readout prints (and :class:`Task`, what changes only when the task is
 rebuilt). It changes a session only through its methods.
 
-Rules for edits: controller, gains and funnel apply live (``dataclasses.replace``
-on vpp's frozen parameter types, which validate themselves); the gains and the
+Rules for edits: controller, gains and funnel apply live (new values of vpp's
+frozen parameter types, which validate themselves); the gains and the
 funnel are kept here once and passed to the lanes; task changes (robot,
 target, loop, compare, scenario) restart the run at t = 0. A refused edit
 raises :class:`vpp.InvalidParameter` (or another :class:`vpp.VppError`) and
@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -201,12 +200,15 @@ class Session:
         return message
 
     # ------------------------------------------------------------------ controller, gains, funnel (live)
-    def set_gains(self, **changes: float) -> VPPGains:
-        """Replace k, ks and/or kv (VPPGains validates them). The control rate they need is found outside the lock,
-        and the readout's sampled-data figures are asked of the bounded check pool (app.live.checks: the latest values
-        only, paid by the edit's payer), so neither the ticker nor the edit waits on them."""
+    def set_gains(self, *, k: float | None = None, ks: float | None = None, kv: float | None = None) -> VPPGains:
+        """Replace k [m/s], ks [1/s] and/or kv [N s/m] (None: kept; VPPGains validates them). The control rate they
+        need is found outside the lock, and the readout's sampled-data figures are asked of the bounded check pool
+        (app.live.checks: the latest values only, paid by the edit's payer), so neither the ticker nor the edit waits
+        on them."""
         with self.lock:
-            gains, perf = replace(self.gains, **changes), self.performance
+            g = self.gains
+            gains = VPPGains(k=g.k if k is None else k, ks=g.ks if ks is None else ks, kv=g.kv if kv is None else kv)
+            perf = self.performance
             plan = [(lane, lane.controller_name) for lane in self.lanes]
         rates = {(id(lane), name): lane.rate_for(gains, perf) for lane, name in plan}
         with self.lock:
@@ -218,10 +220,15 @@ class Session:
         self.checks.want(key, costs.payer())
         return gains
 
-    def set_performance(self, **changes: float) -> Performance:
-        """Replace rho0, rho_inf and/or l (Performance refuses rho_inf >= rho0); as set_gains, nothing costly under the lock."""
+    def set_performance(self, *, rho0: float | None = None, rho_inf: float | None = None, l: float | None = None) -> Performance:
+        """Replace rho0 [m], rho_inf [m] and/or l [1/s] (None: kept; Performance refuses rho_inf >= rho0); as set_gains,
+        nothing costly under the lock."""
         with self.lock:
-            gains, perf = self.gains, replace(self.performance, **changes)
+            f = self.performance
+            gains = self.gains
+            perf = Performance(
+                rho0=f.rho0 if rho0 is None else rho0, rho_inf=f.rho_inf if rho_inf is None else rho_inf, l=f.l if l is None else l
+            )
             plan = [(lane, lane.controller_name) for lane in self.lanes]
         rates = {(id(lane), name): lane.rate_for(gains, perf) for lane, name in plan}
         with self.lock:
