@@ -33,10 +33,10 @@ from numpy.typing import NDArray
 
 from app.live import costs, export
 from app.live.checks import Key, StabilityChecks, key_of
-from app.live.lane import Lane, Since
+from app.live.lane import Lane, Since, ring_copy
 from app.live.record import Ring
 from app.live.scenarios import ScenarioRun
-from app.live.snapshot import Snapshot, Task, Wants, take, task_facts
+from app.live.snapshot import PATH_POINTS, Snapshot, Task, Wants, desired_path
 from vpp.controllers import SWITCH_DELAY_S, VPPGains
 from vpp.disturbances import PAPER_PULSE_S, Disturbance, Pulse, SpringObstacle, UserSpring, unit
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
@@ -393,13 +393,47 @@ class Session:
 
     # ------------------------------------------------------------------ reading
     def snapshot(self, wants: Wants = PLAIN) -> Snapshot:
-        """The session now, as the page shows it, with what ``wants`` asks for (one pass under the lock:
-        app.live.snapshot.take)."""
+        """The session now, as the page shows it, with what ``wants`` asks for (one pass under the lock)."""
         with self.lock:
             task = self._task
             if task is None or task.revision != self.revision:
-                task = self._task = task_facts(self)
-            return take(self, task, wants)
+                twin_label = None if self.twin is None else self.twin.label
+                task = self._task = Task.of(self.revision, self.robot_name, self.lane.sim.robot, self.trajectory, twin_label)
+            lane, twin = self.lane, self.twin
+            row = self.shown_row()
+            twin_row = self.shown_row(twin) if twin is not None else None
+            t = row.t
+            rebuilt = task.revision != wants.revision
+            plot = (rebuilt or t != wants.plotted_t) and (rebuilt or wants.plot or not self.playing)
+            window = lane.ring.window(t, wants.window_s, wants.points) if plot else None
+            twin_window = twin.ring.sample(window.t) if window is not None and twin is not None else None
+            trail = lane.ring.trail(t, wants.trail_s, wants.trail_points) if wants.trail or rebuilt else None
+            text = wants.text or rebuilt
+            fault = self.twin_fault
+            scenario = self.scenario
+            return Snapshot(
+                task=task,
+                t=t,
+                row=row,
+                twin_row=twin_row,
+                window=window,
+                twin_window=twin_window,
+                trail=trail,
+                gains=self.gains,
+                performance=self.performance,
+                controller=self.controller_name,
+                compare=self.compare,
+                playing=self.playing,
+                speed=self.speed,
+                control_hz=lane.control_hz,
+                since=tuple(self.since_disturbance()) if text else (),
+                since_t=self.last_disturbance_t,
+                caption=None if scenario is None else scenario.caption,
+                result=None if scenario is None else scenario.result,
+                twin_fault=fault,
+                twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
+                span=lane.ring.span(),
+            )
 
     def stability_key(self, snap: Snapshot) -> Key:
         """What the sampled-data figures of ``snap``'s loop depend on (app.live.checks)."""
@@ -429,22 +463,50 @@ class Session:
             t0 = self.last_disturbance_t
             return [] if t0 is None else [lane.since(t0) for lane in self.lanes]
 
-    def path(self, n: int = 60) -> NDArray[np.float64]:
+    def path(self, n: int = PATH_POINTS) -> NDArray[np.float64]:
         """Points of the desired path p_d over one leg (n, 3)."""
         with self.lock:
-            traj = self.trajectory
-            ts = np.linspace(0.0, traj.T, n)
-            return np.array([traj(float(t))[0] for t in ts])
+            return desired_path(self.trajectory, n)
+
+    def recording_state(self) -> export.State:
+        """What the recording's content depends on now (equal states: equal exports): the task's revision, the
+        chosen law's lane and its newest instant and length, the comparison's label, newest instant and whether it
+        failed, the gains and the funnel (a replay's subtitle)."""
+        with self.lock:
+            lane, twin = self.lane, self.twin
+            theirs = None if twin is None else (twin.label, twin.ring.last_t(), twin.fault is not None)
+            return (self.revision, id(lane), lane.label, lane.ring.last_t(), len(lane.ring), theirs, self.gains, self.performance)
 
     def recording(self) -> Recording:
-        """The recording as a replay shows it (copies; app.live.export.recording)."""
-        return export.recording(self)
+        """The recording as a replay shows it (copies): the robot, the chosen law's run and label, the comparison's
+        (None without one) and when its law failed (None if it runs), the desired path, rho_inf [m], and the law's
+        gains as the replay's subtitle (app.live.export.subtitle)."""
+        with self.lock:
+            twin, label, name = self.twin, self.lane.label, self.robot_name
+            return Recording(
+                robot=name,
+                run=self.lane.ring.run(),
+                label=label,
+                rho_inf=float(self.performance.rho_inf),
+                twin=None if twin is None else twin.ring.run(),
+                twin_label=None if twin is None else twin.label,
+                twin_stopped_at=float(twin.sim.t) if twin is not None and twin.fault is not None else None,
+                path=self.path(PATH_POINTS),
+                title=f"vpp replay: {label}" + (f" vs {twin.label}" if twin is not None else "") + f" on the {name} arm",
+                gains=export.subtitle(self.controller_name, self.gains, self.performance),
+            )
 
     def recording_and_state(self) -> tuple[Recording, export.State]:
-        """The recording and the state it is of (equal states: equal replays; app.live.export.state)."""
-        return export.recording_and_state(self)
+        """The recording and the state it is of, read in one hold of the lock (equal states: equal replays)."""
+        with self.lock:
+            return self.recording(), self.recording_state()
 
     def csv(self) -> bytes:
         """The recording of the chosen law, and the comparison's beside it (cmp_ columns) while it runs: made outside
         the lock, once per recording state (app.live.export.CsvCache)."""
-        return self._csv.csv(self)
+        return self._csv.csv(self.lock, self.recording_state, self._csv_rings)
+
+    def _csv_rings(self) -> export.Rings:
+        """Copies of what a CSV is made of (under the lock): the chosen law's ring and label, the comparison's."""
+        lane, twin = self.lane, self.twin
+        return ring_copy(lane.ring), lane.label, None if twin is None else (twin.label, ring_copy(twin.ring))

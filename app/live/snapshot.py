@@ -1,21 +1,20 @@
 """What the page reads of a session: one immutable :class:`Snapshot` per frame, the :class:`Task` facts it carries
-(computed once per rebuild of the task), and :class:`Wants`, what a frame asks for beyond the state.
+(computed once per rebuild of the task: :meth:`Task.of`), and :class:`Wants`, what a frame asks for beyond the state.
 
-:func:`take` builds a snapshot from a session under its lock (app.live.session.Session.snapshot calls it); the
-page reads a session through it only (no reach into lanes, rings or simulations).
+app.live.session.Session.snapshot builds a snapshot under the session's lock; the page reads a session through it
+(no reach into lanes, rings or simulations).
 """
 
 from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from app.live.lane import Lane, Since, law_label
-from app.live.scenarios import ScenarioRun
+from app.live.lane import Since, law_label
 from vpp import theorem2
 from vpp.controllers import VPPGains
 from vpp.performance import Performance
@@ -24,35 +23,6 @@ from vpp.trajectory import Quintic
 
 PATH_POINTS = 60
 """Points of the desired path a Task carries."""
-
-
-class Live(Protocol):
-    """What a snapshot and an export read of a session (app.live.session.Session provides it; no import cycle)."""
-
-    lock: threading.RLock
-    lane: Lane
-    twin: Lane | None
-    revision: int
-    robot_name: str
-    target: Any
-    trajectory: Quintic
-    gains: VPPGains
-    performance: Performance
-    controller_name: str
-    compare: str | None
-    playing: bool
-    speed: float
-    scenario: ScenarioRun | None
-    last_disturbance_t: float | None
-
-    @property
-    def twin_fault(self) -> str | None: ...
-
-    def shown_row(self, lane: Lane | None = None) -> Record: ...
-
-    def since_disturbance(self) -> list[Since]: ...
-
-    def path(self, n: int = 60) -> NDArray[np.float64]: ...
 
 
 _mp_ranges: dict[tuple[Any, ...], tuple[float, float]] = {}
@@ -92,6 +62,26 @@ class Task:
     mp_range: tuple[float, float]
     initial_error: float
     twin_label: str | None
+
+    @classmethod
+    def of(cls, revision: int, robot_name: str, robot: Any, trajectory: Quintic, twin_label: str | None) -> Task:
+        """The facts of a task: the arm (``robot``: the chosen lane's, read under the session's lock) along
+        ``trajectory`` (its final point: the target p_df)."""
+        return cls(
+            revision=revision,
+            robot_name=robot_name,
+            target=(float(trajectory.pf[0]), float(trajectory.pf[1]), float(trajectory.pf[2])),
+            path=desired_path(trajectory, PATH_POINTS),
+            mp_range=mp_range(robot_name, robot, trajectory),
+            initial_error=float(np.max(np.abs(theorem2.initial_error(robot, trajectory)))),
+            twin_label=twin_label,
+        )
+
+
+def desired_path(trajectory: Quintic, n: int = PATH_POINTS) -> NDArray[np.float64]:
+    """Points of the desired path p_d over one leg (n, 3) [m]."""
+    ts = np.linspace(0.0, trajectory.T, n)
+    return np.array([trajectory(float(t))[0] for t in ts])
 
 
 @dataclass(frozen=True)
@@ -163,56 +153,3 @@ class Snapshot:
     def fc(self) -> NDArray[np.float64]:
         """The shown instant's total Fc (3,) [N]."""
         return np.asarray(self.row.fc)
-
-
-def task_facts(s: Live) -> Task:
-    """The facts of the session's task now (call under its lock; once per revision: Session caches them)."""
-    robot, traj = s.lane.sim.robot, s.trajectory
-    target = s.target
-    return Task(
-        revision=s.revision,
-        robot_name=s.robot_name,
-        target=(float(target[0]), float(target[1]), float(target[2])),
-        path=s.path(PATH_POINTS),
-        mp_range=mp_range(s.robot_name, robot, traj),
-        initial_error=float(np.max(np.abs(theorem2.initial_error(robot, traj)))),
-        twin_label=None if s.twin is None else s.twin.label,
-    )
-
-
-def take(s: Live, task: Task, wants: Wants) -> Snapshot:
-    """The session now, as the page shows it, with what ``wants`` asks for (call under its lock: one pass)."""
-    twin = s.twin
-    row = s.shown_row()
-    twin_row = s.shown_row(twin) if twin is not None else None
-    t = row.t
-    rebuilt = task.revision != wants.revision
-    plot = (rebuilt or t != wants.plotted_t) and (rebuilt or wants.plot or not s.playing)
-    window = s.lane.ring.window(t, wants.window_s, wants.points) if plot else None
-    twin_window = twin.ring.sample(window.t) if window is not None and twin is not None else None
-    trail = s.lane.ring.trail(t, wants.trail_s, wants.trail_points) if wants.trail or rebuilt else None
-    text = wants.text or rebuilt
-    fault = s.twin_fault
-    return Snapshot(
-        task=task,
-        t=t,
-        row=row,
-        twin_row=twin_row,
-        window=window,
-        twin_window=twin_window,
-        trail=trail,
-        gains=s.gains,
-        performance=s.performance,
-        controller=s.controller_name,
-        compare=s.compare,
-        playing=s.playing,
-        speed=s.speed,
-        control_hz=s.lane.control_hz,
-        since=tuple(s.since_disturbance()) if text else (),
-        since_t=s.last_disturbance_t,
-        caption=None if s.scenario is None else s.scenario.caption,
-        result=None if s.scenario is None else s.scenario.result,
-        twin_fault=fault,
-        twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
-        span=s.lane.ring.span(),
-    )

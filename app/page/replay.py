@@ -92,7 +92,7 @@ EXPORTS = Exports()
 
 
 class ReplayCache:
-    """A session's replay HTML, built once per recording state (app.live.export.state)."""
+    """A session's replay HTML, built once per recording state (app.live.session.Session.recording_state)."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
