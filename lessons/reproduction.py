@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from lessons.shown import Replay, Shown, SitePlot, paper_robot, single, thin, x_plot
+from vpp.columns import RHO, E, T
 from vpp.records import Recording, RunResult
 
 
@@ -26,15 +27,16 @@ def _fig4() -> Shown:
 
     def e_plot(ax: Any) -> None:
         sl = thin(res.t.size)
-        ax.plot(res.t[sl], 1e3 * res.e[sl, 0], lw=1.3, label="e_x")
-        ax.plot(res.t[sl], 1e3 * res.rho[sl], "k:", lw=0.9, label="±ρ")
-        ax.plot(res.t[sl], -1e3 * res.rho[sl], "k:", lw=0.9)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("[mm]")
+        rho = E.show(res.rho[sl])  # ρ bounds e: in e's unit (vpp.columns)
+        ax.plot(res.t[sl], E.show(res.e[sl, 0]), lw=1.3, label=E.column("x").symbol)
+        ax.plot(res.t[sl], rho, "k:", lw=0.9, label=f"±{RHO.symbol}")
+        ax.plot(res.t[sl], -rho, "k:", lw=0.9)
+        ax.set_xlabel(T.label)
+        ax.set_ylabel(f"[{E.unit}]")
 
     return Shown(
         single(res, "vpp replay: the 10 N pulse (Fig. 4)"),
-        (x_plot("fig4-x.svg", [("", res)]), SitePlot("fig4-e.svg", "The error e_x and the funnel ±ρ(t) [mm] (measured).", e_plot)),
+        (x_plot("fig4-x.svg", [("", res)]), SitePlot("fig4-e.svg", f"The error e_x and the funnel ±ρ(t) [{E.unit}] (measured).", e_plot)),
     )
 
 

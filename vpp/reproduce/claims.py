@@ -90,7 +90,7 @@ def threshold_12n(s: Summary) -> Claim:
     dev = (th.threshold_n - paper) / paper
     return Claim(
         "threshold_12n",
-        f"Nominal performance for pulses up to approximately {paper:g} N (k = {th.k:g}; the paper's 0.1 s tanh pulse)",
+        f"Nominal performance for pulses up to approximately {paper:g} N (k = {th.k:g} m/s; the paper's 0.1 s tanh pulse)",
         f"≈ {paper:g} N",
         f"{th.threshold_n:.2f} N at {th.control_rate_hz:g} Hz (bisection to {s.setup.threshold_tol_n:g} N), {dev:+.1%} from {paper:g} N; "
         f"{thf.threshold_n:.2f} N at {thf.control_rate_hz:g} Hz (a push held 1 s leaves earlier, near Kv·πk/4: lesson 7)",
@@ -104,10 +104,10 @@ def threshold_tunable_by_k(s: Summary) -> Claim:
     kr = th2.threshold_n / thf.threshold_n if thf.threshold_n > 0 else math.inf
     return Claim(
         "threshold_tunable_by_k",
-        f"The threshold is regulated by k (here k = {thf.k:g} -> {th2.k:g}; both at {thf.control_rate_hz:g} Hz, "
-        f"see the note on k = {th2.k:g} below)",
+        f"The threshold is regulated by k (here k = {thf.k:g} -> {th2.k:g} m/s; both at {thf.control_rate_hz:g} Hz, "
+        f"see the note on k = {th2.k:g} m/s below)",
         "tunable by k",
-        f"{th2.threshold_n:.2f} N at k = {th2.k:g} vs {thf.threshold_n:.2f} N at k = {thf.k:g}: ratio {kr:.2f}",
+        f"{th2.threshold_n:.2f} N at k = {th2.k:g} m/s vs {thf.threshold_n:.2f} N at k = {thf.k:g} m/s: ratio {kr:.2f}",
         f"ratio within {K_RATIO_REL_TOL:.0%} of {K_RATIO_TARGET:g} (Theorem 1's bound is linear in k)",
         abs(kr - K_RATIO_TARGET) <= K_RATIO_REL_TOL * K_RATIO_TARGET,
     )
@@ -125,10 +125,10 @@ def theorem2_force_level(s: Summary) -> Claim:
         "theorem2_force_level",
         "Theorem 2: the nominal mode holds for contact forces up to a level set by k; proven, estimated and measured levels kept apart",
         "‖s‖ ∼ ‖Fc‖/kv at steady state, so ≈ Kv π k / 4",
-        f"k = {th.k:g}: proven {t.proven_n:.2f} N (from (41), λ(Mp) in [{t.mp_lambda_min_kg:.3g}, {t.mp_lambda_max_kg:.3g}] kg), "
+        f"k = {th.k:g} m/s: proven {t.proven_n:.2f} N (from (41), λ(Mp) in [{t.mp_lambda_min_kg:.3g}, {t.mp_lambda_max_kg:.3g}] kg), "
         f"estimated {t.estimate_n:.2f} N, measured {th.threshold_n:.2f} N (the paper's 0.1 s pulse) at {th.control_rate_hz:g} Hz "
         f"({thf.threshold_n:.2f} N at {thf.control_rate_hz:g} Hz); "
-        f"k = {th2.k:g}: proven {t.proven_k2_n:.2f} N, estimated {t.estimate_k2_n:.2f} N, measured {th2.threshold_n:.2f} N "
+        f"k = {th2.k:g} m/s: proven {t.proven_k2_n:.2f} N, estimated {t.estimate_k2_n:.2f} N, measured {th2.threshold_n:.2f} N "
         f"at {th2.control_rate_hz:g} Hz; a posteriori, max|s_i| <= πk/4 certifies {level}, "
         f"and {a.certified_runs_nominal} of {a.certified_runs} certified runs are nominal",
         "proven level <= every measured threshold (it is sufficient), and every run that the a-posteriori check "

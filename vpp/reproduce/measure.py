@@ -83,7 +83,7 @@ def _wall_base(o: FigureOptions, results: list[Any]) -> WallSummary:
     ratio = impedance_sampling_ratio(robot, STIFF.kd, o.config.control_dt)
     st = zoh_stability("impedance", robot, STIFF, control_rate=_rate(o.config))
     note = (
-        f"At {_rate(o.config):g} Hz zero-order-hold control the stiff impedance (Kd = {STIFF.kd:g}) "
+        f"At {_rate(o.config):g} Hz zero-order-hold control the stiff impedance (Kd = {STIFF.kd:g} N s/m) "
         f"{'is discretely unstable' if not st.stable else 'is stable'} on this arm: the spectral radius of its "
         f"linearised sampled loop over the task's poses is {st.spectral_radius:.3f} (stable iff < 1; "
         f"Kd dt / lambda_min(Mp) = {ratio:.2f}); the Fig. 7 claims use the {_rate(o.wall_config):g} Hz runs."
@@ -98,7 +98,7 @@ def _k2_base(o: FigureOptions, m: PulseMetrics) -> K2BaseRate:
     st = zoh_stability("vpp", cached_robot(o.robot), o.gains_k2, o.performance, _rate(o.config))
     outcome = "stays nominal" if m.nominal else "leaves the funnel (max |x| >> 1: an unstable loop, its size is not meaningful)"
     note = (
-        f"With k = {k2:g} and no disturbance at all, the {_rate(o.config):g} Hz ZOH loop {outcome}: "
+        f"With k = {k2:g} m/s and no disturbance at all, the {_rate(o.config):g} Hz ZOH loop {outcome}: "
         f"the spectral radius of the linearised sampled loop is {st.spectral_radius:.3f} "
         f"({'unstable' if not st.stable else 'stable'}; the field's slope alone gives k h'(0) dt / rho_inf = {ratio:.2f}), "
         f"so the thresholds compared across k use {_rate(o.wall_config):g} Hz control."

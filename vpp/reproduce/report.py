@@ -79,18 +79,18 @@ def force_levels(s: Summary) -> list[str]:
         "",
         f"- **Proven** (from (41)): ‖s‖ ≤ √(λM/λm)·2‖Fc‖/kv keeps every |s_i| ≤ πk/4, Theorem 1's condition on each row of (43), "
         f"for ‖Fc‖ ≤ kv·πk/(8√(λM/λm)). With λ(Mp) in [{t.mp_lambda_min_kg:.3f}, {t.mp_lambda_max_kg:.3f}] kg along the task "
-        f"(√(λM/λm) = {ratio:.2f}): **{t.proven_n:.2f} N** (k = {s.threshold_k2.k:g}: {t.proven_k2_n:.2f} N). {transient}",
+        f"(√(λM/λm) = {ratio:.2f}): **{t.proven_n:.2f} N** (k = {s.threshold_k2.k:g} m/s: {t.proven_k2_n:.2f} N). {transient}",
         f"- **Proven, without the factor 2** (invariance of the sublevel set {{L ≤ λM (‖Fc‖/kv)²/2}}: (37) kept whole instead of "
         f"split as in (38)): ‖s‖ ≤ √(λM/λm)·‖Fc‖/kv, so **{invariance_force_level(g, t.mp_lambda_min_kg, t.mp_lambda_max_kg):.2f} N**, "
         "under the same hypotheses H1 and H2 (lesson 7 derives both).",
         f"- **Estimated** (the paper's steady-state reading ‖s‖ ∼ ‖Fc‖/kv put into πk/4): Kv·πk/4 = **{t.estimate_n:.2f} N** "
-        f"(k = {s.threshold_k2.k:g}: {t.estimate_k2_n:.2f} N). An approximation, not a bound: "
+        f"(k = {s.threshold_k2.k:g} m/s: {t.estimate_k2_n:.2f} N). An approximation, not a bound: "
         "nothing guarantees that it lies below the threshold. It is the right figure for a sustained force (s settles at "
         "-Fc/Kv): a push held 1 s leaves the funnel at about that level (`vpp threshold --duration 1`, lesson 7).",
         f"- **Measured** (bisection on the amplitude of the paper's 0.1 s tanh pulse, which its transient helps): "
         f"**{s.threshold.threshold_n:.2f} N** at {s.threshold.control_rate_hz:g} Hz, "
         f"{s.threshold_fast.threshold_n:.2f} N at {s.threshold_fast.control_rate_hz:g} Hz "
-        f"(k = {s.threshold_k2.k:g}: {s.threshold_k2.threshold_n:.2f} N).",
+        f"(k = {s.threshold_k2.k:g} m/s: {s.threshold_k2.threshold_n:.2f} N).",
         f"- **A-posteriori check** ({a.rule}): it certifies {level}; {n_cert} of {len(a.sweep_certified)} sweep runs are certified; "
         f"{a.certified_runs_nominal} of {a.certified_runs} certified runs (sweep, the two pulses, the bisection) are nominal, "
         "as Theorem 1 says they must be.",
@@ -166,7 +166,7 @@ def readme_section(s: Summary, prefix: str = "docs/") -> str:
             "```",
             "",
             f"Pulses and the Fig. 6 sweep use {base:g} Hz zero-order-hold control; the obstacle comparison (Fig. 7) runs all four laws at "
-            f"{fast:g} Hz, because the paper's stiff impedance (Kd = 450) is discretely unstable at {base:g} Hz on this arm. "
+            f"{fast:g} Hz, because the paper's stiff impedance (Kd = 450 N s/m) is discretely unstable at {base:g} Hz on this arm. "
             f"The set-ups: [`docs/model.md`]({prefix}model.md) §3.",
             "",
             "| Fig. 4: FE = 10 N, nominal mode | Fig. 5: FE = 40 N, contact reaction and return |",
