@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from app.live import record as R
-from app.live.lane import control_rate
 from app.live.session import Session
 from app.main import build_parser, main
 from app.page.panel import CONTROLLERS
@@ -27,7 +26,8 @@ from vpp.errors import InvalidParameter, UnreachableTarget
 from vpp.invariant_set import invariant_set
 from vpp.performance import Performance
 from vpp.records import Record
-from vpp.sampling import zoh_stability
+from vpp.robot import fresh_robot
+from vpp.sampling import control_rate, zoh_stability
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -124,7 +124,7 @@ def test_csv_of_a_comparison_holds_both_laws_at_the_same_instants(tmp_path: path
     path.write_bytes(s.csv())
     table = read_csv(path)
     assert set(table) == {*R.CSV_HEADER, *(f"cmp_{c}" for c in R.CSV_HEADER)}
-    t, t_cmp = np.asarray(table["t"]), np.asarray(table["cmp_t"])
+    t, t_cmp = np.asarray(table["t_s"]), np.asarray(table["cmp_t_s"])
     assert np.all(t_cmp <= t + 1e-12) and np.all(t - t_cmp < 2.0 / R.RECORD_HZ)
     x = np.abs(np.asarray(table["x_x"]))
     x_cmp = np.abs(np.asarray(table["cmp_x_x"]))
@@ -216,7 +216,7 @@ def test_an_unreachable_target_is_refused() -> None:
 
 def test_stiff_impedance_runs_at_a_stable_control_rate_keeping_time() -> None:
     """Kd = 450 at 1 kHz is past the ZOH limit on the paper arm (vpp wall warns), so the app runs it at 2 kHz."""
-    assert control_rate("vpp", "paper") == 1000.0
+    assert control_rate("vpp", fresh_robot("paper")) == 1000.0
     s = Session()
     run_for(s, 0.3)
     t = s.t
