@@ -10,8 +10,9 @@ services:
       context: ..
       dockerfile: Dockerfile
     image: vpp-app
-    # behind HAProxy every tab comes from HAProxy's address: a per-address limit would count the whole class as one client
-    command: ["vpp-app", "--host", "0.0.0.0", "--port", "8080", "--tabs-per-client", "0"]
+    # HAProxy (at its fixed address below) names each client in a PROXY v2 header: the per-address limits
+    # count each student, not the proxy (docs/proxy.md)
+    command: ["vpp-app", "--host", "0.0.0.0", "--port", "8080", "--trusted-proxy", "10.89.0.2"]
     environment:
       VPP_TOKEN: ${VPP_TOKEN:-}
     deploy:
@@ -25,6 +26,15 @@ services:
       dockerfile: haproxy.Dockerfile
     ports:
       - "8080:8080"
+    networks:
+      default:
+        ipv4_address: 10.89.0.2
     depends_on:
       - vpp
     restart: unless-stopped
+networks:
+  default:
+    ipam:
+      config:
+        - subnet: 10.89.0.0/24
+          ip_range: 10.89.0.128/25  # the replicas' addresses, never HAProxy's

@@ -8,6 +8,8 @@ session. Without haproxy it is skipped on a developer machine and fails under CI
 
 from __future__ import annotations
 
+import contextlib
+import ipaddress
 import json
 import os
 import re
@@ -74,8 +76,13 @@ def test_the_compose_file_runs_the_image_behind_haproxy() -> None:
     compose = yaml.safe_load((ROOT / "deploy" / "compose.yaml").read_text())
     services = compose["services"]
     assert services["vpp"]["build"]["context"] == ".." and services["vpp"]["deploy"]["replicas"] >= 2
-    command = services["vpp"]["command"]  # behind HAProxy every tab has HAProxy's address: no per-address limit
-    assert command[:1] == ["vpp-app"] and command[command.index("--tabs-per-client") + 1] == "0"
+    command = services["vpp"]["command"]  # the instances believe HAProxy's PROXY header, from its fixed address only
+    assert command[:1] == ["vpp-app"] and "--tabs-per-client" not in command
+    proxy = services["haproxy"]["networks"]["default"]["ipv4_address"]
+    assert command[command.index("--trusted-proxy") + 1] == proxy
+    (pool,) = compose["networks"]["default"]["ipam"]["config"]
+    assert ipaddress.ip_address(proxy) in ipaddress.ip_network(pool["subnet"])
+    assert ipaddress.ip_address(proxy) not in ipaddress.ip_network(pool["ip_range"])  # never a replica's address
     assert "8080:8080" in services["haproxy"]["ports"]
     lb = (ROOT / "deploy" / services["haproxy"]["build"]["dockerfile"]).read_text()
     assert "apt-get install" in lb and "haproxy" in lb and "haproxy.cfg" in lb
@@ -87,6 +94,7 @@ def test_the_shipped_haproxy_config_is_valid() -> None:
     assert out.returncode == 0, out.stdout + out.stderr
     text = (ROOT / "deploy" / "haproxy.cfg").read_text()
     assert "balance leastconn" in text and "timeout tunnel" in text and "/healthz" in text
+    assert re.search(r"^\s*default-server .*\bsend-proxy-v2\b", text, re.M)  # each client's address, to every instance
 
 
 # ----------------------------------------------------------------------------- two instances behind HAProxy
@@ -108,10 +116,10 @@ def answers(port: int) -> bool:
         return False
 
 
-def start_instance(port: int) -> subprocess.Popen[bytes]:
-    """An instance as deploy/compose.yaml runs it behind HAProxy: without the per-address tab limit (every tab comes
-    from HAProxy's address)."""
-    cmd = [sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--tabs-per-client", "0"]
+def start_instance(port: int, *options: str) -> subprocess.Popen[bytes]:
+    """An instance as deploy/compose.yaml runs it behind HAProxy: believing the PROXY header of HAProxy's address
+    (here loopback's 127.0.0.1; the students connect from other loopback addresses)."""
+    cmd = [sys.executable, "-m", "app", "--port", str(port), "--workers", "1", "--trusted-proxy", "127.0.0.1", *options]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE)
     assert proc.stdout is not None and b"vpp-app: open" in proc.stdout.readline()
     return proc
@@ -120,11 +128,12 @@ def start_instance(port: int) -> subprocess.Popen[bytes]:
 Balanced = tuple[int, list[int], list[subprocess.Popen[bytes]]]
 
 
-@pytest.fixture()
-def balanced(tmp_path: Path) -> Iterator[Balanced]:
+@contextlib.contextmanager
+def balancing(tmp_path: Path, *options: str, instances: int = 2) -> Iterator[Balanced]:
+    """HAProxy with deploy/haproxy.cfg on loopback in front of ``instances`` instances started with ``options``."""
     exe = haproxy()
-    ports, lb_port = [free_port(), free_port()], free_port()
-    apps = [start_instance(p) for p in ports]
+    ports, lb_port = [free_port() for _ in range(instances)], free_port()
+    apps = [start_instance(p, *options) for p in ports]
     cfg = tmp_path / "haproxy.cfg"
     cfg.write_text(loopback_config(lb_port, ports))
     lb = subprocess.Popen([exe, "-db", "-f", str(cfg)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -141,8 +150,15 @@ def balanced(tmp_path: Path) -> Iterator[Balanced]:
             a.wait(timeout=30)
 
 
-def live(port: int) -> TabThread:
-    tab = TabThread(f"ws://127.0.0.1:{port}/").start()
+@pytest.fixture()
+def balanced(tmp_path: Path) -> Iterator[Balanced]:
+    with balancing(tmp_path) as b:
+        yield b
+
+
+def live(port: int, source: str | None = None, headers: dict[str, str] | None = None) -> TabThread:
+    """A tab through haproxy whose session is seen to run; ``source``: from that loopback address (a student)."""
+    tab = TabThread(f"ws://127.0.0.1:{port}/", headers, source).start()
     tab.wait_for(lambda t: len(t.sim) >= 2 and t.sim[-1][1] > t.sim[0][1], 60, "a live session through haproxy")
     return tab
 
@@ -151,17 +167,21 @@ def tabs_on(port: int) -> int:
     return int(json.loads(get(port, "/healthz")[2])["tabs"])
 
 
+def clients_on(port: int) -> int:
+    return int(json.loads(get(port, "/healthz")[2])["clients"])
+
+
 @pytest.mark.slow
 def test_haproxy_spreads_tabs_over_two_instances_and_survives_one_killed(balanced: Balanced) -> None:
     lb_port, ports, apps = balanced
-    first = [live(lb_port) for _ in range(4)]
+    first = [live(lb_port, f"127.0.0.{40 + i}") for i in range(4)]  # four students
     try:
         assert [tabs_on(p) for p in ports] == [2, 2]  # least connections
         apps[0].send_signal(signal.SIGKILL)  # one instance dies (its worker dies with it)
         apps[0].wait(timeout=10)
         t0 = time.monotonic()
         wait_until(lambda: sum(1 for t in first if t.tab.closed) >= 2, 20, "its two tabs to drop")
-        again = [live(lb_port) for _ in range(3)]
+        again = [live(lb_port, f"127.0.0.{50 + i}") for i in range(3)]
         seconds = time.monotonic() - t0
         try:
             assert tabs_on(ports[1]) == 2 + 3
@@ -172,3 +192,22 @@ def test_haproxy_spreads_tabs_over_two_instances_and_survives_one_killed(balance
     finally:
         for t in first:
             t.stop()
+
+
+@pytest.mark.slow
+def test_through_haproxy_each_student_has_their_own_address_and_limit(tmp_path: Path) -> None:
+    """Four students from four addresses, one tab each allowed (--tabs-per-client 1): all four get a live tab, the
+    instance counts four clients, and a student's second tab is refused by their own limit, whatever address the
+    X-Forwarded-For header they send names (HAProxy's PROXY header says who they are)."""
+    with balancing(tmp_path, "--tabs-per-client", "1", instances=1) as (lb_port, ports, _):
+        students = [live(lb_port, f"127.0.0.{i}") for i in range(31, 35)]
+        try:
+            assert [tabs_on(p) for p in ports] == [4] and [clients_on(p) for p in ports] == [4]
+            for spoof in ({}, {"X-Forwarded-For": "10.9.9.9"}):
+                again = TabThread(f"ws://127.0.0.1:{lb_port}/", spoof, "127.0.0.31").start()
+                again.stop()
+                assert again.tab.closed is not None and "429" in again.tab.closed, again.tab.closed
+            assert sum(tabs_on(p) for p in ports) == 4
+        finally:
+            for t in students:
+                t.stop()

@@ -13,7 +13,9 @@
 - a lesson page that is not running is started for one address at most LESSON_START_BURST times, then once per
   1/LESSON_START_RATE s (a 429 answer past it; a running page is served to anybody);
 - a tab's handshake a worker does not answer within REDISPATCH_S goes to another worker that answers its probes
-  (HAProxy's ``option redispatch``), and the silent worker gets no new tab until a probe is answered.
+  (HAProxy's ``option redispatch``), and the silent worker gets no new tab until a probe is answered; but while
+  no worker has answered anything yet (start-up, perhaps on a saturated machine) a request waits for one, up to
+  START_WAIT_S, rather than being refused (the page shows its "connecting" state meanwhile).
 
 What follows the head is relayed by app.serve.relay (frames checked and paced, write buffers bounded).
 """
@@ -47,18 +49,23 @@ LESSON_START_RATE, LESSON_START_BURST = 0.1, 3.0
 """Lesson pages one address may have started per second (one per 10 s), sustained and at once."""
 REDISPATCH_S = 1.0
 """Time a worker has to answer a request (a tab's handshake) before it goes to another answering worker [s]."""
+START_WAIT_S = 60.0
+"""While no worker has answered anything yet (the front has just started, maybe on a saturated machine), how long a
+request waits for one [s]: the tab stays in its "connecting" state meanwhile, it is not refused."""
 KEPT = 4096
 """Addresses whose pacing is remembered (past it, those with a full bucket are forgotten)."""
 
 
 class Paces:
-    """A token bucket per address (bounded: the full ones are forgotten first)."""
+    """A token bucket per address (bounded: the full ones are forgotten first); ``rate`` None: no pacing."""
 
-    def __init__(self, rate: float, burst: float) -> None:
+    def __init__(self, rate: float | None, burst: float) -> None:
         self.rate, self.burst = rate, burst
         self.buckets: dict[str, Bucket] = {}
 
     def allow(self, addr: str) -> bool:
+        if self.rate is None:
+            return True
         bucket = self.buckets.get(addr)
         if bucket is None:
             if len(self.buckets) >= KEPT:
@@ -66,6 +73,27 @@ class Paces:
                     del self.buckets[a]
             bucket = self.buckets[addr] = Bucket(self.rate, self.burst)
         return bucket.allow()
+
+
+@dataclass(frozen=True)
+class PerClient:
+    """What one address may do at the front (None: no limit), each set by an option of vpp-app (docs/proxy.md):
+    ``tabs`` open at once, new tabs ``handshake_rate`` a second after ``handshake_burst`` at once, lesson pages
+    started ``lesson_start_rate`` a second after ``lesson_start_burst``."""
+
+    tabs: int | None = 4
+    handshake_rate: float | None = HANDSHAKE_RATE
+    handshake_burst: float = HANDSHAKE_BURST
+    lesson_start_rate: float | None = LESSON_START_RATE
+    lesson_start_burst: float = LESSON_START_BURST
+
+    def __post_init__(self) -> None:
+        if self.tabs is not None and self.tabs < 1:
+            raise ValueError(f"tabs per client: at least 1 (None: no limit), got {self.tabs}")
+        for name in ("handshake", "lesson_start"):
+            rate, burst = getattr(self, f"{name}_rate"), getattr(self, f"{name}_burst")
+            if rate is not None and not (0.0 < rate < float("inf") and 1.0 <= burst < float("inf")):
+                raise ValueError(f"{name} pace: a rate > 0 and a burst >= 1 (rate None: no limit), got {rate!r}, {burst!r}")
 
 
 @dataclass
@@ -85,18 +113,18 @@ class Admission:
         pool: LessonPool,
         probes: Probes,
         max_tabs: int | None,
-        tabs_per_client: int | None,
+        per_client: PerClient,
         refused: collections.Counter[str],
         log_once: Warn,
         tasks: set[asyncio.Task[Any]],
     ) -> None:
         self.workers, self.pool, self.probes = workers, pool, probes
-        self.max_tabs, self.tabs_per_client = max_tabs, tabs_per_client
+        self.max_tabs, self.per_client, self.tabs_per_client = max_tabs, per_client, per_client.tabs
         self.refused, self._log_once, self._tasks = refused, log_once, tasks
         self.places: dict[int, Place] = {}
         self._rr = itertools.count()
-        self.handshakes = Paces(HANDSHAKE_RATE, HANDSHAKE_BURST)
-        self.lesson_starts = Paces(LESSON_START_RATE, LESSON_START_BURST)
+        self.handshakes = Paces(per_client.handshake_rate, per_client.handshake_burst)
+        self.lesson_starts = Paces(per_client.lesson_start_rate, per_client.lesson_start_burst)
         self.redispatched = 0  # requests sent on to another worker after REDISPATCH_S (a figure for tests)
 
     async def route(self, req: Request, head: bytes, addr: str, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
@@ -109,7 +137,7 @@ class Admission:
         if req.is_websocket and not self.handshakes.allow(addr):
             self.refused["handshakes"] += 1
             self._log_once("handshakes", "%s: new tabs too fast; answered 429", addr)
-            text = f"This computer opens tabs faster than {HANDSHAKE_RATE:g} a second; this one retries in a moment."
+            text = f"This computer opens tabs faster than {self.handshakes.rate:g} a second; this one retries in a moment."
             return await answer(writer, page("429 Too Many Requests", "Too many new tabs", text, "Retry-After: 1\r\n"))
         lesson = LESSON_PATH.match(req.path)
         if req.path.startswith(ROUTE) and lesson is None:
@@ -137,18 +165,29 @@ class Admission:
     def answering(self, w: Worker) -> bool:
         return w.alive and self.probes.answering(WorkerTarget(w.proc.pid))
 
+    def warm(self) -> bool:
+        """True once a live worker has answered a probe or a request (before: the workers are starting)."""
+        return any(self.probes.ever_answered(WorkerTarget(w.proc.pid)) for w in self.workers if w.alive)
+
     async def _app(self, req: Request, head: bytes, addr: str, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         is_tab = req.is_websocket
         tried: set[int] = set()
         task = _current()
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + START_WAIT_S
         if is_tab:
             self.places[id(task)] = Place(addr)  # counted before any await: tabs connecting together must see each other
         self._tasks.add(task)
         try:
             while True:  # a worker that died and is not yet replaced refuses the connection: try the next
+                cold = not self.warm()  # no worker has answered yet: wait for one, as long as START_WAIT_S
                 live = [w for w in self.workers if w.alive and w.proc.pid not in tried]
-                alive = [w for w in live if self.answering(w)]
+                alive = [w for w in live if cold or self.answering(w)]
                 if not alive:
+                    if cold and loop.time() < deadline and any(w.alive for w in self.workers):
+                        tried.clear()  # each refused at once (not listening yet?): ask them all again in a moment
+                        await asyncio.sleep(0.25)
+                        continue
                     if any(w.alive for w in self.workers) and not tried:
                         text = "The simulation processes do not answer right now. Reload this page in a few seconds."
                         return await answer(writer, page("503 Service Unavailable", "Busy", text, "Retry-After: 5\r\n"))
@@ -158,22 +197,24 @@ class Admission:
                     return await answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
                 worker = min(alive, key=lambda w: w.tabs) if is_tab else alive[next(self._rr) % len(alive)]
                 others = len(alive) > 1  # another answering worker to send it to if this one is silent
+                target = WorkerTarget(worker.proc.pid)
                 worker.tabs += is_tab
                 try:
                     upstream = await self._connect(worker.port, writer)
                     if upstream is None:
                         return None
-                    wait = REDISPATCH_S if others else FIRST_BYTE_S
+                    wait = max(0.1, deadline - loop.time()) if cold else REDISPATCH_S if others else FIRST_BYTE_S
+                    heard = functools.partial(self.probes.heard, target)
                     if isinstance(upstream, tuple) and await relay(
-                        head, reader, writer, upstream, is_tab, self._log_once, first_byte_s=wait
+                        head, reader, writer, upstream, is_tab, self._log_once, first_byte_s=wait, on_answer=heard
                     ):
                         return None
                 finally:
                     worker.tabs -= is_tab
                 tried.add(worker.proc.pid)
-                if others and worker.alive:
+                if not cold and others and worker.alive:
                     self.redispatched += 1
-                    self.probes.missed(WorkerTarget(worker.proc.pid), f"no answer within {wait:g} s")
+                    self.probes.missed(target, f"no answer within {wait:g} s")
         finally:
             self.places.pop(id(task), None)
             self._tasks.discard(task)
@@ -208,7 +249,8 @@ class Admission:
         if starting and (req.is_websocket or rest == "/") and not self.lesson_starts.allow(addr):
             self.refused["lesson-starts"] += 1
             self._log_once("lesson-starts", "%s: lesson pages started too often; answered 429", addr)
-            text = f"This computer has started lesson pages too often; lesson {n} can start in {1 / LESSON_START_RATE:g} s."
+            rate = self.lesson_starts.rate or 1.0
+            text = f"This computer has started lesson pages too often; lesson {n} can start in {1 / rate:g} s."
             return await answer(writer, page("429 Too Many Requests", "Too many lesson starts", text, "Retry-After: 10\r\n"))
         query = req.target.partition("?")[2]
         target = (rest or "/") + (f"?{query}" if query else "")

@@ -8,7 +8,7 @@ and relays. Its parts, one job each:
 
 - this module: the port, the head of each request, ``/healthz`` (answered
   here, with what the front sees: workers alive and answering its probes,
-  tabs open, each worker's tick lag: seconds since its ticker last ticked, from
+  tabs open, the addresses they come from (``clients``), each worker's tick lag: seconds since its ticker last ticked, from
   the heartbeat file it writes; 200 while a worker answers, else 503);
 - app.serve.auth: the token and the teacher's secret (403 without the token,
   429 past GUESS_RATE wrong guesses a second from one address);
@@ -43,15 +43,18 @@ import os
 import secrets
 import threading
 import urllib.parse
+from collections.abc import Sequence
 from typing import Any
 
-from app.serve.admission import Admission, Place
+from app.serve.admission import HANDSHAKE_BURST, HANDSHAKE_RATE, LESSON_START_BURST, LESSON_START_RATE, Admission, PerClient, Place
 from app.serve.auth import Auth
+from app.serve.clients import ProxyHeaderError, Trusted, forwarded_client, normal, read_proxy
 from app.serve.hosts import browser_host
+from app.serve.lessons import LessonCatalog
 from app.serve.limits import EXHAUSTED, RateLog, raise_file_limit
-from app.serve.pool import LESSON_IDLE_S, MAX_LESSONS, LessonPool
+from app.serve.pool import LESSON_IDLE_S, LessonPool
 from app.serve.relay import answer, bound
-from app.serve.supervision import SILENT_RESTART_S, LessonTarget, Probes, Workers, targets
+from app.serve.supervision import SILENT_RESTART_S, LessonTarget, Probes, Workers, budget_args, targets
 from app.serve.web import escape, line, local_location, page, parse_head, with_headers
 from app.serve.workers import CLIENT_HEADER, TEACHER_HEADER, Worker
 
@@ -83,24 +86,34 @@ class Front:
         max_tabs: int | None = None,
         tabs_per_client: int | None = 4,
         teacher: str | None = None,
-        max_lessons: int = MAX_LESSONS,
+        max_lessons: int | None = None,
         lesson_idle_s: float = LESSON_IDLE_S,
         silent_restart_s: float = SILENT_RESTART_S,
+        handshake_rate: float | None = HANDSHAKE_RATE,
+        handshake_burst: float = HANDSHAKE_BURST,
+        lesson_start_rate: float | None = LESSON_START_RATE,
+        lesson_start_burst: float = LESSON_START_BURST,
+        cpu_per_client: float | None = None,
+        cpu_burst: float | None = None,
+        trusted_proxies: Sequence[str] = (),
     ) -> None:
         self.host, self.requested_port, self.n, self.robot, self.rate = host, int(port), int(workers), robot, float(rate_hz)
         self.shared, self.max_tabs = bool(shared), max_tabs
         self.tabs_per_client = tabs_per_client or None
+        self.per_client = PerClient(self.tabs_per_client, handshake_rate, handshake_burst, lesson_start_rate, lesson_start_burst)
+        self.trusted = Trusted(trusted_proxies)  # peers whose PROXY header or X-Forwarded-For names the client (app.serve.clients)
         self.refused: collections.Counter[str] = collections.Counter()  # why -> connections refused (a figure for tests)
         self.auth = Auth(token, (teacher or secrets.token_urlsafe(12)) if self.shared else None, self.refused)
         self.token, self.teacher = self.auth.token, self.auth.teacher
         self.port = 0
         self.probes = Probes(silent_restart_s)
-        self.lessons = LessonPool("127.0.0.1", max_lessons=max_lessons, idle_s=lesson_idle_s, on_stopped=self._lesson_stopped)
-        self._workers = Workers(robot, self.rate, self.shared, self.auth.teacher_key)
+        every = max_lessons if max_lessons else len(LessonCatalog().lessons)  # by default every lesson may run at once
+        self.lessons = LessonPool("127.0.0.1", max_lessons=every, idle_s=lesson_idle_s, on_stopped=self._lesson_stopped)
+        self._workers = Workers(robot, self.rate, self.shared, self.auth.teacher_key, budget_args(cpu_per_client, cpu_burst))
         self._log_once = RateLog(log, LOG_EVERY_S)
         self._tasks: set[asyncio.Task[Any]] = set()
         self.admission = Admission(
-            self._workers.workers, self.lessons, self.probes, max_tabs, self.tabs_per_client, self.refused, self._log_once, self._tasks
+            self._workers.workers, self.lessons, self.probes, max_tabs, self.per_client, self.refused, self._log_once, self._tasks
         )
         self._half_open: collections.Counter[str] = collections.Counter()
         self._loop = asyncio.new_event_loop()
@@ -236,6 +249,7 @@ class Front:
             "workers": len(alive),
             "answering": len(answering),
             "tabs": len(places),
+            "clients": len({p.addr for p in places}),
             "app_tabs": sum(w.tabs for w in alive),
             "lesson_tabs": sum(1 for p in places if p.lesson is not None),
             "lessons": sorted(running),
@@ -246,9 +260,24 @@ class Front:
 
     # ------------------------------------------------------------------ a connection
     async def _handle(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        peer = writer.get_extra_info("peername")
-        addr = str(peer[0]) if peer else "?"
-        if self._half_open[addr] >= HALF_OPEN_PER_CLIENT:
+        peer_info = writer.get_extra_info("peername")
+        peer = normal(str(peer_info[0])) if peer_info else "?"
+        proxied: str | None = None
+        start = b""  # bytes of the request read with a PROXY header's place
+        if peer in self.trusted:  # a proxy the operator named: the client's address is the one it gives
+            bound(writer)
+            try:
+                proxied, start = await asyncio.wait_for(read_proxy(reader), HEAD_TIMEOUT_S)
+            except ProxyHeaderError as exc:
+                self.refused["proxy-header"] += 1
+                self._log_once("proxy-header", "%s (a trusted proxy) sent %s; closing", peer, exc)
+                writer.transport.abort()
+                return
+            except (asyncio.IncompleteReadError, asyncio.TimeoutError, ConnectionError, OSError):
+                writer.close()
+                return
+        addr = proxied or peer
+        if self._half_open[addr] >= HALF_OPEN_PER_CLIENT and (proxied is not None or peer not in self.trusted):
             self.refused["half-open"] += 1
             self._log_once("half-open", "%s: too many connections without a request head; closing new ones", addr)
             writer.transport.abort()
@@ -256,7 +285,7 @@ class Front:
         bound(writer)
         self._half_open[addr] += 1
         try:
-            head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), timeout=HEAD_TIMEOUT_S)
+            head = start + await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), timeout=HEAD_TIMEOUT_S)
         except asyncio.LimitOverrunError:
             return await answer(writer, line("400 Bad Request", "bad request: request head too long"))
         except (asyncio.IncompleteReadError, asyncio.TimeoutError, ConnectionError, OSError):
@@ -269,6 +298,8 @@ class Front:
         req = parse_head(head)
         if isinstance(req, str):
             return await answer(writer, line("400 Bad Request", f"bad request: {req}"))
+        if peer in self.trusted and proxied is None:  # no PROXY header: the proxy's X-Forwarded-For, if any
+            addr = forwarded_client(req.forwarded_for, peer, self.trusted)
         if req.path == "/healthz":
             health = self.health()
             body = json.dumps(health)

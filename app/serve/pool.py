@@ -15,10 +15,9 @@ Under the front (app.serve.front) the pool also keeps, per lesson, when it was
 last used and how many requests it serves now: at most ``max_lessons`` pages
 run at once (:meth:`LessonPool.claim` stops the least recently used idle one
 for a new one), and :meth:`LessonPool.stop_idle` stops a page without a
-request for ``idle_s``. A page is idle when no request is in flight but its
-tabs' websockets, and none of its tabs has sent a message for TAB_IDLE_S (for
-a new page) or ``idle_s`` (to be stopped): a tab left open gives its place
-way, as a tab that closed does (viser's page reconnects when it is used again).
+request for ``idle_s``. A page is idle when no request is in flight and no
+tab is open on it: a tab is a tab, however quietly it is read (a page with an
+open tab is never stopped, for room or for idleness).
 """
 
 from __future__ import annotations
@@ -206,12 +205,9 @@ class LessonPool(LessonCatalog):
         self._used[n] = self._heard[n] = time.monotonic()
 
     def idle(self, n: int, quiet_s: float) -> bool:
-        """No request of lesson n in flight but tabs that have sent nothing for ``quiet_s``, and no start."""
-        if n in self._starting:
-            return False
-        if self._busy[n] == 0:
-            return True
-        return self._busy[n] == self._tabs[n] and time.monotonic() - self._heard.get(n, 0.0) > quiet_s
+        """No request of lesson n in flight, no tab open on it, and no start (``quiet_s`` is kept for callers: a
+        reader's tab that sends nothing for any time keeps its page)."""
+        return n not in self._starting and self._busy[n] == 0
 
     def starting(self) -> set[int]:
         """The lessons whose page a request is starting."""

@@ -158,9 +158,11 @@ async def relay(
     warn: Warn,
     first_byte_s: float = FIRST_BYTE_S,
     on_message: Callable[[], None] | None = None,
+    on_answer: Callable[[], None] | None = None,
 ) -> bool:
     """Send the head upstream, then relay both ways. False (nothing sent to the client yet) if upstream closed or
-    did not start its answer within ``first_byte_s``: the caller may try elsewhere.
+    did not start its answer within ``first_byte_s``: the caller may try elsewhere. ``on_answer()`` once the
+    upstream's answer starts.
 
     The client's further bytes are relayed once the answer starts (the pages send GETs, and a websocket
     sends nothing before its 101): a tab's as websocket frames, checked; anything else as bytes.
@@ -175,6 +177,8 @@ async def relay(
     if not first:
         up_writer.close()
         return False
+    if on_answer is not None:
+        on_answer()
     upgraded = is_tab and first.startswith(b"HTTP/1.1 101")
     try:
         await send(writer, first)

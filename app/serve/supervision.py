@@ -21,7 +21,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 from app.serve.limits import EXHAUSTED
@@ -71,13 +71,26 @@ class Probed:
     answering: bool = True
     asked: float = -1e9  # monotonic time of the last probe sent
     waiting: bool = False  # a probe is waiting for its answer
+    ever: bool = False  # it has answered a probe or a request at least once
+
+
+def budget_args(cpu_per_client: float | None, cpu_burst: float | None) -> list[str]:
+    """The worker options that set the CPU budget of each address (None: the worker's default; a rate of 0: no
+    budget), as app.main's ``--cpu-per-client`` and ``--cpu-burst``."""
+    args: list[str] = []
+    if cpu_per_client is not None:
+        args += ["--cpu-per-client", repr(float(cpu_per_client))]
+    if cpu_burst is not None:
+        args += ["--cpu-burst", repr(float(cpu_burst))]
+    return args
 
 
 class Workers:
-    """The front's worker processes (``workers``, in the order they were started) and their restarts."""
+    """The front's worker processes (``workers``, in the order they were started) and their restarts; ``args``:
+    more options each worker is started with (:func:`budget_args`)."""
 
-    def __init__(self, robot: str, rate: float, shared: bool, teacher_key: str | None) -> None:
-        self.robot, self.rate, self.shared, self.teacher_key = robot, rate, shared, teacher_key
+    def __init__(self, robot: str, rate: float, shared: bool, teacher_key: str | None, args: Sequence[str] = ()) -> None:
+        self.robot, self.rate, self.shared, self.teacher_key, self.args = robot, rate, shared, teacher_key, list(args)
         self.workers: list[Worker] = []
         self.restarts: list[tuple[float, float]] = []  # (seconds from death seen to new worker listening, monotonic time)
         self._beats = tempfile.mkdtemp(prefix="vpp-heartbeats-")  # each worker's heartbeat file (its tick lag)
@@ -85,7 +98,7 @@ class Workers:
 
     def _launch(self) -> tuple[subprocess.Popen[str], str]:
         beat = os.path.join(self._beats, f"worker-{next(self._count)}")
-        return launch_worker(self.robot, self.rate, self.shared, self.teacher_key if self.shared else None, beat), beat
+        return launch_worker(self.robot, self.rate, self.shared, self.teacher_key if self.shared else None, beat, self.args), beat
 
     def _ready(self, launched: tuple[subprocess.Popen[str], str]) -> Worker:
         worker = ready(launched[0])
@@ -188,6 +201,16 @@ class Probes:
     def forget(self, target: Target) -> None:
         self.probed.pop(target, None)
 
+    def ever_answered(self, target: Target) -> bool:
+        """True once ``target`` has answered a probe or a request (a worker just started has not)."""
+        seen = self.probed.get(target)
+        return seen is not None and seen.ever
+
+    def heard(self, target: Target) -> None:
+        """``target`` answered a request (a tab's handshake): it answers."""
+        seen = self.probed.setdefault(target, Probed())
+        seen.answered, seen.answering, seen.ever = time.monotonic(), True, True
+
     def missed(self, target: Target, why: str) -> None:
         """``target`` failed to answer a tab's handshake in time: no new tabs go to it until a probe is answered."""
         seen = self.probed.setdefault(target, Probed())
@@ -208,7 +231,7 @@ class Probes:
         if ok:
             if not seen.answering:
                 log.warning("%s answers again", target)
-            seen.answered, seen.answering = now, True
+            seen.answered, seen.answering, seen.ever = now, True, True
             return
         self.missed(target, "probe timed out")
 

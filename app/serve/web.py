@@ -63,6 +63,7 @@ class Request:
     target: str  # as sent (percent-encoded; bytes beyond ASCII as surrogate escapes)
     version: str
     headers: dict[str, str]  # lower-case names
+    forwarded_for: tuple[str, ...] = ()  # every X-Forwarded-For header, in order (believed from a trusted proxy only)
 
     @property
     def path(self) -> str:
@@ -119,7 +120,7 @@ def parse_head(head: bytes) -> Request | str:
     else:
         return "incomplete request head"
     headers = {k.lower(): v for k, v in req.headers.raw_items()}
-    return Request("GET", req.path, "HTTP/1.1", headers)
+    return Request("GET", req.path, "HTTP/1.1", headers, tuple(req.headers.get_all("X-Forwarded-For")))
 
 
 def with_target(head: bytes, target: str) -> bytes:

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from app.serve.processes import spawn
@@ -57,12 +58,18 @@ class Worker:
 
 
 def launch_worker(
-    robot: str, rate: float, shared: bool = False, teacher_key: str | None = None, heartbeat: str | None = None
+    robot: str,
+    rate: float,
+    shared: bool = False,
+    teacher_key: str | None = None,
+    heartbeat: str | None = None,
+    args: Sequence[str] = (),
 ) -> subprocess.Popen[str]:
     """A worker process, started (:func:`ready` waits until it listens: several start side by side). Its stdin is
     our pipe: it exits when the front closes it or dies. With ``teacher_key`` (``--shared``), only the tab whose
     websocket carries it in TEACHER_HEADER drives."""
     cmd = [sys.executable, "-m", "app", "--worker", "--robot", robot, "--rate", str(rate)] + (["--shared"] if shared else [])
+    cmd += list(args)  # more options of the worker (its CPU budget per address: app.serve.supervision.budget_args)
     env = dict(os.environ)
     env.pop(TEACHER_KEY_ENV, None)
     if teacher_key:
