@@ -719,9 +719,9 @@ def test_a_ticks_pushes_wake_the_loop_once_and_every_buffer_is_read() -> None:
     loop.close()
 
 
-def test_lesson_tabs_that_send_nothing_give_their_place_way() -> None:
-    """LessonPool.idle: a page whose only requests are open tabs that sent nothing for TAB_IDLE_S is idle (claim stops
-    it for another lesson); a message, or a page's file in flight, makes it busy again."""
+def test_lesson_tabs_that_send_nothing_keep_their_place() -> None:
+    """LessonPool.idle: a page with an open tab is never idle, however long its tab has sent nothing (a lesson tab is a
+    tab: issue 33); once no request is in flight and no tab is open, it is."""
     from app.serve import pool as pool_mod
 
     p = pool_mod.LessonPool.__new__(pool_mod.LessonPool)
@@ -730,11 +730,8 @@ def test_lesson_tabs_that_send_nothing_give_their_place_way() -> None:
     p._busy, p._tabs, p._heard, p._used, p._starting = collections.Counter(), collections.Counter(), {}, {}, set()
     with p.use(3, tab=True):
         assert not p.idle(3, pool_mod.TAB_IDLE_S)
-        p._heard[3] -= pool_mod.TAB_IDLE_S + 1.0  # its tab has sent nothing since
-        assert p.idle(3, pool_mod.TAB_IDLE_S)
-        p.heard(3)
+        p._heard[3] -= 3600.0  # its tab has sent nothing for an hour
         assert not p.idle(3, pool_mod.TAB_IDLE_S)
-        p._heard[3] -= pool_mod.TAB_IDLE_S + 1.0
         with p.use(3):  # a page's file being served
             assert not p.idle(3, pool_mod.TAB_IDLE_S)
     assert p.idle(3, pool_mod.TAB_IDLE_S)

@@ -11,6 +11,7 @@
   limits     one token bucket, warnings bounded in time, the file limit
   relay      bytes and websocket frames between a client and a worker, bounded per connection
   auth       the front's token and teacher's secret, wrong guesses limited
+  clients    whose connection it is: the socket's peer, or the client a trusted proxy names (PROXY header, X-Forwarded-For)
   admission  a new tab's place (--max-tabs, --tabs-per-client) and where a request goes
   supervision  workers restarted when they die, every worker and lesson page probed
   front      the one port: reads each request's head, /healthz, and hands it to the parts above

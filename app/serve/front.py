@@ -10,13 +10,18 @@ and relays. Its parts, one job each:
   here, with what the front sees: workers alive and answering its probes,
   tabs open, the addresses they come from (``clients``), each worker's tick lag: seconds since its ticker last ticked, from
   the heartbeat file it writes; 200 while a worker answers, else 503);
+- app.serve.clients: whose connection it is, the address every per-address
+  limit counts by: the socket's peer, or, from a peer named in
+  ``trusted_proxies``, the client its PROXY header (read before the head) or
+  X-Forwarded-For names (docs/proxy.md);
 - app.serve.auth: the token and the teacher's secret (403 without the token,
   429 past GUESS_RATE wrong guesses a second from one address);
 - app.serve.admission: a new tab's place (``max_tabs``, ``tabs_per_client``)
   and where a request goes (a worker, or lesson n's page under ``/lessons/n/``);
 - app.serve.pool: the lesson pages (started on first use, at most
-  ``max_lessons`` at once, the least recently used idle one stopped for a new
-  one; each stopped after ``lesson_idle_s`` without a tab);
+  ``max_lessons`` at once, by default every lesson; the least recently used
+  one without a tab stopped for a new one, a page with an open tab never;
+  each stopped after ``lesson_idle_s`` without a tab);
 - app.serve.supervision: a supervisor thread restarts a worker that dies; the
   loop probes every worker and lesson page each PROBE_EVERY_S: one that does
   not answer gets no new tabs, one silent for ``silent_restart_s`` is killed
