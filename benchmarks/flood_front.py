@@ -6,10 +6,11 @@ table row per figure; measured on this machine, with its load (counts are what h
 
   class:   through deploy/haproxy.cfg (loopback address, one server line) in front of one instance
            ``--workers 2 --max-tabs 4*N --trusted-proxy 127.0.0.1``, N students (--students, default 16) each
-           open an app tab and a lesson tab (lesson i mod 10): how many app tabs run (their simulated time
-           advances), how many lesson tabs get their page, how many of either were refused, and how many
-           clients the instance counts. ``class-untrusted``: the same without --trusted-proxy (what the shipped
-           config did before: the whole class was the proxy's one address).
+           open an app tab and a lesson tab (lesson i mod 10; a refused tab connects again, as the page does,
+           up to 3 times): how many app tabs run (their simulated time advances), how many lesson tabs get
+           their page, what was refused, and how many clients the instance counts. ``class-untrusted``: the
+           same with the file as shipped before (no send-proxy-v2) and no --trusted-proxy: the whole class is
+           the proxy's one address.
   spoof:   one computer connecting directly (an address the front does not trust) opens 8 tabs, each with an
            X-Forwarded-For header naming another address (and one with a PROXY header): how many get in
            (--tabs-per-client is 4).
@@ -67,9 +68,12 @@ def instance(*options: str) -> Iterator[int]:
 
 
 @contextmanager
-def haproxy(backend: int) -> Iterator[int]:
-    """HAProxy with deploy/haproxy.cfg on a loopback port, one server line for ``backend``; its port."""
+def haproxy(backend: int, proxy_header: bool = True) -> Iterator[int]:
+    """HAProxy with deploy/haproxy.cfg on a loopback port, one server line for ``backend``; its port (without
+    ``proxy_header``: no send-proxy-v2, the file as shipped before issue 33)."""
     text = (ROOT / "deploy" / "haproxy.cfg").read_text()
+    if not proxy_header:
+        text = text.replace(" send-proxy-v2", "")
     text = re.sub(r"^resolvers docker\n(?:[ \t]+.*\n)+", "", text, flags=re.M)
     port = free_port()
     text = text.replace("    bind :8080", f"    bind 127.0.0.1:{port}")
@@ -104,6 +108,20 @@ def wait(tab: TabThread, cond: Any, seconds: float) -> bool:
     return False
 
 
+def attempt(url: str, source: str, cond: Any, seconds: float, tries: int = 3) -> tuple[TabThread | None, str | None]:
+    """A tab from ``source`` that reaches ``cond`` within ``seconds``, connecting again after a refusal (as the page
+    does) up to ``tries`` times: (the tab, or None; the first refusal's status, if any)."""
+    first: str | None = None
+    for _ in range(tries):
+        tab = TabThread(url, None, source).start(60)
+        if wait(tab, cond, seconds):
+            return tab, first
+        first = first or refused(tab) or "no answer"
+        tab.stop()
+        time.sleep(2.0)
+    return None, first
+
+
 def runs(t: Any) -> bool:
     return len(t.sim) >= 2 and t.sim[-1][1] > t.sim[0][1]
 
@@ -129,28 +147,27 @@ def start_lesson(port: int, n: int, source: str) -> int:
 # ----------------------------------------------------------------------------- the attacks
 def attack_class(students: int, trusted: bool) -> list[tuple[str, str]]:
     options = ["--workers", "2", "--max-tabs", str(4 * students)] + (["--trusted-proxy", "127.0.0.1"] if trusted else [])
-    rows: list[tuple[str, str]] = []
-    with instance(*options) as backend, haproxy(backend) as lb:
+    with instance(*options) as backend, haproxy(backend, proxy_header=trusted) as lb:
         sources = [f"127.0.0.{100 + i}" for i in range(students)]
-        apps = [TabThread(f"ws://127.0.0.1:{lb}/", None, s).start(60) for s in sources]
-        live = sum(wait(t, runs, 90) for t in apps)
-        codes = [refused(t) for t in apps]
+        apps = [attempt(f"ws://127.0.0.1:{lb}/", s, runs, 90) for s in sources]
         t0 = time.monotonic()
         statuses = [start_lesson(lb, i % LESSONS, s) for i, s in enumerate(sources)]  # in turn (a class, not a flood)
-        lessons = [TabThread(f"ws://127.0.0.1:{lb}/lessons/{i % LESSONS}/", None, s).start(60) for i, s in enumerate(sources)]
-        got = sum(wait(t, has_page, 120) for t in lessons)
+        lessons = [attempt(f"ws://127.0.0.1:{lb}/lessons/{i % LESSONS}/", s, has_page, 120) for i, s in enumerate(sources)]
         spent = time.monotonic() - t0
         health = healthz(backend)
-        lesson_codes = [refused(t) for t in lessons]
-        for t in apps + lessons:
-            t.stop()
+        for t, _ in apps + lessons:
+            if t is not None:
+                t.stop()
     name = "class" if trusted else "class-untrusted"
-    rows.append((name, f"{live}/{students} app tabs run; refused: {_codes(codes)}"))
+    live, got = sum(t is not None for t, _ in apps), sum(t is not None for t, _ in lessons)
+    retried = f"refused at first, each tried again up to 3 times: {_codes([c for _, c in apps])}"
     pages = f"{got}/{students} lesson tabs have their page ({spent:.0f} s for all)"
-    rows.append((name, f"{pages}; page GETs {_codes(statuses)}; tabs refused: {_codes(lesson_codes)}"))
     counted = f"{health['clients']} clients for {health['tabs']} tabs"
-    rows.append((name, f"the instance counts {counted}, {len(health['lessons'])} lesson pages running"))
-    return rows
+    return [
+        (name, f"{live}/{students} app tabs run; {retried}"),
+        (name, f"{pages}; page GETs {_codes(statuses)}; tabs refused at first: {_codes([c for _, c in lessons])}"),
+        (name, f"the instance counts {counted}, {len(health['lessons'])} lesson pages running"),
+    ]
 
 
 def _codes(codes: list[Any]) -> str:

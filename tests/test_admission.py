@@ -31,6 +31,14 @@ HANDSHAKE = (
 ANSWER = b"HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\r\n"
 
 
+@pytest.fixture(scope="module")
+def pool() -> Iterator[LessonPool]:
+    """A lesson pool, never used here (made once: it reads the lesson catalog, seconds of imports)."""
+    p = LessonPool()
+    yield p
+    p.stop()
+
+
 @pytest.fixture()
 def sleepers() -> Iterator[list[subprocess.Popen[str]]]:
     procs: list[subprocess.Popen[str]] = []
@@ -59,9 +67,12 @@ async def stand_in(delay_s: float | None) -> tuple[asyncio.Server, int, list[flo
     return server, int(server.sockets[0].getsockname()[1]), answered
 
 
-async def a_tab(delays: list[float | None], procs: list[subprocess.Popen[str]], warm: bool) -> tuple[bytes, Admission]:
+async def a_tab(
+    pool: LessonPool, delays: list[float | None], procs: list[subprocess.Popen[str]], warm: bool, back_after: float | None = None
+) -> tuple[bytes, Admission]:
     """One tab's handshake through an Admission in front of stand-in workers with these delays; the first bytes
-    the tab got. ``warm``: the workers have answered probes before (the front is past its start-up)."""
+    the tab got. ``warm``: the workers have answered probes before (the front is past its start-up);
+    ``back_after``: every worker has missed its last probe, and answers one again after that many seconds."""
     stands = [await stand_in(d) for d in delays]
     workers = []
     for _, port, _ in stands:
@@ -71,10 +82,14 @@ async def a_tab(delays: list[float | None], procs: list[subprocess.Popen[str]], 
     if warm:
         for w in workers:
             probes.heard(WorkerTarget(w.proc.pid))
+    if back_after is not None:
+        for w in workers:
+            probes.missed(WorkerTarget(w.proc.pid), "a test")
+            asyncio.get_running_loop().call_later(back_after, probes.heard, WorkerTarget(w.proc.pid))
     tasks: set[asyncio.Task[Any]] = set()
     refused: collections.Counter[str] = collections.Counter()
     warn = RateLog(logging.getLogger("test"), 10.0)
-    admission = Admission(workers, LessonPool(), probes, None, PerClient(), refused, warn, tasks)
+    admission = Admission(workers, pool, probes, None, PerClient(), refused, warn, tasks)
 
     async def front(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         head = await reader.readuntil(b"\r\n\r\n")
@@ -95,31 +110,36 @@ async def a_tab(delays: list[float | None], procs: list[subprocess.Popen[str]], 
 
 
 @pytest.mark.slow  # waits past FIRST_BYTE_S
-def test_while_no_worker_has_answered_yet_a_tab_waits_rather_than_being_refused(sleepers: list[subprocess.Popen[str]]) -> None:
+def test_while_no_worker_has_answered_yet_a_tab_waits_rather_than_being_refused(
+    pool: LessonPool, sleepers: list[subprocess.Popen[str]]
+) -> None:
     """Both workers take longer over their first handshake than their windows (REDISPATCH_S for the first, then
     FIRST_BYTE_S for the other: start-up on a saturated machine): the tab waits for one (connecting), where it got
     502 after both had missed their window."""
     slow = REDISPATCH_S + FIRST_BYTE_S + 1.0
-    first, admission = asyncio.run(a_tab([slow, slow], sleepers, warm=False))
+    first, admission = asyncio.run(a_tab(pool, [slow, slow], sleepers, warm=False))
     assert first.startswith(b"HTTP/1.1 101"), first
     assert admission.redispatched == 0
     assert admission.warm()  # the answer counts: the next tab is dispatched as usual
 
 
-def test_once_a_worker_has_answered_a_silent_one_is_passed_over(sleepers: list[subprocess.Popen[str]]) -> None:
-    first, admission = asyncio.run(a_tab([None, 0.0], sleepers, warm=True))
+def test_once_a_worker_has_answered_a_silent_one_is_passed_over(pool: LessonPool, sleepers: list[subprocess.Popen[str]]) -> None:
+    first, admission = asyncio.run(a_tab(pool, [None, 0.0], sleepers, warm=True))
     assert first.startswith(b"HTTP/1.1 101"), first
     assert admission.redispatched == 1  # the silent one missed its REDISPATCH_S window, the other answered
     assert not admission.probes.answering(WorkerTarget(admission.workers[0].proc.pid))
 
 
+def test_when_every_worker_missed_its_last_probe_a_tab_waits_for_one_to_answer_again(
+    pool: LessonPool, sleepers: list[subprocess.Popen[str]]
+) -> None:
+    first, _ = asyncio.run(a_tab(pool, [0.0, 0.0], sleepers, warm=True, back_after=1.0))
+    assert first.startswith(b"HTTP/1.1 101"), first  # not the "do not answer right now" page
+
+
 # ----------------------------------------------------------------------------- a lesson page's place
-def test_a_lesson_page_with_an_open_tab_is_never_idle_however_quiet() -> None:
-    pool = LessonPool(max_lessons=1, idle_s=0.01)
-    try:
-        with pool.use(7, tab=True):  # a reader's tab, open, sending nothing
-            pool._used[7] = pool._heard[7] = -1e9  # its last message an age ago
-            assert not pool.idle(7, 0.0)
-        assert pool.idle(7, 0.0)  # closed: the page may give way
-    finally:
-        pool.stop()
+def test_a_lesson_page_with_an_open_tab_is_never_idle_however_quiet(pool: LessonPool) -> None:
+    with pool.use(7, tab=True):  # a reader's tab, open, sending nothing
+        pool._used[7] = pool._heard[7] = -1e9  # its last message an age ago
+        assert not pool.idle(7, 0.0)
+    assert pool.idle(7, 0.0)  # closed: the page may give way

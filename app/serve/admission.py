@@ -15,7 +15,8 @@
 - a tab's handshake a worker does not answer within REDISPATCH_S goes to another worker that answers its probes
   (HAProxy's ``option redispatch``), and the silent worker gets no new tab until a probe is answered; but while
   no worker has answered anything yet (start-up, perhaps on a saturated machine) a request waits for one, up to
-  START_WAIT_S, rather than being refused (the page shows its "connecting" state meanwhile).
+  START_WAIT_S, rather than being refused (the page shows its "connecting" state meanwhile); when every worker
+  has missed its last probe, up to BUSY_WAIT_S for one to answer again.
 
 What follows the head is relayed by app.serve.relay (frames checked and paced, write buffers bounded).
 """
@@ -52,6 +53,9 @@ REDISPATCH_S = 1.0
 START_WAIT_S = 60.0
 """While no worker has answered anything yet (the front has just started, maybe on a saturated machine), how long a
 request waits for one [s]: the tab stays in its "connecting" state meanwhile, it is not refused."""
+BUSY_WAIT_S = 10.0
+"""When every live worker has missed its last probe (a saturated machine), how long a new request waits for one to
+answer again before the "do not answer right now" page [s] (probes are sent every second)."""
 KEPT = 4096
 """Addresses whose pacing is remembered (past it, those with a full bucket are forgotten)."""
 
@@ -174,7 +178,7 @@ class Admission:
         tried: set[int] = set()
         task = _current()
         loop = asyncio.get_running_loop()
-        deadline = loop.time() + START_WAIT_S
+        deadline, busy_until = loop.time() + START_WAIT_S, loop.time() + BUSY_WAIT_S
         if is_tab:
             self.places[id(task)] = Place(addr)  # counted before any await: tabs connecting together must see each other
         self._tasks.add(task)
@@ -186,6 +190,9 @@ class Admission:
                 if not alive:
                     if cold and loop.time() < deadline and any(w.alive for w in self.workers):
                         tried.clear()  # each refused at once (not listening yet?): ask them all again in a moment
+                        await asyncio.sleep(0.25)
+                        continue
+                    if not tried and live and loop.time() < busy_until:  # every worker missed its last probe: wait a little
                         await asyncio.sleep(0.25)
                         continue
                     if any(w.alive for w in self.workers) and not tried:
