@@ -42,7 +42,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from app.scripted import TabThread, free_port, get
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # the checkout (after PYTHONPATH): testkit is not installed
+
+from testkit.scripted import TabThread, free_port, get  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ATTACKS = ("class", "class-untrusted", "spoof", "lessons", "quiet")

@@ -131,6 +131,6 @@ def test_app_writes_no_unit_conversion_of_its_own() -> None:
         f"{path.relative_to(ROOT)}:{n}"
         for path in sorted((ROOT / "app").rglob("*.py"))
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
-        if re.search(r"\*\s*1e3\b|\b1e3\s*\*|\b1000\.0\b|\*\s*1e-3\b", line)
+        if re.search(r"[*/]\s*1e3\b|\b1e3\s*[*/]|[*/]\s*1000(\.0)?\b|\b1000(\.0)?\s*[*/]|[*/]\s*1e-3\b", line)
     ]
     assert found == []

@@ -11,10 +11,10 @@ from collections.abc import Iterator
 
 import pytest
 
-from app.scripted import TabThread, free_port, get
-from app.scripted import wait_for as wait_until
 from app.serve.front import Front
 from app.serve.supervision import SUPERVISE_S
+from testkit.scripted import TabThread, free_port, get
+from testkit.scripted import wait_for as wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.live]  # the front, a worker and lesson pages
 

@@ -17,7 +17,6 @@ import pytest
 import viser
 
 from app.main import build_parser, main
-from app.scripted import TabThread, free_port, wait_for
 from app.serve.clients import (
     MAX_V2_PAYLOAD,
     PROXY_V2_SIGNATURE,
@@ -28,6 +27,7 @@ from app.serve.clients import (
     parse_proxy,
 )
 from app.serve.front import Front
+from testkit.scripted import TabThread, free_port, wait_for
 
 
 def v2(src: str, dst: str = "127.0.0.1", command: int = 0x21, family: int = 0x11, tlv: bytes = b"") -> bytes:

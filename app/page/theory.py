@@ -80,7 +80,7 @@ def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_h
 
     ``st``: the figures (a Stability) if the caller has them, None while they are being checked (the line says
     CHECKING), by default computed here."""
-    head = f"Control {control_hz / 1000:g} kHz, zero-order hold"
+    head = f"Control {control_hz:g} Hz, zero-order hold"
     if st is None:
         return f"{head}: spectral radius {CHECKING}"
     if st is COMPUTE:
