@@ -26,6 +26,10 @@ from testkit.scripted import lean, wait_for
 
 LOAD_S = 60.0
 """How long a page may take to load (software WebGL on a loaded machine: usually a few seconds)."""
+WAIT_S = 60.0
+"""How long a test waits for what a click or an edit should bring about (a session's state, a run's progress, a page's
+text): generous, as the machine may be busy with other work; a wait ends as soon as its condition holds."""
+WAIT_MS = WAIT_S * 1000  # Playwright's timeouts are in ms
 
 
 # ---------------------------------------------------------------------- the live app's page
@@ -47,8 +51,8 @@ def pause(page: Any, session: Session) -> None:
     """Click Pause, as a person would, and wait for the session to stop. For the checks of layout: a still scene is not
     drawn again, and software WebGL no longer takes each of Playwright's steps 0.5 s of waiting for a frame."""
     page.get_by_role("button", name="Pause", exact=True).first.click()
-    wait_for(lambda: not session.playing, 10.0, "the pause")
-    page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=10_000)
+    wait_for(lambda: not session.playing, WAIT_S, "the pause")
+    page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=WAIT_MS)
 
 
 def push_button(page: Any, axis: str) -> Any:
@@ -167,7 +171,7 @@ def seek(page: Any, t: float) -> np.ndarray:
         page.keyboard.press("Space")
         page.evaluate("window.__vppPaused = true")
     box.fill(f"{t:.2f}")
-    wait_for(lambda: abs(player_time(page) - t) < 0.06, 10.0, f"the player at t = {t}")
+    wait_for(lambda: abs(player_time(page) - t) < 0.06, WAIT_S, f"the player at t = {t}")
     return settled(page)
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from helpers import LOAD_S, label_of, open_page, open_tab, push_button, slider_id
+from helpers import LOAD_S, WAIT_MS, WAIT_S, label_of, open_page, open_tab, push_button, slider_id
 
 from app.live import record as R
 from app.live.session import Session
@@ -75,13 +75,13 @@ def test_a_push_button_drives_x_out_of_the_funnel_and_back(browser: Any, app: Ap
     ctx, page, session = open_page(browser, app)
     try:
         set_number(page, "pulse amplitude [N]", 60)
-        wait_for(lambda: session.pulse_amplitude == 60.0, 10.0, "the amplitude to reach the session")
+        wait_for(lambda: session.pulse_amplitude == 60.0, WAIT_S, "the amplitude to reach the session")
         t0 = session.t
         push_button(page, "+x").click()
-        wait_for(lambda: np.abs(x_since(session, t0).x).max() > 1.0, 10.0, "|x| > 1 after the push")
+        wait_for(lambda: np.abs(x_since(session, t0).x).max() > 1.0, WAIT_S, "|x| > 1 after the push")
         w = x_since(session, t0)
         assert w.mode.any(axis=1).any() and not w.mode[0].any()  # the mode changed: nominal -> contact reaction
-        wait_for(lambda: session.t > t0 + 0.5 and not x_since(session, session.t - 0.05).mode.any(), 20.0, "the return to nominal")
+        wait_for(lambda: session.t > t0 + 0.5 and not x_since(session, session.t - 0.05).mode.any(), WAIT_S, "the return to nominal")
         page.get_by_text("contact reaction", exact=False)  # the readout names the mode (not asserted: 5 Hz text)
     finally:
         ctx.close()
@@ -92,7 +92,7 @@ def test_moving_the_k_slider_changes_that_sessions_gain(browser: Any, app: App) 
     try:
         assert session.gains.k == pytest.approx(0.4)
         press_slider(page, "k [m/s]", "ArrowRight", 5)  # step 0.01
-        wait_for(lambda: abs(session.gains.k - 0.45) < 1e-9, 10.0, "k = 0.45 in the session")
+        wait_for(lambda: abs(session.gains.k - 0.45) < 1e-9, WAIT_S, "k = 0.45 in the session")
         assert session.sim.controller.gains.k == pytest.approx(0.45)
     finally:
         ctx.close()
@@ -104,12 +104,12 @@ def test_a_refused_value_is_notified_and_the_last_good_one_kept(browser: Any, ap
     try:
         open_tab(page, "Funnel")
         set_number(page, "ρ0 [mm]", 3)
-        wait_for(lambda: session.performance.rho0 == pytest.approx(0.003), 10.0, "rho0 = 3 mm")
+        wait_for(lambda: session.performance.rho0 == pytest.approx(0.003), WAIT_S, "rho0 = 3 mm")
         set_number(page, "ρ∞ [mm]", 5)
-        page.get_by_text("refused", exact=False).first.wait_for(timeout=10_000)
+        page.get_by_text("refused", exact=False).first.wait_for(timeout=WAIT_MS)
         assert session.performance.rho_inf == pytest.approx(0.001)
         box = page.locator(f'[id="{slider_id(page, "ρ∞ [mm]")}"]').locator("xpath=..").locator("input").last
-        wait_for(lambda: box.input_value() == "1", 10.0, "the slider back at 1 mm")
+        wait_for(lambda: box.input_value() == "1", WAIT_S, "the slider back at 1 mm")
     finally:
         ctx.close()
 
@@ -120,13 +120,13 @@ def test_two_pages_have_independent_sessions(browser: Any, app: App) -> None:
     try:
         assert a is not b and a.sim is not b.sim
         press_slider(page_a, "k [m/s]", "ArrowRight", 10)
-        wait_for(lambda: abs(a.gains.k - 0.5) < 1e-9, 10.0, "k = 0.5 on page A")
+        wait_for(lambda: abs(a.gains.k - 0.5) < 1e-9, WAIT_S, "k = 0.5 on page A")
         a.set_push(amplitude=60.0)  # out of the funnel (the default is Fig. 4's 10 N, which stays inside)
         t0 = b.t
         push_button(page_a, "+x").click()
-        wait_for(lambda: np.abs(x_since(a, t0).x).max() > 1.0, 10.0, "A pushed out of its funnel")
+        wait_for(lambda: np.abs(x_since(a, t0).x).max() > 1.0, WAIT_S, "A pushed out of its funnel")
         pushed = b.t
-        wait_for(lambda: b.t > pushed + 0.5, 20.0, "B's run half a second on")
+        wait_for(lambda: b.t > pushed + 0.5, WAIT_S, "B's run half a second on")
         assert b.gains.k == pytest.approx(0.4)
         assert not x_since(b, t0).mode.any()  # B never left the nominal mode
     finally:
@@ -141,10 +141,10 @@ def test_closing_one_page_mid_run_leaves_the_other_running(browser: Any, app: Ap
         n = len(app.sessions)
         push_button(page_a, "−y").click()  # mid-update: a pulse in flight
         ctx_a.close()
-        wait_for(lambda: len(app.sessions) == n - 1, 20.0, "the closed tab's session to be freed")
+        wait_for(lambda: len(app.sessions) == n - 1, WAIT_S, "the closed tab's session to be freed")
         assert all(s is not a for s in app.sessions.values())
         t0 = b.t
-        wait_for(lambda: b.t > t0 + 1.0, 20.0, "the other page's run to go on")  # its pace is benchmarks/soak.py's (churn)
+        wait_for(lambda: b.t > t0 + 1.0, WAIT_S, "the other page's run to go on")  # its pace is benchmarks/soak.py's (churn)
         assert b.playing and push_button(page_b, "+x").is_visible()
     finally:
         ctx_b.close()
@@ -154,7 +154,7 @@ def test_download_csv_gives_the_recording(browser: Any, app: App) -> None:
     ctx, page, session = open_page(browser, app)
     try:
         open_tab(page, "Record")
-        with page.expect_download(timeout=20_000) as info:
+        with page.expect_download(timeout=WAIT_MS) as info:
             page.get_by_role("button", name="Download CSV").click()
         text = open(info.value.path()).read()
         lines = text.splitlines()
@@ -173,9 +173,9 @@ def test_shared_mode_gives_every_tab_one_simulation(browser: Any) -> None:
         assert list(shared.sessions) == ["shared"]
         s = shared.sessions["shared"]
         press_slider(page_a, "k [m/s]", "ArrowRight", 3)
-        wait_for(lambda: abs(s.gains.k - 0.43) < 1e-9, 10.0, "k = 0.43 from tab A")
+        wait_for(lambda: abs(s.gains.k - 0.43) < 1e-9, WAIT_S, "k = 0.43 from tab A")
         press_slider(page_b, "k [m/s]", "ArrowRight", 2)
-        wait_for(lambda: abs(s.gains.k - 0.45) < 1e-9, 10.0, "k = 0.45 from tab B, which saw A's move")
+        wait_for(lambda: abs(s.gains.k - 0.45) < 1e-9, WAIT_S, "k = 0.45 from tab B, which saw A's move")
         ctx_a.close()
         ctx_b.close()
     finally:
@@ -225,9 +225,9 @@ def test_workers_behind_one_port_each_take_a_tab(browser: Any) -> None:
         for page in pages:
             page.goto(lean(front.url))
             push_button(page, "+x").wait_for(timeout=LOAD_S * 1000)
-        wait_for(lambda: front.tabs() == [1, 1], 20.0, "one tab per worker")
+        wait_for(lambda: front.tabs() == [1, 1], WAIT_S, "one tab per worker")
         pages[0].close()
-        wait_for(lambda: sorted(front.tabs()) == [0, 1], 20.0, "the closed tab to leave its worker")
+        wait_for(lambda: sorted(front.tabs()) == [0, 1], WAIT_S, "the closed tab to leave its worker")
     finally:
         if ctx is not None:
             ctx.close()

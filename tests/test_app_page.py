@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from helpers import LOAD_S, label_of, open_page, pause, push_button, slider_id
+from helpers import LOAD_S, WAIT_MS, WAIT_S, label_of, open_page, pause, push_button, slider_id
 
 from app.page.plots import X_TITLE
 from app.serve.server import App
@@ -113,7 +113,7 @@ def test_a_phone_reaches_every_control(browser: Any, app: App) -> None:
                 el = page.get_by_role("button", name=name, exact=True).first
             else:
                 el = page.locator("label").filter(has_text=re.compile(f"^{re.escape(name)}$")).first
-            el.scroll_into_view_if_needed(timeout=30_000)
+            el.scroll_into_view_if_needed(timeout=WAIT_MS)
             if not inside(el.bounding_box(), w, h):  # "if needed" may stop with the control a pixel past the sheet's edge
                 el.evaluate("e => e.scrollIntoView({block: 'center'})")
             assert inside(el.bounding_box(), w, h), f"{name} cannot be brought on screen at {w}x{h}"
@@ -123,7 +123,7 @@ def test_a_phone_reaches_every_control(browser: Any, app: App) -> None:
         x = plot(page, X_TITLE)
         for _ in range(5):  # the opened section may mount its plots again: a node detached mid-scroll is looked up anew
             try:
-                x.scroll_into_view_if_needed(timeout=10_000)
+                x.scroll_into_view_if_needed(timeout=WAIT_MS)
                 break
             except Exception as exc:  # Playwright's Error (imported only where Chromium runs)
                 if "not attached" not in str(exc):
@@ -136,20 +136,20 @@ def test_compare_runs_a_second_arm_and_a_push_reaches_both(browser: Any, app: Ap
     ctx, page, session = open_page(browser, app)
     with ctx:
         label_of(page, "Compare").click()
-        wait_for(lambda: session.twin is not None, 10.0, "the comparison lane")
-        wait_for(lambda: session.t > 0.5, 10.0, "the restarted run")
-        plot(page, "(stiff impedance)").wait_for(timeout=10_000)  # the plots have the dashed series of the comparison
+        wait_for(lambda: session.twin is not None, WAIT_S, "the comparison lane")
+        wait_for(lambda: session.t > 0.5, WAIT_S, "the restarted run")
+        plot(page, "(stiff impedance)").wait_for(timeout=WAIT_MS)  # the plots have the dashed series of the comparison
         view = next(v for v in app.views.values() if v.session is session)
         rebuilds, frames = view.rebuilds, view.frames
-        wait_for(lambda: view.frames > frames + 10, 10.0, "frames after the rebuild")
+        wait_for(lambda: view.frames > frames + 10, WAIT_S, "frames after the rebuild")
         assert view.rebuilds == rebuilds  # the comparison was built once, not on every frame
         session.set_push(amplitude=40.0)  # Fig. 5's pulse (the default is Fig. 4's 10 N)
         push_button(page, "+x").click()
-        wait_for(lambda: len(session.since_disturbance()) == 2 and session.t > session.last_disturbance_t + 0.5, 10.0, "the push")  # type: ignore[operator]
+        wait_for(lambda: len(session.since_disturbance()) == 2 and session.t > session.last_disturbance_t + 0.5, WAIT_S, "the push")  # type: ignore[operator]
         vpp_, stiff = session.since_disturbance()
         assert vpp_.peak_force == pytest.approx(40.0, rel=0.02) and stiff.peak_force == pytest.approx(40.0, rel=0.02)
         assert vpp_.max_error > 10 * stiff.max_error
-        page.locator("p").filter(has_text="peak |Fc|").filter(has_text="stiff impedance").first.wait_for(timeout=20_000)
+        page.locator("p").filter(has_text="peak |Fc|").filter(has_text="stiff impedance").first.wait_for(timeout=WAIT_MS)
 
 
 def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) -> None:
@@ -159,13 +159,13 @@ def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) 
         label_of(page, "scenario").click()
         page.get_by_role("option", name="Fig. 5: 40 N pulse (contact reaction)").click()
         page.get_by_role("button", name="Run scenario").click()
-        wait_for(lambda: session.scenario is not None and session.scenario.name == "fig5", 10.0, "the scenario")
-        page.get_by_text("40 N pulse along x at t = 0.95 s", exact=False).first.wait_for(timeout=10_000)
-        wait_for(lambda: not session.playing, 20.0, "the pause at the end of the run")
+        wait_for(lambda: session.scenario is not None and session.scenario.name == "fig5", WAIT_S, "the scenario")
+        page.get_by_text("40 N pulse along x at t = 0.95 s", exact=False).first.wait_for(timeout=WAIT_MS)
+        wait_for(lambda: not session.playing, WAIT_S, "the pause at the end of the run")
         assert session.t == pytest.approx(3.0)
         w = session.ring.window(3.0, 3.0, 100_000)
         assert w.mode.any() and np.abs(w.force("pulse")[:, 0]).max() == pytest.approx(40.0, rel=0.01)
-        page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=10_000)
+        page.get_by_role("button", name="Play", exact=True).first.wait_for(timeout=WAIT_MS)
 
 
 # ----------------------------------------------------------------------------- a teacher's first ten minutes (issue 25)
@@ -181,28 +181,28 @@ def test_nothing_silent_a_push_on_a_paused_run_plays_and_restarts_keep_playing(b
         box = page.locator(f'[id="{slider_id(page, "pulse amplitude [N]")}"]').locator("xpath=..").locator("input").last
         assert box.input_value() == "10"
         page.get_by_role("button", name="Pause", exact=True).first.click()
-        wait_for(lambda: not session.playing, 10.0, "the pause")
+        wait_for(lambda: not session.playing, WAIT_S, "the pause")
         t0 = session.t
         push_button(page, "+x").click()
-        wait_for(lambda: session.playing and session.t > t0 + 0.3, 10.0, "the push to play the paused run")
-        page.get_by_role("button", name="Pause", exact=True).first.wait_for(timeout=10_000)
+        wait_for(lambda: session.playing and session.t > t0 + 0.3, WAIT_S, "the push to play the paused run")
+        page.get_by_role("button", name="Pause", exact=True).first.wait_for(timeout=WAIT_MS)
         marks = page.locator("p").filter(has_text="Push marks")
-        marks.filter(has_text=re.compile(r"(9\.\d+|10(\.0+)?) N\s*at t =")).first.wait_for(timeout=20_000)
+        marks.filter(has_text=re.compile(r"(9\.\d+|10(\.0+)?) N\s*at t =")).first.wait_for(timeout=WAIT_MS)
         page.screenshot(path=str(tmp_path / "pushed.png"))
         label_of(page, "scenario").click()
         page.get_by_role("option", name="Fig. 5: 40 N pulse (contact reaction)").click()
         page.get_by_role("button", name="Run scenario").click()
-        page.get_by_text("the arm yields to the push", exact=False).first.wait_for(timeout=10_000)
-        wait_for(lambda: not session.playing and session.t == pytest.approx(3.0), 30.0, "the scenario's end")
-        page.get_by_text("Scenario ended", exact=False).first.wait_for(timeout=10_000)
+        page.get_by_text("the arm yields to the push", exact=False).first.wait_for(timeout=WAIT_MS)
+        wait_for(lambda: not session.playing and session.t == pytest.approx(3.0), WAIT_S, "the scenario's end")
+        page.get_by_text("Scenario ended", exact=False).first.wait_for(timeout=WAIT_MS)
         page.get_by_role("button", name="Reset", exact=True).first.click()
-        wait_for(lambda: session.playing and 0.0 < session.t < 2.0, 10.0, "Reset to play (the scenario's pause was not the teacher's)")
+        wait_for(lambda: session.playing and 0.0 < session.t < 2.0, WAIT_S, "Reset to play (the scenario's pause was not the teacher's)")
         label_of(page, "Compare").click()
-        wait_for(lambda: session.twin is not None and session.playing, 10.0, "Compare, still playing")
+        wait_for(lambda: session.twin is not None and session.playing, WAIT_S, "Compare, still playing")
         page.get_by_role("button", name="Pause", exact=True).first.click()
-        wait_for(lambda: not session.playing, 10.0, "the pause")
+        wait_for(lambda: not session.playing, WAIT_S, "the pause")
         label_of(page, "Compare").click()
-        wait_for(lambda: session.twin is None, 10.0, "Compare off")
+        wait_for(lambda: session.twin is None, WAIT_S, "Compare off")
         assert not session.playing  # the teacher had paused it: still paused
 
 
@@ -217,18 +217,18 @@ def test_the_funnel_is_never_larger_than_the_arm_and_a_push_stays_visible(browse
         view = view_of(app, session)
         page.get_by_role("button", name="Pause", exact=True).first.click()
         page.get_by_role("button", name="Reset", exact=True).first.click()
-        wait_for(lambda: session.t == 0.0 and view._shown_t == 0.0, 10.0, "the reset, shown")
+        wait_for(lambda: session.t == 0.0 and view._shown_t == 0.0, WAIT_S, "the reset, shown")
         side = float(view.scene.funnel.dimensions[0])
         assert side <= ARM_FRACTION * arm_size(fresh_robot("paper")) + 1e-9
         assert view.scene.funnel_label.text.startswith("funnel ×2\n")  # ρ0 = 20 mm drawn ×2 (×50 would be 2 m)
         push_button(page, "+x").click()  # plays the paused run
-        wait_for(lambda: session.last_disturbance_t is not None and session.t > session.last_disturbance_t + 0.6, 10.0, "after the pulse")
+        wait_for(lambda: session.last_disturbance_t is not None and session.t > session.last_disturbance_t + 0.6, WAIT_S, "after the pulse")
         arrows = view.scene.forces
         assert arrows._shown["pulse"] and arrows.labels["pulse"].text == "pulse peak 10.0 N"  # held 0.5 s after it ended
-        wait_for(lambda: session.t > session.last_disturbance_t + 2.2, 10.0, "the fade's end")  # type: ignore[operator]
-        wait_for(lambda: not arrows._shown["pulse"], 5.0, "the arrow gone after its fade")
+        wait_for(lambda: session.t > session.last_disturbance_t + 2.2, WAIT_S, "the fade's end")  # type: ignore[operator]
+        wait_for(lambda: not arrows._shown["pulse"], WAIT_S, "the arrow gone after its fade")
         label_of(page, "Compare").click()
-        plot(page, "e_x (stiff impedance)").wait_for(timeout=20_000)
+        plot(page, "e_x (stiff impedance)").wait_for(timeout=WAIT_MS)
 
 
 def test_units_lessons_and_the_small_things_at_1366(browser: Any, app: App, tmp_path: Any) -> None:
@@ -252,7 +252,7 @@ def test_units_lessons_and_the_small_things_at_1366(browser: Any, app: App, tmp_
         page.get_by_role("tab", name="Funnel", exact=True).first.click()
         box = page.locator(f'[id="{slider_id(page, "ρ0 [mm]")}"]').locator("xpath=..").locator("input").last
         assert box.input_value() == "20"
-        page.get_by_text("vpp · live demonstrator", exact=True).first.wait_for(timeout=10_000)
+        page.get_by_text("vpp · live demonstrator", exact=True).first.wait_for(timeout=WAIT_MS)
         ys = {a: push_button(page, a).bounding_box()["y"] for a in ("+x", "−z")}  # type: ignore[index]
         assert abs(ys["+x"] - ys["−z"]) < 2, ys
         page.get_by_role("button", name="Reset", exact=True).first.hover()
@@ -309,11 +309,11 @@ def test_a_watchers_refused_edit_shows_the_teachers_value_and_a_watcher_saves_a_
         page.goto(lean(shared.url))
         page.get_by_text("You are watching", exact=False).first.wait_for(timeout=LOAD_S * 1000)
         box = page.locator(f'[id="{slider_id(page, "k [m/s]")}"]').locator("xpath=..").locator("input").last
-        wait_for(lambda: box.input_value() == "0.4", 20.0, "the teacher's k")
+        wait_for(lambda: box.input_value() == "0.4", WAIT_S, "the teacher's k")
         box.fill("1", force=True)  # viser leaves a disabled slider's box editable (the page's CSS only stops clicks)
         box.press("Enter")
-        page.get_by_text("this tab watches", exact=False).first.wait_for(timeout=10_000)
-        wait_for(lambda: box.input_value() == "0.4", 10.0, "the teacher's k back in the box")
+        page.get_by_text("this tab watches", exact=False).first.wait_for(timeout=WAIT_MS)
+        wait_for(lambda: box.input_value() == "0.4", WAIT_S, "the teacher's k back in the box")
         assert shared.sessions["shared"].gains.k == pytest.approx(0.4)
         page.get_by_role("tab", name="Record", exact=True).first.click()
         with page.expect_download(timeout=60_000) as info:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from helpers import LOAD_S, Opened, check_replay, open_page, open_tab, push_button
+from helpers import LOAD_S, WAIT_S, Opened, check_replay, open_page, open_tab, push_button
 
 from app.live.session import Session
 from app.page.replay import replay_filename
@@ -86,12 +86,12 @@ def test_the_session_hands_out_copies_of_both_lanes() -> None:
 def test_save_replay_downloads_a_replay_of_the_tab_that_plays_offline(browser: Any, app: Any, tmp_path: Path) -> None:
     ctx, page, session = open_page(browser, app)
     with ctx:
-        wait_for(lambda: session.t > 1.0, 20.0, "a second of the run")
+        wait_for(lambda: session.t > 1.0, WAIT_S, "a second of the run")
         session.set_push(amplitude=40.0)  # Fig. 5's pulse (the default is Fig. 4's 10 N, which displaces the arm ~0.4 mm)
         push_button(page, "+x").click()
-        wait_for(lambda: session.last_disturbance_t is not None, 10.0, "the push")
+        wait_for(lambda: session.last_disturbance_t is not None, WAIT_S, "the push")
         pushed = float(session.last_disturbance_t or 0.0)
-        wait_for(lambda: session.t > pushed + 1.0, 20.0, "a second after the push")
+        wait_for(lambda: session.t > pushed + 1.0, WAIT_S, "a second after the push")
         session.set_playing(False)
         open_tab(page, "Record")
         with page.expect_download(timeout=60_000) as info:
@@ -145,7 +145,7 @@ def test_the_replays_clock_and_cursor_follow_its_timeline_which_ends_with_the_ru
         for t in (0.3, 1.2):
             page.locator("input").first.fill(f"{t:.2f}")
             want = f"t = {float(pulse_run.t[0]) + t:.2f} s"
-            wait_for(lambda want=want: page.locator("#vpp-clock").text_content() == want, 10.0, f"the clock at {want}")
+            wait_for(lambda want=want: page.locator("#vpp-clock").text_content() == want, WAIT_S, f"the clock at {want}")
             cursors.append(float(page.locator("#vpp-cursor").get_attribute("x1") or "nan"))
         assert cursors[1] > cursors[0] + 10
         fits = page.evaluate(
