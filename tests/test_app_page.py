@@ -224,7 +224,10 @@ def test_the_funnel_is_never_larger_than_the_arm_and_a_push_stays_visible(browse
         push_button(page, "+x").click()  # plays the paused run
         wait_for(lambda: session.last_disturbance_t is not None and session.t > session.last_disturbance_t + 0.6, WAIT_S, "after the pulse")
         arrows = view.scene.forces
-        assert arrows._shown["pulse"] and arrows.labels["pulse"].text == "pulse peak 10.0 N"  # held 0.5 s after it ended
+        held = re.fullmatch(r"pulse peak (\d+\.\d) N", arrows.labels["pulse"].text)  # held 0.5 s after it ended
+        # the largest force of the frames shown: the 10 N pulse's peak, or just under it when a busy machine shows fewer
+        # frames (9.8 N seen), as the Push marks above
+        assert arrows._shown["pulse"] and held is not None and 9.0 <= float(held[1]) <= 10.0, arrows.labels["pulse"].text
         wait_for(lambda: session.t > session.last_disturbance_t + 2.2, WAIT_S, "the fade's end")  # type: ignore[operator]
         wait_for(lambda: not arrows._shown["pulse"], WAIT_S, "the arrow gone after its fade")
         label_of(page, "Compare").click()
