@@ -14,11 +14,14 @@ lesson's own command line (lessons.kit.lesson_main), given a server factory
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     import viser
 
+HELD_S = 30.0
+"""Longest a tab that connected while its lesson page's server was being made waits for the guard [s]."""
 ROUTE = "/lessons/"
 """Path under which the front serves lesson pages: ROUTE + "3/" is lesson 3."""
 
@@ -62,12 +65,36 @@ class LessonLinks(LessonCatalog):
 
 
 def guarded_server(host: str, port: int) -> viser.ViserServer:
-    """A lesson page's viser server (a lessons.kit.ServerFactory), under app.serve.guard from its first tab on."""
-    from app.serve import guard
+    """A lesson page's viser server (a lessons.kit.ServerFactory), under app.serve.guard from its first tab on.
+
+    viser serves from inside its constructor, before the guard can know the server: a tab that connects meanwhile
+    (a class opening the page as it starts) is held, its messages unread, until the server is guarded."""
+    import asyncio
+    import threading
+
+    from app.serve import guard, viser_hooks
     from lessons.kit import plain_server
 
-    server = plain_server(host, port)
-    guard.guard(server)
+    guarded = threading.Event()
+
+    async def held(
+        websocket: viser_hooks.Connection, handle: Callable[[viser_hooks.Message], None], cls: type[viser_hooks.Message]
+    ) -> None:
+        if not await asyncio.get_running_loop().run_in_executor(None, guarded.wait, HELD_S):
+            await websocket.close(1013, "the page is starting; try again")
+            return
+        await viser_hooks.message_consumer()(websocket, handle, cls)
+
+    before = viser_hooks.message_consumer()
+    viser_hooks.replace_message_consumer(held)
+    try:
+        server = plain_server(host, port)
+        guard.guard(server)  # the guard's read loop, for every connection from now on (and the held ones)
+    except BaseException:
+        viser_hooks.replace_message_consumer(before)  # no server: the held ones (if any) go on as before
+        raise
+    finally:
+        guarded.set()
     return server
 
 

@@ -107,7 +107,16 @@ viser_message_consumer = _infra._message_consumer
 """viser's own per-connection read loop (for servers the guard does not watch)."""
 
 
-def replace_message_consumer(consumer: Callable[[Connection, Callable[[Message], None], type[Message]], Awaitable[None]]) -> None:
+Consumer = Callable[[Connection, Callable[[Message], None], type[Message]], Awaitable[None]]
+"""A per-connection read loop: (websocket, dispatch one message, the message class to decode with)."""
+
+
+def message_consumer() -> Consumer:
+    """viser's per-connection read loop as it is now (viser's own, or the one that replaced it)."""
+    return _infra._message_consumer
+
+
+def replace_message_consumer(consumer: Consumer) -> None:
     """Make ``consumer`` viser's per-connection read loop, for every connection from now on (of every server)."""
     _infra._message_consumer = consumer  # type: ignore[assignment]
 
