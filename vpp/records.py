@@ -104,6 +104,8 @@ class RunResult:
     mode: NDArray[np.bool_]
     wall_s: float
     fc_by_kind: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)  # a dict: a run is pickled by the worker pool
+    effects: Mapping[str, float] = field(default_factory=dict)  # vpp.effects.Effects.as_json() of a run with effects; {}: ideal
+    saturated_s: float = 0.0  # time some applied torque was at its limit [s] (vpp.effects)
 
     @classmethod
     def of(
@@ -171,7 +173,8 @@ class RunResult:
         """The instants ``idx`` (indices in time order, or a slice) as a run of their own."""
         split = {k: f[idx] for k, f in self.fc_by_kind.items()}
         t, q, qd, p, pd, e, rho = self.t[idx], self.q[idx], self.qd[idx], self.p[idx], self.pd[idx], self.e[idx], self.rho[idx]
-        return RunResult(t, q, qd, p, pd, e, rho, self.x[idx], self.s[idx], self.fc[idx], self.u[idx], self.mode[idx], self.wall_s, split)
+        x, s, fc, u, mode = self.x[idx], self.s[idx], self.fc[idx], self.u[idx], self.mode[idx]
+        return RunResult(t, q, qd, p, pd, e, rho, x, s, fc, u, mode, self.wall_s, split, self.effects, self.saturated_s)
 
     def record(self, i: int) -> Record:
         """Instant ``i`` as a :class:`Record` (what a scene draws)."""

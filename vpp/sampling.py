@@ -11,8 +11,12 @@ for each eigenvalue lambda of Mp (the velocity loop). With equal gains on the th
 in Mp's eigen-directions into three 2-state loops; the full 6-state Phi is computed anyway (one eigenvalue
 problem, no assumption on the gains' shape). The loop is stable iff the spectral radius of Phi is below 1.
 
-Assumptions of the model (what it leaves out): no computation delay (the torque computed from the sample at
-t_k acts from t_k on); Mp (and the pose) frozen over one period; Cp ~ 0 (slow motion); the nominal state
+With ``delay_periods`` d > 0 (the torque computed from the sample at t_k acts over [t_{k+d}, t_{k+d+1})) or a
+velocity filter (``velocity_filter_hz``), each decoupled loop is :mod:`vpp.zoh_delay`'s Phi_d, and the spectral
+radius is the largest over the eigenvalues of Mp at the task's poses.
+
+Assumptions of the model (what it leaves out): by default no computation delay (the torque computed from the
+sample at t_k acts from t_k on); Mp (and the pose) frozen over one period; Cp ~ 0 (slow motion); the nominal state
 (x ~ 0, so the field is linear, h ~ h'(0) x; rho = rho_inf, alpha = 0: the funnel loop's rate is then at its
 largest). The critical figures are bisected on this same model: estimated figures, checked against
 simulation by the tests and the lessons.
@@ -35,7 +39,7 @@ from vpp.robot import Robot
 from vpp.task_inertia import task_lambdas, task_poses
 from vpp.transformation import C_H
 from vpp.zoh_loop import funnel_rate, impedance_blocks, spectral_radius, vpp_blocks, zoh_map
-from vpp.zoh_margins import margins
+from vpp.zoh_margins import margins, radii
 
 __all__ = [
     "SAMPLING_LIMIT",
@@ -66,6 +70,8 @@ class Stability:
     critical_mode_lambda: the eigenvalue of Mp [kg] of that mode's direction
     critical_k:           smallest k [m/s] unstable at this rate, other gains kept (VPP, PPC; None for impedance)
     critical_rate_hz:     lowest control rate [Hz] above which the loop is stable with these gains
+    delay_periods:        the computation delay of the model [control periods] (0: none)
+    velocity_filter_hz:   the cut-off of the model's velocity filter [Hz] (0: none)
     """
 
     law: str
@@ -79,6 +85,8 @@ class Stability:
     critical_mode_lambda: float | None = None
     critical_k: float | None = None
     critical_rate_hz: float | None = None
+    delay_periods: int = 0
+    velocity_filter_hz: float = 0.0
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -93,6 +101,8 @@ class Stability:
             "critical_mode_lambda": self.critical_mode_lambda,
             "critical_k": self.critical_k,
             "critical_rate_hz": self.critical_rate_hz,
+            "delay_periods": self.delay_periods,
+            "velocity_filter_hz": self.velocity_filter_hz,
         }
 
 
@@ -109,33 +119,35 @@ def zoh_stability(
     performance: Performance | None = None,
     control_rate: float = 1000.0,
     q: NDArray[np.float64] | None = None,
+    delay_periods: int = 0,
+    velocity_filter_hz: float = 0.0,
 ) -> Stability:
     """Spectral radius of the linearised zero-order-hold loop of law ``name`` at ``control_rate`` [Hz].
 
     gains: VPPGains for 'vpp'/'ppc' (default the paper's); ImpedanceGains for 'impedance'
     (default STIFF) and 'compliant' (default COMPLIANT); ignored for 'switched' (STIFF then COMPLIANT).
     q: one pose; by default the worst of the poses the paper's task visits.
+    delay_periods, velocity_filter_hz: a computation delay [control periods] and a first-order filter on the
+    measured velocity [Hz] (:mod:`vpp.zoh_delay`; 0, 0: the loop with neither).
     """
     entry = law(name)  # InvalidParameter for an unknown name
     rate = check_positive("control_rate", control_rate)
     perf = performance if performance is not None else Performance()
+    fx = _effects_of_model(delay_periods, velocity_filter_hz)
     if q is not None:
         qa = np.asarray(q, dtype=float)
-        return _with_margins(
-            _stability(entry.name, robot, gains, perf, rate, [qa]),
-            gains,
-            perf,
-            np.asarray(np.linalg.eigvalsh(robot.Mp(qa)), dtype=np.float64),
-        )
+        lams = np.asarray(np.linalg.eigvalsh(robot.Mp(qa)), dtype=np.float64)
+        return _with_margins(_stability(entry.name, robot, gains, perf, rate, [qa], fx, lams), gains, perf, lams, fx)
     # over the task's poses: remembered, keyed by what determines the figure (law, robot, the gains and funnel it uses, rate)
     if entry.takes_vpp_gains:
-        key: tuple[object, ...] = (entry.name, robot.spec.name, gains if gains is not None else VPPGains(), perf, rate)
+        key: tuple[object, ...] = (entry.name, robot.spec.name, gains if gains is not None else VPPGains(), perf, rate, fx)
     else:
-        key = (entry.name, robot.spec.name, None if entry.switches else (gains if gains is not None else entry.impedance), None, rate)
+        key = (entry.name, robot.spec.name, None if entry.switches else (gains if gains is not None else entry.impedance), None, rate, fx)
     with _cache_lock:
         st = _stabilities.get(key)
     if st is None:
-        st = _with_margins(_stability(entry.name, robot, gains, perf, rate, task_poses(robot)), gains, perf, task_lambdas(robot))
+        lams = task_lambdas(robot)
+        st = _with_margins(_stability(entry.name, robot, gains, perf, rate, task_poses(robot), fx, lams), gains, perf, lams, fx)
         with _cache_lock:
             if len(_stabilities) >= KEPT:
                 _stabilities.clear()
@@ -143,9 +155,26 @@ def zoh_stability(
     return st
 
 
-def _with_margins(st: Stability, gains: VPPGains | ImpedanceGains | None, perf: Performance, lams: NDArray[np.float64]) -> Stability:
-    mode_abs, mode_lam, crit_k, crit_rate = margins(st.law, gains, perf, st.control_rate, lams)
-    return replace(st, critical_mode_abs=mode_abs, critical_mode_lambda=mode_lam, critical_k=crit_k, critical_rate_hz=crit_rate)
+def _effects_of_model(delay_periods: int, velocity_filter_hz: float) -> tuple[int, float]:
+    from vpp.effects import Effects  # validated as the simulation's effects are
+
+    e = Effects(delay_periods=delay_periods, velocity_filter_hz=velocity_filter_hz)
+    return e.delay_periods, e.velocity_filter_hz
+
+
+def _with_margins(
+    st: Stability, gains: VPPGains | ImpedanceGains | None, perf: Performance, lams: NDArray[np.float64], fx: tuple[int, float] = (0, 0.0)
+) -> Stability:
+    mode_abs, mode_lam, crit_k, crit_rate = margins(st.law, gains, perf, st.control_rate, lams, *fx)
+    return replace(
+        st,
+        critical_mode_abs=mode_abs,
+        critical_mode_lambda=mode_lam,
+        critical_k=crit_k,
+        critical_rate_hz=crit_rate,
+        delay_periods=fx[0],
+        velocity_filter_hz=fx[1],
+    )
 
 
 def _stability(
@@ -155,6 +184,8 @@ def _stability(
     perf: Performance,
     rate: float,
     poses: list[NDArray[np.float64]],
+    fx: tuple[int, float] = (0, 0.0),
+    lams: NDArray[np.float64] | None = None,
 ) -> Stability:
     entry = law(name)
     dt = 1.0 / rate
@@ -181,8 +212,11 @@ def _stability(
                 imps = [gi]
             blocks = [impedance_blocks(gi, mp) for gi in imps]
             vel = max(vel, max(gi.kd for gi in imps) / lam)
-        for b_e, b_v in blocks:
-            radius = max(radius, spectral_radius(zoh_map(b_e, b_v, dt)))
+        if fx == (0, 0.0):
+            for b_e, b_v in blocks:
+                radius = max(radius, spectral_radius(zoh_map(b_e, b_v, dt)))
+    if fx != (0, 0.0) and lams is not None:  # with a delay or a filter: the decoupled loops Phi_d (vpp.zoh_delay)
+        radius = float(np.max(radii(name, gains, perf, lams, rate, *fx)))
     return Stability(entry.name, rate, radius, radius < 1.0, a, vel, lam_min)
 
 

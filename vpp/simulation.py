@@ -15,6 +15,11 @@ Two ways in:
 
 The plant's acceleration under the held control is :mod:`vpp.plant`'s. With ``trace_plant=True`` the
 state after every plant step is kept too (:mod:`vpp.plant_trace`: what happens between control instants).
+
+``effects`` (:class:`vpp.effects.Effects`, default the ideal implementation) adds what a real arm has: a
+computation delay, noisy (and filtered) measurement, a payload the controller does not know, torque limits.
+The records keep the true state and the torque actually applied; with the default every step is the one
+without effects (the same code path).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import numpy as np
 
 from vpp.controllers import Controller, VPPGains
 from vpp.disturbances import Disturbance, Disturbances
+from vpp.effects import IDEAL, Effects, Measurement, with_payload
 from vpp.errors import InvalidParameter, SimulationDiverged, check_positive
 from vpp.integrators import STEPS, TABLEAUS
 from vpp.laws import make_controller
@@ -40,7 +46,7 @@ from vpp.records import Record, RunResult, Sample
 from vpp.robot import Kinematics, Robot, load
 from vpp.trajectory import Quintic, paper_trajectory
 
-__all__ = ["INTEGRATORS", "PlantTrace", "Record", "RunResult", "Sample", "SimConfig", "Simulation", "run", "run_traced"]
+__all__ = ["IDEAL", "INTEGRATORS", "Effects", "PlantTrace", "Record", "RunResult", "Sample", "SimConfig", "Simulation", "run", "run_traced"]
 
 INTEGRATORS = tuple(TABLEAUS)
 
@@ -104,8 +110,11 @@ class Simulation:
         q0: Sequence[float] | None = None,
         record: bool = False,
         trace_plant: bool = False,
+        effects: Effects | None = None,
     ) -> None:
         self.robot = load(robot) if isinstance(robot, str) else robot
+        self._effects = IDEAL
+        self._plant = self.robot
         self.controller: Controller = controller if controller is not None else make_controller("vpp")
         self.performance = performance if performance is not None else Performance()
         self.trajectory = trajectory if trajectory is not None else paper_trajectory(self.robot)
@@ -118,6 +127,8 @@ class Simulation:
         self._fresh = True
         self.record = record
         self.trace_plant = trace_plant
+        self._measurement = Measurement(IDEAL, self._config.control_dt)
+        self.set_effects(effects if effects is not None else IDEAL)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -135,6 +146,7 @@ class Simulation:
         self._history: list[Record] = []
         self._last: Record | None = None
         self._states: list[tuple[float, list[float], list[float]]] = [(0.0, self.q.tolist(), self.v.tolist())]
+        self._measurement.reset()
 
     @property
     def config(self) -> SimConfig:
@@ -157,7 +169,32 @@ class Simulation:
             return
         t = self.t
         self._config = replace(self._config, control_dt=1.0 / rate)
+        self._measurement.set_control_dt(self._config.control_dt)
         self.steps = int(round(t * rate))
+
+    @property
+    def effects(self) -> Effects:
+        """The implementation effects in force (:class:`vpp.effects.Effects`)."""
+        return self._effects
+
+    def set_effects(self, effects: Effects) -> None:
+        """Run under these implementation effects from now on (the delay line, filter and noise start afresh;
+        the time saturated counts on)."""
+        if not isinstance(effects, Effects):
+            raise InvalidParameter(f"effects must be vpp.effects.Effects, got {type(effects).__name__}")
+        if self._config.continuous and not effects.ideal:
+            raise InvalidParameter("implementation effects need sampled control (continuous=False)")
+        if effects.payload_kg != self._effects.payload_kg:
+            self._plant = with_payload(self.robot, effects.payload_kg) if effects.payload_kg else self.robot
+        saturated = self._measurement.saturated_s
+        self._effects = effects
+        self._measurement = Measurement(effects, self._config.control_dt)
+        self._measurement.saturated_s = saturated
+
+    @property
+    def saturated_s(self) -> float:
+        """Time since the last reset during which some applied torque was at the limit [s] (0 without a limit)."""
+        return self._measurement.saturated_s
 
     def set_gains(self, gains: Any) -> None:
         """Replace the controller's gains mid-run (type checked by the controller's dataclass)."""
@@ -191,10 +228,15 @@ class Simulation:
         u, s = self.controller.torque(t, kin, (pd, vd, ad), (rho, alpha, alpha_dot), self.contact_onset)
         return u, s, pd, rho
 
-    def _measure(self, t: float, kin: Kinematics, disturbed: bool) -> Record:
+    def _measure(self, t: float, kin: Kinematics, disturbed: bool, seen: Kinematics | None = None) -> Record:
         """Control and contact force (and its split by kind) at a control instant, kept as the latest record
-        (``disturbed``: some disturbance is present)."""
-        u, s, pd, rho = self._control(t, kin)
+        (``disturbed``: some disturbance is present; ``seen``: the kinematics the controller measures, if
+        effects are on, whose torque goes through the delay line and the limit)."""
+        if seen is None:
+            u, s, pd, rho = self._control(t, kin)
+        else:
+            u, s, pd, rho = self._control(t, seen)
+            u = self._measurement.apply(u)
         if disturbed:
             fc, by_kind = self.disturbances.split(t, kin.p, kin.p_dot)
             rec = Record(t, self.q, self.v, kin.p, pd, rho, s, fc, u, by_kind)
@@ -214,7 +256,10 @@ class Simulation:
         robot = self.robot
         dist = self.disturbances
         control = (lambda t, k: self._control(t, k)[0]) if cfg.continuous else None
-        accel, held = held_plant(robot, dist, control)
+        ideal = self._effects.ideal
+        noisy = self._effects.noisy
+        measure = self._measurement.measure
+        accel, held = held_plant(self._plant, dist, control)
         record = self.record
         states = self._states if self.trace_plant else None
         history = self._history
@@ -230,7 +275,13 @@ class Simulation:
                 dist.on_control_step(t, kin.p)
                 if self.contact_onset is None and dist.engaged(t):
                     self.contact_onset = t
-            rec = self._measure(t, kin, active)
+            if ideal:
+                rec = self._measure(t, kin, active)
+            elif noisy:
+                qm, vm = measure(qa, va)
+                rec = self._measure(t, kin, active, robot.kinematics(qm, vm))
+            else:
+                rec = self._measure(t, kin, active, kin)
             if record:
                 history.append(rec)
             held.u, held.kin, held.fc, held.fresh, held.q, held.v, held.active = rec.u, kin, rec.fc, True, qa, va, active
@@ -262,8 +313,16 @@ class Simulation:
         return self._last
 
     def probe(self) -> Record:
-        """The record at the current state, without stepping (it becomes the latest)."""
-        return self._measure(self.t, self.robot.kinematics(self.q, self.v), bool(self.disturbances))
+        """The record at the current state, without stepping (it becomes the latest).
+
+        Under effects its torque is the one computed from the true state, saturated at the limit (probing steps
+        neither the noise nor the delay line)."""
+        rec = self._measure(self.t, self.robot.kinematics(self.q, self.v), bool(self.disturbances))
+        lim = self._effects.torque_limit
+        if lim > 0.0:
+            rec = rec._replace(u=[min(lim, max(-lim, c)) for c in rec.u])
+            self._last = rec
+        return rec
 
     def plant_trace(self) -> PlantTrace:
         """The state after every plant step since the last reset, from t = 0 (``trace_plant=True``; else only t = 0)."""
@@ -284,16 +343,22 @@ def _simulated(
     config: SimConfig | None,
     trajectory: Quintic | None,
     trace_plant: bool,
+    effects: Effects | None = None,
 ) -> tuple[RunResult, Simulation]:
     duration = check_positive("duration", duration)
     if isinstance(controller, str) or controller is None:
         controller = make_controller(controller or "vpp", gains)
-    sim = Simulation(robot, controller, performance, trajectory, disturbances, config, record=True, trace_plant=trace_plant)
+    sim = Simulation(
+        robot, controller, performance, trajectory, disturbances, config, record=True, trace_plant=trace_plant, effects=effects
+    )
     n = int(round(duration / sim.config.control_dt))
     t0 = time.perf_counter()
     sim.step(n)
     wall = time.perf_counter() - t0
-    return RunResult.from_records([*sim.drain(), sim.probe()], wall_s=wall), sim
+    res = RunResult.from_records([*sim.drain(), sim.probe()], wall_s=wall)
+    if not sim.effects.ideal:
+        res = replace(res, effects=sim.effects.as_json(), saturated_s=sim.saturated_s)
+    return res, sim
 
 
 def run(
@@ -305,9 +370,12 @@ def run(
     disturbances: Iterable[Disturbance] = (),
     config: SimConfig | None = None,
     trajectory: Quintic | None = None,
+    effects: Effects | None = None,
 ) -> RunResult:
-    """Simulate ``duration`` seconds and return the time series (N = duration/dt + 1 samples)."""
-    return _simulated(duration, robot, controller, gains, performance, disturbances, config, trajectory, False)[0]
+    """Simulate ``duration`` seconds and return the time series (N = duration/dt + 1 samples).
+
+    effects: the implementation effects (:class:`vpp.effects.Effects`; default the ideal implementation)."""
+    return _simulated(duration, robot, controller, gains, performance, disturbances, config, trajectory, False, effects)[0]
 
 
 def run_traced(
@@ -319,7 +387,8 @@ def run_traced(
     disturbances: Iterable[Disturbance] = (),
     config: SimConfig | None = None,
     trajectory: Quintic | None = None,
+    effects: Effects | None = None,
 ) -> tuple[RunResult, PlantTrace]:
     """:func:`run`, and the plant's state after every plant step (``config.substeps`` per control period, from t = 0)."""
-    res, sim = _simulated(duration, robot, controller, gains, performance, disturbances, config, trajectory, True)
+    res, sim = _simulated(duration, robot, controller, gains, performance, disturbances, config, trajectory, True, effects)
     return res, sim.plant_trace()

@@ -12,6 +12,9 @@ goes unstable and how far it is from the unit circle:
 Both are bisected on the decoupled 2-state loops (:func:`vpp.zoh_loop.mode_radii`), after a scan on a log grid
 so that the first crossing is found (relative tolerance REL_TOL). :mod:`vpp.zoh_loop` gives the same boundary in
 closed form; the bisection, which uses nothing but the radii, is its independent check.
+
+With a computation delay of d control periods and a first-order velocity filter (cut-off f_c), the loops are
+:mod:`vpp.zoh_delay`'s Phi_d (``delay_periods``, ``filter_hz``; 0, 0: the loops above, the same figures).
 """
 
 from __future__ import annotations
@@ -23,8 +26,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
+from vpp.effects import filter_beta
 from vpp.laws import law
 from vpp.performance import Performance
+from vpp.zoh_delay import delayed_radii
 from vpp.zoh_loop import funnel_rate, mode_radii
 
 SCAN = 48
@@ -56,10 +61,21 @@ def loops(
 
 
 def radii(
-    name: str, gains: VPPGains | ImpedanceGains | None, perf: Performance, lams: NDArray[np.float64], rate: float
+    name: str,
+    gains: VPPGains | ImpedanceGains | None,
+    perf: Performance,
+    lams: NDArray[np.float64],
+    rate: float,
+    delay_periods: int = 0,
+    filter_hz: float = 0.0,
 ) -> NDArray[np.float64]:
-    """|z| of every decoupled loop (the largest over the impedances a law runs), one per lambda."""
-    return np.max([mode_radii(b_e, b_v, 1.0 / rate) for b_e, b_v in loops(name, gains, perf, lams)], axis=0)
+    """|z| of every decoupled loop (the largest over the impedances a law runs), one per lambda
+    (``delay_periods``, ``filter_hz``: a computation delay [control periods] and a velocity filter's cut-off [Hz])."""
+    dt = 1.0 / rate
+    if delay_periods == 0 and filter_hz <= 0.0:
+        return np.max([mode_radii(b_e, b_v, dt) for b_e, b_v in loops(name, gains, perf, lams)], axis=0)
+    beta = filter_beta(filter_hz, dt)
+    return np.max([delayed_radii(b_e, b_v, dt, delay_periods, beta) for b_e, b_v in loops(name, gains, perf, lams)], axis=0)
 
 
 def first_crossing(unstable: Callable[[float], bool], lo: float, hi: float, rising: bool) -> float | None:
@@ -86,14 +102,22 @@ def first_crossing(unstable: Callable[[float], bool], lo: float, hi: float, risi
 
 
 def margins(
-    name: str, gains: VPPGains | ImpedanceGains | None, perf: Performance, rate: float, lams: NDArray[np.float64]
+    name: str,
+    gains: VPPGains | ImpedanceGains | None,
+    perf: Performance,
+    rate: float,
+    lams: NDArray[np.float64],
+    delay_periods: int = 0,
+    filter_hz: float = 0.0,
 ) -> tuple[float, float, float | None, float | None]:
     """(critical_mode_abs, critical_mode_lambda, critical_k, critical_rate_hz) of law ``name`` over the eigenvalues ``lams``.
 
     critical_k: the smallest k with some |z| >= 1 at ``rate`` (None for impedance laws, or if none below K_RANGE[1]);
     critical_rate_hz: the lowest rate above which every |z| < 1 (scanning down from RATE_RANGE[1]; None if even that is unstable).
     The critical mode is the loop that reaches |z| = 1 first: as k grows (VPP/PPC), as the rate falls (impedance).
+    ``delay_periods``, ``filter_hz``: the loops with a computation delay and a velocity filter (:func:`radii`).
     """
+    fx = (delay_periods, filter_hz)
     entry = law(name)
     vgains = (gains if isinstance(gains, VPPGains) else VPPGains()) if entry.takes_vpp_gains else None
     crit_k: float | None = None
@@ -101,20 +125,20 @@ def margins(
         g0 = vgains
 
         def unstable_k(k: float) -> bool:
-            return bool(np.max(radii(name, VPPGains(k=k, ks=g0.ks, kv=g0.kv), perf, lams, rate)) >= 1.0)
+            return bool(np.max(radii(name, VPPGains(k=k, ks=g0.ks, kv=g0.kv), perf, lams, rate, *fx)) >= 1.0)
 
         crit_k = first_crossing(unstable_k, K_RANGE[0], K_RANGE[1], rising=True)
 
     def unstable_rate(r: float) -> bool:
-        return bool(np.max(radii(name, gains, perf, lams, r)) >= 1.0)
+        return bool(np.max(radii(name, gains, perf, lams, r, *fx)) >= 1.0)
 
     crit_rate = first_crossing(unstable_rate, RATE_RANGE[0], RATE_RANGE[1], rising=False)
     if vgains is not None and crit_k is not None:
-        at_edge = radii(name, VPPGains(k=crit_k, ks=vgains.ks, kv=vgains.kv), perf, lams, rate)
+        at_edge = radii(name, VPPGains(k=crit_k, ks=vgains.ks, kv=vgains.kv), perf, lams, rate, *fx)
     elif crit_rate is not None:
-        at_edge = radii(name, gains, perf, lams, crit_rate * (1.0 - REL_TOL))
+        at_edge = radii(name, gains, perf, lams, crit_rate * (1.0 - REL_TOL), *fx)
     else:
-        at_edge = radii(name, gains, perf, lams, rate)
+        at_edge = radii(name, gains, perf, lams, rate, *fx)
     j = int(np.argmax(at_edge))
-    now = radii(name, gains, perf, lams, rate)
+    now = radii(name, gains, perf, lams, rate, *fx)
     return float(now[j]), float(lams[j]), crit_k, crit_rate
