@@ -20,6 +20,8 @@ PULSE_KEYS = {
     "steps",
     "wall_s",
     "max_abs_x_between_samples",
+    "effects",
+    "saturated_s",
 }
 
 
@@ -55,6 +57,28 @@ def test_pulse_with_no_push_a_length_and_plant_substeps(capsys) -> None:  # type
     assert d["max_abs_x_between_samples"] == pytest.approx(d["max_abs_x"], rel=1e-3)
     d = _json(capsys, ["pulse", "--amplitude", "40", "--seconds", "1", "--json"])
     assert d["steps"] == 1650  # a push's run ends 0.5 s after it (1.65 s)
+
+
+def test_pulse_with_a_real_arm_echoes_the_effects(capsys) -> None:  # type: ignore[no-untyped-def]
+    """One period of delay at 1 kHz: the run with no push oscillates (the delayed loop needs about 1.22 kHz); at 1.3 kHz
+    it does not. The effects come back under ``effects``, the time saturated under ``saturated_s``."""
+    base = ["pulse", "--amplitude", "0", "--seconds", "2", "--delay-periods", "1", "--json"]
+    slow = _json(capsys, [*base, "--control-rate", "1000"])
+    fast = _json(capsys, [*base, "--control-rate", "1300"])
+    assert set(slow) == PULSE_KEYS and slow["effects"]["delay_periods"] == 1 and slow["saturated_s"] == 0.0
+    assert max(slow["max_abs_x"]) > 0.2 and max(fast["max_abs_x"]) < 0.1
+    d = _json(capsys, ["pulse", "--amplitude", "40", "--seconds", "1.2", "--torque-limit", "15", "--payload", "0.2", "--json"])
+    assert d["saturated_s"] > 0 and d["effects"]["torque_limit"] == 15.0 and d["effects"]["payload_kg"] == 0.2
+    d = _json(capsys, ["pulse", "--amplitude", "0", "--seconds", "0.2", "--json"])
+    assert d["effects"] == {"delay_periods": 0, "noise_q": 0.0, "noise_v": 0.0, "velocity_filter_hz": 0.0, "payload_kg": 0.0,
+                            "torque_limit": 0.0, "seed": 0}  # fmt: skip
+
+
+def test_stability_with_a_delay(capsys) -> None:  # type: ignore[no-untyped-def]
+    d = _json(capsys, ["stability", "--delay-periods", "1", "--json"])
+    assert d["delay_periods"] == 1 and 1200.0 < d["critical_rate_hz"] < 1250.0 and d["stable"] is False
+    d = _json(capsys, ["stability", "--delay-periods", "1", "--control-rate", "1300", "--json"])
+    assert d["stable"] is True
 
 
 @pytest.mark.slow
@@ -111,6 +135,9 @@ def test_text_output_is_readable(capsys) -> None:  # type: ignore[no-untyped-def
         (["threshold", "--duration", "0"], "must be between"),
         (["wall", "--controller", "switched", "--delay", "-1"], ">= 0"),
         (["nosuch"], "invalid choice"),
+        (["pulse", "--amplitude", "0", "--delay-periods", "-1"], "must be an integer between"),
+        (["pulse", "--amplitude", "0", "--noise-v", "-1"], ">= 0"),
+        (["stability", "--delay-periods", "1.5"], "not an integer"),
     ],
 )
 @pytest.mark.slow  # a Python process per case, about 15 s

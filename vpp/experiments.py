@@ -16,6 +16,7 @@ import numpy as np
 
 from vpp.controllers import VPPGains
 from vpp.disturbances import AXES, Pulse, SpringObstacle, Vec3
+from vpp.effects import Effects
 from vpp.errors import InvalidParameter, check_finite, check_positive
 from vpp.laws import law, make_controller
 from vpp.performance import Performance
@@ -74,22 +75,23 @@ def pulse_experiment(
     duration: float = PAPER_DURATION,
     pulse_duration: float = PAPER_PULSE_S,
     trace_plant: bool = False,
+    effects: Effects | None = None,
 ) -> tuple[PulseMetrics, RunResult]:
     """The pulse run of Fig. 4/5 (10 N nominal, 40 N contact reaction); amplitude 0: the same run with no push.
 
     duration: the run's length [s] (with a push, lengthened to end AFTER_PULSE s after it, :func:`run_length`);
     pulse_duration: how long the push lasts [s] (the paper's 0.1 s);
     trace_plant: also record the plant after every plant step (``config.substeps`` per control period), for
-    the metrics' max_abs_x_between_samples.
+    the metrics' max_abs_x_between_samples; effects: a real arm's (:class:`vpp.effects.Effects`; default ideal).
     """
     pulse = paper_pulse(amplitude, axis, pulse_duration)
     pushed = pulse.amplitude != 0.0
     length = run_length(pulse, duration) if pushed else check_positive("duration", duration)
     args = (length, _robot(robot), make_controller(controller, gains), None, performance, [pulse] if pushed else [], config)
     if trace_plant:
-        res, trace = run_traced(*args)
+        res, trace = run_traced(*args, effects=effects)
         return pulse_metrics(res, pulse if pushed else None, axis, trace), res
-    res = run(*args)
+    res = run(*args, effects=effects)
     return pulse_metrics(res, pulse if pushed else None, axis), res
 
 
@@ -106,13 +108,14 @@ def is_nominal(
     config: SimConfig | None = None,
     pulse_duration: float = PAPER_PULSE_S,
     duration: float = PAPER_DURATION,
+    effects: Effects | None = None,
 ) -> bool:
     """True iff a pulse of this amplitude keeps every |x_i| < 1 for the whole run (the run of :func:`pulse_experiment`).
 
     The run stops at the first control instant with some |x_i| >= 1 (the verdict is then known): same verdict, less time.
     """
     pulse = paper_pulse(amplitude, axis, pulse_duration)
-    sim = Simulation(_robot(robot), make_controller("vpp", gains), performance, None, [pulse], config, record=True)
+    sim = Simulation(_robot(robot), make_controller("vpp", gains), performance, None, [pulse], config, record=True, effects=effects)
     n = int(round(run_length(pulse, duration) / sim.config.control_dt))
     done = 0
     while done < n:

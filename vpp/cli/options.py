@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from vpp.controllers import VPPGains
+from vpp.effects import MAX_DELAY_PERIODS, MAX_PAYLOAD_KG, Effects
 from vpp.laws import law
 from vpp.performance import Performance
 from vpp.reproduce import progress
@@ -98,6 +99,47 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def add_delay_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--delay-periods",
+        type=int_arg(0, MAX_DELAY_PERIODS),
+        default=0,
+        help="computation delay d [control periods]: the torque computed at t_k acts over [t_(k+d), t_(k+d+1)) (default 0)",
+    )
+
+
+def add_effects_options(p: argparse.ArgumentParser) -> None:
+    """--delay-periods --noise-q --noise-v --velocity-filter --payload --torque-limit --seed (vpp.effects; defaults: ideal)."""
+    g = p.add_argument_group("a real arm (vpp.effects; defaults: the paper's ideal implementation)")
+    add_delay_option(g)  # type: ignore[arg-type]
+    g.add_argument("--noise-q", type=float_arg(0.0), default=0.0, help="std of the noise on each measured joint angle [rad] (default 0)")
+    g.add_argument("--noise-v", type=float_arg(0.0), default=0.0, help="std of the noise on each measured joint speed [rad/s] (default 0)")
+    g.add_argument(
+        "--velocity-filter", type=float_arg(0.0), default=0.0, help="first-order low-pass on the measured speeds, cut-off [Hz] (0: none)"
+    )
+    g.add_argument(
+        "--payload",
+        type=float_arg(0.0, upper=MAX_PAYLOAD_KG),
+        default=0.0,
+        help="point mass at the end effector the controller does not know [kg]",
+    )
+    g.add_argument("--torque-limit", type=float_arg(0.0), default=0.0, help="|u_i| <= this per joint [N m] (0: no limit)")
+    g.add_argument("--seed", type=int_arg(0), default=0, help="seed of the measurement noise (default 0)")
+
+
+def effects_of(a: argparse.Namespace) -> Effects:
+    """The :class:`vpp.effects.Effects` of the parsed options of :func:`add_effects_options`."""
+    return Effects(
+        delay_periods=a.delay_periods,
+        noise_q=a.noise_q,
+        noise_v=a.noise_v,
+        velocity_filter_hz=a.velocity_filter,
+        payload_kg=a.payload,
+        torque_limit=a.torque_limit,
+        seed=a.seed,
+    )
+
+
 def add_pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int_arg(1), default=2, help="worker processes (default 2; 1 = serial)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (it is off anyway unless stderr is a terminal)")
@@ -106,25 +148,39 @@ def add_pool_options(p: argparse.ArgumentParser) -> None:
 def model_setup(a: argparse.Namespace, law_name: str = "vpp") -> tuple[VPPGains, Performance, SimConfig]:
     """Gains, funnel and simulation config from the model options (validated).
 
-    Warns on stderr if law ``law_name``'s sampled loop is unstable at --control-rate (:func:`warn_if_unstable`).
+    Warns on stderr if law ``law_name``'s sampled loop is unstable at --control-rate (:func:`warn_if_unstable`;
+    with the delay and velocity filter of --delay-periods/--velocity-filter where the command has them).
     """
     gains = VPPGains(k=a.k, ks=a.ks, kv=a.kv)
     perf = Performance(rho0=a.rho0, rho_inf=a.rho_inf, l=a.l)
     cfg = SimConfig(control_dt=1.0 / a.control_rate)
-    warn_if_unstable(law_name, load(a.robot), gains, perf, a.control_rate)
+    delay, filt = getattr(a, "delay_periods", 0), getattr(a, "velocity_filter", 0.0)
+    warn_if_unstable(law_name, load(a.robot), gains, perf, a.control_rate, delay, filt)
     return gains, perf, cfg
 
 
-def warn_if_unstable(name: str, robot: Robot, gains: VPPGains, perf: Performance, rate_hz: float) -> None:
-    """One warning line on stderr if law ``name``'s linearised zero-order-hold loop is unstable at ``rate_hz``."""
+def warn_if_unstable(
+    name: str, robot: Robot, gains: VPPGains, perf: Performance, rate_hz: float, delay_periods: int = 0, filter_hz: float = 0.0
+) -> None:
+    """One warning line on stderr if law ``name``'s linearised zero-order-hold loop is unstable at ``rate_hz``
+    (with ``delay_periods`` of computation delay and a velocity filter at ``filter_hz``)."""
     entry = law(name)
-    st = zoh_stability(entry.name, robot, gains if entry.takes_vpp_gains else entry.impedance, perf, rate_hz)
+    st = zoh_stability(
+        entry.name,
+        robot,
+        gains if entry.takes_vpp_gains else entry.impedance,
+        perf,
+        rate_hz,
+        delay_periods=delay_periods,
+        velocity_filter_hz=filter_hz,
+    )
     if not st.stable:
+        delayed = f" with {delay_periods} period(s) of delay" if delay_periods else ""
         sys.stderr.write(
-            f"vpp: warning: {entry.label} is unstable under zero-order hold at {rate_hz:g} Hz on robot {robot.name} "
-            f"(spectral radius {st.spectral_radius:.3f} >= 1, see `vpp stability`); raise --control-rate"
-            + (" or lower k" if entry.takes_vpp_gains else "")
-            + "\n"
+            f"vpp: warning: {entry.label} is unstable under zero-order hold at {rate_hz:g} Hz{delayed} on robot {robot.name} "
+            f"(spectral radius {st.spectral_radius:.3f} >= 1, critical rate {st.critical_rate_hz or math.nan:.4g} Hz,"
+            " see `vpp stability`);"
+            " raise --control-rate" + (" or lower k" if entry.takes_vpp_gains else "") + "\n"
         )
 
 

@@ -3,6 +3,10 @@
 ``--amplitude 0`` is the run with no push; ``--seconds`` its length (a push's run is lengthened to end 0.5 s
 after it); ``--plant-substeps N`` integrates the plant in N steps per control period (the control held) and
 ``max_abs_x_between_samples`` is the largest |x_i| over all of them (``max_abs_x``: at the control instants).
+
+A real arm (:mod:`vpp.effects`): ``--delay-periods --noise-q --noise-v --velocity-filter --payload --torque-limit
+--seed``; the JSON adds ``effects`` (their values, by Effects field name) and ``saturated_s`` (time some applied
+torque was at the limit [s]).
 """
 
 from __future__ import annotations
@@ -13,7 +17,18 @@ from typing import Any
 
 import numpy as np
 
-from vpp.cli.options import add_axis, add_command, add_model_options, emit, float_arg, fmt3, int_arg, model_setup
+from vpp.cli.options import (
+    add_axis,
+    add_command,
+    add_effects_options,
+    add_model_options,
+    effects_of,
+    emit,
+    float_arg,
+    fmt3,
+    int_arg,
+    model_setup,
+)
 from vpp.experiments import PAPER_DURATION, pulse_experiment
 from vpp.robot import load
 
@@ -24,9 +39,10 @@ MAX_SUBSTEPS = 1000
 
 
 def run(a: argparse.Namespace) -> int:
+    effects = effects_of(a)
     gains, perf, cfg = model_setup(a)
     cfg = replace(cfg, substeps=a.plant_substeps)
-    m, res = pulse_experiment(a.amplitude, a.axis, load(a.robot), gains, perf, cfg, duration=a.seconds, trace_plant=True)
+    m, res = pulse_experiment(a.amplitude, a.axis, load(a.robot), gains, perf, cfg, duration=a.seconds, trace_plant=True, effects=effects)
     back = (
         "never left" if m.nominal else ("never returned" if m.back_to_nominal_s is None else f"{m.back_to_nominal_s:.3f} s after the pulse")
     )
@@ -40,13 +56,14 @@ def run(a: argparse.Namespace) -> int:
             f"  max |x| between       {fmt3(between)}  (over every plant step)",
             f"  max |e|  [mm]         {fmt3(m.max_abs_error_m, 1000.0)}",
             f"  max |u|  [N m]        {fmt3(np.max(np.abs(res.u), axis=0).tolist())}  (held between the instants)",
+            f"  effects               {effects.label()}" + (f"; saturated {res.saturated_s:.3f} s" if effects.torque_limit else ""),
             f"  apparent stiffness    {m.apparent_stiffness_n_per_m:.4g} N/m",
             f"  mode                  {'nominal throughout' if m.nominal else 'left the funnel (contact reaction)'}",
             f"  back to nominal       {back}",
             f"  {m.steps} control steps in {m.wall_s:.3f} s ({m.steps * cfg.control_dt / m.wall_s:.1f}x real time)",
         ]
     )
-    return emit(a, m.as_json(), text)
+    return emit(a, {**m.as_json(), "effects": effects.as_json(), "saturated_s": res.saturated_s}, text)
 
 
 def register(sub: Any) -> None:
@@ -66,3 +83,4 @@ def register(sub: Any) -> None:
         help="plant integration steps per control period, the control held (default 1); max_abs_x_between_samples is over all of them",
     )
     add_model_options(p)
+    add_effects_options(p)

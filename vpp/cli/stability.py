@@ -1,7 +1,9 @@
 """``vpp stability``: the linearised zero-order-hold loop of a law at a control rate. JSON keys: spectral_radius, stable, ...
 
 Keys (a contract): law, control_rate, spectral_radius, stable, funnel_rate, velocity_rate, lambda_min, and
-critical_mode_abs, critical_mode_lambda, critical_k (null for impedance laws), critical_rate_hz (see
+critical_mode_abs, critical_mode_lambda, critical_k (null for impedance laws), critical_rate_hz, delay_periods,
+velocity_filter_hz (``--delay-periods D``, ``--velocity-filter HZ``: the loop with d periods of computation delay
+and a first-order filter on the measured velocity, :mod:`vpp.zoh_delay`; every figure accounts for them; see
 :class:`vpp.sampling.Stability`; the critical figures are bisected on the same linearised model). Exit code 0
 whatever the verdict: the verdict is data.
 """
@@ -11,7 +13,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from vpp.cli.options import add_command, add_model_options, emit, float_arg
+from vpp.cli.options import add_command, add_delay_option, add_model_options, emit, float_arg
 from vpp.controllers import COMPLIANT, STIFF, ImpedanceGains, VPPGains
 from vpp.laws import LAWS, law
 from vpp.performance import Performance
@@ -34,8 +36,11 @@ def stability_report(st: Stability) -> tuple[dict[str, object], str]:
         margin += f"; unstable from k = {st.critical_k:.4g} m/s at {st.control_rate:g} Hz"
     if st.critical_rate_hz is not None:
         margin += f"; stable above {st.critical_rate_hz:.4g} Hz with these gains"
+    delay = (f"{st.delay_periods} period(s) of computation delay" if st.delay_periods else "no computation delay") + (
+        f", velocity filter {st.velocity_filter_hz:g} Hz" if st.velocity_filter_hz else ""
+    )
     text = (
-        f"{st.law} at {st.control_rate:g} Hz (zero-order hold, linearised about the nominal state; no computation delay,"
+        f"{st.law} at {st.control_rate:g} Hz (zero-order hold, linearised about the nominal state; {delay},"
         f" Mp frozen over a period): spectral radius {st.spectral_radius:.4f} -> {verdict}\n  {loops},"
         f" lambda_min(Mp) = {st.lambda_min:.3f} kg" + margin + "\n  (critical figures bisected on the same linearised model)"
     )
@@ -52,6 +57,8 @@ def stability_command(
     kp: float | None = None,
     kd: float | None = None,
     performance: Performance | None = None,
+    delay_periods: int = 0,
+    velocity_filter_hz: float = 0.0,
 ) -> tuple[dict[str, object], str]:
     """``vpp stability [--controller NAME] [--control-rate HZ] [--k --ks --kv | --kp --kd] --json``: (JSON dict, text).
 
@@ -65,13 +72,18 @@ def stability_command(
     elif controller in ("impedance", "compliant") and (kp is not None or kd is not None):
         d2 = STIFF if controller == "impedance" else COMPLIANT
         gains = ImpedanceGains(kp=d2.kp if kp is None else kp, kd=d2.kd if kd is None else kd)
-    return stability_report(zoh_stability(controller, rob, gains, performance, control_rate))
+    return stability_report(
+        zoh_stability(controller, rob, gains, performance, control_rate, delay_periods=delay_periods, velocity_filter_hz=velocity_filter_hz)
+    )
 
 
 def run(a: argparse.Namespace) -> int:
     name = law(a.controller).name
     perf = Performance(rho0=a.rho0, rho_inf=a.rho_inf, l=a.l)
-    data, text = stability_command(name, a.control_rate, load(a.robot), a.k, a.ks, a.kv, a.kp, a.kd, performance=perf)
+    data, text = stability_command(
+        name, a.control_rate, load(a.robot), a.k, a.ks, a.kv, a.kp, a.kd, performance=perf, delay_periods=a.delay_periods,
+        velocity_filter_hz=a.velocity_filter,
+    )  # fmt: skip
     return emit(a, data, text)
 
 
@@ -79,6 +91,10 @@ def register(sub: Any) -> None:
     p = add_command(sub, "stability", "spectral radius of a law's linearised zero-order-hold loop at a control rate", run)
     p.add_argument("--controller", choices=list(LAWS), default="vpp", help="the law (default vpp; k, ks, Kv apply to vpp and ppc)")
     add_model_options(p)
+    add_delay_option(p)
+    p.add_argument(
+        "--velocity-filter", type=float_arg(0.0), default=0.0, help="first-order low-pass on the measured velocity, cut-off [Hz] (0: none)"
+    )
     g = p.add_argument_group("impedance gains (defaults: the law's own)")
     g.add_argument(
         "--kp", type=float_arg(), default=None, help=f"impedance Kp [N/m] (impedance: {STIFF.kp:g}, compliant: {COMPLIANT.kp:g})"
