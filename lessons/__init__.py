@@ -20,12 +20,13 @@ LESSONS: tuple[tuple[int, str], ...] = (
     (7, "l07_theorem2"),
     (8, "l08_stiff_and_soft"),
     (9, "l09_sampled_data"),
+    (10, "l10_real_arm"),
 )
 """(number, module name) of every lesson, in order."""
 
 
 def load(number: int) -> ModuleType:
-    """The module of lesson ``number`` (0: the toolkit, then 1-9)."""
+    """The module of lesson ``number`` (0: the toolkit, then 1-10)."""
     for n, name in LESSONS:
         if n == number:
             return importlib.import_module(f"lessons.{name}")

@@ -24,8 +24,9 @@ SECTIONS = ("## The picture", "## The live experiment", "## Exercises", "## Reca
 
 @pytest.mark.parametrize(
     "number",
-    # slow: 1 and 7 bisect thresholds, 9 the critical k and rate, 8 sweeps Fig. 6 (20 s); 2, 4, 5 run 2-7 s of simulations
-    [pytest.param(n, marks=pytest.mark.slow) if n in (1, 2, 4, 5, 7, 8, 9) else n for n, _ in LESSONS],
+    # slow: 1 and 7 bisect thresholds, 9 the critical k and rate, 10 a payload, a noise level and a torque limit, 8 sweeps
+    # Fig. 6 (20 s); 2, 4, 5 run 2-7 s of simulations
+    [pytest.param(n, marks=pytest.mark.slow) if n in (1, 2, 4, 5, 7, 8, 9, 10) else n for n, _ in LESSONS],
     ids=[name for _, name in LESSONS],
 )
 def test_lesson_check_holds_and_its_text_quotes_what_it_measured(number: int) -> None:
@@ -58,8 +59,8 @@ def test_a_quoted_number_is_compared_within_the_precision_the_text_gives_it() ->
 
 @pytest.mark.parametrize(
     "number",
-    # slow: lesson 7's figures bisect thresholds, lesson 9's run the sampled loop (about 8 s)
-    [pytest.param(n, marks=pytest.mark.slow) if n in (7, 9) else n for n, _ in LESSONS],
+    # slow: lesson 7's figures bisect thresholds, lesson 9's and 10's run the sampled loop (about 8 s)
+    [pytest.param(n, marks=pytest.mark.slow) if n in (7, 9, 10) else n for n, _ in LESSONS],
     ids=[name for _, name in LESSONS],
 )
 def test_every_image_a_lesson_shows_exists_and_its_figures_make_the_ones_it_references(number: int, tmp_path: Path) -> None:
