@@ -45,7 +45,9 @@ def _end_pose_std(noise_q: float, noise_v: float, delay: int = 0, filter_hz: flo
 
     robot = load("paper")
     q = robot.ik(robot.spec.target)
-    phi, gam = _noise_system(robot.Mp(q), robot.jacobian(q), VPPGains(), Performance(), 1.0 / rate, delay, filter_beta(filter_hz, 1.0 / rate))
+    phi, gam = _noise_system(
+        robot.Mp(q), robot.jacobian(q), VPPGains(), Performance(), 1.0 / rate, delay, filter_beta(filter_hz, 1.0 / rate)
+    )
     cov = np.diag([noise_q**2] * 3 + [noise_v**2] * 3)
     p = scipy.linalg.solve_discrete_lyapunov(phi, gam @ cov @ gam.T, method="bilinear")
     return np.asarray(np.sqrt(np.diag(p)[:3]) / Performance().rho_inf)
@@ -106,8 +108,11 @@ def check() -> list[str]:  # noqa: PLR0915 (one experiment after the other, as t
     while hi / lo > 1.0 + 1e-7:
         mid = math.sqrt(lo * hi)
         lo, hi = (lo, mid) if jury_stable_d1(-a * b, -(a + b), 1.0 / mid) else (mid, hi)
-    c.claim(abs(hi / rates["vpp"][1] - 1.0) < 1e-4, f"d = 1: the Jury conditions of P_1 give {hi:.2f} Hz, the companion matrix {rates['vpp'][1]:.2f} Hz")
-    # ... and the runs (a tiny velocity noise excites every mode; unstable iff what it changes grows)
+    c.claim(
+        abs(hi / rates["vpp"][1] - 1.0) < 1e-4,
+        f"d = 1: the Jury conditions of P_1 give {hi:.2f} Hz, the companion matrix {rates['vpp'][1]:.2f} Hz",
+    )
+    # ... and the runs (a tiny joint-speed kick excites every mode; unstable iff what it changes grows)
     for name in ("vpp", "impedance"):
         r1 = rates[name][1]
         g_lo, g_hi = ra.grows(0.98 * r1, 1, name, robot), ra.grows(1.02 * r1, 1, name, robot)
@@ -125,8 +130,11 @@ def check() -> list[str]:  # noqa: PLR0915 (one experiment after the other, as t
         betw = float(np.abs(tr.x[tr.t >= 1.5]).max())
         u = float(np.abs(res.u[res.t >= 1.5]).max())
         late[hz] = (inst, betw, u, float(np.abs(res.x).max()))
-    (i1, b1, u1, m1), (i2, b2, u2, m2) = late[1000.0], late[1300.0]
-    c.claim(i1 > 0.1 and i2 < 1e-3 and b1 >= i1, f"d = 1, no push, last 0.5 s: max|x_i| {i1:.3f} at 1 kHz (between samples {b1:.3f}), {i2:.1e} at 1.3 kHz")
+    (i1, b1, u1, m1), (i2, _, u2, m2) = late[1000.0], late[1300.0]
+    c.claim(
+        i1 > 0.1 and i2 < 1e-3 and b1 >= i1,
+        f"d = 1, no push, last 0.5 s: max|x_i| {i1:.3f} at 1 kHz (between samples {b1:.3f}), {i2:.1e} at 1.3 kHz",
+    )
     c.value("osc_inst", i1, "{:.2f}")
     c.value("osc_betw", b1, "{:.2f}")
     c.value("osc_u", u1, "{:.0f}")
@@ -155,7 +163,10 @@ def check() -> list[str]:  # noqa: PLR0915 (one experiment after the other, as t
     c.value("std_q_per", float(_end_pose_std(1.0, 0.0).max()), "{:.0f}")
     exit_v = ra.noise_exit_level("v", 0, lo=0.02, hi=0.5, rel_tol=0.03)
     exit_q = ra.noise_exit_level("q", 0, lo=1e-4, hi=3e-3, rel_tol=0.03)
-    c.claim(math.isfinite(exit_v) and math.isfinite(exit_q), f"seed 0: the run leaves the funnel from {exit_v:.3g} rad/s on q', {exit_q:.3g} rad on q")
+    c.claim(
+        math.isfinite(exit_v) and math.isfinite(exit_q),
+        f"seed 0: the run leaves the funnel from {exit_v:.3g} rad/s on q', {exit_q:.3g} rad on q",
+    )
     c.value("exit_v", exit_v, "{:.3f}")
     c.value("exit_q", exit_q * 1e3, "{:.2f}")
     worst = max(ra.noise_x_std(0.0, exit_v, robot=robot))
@@ -168,7 +179,10 @@ def check() -> list[str]:  # noqa: PLR0915 (one experiment after the other, as t
     acc = ra.peak_vertical_acceleration(robot)
     m_pred = ra.absorbed_payload_predicted(g, perf, robot)
     m_lo, m_hi = ra.absorbed_payload_measured(0.8, 1.0, 0.005)
-    c.claim(m_lo < m_pred and abs(m_lo / m_pred - 1.0) < 0.05, f"payload: predicted {m_pred:.3f} kg, measured [{m_lo:.3f}, {m_hi:.3f}] kg (within 5 %)")
+    c.claim(
+        m_lo < m_pred and abs(m_lo / m_pred - 1.0) < 0.05,
+        f"payload: predicted {m_pred:.3f} kg, measured [{m_lo:.3f}, {m_hi:.3f}] kg (within 5 %)",
+    )
     c.value("f_star", f_star, "{:.2f}")
     c.value("acc_z", acc, "{:.3f}")
     c.value("m_pred", m_pred, "{:.3f}")

@@ -35,11 +35,11 @@ from vpp.controllers import VPPGains
 from vpp.effects import Effects, filter_beta
 from vpp.errors import VppError
 from vpp.experiments import PAPER_DURATION, is_nominal, pulse_experiment
+from vpp.laws import make_controller
 from vpp.performance import Performance
 from vpp.robot import Robot, load
 from vpp.sampling import zoh_stability
-from vpp.laws import make_controller
-from vpp.simulation import SimConfig, Simulation, run
+from vpp.simulation import SimConfig, Simulation
 from vpp.task_inertia import task_poses
 from vpp.trajectory import paper_trajectory
 from vpp.transformation import C_H
@@ -62,7 +62,9 @@ COMPLIANCE_REL = 0.05
 
 
 # ------------------------------------------------------------------ delay
-def critical_rates(robot: Robot, delays: tuple[int, ...] = (0, 1, 2), laws: tuple[str, ...] = ("vpp", "impedance")) -> dict[str, list[float]]:
+def critical_rates(
+    robot: Robot, delays: tuple[int, ...] = (0, 1, 2), laws: tuple[str, ...] = ("vpp", "impedance")
+) -> dict[str, list[float]]:
     """law -> [critical control rate [Hz] for each delay] of the linearised loop (estimated; vpp.zoh_delay)."""
     out: dict[str, list[float]] = {}
     for name in laws:
@@ -107,7 +109,9 @@ def grows(rate_hz: float, delay_periods: int, controller: str = "vpp", robot: Ro
     return math.log(b / a) / (t[-1] - 0.5 - t0)
 
 
-def critical_rate_by_runs(delay_periods: int, controller: str = "vpp", lo: float = 200.0, hi: float = 8000.0, rel_tol: float = 0.005) -> float:
+def critical_rate_by_runs(
+    delay_periods: int, controller: str = "vpp", lo: float = 200.0, hi: float = 8000.0, rel_tol: float = 0.005
+) -> float:
     """The lowest control rate [Hz] at which :func:`grows` is <= 0, bisected on a log scale (measured)."""
     rob = load("paper")
     if grows(hi, delay_periods, controller, rob) > 0.0:
@@ -320,7 +324,9 @@ def complies_as_without(c: Compliance | None, free: Compliance) -> bool:
     return c.left == free.left and c.back == free.back and same
 
 
-def compliance_torque_limit(amplitude: float = 40.0, lo: float = 1.0, hi: float | None = None, tol: float = 0.1) -> tuple[float, float, Compliance]:
+def compliance_torque_limit(
+    amplitude: float = 40.0, lo: float = 1.0, hi: float | None = None, tol: float = 0.1
+) -> tuple[float, float, Compliance]:
     """(largest limit that does not comply as without, smallest that does) [N m] for the push, and the unlimited run;
     bisection on runs (measured). ``hi`` defaults to the unlimited run's peak torque (above it nothing saturates)."""
     free = push_under_limit(0.0, amplitude)
