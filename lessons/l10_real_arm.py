@@ -155,7 +155,8 @@ def check() -> list[str]:  # noqa: PLR0915 (one experiment after the other, as t
         meas = _late_std(nq, nv)
         c.claim(
             bool(np.all(np.abs(meas / model - 1.0) < 0.15)),
-            f"noise on {tag}: std of x_i at the end pose {np.round(meas, 4).tolist()} (runs) against {np.round(model, 4).tolist()} (model), within 15 %",
+            f"noise on {tag}: std of x_i at the end pose {np.round(meas, 4).tolist()} (runs)"
+            f" against {np.round(model, 4).tolist()} (model), within 15 %",
         )
         c.value(f"std_{tag}_model", float(model.max()), "{:.4f}")
         c.value(f"std_{tag}_meas", float(meas.max()), "{:.4f}")
