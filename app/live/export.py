@@ -25,7 +25,7 @@ def state(s: Live) -> State:
     subtitle)."""
     lane, twin = s.lane, s.twin
     theirs = None if twin is None else (twin.label, twin.ring.last_t(), twin.fault is not None)
-    return (s.revision, id(lane), lane.label, lane.ring.last_t(), len(lane.ring), theirs, s.gains, s.performance)
+    return (s.revision, id(lane), lane.label, lane.ring.last_t(), len(lane.ring), theirs, s.gains, s.performance, lane.sim.effects)
 
 
 def recording(s: Live) -> Recording:
@@ -36,6 +36,7 @@ def recording(s: Live) -> Recording:
         twin = s.twin
         label = s.lane.label
         g, perf = s.gains, s.performance
+        fx = s.lane.sim.effects  # a real arm's effects (vpp.effects): named in the title unless ideal
         gains = f"k {g.k:g} m/s, ks {g.ks:g} 1/s, Kv {g.kv:g} N s/m, ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm"
         return Recording(
             robot=s.robot_name,
@@ -46,7 +47,10 @@ def recording(s: Live) -> Recording:
             twin_label=None if twin is None else twin.label,
             twin_stopped_at=float(twin.sim.t) if twin is not None and twin.fault is not None else None,
             path=s.path(PATH_POINTS),
-            title=f"vpp replay: {label}" + (f" vs {twin.label}" if twin is not None else "") + f" on the {s.robot_name} arm",
+            title=f"vpp replay: {label}"
+            + (f" vs {twin.label}" if twin is not None else "")
+            + f" on the {s.robot_name} arm"
+            + ("" if fx.ideal else f" ({fx.label()})"),
             gains=gains if law(s.controller_name).takes_vpp_gains else f"ρ0 {perf.rho0 * 1e3:g} mm, ρ∞ {perf.rho_inf * 1e3:g} mm",
         )
 
@@ -72,7 +76,8 @@ class CsvCache:
             last = self._last
             if last is not None and last[0] == now:
                 return last[1]
-            ring, label = ring_copy(lane.ring), lane.label
+            ring, fx = ring_copy(lane.ring), lane.sim.effects
+            label = lane.label + ("" if fx.ideal else f"; {fx.label()}")  # the CSV's "law:" line names the effects
             other = None if twin is None else (twin.label, ring_copy(twin.ring))
         text = ring.csv(label, other)
         self.built += 1

@@ -40,6 +40,7 @@ from app.live.scenarios import ScenarioRun
 from app.live.snapshot import Snapshot, Task, Wants, take, task_facts
 from vpp.controllers import VPPGains
 from vpp.disturbances import Disturbance, Pulse, SpringObstacle, UserSpring, unit
+from vpp.effects import IDEAL, Effects
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
 from vpp.experiments import paper_obstacle
 from vpp.laws import law, make_controller
@@ -95,6 +96,7 @@ class Session:
         self.checks = StabilityChecks()  # the readout's sampled-data figures, checked in a bounded pool (latest values only)
         self._csv = export.CsvCache()  # the recording's CSV, built once per recording state
         self._task: Task | None = None  # the task's facts, computed once per revision (by the first snapshot)
+        self.effects: Effects = IDEAL  # a real arm's effects (vpp.effects) on every lane; Reset and a new task keep them
         self._build(robot, None)
 
     # ------------------------------------------------------------------ build
@@ -107,6 +109,7 @@ class Session:
         self.trajectory = Quintic(spec.desired_start, pf, TRAJECTORY_T, loop=self.loop)
         self.lane = Lane(robot_name, self.controller_name, self.gains, self.delay, self.performance, self.trajectory)
         self.twin = self._twin(robot_name)
+        self._give_effects()
         self.robot_name = robot_name
         self.target = pf
         self._restart()
@@ -255,8 +258,21 @@ class Session:
                 make_controller(name, self.gains, self.delay)
             self.compare = name
             self.twin = self._twin(self.robot_name)
+            self._give_effects()
             self._restart()
             self.revision += 1
+
+    def set_effects(self, **changes: Any) -> Effects:
+        """Replace fields of the real-arm effects (vpp.effects.Effects validates them), on both laws' simulations."""
+        with self.lock:
+            fx = replace(self.effects, **changes)
+            self.effects = fx
+            self._give_effects()
+            return fx
+
+    def _give_effects(self) -> None:
+        for lane in self.lanes:
+            lane.sim.set_effects(self.effects)
 
     # ------------------------------------------------------------------ task (restarts)
     def set_robot(self, name: str) -> None:

@@ -27,6 +27,7 @@ from app.live.lane import law_label
 from app.live.scenarios import SCENARIO_LABELS
 from app.live.session import Session, Snapshot
 from app.page.plots import PhonePlot, Plots
+from app.page.real_arm import RealArmFolder
 from app.page.replay import download_csv, save_in_background
 from app.page.roles import Role, mark
 from viewer.style import style_html
@@ -263,6 +264,8 @@ class Panel:
                                            hint="pause, then scrub the last 30 s")  # fmt: skip
             self.timeline.on_update(lambda e: None if self._is_quiet() else session.scrub(self.timeline.value))
 
+        self.real_arm = RealArmFolder(gui, session, self._bind, self.quiet)  # closed by default
+
         if lessons is not None:
             route = self._route()
             with tabs.add_tab("Lessons"):
@@ -444,6 +447,7 @@ class Panel:
         state = "playing" if snap.playing else "paused"
         vs = f" vs {law_label(snap.compare)}" if snap.compare else ""
         self.status.content = f"t = **{snap.t:.2f} s** · {state} · {snap.speed:g}× · {snap.label}{vs}"
+        self.real_arm.show(snap)
 
     def show_caption(self, snap: Snapshot) -> None:
         text = "" if snap.caption is None else f"_{snap.caption}_" + (f"  \n{snap.result}" if snap.result else "")

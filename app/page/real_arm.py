@@ -1,0 +1,139 @@
+"""The "Real arm" folder of the control panel: a real implementation's effects (vpp.effects) on the live arm.
+
+Closed by default. Five widgets, each with its unit: the computation delay [control periods], the noise on the
+measured joint speeds [rad/s], a velocity filter's cut-off [Hz], an unmodelled payload [kg] and a torque limit
+[N m]. Every edit goes to :meth:`app.live.session.Session.set_effects` (vpp validates it), which applies the same
+effects to both laws while Compare is on; Reset keeps them (a task rebuilt too).
+
+Its readout gives the critical control rate of the chosen law's linearised loop for the current delay and filter
+(:func:`vpp.sampling.zoh_stability`, estimated) and warns when the control rate is below it. That figure is
+computed in a thread of its own when what it depends on changes (a bisection: tens of milliseconds); per frame the
+folder only compares keys. In shared mode the folder is part of the teacher's panel: a watcher's copy is shown
+read-only like every other widget (app.page.shared), so only the teacher sets the effects.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from app.live.session import Session, Snapshot
+from vpp.errors import VppError
+from vpp.robot import fresh_robot
+from vpp.sampling import Stability, zoh_stability
+
+FOLDER = "Real arm"
+"""The folder's label."""
+
+WIDGETS: dict[str, tuple[str, float, float, float, str]] = {
+    "delay_periods": ("computation delay [periods]", 0, 3, 1, "the torque computed at t_k acts from t_(k+d) on (d control periods)"),
+    "noise_v": ("noise on q' [rad/s]", 0.0, 0.2, 0.005, "std of white noise on each measured joint speed (seeded)"),
+    "velocity_filter_hz": ("velocity filter [Hz]", 0.0, 500.0, 10.0, "first-order low-pass on the measured speeds, cut-off (0: none)"),
+    "payload_kg": ("unmodelled payload [kg]", 0.0, 2.0, 0.05, "a point mass at the end effector the controller does not know"),
+    "torque_limit": ("torque limit [N m]", 0.0, 160.0, 1.0, "|u_i| at most this per joint (0: no limit)"),
+}
+"""Effects field -> (label with its unit, min, max, step, hint)."""
+
+Key = tuple[Any, ...]
+
+
+def stability_key(snap: Snapshot, session: Session) -> Key:
+    """What the folder's critical rate depends on: the law, the robot, the gains, the funnel, the rate, the delay, the filter."""
+    fx = session.effects
+    return (snap.controller, snap.task.robot_name, snap.gains, snap.performance, snap.control_hz, fx.delay_periods, fx.velocity_filter_hz)
+
+
+def stability_of(key: Key) -> Stability:
+    """vpp.sampling.zoh_stability of the key's loop (the law's own gains for the impedance laws)."""
+    controller, robot_name, gains, perf, rate, delay, filt = key
+    from vpp.laws import law
+
+    entry = law(controller)
+    return zoh_stability(
+        entry.name,
+        fresh_robot(robot_name),
+        gains if entry.takes_vpp_gains else None,
+        perf,
+        rate,
+        delay_periods=delay,
+        velocity_filter_hz=filt,
+    )
+
+
+def readout_text(st: Stability | None, effects_label: str) -> str:
+    """The folder's readout: the effects on, the critical control rate for the delay, and a warning below it."""
+    if st is None:
+        return f"{effects_label}; critical control rate: computing ..."
+    crit = st.critical_rate_hz
+    delay = f"{st.delay_periods} period(s) of delay" if st.delay_periods else "no delay"
+    filt = f", a {st.velocity_filter_hz:g} Hz velocity filter" if st.velocity_filter_hz else ""
+    if crit is None or not math.isfinite(crit):
+        return f"{effects_label}  \nthe linearised loop has no stable control rate with {delay}{filt}"
+    line = f"{effects_label}  \ncritical control rate with {delay}{filt}: **{crit:.0f} Hz** (linearised loop, estimated)"
+    if not st.stable:
+        line += f"  \n**⚠ the control rate {st.control_rate:g} Hz is below it: the loop is unstable, the arm oscillates**"
+    else:
+        line += f"; the control rate {st.control_rate:g} Hz is above it"
+    return line
+
+
+class RealArmFolder:
+    """The folder's widgets on one panel's gui, bound through ``bind`` (the panel's guarded binding)."""
+
+    def __init__(self, gui: Any, session: Session, bind: Callable[[Any, Callable[[Any], Any]], None], quiet: Callable[[], Any]) -> None:
+        """``bind``: the panel's guarded binding (a refused value is reported and undone); ``quiet``: its context in which
+        setting a widget from the server does not act on it."""
+        self.session = session
+        self._quiet = quiet
+        fx = session.effects
+        with gui.add_folder(FOLDER, expand_by_default=False):
+            self.widgets: dict[str, Any] = {}
+            for name, (label, lo, hi, step, hint) in WIDGETS.items():
+                s = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=getattr(fx, name), hint=hint)
+                bind(s, self._setter(name))
+                self.widgets[name] = s
+            self.readout = gui.add_markdown(readout_text(None, fx.label()))
+        self._key: Key | None = None
+        self._shown: Key | None = None
+        self._result: tuple[Key, Stability | None] | None = None
+        self._lock = threading.Lock()
+
+    def _setter(self, name: str) -> Callable[[Any], Any]:
+        def apply(value: Any) -> Any:
+            v = int(round(float(value))) if name == "delay_periods" else float(value)
+            return self.session.set_effects(**{name: v})
+
+        return apply
+
+    def show(self, snap: Snapshot) -> None:
+        """Per frame: the widgets follow the session's effects (another tab's edit), and the readout its critical rate."""
+        fx = self.session.effects
+        for name, handle in self.widgets.items():
+            want = getattr(fx, name)
+            if handle.value != want:
+                with self._quiet():
+                    handle.value = want
+        key = stability_key(snap, self.session)
+        with self._lock:
+            result = self._result
+            asked = self._key
+            if asked != key:
+                self._key = key
+        if asked != key:
+            threading.Thread(target=self._compute, args=(key,), name="vpp-real-arm", daemon=True).start()
+        shown = (key, fx.label(), None if result is None or result[0] != key else id(result[1]))
+        if shown != self._shown:
+            self._shown = shown
+            st = result[1] if result is not None and result[0] == key else None
+            self.readout.content = readout_text(st, fx.label())
+
+    def _compute(self, key: Key) -> None:
+        try:
+            st: Stability | None = stability_of(key)
+        except VppError:
+            st = None
+        with self._lock:
+            if self._key == key:
+                self._result = (key, st)

@@ -1,0 +1,65 @@
+"""The live app's "Real arm" folder without a browser: the session's effects, Compare, Reset, exports, the readout."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.live.session import Session
+from app.page.real_arm import WIDGETS, readout_text, stability_key, stability_of
+from vpp.effects import IDEAL, Effects
+from vpp.errors import InvalidParameter
+
+
+def _run(s: Session, seconds: float) -> None:
+    for _ in range(int(round(seconds * 30))):
+        s.advance(1 / 30)
+
+
+def test_effects_go_to_both_laws_and_survive_reset_and_a_new_task() -> None:
+    s = Session(loop=False)
+    s.set_compare("impedance")
+    fx = s.set_effects(delay_periods=1, payload_kg=0.3)
+    assert all(lane.sim.effects == fx for lane in s.lanes)
+    s.reset()
+    assert all(lane.sim.effects == fx for lane in s.lanes)
+    s.set_compare("compliant")
+    assert s.twin is not None and s.twin.sim.effects == fx
+    s.set_robot("paper")
+    assert s.lane.sim.effects == fx
+    with pytest.raises(InvalidParameter, match="delay_periods"):
+        s.set_effects(delay_periods=-1)
+    assert s.effects == fx  # a refused edit leaves the effects as they were
+
+
+def test_one_period_of_delay_at_1khz_makes_the_live_arm_oscillate() -> None:
+    s = Session(loop=False)
+    assert s.control_hz == 1000.0
+    s.set_effects(delay_periods=1)
+    _run(s, 1.5)
+    w = s.ring.run()
+    assert float(np.abs(w.x[w.t >= 1.0]).max()) > 0.2
+
+
+def test_exports_name_the_effects() -> None:
+    s = Session(loop=False)
+    _run(s, 0.2)
+    assert b"torque limit" not in s.csv() and "torque limit" not in s.recording().title
+    s.set_effects(torque_limit=20.0, noise_v=0.01)
+    _run(s, 0.2)
+    assert b"torque limit 20 N m" in s.csv() and b"noise on q' 0.01 rad/s" in s.csv()
+    assert "torque limit 20 N m" in s.recording().title
+
+
+def test_the_readout_gives_the_critical_rate_for_the_delay_and_warns_below_it() -> None:
+    s = Session(loop=False)
+    s.set_effects(delay_periods=1)
+    snap = s.snapshot()
+    st = stability_of(stability_key(snap, s))
+    text = readout_text(st, s.effects.label())
+    assert "1224 Hz" in text and "below it" in text and "delay 1 period" in text
+    s.set_effects(delay_periods=0)
+    st0 = stability_of(stability_key(s.snapshot(), s))
+    assert "573 Hz" in readout_text(st0, IDEAL.label()) and "below" not in readout_text(st0, IDEAL.label())
+    assert all("[" in label and "]" in label for label, *_ in WIDGETS.values())  # a unit on every label
+    assert set(WIDGETS) <= set(Effects.__dataclass_fields__)
