@@ -120,3 +120,10 @@ def test_one_period_of_delay_at_1khz_oscillates_and_not_at_1300hz() -> None:
         r = run(2.0, ROBOT, config=SimConfig(control_dt=1.0 / rate), effects=Effects(delay_periods=1))
         late[rate] = float(np.abs(r.x[r.t >= 1.5]).max())
     assert late[1000.0] > 0.2 and late[1300.0] < 0.02
+
+
+@pytest.mark.parametrize("name", ["vpp", "impedance", "compliant", "switched", "ppc"])
+def test_every_law_of_the_registry_runs_under_every_effect(name: str) -> None:
+    fx = Effects(delay_periods=1, noise_q=1e-6, noise_v=1e-4, velocity_filter_hz=300.0, payload_kg=0.2, torque_limit=60.0, seed=5)
+    r = run(0.3, ROBOT, name, config=SimConfig(control_dt=1.0 / 5000.0), effects=fx)
+    assert np.all(np.isfinite(r.x)) and np.abs(r.u).max() <= 60.0 + 1e-12 and r.effects == fx.as_json()

@@ -79,8 +79,9 @@ def critical_rates(
 def grows(rate_hz: float, delay_periods: int, controller: str = "vpp", robot: Robot | str = "paper", hold: float = HOLD_S) -> float:
     """Growth rate [1/s] of what a tiny velocity kick (KICK on every joint, 0.5 s into the hold of the task's end pose,
     where lambda_min(Mp) is the task's smallest) changes in a run without a push: > 0 iff the sampled loop is
-    unstable (measured). The windows: [1.0, 1.5) s into the hold and its last 0.5 s; +inf if the change has grown
-    out of the linear range (max |dx| > NONLINEAR) or the run fails."""
+    unstable (measured). The windows: [1.0, 1.5) s into the hold and its last 0.5 s; +inf if the change, or the
+    unkicked run itself during the hold, has grown out of the linear range (max |dx| or |x| > NONLINEAR), or the run
+    fails."""
     rob = load(robot) if isinstance(robot, str) else robot
     cfg = SimConfig(control_dt=1.0 / rate_hz)
     fx = Effects(delay_periods=delay_periods)
@@ -99,8 +100,8 @@ def grows(rate_hz: float, delay_periods: int, controller: str = "vpp", robot: Ro
         return math.inf
     dx = np.abs(xs[1].x - xs[0].x).max(axis=1)
     t = xs[0].t
-    if float(dx.max()) > NONLINEAR:
-        return math.inf
+    if float(dx.max()) > NONLINEAR or float(np.abs(xs[0].x).max()) > NONLINEAR:
+        return math.inf  # the change, or the run itself (grown from round-off: a limit cycle), is out of the linear range
     t0 = PAPER_DURATION + 1.0
     a = float(dx[(t >= t0) & (t < t0 + 0.5)].max())
     b = float(dx[t >= t[-1] - 0.5].max())
