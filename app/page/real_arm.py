@@ -16,8 +16,12 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
+
+import numpy as np
+from viser import uplot
 
 from app.live.session import Session, Snapshot
 from vpp.errors import VppError
@@ -37,6 +41,13 @@ WIDGETS: dict[str, tuple[str, float, float, float, str]] = {
 """Effects field -> (label with its unit, min, max, step, hint)."""
 
 Key = tuple[Any, ...]
+
+TORQUE_WINDOW_S = 5.0
+"""The torque plot's window [s] (the x plot's)."""
+TORQUE_POINTS = 150
+TORQUE_EVERY_S = 0.2
+"""The torque plot is redrawn at most this often [s] (wall clock)."""
+JOINT_RGB = ("#d62728", "#2ca02c", "#1f77b4")
 
 
 def stability_key(snap: Snapshot, session: Session) -> Key:
@@ -95,6 +106,10 @@ class RealArmFolder:
                 bind(s, self._setter(name))
                 self.widgets[name] = s
             self.readout = gui.add_markdown(readout_text(None, fx.label()))
+            self.torques = self._torque_plot(gui, limited=False)  # no limit: no limit lines (all-NaN series break uPlot's range)
+            self.torques_limited = self._torque_plot(gui, limited=True)
+            self.torques_limited.visible = False
+        self._drawn = 0.0
         self._key: Key | None = None
         self._shown: Key | None = None
         self._result: tuple[Key, Stability | None] | None = None
@@ -123,11 +138,54 @@ class RealArmFolder:
                 self._key = key
         if asked != key:
             threading.Thread(target=self._compute, args=(key,), name="vpp-real-arm", daemon=True).start()
+        self._draw_torques(fx.torque_limit)
         shown = (key, fx.label(), None if result is None or result[0] != key else id(result[1]))
         if shown != self._shown:
             self._shown = shown
             st = result[1] if result is not None and result[0] == key else None
             self.readout.content = readout_text(st, fx.label())
+
+    @staticmethod
+    def _torque_plot(gui: Any, limited: bool) -> Any:
+        n2 = np.zeros(2, dtype=np.float32)
+        limit = uplot.Series(stroke="#888888", width=1, dash=(2.0, 3.0))
+        lines = (uplot.Series(label="+τmax", **limit), uplot.Series(label="−τmax", **limit)) if limited else ()
+        return gui.add_uplot(
+            (n2,) * (4 + len(lines)),
+            (
+                uplot.Series(label="t [s]"),
+                *(uplot.Series(label=f"u_{j + 1} [N m]", stroke=c, width=1.5) for j, c in enumerate(JOINT_RGB)),
+                *lines,
+            ),
+            title="applied joint torques u_i [N m]" + (" and the limit ±τmax" if limited else ""),
+            scales={"x": uplot.Scale(time=False)},
+            axes=(uplot.Axis(label="t [s]"), uplot.Axis(label="u [N m]", size=48)),
+            legend=uplot.Legend(show=True, live=False),
+            aspect=2.0,
+        )
+
+    def _draw_torques(self, limit: float) -> None:
+        """The applied torques of the last TORQUE_WINDOW_S s (the chosen law), at most every TORQUE_EVERY_S s."""
+        now = time.monotonic()
+        if now - self._drawn < TORQUE_EVERY_S:
+            return
+        self._drawn = now
+        s = self.session
+        with s.lock:
+            last = s.lane.ring.last_t()
+            if last is None:
+                return
+            w = s.lane.ring.window(last, TORQUE_WINDOW_S, TORQUE_POINTS)
+        f32 = np.float32
+        series = (w.t.astype(f32), *(w.u[:, j].astype(f32) for j in range(3)))
+        limited = limit > 0.0
+        if self.torques_limited.visible != limited:
+            self.torques_limited.visible, self.torques.visible = limited, not limited
+        if limited:
+            lim = np.full(w.t.size, limit, dtype=f32)
+            self.torques_limited.data = (*series, lim, -lim)
+        else:
+            self.torques.data = series
 
     def _compute(self, key: Key) -> None:
         try:
