@@ -22,7 +22,7 @@ from vpp.robot import load
 from vpp.sampling import zoh_stability
 from vpp.simulation import SimConfig, run, run_traced
 from vpp.task_inertia import task_lambdas
-from vpp.zoh_delay import jury_stable_d1
+from vpp.zoh_delay import delayed_maps, jury_stable_d1
 from vpp.zoh_loop import funnel_rate
 
 NUMBER = 10
@@ -108,6 +108,19 @@ def check() -> list[str]:  # noqa: PLR0915 (one experiment after the other, as t
     while hi / lo > 1.0 + 1e-7:
         mid = math.sqrt(lo * hi)
         lo, hi = (lo, mid) if jury_stable_d1(-a * b, -(a + b), 1.0 / mid) else (mid, hi)
+    # the mode that goes unstable: a complex pair (not z = -1 as without delay), its period in control periods
+    ev = np.linalg.eigvals(delayed_maps(np.array([-a * b]), np.array([-(a + b)]), 1.0 / rates["vpp"][1], 1)[0])
+    crit = ev[int(np.argmax(np.abs(ev)))]
+    period = 2.0 * math.pi / abs(float(np.angle(crit)))
+    c.claim(
+        abs(abs(crit) - 1.0) < 1e-3 and period > 2.5,
+        f"d = 1 at the critical rate: the pair at |z| = {abs(crit):.5f}, a period of {period:.2f} control periods",
+    )
+    c.value("period_d1", period, "{:.1f}")
+    ev1k = np.linalg.eigvals(delayed_maps(np.array([-a * b]), np.array([-(a + b)]), 1e-3, 1)[0])
+    z1k = ev1k[int(np.argmax(np.abs(ev1k)))]
+    c.value("z1k", abs(z1k), "{:.3f}")
+    c.value("osc_hz", 1000.0 * abs(float(np.angle(z1k))) / (2.0 * math.pi), "{:.0f}")
     c.claim(
         abs(hi / rates["vpp"][1] - 1.0) < 1e-4,
         f"d = 1: the Jury conditions of P_1 give {hi:.2f} Hz, the companion matrix {rates['vpp'][1]:.2f} Hz",
