@@ -38,6 +38,7 @@ from app.live.scenarios import ScenarioRun
 from app.live.snapshot import PATH_POINTS, Snapshot, Task, Wants, desired_path
 from vpp.controllers import SWITCH_DELAY_S, VPPGains
 from vpp.disturbances import PAPER_PULSE_S, Disturbance, Pulse, SpringObstacle, UserSpring, unit
+from vpp.effects import IDEAL, Effects
 from vpp.errors import InvalidParameter, VppError, check_finite, check_positive, check_vector3
 from vpp.experiments import paper_obstacle
 from vpp.laws import law, make_controller
@@ -95,6 +96,7 @@ class Session:
         self.checks = StabilityChecks()  # the readout's sampled-data figures, checked in a bounded pool (latest values only)
         self._csv = export.CsvCache()  # the recording's CSV, built once per recording state
         self._task: Task | None = None  # the task's facts, computed once per revision (by the first snapshot)
+        self.effects: Effects = IDEAL  # a real arm's effects (vpp.effects) on every lane; Reset and a new task keep them
         self._build(robot, None)
 
     # ------------------------------------------------------------------ build
@@ -107,6 +109,7 @@ class Session:
         self.trajectory = Quintic(spec.desired_start, pf, TRAJECTORY_T, loop=self.loop)
         self.lane = Lane(robot_name, self.controller_name, self.gains, self.delay, self.performance, self.trajectory)
         self.twin = self._twin(robot_name)
+        self._give_effects()
         self.robot_name = robot_name
         self.target = pf
         self._restart()
@@ -263,8 +266,40 @@ class Session:
                 make_controller(name, self.gains, self.delay)
             self.compare = name
             self.twin = self._twin(self.robot_name)
+            self._give_effects()
             self._restart()
             self.revision += 1
+
+    def set_effects(
+        self,
+        *,
+        delay_periods: int | None = None,
+        noise_v: float | None = None,
+        velocity_filter_hz: float | None = None,
+        payload_kg: float | None = None,
+        torque_limit: float | None = None,
+    ) -> Effects:
+        """Replace the real-arm effects the page sets (None: kept; vpp.effects.Effects validates them): the delay
+        [control periods], the noise on the measured joint speeds [rad/s], the velocity filter's cut-off [Hz], the
+        unmodelled payload [kg] and the torque limit [N m], on both laws' simulations."""
+        with self.lock:
+            old = self.effects
+            fx = Effects(
+                delay_periods=old.delay_periods if delay_periods is None else delay_periods,
+                noise_q=old.noise_q,
+                noise_v=old.noise_v if noise_v is None else noise_v,
+                velocity_filter_hz=old.velocity_filter_hz if velocity_filter_hz is None else velocity_filter_hz,
+                payload_kg=old.payload_kg if payload_kg is None else payload_kg,
+                torque_limit=old.torque_limit if torque_limit is None else torque_limit,
+                seed=old.seed,
+            )
+            self.effects = fx
+            self._give_effects()
+            return fx
+
+    def _give_effects(self) -> None:
+        for lane in self.lanes:
+            lane.sim.set_effects(self.effects)
 
     # ------------------------------------------------------------------ task (restarts)
     def set_robot(self, name: str) -> None:
@@ -472,11 +507,12 @@ class Session:
     def recording_state(self) -> export.State:
         """What the recording's content depends on now (equal states: equal exports): the task's revision, the
         chosen law's lane and its newest instant and length, the comparison's label, newest instant and whether it
-        failed, the gains and the funnel (a replay's subtitle)."""
+        failed, the gains and the funnel (a replay's subtitle), and the real-arm effects (its title)."""
         with self.lock:
             lane, twin = self.lane, self.twin
             theirs = None if twin is None else (twin.label, twin.ring.last_t(), twin.fault is not None)
-            return (self.revision, id(lane), lane.label, lane.ring.last_t(), len(lane.ring), theirs, self.gains, self.performance)
+            state = (self.revision, id(lane), lane.label, lane.ring.last_t(), len(lane.ring), theirs, self.gains, self.performance)
+            return (*state, lane.sim.effects)
 
     def recording(self) -> Recording:
         """The recording as a replay shows it (copies): the robot, the chosen law's run and label, the comparison's
@@ -484,6 +520,7 @@ class Session:
         gains as the replay's subtitle (app.live.export.subtitle)."""
         with self.lock:
             twin, label, name = self.twin, self.lane.label, self.robot_name
+            fx = self.lane.sim.effects  # a real arm's effects (vpp.effects): named in the title unless ideal
             return Recording(
                 robot=name,
                 run=self.lane.ring.run(),
@@ -493,7 +530,10 @@ class Session:
                 twin_label=None if twin is None else twin.label,
                 twin_stopped_at=float(twin.sim.t) if twin is not None and twin.fault is not None else None,
                 path=self.path(PATH_POINTS),
-                title=f"vpp replay: {label}" + (f" vs {twin.label}" if twin is not None else "") + f" on the {name} arm",
+                title=f"vpp replay: {label}"
+                + (f" vs {twin.label}" if twin is not None else "")
+                + f" on the {name} arm"
+                + ("" if fx.ideal else f" ({fx.label()})"),
                 gains=export.subtitle(self.controller_name, self.gains, self.performance),
             )
 
@@ -510,4 +550,6 @@ class Session:
     def _csv_rings(self) -> export.Rings:
         """Copies of what a CSV is made of (under the lock): the chosen law's ring and label, the comparison's."""
         lane, twin = self.lane, self.twin
-        return ring_copy(lane.ring), lane.label, None if twin is None else (twin.label, ring_copy(twin.ring))
+        fx = lane.sim.effects
+        label = lane.label + ("" if fx.ideal else f"; {fx.label()}")  # the CSV's "law:" line names the effects
+        return ring_copy(lane.ring), label, None if twin is None else (twin.label, ring_copy(twin.ring))
