@@ -5,13 +5,23 @@ A lesson module declares ``EXERCISES: tuple[Exercise, ...]``; its text places ea
 ``<!--exercise:KEY-->`` where the answer box goes (GitHub shows nothing there; the live page and the site
 show the question, a box and a button). The answer is computed by the lesson's own code (``answer``, a
 function called once), never typed into the text, so it cannot go stale; ``tol`` is how far a typed answer
-may be from it (absolute, in ``unit``). On the static site the answer and its tolerance are written into
-the page (there is no server to ask). A derivation's worked solution is folded under it in the text
+may be from it (absolute, in ``unit``). A derivation's worked solution is folded under it in the text
 (``<details><summary>Worked solution</summary> ... </details>``).
+
+Grading without publishing the answer (the static site has no server to ask): the number line is cut into **cells**
+of width ``tol``; a value ``v`` lies in cell ``floor(v/tol)`` at the fraction ``v/tol - floor(v/tol)`` of it. The
+answer ``A`` lies in cell ``c`` at fraction ``f``, so the accepted interval ``[A - tol, A + tol]`` is the end of cell
+``c - 1`` (fractions from ``f``), the whole cell ``c`` and the start of cell ``c + 1`` (fractions up to ``f``):
+:func:`cells` lists these three as (salted SHA-256 of the cell's index, lowest fraction, highest fraction). The site
+writes only that list into the page (:func:`grading_data`) and its script hashes the typed value's cell; the terminal
+and the live page grade by the same three cells (:func:`right`), so all three agree to the last bit (both languages
+divide and floor IEEE doubles the same way). The page reveals the answer's fraction of a cell, not the cell.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import re
 from collections.abc import Callable, Sequence
@@ -64,10 +74,45 @@ def parse(typed: str) -> float | None:
     return v if math.isfinite(v) else None
 
 
+SALT = "vpp-lessons-1"
+"""Prefix of every hashed cell (with the exercise's key): the same cell of two exercises hashes differently."""
+
+
+def cell(v: float, tol: float) -> tuple[int, float]:
+    """(the index of the cell of width ``tol`` that holds ``v``, the fraction of the cell below ``v``, in [0, 1))."""
+    q = v / tol
+    c = math.floor(q)
+    return int(c), q - c
+
+
+def cell_hash(key: str, index: int) -> str:
+    """The salted SHA-256 (hex, first 32 digits) of cell ``index`` of exercise ``key``: what the page compares."""
+    return hashlib.sha256(f"{SALT}:{key}:{index}".encode("ascii")).hexdigest()[:32]
+
+
+def cells(ex: Exercise) -> list[tuple[str, float, float]]:
+    """The accepted interval [answer - tol, answer + tol] as three (cell hash, lowest fraction, highest fraction)."""
+    c, f = cell(ex.value, ex.tol)
+    return [(cell_hash(ex.key, c - 1), f, 1.0), (cell_hash(ex.key, c), 0.0, 1.0), (cell_hash(ex.key, c + 1), 0.0, f)]
+
+
+def grading_data(ex: Exercise) -> str:
+    """The JSON the site's answer box carries instead of the answer: {"tol", "cells"} (see the module's docstring)."""
+    return json.dumps({"tol": ex.tol, "cells": [[h, lo, hi] for h, lo, hi in cells(ex)]}, separators=(",", ":"))
+
+
+def accepted(key: str, grading: list[tuple[str, float, float]], tol: float, v: float) -> bool:
+    """True if ``v`` falls in one of the listed cells between its fractions: the rule the site's script applies."""
+    c, f = cell(v, tol)
+    h = cell_hash(key, c)
+    return any(h == hh and lo <= f <= hi for hh, lo, hi in grading)
+
+
 def right(ex: Exercise, typed: str) -> bool | None:
-    """True if ``typed`` is within ``tol`` of the answer, False if not, None if it is not a number."""
+    """True if ``typed`` is within ``tol`` of the answer (graded by the answer's three cells, as the site does), False if
+    not, None if it is not a number."""
     v = parse(typed)
-    return None if v is None else abs(v - ex.value) <= ex.tol
+    return None if v is None else accepted(ex.key, cells(ex), ex.tol, v)
 
 
 def verdict(ex: Exercise, typed: str) -> str:

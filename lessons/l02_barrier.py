@@ -33,8 +33,8 @@ MARKDOWN = "02_barrier.md"
 EXERCISES = (
     Exercise(
         "l02_x10",
-        "At which |x| is the barrier's slope eps'(x) ten times the field's largest slope h'(0)?",
-        lambda: brentq(lambda x: (float(ppc_epsilon(x + 1e-7)) - float(ppc_epsilon(x - 1e-7))) / 2e-7 - 10.0 * np.pi**2 / 4, 0.5, 0.999),
+        "At which |x| (a fraction of the funnel, no unit) is the barrier's slope eps'(x) twenty times the field's largest slope h'(0)?",
+        lambda: brentq(lambda x: (float(ppc_epsilon(x + 1e-7)) - float(ppc_epsilon(x - 1e-7))) / 2e-7 - 20.0 * np.pi**2 / 4, 0.5, 0.999),
         tol=0.002,
         hint="eps'(x) = h'(0) / (1 - x^2)",
     ),

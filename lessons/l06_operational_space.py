@@ -43,11 +43,10 @@ EXERCISES = (
     ),
     Exercise(
         "l06_lam_min",
-        "The smallest eigenvalue of Mp over the paper's task [kg]:",
-        lambda: mp_eigen_range(load("paper"))[0],
-        tol=0.002,
-        unit="kg",
-        hint="the page's readout at the end pose",
+        "The ratio lam_max/lam_min of Mp's extreme eigenvalues over the paper's task (no unit):",
+        lambda: mp_eigen_range(load("paper"))[1] / mp_eigen_range(load("paper"))[0],
+        tol=0.05,
+        hint="the extremes are at different poses: the page's readout along the task",
     ),
 )
 

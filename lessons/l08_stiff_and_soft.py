@@ -45,8 +45,8 @@ EXERCISES = (
     ),
     Exercise(
         "l08_stiffness",
-        "The static nominal stiffness Kv (ks + k h'(0)/rho_inf) [N/m] of the paper's gains (Kv = 30 N s/m):",
-        lambda: nominal_stiffness(VPPGains(), Performance()),
+        "The static nominal stiffness Kv (ks + k h'(0)/rho_inf) in N/m for Kv = 60 N s/m, k = 0.3 m/s, ks = 5 1/s, rho_inf = 1 mm:",
+        lambda: nominal_stiffness(VPPGains(k=0.3, kv=60.0), Performance()),
         tol=50.0,
         unit="N/m",
         hint="h'(0) = pi^2/4",

@@ -11,6 +11,8 @@ pages, sections and glossary terms.
 from __future__ import annotations
 
 import html
+import json
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -19,7 +21,7 @@ import pytest
 from test_replay import Opened, check_replay
 
 from lessons import site as S
-from lessons.exercises import Exercise, right
+from lessons.exercises import Exercise, accepted, grading_data, right
 from lessons.site import search, templates
 
 LIVE = "https://vpp.example.org/"
@@ -128,7 +130,33 @@ def test_lesson_exercises_become_answer_boxes(built: S.Built, collected: S.Colle
             if f"<!--exercise:{key}-->" in lesson.text.markdown:
                 box = re.search(rf'<div class="answer" id="exercise-{key}" data-answer-box[^>]*>', text)
                 assert box is not None, (n, key)
-                assert float(re.search(r'data-answer="([^"]+)"', box.group(0)).group(1)) == ex.value  # type: ignore[union-attr]
+                grading = json.loads(html.unescape(re.search(r'data-grading="([^"]+)"', box.group(0)).group(1)))  # type: ignore[union-attr]
+                assert grading == json.loads(grading_data(ex)), (n, key)
+                assert accepted(key, [tuple(c) for c in grading["cells"]], grading["tol"], ex.value), (n, key)
+
+
+def answers_in_clear(ex: Exercise) -> set[str]:
+    """How a page could spell the graded answer: its repr, and at every precision from the tolerance's to 6 digits."""
+    decimals = max(0, -math.floor(math.log10(ex.tol)))
+    spelled = {repr(ex.value)} | {f"{ex.value:.{d}f}" for d in range(decimals, 7)}
+    return {t for t in spelled if sum(ch.isdigit() for ch in t) >= 3}  # "0.25" and "1.00": too common to mean the answer
+
+
+@pytest.mark.slow  # builds the whole site
+def test_the_site_holds_no_graded_answer_in_clear(built: S.Built, collected: S.Collected) -> None:
+    """Outside the folded answers and worked solutions (the answer key a learner opens on purpose), no page of the site
+    spells a graded answer: not in an attribute, not in the script, not in the text."""
+    found: list[str] = []
+    for n, lesson in collected.lessons.items():
+        text = (built.out / f"lesson-{n:02d}.html").read_text(encoding="utf-8")
+        unfolded = re.sub(r"<details>.*?</details>", " ", text, flags=re.S)
+        assert "data-answer=" not in text, n
+        for key, ex in lesson.exercises.items():
+            for spelled in answers_in_clear(ex):
+                at = re.search(rf"(?<![\d.]){re.escape(spelled)}(?!\d)", unfolded)
+                if at is not None:
+                    found.append(f"lesson {n}: {key}'s answer {spelled}: ...{unfolded[max(0, at.start() - 60) : at.end() + 20]}...")
+    assert not found, "\n".join(found)
 
 
 def test_the_header_lines_of_a_lesson_are_read_robustly() -> None:

@@ -1,6 +1,6 @@
 """The site's HTML: the style sheet, the page frame, a replay's block, the "open it live" note, and the answer box
-of an exercise with the script that grades it in the browser (no server: the answer and its tolerance are in the
-page, graded by lessons.exercises' rule)."""
+of an exercise with the script that grades it in the browser (no server: the page holds the tolerance and the salted
+hashes of the cells the accepted interval touches, never the answer; lessons.exercises' rule)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import json
 import re
 
 from lessons._text import STYLE, render_html, render_inline
-from lessons.exercises import Exercise
+from lessons.exercises import SALT, Exercise, grading_data
 from lessons.shown import Replay, Shown
 
 CSS = """
@@ -82,12 +82,14 @@ def inline(markdown: str) -> str:
 
 
 def answer_box(ex: Exercise) -> str:
-    """The exercise's question, an input and a button; the answer and tolerance as data attributes (read by ANSWER_JS)."""
+    """The exercise's question, an input and a button; what grades it (its tolerance and the salted hashes of the three
+    cells the accepted interval touches, lessons.exercises.grading_data) as data attributes read by ANSWER_JS: the page
+    never holds the answer itself."""
     unit = f' <span class="unit">{html.escape(ex.unit)}</span>' if ex.unit else ""
     label = "your answer" + (f" in {ex.unit}" if ex.unit else "")
     return (
-        f'<div class="answer" id="exercise-{ex.key}" data-answer-box data-key="{ex.key}" data-answer="{ex.value!r}" '
-        f'data-tol="{ex.tol!r}" data-unit="{html.escape(ex.unit)}" data-hint="{html.escape(ex.hint)}">'
+        f'<div class="answer" id="exercise-{ex.key}" data-answer-box data-key="{ex.key}" '
+        f'data-grading="{html.escape(grading_data(ex))}" data-unit="{html.escape(ex.unit)}" data-hint="{html.escape(ex.hint)}">'
         f'<div class="question"><b>Exercise.</b> {render_inline(ex.question)}</div>'
         f'<div class="ask"><input type="text" inputmode="decimal" autocomplete="off" aria-label="{html.escape(label)}">{unit}'
         '<button type="button">Check</button><span class="verdict" role="status" aria-live="polite"></span></div></div>'
@@ -96,7 +98,7 @@ def answer_box(ex: Exercise) -> str:
 
 ANSWER_JS = r"""
 (function(){
-  // lessons.exercises.parse and right: a number as typed ("0.25", "−3", "1e-3", "2,5", "12 N"); right iff |v - answer| <= tol
+  // lessons.exercises.parse: a number as typed ("−3", "1e-3", "2,5", "12 N")
   function parse(typed){
     var s = typed.trim().replace(/\u2212/g, "-").replace(/,/g, ".");
     var m = /^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?/.exec(s);
@@ -104,16 +106,64 @@ ANSWER_JS = r"""
     var v = parseFloat(m[0]);
     return isFinite(v) ? v : null;
   }
+  // SHA-256 of an ASCII string, hex (FIPS 180-4): lessons.exercises.cell_hash without crypto.subtle (plain http has none)
+  var K = [];
+  (function(){
+    var n = 2, found = 0;
+    function frac(x){ return ((x - Math.floor(x)) * 4294967296) | 0; }
+    while(found < 64){
+      var prime = true;
+      for(var d = 2; d * d <= n; d++){ if(n % d === 0){ prime = false; break; } }
+      if(prime){ K[found++] = frac(Math.pow(n, 1 / 3)); }
+      n++;
+    }
+  })();
+  function sha256(text){
+    var H = [0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19];
+    var bytes = [], i;
+    for(i = 0; i < text.length; i++){ bytes.push(text.charCodeAt(i) & 0xff); }
+    var bits = bytes.length * 8;
+    bytes.push(0x80);
+    while(bytes.length % 64 !== 56){ bytes.push(0); }
+    for(i = 7; i >= 0; i--){ bytes.push(i >= 4 ? 0 : (bits >>> (8 * i)) & 0xff); }
+    function rotr(x, r){ return (x >>> r) | (x << (32 - r)); }
+    var w = new Array(64);
+    for(var off = 0; off < bytes.length; off += 64){
+      for(i = 0; i < 16; i++){
+        w[i] = (bytes[off + 4 * i] << 24) | (bytes[off + 4 * i + 1] << 16) | (bytes[off + 4 * i + 2] << 8) | bytes[off + 4 * i + 3];
+      }
+      for(i = 16; i < 64; i++){
+        var s0 = rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >>> 3);
+        var s1 = rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >>> 10);
+        w[i] = (w[i - 16] + s0 + w[i - 7] + s1) | 0;
+      }
+      var a = H[0], b = H[1], c = H[2], d = H[3], e = H[4], f = H[5], g = H[6], h = H[7];
+      for(i = 0; i < 64; i++){
+        var t1 = (h + (rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25)) + ((e & f) ^ (~e & g)) + K[i] + w[i]) | 0;
+        var t2 = ((rotr(a, 2) ^ rotr(a, 13) ^ rotr(a, 22)) + ((a & b) ^ (a & c) ^ (b & c))) | 0;
+        h = g; g = f; f = e; e = (d + t1) | 0; d = c; c = b; b = a; a = (t1 + t2) | 0;
+      }
+      H[0] = (H[0] + a) | 0; H[1] = (H[1] + b) | 0; H[2] = (H[2] + c) | 0; H[3] = (H[3] + d) | 0;
+      H[4] = (H[4] + e) | 0; H[5] = (H[5] + f) | 0; H[6] = (H[6] + g) | 0; H[7] = (H[7] + h) | 0;
+    }
+    return H.map(function(x){ return ("00000000" + (x >>> 0).toString(16)).slice(-8); }).join("");
+  }
+  // lessons.exercises.accepted: v's cell of width tol, hashed with the key, and v's fraction of that cell
+  function accepted(key, grading, v){
+    var q = v / grading.tol, c = Math.floor(q), f = q - c;
+    var h = sha256(SALT + ":" + key + ":" + String(c)).slice(0, 32);
+    return grading.cells.some(function(cell){ return cell[0] === h && cell[1] <= f && f <= cell[2]; });
+  }
   function grade(box){
     var input = box.querySelector("input"), out = box.querySelector(".verdict");
-    var answer = parseFloat(box.dataset.answer), tol = parseFloat(box.dataset.tol), unit = box.dataset.unit;
+    var grading = JSON.parse(box.dataset.grading), unit = box.dataset.unit;
     var v = parse(input.value);
     if(v === null){
       box.setAttribute("data-verdict", "wrong");
       out.textContent = "'" + input.value + "' is not a number" + (unit ? " (type it in " + unit + ")" : "");
-    } else if(Math.abs(v - answer) <= tol){
+    } else if(accepted(box.dataset.key, grading, v)){
       box.setAttribute("data-verdict", "right");
-      out.textContent = "right: " + Number(answer.toPrecision(4)) + (unit ? " " + unit : "") + " (within " + tol + ")";
+      out.textContent = "right: " + v + (unit ? " " + unit : "") + " (within " + grading.tol + ")";
     } else {
       box.setAttribute("data-verdict", "wrong");
       out.textContent = "not yet" + (box.dataset.hint ? ": " + box.dataset.hint : "");
@@ -124,7 +174,7 @@ ANSWER_JS = r"""
     box.querySelector("input").addEventListener("keydown", function(e){ if(e.key === "Enter"){ e.preventDefault(); grade(box); } });
   });
 })();
-"""
+""".replace("SALT", json.dumps(SALT))
 
 
 def replay_block(r: Replay, shown: Shown) -> str:
