@@ -211,11 +211,45 @@ def write_figures(module: Any, directory: Path = FIGURE_DIR) -> list[Path]:
     return out
 
 
+MATHML = "http://www.w3.org/1998/Math/MathML"
+OPERATORNAME = re.compile(r"\\operatorname\{([A-Za-z]+)\}")
+"""``\\operatorname{tr}``: a function's name, typeset as an identifier (upright) followed by a function application."""
+LIMIT_OPERATORS = frozenset({"max", "min", "sup", "inf", "lim", "liminf", "limsup", "argmax", "argmin"})
+"""Operators whose subscript goes under them in display math (TeX's limits), beside them in inline math."""
+
+
+def _mathml(markup: str, names: set[str], display: bool) -> str:
+    """latex2mathml's output mended: ``\\operatorname`` names as <mi> (latex2mathml makes them <mo>) followed by an
+    invisible function application and a thin space; in display math the subscript of max, min, sup, ... under it
+    (<munder>, latex2mathml gives <msub>)."""
+    import xml.etree.ElementTree as ET
+
+    ET.register_namespace("", MATHML)
+    root = ET.fromstring(markup)
+    mo, mi = f"{{{MATHML}}}mo", f"{{{MATHML}}}mi"
+    for parent in list(root.iter()):
+        for i, child in reversed(list(enumerate(parent))):
+            word = (child.text or "").strip()
+            if child.tag == mo and word in names:
+                child.tag = mi
+                child.attrib.clear()
+                apply = ET.Element(mo)
+                apply.text = "\u2061"
+                space = ET.Element(f"{{{MATHML}}}mspace", {"width": "0.1667em"})
+                parent.insert(i + 1, apply)
+                parent.insert(i + 2, space)
+            elif display and child.tag == f"{{{MATHML}}}msub" and len(child) == 2 and child[0].tag == mo:
+                if (child[0].text or "").strip() in LIMIT_OPERATORS:
+                    child.tag = f"{{{MATHML}}}munder"
+                    child[0].set("movablelimits", "true")
+    return ET.tostring(root, encoding="unicode")
+
+
 def _math(tex: str, display: bool) -> str:
     from latex2mathml.converter import convert
 
     try:
-        return str(convert(tex, display="block" if display else "inline"))
+        return _mathml(str(convert(tex, display="block" if display else "inline")), set(OPERATORNAME.findall(tex)), display)
     except Exception:  # a formula latex2mathml cannot parse: show its source, never break the page
         return f'<code class="math-error">{html.escape(tex)}</code>'
 
@@ -246,8 +280,11 @@ def _renderer() -> Any:
     def block(self: Any, tokens: Any, idx: int, options: Any, env: Any) -> str:
         tex = tokens[idx].content
         tag = TAG.search(tex)
-        anchor = f' id="{equation_id(tag.group(1))}"' if tag else ""
-        return f'<div class="math"{anchor}>{_math(tex, True)}</div>\n'
+        if tag is None:
+            return f'<div class="math">{_math(tex, True)}</div>\n'
+        # the number right-aligned beside the formula (latex2mathml glues "(33)" to it as text)
+        number = f'<span class="eqno">({html.escape(tag.group(1).strip())})</span>'
+        return f'<div class="math tagged" id="{equation_id(tag.group(1))}">{_math(TAG.sub("", tex), True)}{number}</div>\n'
 
     default_image = getattr(md.renderer, "rules", {}).get("image")
 
@@ -270,6 +307,8 @@ def _renderer() -> Any:
 STYLE = (
     "<style>.lesson{font-size:0.92em;line-height:1.45}.lesson table{border-collapse:collapse;margin:0.4em 0}"
     ".lesson td,.lesson th{border:1px solid #ccc;padding:2px 6px}.lesson .math{overflow-x:auto;margin:0.4em 0}"
+    ".lesson .math.tagged{display:flex;align-items:center}.lesson .math.tagged>math{flex:1 1 auto;min-width:0}"
+    ".lesson .eqno{flex:none;padding-left:1em}"
     ".lesson details{background:#f4f6fa;border-left:3px solid #1f77b4;padding:2px 8px;margin:0.4em 0}"
     ".lesson blockquote{border-left:3px solid #2ca02c;margin:0.4em 0;padding:2px 8px;background:#f3faf3}"
     ".lesson code{font-size:0.9em}</style>"

@@ -236,3 +236,19 @@ def test_every_exercise_is_placed_and_graded_right_at_its_answer_and_wrong_beyon
         for off in (-3.0 * ex.tol, 3.0 * ex.tol):
             assert right(ex, repr(ex.value + off)) is False, f"{ex.key}: {ex.value + off} (3 tol away) graded right"
         assert right(ex, "not a number") is None
+
+
+def test_math_is_rendered_as_a_reader_expects() -> None:
+    """An equation's number sits apart from its formula (right-aligned by the style), the limits of max/min/sup go under
+    them in display math and beside them inline, and \\operatorname{tr} is an identifier applied to its argument."""
+    from lessons._text import STYLE, render_html, render_inline
+
+    out = render_html("$$\\dot L = -s^\\top K_v s . \\tag{36}$$")
+    assert '<div class="math tagged" id="eq-36">' in out and out.count("(36)") == 1
+    assert '</math><span class="eqno">(36)</span></div>' in out, out
+    assert ".math.tagged{display:flex" in STYLE and ".eqno{flex:none" in STYLE
+    display = render_html("$$\\max_{t,i}|s_i| = \\operatorname{tr}\\Phi$$")
+    assert "<munder><mo movablelimits=\"true\">max</mo>" in display and "<msub><mo>max" not in display
+    assert "<mi>tr</mi><mo>\u2061</mo>" in display and "<mo>tr</mo>" not in display
+    inline = render_inline("$\\max_{t} x$ and $\\operatorname{tr}\\Phi$")
+    assert "<msub><mo>max</mo>" in inline and "<mi>tr</mi>" in inline

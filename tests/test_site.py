@@ -149,7 +149,7 @@ def test_the_site_holds_no_graded_answer_in_clear(built: S.Built, collected: S.C
     found: list[str] = []
     for n, lesson in collected.lessons.items():
         text = (built.out / f"lesson-{n:02d}.html").read_text(encoding="utf-8")
-        unfolded = re.sub(r"<details>.*?</details>", " ", text, flags=re.S)
+        unfolded = re.sub(r"<[^>]*>", " ", re.sub(r"<details>.*?</details>", " ", text, flags=re.S))  # the text and the script
         assert "data-answer=" not in text, n
         for key, ex in lesson.exercises.items():
             for spelled in answers_in_clear(ex):

@@ -38,6 +38,7 @@ pre{overflow-x:auto;background:#f5f6f8;padding:.5rem}
 ol.lessons li{margin:.5rem 0}
 .pager{display:flex;justify-content:space-between;margin-top:2.5rem;border-top:1px solid var(--line);padding-top:.8rem}
 math[display=block]{overflow-x:auto;max-width:100%}
+.math.tagged{display:flex;align-items:center}.math.tagged>math{flex:1 1 auto;min-width:0}.eqno{flex:none;padding-left:1em}
 .answer{border:1px solid var(--line);border-left:4px solid #7a5af8;border-radius:4px;padding:.5rem .8rem;margin:1rem 0;background:#faf8ff}
 .answer .ask{display:flex;flex-wrap:wrap;gap:.4rem;align-items:center;margin-top:.3rem}
 .answer input{font:inherit;padding:.35rem .5rem;min-height:2.5rem;width:10rem;border:1px solid #aab;border-radius:4px}
