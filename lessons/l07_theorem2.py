@@ -41,25 +41,65 @@ TITLE = "Theorem 2"
 MARKDOWN = "07_theorem2.md"
 
 
-def _levels() -> tuple[float, float]:
-    """(the paper's proven level (41), the sublevel set's) [N] on the paper's arm and gains."""
-    lam_min, lam_max = mp_eigen_range(load("paper"))
-    return proven_force_level(VPPGains(), lam_min, lam_max), invariance_force_level(VPPGains(), lam_min, lam_max)
+TUBE_GRID = 3
+"""Points per axis of the grid over each box of the error tube (3: its corners, edge and face midpoints and centre)."""
+EXERCISE_GAINS = VPPGains(k=0.4, kv=50.0)
+"""The gains the exercises ask the levels of (Kv = 50 N s/m: not the paper's, whose levels the text quotes)."""
+
+
+def box_eigenvalues(t: float, q: np.ndarray, grid: int = TUBE_GRID) -> np.ndarray:
+    """The eigenvalues of Mp at a grid of grid^3 points of the box |e_i| <= rho(t) around p_d(t) on the paper's arm
+    (the inverse kinematics warm-started from ``q``, the pose at p_d(t) on the task's branch)."""
+    import itertools
+
+    from vpp.trajectory import paper_trajectory
+
+    robot = load("paper")
+    pd = paper_trajectory(robot)(float(t))[0]
+    side = np.linspace(-1.0, 1.0, grid) * float(Performance().rho(float(t)))
+    return np.concatenate(
+        [np.linalg.eigvalsh(robot.Mp(robot.ik(pd + np.array(e), seeds=[q.tolist()]))) for e in itertools.product(side, side, side)]
+    )
+
+
+@functools.cache
+def tube_eigen_range(grid: int = TUBE_GRID) -> tuple[float, float]:
+    """(lam_min, lam_max) [kg] of Mp over the poses the paper's arm can visit while every x_i is in D (the error tube):
+    at each of the task's EIGEN_SAMPLES instants t, the grid of :func:`box_eigenvalues`, and the start pose."""
+    from vpp.trajectory import paper_trajectory
+
+    robot = load("paper")
+    traj = paper_trajectory(robot)
+    q = robot.ik(robot.spec.start)
+    every = [np.linalg.eigvalsh(robot.Mp(q))]
+    for t in np.linspace(0.0, traj.T, EIGEN_SAMPLES):
+        q = robot.ik(traj(float(t))[0], seeds=[q.tolist(), *robot.spec.ik_seeds])
+        every.append(box_eigenvalues(float(t), q, grid))
+    lams = np.concatenate(every)
+    return float(lams.min()), float(lams.max())
+
+
+def _levels(gains: VPPGains) -> tuple[float, float]:
+    """(the paper's proven level (41), the sublevel set's) [N] on the paper's arm over the error tube."""
+    lam_min, lam_max = tube_eigen_range()
+    return proven_force_level(gains, lam_min, lam_max), invariance_force_level(gains, lam_min, lam_max)
 
 
 EXERCISES = (
     Exercise(
         "l07_inv",
-        "The force level [N] the invariance of a sublevel set of L proves, kv pi k / (4 sqrt(lam_M/lam_m)), on the paper's arm:",
-        lambda: _levels()[1],
+        "Gains Kv = 50 N s/m and k = 0.4 m/s on the paper's arm, with lam_m, lam_M over the error tube:"
+        " the force level in N that the invariance of a sublevel set of L proves, kv pi k / (4 sqrt(lam_M/lam_m)):",
+        lambda: _levels(EXERCISE_GAINS)[1],
         tol=0.02,
         unit="N",
-        hint="lam_m = 0.195 kg, lam_M = 2.57 kg, kv = 30 N s/m, k = 0.4 m/s",
+        hint="lam_m = 0.192 kg and lam_M = 6.18 kg over the tube; kv is the smallest entry of Kv",
     ),
     Exercise(
         "l07_proven",
-        "The paper's proven level (41) [N], kv pi k / (8 sqrt(lam_M/lam_m)):",
-        lambda: _levels()[0],
+        "The same gains (Kv = 50 N s/m, k = 0.4 m/s) and the tube's lam_m, lam_M: the paper's level (41) in N,"
+        " kv pi k / (8 sqrt(lam_M/lam_m)):",
+        lambda: _levels(EXERCISE_GAINS)[0],
         tol=0.02,
         unit="N",
         hint="half of the sublevel set's",
@@ -119,11 +159,20 @@ def a_posteriori_limit(robot: Robot, gains: VPPGains, tol: float = 0.05, lo: flo
     return lo
 
 
+THRESHOLD_TOL = 0.005
+"""The bisection of every measured threshold stops when its bracket is this narrow [N]."""
+
+
 @functools.cache
 def threshold_at(duration: float) -> Threshold:
-    """The measured threshold of the paper's push held ``duration`` s (bisection to 0.05 N in [8, 16] N), made once
+    """The measured threshold of the paper's push held ``duration`` s (bisection to THRESHOLD_TOL in [8, 16] N), made once
     per process: the check and the figure ask for the same durations."""
-    return threshold_by_duration((duration,), robot=load("paper"), gains=VPPGains(), tol=0.05, lo=8.0, hi=16.0)[0][1]
+    return threshold_by_duration((duration,), robot=load("paper"), gains=VPPGains(), tol=THRESHOLD_TOL, lo=8.0, hi=16.0)[0][1]
+
+
+def middle(th: Threshold) -> float:
+    """The middle of a threshold's bracket [N]: the threshold to within half the bracket."""
+    return 0.5 * (th.bracket_n[0] + th.bracket_n[1])
 
 
 def check() -> list[str]:
@@ -188,6 +237,40 @@ def check() -> list[str]:
     start40 = ratio * float(np.linalg.norm(s0))
     t_star = transient_time(g, lam_min, lam_max, s0)
     t_omega = sublevel_entry_time(g, lam_min, lam_max, s0)
+    # the eigenvalues over the error tube (the poses the arm can visit while x is in D), not only along the path
+    tube_min, tube_max = tube_eigen_range()
+    q0 = robot.ik(np.asarray(r10.pd[0]), seeds=[robot.ik(robot.spec.start).tolist()])
+    fine = box_eigenvalues(0.0, q0, grid=5)
+    c.claim(
+        tube_min <= lam_min and tube_max > lam_max and abs(float(fine.max()) - tube_max) < 1e-9 * tube_max,
+        f"over the error tube |e_i| <= rho(t) around the task: lam_m = {tube_min:.4f} kg, lam_M = {tube_max:.3f} kg (along the path"
+        f" {lam_min:.4f}, {lam_max:.3f}); the largest at the t = 0 box, where a 5-point grid per axis finds {float(fine.max()):.3f} kg too",
+    )
+    tube_ratio = math.sqrt(tube_max / tube_min)
+    c.value("tube_lam_min", tube_min, "{:.3f}")
+    c.value("tube_lam_max", tube_max, "{:.2f}")
+    c.value("tube_sqrt_ratio", tube_ratio, "{:.2f}")
+    tube_proven, tube_inv = proven_force_level(g, tube_min, tube_max), invariance_force_level(g, tube_min, tube_max)
+    c.value("tube_proven", tube_proven, "{:.2f}")
+    c.value("tube_inv", tube_inv, "{:.2f}")
+    c.value("tube_factor", proven_force_level(g, lam_min, lam_max) / tube_proven, "{:.2f}")
+    tube_t_star = transient_time(g, tube_min, tube_max, s0)
+    tube_t_omega = sublevel_entry_time(g, tube_min, tube_max, s0)
+    c.value("tube_t_star_ms", 1e3 * tube_t_star, "{:.0f}")
+    c.value("tube_t_omega_ms", 1e3 * tube_t_omega, "{:.0f}")
+    c.value("tube_start40", tube_ratio * float(np.linalg.norm(s0)), "{:.2f}")
+    x_at = {}
+    for key, when in (("t_star", t_star), ("t_omega", t_omega), ("tube_t_star", tube_t_star), ("tube_t_omega", tube_t_omega)):
+        x_at[key] = float(np.max(np.abs(r10.x[int(np.searchsorted(r10.t, when))])))
+    c.claim(
+        max(x_at.values()) <= 0.5 and max(tube_t_star, tube_t_omega) < paper_pulse(1.0).start,
+        "H2 at every instant a bound starts to hold: max|x_i| = "
+        + ", ".join(f"{v:.3f} at {k}" for k, v in x_at.items())
+        + f" <= 1/2 = varsigma2 at Delta = pi k/4 (measured); the tube's t* = {1e3 * tube_t_star:.0f} ms is over before the push",
+    )
+    c.value("x_omega", x_at["t_omega"], "{:.3f}")
+    c.value("x_tube_star", x_at["tube_t_star"], "{:.3f}")
+    c.value("x_tube_omega", x_at["tube_t_omega"], "{:.3f}")
     c.value("s0", float(s0[0]), "{:.3f}")
     c.value("s0_norm", float(np.linalg.norm(s0)), "{:.3f}")
     c.value("start40", start40, "{:.2f}")
@@ -229,7 +312,7 @@ def check() -> list[str]:
     c.value("estimate", estimate, "{:.2f}")
     c.value("pi_k_4", max_disturbance(g.k), "{:.3f}")
     post = a_posteriori_limit(robot, g, lo=8.0, hi=12.0)
-    th = threshold(robot=robot, gains=g, tol=0.02, lo=8.0, hi=14.0).threshold_n
+    th = middle(threshold_at(0.1))
     _, at_post = pulse_experiment(post, robot=robot, gains=g)
     c.claim(
         inv <= post <= th and not bool(at_post.mode.any()),
@@ -239,20 +322,32 @@ def check() -> list[str]:
     c.value("post", post, "{:.1f}")
     c.value("threshold", th, "{:.2f}")
     # the threshold against the push's duration: a held push meets the steady-state balance, near Kv pi k / 4
-    th_d = {d: threshold_at(d).threshold_n for d in CHECK_DURATIONS}
-    th_d[0.1] = th
+    brackets = {d: threshold_at(d).bracket_n for d in (0.05, 0.1, *CHECK_DURATIONS[1:])}
+    th_d = {d: middle(threshold_at(d)) for d in brackets}
+    c.claim(
+        all(hi - lo <= THRESHOLD_TOL for lo, hi in brackets.values()),
+        "every threshold bisected to a bracket of at most 0.005 N: "
+        + ", ".join(f"{d:g} s: [{lo:.4f}, {hi:.4f}] N" for d, (lo, hi) in sorted(brackets.items())),
+    )
+    for d, key in ((0.05, "005"), (0.1, "01"), (0.2, "02"), (1.0, "1"), (2.0, "2")):
+        c.value(f"br_{key}_lo", brackets[d][0], "{:.3f}")
+        c.value(f"br_{key}_hi", brackets[d][1], "{:.3f}")
     c.note("measured thresholds: " + ", ".join(f"{d:g} s: {th_d[d]:.2f} N" for d in sorted(th_d)))
     c.claim(
-        th_d[0.05] > th > th_d[0.2] >= th_d[1.0] - 0.05 and abs(th_d[1.0] - th_d[2.0]) <= 0.1 and abs(th_d[1.0] / estimate - 1.0) < 0.01,
+        brackets[0.05][0] > brackets[0.1][1]
+        and brackets[0.1][0] > brackets[0.2][1]
+        and brackets[0.2][0] > brackets[1.0][1]
+        and abs(th_d[1.0] - th_d[2.0]) <= 0.01
+        and abs(th_d[1.0] / estimate - 1.0) < 0.01,
         f"the threshold falls with the push's duration: {th_d[0.05]:.2f} N (0.05 s) > {th:.2f} (0.1 s) > {th_d[0.2]:.2f} (0.2 s);"
         f" held 1 s: {th_d[1.0]:.2f} N, 2 s: {th_d[2.0]:.2f} N, within 1 % of Kv pi k/4 = {estimate:.2f} N",
     )
     for d, key in ((0.05, "th_005"), (0.2, "th_02"), (1.0, "th_1"), (2.0, "th_2")):
-        c.value(key, th_d[d], "{:.1f}" if d < 1.0 else "{:.2f}")
+        c.value(key, th_d[d], "{:.2f}")
     star = g.kv * max_disturbance_with_ks(g.k, g.ks, Performance().rho_inf)
     c.claim(
-        estimate < th_d[1.0] <= star + 0.05 and estimate < th_d[2.0] <= star + 0.05,
-        f"held 1 s and 2 s the threshold ({th_d[1.0]:.2f}, {th_d[2.0]:.2f} N, bisected to 0.05 N) lies between Kv pi k/4 = {estimate:.2f} N"
+        estimate < brackets[1.0][0] and brackets[1.0][1] <= star and estimate < brackets[2.0][0] and brackets[2.0][1] <= star,
+        f"held 1 s and 2 s the threshold ({th_d[1.0]:.3f}, {th_d[2.0]:.3f} N, bisected to 0.005 N) lies between Kv pi k/4 = {estimate:.2f} N"
         f" and Kv Delta* = {star:.2f} N (Delta*: lesson 4's limit with ks)",
     )
     c.value("kv_dstar", star, "{:.2f}")
