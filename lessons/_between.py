@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vpp.controllers import VPPGains
+from vpp.disturbances import Pulse
 from vpp.performance import Performance
 from vpp.plant_trace import PlantTrace
 from vpp.records import RunResult
@@ -34,6 +35,24 @@ def traced(k: float, kv: float, hz: float) -> tuple[RunResult, PlantTrace]:
     """The no-push run of the paper's task at ``hz`` with the plant recorded after every one of TRACE_SUBSTEPS steps a period."""
     config = SimConfig(control_dt=1.0 / hz, substeps=TRACE_SUBSTEPS)
     return run_traced(TRACE_SECONDS, load("paper"), "vpp", gains=VPPGains(k=k, kv=kv), config=config)
+
+
+SEED = Pulse(amplitude=0.1, direction=(1.0, 1.0, 1.0), start=3.5, width=0.01)
+"""The perturbation the "nothing grows" runs are seeded with: 0.1 N along (1, 1, 1) for 10 ms, half a second after the
+task, when the arm holds its end pose (it excites every eigen-direction of Mp far above round-off)."""
+SEEDED_SECONDS = 6.0
+"""Seeded runs last this long [s]: the seed, then 2 s in which a growing mode shows."""
+
+
+@functools.cache
+def seeded(k: float, kv: float, hz: float) -> tuple[float, float]:
+    """(max ||x|| over the plant steps in the 0.2 s after the seed, the same over the last 0.5 s) of the paper's task at
+    ``hz`` with SEED: whether a perturbation far above round-off dies out (measured)."""
+    config = SimConfig(control_dt=1.0 / hz, substeps=TRACE_SUBSTEPS)
+    _, trace = run_traced(SEEDED_SECONDS, load("paper"), "vpp", gains=VPPGains(k=k, kv=kv), disturbances=[SEED], config=config)
+    t, env = envelope(trace)
+    after = (t >= SEED.start) & (t <= SEED.start + 0.2)
+    return float(np.max(env[after])), float(np.max(env[t >= SEEDED_SECONDS - 0.5]))
 
 
 def envelope(trace: PlantTrace) -> tuple[np.ndarray, np.ndarray]:

@@ -76,7 +76,7 @@ def _decade_time() -> float:
 EXERCISES = (
     Exercise(
         "l00_ultimate",
-        "The ultimate bound on |x| of x' = -2 x + d(t), |d| <= 0.5:",
+        "x' = -2 x + d(t), |d| <= 0.5 (x and d pure numbers): the infimum of the ultimate bounds on |x|:",
         lambda: DELTA / A,
         tol=0.002,
         hint="V = x^2/2 decreases wherever |x| > |d|/a",
@@ -91,7 +91,8 @@ EXERCISES = (
     ),
     Exercise(
         "l00_comparison",
-        "The comparison lemma on L' <= -(2 kv/lam_M) L with kv = 30 N s/m, lam_M = 2.57 kg: the time [s] for L to fall a hundredfold:",
+        "The comparison lemma on L' <= -(2 kv/lam_M) L with kv = 30 N s/m, lam_M = 2.57 kg: the time in s after which the bound"
+        " guarantees that L has fallen a hundredfold:",
         _decade_time,
         tol=0.002,
         unit="s",
@@ -99,9 +100,10 @@ EXERCISES = (
     ),
     Exercise(
         "l00_christoffel",
-        "One joint with H(q) = 2 + cos q: the Christoffel C at q = pi/2, q' = 2 rad/s:",
+        "One joint with H(q) = 2 + cos q in kg m^2: the Christoffel C in kg m^2/s at q = pi/2 rad, q' = 2 rad/s:",
         lambda: pendulum_c(math.pi / 2, 2.0),
         tol=0.005,
+        unit="kg m^2/s",
         hint="n = 1: C = (1/2) H'(q) q'",
     ),
     Exercise(
@@ -138,6 +140,13 @@ def check() -> list[str]:
         f"ultimate bound: from x = 3 every run is within |x| <= {bound:.3f} + 3 e^(-3a) after 3 s (margin to {bound:.3f}: {worst_out:.1e})",
     )
     c.value("ultimate", bound, "{:.2f}")
+    # the ball itself need not be entered: with d = Delta from x = 3, x(t) = Delta/a + (3 - Delta/a) e^(-a t) > Delta/a
+    t_c, x_c = scalar_run(3.0, DISTURBANCES["Delta (constant)"], t_end=8.0)
+    c.claim(
+        bool(np.all(x_c > bound)),
+        f"d = Delta from x = 3: x(t) stays above Delta/a for all 8 s (min x - Delta/a = {float(np.min(x_c)) - bound:.1e}):"
+        " the ultimate bound Delta/a is an infimum, not reached",
+    )
     # ISS: |x(t)| <= |x0| e^{-a t} + sup|d| / a; the bound is met by the constant disturbance at the end
     t, x = scalar_run(3.0, DISTURBANCES["Delta (constant)"])
     iss = 3.0 * np.exp(-A * t) + bound

@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
-from lessons._between import TRACE_SECONDS, TRACE_SUBSTEPS, between_figure, envelope, measured_growth, traced
+from lessons._between import SEED, SEEDED_SECONDS, TRACE_SECONDS, TRACE_SUBSTEPS, between_figure, envelope, measured_growth, seeded, traced
 from lessons._page import Claims, Page, lesson_main
 from lessons.exercises import Exercise
 from lessons.l02_barrier import attempt
@@ -39,6 +39,9 @@ PLANT_STEPS = (1e-3, 5e-4, 2.5e-4)
 
 U_NOMINAL = 10.0
 """About the largest |u| [N m] of the paper's task without push at 1 kHz (checked in :func:`check`)."""
+
+SEED_DIES = 1e-5
+"""A seeded perturbation has died out when max||x|| at the end is below this fraction of its value after the seed."""
 
 HOLD = 6.0
 """No-push runs for the stability verdicts last this long [s]: the task (3 s), then 3 s holding its end pose."""
@@ -72,15 +75,16 @@ def _lam_min(at: int) -> float:
 EXERCISES = (
     Exercise(
         "l09_rate_start",
-        "The critical control rate of the paper's gains at the task's start pose (lambda_min = 0.219 kg):",
-        lambda: vpp_critical_rate_hz(VPPGains(), Performance(), _lam_min(0)),
+        "The critical control rate in Hz at the pose of the desired start p_d(0) (lambda_min = 0.219 kg) with Kv = 40 N s/m,"
+        " k = 0.4 m/s, ks = 5 1/s:",
+        lambda: vpp_critical_rate_hz(VPPGains(kv=40.0), Performance(), _lam_min(0)),
         tol=1.0,
         unit="Hz",
         hint="f_c = (a + Kv/lambda)/2 with a = ks + k pi^2/(4 rho_inf)",
     ),
     Exercise(
         "l09_design_rate",
-        "The lowest control rate for k = 0.4 m/s, ks = 5 1/s, Kv = 60 N s/m on this task (lambda_min = 0.195 kg):",
+        "The lowest control rate in Hz for k = 0.4 m/s, ks = 5 1/s, Kv = 60 N s/m on this task (lambda_min = 0.195 kg):",
         lambda: vpp_critical_rate_hz(VPPGains(k=0.4, kv=60.0), Performance(), _lam_min(-1)),
         tol=2.0,
         unit="Hz",
@@ -88,7 +92,7 @@ EXERCISES = (
     ),
     Exercise(
         "l09_k800",
-        "The largest k the linearised loop allows at 800 Hz, with ks = 5 1/s, Kv = 30 N s/m, lambda_min = 0.195 kg:",
+        "The largest k in m/s the linearised loop allows at 800 Hz, with ks = 5 1/s, Kv = 30 N s/m, lambda_min = 0.195 kg:",
         lambda: vpp_critical_k(5.0, 30.0, Performance(), _lam_min(-1), 800.0) or math.nan,
         tol=0.005,
         unit="m/s",
@@ -153,6 +157,59 @@ def check() -> list[str]:
     c.value("crit_rate_formula", rate_formula, "{:.1f}")
     c.value("kv_over_lam", g.kv / st.lambda_min, "{:.1f}")
     c.value("k800", vpp_critical_k(g.ks, g.kv, Performance(), st.lambda_min, 800.0) or math.nan, "{:.3f}")
+    # at the critical rate the failing root is z = -1 with the eigenvector (e, e') = (0, 1): zero position at every sample
+    lam_end = st.lambda_min
+    b_end = g.kv / lam_end
+    w_c, v_c = np.linalg.eig(zoh_map(np.array([[-a * b_end]]), np.array([[-(a + b_end)]]), 1.0 / rate_formula))
+    i_c = int(np.argmin(w_c.real))
+    vec = v_c[:, i_c].real / v_c[1, i_c].real
+    c.claim(
+        abs(w_c[i_c].real + 1.0) < 1e-9 and abs(vec[0]) < 1e-9,
+        f"at f_c = {rate_formula:.2f} Hz the light direction's root is {w_c[i_c].real:.9f} with eigenvector (e, e') = ({vec[0]:.1e}, 1)",
+    )
+    # between samples along that mode: e(t) = e_k + e'_k t + (held acceleration) t^2/2, peak against the sampled |e_k|
+    dt570 = 1.0 / 570.0
+    w5, v5 = np.linalg.eig(zoh_map(np.array([[-a * b_end]]), np.array([[-(a + b_end)]]), dt570))
+    i5 = int(np.argmin(w5.real))
+    ek, vk = (float(z) for z in v5[:, i5].real)
+    tt = np.linspace(0.0, dt570, 4001)
+    e_between = ek + vk * tt + 0.5 * (-(a + b_end) * vk - a * b_end * ek) * tt**2
+    ratio_between = float(np.max(np.abs(e_between))) / abs(ek)
+    c.claim(
+        abs(ratio_between / abs(vk * dt570 / (4.0 * ek)) - 1.0) < 0.01,
+        f"570 Hz, the unstable mode (z = {w5[i5].real:.4f}): between samples max|e(t)| = {ratio_between:.1f} |e_k|, and"
+        f" e'_k dt/4 = {abs(vk * dt570 / (4.0 * ek)):.1f} |e_k| (within 1 %): the samples see a position almost {ratio_between:.0f}x too small",
+    )
+    c.value("between_ratio", ratio_between, "{:.0f}")
+    c.value("z570", float(w5[i5].real), "{:.3f}")
+    # the light direction's two roots at 1 kHz: the one that reaches -1 at k_c is the negative one, not the |z| reported
+    roots = np.sort(np.linalg.eigvals(zoh_map(np.array([[-a * b_end]]), np.array([[-(a + b_end)]]), 1e-3)).real)
+    a_c = funnel_rate(VPPGains(k=st.critical_k), Performance())
+    roots_c = np.sort(np.linalg.eigvals(zoh_map(np.array([[-a_c * b_end]]), np.array([[-(a_c + b_end)]]), 1e-3)).real)
+    c.claim(
+        abs(roots[1] - st.critical_mode_abs) < 1e-6 and abs(roots_c[0] + 1.0) < 1e-3 and abs(roots_c[1] - roots[1]) < 0.01,
+        f"1 kHz, light direction: roots {roots[1]:.4f} (the |z| reported as the critical mode's) and {roots[0]:.4f}; at k_c"
+        f" = {st.critical_k:.4f} they are {roots_c[1]:.4f} and {roots_c[0]:.4f}: the negative root is the one that reaches -1",
+    )
+    c.value("root_pos", float(roots[1]), "{:.3f}")
+    c.value("root_neg", float(roots[0]), "{:.2f}")
+    c.value("root_pos_c", float(roots_c[1]), "{:.3f}")
+    # the slowest pole: inside the circle only above the heavy direction's own boundary, and the radius only above f_sw
+    heavy_rate = (a + g.kv / lam_max) / 2.0
+
+    def light_over_heavy(hz: float) -> float:
+        return float(loop_radii(g, hz, np.array([lam_end]))[0] - loop_radii(g, hz, np.array([lam_max]))[0])
+
+    from scipy.optimize import brentq
+
+    f_switch = float(brentq(light_over_heavy, rate_formula * (1 + 1e-9), 1000.0, xtol=1e-6))
+    c.claim(
+        float(loop_radii(g, 0.99 * heavy_rate, np.array([lam_max]))[0]) > 1.0 > float(loop_radii(g, 1.01 * heavy_rate, np.array([lam_max]))[0]),
+        f"the heavy direction's own loop leaves the circle below (a + Kv/lam_max)/2 = {heavy_rate:.1f} Hz; the spectral radius is its"
+        f" slow pole only above {f_switch:.2f} Hz (below, down to f_c = {rate_formula:.2f} Hz, the light direction's negative root)",
+    )
+    c.value("heavy_rate", heavy_rate, "{:.0f}")
+    c.value("switch_rate", f_switch, "{:.0f}")
     # the boundary moves along the task with lambda_min(Mp)
     t_task, lam_task = lambda_min_along_task(robot)
     i_top = int(np.argmax(lam_task))
@@ -185,16 +242,25 @@ def check() -> list[str]:
         c.value(f"grow_{tag}_model", model, "{:.2f}")
         c.value(f"grow_{tag}_w0", w0, "{:.1f}")
         c.value(f"grow_{tag}_w1", w1, "{:.1f}")
+    # nothing grows on the stable side: a seeded perturbation dies out (and the same test fails where the loop is unstable)
+    dies = []
     for gg, hz in ((g, 575.0), (VPPGains(k=0.97 * st.critical_k), 1000.0), (g, 1000.0)):
-        _, tr = traced(gg.k, gg.kv, hz)
+        peak, late = seeded(gg.k, gg.kv, hz)
         model = model_growth(gg, hz, float(lam_task[-1]))
-        t_env, env = envelope(tr)
-        late = float(np.max(env[t_env >= t_end + 1.0]))
+        dies.append(late / peak)
         c.claim(
-            model < 0.0 and late < 1e-8,
-            f"{hz:.0f} Hz, k = {gg.k:.4f}: model rate {model:.2f} 1/s < 0; the run's envelope 1 s after the task stays at {late:.1e}"
-            " (round-off): nothing grows",
+            model < 0.0 and late < SEED_DIES * peak,
+            f"{hz:.0f} Hz, k = {gg.k:.4f}: model rate {model:.2f} 1/s < 0; seeded with {SEED.amplitude:g} N for"
+            f" {1e3 * SEED.width:.0f} ms at t = {SEED.start:g} s, max||x|| falls from {peak:.1e} to {late:.1e} by t = {SEEDED_SECONDS:g} s:"
+            " nothing grows",
         )
+    peak570, late570 = seeded(g.k, g.kv, 570.0)
+    c.claim(
+        late570 > 1e3 * SEED_DIES * peak570,
+        f"the same seeded test at 570 Hz fails, as it must: max||x|| {peak570:.1e} after the seed, {late570:.1e} at the end",
+    )
+    c.value("seed_dies_max", max(dies), "{:.0e}")
+    c.value("seed_570", late570 / peak570, "{:.2f}")
     # what the samples hide at 570 Hz: period-2 oscillation, sampled |x| small, |x| between samples large
     res570, tr570 = traced(g.k, g.kv, 570.0)
     last = tr570.t >= TRACE_SECONDS - 1.0
@@ -219,6 +285,18 @@ def check() -> list[str]:
     c.value("x570_betw", x_betw, "{:.2f}")
     c.value("v570", speed, "{:.1f}")
     c.value("u570", u1, "{:.0f}")
+    # how fragile the bounded picture is: a few Hz lower the same no-push run leaves the funnel at the samples
+    for hz in (565.0, 560.0):
+        r_low, _ = traced(g.k, g.kv, hz)
+        held = r_low.t >= t_end
+        x_low = float(np.max(np.abs(r_low.x[held])))
+        out_at = float(r_low.t[int(np.argmax(np.any(r_low.mode, axis=1)))]) if bool(r_low.mode.any()) else math.nan
+        c.claim(
+            x_low > 1.0 and bool(r_low.mode.any()),
+            f"{hz:.0f} Hz, no push: at the control instants max|x_i| = {x_low:.1f} after the task; it leaves the funnel at t = {out_at:.2f} s",
+        )
+        c.value(f"x{hz:.0f}_inst", x_low, "{:.0f}")
+        c.value(f"out{hz:.0f}_t", out_at, "{:.1f}")
     c.value("x1k_inst", x1k_inst, "{:.4f}")
     c.value("x1k_betw", x1k_betw, "{:.4f}")
     c.value("v1k", tr1k.max_speed_m_per_s, "{:.2f}")
@@ -299,6 +377,8 @@ def check() -> list[str]:
     c.value("design_rate", sd.critical_rate_hz or math.nan, "{:.0f}")
     c.value("k07_level", g.kv * math.pi * 0.7 / 4, "{:.1f}")
     c.value("k07_margin", 100.0 * (st.critical_k - 0.7) / st.critical_k, "{:.0f}")
+    for ex in EXERCISES:  # the exercises' answers, which the text's answers quote
+        c.value(ex.key, ex.value, "{:.4g}")
     return c.done()
 
 
