@@ -40,7 +40,7 @@ EXERCISES = (
     ),
     Exercise(
         "l02_eps_half",
-        "The barrier's transformed error at half the funnel, eps(0.5) = (pi^2/4) artanh(0.5):",
+        "The barrier's transformed error at half the funnel, eps(0.5) = (pi^2/4) artanh(0.5) (a pure number, like x):",
         lambda: float(ppc_epsilon(0.5)),
         tol=0.005,
         hint="artanh(x) = ln((1 + x)/(1 - x)) / 2",

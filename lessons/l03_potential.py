@@ -21,7 +21,7 @@ MARKDOWN = "03_potential.md"
 EXERCISES = (
     Exercise(
         "l03_half",
-        "The smallest x in (0, 1) where the field is at half its peak, h(x) = h_M / 2:",
+        "The smallest x in (0, 1) (a pure number, a fraction of the funnel) where the field is at half its peak, h(x) = h_M / 2:",
         lambda: brentq(lambda v: float(h(v)) - H_M / 2, 0.0, 0.5, xtol=1e-14),
         tol=0.002,
         hint="sin(pi x) = 1/2",

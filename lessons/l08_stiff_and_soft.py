@@ -70,12 +70,14 @@ def pulse_mass(robot: Robot, gains: VPPGains, perf: Performance) -> float:
     return 1.0 / float(np.linalg.inv(robot.Mp(free.q[-1]))[0, 0])
 
 
-def held_stiffness(robot: Robot, gains: VPPGains, amplitude: float, hold: float = 1.0) -> tuple[float, float]:
-    """(FE / |e_x|, max|x_x|) of a push held ``hold`` s from t = 0.95 s (tanh edges), e_x read 0.85 hold s after the start (measured)."""
+def held_stiffness(robot: Robot, gains: VPPGains, amplitude: float, hold: float = 1.0) -> tuple[float, float, float]:
+    """(FE / |e_x| with e_x read 0.85 hold s after the push starts, max|x_x|, FE / max|e_x| from the push's start on: the
+    paper's definition) of a push held ``hold`` s from t = 0.95 s (tanh edges) (measured)."""
     push = Pulse(amplitude=amplitude, start=0.95, width=hold)
     res = run(3.0, robot, make_controller("vpp", gains), None, None, [push])
     i = int(np.searchsorted(res.t, 0.95 + 0.85 * hold))
-    return amplitude / abs(float(res.e[i, 0])), float(np.max(np.abs(res.x[:, 0])))
+    peak = float(np.max(np.abs(res.e[res.t >= 0.95, 0])))
+    return amplitude / abs(float(res.e[i, 0])), float(np.max(np.abs(res.x[:, 0]))), amplitude / peak
 
 
 def design_kv(stiffness: float, gains: VPPGains, perf: Performance) -> float:
@@ -160,19 +162,20 @@ def check() -> list[str]:
     c.value("m_x", m_x, "{:.2f}")
     c.value("s_ratio_pct", 100.0 * s_ratio, "{:.0f}")
     # the static estimate is the stiffness of a held push, and only well below the threshold (the field is linearised at x = 0)
-    k_held1, x_held1 = held_stiffness(robot, g, 1.0)
-    k_held9, x_held9 = held_stiffness(robot, g, 9.0)
+    k_held1, x_held1, k_held1_peak = held_stiffness(robot, g, 1.0)
+    k_held9, x_held9, _ = held_stiffness(robot, g, 9.0)
     c.claim(
         abs(k_held1 / k_static - 1.0) < 0.02 and k_held9 < 0.85 * k_static and x_held9 < 1.0,
         f"a push held 1 s: 1 N meets {k_held1:.0f} N/m (max|x| = {x_held1:.2f}), within 2 % of the static {k_static:.0f} N/m;"
         f" 9 N meets {k_held9:.0f} N/m (max|x| = {x_held9:.2f}, still nominal): the linearisation holds only well below the threshold",
     )
     c.value("k_held1", k_held1, "{:.0f}")
+    c.value("k_held1_peak", k_held1_peak, "{:.0f}")
     c.value("k_held9", k_held9, "{:.0f}")
     c.value("x_held9", x_held9, "{:.2f}")
     # exercise 4 (design): Kv for a static nominal stiffness of 50 kN/m, checked with a held 1 N push
     kv_d = design_kv(5e4, g, perf)
-    k_d, _ = held_stiffness(robot, VPPGains(k=g.k, ks=g.ks, kv=kv_d), 1.0)
+    k_d, _, _ = held_stiffness(robot, VPPGains(k=g.k, ks=g.ks, kv=kv_d), 1.0)
     c.claim(
         abs(k_d / 5e4 - 1.0) < 0.02,
         f"design: Kv = 50 kN/m / (ks + k h'(0)/rho_inf) = {kv_d:.1f} N s/m; a held 1 N push meets {k_d:.0f} N/m",
