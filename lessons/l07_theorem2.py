@@ -383,18 +383,18 @@ def check() -> list[str]:
 
 
 def figures() -> dict[str, Figure]:
-    """l07_levels.png: the measured threshold against the push's duration, and the four levels of the lesson."""
-    robot = load("paper")
+    """l07_levels.png: the measured threshold against the push's duration (each bracket <= THRESHOLD_TOL), the estimate
+    and the two proven levels with lambda over the error tube."""
     g = VPPGains()
-    lam_min, lam_max = mp_eigen_range(robot)
+    lam_min, lam_max = tube_eigen_range()
     rows = [(d, threshold_at(d)) for d in DURATIONS_S]
     fig = Figure(figsize=(6.4, 3.2), layout="constrained")
     ax = fig.subplots()
     ax.semilogx([d for d, _ in rows], [t.threshold_n for _, t in rows], "o-", label="measured threshold (tanh push of that duration)")
     levels = (
         (force_level_estimate(g), "C1", "estimated Kv pi k/4 (steady-state balance)"),
-        (invariance_force_level(g, lam_min, lam_max), "C2", "proven, invariance of a sublevel set of L"),
-        (proven_force_level(g, lam_min, lam_max), "C3", "proven, the paper's (41)"),
+        (invariance_force_level(g, lam_min, lam_max), "C2", "proven (lambda over the error tube), invariance of a sublevel set of L"),
+        (proven_force_level(g, lam_min, lam_max), "C3", "proven (lambda over the error tube), the paper's (41)"),
     )
     for v, col, name in levels:
         ax.axhline(v, color=col, ls="--", lw=1.0, label=f"{name}: {v:.2f} N")
