@@ -15,7 +15,9 @@ answer ``A`` lies in cell ``c`` at fraction ``f``, so the accepted interval ``[A
 :func:`cells` lists these three as (salted SHA-256 of the cell's index, lowest fraction, highest fraction). The site
 writes only that list into the page (:func:`grading_data`) and its script hashes the typed value's cell; the terminal
 and the live page grade by the same three cells (:func:`right`), so all three agree to the last bit (both languages
-divide and floor IEEE doubles the same way). The page reveals the answer's fraction of a cell, not the cell.
+divide and floor IEEE doubles the same way). The page reveals the answer's fraction of a cell (the answer modulo
+``tol``: the digits below the tolerance, which grading exactly needs), not the cell; an answer must therefore be many
+tolerances away from 0. A hash only hides the number from reading: a learner who writes code can hash candidate cells.
 """
 
 from __future__ import annotations

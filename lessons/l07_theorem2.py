@@ -347,7 +347,8 @@ def check() -> list[str]:
     star = g.kv * max_disturbance_with_ks(g.k, g.ks, Performance().rho_inf)
     c.claim(
         estimate < brackets[1.0][0] and brackets[1.0][1] <= star and estimate < brackets[2.0][0] and brackets[2.0][1] <= star,
-        f"held 1 s and 2 s the threshold ({th_d[1.0]:.3f}, {th_d[2.0]:.3f} N, bisected to 0.005 N) lies between Kv pi k/4 = {estimate:.2f} N"
+        f"held 1 s and 2 s the threshold ({th_d[1.0]:.3f}, {th_d[2.0]:.3f} N, bisected to 0.005 N) lies between"
+        f" Kv pi k/4 = {estimate:.2f} N"
         f" and Kv Delta* = {star:.2f} N (Delta*: lesson 4's limit with ks)",
     )
     c.value("kv_dstar", star, "{:.2f}")

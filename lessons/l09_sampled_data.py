@@ -178,7 +178,8 @@ def check() -> list[str]:
     c.claim(
         abs(ratio_between / abs(vk * dt570 / (4.0 * ek)) - 1.0) < 0.01,
         f"570 Hz, the unstable mode (z = {w5[i5].real:.4f}): between samples max|e(t)| = {ratio_between:.1f} |e_k|, and"
-        f" e'_k dt/4 = {abs(vk * dt570 / (4.0 * ek)):.1f} |e_k| (within 1 %): the samples see a position almost {ratio_between:.0f}x too small",
+        f" e'_k dt/4 = {abs(vk * dt570 / (4.0 * ek)):.1f} |e_k| (within 1 %):"
+        f" the samples see a position almost {ratio_between:.0f}x too small",
     )
     c.value("between_ratio", ratio_between, "{:.0f}")
     c.value("z570", float(w5[i5].real), "{:.3f}")
@@ -204,7 +205,9 @@ def check() -> list[str]:
 
     f_switch = float(brentq(light_over_heavy, rate_formula * (1 + 1e-9), 1000.0, xtol=1e-6))
     c.claim(
-        float(loop_radii(g, 0.99 * heavy_rate, np.array([lam_max]))[0]) > 1.0 > float(loop_radii(g, 1.01 * heavy_rate, np.array([lam_max]))[0]),
+        float(loop_radii(g, 0.99 * heavy_rate, np.array([lam_max]))[0])
+        > 1.0
+        > float(loop_radii(g, 1.01 * heavy_rate, np.array([lam_max]))[0]),
         f"the heavy direction's own loop leaves the circle below (a + Kv/lam_max)/2 = {heavy_rate:.1f} Hz; the spectral radius is its"
         f" slow pole only above {f_switch:.2f} Hz (below, down to f_c = {rate_formula:.2f} Hz, the light direction's negative root)",
     )
@@ -288,12 +291,13 @@ def check() -> list[str]:
     # how fragile the bounded picture is: a few Hz lower the same no-push run leaves the funnel at the samples
     for hz in (565.0, 560.0):
         r_low, _ = traced(g.k, g.kv, hz)
-        held = r_low.t >= t_end
-        x_low = float(np.max(np.abs(r_low.x[held])))
+        after_task = r_low.t >= t_end
+        x_low = float(np.max(np.abs(r_low.x[after_task])))
         out_at = float(r_low.t[int(np.argmax(np.any(r_low.mode, axis=1)))]) if bool(r_low.mode.any()) else math.nan
         c.claim(
             x_low > 1.0 and bool(r_low.mode.any()),
-            f"{hz:.0f} Hz, no push: at the control instants max|x_i| = {x_low:.1f} after the task; it leaves the funnel at t = {out_at:.2f} s",
+            f"{hz:.0f} Hz, no push: at the control instants max|x_i| = {x_low:.1f} after the task;"
+            f" it leaves the funnel at t = {out_at:.2f} s",
         )
         c.value(f"x{hz:.0f}_inst", x_low, "{:.0f}")
         c.value(f"out{hz:.0f}_t", out_at, "{:.1f}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import socket
 import subprocess
@@ -248,7 +249,32 @@ def test_math_is_rendered_as_a_reader_expects() -> None:
     assert '</math><span class="eqno">(36)</span></div>' in out, out
     assert ".math.tagged{display:flex" in STYLE and ".eqno{flex:none" in STYLE
     display = render_html("$$\\max_{t,i}|s_i| = \\operatorname{tr}\\Phi$$")
-    assert "<munder><mo movablelimits=\"true\">max</mo>" in display and "<msub><mo>max" not in display
+    assert '<munder><mo movablelimits="true">max</mo>' in display and "<msub><mo>max" not in display
     assert "<mi>tr</mi><mo>\u2061</mo>" in display and "<mo>tr</mo>" not in display
     inline = render_inline("$\\max_{t} x$ and $\\operatorname{tr}\\Phi$")
     assert "<msub><mo>max</mo>" in inline and "<mi>tr</mi>" in inline
+
+
+def test_an_answer_is_graded_by_its_cells_without_the_answer_in_the_grading_data() -> None:
+    """The cells rule accepts exactly the values within one tolerance of the answer (in units of the tolerance, as the
+    site's script computes it), and what the site publishes (lessons.exercises.grading_data) does not spell the answer: it
+    gives the answer modulo the tolerance (the digits below it), not the cell."""
+    import json
+    import random
+
+    from lessons.exercises import Exercise, grading_data, right
+
+    rng = random.Random(7)
+    for _ in range(300):
+        tol = 10.0 ** rng.randint(-3, 1) * rng.choice((1.0, 2.0, 5.0))
+        answer = rng.choice((-1.0, 1.0)) * tol * rng.uniform(10.0, 1e5)  # a graded answer is many tolerances from 0
+        ex = Exercise("t_cells", "?", lambda a=answer: a, tol)
+        for off in (rng.uniform(-2.5, 2.5) for _ in range(20)):
+            v = answer + off * tol
+            inside = abs(v / tol - answer / tol) <= 1.0
+            if abs(abs(v / tol - answer / tol) - 1.0) > 1e-9:  # away from the interval's two ends (round-off decides there)
+                assert right(ex, repr(v)) is inside, (answer, tol, v)
+        published = grading_data(ex)
+        assert set(json.loads(published)) == {"tol", "cells"}
+        spelled = f"{answer:.{max(0, 3 - math.floor(math.log10(abs(answer) + 1e-300)))}f}"[:6]
+        assert repr(answer) not in published and spelled not in published, (answer, published)

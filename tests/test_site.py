@@ -193,6 +193,7 @@ def test_every_page_renders_offline(browser: Any, built: S.Built) -> None:
 EXERCISES = (
     Exercise("t_plain", "What is $\\pi k/4$ for $k = 0.4$ (in m/s)?", lambda: 0.1 * 3.141592653589793, 0.002, "m/s", "πk/4 with k = 0.4"),
     Exercise("t_big", "How many newtons?", lambda: 9.47, 0.05, "N"),
+    Exercise("t_neg", "A negative answer?", lambda: -1.0, 0.005, "kg m^2/s"),
 )
 
 
@@ -204,9 +205,11 @@ def test_an_answer_box_grades_what_is_typed_as_the_terminal_does(browser: Any, t
     (tmp_path / "ex.html").write_text(templates.page("exercises", body, [("ex.html", "vpp")], templates.ANSWER_JS), encoding="utf-8")
     cases = [("0.314", 0, "click"), ("0,3142", 0, "enter"), ("0.32", 0, "enter"), ("−0.314", 0, "click"), ("x", 0, "enter")]
     cases += [("9.5 N", 1, "enter"), ("9.52", 1, "click"), ("9.53", 1, "click"), ("9.42", 1, "enter"), ("", 1, "click")]
+    cases += [("-1", 2, "enter"), ("−0.995", 2, "click"), ("-1.005", 2, "click"), ("-1.0051", 2, "enter"), ("-0.99", 2, "enter")]
     with Opened(browser, tmp_path / "ex.html", width=width, height=height) as o:
         boxes = o.page.locator("[data-answer-box]")
-        assert boxes.count() == 2
+        assert boxes.count() == len(EXERCISES)
+        assert "data-answer=" not in o.page.content()
         for typed, i, how in cases:
             box = boxes.nth(i)
             box.locator("input").fill(typed)
