@@ -271,6 +271,17 @@ def check() -> list[str]:
     x_betw = float(np.max(np.abs(tr570.x[last])))
     speed = float(np.max(np.linalg.norm(tr570.p_dot[last], axis=1)))
     u1 = float(np.max(np.abs(res570.u[res570.t >= TRACE_SECONDS - 1.0, 0])))
+    # what the samples read instead: split x at the instants into the mean of two neighbours (slow) and half their jump
+    xs = res570.x[res570.t >= TRACE_SECONDS - 1.0]
+    slow_part = float(np.max(np.abs(0.5 * (xs[1:] + xs[:-1]))))
+    alternating = float(np.max(np.abs(0.5 * (xs[1:] - xs[:-1]))))
+    c.claim(
+        alternating < 0.2 * slow_part and alternating < 0.02 * x_betw,
+        f"570 Hz, last second, at the instants: the slowly varying part of x (mean of two neighbouring samples) up to"
+        f" {slow_part:.4f}, the alternating part (half their jump) up to {alternating:.4f}: the samples read the offset, not the mode",
+    )
+    c.value("x570_slow", slow_part, "{:.3f}")
+    c.value("x570_alt", alternating, "{:.4f}")
     res1k, tr1k = traced(g.k, g.kv, 1000.0)
     c.claim(
         x_betw > 10.0 * x_inst and not bool(res570.mode.any()) and x_betw < 1.0,
