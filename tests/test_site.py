@@ -11,6 +11,8 @@ rule; the index's search finds pages, sections and glossary terms.
 from __future__ import annotations
 
 import html
+import json
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -19,7 +21,7 @@ import pytest
 from helpers import Opened, check_replay
 
 from lessons import site as S
-from lessons.exercises import Exercise, right
+from lessons.exercises import Exercise, accepted, grading_data, right
 from lessons.site import search, templates
 
 LIVE = "https://vpp.example.org/"
@@ -128,7 +130,33 @@ def test_lesson_exercises_become_answer_boxes(built: S.Built, collected: S.Colle
             if f"<!--exercise:{key}-->" in lesson.text.markdown:
                 box = re.search(rf'<div class="answer" id="exercise-{key}" data-answer-box[^>]*>', text)
                 assert box is not None, (n, key)
-                assert float(re.search(r'data-answer="([^"]+)"', box.group(0)).group(1)) == ex.value  # type: ignore[union-attr]
+                grading = json.loads(html.unescape(re.search(r'data-grading="([^"]+)"', box.group(0)).group(1)))  # type: ignore[union-attr]
+                assert grading == json.loads(grading_data(ex)), (n, key)
+                assert accepted(key, [tuple(c) for c in grading["cells"]], grading["tol"], ex.value), (n, key)
+
+
+def answers_in_clear(ex: Exercise) -> set[str]:
+    """How a page could spell the graded answer: its repr, and at every precision from the tolerance's to 6 digits."""
+    decimals = max(0, -math.floor(math.log10(ex.tol)))
+    spelled = {repr(ex.value)} | {f"{ex.value:.{d}f}" for d in range(decimals, 7)}
+    return {t for t in spelled if sum(ch.isdigit() for ch in t) >= 3}  # "0.25" and "1.00": too common to mean the answer
+
+
+@pytest.mark.slow  # builds the whole site
+def test_the_site_holds_no_graded_answer_in_clear(built: S.Built, collected: S.Collected) -> None:
+    """Outside the folded answers and worked solutions (the answer key a learner opens on purpose), no page of the site
+    spells a graded answer: not in an attribute, not in the script, not in the text."""
+    found: list[str] = []
+    for n, lesson in collected.lessons.items():
+        text = (built.out / f"lesson-{n:02d}.html").read_text(encoding="utf-8")
+        unfolded = re.sub(r"<[^>]*>", " ", re.sub(r"<details>.*?</details>", " ", text, flags=re.S))  # the text and the script
+        assert "data-answer=" not in text, n
+        for key, ex in lesson.exercises.items():
+            for spelled in answers_in_clear(ex):
+                at = re.search(rf"(?<![\d.]){re.escape(spelled)}(?!\d)", unfolded)
+                if at is not None:
+                    found.append(f"lesson {n}: {key}'s answer {spelled}: ...{unfolded[max(0, at.start() - 60) : at.end() + 20]}...")
+    assert not found, "\n".join(found)
 
 
 def test_the_header_lines_of_a_lesson_are_read_robustly() -> None:
@@ -165,6 +193,7 @@ def test_every_page_renders_offline(browser: Any, built: S.Built) -> None:
 EXERCISES = (
     Exercise("t_plain", "What is $\\pi k/4$ for $k = 0.4$ (in m/s)?", lambda: 0.1 * 3.141592653589793, 0.002, "m/s", "πk/4 with k = 0.4"),
     Exercise("t_big", "How many newtons?", lambda: 9.47, 0.05, "N"),
+    Exercise("t_neg", "A negative answer?", lambda: -1.0, 0.005, "kg m^2/s"),
 )
 
 
@@ -176,9 +205,11 @@ def test_an_answer_box_grades_what_is_typed_as_the_terminal_does(browser: Any, t
     (tmp_path / "ex.html").write_text(templates.page("exercises", body, [("ex.html", "vpp")], templates.ANSWER_JS), encoding="utf-8")
     cases = [("0.314", 0, "click"), ("0,3142", 0, "enter"), ("0.32", 0, "enter"), ("−0.314", 0, "click"), ("x", 0, "enter")]
     cases += [("9.5 N", 1, "enter"), ("9.52", 1, "click"), ("9.53", 1, "click"), ("9.42", 1, "enter"), ("", 1, "click")]
+    cases += [("-1", 2, "enter"), ("−0.995", 2, "click"), ("-1.005", 2, "click"), ("-1.0051", 2, "enter"), ("-0.99", 2, "enter")]
     with Opened(browser, tmp_path / "ex.html", width=width, height=height) as o:
         boxes = o.page.locator("[data-answer-box]")
-        assert boxes.count() == 2
+        assert boxes.count() == len(EXERCISES)
+        assert "data-answer=" not in o.page.content()
         for typed, i, how in cases:
             box = boxes.nth(i)
             box.locator("input").fill(typed)
