@@ -24,11 +24,12 @@ from app.live.session import Session
 from app.serve.server import App
 from testkit.scripted import lean, wait_for
 
-LOAD_S = 60.0
+LOAD_S = 120.0
 """How long a page may take to load (software WebGL on a loaded machine: usually a few seconds)."""
-WAIT_S = 60.0
+WAIT_S = 120.0
 """How long a test waits for what a click or an edit should bring about (a session's state, a run's progress, a page's
-text): generous, as the machine may be busy with other work; a wait ends as soon as its condition holds."""
+text): generous, as the machine may be busy with other work (two cores shared at a load of 40 once made 30 s too short
+for 0.5 s of a run); a wait ends as soon as its condition holds."""
 WAIT_MS = WAIT_S * 1000  # Playwright's timeouts are in ms
 
 

@@ -222,13 +222,16 @@ def test_the_funnel_is_never_larger_than_the_arm_and_a_push_stays_visible(browse
         assert side <= ARM_FRACTION * arm_size(fresh_robot("paper")) + 1e-9
         assert view.scene.funnel_label.text.startswith("funnel ×2\n")  # ρ0 = 20 mm drawn ×2 (×50 would be 2 m)
         push_button(page, "+x").click()  # plays the paused run
-        wait_for(lambda: session.last_disturbance_t is not None and session.t > session.last_disturbance_t + 0.6, WAIT_S, "after the pulse")
+        wait_for(lambda: session.last_disturbance_t is not None, WAIT_S, "the pulse")
+        pushed = float(session.last_disturbance_t or 0.0)  # may be 0.0: the push plays the reset run from t = 0
+        # the view's drawn time, not the session's (which runs ahead of the last frame drawn on a busy machine)
+        wait_for(lambda: view._shown_t > pushed + 0.6, WAIT_S, "after the pulse, drawn")
         arrows = view.scene.forces
         held = re.fullmatch(r"pulse peak (\d+\.\d) N", arrows.labels["pulse"].text)  # held 0.5 s after it ended
         # the largest force of the frames shown: the 10 N pulse's peak, or just under it when a busy machine shows fewer
         # frames (9.8 N seen), as the Push marks above
         assert arrows._shown["pulse"] and held is not None and 9.0 <= float(held[1]) <= 10.0, arrows.labels["pulse"].text
-        wait_for(lambda: session.t > session.last_disturbance_t + 2.2, WAIT_S, "the fade's end")  # type: ignore[operator]
+        wait_for(lambda: view._shown_t > pushed + 2.2, WAIT_S, "the fade's end, drawn")
         wait_for(lambda: not arrows._shown["pulse"], WAIT_S, "the arrow gone after its fade")
         label_of(page, "Compare").click()
         plot(page, "e_x (stiff impedance)").wait_for(timeout=WAIT_MS)

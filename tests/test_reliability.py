@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from helpers import WAIT_S
 
 from app.page.panel import SPEED
 from app.serve import guard
@@ -58,11 +59,11 @@ def opened_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
     """A scripted tab with its widgets received, closed on leaving: (tab, its session) (the shared one with --shared)."""
     before = set(a.sessions)
     with TabThread(ws_url(a)).start() as tab:
-        tab.wait_for(panel_received, what="the panel")
+        tab.wait_for(panel_received, WAIT_S, "the panel")
         if a.shared:
             yield tab, a.sessions["shared"]
             return
-        (key,) = wait_for(lambda: set(a.sessions) - before, 20, "its session")
+        (key,) = wait_for(lambda: set(a.sessions) - before, WAIT_S, "its session")
         yield tab, a.sessions[key]
 
 
@@ -71,7 +72,7 @@ def view_of(a: App, s: Any) -> Any:
     return next(v for v in a.views.values() if v.session is s)
 
 
-def runs_on(s: Any, seconds: float = 0.2, timeout: float = 20.0) -> None:
+def runs_on(s: Any, seconds: float = 0.2, timeout: float = WAIT_S) -> None:
     """Session ``s`` advances by ``seconds`` of simulated time (within a generous ``timeout`` of wall clock)."""
     t0 = s.t
     wait_for(lambda: s.t > t0 + seconds, timeout, f"the session to run {seconds} s on")
@@ -85,10 +86,10 @@ def test_a_value_update_applies_and_a_forged_internal_property_is_refused(app: A
         with caplog.at_level(logging.WARNING, logger="vpp-app"):
             tab.send(update(speed, update_cb=[], sync_cb=None))
             tab.send(update(speed, value=0.5, min=-1e9))  # a value with a forged bound: refused as a whole
-            wait_for(lambda: caplog.text.count("a tab sets only values") >= 2, 10, "both refusals")
+            wait_for(lambda: caplog.text.count("a tab sets only values") >= 2, WAIT_S, "both refusals")
         assert s.speed == 1.0
         tab.send(update(speed, value=0.5))
-        wait_for(lambda: s.speed == 0.5, 10, "the value")  # the widget still works
+        wait_for(lambda: s.speed == 0.5, WAIT_S, "the value")  # the widget still works
 
 
 @pytest.mark.slow
@@ -97,9 +98,9 @@ def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App
     with opened_tab(shared) as (a, s), opened_tab(shared) as (b, _):
         speed = a.tab.uuid[SPEED]
         a.send(update(speed, update_cb=[], _impl=None), update(speed, value=0.5))
-        wait_for(lambda: s.speed == 0.5, 10, "A's value after its forged message")
+        wait_for(lambda: s.speed == 0.5, WAIT_S, "A's value after its forged message")
         b.send(update(speed, value=1.5))
-        wait_for(lambda: s.speed == 1.5, 10, "B's value")
+        wait_for(lambda: s.speed == 1.5, WAIT_S, "B's value")
 
 
 @pytest.mark.parametrize(
@@ -118,7 +119,7 @@ def test_the_shared_speed_slider_survives_a_forged_callback_property(shared: App
 def test_a_bad_slider_value_is_refused_with_a_notification(app: App, value: Any, why: str) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid[SPEED], value=value))
-        notes = tab.wait_for(lambda t: [n for n in t.notifications if "refused" in n[0]], 10, "a refusal notification")
+        notes = tab.wait_for(lambda t: [n for n in t.notifications if "refused" in n[0]], WAIT_S, "a refusal notification")
         assert why in notes[0][1]
         assert s.speed == 1.0
 
@@ -130,7 +131,7 @@ def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
         target, robot = s.target, s.robot_name
 
         def notified(text: str) -> Any:
-            return tab.wait_for(lambda t: any(text in b for _, b in t.notifications), 10, f"the notification {text!r}")
+            return tab.wait_for(lambda t: any(text in b for _, b in t.notifications), WAIT_S, f"the notification {text!r}")
 
         tab.send(update(u["target p_df [m]"], value=[0.1, 0.2]))  # two of three
         notified("takes 3 values")
@@ -138,7 +139,7 @@ def test_wrong_lengths_options_and_clicks_are_refused(app: App) -> None:
         tab.send(update(u["robot"], value="a robot that does not exist"))  # not one of the dropdown's options
         notified("has no option")
         tab.send(update(u["Spring obstacle"], value="yes"), update(u[SPEED], value=0.5))  # a click is True
-        wait_for(lambda: s.speed == 0.5, 10, "the value sent after the forged click")
+        wait_for(lambda: s.speed == 0.5, WAIT_S, "the value sent after the forged click")
         assert s.target == target and s.robot_name == robot
         assert not any(isinstance(d, SpringObstacle) for d in s.sim.disturbances)
 
@@ -148,7 +149,7 @@ def test_a_disabled_widget_takes_no_value(app: App) -> None:
     """The timeline slider is disabled while the run plays: a forged update is refused."""
     with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid["timeline [s]"], value=0.5))
-        tab.wait_for(lambda t: any("disabled" in b for _, b in t.notifications), 10, "the refusal")
+        tab.wait_for(lambda t: any("disabled" in b for _, b in t.notifications), WAIT_S, "the refusal")
         assert s.scrub_t is None
 
 
@@ -157,10 +158,10 @@ def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
     with opened_tab(app) as (a, sa), opened_tab(app) as (b, sb):
         assert a.tab.uuid[SPEED] != b.tab.uuid[SPEED]
         b.send(update(a.tab.uuid[SPEED], value=0.3), update(b.tab.uuid[SPEED], value=0.7))  # B forges A's widget, then its own
-        wait_for(lambda: sb.speed == 0.7, 10, "B's own value")
+        wait_for(lambda: sb.speed == 0.7, WAIT_S, "B's own value")
         assert sa.speed == 1.0
         a.send(update(a.tab.uuid[SPEED], value=0.3))
-        wait_for(lambda: sa.speed == 0.3, 10, "A's value")
+        wait_for(lambda: sa.speed == 0.3, WAIT_S, "A's value")
         assert sb.speed == 0.7  # tabs are isolated
 
 
@@ -174,9 +175,9 @@ def test_a_push_direction_that_overflows_is_refused(app: App) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(update(tab.tab.uuid["pulse direction"], value=[1e308, 1e308, 1e308]))
         panel = view_of(app, s).own_panel
-        wait_for(lambda: tuple(panel.direction.value) == (1e308, 1e308, 1e308), 10, "the direction")
+        wait_for(lambda: tuple(panel.direction.value) == (1e308, 1e308, 1e308), WAIT_S, "the direction")
         tab.send(click(tab.tab.uuid["Push along direction"]))
-        tab.wait_for(lambda t: any("too large" in b for _, b in t.notifications), 10, "the refusal")
+        tab.wait_for(lambda t: any("too large" in b for _, b in t.notifications), WAIT_S, "the refusal")
         assert not any(isinstance(d, Pulse) for d in s.sim.disturbances)
 
 
@@ -187,7 +188,7 @@ def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCa
     with opened_tab(app) as (tab, s):
         with caplog.at_level(logging.INFO):
             tab.send(*[update(tab.tab.uuid[SPEED], value="x" * 60_000)] * 50, update(tab.tab.uuid[SPEED], value=0.5))
-            wait_for(lambda: s.speed == 0.5, 20, "the good value sent after the 50")
+            wait_for(lambda: s.speed == 0.5, WAIT_S, "the good value sent after the 50")
         text = caplog.text
         assert "refused" in text
         assert len(text) < 50 * 400  # at most a few hundred bytes per refusal, and most are not logged
@@ -198,18 +199,18 @@ def test_a_refused_value_costs_a_bounded_log_line(app: App, caplog: pytest.LogCa
 def test_a_message_over_the_size_limit_closes_only_its_sender(app: App) -> None:
     with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
         a.send(update(a.tab.uuid[SPEED], value="x" * (guard.MAX_MESSAGE_BYTES + 1)))
-        a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
+        a.wait_for(lambda t: t.closed, WAIT_S, "the sender's connection to close")
         assert "1009" in str(a.tab.closed)
         runs_on(sb)  # the other tab's session runs on
         b.send(update(b.tab.uuid[SPEED], value=0.5))
-        wait_for(lambda: sb.speed == 0.5, 10, "the other tab's value")
+        wait_for(lambda: sb.speed == 0.5, WAIT_S, "the other tab's value")
 
 
 @pytest.mark.slow
 def test_malformed_msgpack_closes_only_its_sender(app: App) -> None:
     with opened_tab(app) as (a, _), opened_tab(app) as (b, sb):
         a.send(b"\xc1\xff not msgpack")
-        a.wait_for(lambda t: t.closed, 10, "the sender's connection to close")
+        a.wait_for(lambda t: t.closed, WAIT_S, "the sender's connection to close")
         runs_on(sb)
 
 
@@ -218,7 +219,7 @@ def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
         tab.send(update(tab.tab.uuid[SPEED], value=0.5))
-        wait_for(lambda: s.speed == 0.5, 10, "the value after them")
+        wait_for(lambda: s.speed == 0.5, WAIT_S, "the value after them")
         assert tab.tab.closed is None
 
 
@@ -231,7 +232,7 @@ def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
         tab.send(*[click(tab.tab.uuid["Spring obstacle"])] * 500)
         speeds = [0.1 + 0.001 * i for i in range(200)] + [0.7]
         tab.send(*[update(tab.tab.uuid[SPEED], value=v) for v in speeds])
-        tab.wait_for(lambda t: s.speed == 0.7, 30, "the last speed")
+        tab.wait_for(lambda t: s.speed == 0.7, WAIT_S, "the last speed")
         elapsed = time.monotonic() - t0
         n = sum(isinstance(d, SpringObstacle) for d in s.sim.disturbances)
         assert 1 <= n <= elapsed / guard.CLICK_EVERY_S + 2
@@ -260,7 +261,9 @@ def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
         view1.publish = publish_and_close  # type: ignore[method-assign]
         wait_for(lambda: closed, what="the mid-tick close")
         t0, ticks0 = s1.t, app.ticks
-        wait_for(lambda: app.ticks > ticks0 + 10 and s1.t > t0 + 0.5, 30, "ten ticks and half a second of the run")
+        wait_for(
+            lambda: app.ticks > ticks0 + 10 and s1.t > t0 + 0.5, WAIT_S, f"ten ticks and half a second of the run (from {ticks0}, {t0})"
+        )
         assert app._thread is not None and app._thread.is_alive(), "the ticker died"
 
 
@@ -296,10 +299,10 @@ def test_a_bystander_runs_on_while_another_tab_floods(app: App, label: str, valu
             assert forger.stdout is not None
             assert forger.stdout.readline().startswith("flooding")
             shown = len(bystander.tab.sim)
-            runs_on(s, 1.0, 60.0)
-            bystander.wait_for(lambda t: len(t.sim) > shown + 1 and t.sim[-1][1] > t.sim[shown][1], 30, "its page to show the run")
+            runs_on(s, 1.0)
+            bystander.wait_for(lambda t: len(t.sim) > shown + 1 and t.sim[-1][1] > t.sim[shown][1], WAIT_S, "its page to show the run")
             bystander.send(update(bystander.tab.uuid[SPEED], value=0.5))
-            wait_for(lambda: s.speed == 0.5, 30, "the bystander's value during the flood")
+            wait_for(lambda: s.speed == 0.5, WAIT_S, "the bystander's value during the flood")
             assert forger.poll() is None, "the forger left before the checks: nothing was measured beside it"
         finally:
             if forger is not None:
@@ -345,15 +348,15 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -
         seen.append(key)
         tab.stop()
         assert app.server is not None
-        wait_for(lambda: key not in app.server.get_clients(), 10.0, "the server forgetting the tab")
+        wait_for(lambda: key not in app.server.get_clients(), WAIT_S, "the server forgetting the tab")
         add(key, scope, session)
         built.append(key)
 
     app._add_view = add_after_the_tab_closed  # type: ignore[method-assign]
     try:
         tab = TabThread(ws_url(app)).start()
-        wait_for(lambda: built, 30.0, "the connect callback to build the view")
-        wait_for(lambda: set(app.sessions) == before, 10.0, "no session left: the closed tab's session was kept (and ticked forever)")
+        wait_for(lambda: built, WAIT_S, "the connect callback to build the view")
+        wait_for(lambda: set(app.sessions) == before, WAIT_S, "no session left: the closed tab's session was kept (and ticked forever)")
     finally:
         app._add_view = add  # type: ignore[method-assign]
         tab.stop()
@@ -364,8 +367,8 @@ def test_connect_churn_frees_the_sessions(app: App) -> None:
     before = len(app.sessions)
     for _ in range(30):
         with TabThread(ws_url(app)).start() as tab:
-            tab.wait_for(lambda t: t.received > 0, 20, "the first frame")
-    wait_for(lambda: len(app.sessions) == before, 20, "every session to be freed")
+            tab.wait_for(lambda t: t.received > 0, WAIT_S, "the first frame")
+    wait_for(lambda: len(app.sessions) == before, WAIT_S, "every session to be freed")
 
 
 @pytest.mark.slow
@@ -625,7 +628,7 @@ def test_a_callbacks_threads_are_charged_to_its_address() -> None:
         guard._sender.reset(token)
     job()
     started[0].join()
-    wait_for(lambda: options.budgets.charged.get("10.0.0.7", 0.0) >= 0.3, 5, "the thread's CPU to be charged")
+    wait_for(lambda: options.budgets.charged.get("10.0.0.7", 0.0) >= 0.3, WAIT_S, "the thread's CPU to be charged")
     assert options.budgets.wait("10.0.0.7") == 0.0  # 0.45 CPU-s is within the burst
     b = Budgets(rate=1.0, burst=1.0)
     b.charge("a", 3.0)
@@ -655,7 +658,7 @@ def test_viser_message_events_are_set_on_their_loop_only() -> None:
 
     thread = threading.Thread(target=loop.run_until_complete, args=(waiter(),))
     thread.start()
-    wait_for(lambda: event._waiters, 10, "the loop's waiter")  # asyncio.Event's own list of waiters
+    wait_for(lambda: event._waiters, WAIT_S, "the loop's waiter")  # asyncio.Event's own list of waiters
     event.set()  # from this thread, not the loop's
     assert woke.wait(5)
     thread.join(5)
@@ -697,7 +700,7 @@ def test_a_ticks_pushes_wake_the_loop_once_and_every_buffer_is_read() -> None:
     thread = threading.Thread(target=loop.run_until_complete, args=(waiters(),))
     thread.start()
     assert ready.wait(5)
-    wait_for(lambda: all(b.message_event._waiters for b in buffers), 10, "the loop's 20 waiters")  # asyncio.Event's own list
+    wait_for(lambda: all(b.message_event._waiters for b in buffers), WAIT_S, "the loop's 20 waiters")  # asyncio.Event's own list
     with vp.wakeups_batched():
         for b in buffers:
             b.atomic_start()  # what a view's publish does, from this thread: an atomic block of pushes
@@ -752,8 +755,8 @@ def own_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
     """A scripted tab of its own session (not shared), its panel received: (tab, its session)."""
     before = set(a.sessions)
     with TabThread(ws_url(a)).start() as tab:
-        tab.wait_for(panel_received, what="the panel")
-        wait_for(lambda: set(a.sessions) - before, 20, "its session")
+        tab.wait_for(panel_received, WAIT_S, "the panel")
+        wait_for(lambda: set(a.sessions) - before, WAIT_S, "its session")
         (key,) = set(a.sessions) - before
         yield tab, a.sessions[key]
 
@@ -762,7 +765,7 @@ def own_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
 def test_a_forged_value_is_snapped_to_its_sliders_step(app: App) -> None:
     with own_tab(app) as (tab, s):
         tab.send(update(uuid_of(tab, "speed"), value=0.5300001))
-        wait_for(lambda: s.speed != 1.0, 10, "the speed")
+        wait_for(lambda: s.speed != 1.0, WAIT_S, "the speed")
         assert s.speed == 0.5  # step 0.1
 
 
@@ -776,9 +779,9 @@ def test_malformed_uuids_and_oversized_arrays_are_refused_in_one_line(app: App, 
             tab.send(encode({"type": "GuiUpdateMessage", "uuid": ["x"], "updates": {"value": 1}}))
             tab.send(encode({"type": "ViewerCameraMessage", **camera}))
         tab.send(update(uuid_of(tab, "speed"), value=0.5))
-        wait_for(lambda: s.speed == 0.5, 10, "the value sent after them")
+        wait_for(lambda: s.speed == 0.5, WAIT_S, "the value sent after them")
         t0 = s.t
-        tab.wait_for(lambda t: s.t > t0 + 0.2, 20, "the session to go on")
+        tab.wait_for(lambda t: s.t > t0 + 0.2, WAIT_S, "the session to go on")
         assert tab.tab.closed is None
     lines = [r for r in caplog.records if "malformed" in r.getMessage()]
     assert 2 <= len(lines) <= guard.LOG_BURST
@@ -806,17 +809,17 @@ def test_an_address_in_debt_waits_and_its_neighbour_does_not(app: App) -> None:
     assert options is not None
     with TabThread(ws_url(app)).start() as a, TabThread(ws_url(app), source="127.0.0.3").start() as b:
         for tab in (a, b):
-            tab.wait_for(panel_received, what="the panel")
-        wait_for(lambda: len(app.sessions) >= 2, 10, "two sessions")
+            tab.wait_for(panel_received, WAIT_S, "the panel")
+        wait_for(lambda: len(app.sessions) >= 2, WAIT_S, "two sessions")
         options.budgets.charge("127.0.0.1", 0.25 * 4 + 2.0)  # 4 s of debt at CPU_RATE
         by_addr = {addr: cid for cid, addr in options.addresses.items()}
         sa, sb = app.sessions[by_addr["127.0.0.1"]], app.sessions[by_addr["127.0.0.3"]]
         a.send(update(uuid_of(a, "speed"), value=0.5))
         b.send(update(uuid_of(b, "speed"), value=0.5))
-        wait_for(lambda: sb.speed == 0.5, 5, "the neighbour's edit")
+        wait_for(lambda: sb.speed == 0.5, WAIT_S, "the neighbour's edit")
         assert sa.speed == 1.0  # still waiting
-        a.wait_for(lambda t: any(n[0] == "waiting" for n in t.notifications), 5, "the notice")
-        wait_for(lambda: sa.speed == 0.5, 10, "the edit once the debt is paid")
+        a.wait_for(lambda t: any(n[0] == "waiting" for n in t.notifications), WAIT_S, "the notice")
+        wait_for(lambda: sa.speed == 0.5, WAIT_S, "the edit once the debt is paid")
 
 
 # ----------------------------------------------------------------------------- issue 27, round 2: exports cost their sender
