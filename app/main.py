@@ -77,8 +77,12 @@ def set_budget(options: guard.Options, cpu_per_client: float | None, cpu_burst: 
     """A worker's CPU budget per address as its options say (None: the default; a rate of 0: no budget)."""
     rate = CPU_RATE if cpu_per_client is None else cpu_per_client
     burst = CPU_BURST if cpu_burst is None else cpu_burst
-    options.budgets = Unlimited(1.0, burst) if rate == 0.0 else Budgets(rate, burst)
-    return options.budgets
+    scale = vars(options.budgets).get("scale")  # what the worker gets, where the budgets scale with it: kept
+    budgets = Unlimited(1.0, burst) if rate == 0.0 else Budgets(rate, burst)
+    if scale is not None:
+        vars(budgets)["scale"] = scale
+    options.budgets = budgets
+    return budgets
 
 
 class Parser(argparse.ArgumentParser):

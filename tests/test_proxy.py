@@ -125,17 +125,20 @@ def test_every_per_address_limit_is_an_option_and_bad_values_are_refused(capsys:
 
 def test_the_cpu_budget_options_set_the_workers_budget() -> None:
     from app.main import Unlimited, set_budget
-    from app.serve.budget import CPU_BURST, CPU_RATE
+    from app.serve.budget import CPU_BURST, CPU_RATE, Budgets
     from app.serve.guard import Options
     from app.serve.supervision import budget_args
 
     assert budget_args(None, None) == []
     assert budget_args(0.5, 4.0) == ["--cpu-per-client", "0.5", "--cpu-burst", "4.0"]
     args = build_parser().parse_args(["--worker", *budget_args(0.5, 4.0)])  # what a worker is started with
+
+    def base(b: Budgets) -> tuple[float, float]:  # the rate and burst set (before any scaling by what the worker gets)
+        return vars(b).get("_rate", b.rate), vars(b).get("_burst", b.burst)
+
     budgets = set_budget(Options(), args.cpu_per_client, args.cpu_burst)
-    assert (budgets.rate, budgets.burst) == (0.5, 4.0)
-    default = set_budget(Options(), None, None)
-    assert (default.rate, default.burst) == (CPU_RATE, CPU_BURST)
+    assert base(budgets) == (0.5, 4.0)
+    assert base(set_budget(Options(), None, None)) == (CPU_RATE, CPU_BURST)
     free = set_budget(Options(), 0.0, None)
     assert isinstance(free, Unlimited)
     free.charge("10.0.0.1", 100.0)
