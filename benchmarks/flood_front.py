@@ -253,14 +253,16 @@ def main() -> int:
         if name not in ATTACKS:
             ap.error(f"no attack {name!r}; there are {', '.join(ATTACKS)}")
         if name.startswith("class"):
-            rows += attack_class(args.students, trusted=name == "class")
+            got = attack_class(args.students, trusted=name == "class")
         elif name == "spoof":
-            rows += attack_spoof()
+            got = attack_spoof()
         elif name == "lessons":
-            rows += attack_lessons()
+            got = attack_lessons()
         else:
-            rows += attack_quiet(args.quiet)
-        print(rows[-1][0], "done", file=sys.stderr, flush=True)
+            got = attack_quiet(args.quiet)
+        rows += got
+        for a, f in got:  # as soon as measured (a run of every attack takes long on a busy machine)
+            print(f"[{a}] {f}", file=sys.stderr, flush=True)
     if args.json:
         print(json.dumps([{"attack": a, "figure": f} for a, f in rows], indent=1))
         return 0
