@@ -16,7 +16,7 @@ from app.serve.supervision import SUPERVISE_S
 from testkit.scripted import TabThread, free_port, get
 from testkit.scripted import wait_for as wait_until
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # the front, a worker and lesson pages
+pytestmark = [pytest.mark.slow]  # the front, a worker and lesson pages
 
 IDLE_S = 1.0
 

@@ -174,7 +174,6 @@ def addresses(front: Front) -> list[str]:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_from_the_trusted_proxy_the_proxy_v2_header_names_each_client(proxied: Front) -> None:
     socks = []
     try:
@@ -195,7 +194,6 @@ def test_from_the_trusted_proxy_the_proxy_v2_header_names_each_client(proxied: F
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_from_the_trusted_proxy_x_forwarded_for_names_the_client(proxied: Front) -> None:
     wait_for(lambda: not proxied.places, 30, "the earlier tests' tabs to close")
     s, first = handshake(proxied.port, headers="X-Forwarded-For: 6.6.6.6, 10.0.0.31\r\n")
@@ -206,7 +204,6 @@ def test_from_the_trusted_proxy_x_forwarded_for_names_the_client(proxied: Front)
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_a_direct_client_cannot_choose_its_address(proxied: Front) -> None:
     """From an address that is not a trusted proxy, a PROXY header is no request, and X-Forwarded-For is ignored."""
     wait_for(lambda: not proxied.places, 30, "the earlier tests' tabs to close")
@@ -225,7 +222,6 @@ def test_a_direct_client_cannot_choose_its_address(proxied: Front) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.live
 def test_a_bad_proxy_header_from_the_trusted_proxy_closes_that_connection_only(proxied: Front) -> None:
     before = proxied.refused["proxy-header"]
     for bad in (v2("1.2.3.4", command=0x31), PROXY_V2_SIGNATURE + b"\x21\x11" + struct.pack("!H", MAX_V2_PAYLOAD + 1)):

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from app.scripted import lean, wait_for
+
+from testkit.scripted import lean, wait_for
 
 LOAD_S = 120.0
 
