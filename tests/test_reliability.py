@@ -156,8 +156,8 @@ def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
         settle()
         assert sa.speed == 1.0 and sb.speed == 1.0
         a.send(update(a.tab.uuid[SPEED], value=0.3))
-        settle()
-        assert sa.speed == 0.3 and sb.speed == 1.0  # tabs are isolated
+        wait_for(lambda: sa.speed == 0.3, 10, "A's own edit (edits share a part of the worker: it may wait its turn)")
+        assert sb.speed == 1.0  # tabs are isolated
 
 
 @pytest.mark.slow
@@ -218,8 +218,8 @@ def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
         tab.send(update(tab.tab.uuid[SPEED], value=0.5))
-        settle()
-        assert s.speed == 0.5 and tab.tab.closed is None
+        wait_for(lambda: s.speed == 0.5, 10, "the edit (edits share a part of the worker: it may wait its turn)")
+        assert tab.tab.closed is None
 
 
 # ----------------------------------------------------------------------------- how fast
@@ -815,7 +815,7 @@ def test_an_address_in_debt_waits_and_its_neighbour_does_not(app: App) -> None:
         for tab in (a, b):
             tab.wait_for(panel_received, what="the panel")
         wait_for(lambda: len(app.sessions) >= 2, 10, "two sessions")
-        options.budgets.charge("127.0.0.1", 0.25 * 4 + 2.0)  # 4 s of debt at CPU_RATE
+        options.budgets.charge("127.0.0.1", options.budgets.rate * 4 + options.budgets.burst)  # 4 s of debt at its rate
         by_addr = {addr: cid for cid, addr in options.addresses.items()}
         sa, sb = app.sessions[by_addr["127.0.0.1"]], app.sessions[by_addr["127.0.0.3"]]
         a.send(update(uuid_of(a, "speed"), value=0.5))

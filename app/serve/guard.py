@@ -37,11 +37,21 @@ lets through only what the tab's own widgets can send:
   notification to that tab only;
 - anything else is refused: a bounded log line (LOG_BURST per tab, then
   one per LOG_EVERY_S) and, for a widget value, a notification in the tab.
+
+Edits share one bounded part of the worker (:class:`Edits`): every edit a tab sends (a widget value, a click, a
+gizmo move; not its camera) is queued, the latest value per widget, and dispatched in turns, one edit of each tab
+that has one at a time, while the worker's edit share (app.serve.budget.EditShare: a fraction of what the worker
+gets) has CPU left; what the edits cause — the loop's decoding and checks, viser's handling of the message (its
+casts and GUI echoes, measured step by step: :func:`metered`), the callbacks and the threads they start — is
+charged to it. When the class wants more, the edits wait (the latest value of each widget still arrives), a tab
+whose edit has waited WAIT_NOTICE_S is told, and a tab with edits waiting is not read further until they are
+dispatched; the ticker never waits on any of it.
 """
 
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextvars
 import functools
 import logging
@@ -49,14 +59,14 @@ import math
 import threading
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Coroutine, Generator
 from typing import Any
 
 import viser
 
 from app.live import costs
 from app.page.roles import Role, role_of
-from app.serve.budget import MAX_WAIT_S, THREADS, Budgets
+from app.serve.budget import MAX_WAIT_S, THREADS, WORKER_SHARE, Budgets, EditShare
 from app.serve.limits import Bucket
 from app.serve.values import check_value, malformed, short, snapped
 from app.serve.workers import CLIENT_HEADER
@@ -74,6 +84,10 @@ LOG_BURST, LOG_EVERY_S = 5, 10.0
 NOTIFY_EVERY_S = 1.0
 COSTLY_EVERY_S = 1.0
 """Shortest interval between two dispatched changes of one costly widget from one tab [s]."""
+WAIT_NOTICE_S = 0.5
+"""A tab whose edit has waited this long for the worker's edit share is told so [s]."""
+PASS_EVERY_S = 0.01
+"""Shortest interval between two passes of the edit queue while edits wait (their costs come in meanwhile) [s]."""
 
 ALLOWED = vp.CLIENT_MESSAGES
 """Message types a tab of the app may send (the app asks for no renders, uploads or local storage)."""
@@ -95,22 +109,141 @@ class Options:
 
     def __init__(self, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None) -> None:
         self.read_only, self.charge = read_only, charge
-        self.budgets = Budgets()
+        self.budgets = Budgets(scale=WORKER_SHARE)
         self.addresses: dict[int, str] = {}
+        self.edits = Edits(EditShare())
 
-    def account(self, client_id: int, seconds: float) -> None:
-        """``seconds`` of CPU a tab caused: to its session's fair share (``charge``) and to its address's budget."""
+    def account(self, client_id: int, seconds: float, edit: bool = True) -> None:
+        """``seconds`` of this worker's interpreter a tab caused: to its session's fair share (``charge``), to its
+        address's budget and (``edit``: for an accepted message, not a refused one) to the worker's edit share."""
         if self.charge is not None:
             self.charge(client_id, seconds)
+        if edit:
+            self.edits.share.charge(seconds)
+        self.outside(client_id, seconds)
+
+    def outside(self, client_id: int, seconds: float) -> None:
+        """``seconds`` of CPU a tab caused outside this worker's interpreter (a build in a process of its own,
+        app.live.offload): to its address's budget only."""
         addr = self.addresses.get(client_id)
         if addr is not None:
             self.budgets.charge(addr, seconds)
+
+
+class Edits:
+    """One worker's queue of edits: the latest per (tab, widget), dispatched in turns while ``share`` has CPU left."""
+
+    def __init__(self, share: EditShare) -> None:
+        self.share = share
+        self.pending: dict[Tab, collections.OrderedDict[str, Any]] = {}  # tab -> widget key -> its latest edit
+        self.turns: collections.deque[Tab] = collections.deque()  # tabs with edits waiting, in turn
+        self._scheduled: asyncio.Handle | asyncio.TimerHandle | None = None
+        self.dispatched = 0  # edits dispatched (figures for tests and benchmarks)
+        self.coalesced = 0  # edits replaced by a newer value of the same widget before their turn
+        self.passes_waited = 0  # passes stopped by the share's debt
+
+    def put(self, tab: Tab, key: str, message: Any) -> None:
+        """Queue ``message`` (the newest edit of ``key`` from ``tab``: it replaces an older one still waiting)."""
+        queue = self.pending.get(tab)
+        if queue is None:
+            queue = self.pending[tab] = collections.OrderedDict()
+            self.turns.append(tab)
+            tab.queued_at = time.monotonic()
+            tab.drained.clear()
+        if key in queue:
+            self.coalesced += 1
+        queue[key] = message  # a replaced value keeps its place in the tab's order
+        if self._scheduled is None:
+            self._scheduled = asyncio.get_running_loop().call_soon(self._pass)
+
+    def waiting(self, tab: Tab) -> bool:
+        return tab in self.pending
+
+    def drop(self, tab: Tab) -> None:
+        """A tab that closed: its waiting edits are forgotten."""
+        if self.pending.pop(tab, None) is not None:
+            self.turns = collections.deque(t for t in self.turns if t is not tab)
+        tab.drained.set()
+
+    def _pass(self) -> None:
+        """Dispatch edits in turns (one per tab with edits waiting, then again) while the share has CPU left; the
+        costs of what they cause come in as it runs, so a pass stops at the first edit that finds it in debt."""
+        self._scheduled = None
+        loop = asyncio.get_running_loop()
+        while self.turns:
+            if self.share.tokens() <= 0.0:
+                self.passes_waited += 1
+                now = time.monotonic()
+                for tab in list(self.turns):
+                    if now - tab.queued_at >= WAIT_NOTICE_S:
+                        why = "the class's changes share a part of the server, and it is busy: yours take effect in a moment"
+                        tab.tell("waiting", why)
+                break
+            tab = self.turns.popleft()
+            queue = self.pending[tab]
+            _key, message = queue.popitem(last=False)
+            if queue:
+                self.turns.append(tab)
+            else:
+                del self.pending[tab]
+                tab.drained.set()
+            self.dispatched += 1
+            tab.run(message)
+        if self.turns:
+            self._scheduled = loop.call_later(max(PASS_EVERY_S, self.share.wait()), self._pass)
 
 
 _servers: dict[viser.ViserServer, Options] = {}
 _lock = threading.Lock()
 _sender: contextvars.ContextVar[int | None] = contextvars.ContextVar("vpp_guard_sender", default=None)
 """The client id of the tab whose message is being dispatched (viser's tasks copy it to the callbacks they submit)."""
+_meter: contextvars.ContextVar[Callable[[float], None] | None] = contextvars.ContextVar("vpp_guard_meter", default=None)
+"""Where the CPU of the tasks made while a message is dispatched goes (:func:`metered`; None: nowhere)."""
+
+
+class _Metered(Coroutine[Any, Any, Any]):
+    """A coroutine whose every step (each ``send``/``throw``) has its CPU time passed to ``charge``: what it does, not
+    what other tasks do while it waits."""
+
+    def __init__(self, coro: Coroutine[Any, Any, Any], charge: Callable[[float], None]) -> None:
+        self._coro, self._charge = coro, charge
+
+    def send(self, value: Any) -> Any:
+        t0 = time.thread_time()
+        try:
+            return self._coro.send(value)
+        finally:
+            self._charge(time.thread_time() - t0)
+
+    def throw(self, *exc: Any) -> Any:
+        t0 = time.thread_time()
+        try:
+            return self._coro.throw(*exc)
+        finally:
+            self._charge(time.thread_time() - t0)
+
+    def close(self) -> None:
+        self._coro.close()
+
+    def __await__(self) -> Generator[Any, None, Any]:
+        return self._coro.__await__()
+
+
+def metered(coro: Coroutine[Any, Any, Any], charge: Callable[[float], None]) -> Coroutine[Any, Any, Any]:
+    """``coro``, its CPU time charged step by step."""
+    return _Metered(coro, charge)
+
+
+def _task_factory(loop: asyncio.AbstractEventLoop, coro: Any, **kwargs: Any) -> asyncio.Task[Any]:
+    """The loop's tasks: one made while a tab's message is dispatched (viser's handling of it) is metered."""
+    charge = _meter.get()
+    return asyncio.Task(coro if charge is None else metered(coro, charge), loop=loop, **kwargs)
+
+
+def _meter_tasks(loop: asyncio.AbstractEventLoop) -> None:
+    """Install the metering task factory on ``loop`` (once; a loop with a factory of its own keeps it)."""
+    if loop.get_task_factory() is None:
+        loop.set_task_factory(_task_factory)
 
 
 def guard(server: viser.ViserServer, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None) -> None:
@@ -133,6 +266,14 @@ def options_of(server: viser.ViserServer) -> Options | None:
 def unguard(server: viser.ViserServer) -> None:
     with _lock:
         _servers.pop(server, None)
+
+
+def pooled(thread: threading.Thread) -> bool:
+    """A thread of a pool (concurrent.futures names them PREFIX_N: viser's callback threads, the ticker's rebuilder,
+    the check thread) or the charges' poller: it lives on and runs everybody's work, so it is never tracked for the
+    callback that happened to run when it started."""
+    name = thread.name
+    return name == "vpp-charges" or name.rpartition("_")[2].isdigit()
 
 
 def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Callable[[], Any]:
@@ -158,7 +299,7 @@ def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Ca
                     opts.account(sender, time.thread_time() - t0)
                     account = functools.partial(opts.account, sender)
                     for thread in set(threading.enumerate()) - before:  # started by this callback (or, rarely, beside it)
-                        if not getattr(thread, costs.SELF_CHARGED, False):  # a replay's thread charges itself
+                        if not getattr(thread, costs.SELF_CHARGED, False) and not pooled(thread):  # a replay's charges itself
                             THREADS.track(thread, account)
             except Exception:  # a charge must never break a callback
                 pass
@@ -181,6 +322,31 @@ class Tab:
         self.timers: dict[str, asyncio.TimerHandle] = {}
         self.logged, self.log_t, self.notify_t = 0, 0.0, 0.0
         self.refused = 0
+        self.accepted = False  # the message being taken was accepted (its loop work is edit work), not refused
+        self.drained = asyncio.Event()  # set while none of this tab's edits waits in the worker's queue
+        self.drained.set()
+        self.queued_at = 0.0  # monotonic time its waiting edits were first queued
+
+    def run(self, message: Any) -> None:
+        """Dispatch ``message`` to viser now; what the loop spends on it, there and in the tasks viser makes for it
+        (:func:`metered`), is charged to this tab."""
+        account = functools.partial(self.options.account, self.client_id)
+        t0 = time.thread_time()
+        token, sender = _meter.set(account), _sender.set(self.client_id)  # a queued edit runs in the queue's context
+        try:
+            self.dispatch(message)
+        finally:
+            _sender.reset(sender)
+            _meter.reset(token)
+            account(time.thread_time() - t0)
+
+    def send(self, key: str, message: Any) -> None:
+        """An accepted message: a camera move is dispatched now, an edit is queued for the worker's edit share."""
+        self.accepted = True
+        if isinstance(message, vp.ViewerCameraMessage):
+            self.run(message)
+        else:
+            self.options.edits.put(self, key, message)
 
     # ------------------------------------------------------------------ refusals
     def refuse(self, why: str, notify: bool = False, title: str = "value refused") -> None:
@@ -226,6 +392,7 @@ class Tab:
 
     def take(self, message: Any) -> None:
         """Dispatch, coalesce, or refuse one decoded message."""
+        self.accepted = False
         if not isinstance(message, ALLOWED):
             return self.refuse(f"a {type(message).__name__} (the app takes none)")
         shape = malformed(message)
@@ -260,7 +427,7 @@ class Tab:
             return self._coalesce(f"gui:{message.uuid}", message)
         if isinstance(message, COALESCED):
             return self._coalesce(f"{type(message).__name__}:{getattr(message, 'uuid', '')}", message)
-        self.dispatch(message)
+        self.send(f"{type(message).__name__}:{getattr(message, 'uuid', '')}", message)
 
     def _undo(self, handle: Any) -> None:
         """The tab's box back to the widget's value (a refused edit shows what was typed until the server says otherwise)."""
@@ -271,20 +438,22 @@ class Tab:
                 pass
 
     def _click(self, message: Any, every: float = CLICK_EVERY_S) -> None:
+        self.accepted = True
         now = time.monotonic()
         key = f"click:{message.uuid}:{message.updates['value']}"  # each button of a group is a button
         if now - self.last.get(key, -math.inf) < every:
             self.refused += 1  # a click too soon after the last: dropped (a person cannot click this fast)
             return
         self.last[key] = now
-        self.dispatch(message)
+        self.send(key, message)
 
     def _coalesce(self, key: str, message: Any, every: float = COALESCE_S) -> None:
+        self.accepted = True
         now = time.monotonic()
         wait = self.last.get(key, -math.inf) + every - now
         if wait <= 0.0 and key not in self.pending:
             self.last[key] = now
-            self.dispatch(message)
+            self.send(key, message)
             return
         self.pending[key] = message
         if key not in self.timers:
@@ -293,11 +462,12 @@ class Tab:
     def _costly(self, key: str, message: Any) -> None:
         """One costly change per COSTLY_EVERY_S from this tab, over all costly widgets: the others wait in order (the
         latest value of each widget, one click of each button)."""
+        self.accepted = True
         now = time.monotonic()
         wait = self.last.get("costly", -math.inf) + COSTLY_EVERY_S - now
         if wait <= 0.0 and not self.costly:
             self.last["costly"] = now
-            self.dispatch(message)
+            self.send(key, message)
             return
         self.costly[key] = message
         if "costly" not in self.timers:
@@ -310,7 +480,7 @@ class Tab:
         key = next(iter(self.costly))
         message = self.costly.pop(key)
         self.last["costly"] = time.monotonic()
-        self.dispatch(message)
+        self.send(key, message)
         if self.costly:
             self.timers["costly"] = asyncio.get_running_loop().call_later(COSTLY_EVERY_S, self._flush_costly)
 
@@ -319,9 +489,10 @@ class Tab:
         message = self.pending.pop(key, None)
         if message is not None:
             self.last[key] = time.monotonic()
-            self.dispatch(message)
+            self.send(key, message)
 
     def close(self) -> None:
+        self.options.edits.drop(self)
         self.options.addresses.pop(self.client_id, None)
         for timer in self.timers.values():
             timer.cancel()
@@ -345,6 +516,7 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
     if owner is None:  # a viser server the app did not register: viser's own loop
         return await vp.viser_message_consumer(websocket, handle_message, message_class)
     websocket.protocol.max_message_size = MAX_MESSAGE_BYTES
+    _meter_tasks(asyncio.get_running_loop())
     tab = Tab(owner[0], owner[1], handle_message, owner[2])
     _sender.set(owner[1])  # this task's context: the tasks viser makes for each message copy it
     try:
@@ -371,7 +543,10 @@ async def _guarded_consumer(websocket: Any, handle_message: Callable[[Any], None
                     tab.tell("waiting", why)
                     await asyncio.sleep(owed)
             tab.take(message)
-            tab.options.account(tab.client_id, time.thread_time() - t0)  # the loop's own work for it: decoding, checks, dispatch
+            # the loop's own work for it (decoding, checks, dispatch): a refused message's is its address's alone
+            tab.options.account(tab.client_id, time.thread_time() - t0, edit=tab.accepted)
+            if not tab.drained.is_set() and tab.options.edits.share.tokens() <= 0.0:
+                await tab.drained.wait()  # the class's edits wait for the worker's share: this tab is not read meanwhile
     finally:
         tab.close()
 

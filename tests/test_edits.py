@@ -1,0 +1,193 @@
+"""Issue 33 §1/§2: the tabs' edits share one bounded part of a worker (app.serve.guard.Edits, app.serve.budget).
+
+The mechanisms, not timings: the latest value per widget is what a waiting queue dispatches, tabs take turns,
+nothing is dispatched while the worker's edit share is in debt (and a waiting tab is told), the budgets scale with
+what the worker gets, and what viser's tasks do for a message is metered step by step. Every wait is on an event.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from typing import Any
+
+import pytest
+
+from app.serve import budget, guard
+from app.serve.budget import Budgets, EditShare, WorkerShare
+
+
+class FakeTab:
+    """What the edit queue needs of a tab: ``run`` (dispatch now), ``tell``, ``drained``, ``queued_at``."""
+
+    def __init__(self, name: str, log: list[tuple[str, Any]], cost: float = 0.0, share: EditShare | None = None) -> None:
+        self.name, self.log, self.cost, self.share = name, log, cost, share
+        self.drained = asyncio.Event()
+        self.drained.set()
+        self.queued_at = 0.0
+        self.told: list[str] = []
+
+    def run(self, message: Any) -> None:
+        self.log.append((self.name, message))
+        if self.share is not None:
+            self.share.charge(self.cost)
+
+    def tell(self, title: str, body: str) -> None:
+        self.told.append(title)
+
+
+def share(rate: float = 1.0, burst_s: float = 0.5) -> EditShare:
+    return EditShare(share=1.0, gets=lambda: rate, burst_s=burst_s)
+
+
+async def _until(cond: Any, what: str, timeout: float = 20.0) -> None:
+    end = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out waiting for {what}")
+        await asyncio.sleep(0.001)
+
+
+def test_a_waiting_queue_dispatches_the_latest_value_of_each_widget_once() -> None:
+    """While the share is in debt, a drag's values replace each other in the queue: once it is paid, one edit per
+    widget is dispatched, the latest, in the order the widgets were first edited."""
+    log: list[tuple[str, Any]] = []
+
+    async def main() -> None:
+        s = share(rate=1.0)
+        edits = guard.Edits(s)
+        s.charge(s.tokens() + 0.05)  # 50 ms of debt
+        tab = FakeTab("a", log)
+        for v in range(10):
+            edits.put(tab, "k", ("k", v))  # type: ignore[arg-type]
+            edits.put(tab, "ks", ("ks", v))  # type: ignore[arg-type]
+        assert not tab.drained.is_set()
+        await asyncio.sleep(0)
+        assert log == []  # in debt: nothing dispatched
+        await asyncio.wait_for(tab.drained.wait(), 20)
+        assert log == [("a", ("k", 9)), ("a", ("ks", 9))]
+        assert edits.coalesced == 18 and edits.dispatched == 2
+
+    asyncio.run(main())
+
+
+def test_tabs_take_turns_for_the_workers_edit_share() -> None:
+    """One edit of each waiting tab at a time: a tab with six widgets to send does not go before a tab with one."""
+    log: list[tuple[str, Any]] = []
+
+    async def main() -> None:
+        s = share(rate=1.0)
+        edits = guard.Edits(s)
+        s.charge(s.tokens() + 0.02)
+        a, b = FakeTab("a", log), FakeTab("b", log)
+        for w in range(6):
+            edits.put(a, f"w{w}", w)  # type: ignore[arg-type]
+        edits.put(b, "w0", 0)  # type: ignore[arg-type]
+        await asyncio.wait_for(asyncio.gather(a.drained.wait(), b.drained.wait()), 20)
+        assert [name for name, _ in log][:3] == ["a", "b", "a"]
+        assert len(log) == 7
+
+    asyncio.run(main())
+
+
+def test_edits_stop_when_their_cost_puts_the_share_in_debt_and_a_waiting_tab_is_told(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each dispatched edit's cost is charged to the share; a pass stops at the first edit that finds it in debt, so
+    the edits never take more than the share (plus one edit's cost), and a tab whose edit waits is told so."""
+    monkeypatch.setattr(guard, "WAIT_NOTICE_S", 0.0)
+    log: list[tuple[str, Any]] = []
+
+    async def main() -> None:
+        s = share(rate=0.01, burst_s=1.0)  # 10 ms of CPU a second, 10 ms at once
+        edits = guard.Edits(s)
+        tabs = [FakeTab(f"t{i}", log, cost=0.004, share=s) for i in range(5)]
+        for tab in tabs:
+            for w in range(3):
+                edits.put(tab, f"w{w}", w)  # type: ignore[arg-type]
+        await _until(lambda: edits.passes_waited >= 1, "a pass that finds the share in debt")
+        first = len(log)
+        assert first <= 3  # 10 ms of tokens, 4 ms an edit: the third finds it in debt
+        assert {name for name, _ in log} <= {"t0", "t1", "t2"}  # in turn
+        assert any("waiting" in t.told for t in tabs)
+        assert s.charged == pytest.approx(0.004 * first)
+
+    asyncio.run(main())
+
+
+def test_the_edit_share_and_the_address_budgets_scale_with_what_the_worker_gets() -> None:
+    gets = [1.0]
+    s = EditShare(share=0.25, gets=lambda: gets[0])
+    b = Budgets(scale=lambda: gets[0])
+    assert s.rate() == pytest.approx(0.25) and b.rate == pytest.approx(budget.CPU_RATE) and b.burst == pytest.approx(budget.CPU_BURST)
+    gets[0] = 0.4
+    assert (
+        s.rate() == pytest.approx(0.1)
+        and b.rate == pytest.approx(0.4 * budget.CPU_RATE)
+        and b.burst == pytest.approx(0.4 * budget.CPU_BURST)
+    )
+    assert Budgets(rate=1.0, burst=1.0).rate == 1.0  # no scale: as given
+
+
+def test_the_worker_share_is_its_threads_time_on_a_cpu_over_that_plus_their_wait_for_one() -> None:
+    """WorkerShare from the kernel's schedstat figures (here given): 1 on a quiet machine, about a half when the
+    threads waited for a CPU as long as they ran; floored; an idle interval changes nothing."""
+    seen = iter([(0.0, 0.0), (0.5, 0.5), (1.0, 1.0), (1.0, 1.0), (1.0, 1.0), (1.0 + 1e-3, 1.0 + 1.0)])
+    w = WorkerShare(every=0.0, read=lambda: next(seen))
+    assert w() == pytest.approx(0.75)  # 1 smoothed with a sample of 0.5
+    assert w() == pytest.approx(0.625)
+    assert w() == pytest.approx(0.625)  # idle: no new figure
+    w()
+    assert w() == budget.SHARE_FLOOR or w.value >= budget.SHARE_FLOOR
+
+
+def test_what_viser_does_for_a_message_is_metered_step_by_step() -> None:
+    """guard.metered: a coroutine's own CPU is charged, not what another task does while it waits."""
+    charged: list[float] = []
+
+    def burn(seconds: float) -> None:
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < seconds:
+            pass
+
+    async def handler(gate: asyncio.Event) -> None:
+        burn(0.01)
+        await gate.wait()
+        burn(0.01)
+
+    async def other(gate: asyncio.Event) -> None:
+        burn(0.2)
+        gate.set()
+
+    async def main() -> None:
+        gate = asyncio.Event()
+        task = asyncio.get_running_loop().create_task(guard.metered(handler(gate), charged.append))
+        await asyncio.sleep(0)
+        await other(gate)
+        await task
+
+    asyncio.run(main())
+    assert 0.02 <= sum(charged) < 0.1
+
+
+def test_tasks_made_while_a_tab_message_is_dispatched_are_charged_to_it() -> None:
+    """The loop's task factory (installed by the guard) meters a task made while a tab's message is dispatched."""
+    charged: list[float] = []
+
+    async def handler() -> None:
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < 0.01:
+            pass
+
+    async def main() -> None:
+        loop = asyncio.get_running_loop()
+        guard._meter_tasks(loop)
+        token = guard._meter.set(charged.append)
+        try:
+            task = loop.create_task(handler())
+        finally:
+            guard._meter.reset(token)
+        await task
+        plain = loop.create_task(handler())
+        await plain
+
+    asyncio.run(main())
+    assert 0.01 <= sum(charged) < 0.05  # the first task only
