@@ -191,3 +191,46 @@ def test_tasks_made_while_a_tab_message_is_dispatched_are_charged_to_it() -> Non
 
     asyncio.run(main())
     assert 0.01 <= sum(charged) < 0.05  # the first task only
+
+
+# ----------------------------------------------------------------------------- §2: off the worker's interpreter
+def test_offloaded_work_runs_in_a_child_at_a_lower_priority_and_its_payer_is_charged_outside() -> None:
+    """app.live.offload.call: once a child is ready, the work runs there (another pid, niced), an exception comes
+    back as itself, and the child's CPU goes to the payer's ``outside`` charge, not to its interpreter's ``charge``."""
+    import os
+
+    from app.live import costs, offload
+    from app.scripted import wait_for
+
+    offload.start()
+    wait_for(lambda: offload._ready > 0, 180, "a child to be ready")
+    here = os.getpriority(os.PRIO_PROCESS, 0)
+    assert offload.call(os.getpid) != os.getpid()
+    assert offload.call(os.getpriority, os.PRIO_PROCESS, 0) == min(here + offload.NICE, 19)
+    with pytest.raises(ValueError, match="invalid literal"):
+        offload.call(int, "not a number")
+    inside: list[float] = []
+    outside: list[float] = []
+    payer = costs.Payer("10.0.0.9", inside.append, outside.append)
+    spent = costs.charged(payer, lambda: offload.call(sum, range(3_000_000)))
+    assert sum(outside) > 0.0 and sum(inside) < sum(outside)  # the child's CPU, not this thread's
+    assert spent >= sum(outside)  # what an export's cost window counts
+
+
+def test_checks_and_csvs_are_made_in_a_child_once_it_is_ready() -> None:
+    """The readout's stability check and a CSV go through app.live.offload (the figures and the text are the same)."""
+    from app.live import checks, offload
+    from app.live.session import Session
+    from app.scripted import wait_for
+
+    offload.start()
+    wait_for(lambda: offload._ready > 0, 180, "a child to be ready")
+    s = Session()
+    s.advance(0.2)
+    s.set_playing(False)
+    before = offload.calls
+    text = s.csv()
+    key = checks.key_of("vpp", "paper", s.gains, s.performance, 1000.0)
+    assert checks.check(key) == checks.check_here(key)
+    assert offload.calls == before + 2
+    assert text == s.lane.ring.csv(s.lane.label, None)

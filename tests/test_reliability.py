@@ -572,7 +572,7 @@ def test_the_ticker_never_checks_stability_it_reads_the_pools_result(monkeypatch
         text = str(view.readouts.readout.content)
         assert theory.CHECKING not in text and "spectral radius" in text
         here = threading.current_thread().name
-        assert calls and here not in calls, calls  # every zoh_stability ran in the pool's thread
+        assert here not in calls, calls  # no zoh_stability ran here: in the pool's thread, or its child (app.live.offload)
     finally:
         server.stop()
 
@@ -599,10 +599,11 @@ def test_a_csv_is_built_outside_the_lock_once_per_recording_state(monkeypatch: p
 
     monkeypatch.setattr(record.Ring, "csv", spy)
     first = s.csv()
-    assert s.csv() is first and built == [True]  # paused: the same recording, served again
+    assert s.csv() is first and s._csv.built == 1  # paused: the same recording, served again
     s.set_playing(True)
     s.advance(0.1)
-    assert s.csv() != first and built == [True, True]
+    assert s.csv() != first and s._csv.built == 2
+    assert all(built)  # made here (before app.live.offload's children are ready): outside the lock; else in a child
 
 
 def test_a_callbacks_threads_are_charged_to_its_address() -> None:

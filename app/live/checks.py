@@ -1,7 +1,8 @@
 """The readout's sampled-data figures, checked in a bounded pool, never on the ticker nor under a session's lock.
 
 vpp.sampling.zoh_stability costs ~10 ms for a new (law, gains, funnel, rate): its margins are bisected over the
-task's poses. A session's :class:`StabilityChecks` answers the readout at once (:meth:`StabilityChecks.get`:
+task's poses (in a child process: app.live.offload, so not in this interpreter). A session's
+:class:`StabilityChecks` answers the readout at once (:meth:`StabilityChecks.get`:
 the figures if they are known, else None, which the readout shows as "checking…") and asks the process's one
 check thread (POOL, one worker: at most one check runs at a time, whoever asks) for what it does not know,
 the latest values only: values asked while an earlier ask of the same session waits replace it. The CPU time
@@ -17,7 +18,7 @@ import threading
 import time
 from typing import NamedTuple
 
-from app.live import costs
+from app.live import costs, offload
 from vpp.controllers import VPPGains
 from vpp.laws import law
 from vpp.performance import Performance
@@ -52,7 +53,13 @@ def key_of(controller: str, robot_name: str, gains: VPPGains, performance: Perfo
 
 
 def check(key: Key) -> Stability:
-    """vpp.sampling.zoh_stability of ``key``'s loop (over the task's poses; vpp remembers it)."""
+    """vpp.sampling.zoh_stability of ``key``'s loop, computed outside this interpreter (app.live.offload: a child at
+    a lower priority, which remembers its figures as vpp does); its CPU time is charged to the asker's payer there."""
+    return offload.call(check_here, key)
+
+
+def check_here(key: Key) -> Stability:
+    """vpp.sampling.zoh_stability of ``key``'s loop (over the task's poses; vpp remembers it), in this process."""
     return zoh_stability(key.controller, fresh_robot(key.robot_name), key.gains, key.performance, key.rate)
 
 

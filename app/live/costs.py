@@ -21,6 +21,8 @@ class Payer:
 
     key: str
     charge: Callable[[float], None]
+    outside: Callable[[float], None] | None = None
+    """Charges CPU seconds spent for it outside this interpreter (app.live.offload); None: ``charge`` does."""
 
 
 _current = threading.local()
@@ -53,9 +55,22 @@ def self_charged(thread: threading.Thread) -> threading.Thread:
     return thread
 
 
+def outside(seconds: float) -> None:
+    """``seconds`` of CPU spent outside this interpreter for the running work (app.live.offload): charged to its
+    payer (its ``outside`` charge), and counted by the :func:`charged` around it."""
+    _current.outside = getattr(_current, "outside", 0.0) + seconds
+    p = payer()
+    if p is not None:
+        try:
+            (p.outside or p.charge)(seconds)
+        except Exception:  # a charge must never break the work
+            pass
+
+
 def charged(p: Payer | None, work: Callable[[], object]) -> float:
-    """Run ``work`` in this thread, charge its CPU time (this thread's clock) to ``p``, and return that time [s]."""
-    t0 = time.thread_time()
+    """Run ``work`` in this thread, charge its CPU time (this thread's clock) to ``p``, and return that time plus what
+    it spent outside this interpreter (:func:`outside`, charged there) [s]."""
+    t0, away = time.thread_time(), getattr(_current, "outside", 0.0)
     try:
         with paying(p):
             work()
@@ -66,4 +81,4 @@ def charged(p: Payer | None, work: Callable[[], object]) -> float:
                 p.charge(used)
             except Exception:  # a charge must never break the work
                 pass
-    return used
+    return used + getattr(_current, "outside", 0.0) - away

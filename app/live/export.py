@@ -3,13 +3,15 @@
 Both are read under the session's lock (the rings copied) and made outside it, so the ticker never waits on
 an export; :func:`state` names the recording's state (the task, the lane, the newest recorded instant, the
 comparison's), and a CSV is made once per state (a paused run's CSV is served again; a playing run's state
-changes every tick, so each export is the state at its click).
+changes every tick, so each export is the state at its click). The CSV's text is made outside this interpreter
+(app.live.offload), as a replay's is.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from app.live import offload
 from app.live.lane import ring_copy
 from app.live.snapshot import PATH_POINTS, Live
 from vpp.laws import law
@@ -57,6 +59,11 @@ def recording_and_state(s: Live) -> tuple[Recording, State]:
         return recording(s), state(s)
 
 
+def _csv(ring: Any, label: str, other: Any) -> bytes:
+    """The CSV text of a copied ring (in a child process: app.live.offload)."""
+    return bytes(ring.csv(label, other))
+
+
 class CsvCache:
     """A session's CSV, made once per recording state (the rings copied under the lock, the text made outside)."""
 
@@ -74,7 +81,7 @@ class CsvCache:
                 return last[1]
             ring, label = ring_copy(lane.ring), lane.label
             other = None if twin is None else (twin.label, ring_copy(twin.ring))
-        text = ring.csv(label, other)
+        text = offload.call(_csv, ring, label, other)  # outside this interpreter (app.live.offload)
         self.built += 1
         with s.lock:
             self._last = (now, text)

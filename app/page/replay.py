@@ -18,7 +18,7 @@ import weakref
 from collections.abc import Callable
 from typing import Any
 
-from app.live import costs
+from app.live import costs, offload
 from app.live.export import State
 from app.live.session import Session
 from viewer.replay import replay_html
@@ -154,7 +154,7 @@ def save_in_background(
         stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
         html = REPLAYS.get(session, state)
         if html is None:
-            html = replay_html(recorded).encode("utf-8")
+            html = offload.call(replay_html, recorded).encode("utf-8")  # outside this interpreter (app.live.offload)
             REPLAYS.put(session, state, html)
         send(replay_filename(recorded, stamp), html)
 

@@ -169,28 +169,38 @@ class Edits:
         """Dispatch edits in turns (one per tab with edits waiting, then again) while the share has CPU left; the
         costs of what they cause come in as it runs, so a pass stops at the first edit that finds it in debt."""
         self._scheduled = None
-        loop = asyncio.get_running_loop()
-        while self.turns:
-            if self.share.tokens() <= 0.0:
-                self.passes_waited += 1
-                now = time.monotonic()
-                for tab in list(self.turns):
-                    if now - tab.queued_at >= WAIT_NOTICE_S:
-                        why = "the class's changes share a part of the server, and it is busy: yours take effect in a moment"
-                        tab.tell("waiting", why)
-                break
-            tab = self.turns.popleft()
-            queue = self.pending[tab]
-            _key, message = queue.popitem(last=False)
-            if queue:
-                self.turns.append(tab)
-            else:
-                del self.pending[tab]
-                tab.drained.set()
-            self.dispatched += 1
-            tab.run(message)
-        if self.turns:
-            self._scheduled = loop.call_later(max(PASS_EVERY_S, self.share.wait()), self._pass)
+        try:
+            while self.turns:
+                if self.share.tokens() <= 0.0:
+                    self.passes_waited += 1
+                    self._notice()
+                    break
+                tab = self.turns.popleft()
+                queue = self.pending[tab]
+                _key, message = queue.popitem(last=False)
+                if queue:
+                    self.turns.append(tab)
+                else:
+                    del self.pending[tab]
+                    tab.drained.set()
+                self.dispatched += 1
+                try:
+                    tab.run(message)
+                except Exception as exc:  # one tab's edit must never stop the others'
+                    log.warning("tab %s: an edit failed to dispatch: %s: %s", getattr(tab, "client_id", "?"), type(exc).__name__, exc)
+        finally:
+            if self.turns and self._scheduled is None:
+                self._scheduled = asyncio.get_running_loop().call_later(max(PASS_EVERY_S, self.share.wait()), self._pass)
+
+    def _notice(self) -> None:
+        """Tell each tab whose edits have waited WAIT_NOTICE_S (at most once a NOTIFY_EVERY_S: Tab.tell)."""
+        now = time.monotonic()
+        for tab in list(self.turns):
+            if now - tab.queued_at >= WAIT_NOTICE_S:
+                try:
+                    tab.tell("waiting", "the class's changes share a part of the server, and it is busy: yours take effect in a moment")
+                except Exception:  # a tab that closed meanwhile
+                    pass
 
 
 _servers: dict[viser.ViserServer, Options] = {}
@@ -288,7 +298,9 @@ def _charged(fn: Callable[[], Any], options: Callable[[], Options | None]) -> Ca
         before = set(threading.enumerate())
         opts0 = options()
         addr = None if opts0 is None else opts0.addresses.get(sender, f"tab {sender}")
-        payer = None if opts0 is None or addr is None else costs.Payer(addr, functools.partial(opts0.account, sender))
+        payer = None
+        if opts0 is not None and addr is not None:
+            payer = costs.Payer(addr, functools.partial(opts0.account, sender), functools.partial(opts0.outside, sender))
         try:
             with costs.paying(payer):  # work it hands to another thread (a check, a replay) is paid by this tab's address
                 return fn()

@@ -46,6 +46,7 @@ from typing import TypeVar
 
 import viser
 
+from app.live import offload
 from app.live.lane import fresh_robot
 from app.live.session import CATCH_UP_S, Session
 from app.page.shared import SharedPanels
@@ -125,6 +126,7 @@ class App:
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
         vp.loop_safe_message_events()  # the ticker pushes messages from its own thread (see viewer.viser_private)
+        offload.start()  # the child processes of the checks and exports (app.live.offload), importing beside the start
         warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
         # every other robot a tab may switch to, beside the first tabs: its first use must not stall its neighbours' frames
         threading.Thread(target=_warm_every_robot, name="vpp-warm", daemon=True).start()
