@@ -27,11 +27,22 @@ measuring their own frames/s and sim/real in alternating attack-off / attack-on 
   replay:  four tabs click Save replay once a second;
   reload:  four loops of connect -> first frame -> close, from one address;
   lessons: GETs of /lessons/4/ ... /9/ in turn, one a second, from one address.
+Attacks of issue 33 (``--attacks``; the same alternating windows, the honest tabs' frames/s in each attack window
+against the window just before it, a table at the end; the attacking tabs run in a process of their own, so the
+honest tabs' loop measures the server, not its own load):
+  class8, class30: 8 (30) addresses 127.0.1.x, one tab each, every tab dragging the six gain and funnel sliders
+           at 20 values a second each (the teacher says "now move k");
+  hog:     a busy core (a process spinning at the user's priority) during the attack windows;
+  class8+hog, class30+hog: both at once (the teacher's laptop also projects);
+  replayload: 4 addresses clicking Save replay once a second and Download CSV every 2 s, beside class8;
+  camera:  --shared with a teacher (one worker): 8 watchers (127.0.4.x) moving their camera at 30 Hz; the honest
+           tab is the teacher's, its frames/s and sim/real measured as above.
 Run from another checkout (``cd OLD && PYTHONPATH=OLD python /path/to/benchmarks/flood.py --attacks ...``) for the
 figures before a change (the scripted tabs are imported from that checkout's app/scripted.py: one older than that
 module needs a copy of it).
 
 Usage: python benchmarks/flood.py [--floods obstacle,push,...] [--count 10000] [--seconds 10] [--attacks ping,...] [--json]
+       python benchmarks/flood.py --attacks class8,class30,class8+hog,class30+hog,replayload,camera --seconds 10
 """
 
 from __future__ import annotations
@@ -39,6 +50,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import math
 import statistics
 import sys
 import time
@@ -119,7 +131,13 @@ async def flood(url: str, pid: int, kind: str, n: int, seconds: float) -> dict[s
 
 ATTACKS = ("ping", "toggle", "tabs20", "halfheads")
 WINDOWED = ("drag", "sliders", "csv", "replay", "reload", "lessons")
+CLASS = ("class8", "class30", "hog", "class8+hog", "class30+hog", "replayload", "camera")
 SLIDERS = {"k [m/s]": (0.1, 1.5), "ks [1/s]": (1.0, 20.0), "Kv [N s/m]": (10.0, 80.0), "ρ∞ [mm]": (1.0, 8.0), "ρ0 [mm]": (20.0, 60.0)}
+SIX = {**SLIDERS, "l [1/s]": (2.0, 60.0)}
+"""The six gain and funnel sliders a class drags (label: the range the values are drawn from)."""
+KEEP = 0.8
+"""Issue 33's target: an attack window keeps this share of the honest tabs' frame rate of the window before it."""
+KEEP_RTF = 0.97
 
 
 def _label(tab: ScriptedTab, name: str) -> str | None:
@@ -218,6 +236,196 @@ def windowed(kind: str, seconds: float) -> dict[str, Any]:
         proc.terminate()
         proc.wait(timeout=30)
     return out
+
+
+async def _class_tab(kind: str, url: str, source: str, stop: asyncio.Event, on: asyncio.Event, ready: list[bool]) -> None:
+    """One attacking tab of issue 33 (in the attacker process): ``drag`` the six sliders at 20 Hz, ``export`` (Save
+    replay each second, Download CSV every 2 s) or ``camera`` (30 Hz), while ``on`` is set. Its frames are read and
+    dropped once it knows its widgets (decoding them would load this process, not the server)."""
+    import random
+
+    tab, done = ScriptedTab(url, source=source), asyncio.Event()
+    task = asyncio.create_task(tab.run(done))
+    t0 = time.monotonic()
+    while ("Spring obstacle" not in tab.uuid or not tab.sim) and tab.closed is None and not stop.is_set():
+        if time.monotonic() - t0 > 300:
+            break
+        await asyncio.sleep(0.05)
+    tab.take = lambda raw, now: None  # type: ignore[method-assign]
+    ready.append(tab.closed is None)
+    cam = CAMERA.as_serializable_dict()
+    i = 0
+    while not stop.is_set() and tab.closed is None:
+        await on.wait()
+        if kind == "drag":
+            raws = [update(u, value=lo + random.random() * (hi - lo)) for name, (lo, hi) in SIX.items() if (u := _label(tab, name))]
+            every = 1 / 20
+        elif kind == "export":
+            raws = [click(tab.uuid["Save replay"])] + ([click(tab.uuid["Download CSV"])] if i % 2 else [])
+            every = 1.0
+        else:
+            raws = [encode({**cam, "position": (1.5 + 0.3 * math.sin(i / 10), -1.1, 1.1 + 0.2 * math.cos(i / 10))})]
+            every = 1 / 30
+        try:
+            for raw in raws:
+                await tab.ws.send(raw)
+        except Exception:
+            break
+        i += 1
+        await asyncio.sleep(every)
+    done.set()
+    await task
+
+
+def attacker_main(kinds: list[str], url: str, sources: list[str]) -> int:
+    """The attacker process: its tabs, switched on and off by the lines "on", "off", "stop" on stdin; it prints
+    "ready N" once N tabs know their widgets."""
+    import threading
+
+    async def run() -> None:
+        loop = asyncio.get_running_loop()
+        stop, on, ready = asyncio.Event(), asyncio.Event(), []
+        tasks = [asyncio.create_task(_class_tab(k, url, src, stop, on, ready)) for k, src in zip(kinds, sources, strict=True)]
+
+        def control() -> None:
+            for line in sys.stdin:
+                word = line.strip()
+                loop.call_soon_threadsafe({"on": on.set, "off": on.clear}.get(word, stop.set))
+                if word not in ("on", "off"):
+                    break
+            loop.call_soon_threadsafe(stop.set)
+            loop.call_soon_threadsafe(on.set)
+
+        threading.Thread(target=control, daemon=True).start()
+        t0 = time.monotonic()
+        while len(ready) < len(tasks) and not stop.is_set() and time.monotonic() - t0 < 300:
+            await asyncio.sleep(0.1)
+        print(f"ready {sum(ready)}", flush=True)
+        await stop.wait()
+        on.set()
+        await asyncio.gather(*tasks, return_exceptions=True)
+
+    asyncio.run(run())
+    return 0
+
+
+def class_attack(kind: str, seconds: float) -> dict[str, Any]:
+    """Issue 33's attack ``kind`` (see the docstring): alternating off/on windows, twice; the honest tabs' frames/s and
+    sim/real per window, and each attack window against the one before it."""
+    import subprocess
+
+    from app.serve.workers import TEACHER_HEADER, launch_worker, ready
+
+    shared = kind == "camera"
+    n = 30 if "class30" in kind else 8
+    kinds = ["camera"] * 8 if shared else ["drag"] * n + (["export"] * 4 if kind == "replayload" else [])
+    if kind == "hog":
+        kinds = []
+    sources = (
+        [f"127.0.4.{i + 1}" for i in range(8)]
+        if shared
+        else [f"127.0.1.{i + 1}" for i in range(n)] + [f"127.0.2.{i + 1}" for i in range(4)]
+    )
+    key = "flood-teacher"
+    if shared:
+        proc: Any = launch_worker("paper", 30.0, shared=True, teacher_key=key)
+        port = ready(proc).port
+        honest = [ScriptedTab(f"ws://127.0.0.1:{port}/", {TEACHER_HEADER: key})]
+    else:
+        port = free_port()
+        proc = start_app(port, ["--workers", "2", "--max-tabs", "100", "--tabs-per-client", "0"])
+        honest = [ScriptedTab(f"ws://127.0.0.1:{port}/", source=f"127.0.0.{50 + i}") for i in range(2)]
+    url = f"ws://127.0.0.1:{port}/"
+    out: dict[str, Any] = {"attack": kind, "attackers": len(kinds), "windows": []}
+    attacker = None
+    hog: subprocess.Popen[bytes] | None = None
+    try:
+        if kinds:
+            cmd = [sys.executable, __file__, "--attacker", ",".join(kinds), "--url", url, "--sources", ",".join(sources[: len(kinds)])]
+            attacker = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+        async def run() -> None:
+            stop = asyncio.Event()
+            tasks = [asyncio.create_task(t.run(stop)) for t in honest]
+            t_start = time.monotonic()
+            while any(len(t.sim) < 2 for t in honest):
+                if time.monotonic() - t_start > 300:
+                    raise RuntimeError(f"the honest tabs saw no run in 300 s: {[t.closed for t in honest]}")
+                await asyncio.sleep(0.05)
+            print(f"{kind}: honest tabs live after {time.monotonic() - t_start:.0f} s", file=sys.stderr, flush=True)
+            if attacker is not None:
+                assert attacker.stdout is not None
+                out["attackers_ready"] = (await asyncio.get_running_loop().run_in_executor(None, attacker.stdout.readline)).strip()
+                print(f"{kind}: attackers {out['attackers_ready']} after {time.monotonic() - t_start:.0f} s", file=sys.stderr, flush=True)
+            await asyncio.sleep(3.0)
+            nonlocal hog
+            for w in range(4):
+                on = w % 2 == 1
+                if attacker is not None:
+                    assert attacker.stdin is not None
+                    attacker.stdin.write("on\n" if on else "off\n")
+                    attacker.stdin.flush()
+                if "hog" in kind and on:
+                    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+                t0 = time.monotonic()
+                await asyncio.sleep(seconds)
+                t1 = time.monotonic()
+                if hog is not None:
+                    hog.kill()
+                    hog.wait()
+                    hog = None
+                fps = [round(len([f for f in t.frames if t0 <= f <= t1]) / (t1 - t0), 1) for t in honest]
+                rtf = [round(t.rate(t0, t1), 3) for t in honest]
+                out["windows"].append({"attack": on, "honest_fps": fps, "honest_sim_real": rtf})
+            stop.set()
+            await asyncio.gather(*tasks, return_exceptions=True)
+
+        asyncio.run(run())
+    finally:
+        if hog is not None:
+            hog.kill()
+        if attacker is not None:
+            try:
+                assert attacker.stdin is not None
+                attacker.stdin.write("stop\n")
+                attacker.stdin.close()
+                attacker.wait(timeout=60)
+            except Exception:
+                attacker.kill()
+        if shared:
+            assert proc.stdin is not None
+            proc.stdin.close()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        else:
+            proc.terminate()
+            proc.wait(timeout=30)
+    ws = out["windows"]
+    keep = [
+        min(on / off if off > 0 else float("nan") for on, off in zip(ws[i]["honest_fps"], ws[i - 1]["honest_fps"], strict=True))
+        for i in (1, 3)
+    ]
+    rtfs = [min(ws[i]["honest_sim_real"]) for i in (1, 3)]
+    out["kept_fps"] = [round(k, 3) for k in keep]
+    out["sim_real"] = rtfs
+    out["holds"] = all(k >= KEEP for k in keep) and all(r >= KEEP_RTF for r in rtfs)
+    return out
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    """The closing table: per attack window, the honest tabs' frames/s before -> during, the share kept, sim/real."""
+    head = f"{'attack':12s} {'window':>6s} {'fps before':>11s} {'fps during':>11s} {'kept':>6s} {'sim/real':>9s}"
+    lines = [f"{head}  holds (>= {KEEP:.0%}, >= {KEEP_RTF})"]
+    for r in rows:
+        ws = r["windows"]
+        for j, i in enumerate((1, 3)):
+            before, during = min(ws[i - 1]["honest_fps"]), min(ws[i]["honest_fps"])
+            ok = r["kept_fps"][j] >= KEEP and r["sim_real"][j] >= KEEP_RTF
+            row = f"{r['attack']:12s} {j + 1:>6d} {before:>11.1f} {during:>11.1f} {r['kept_fps'][j]:>6.2f} {r['sim_real'][j]:>9.3f}"
+            lines.append(f"{row}  {'yes' if ok else 'NO'}")
+    return "\n".join(lines)
 
 
 def rss_mb(pid: int) -> float:
@@ -385,11 +593,23 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=10_000, help="messages per flood (the issue's attack: 10,000 clicks)")
     ap.add_argument("--seconds", type=float, default=10.0, help="measurement window from the flood's start [s]")
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--attacks", default="", help=f"attacks instead of the floods: {','.join(ATTACKS + WINDOWED)}")
+    ap.add_argument("--attacks", default="", help=f"attacks instead of the floods: {','.join(ATTACKS + WINDOWED + CLASS)}")
+    ap.add_argument("--attacker", help=argparse.SUPPRESS)  # internal: the attacker process of the issue 33 attacks
+    ap.add_argument("--url", help=argparse.SUPPRESS)
+    ap.add_argument("--sources", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.attacker:
+        return attacker_main(args.attacker.split(","), args.url, args.sources.split(","))
     if args.attacks:
+        rows = []
         for kind in args.attacks.split(","):
+            if kind in CLASS:
+                rows.append(class_attack(kind, args.seconds))
+                print(json.dumps(rows[-1]), flush=True)
+                continue
             print(json.dumps(windowed(kind, args.seconds) if kind in WINDOWED else attack(kind, args.seconds)), flush=True)
+        if rows:
+            print(table(rows), flush=True)
         return 0
     port = free_port()
     proc = start_app(port, ["--workers", "1", "--max-tabs", "100"])

@@ -234,3 +234,35 @@ def test_checks_and_csvs_are_made_in_a_child_once_it_is_ready() -> None:
     assert checks.check(key) == checks.check_here(key)
     assert offload.calls == before + 2
     assert text == s.lane.ring.csv(s.lane.label, None)
+
+
+# ----------------------------------------------------------------------------- the waste cut, in a running app
+@pytest.mark.slow
+def test_a_tabs_camera_moves_are_coalesced_and_its_own_widgets_are_not_echoed() -> None:
+    """A burst of camera moves reaches viser as the first and the latest (at most one per CAMERA_EVERY_S); a value a
+    tab sends for its own widget is applied without viser's echo to the "other tabs" of that tab's GUI."""
+    from app.page.panel import SPEED
+    from app.scripted import CAMERA, TabThread, encode, free_port, update, wait_for
+    from app.serve.server import App
+    from viewer import viser_private as vp
+
+    app = App(port=free_port()).start()
+    try:
+        assert app.server is not None
+        options = guard.options_of(app.server)
+        assert options is not None
+        with TabThread(f"ws://127.0.0.1:{app.server.get_port()}").start() as tab:
+            tab.wait_for(lambda t: SPEED in t.uuid and len(t.sim) >= 1, 60, "the panel")
+            before, t0 = options.cameras, time.monotonic()
+            cam = CAMERA.as_serializable_dict()
+            last = (1.5, -1.1, 1.3)
+            tab.send(*[encode({**cam, "position": (1.5, -1.1, 1.1 + 0.001 * i)}) for i in range(40)], encode({**cam, "position": last}))
+            client = next(iter(app.server.get_clients().values()))
+            wait_for(lambda: tuple(round(float(v), 6) for v in client.camera.position) == last, 20, "the latest camera")
+            assert options.cameras - before <= 2 + (time.monotonic() - t0) / guard.CAMERA_EVERY_S
+            tab.send(update(tab.tab.uuid[SPEED], value=0.5))
+            wait_for(lambda: next(iter(app.sessions.values())).speed == 0.5, 20, "the edit")
+            handle = vp.gui_input_handle(client.gui, tab.tab.uuid[SPEED])
+            assert vp.widget_state(handle).sync_cb is None
+    finally:
+        app.stop()

@@ -264,6 +264,12 @@ def loop_safe_message_events() -> None:
     cls._vpp_loop_safe = True  # type: ignore[attr-defined]
 
 
+def drop_echo(handle: Any) -> None:
+    """A widget of one tab's own GUI: viser echoes each value that tab sends to "the other tabs" of its GUI (there are
+    none: a message queued into the tab's buffer and a wake-up of the loop, for nothing); the echo is dropped."""
+    handle._impl.sync_cb = None
+
+
 def resend_value(handle: Any) -> None:
     """Send a widget's current value to its GUI's tab(s) again, without running its callbacks (a refused edit undone)."""
     impl = handle._impl

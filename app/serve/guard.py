@@ -16,8 +16,9 @@ lets through only what the tab's own widgets can send:
   type: a finite number in the widget's bounds, one of a dropdown's options,
   a short string, a tuple of the right length, ``True`` for a click (one
   of the options for a button group);
-- updates of one widget (and camera and gizmo moves) are coalesced: at most
-  one per COALESCE_S is dispatched, the latest value always arrives;
+- updates of one widget (and gizmo moves) are coalesced: at most one per COALESCE_S is dispatched, the latest
+  value always arrives; camera moves at most one per CAMERA_EVERY_S (the camera is the tab's own: the server reads
+  only its shape), checked when dispatched;
 - a button is clicked at most once per CLICK_EVERY_S; more clicks are dropped;
 - the costly widgets (marked ``Role.COSTLY`` where they are made, app.page.roles:
   a new robot, a comparison, a scenario, a replay, a new task) take at most one change per COSTLY_EVERY_S from a tab,
@@ -92,6 +93,9 @@ PASS_EVERY_S = 0.01
 ALLOWED = vp.CLIENT_MESSAGES
 """Message types a tab of the app may send (the app asks for no renders, uploads or local storage)."""
 COALESCED = (vp.ViewerCameraMessage, vp.TransformControlsUpdateMessage)
+CAMERA_EVERY_S = 0.5
+"""Shortest interval between two dispatched camera moves of one tab [s]: a tab's camera is its own (the browser moves
+it), the server reads only its shape (a phone's portrait); a watcher's 30 Hz orbit costs the shared run a decode."""
 
 log = logging.getLogger("vpp-app")
 
@@ -112,6 +116,7 @@ class Options:
         self.budgets = Budgets(scale=WORKER_SHARE)
         self.addresses: dict[int, str] = {}
         self.edits = Edits(EditShare())
+        self.cameras = 0  # camera moves dispatched (a figure for tests and benchmarks)
 
     def account(self, client_id: int, seconds: float, edit: bool = True) -> None:
         """``seconds`` of this worker's interpreter a tab caused: to its session's fair share (``charge``), to its
@@ -335,6 +340,7 @@ class Tab:
         self.logged, self.log_t, self.notify_t = 0, 0.0, 0.0
         self.refused = 0
         self.accepted = False  # the message being taken was accepted (its loop work is edit work), not refused
+        self.echoless: set[str] = set()  # uuids of this tab's own widgets whose echo is dropped (vp.drop_echo)
         self.drained = asyncio.Event()  # set while none of this tab's edits waits in the worker's queue
         self.drained.set()
         self.queued_at = 0.0  # monotonic time its waiting edits were first queued
@@ -356,6 +362,10 @@ class Tab:
         """An accepted message: a camera move is dispatched now, an edit is queued for the worker's edit share."""
         self.accepted = True
         if isinstance(message, vp.ViewerCameraMessage):
+            shape = malformed(message)
+            if shape is not None:
+                return self.refuse(f"a malformed message ({shape[:120]})")
+            self.options.cameras += 1
             self.run(message)
         else:
             self.options.edits.put(self, key, message)
@@ -392,11 +402,13 @@ class Tab:
         if not isinstance(uuid, str):
             return None
         client = vp.connected_client(self.server, self.client_id)
-        for gui in (client.gui if client is not None else None, self.server.gui):
-            handle = None if gui is None else vp.gui_input_handle(gui, uuid)
-            if handle is not None:
-                return handle
-        return None
+        handle = None if client is None else vp.gui_input_handle(client.gui, uuid)
+        if handle is not None:
+            if uuid not in self.echoless:  # the tab's own widget: nobody to echo its values to
+                self.echoless.add(uuid)
+                vp.drop_echo(handle)
+            return handle
+        return vp.gui_input_handle(self.server.gui, uuid)
 
     def read_only(self) -> bool:
         ro = self.options.read_only
@@ -405,6 +417,8 @@ class Tab:
     def take(self, message: Any) -> None:
         """Dispatch, coalesce, or refuse one decoded message."""
         self.accepted = False
+        if isinstance(message, vp.ViewerCameraMessage):  # the tab's own view: its shape checked when it is dispatched
+            return self._coalesce("camera", message, every=CAMERA_EVERY_S)
         if not isinstance(message, ALLOWED):
             return self.refuse(f"a {type(message).__name__} (the app takes none)")
         shape = malformed(message)
