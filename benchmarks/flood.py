@@ -309,6 +309,26 @@ def attacker_main(kinds: list[str], url: str, sources: list[str]) -> int:
     return 0
 
 
+def _start_slowly(port: int, extra: list[str], timeout: float = 300.0) -> Any:
+    """``python -m app`` listening on ``port``, waiting up to ``timeout`` s (a busy machine starts slowly)."""
+    import socket
+    import subprocess
+
+    cmd = [sys.executable, "-m", "app", "--port", str(port), *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                return proc
+        except OSError:
+            if proc.poll() is not None:
+                raise RuntimeError(f"the app exited with {proc.returncode}") from None
+            time.sleep(0.2)
+    proc.kill()
+    raise RuntimeError(f"the app did not listen within {timeout:g} s")
+
+
 def class_attack(kind: str, seconds: float) -> dict[str, Any]:
     """Issue 33's attack ``kind`` (see the docstring): alternating off/on windows, twice; the honest tabs' frames/s and
     sim/real per window, and each attack window against the one before it."""
@@ -333,7 +353,7 @@ def class_attack(kind: str, seconds: float) -> dict[str, Any]:
         honest = [ScriptedTab(f"ws://127.0.0.1:{port}/", {TEACHER_HEADER: key})]
     else:
         port = free_port()
-        proc = start_app(port, ["--workers", "2", "--max-tabs", "100", "--tabs-per-client", "0"])
+        proc = _start_slowly(port, ["--workers", "2", "--max-tabs", "100", "--tabs-per-client", "0"])
         honest = [ScriptedTab(f"ws://127.0.0.1:{port}/", source=f"127.0.0.{50 + i}") for i in range(2)]
     url = f"ws://127.0.0.1:{port}/"
     out: dict[str, Any] = {"attack": kind, "attackers": len(kinds), "windows": []}
