@@ -20,7 +20,10 @@ own session expensive (a robot rebuilt on every frame) slows itself and its
 frames, not its neighbours. A session the ticker reached late (another
 session's tick took long) catches up, up to app.live.session.CATCH_UP_S. What a tab may
 send, and how fast, is app.serve.guard's; the CPU time of the callbacks a tab's
-messages run (a robot rebuilt, a scenario started) is charged to its session's cost too.
+messages run (a robot rebuilt, a scenario started) is charged to its session's cost too. Everything the tabs'
+edits cause together is bounded apart from the ticker: the guard dispatches them within the worker's edit share
+(app.serve.budget.EditShare, a fraction of what this process gets), so a class dragging sliders delays its edits,
+never the ticks; the stability checks and the exports they ask for run in child processes (app.live.offload).
 
 Shared with a teacher (``teacher_key``, under the front's ``--shared``): one
 Session and one scene for every tab, and a panel per tab: the tab whose
