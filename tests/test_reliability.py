@@ -161,7 +161,7 @@ def test_another_tabs_widget_cannot_be_driven(app: App) -> None:
         wait_for(lambda: sb.speed == 0.7, WAIT_S, "B's own value")
         assert sa.speed == 1.0
         a.send(update(a.tab.uuid[SPEED], value=0.3))
-        wait_for(lambda: sa.speed == 0.3, WAIT_S, "A's value")
+        wait_for(lambda: sa.speed == 0.3, WAIT_S, "A's own edit (edits share a part of the worker: it may wait its turn)")
         assert sb.speed == 0.7  # tabs are isolated
 
 
@@ -219,7 +219,7 @@ def test_message_types_a_page_never_sends_are_dropped(app: App) -> None:
     with opened_tab(app) as (tab, s):
         tab.send(encode({"type": "ShareUrlRequest"}), encode({"type": "GuiCloseModalMessage", "uuid": "x"}))
         tab.send(update(tab.tab.uuid[SPEED], value=0.5))
-        wait_for(lambda: s.speed == 0.5, WAIT_S, "the value after them")
+        wait_for(lambda: s.speed == 0.5, WAIT_S, "the edit (edits share a part of the worker: it may wait its turn)")
         assert tab.tab.closed is None
 
 
@@ -573,7 +573,7 @@ def test_the_ticker_never_checks_stability_it_reads_the_pools_result(monkeypatch
         text = str(view.readouts.readout.content)
         assert theory.CHECKING not in text and "spectral radius" in text
         here = threading.current_thread().name
-        assert calls and here not in calls, calls  # every zoh_stability ran in the pool's thread
+        assert here not in calls, calls  # no zoh_stability ran here: in the pool's thread, or its child (app.live.offload)
     finally:
         server.stop()
 
@@ -600,10 +600,11 @@ def test_a_csv_is_built_outside_the_lock_once_per_recording_state(monkeypatch: p
 
     monkeypatch.setattr(record.Ring, "csv", spy)
     first = s.csv()
-    assert s.csv() is first and built == [True]  # paused: the same recording, served again
+    assert s.csv() is first and s._csv.built == 1  # paused: the same recording, served again
     s.set_playing(True)
     s.advance(0.1)
-    assert s.csv() != first and built == [True, True]
+    assert s.csv() != first and s._csv.built == 2
+    assert all(built)  # made here (before app.live.offload's children are ready): outside the lock; else in a child
 
 
 def test_a_callbacks_threads_are_charged_to_its_address() -> None:
@@ -814,7 +815,7 @@ def test_an_address_in_debt_waits_and_its_neighbour_does_not(app: App) -> None:
         for tab in (a, b):
             tab.wait_for(panel_received, WAIT_S, "the panel")
         wait_for(lambda: len(app.sessions) >= 2, WAIT_S, "two sessions")
-        options.budgets.charge("127.0.0.1", 0.25 * 4 + 2.0)  # 4 s of debt at CPU_RATE
+        options.budgets.charge("127.0.0.1", options.budgets.rate * 4 + options.budgets.burst)  # 4 s of debt at its rate
         by_addr = {addr: cid for cid, addr in options.addresses.items()}
         sa, sb = app.sessions[by_addr["127.0.0.1"]], app.sessions[by_addr["127.0.0.3"]]
         a.send(update(uuid_of(a, "speed"), value=0.5))

@@ -3,7 +3,8 @@
 Both are read under the session's lock (the rings copied) and made outside it, so the ticker never waits on
 an export; app.live.session.Session.recording_state names the recording's state (the task, the lane, the newest
 recorded instant, the comparison's), and a CSV is made once per state (a paused run's CSV is served again; a playing run's state
-changes every tick, so each export is the state at its click).
+changes every tick, so each export is the state at its click). The CSV's text is made outside this interpreter
+(app.live.offload), as a replay's is.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
+from app.live import offload
 from app.live.record import Ring
 from vpp.columns import RHO
 from vpp.controllers import VPPGains
@@ -31,6 +33,11 @@ def subtitle(controller: str, gains: VPPGains, perf: Performance) -> str:
     return f"k {gains.k:g} m/s, ks {gains.ks:g} 1/s, Kv {gains.kv:g} N s/m, " + funnel
 
 
+def _csv(ring: Ring, label: str, other: tuple[str, Ring] | None) -> bytes:
+    """The CSV text of a copied ring (in a child process: app.live.offload)."""
+    return bytes(ring.csv(label, other))
+
+
 class CsvCache:
     """A session's CSV, made once per recording state (the rings copied under the lock, the text made outside)."""
 
@@ -47,7 +54,7 @@ class CsvCache:
             if last is not None and last[0] == now:
                 return last[1]
             ring, label, other = rings()
-        text = ring.csv(label, other)
+        text = offload.call(_csv, ring, label, other)  # outside this interpreter (app.live.offload)
         self.built += 1
         with lock:
             self._last = (now, text)

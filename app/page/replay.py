@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import viser
 
-from app.live import costs
+from app.live import costs, offload
 from app.live.export import State
 from app.live.session import Session
 from viewer.replay import replay_html
@@ -157,7 +157,7 @@ def save_in_background(
         stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
         html = REPLAYS.get(session, state)
         if html is None:
-            html = replay_html(recorded).encode("utf-8")
+            html = offload.call(replay_html, recorded).encode("utf-8")  # outside this interpreter (app.live.offload)
             REPLAYS.put(session, state, html)
         send(replay_filename(recorded, stamp), html)
 

@@ -20,7 +20,10 @@ own session expensive (a robot rebuilt on every frame) slows itself and its
 frames, not its neighbours. A session the ticker reached late (another
 session's tick took long) catches up, up to app.live.session.CATCH_UP_S. What a tab may
 send, and how fast, is app.serve.guard's; the CPU time of the callbacks a tab's
-messages run (a robot rebuilt, a scenario started) is charged to its session's cost too.
+messages run (a robot rebuilt, a scenario started) is charged to its session's cost too. Everything the tabs'
+edits cause together is bounded apart from the ticker: the guard dispatches them within the worker's edit share
+(app.serve.budget.EditShare, a fraction of what this process gets), so a class dragging sliders delays its edits,
+never the ticks; the stability checks and the exports they ask for run in child processes (app.live.offload).
 
 Shared with a teacher (``teacher_key``, under the front's ``--shared``): one
 Session and one scene for every tab, and a panel per tab: the tab whose
@@ -46,6 +49,7 @@ from typing import TypeVar
 
 import viser
 
+from app.live import offload
 from app.live.lane import fresh_robot
 from app.live.session import CATCH_UP_S, Session
 from app.page.shared import SharedPanels
@@ -125,6 +129,7 @@ class App:
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> App:
         vp.loop_safe_message_events()  # the ticker pushes messages from its own thread (see app.serve.viser_hooks)
+        offload.start()  # the child processes of the checks and exports (app.live.offload), importing beside the start
         warm_meshes(Session(self.robot).sim.robot.visual_model)  # fail early on a bad robot name; warm the caches
         # every other robot a tab may switch to, beside the first tabs: its first use must not stall its neighbours' frames
         threading.Thread(target=_warm_every_robot, name="vpp-warm", daemon=True).start()

@@ -168,6 +168,16 @@ def wrap_callbacks(server: viser.ViserServer, wrap: Callable[[Job], Job]) -> Non
     executor.wrap = wrap
 
 
+# ---------------------------------------------------------------------- no echo of a tab's own edit
+def drop_echo(handle: InputHandle) -> None:
+    """A widget of one tab's own GUI: viser echoes each value that tab sends to "the other tabs" of its GUI (there are
+    none: a message queued into the tab's buffer and a wake-up of the loop, for nothing); the echo is dropped.
+
+    Upstream: viser could skip the echo when a GUI has one client (a client-scoped GUI never has another), or take a
+    ``sync=False`` option per widget; then this hook goes."""
+    handle._impl.sync_cb = None
+
+
 # ---------------------------------------------------------------------- re-sending a widget's value
 def resend_value(handle: InputHandle) -> None:
     """Send a widget's current value to its GUI's tab(s) again, without running its callbacks (a refused edit undone)."""
