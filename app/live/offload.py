@@ -41,7 +41,7 @@ class _Child:
         cmd = [sys.executable, "-m", "app.live.offload"]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, close_fds=True)
 
-    def ask(self, fn: Callable[..., Any], args: tuple[Any, ...]) -> tuple[bool, Any, float]:
+    def ask(self, fn: Callable[..., Any], args: tuple[object, ...]) -> tuple[bool, Any, float]:
         """(ok, result or exception, CPU seconds the child spent); OSError/EOFError if the child is gone."""
         assert self.proc.stdin is not None and self.proc.stdout is not None
         _write(self.proc.stdin, pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
@@ -108,7 +108,7 @@ def _free() -> _Child | None:
             continue
 
 
-def call(fn: Callable[..., T], *args: Any) -> T:
+def call(fn: Callable[..., T], *args: object) -> T:
     """``fn(*args)`` (a module-level function and picklable arguments) in a child process; this thread waits for it
     (for a free child, if every one is busy). Its CPU time is charged to the running work's payer
     (app.live.costs.payer) as outside work. Until a child is ready (the first seconds of a process), here."""
@@ -176,7 +176,7 @@ def serve() -> None:
         t0 = time.process_time()
         try:
             fn, args = pickle.loads(job)
-            out: tuple[bool, Any] = (True, fn(*args))
+            out: tuple[bool, object] = (True, fn(*args))
         except Exception as exc:  # the job's own failure, or one that does not unpickle here
             out = (False, exc)
         used = time.process_time() - t0

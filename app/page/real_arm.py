@@ -18,14 +18,17 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
 from viser import uplot
 
 from app.live.session import Session, Snapshot
+from vpp.controllers import VPPGains
 from vpp.effects import Effects
 from vpp.errors import VppError
+from vpp.performance import Performance
 from vpp.robot import fresh_robot
 from vpp.sampling import Stability, zoh_stability
 
@@ -49,7 +52,9 @@ SETTERS: dict[str, Callable[[Session, float], Effects]] = {
 }
 """Effects field -> how its widget's value reaches the session (typed keywords: app.live.session.Session.set_effects)."""
 
-Key = tuple[Any, ...]
+Key = tuple[str, str, VPPGains, Performance, float, int, float]
+"""What the readout's figures depend on: the law, the robot, the gains, the funnel, the control rate [Hz], the delay
+[control periods] and the velocity filter's cut-off [Hz]."""
 
 TORQUE_WINDOW_S = 5.0
 """The torque plot's window [s] (the x plot's)."""
@@ -102,7 +107,13 @@ def readout_text(st: Stability | None, effects_label: str) -> str:
 class RealArmFolder:
     """The folder's widgets on one panel's gui, bound through ``bind`` (the panel's guarded binding)."""
 
-    def __init__(self, gui: Any, session: Session, bind: Callable[[Any, Callable[[Any], Any]], None], quiet: Callable[[], Any]) -> None:
+    def __init__(
+        self,
+        gui: Any,
+        session: Session,
+        bind: Callable[[Any, Callable[[Any], Any]], None],
+        quiet: Callable[[], AbstractContextManager[None]],
+    ) -> None:
         """``bind``: the panel's guarded binding (a refused value is reported and undone); ``quiet``: its context in which
         setting a widget from the server does not act on it."""
         self.session = session
@@ -120,12 +131,12 @@ class RealArmFolder:
             self.torques_limited.visible = False
         self._drawn = 0.0
         self._key: Key | None = None
-        self._shown: Key | None = None
+        self._shown: tuple[Key, str, int | None] | None = None  # what the readout shows: the key, the effects, the result
         self._result: tuple[Key, Stability | None] | None = None
         self._lock = threading.Lock()
 
-    def _setter(self, name: str) -> Callable[[Any], Any]:
-        def apply(value: Any) -> Any:
+    def _setter(self, name: str) -> Callable[[float], Effects]:
+        def apply(value: float) -> Effects:
             return SETTERS[name](self.session, float(value))
 
         return apply

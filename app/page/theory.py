@@ -13,8 +13,9 @@ error dynamics as the d of (1). Three force levels are kept apart and named:
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -71,11 +72,19 @@ def stability(controller: str, robot: Robot, gains: VPPGains, perf: Performance,
 
 CHECKING = "checking…"
 """What the sampled-data line says while its figures are being computed (the live page never computes them on its ticker)."""
-COMPUTE = object()
+
+
+class _Compute(enum.Enum):
+    COMPUTE = "compute"
+
+
+COMPUTE = _Compute.COMPUTE
 """``st`` default of :func:`sampling_line` and :func:`readout_markdown`: compute the figures here (a script, a test)."""
+Figures = Stability | None | Literal[_Compute.COMPUTE]
+"""What :func:`sampling_line` is given: the figures, None while they are checked, or COMPUTE."""
 
 
-def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Robot, st: Any = COMPUTE) -> str:
+def sampling_line(controller: str, gains: VPPGains, perf: Performance, control_hz: float, robot: Robot, st: Figures = COMPUTE) -> str:
     """The control rate and what vpp.sampling.zoh_stability says of the sampled loop there (a warning if unstable).
 
     ``st``: the figures (a Stability) if the caller has them, None while they are being checked (the line says
@@ -102,7 +111,7 @@ def readout_markdown(
     control_hz: float,
     proven: tuple[float, float] | None,
     robot: Robot,
-    st: Any = COMPUTE,
+    st: Figures = COMPUTE,
 ) -> str:
     """The theory readout: the force levels, Theorem 1, Remark 1 and the mode of each axis.
 

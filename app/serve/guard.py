@@ -140,14 +140,14 @@ class Edits:
 
     def __init__(self, share: EditShare) -> None:
         self.share = share
-        self.pending: dict[Tab, collections.OrderedDict[str, Any]] = {}  # tab -> widget key -> its latest edit
+        self.pending: dict[Tab, collections.OrderedDict[str, vp.Message]] = {}  # tab -> widget key -> its latest edit
         self.turns: collections.deque[Tab] = collections.deque()  # tabs with edits waiting, in turn
         self._scheduled: asyncio.Handle | asyncio.TimerHandle | None = None
         self.dispatched = 0  # edits dispatched (figures for tests and benchmarks)
         self.coalesced = 0  # edits replaced by a newer value of the same widget before their turn
         self.passes_waited = 0  # passes stopped by the share's debt
 
-    def put(self, tab: Tab, key: str, message: Any) -> None:
+    def put(self, tab: Tab, key: str, message: vp.Message) -> None:
         """Queue ``message`` (the newest edit of ``key`` from ``tab``: it replaces an older one still waiting)."""
         queue = self.pending.get(tab)
         if queue is None:
@@ -347,7 +347,7 @@ class Tab:
         self.drained.set()
         self.queued_at = 0.0  # monotonic time its waiting edits were first queued
 
-    def run(self, message: Any) -> None:
+    def run(self, message: vp.Message) -> None:
         """Dispatch ``message`` to viser now; what the loop spends on it, there and in the tasks viser makes for it
         (:func:`metered`), is charged to this tab."""
         account = functools.partial(self.options.account, self.client_id)
@@ -360,7 +360,7 @@ class Tab:
             _meter.reset(token)
             account(time.thread_time() - t0)
 
-    def send(self, key: str, message: Any) -> None:
+    def send(self, key: str, message: vp.Message) -> None:
         """An accepted message: a camera move is dispatched now, an edit is queued for the worker's edit share."""
         self.accepted = True
         if isinstance(message, vp.ViewerCameraMessage):
