@@ -1,7 +1,7 @@
 """The front's attacks of issue 33 (a class behind one address, lesson tabs): who gets a place, and who keeps it.
 
 Each attack starts its own ``python -m app`` (and HAProxy for ``class``) on loopback; students are scripted tabs
-(app/scripted.py) connecting from their own loopback addresses (127.0.0.x: one computer each). Printed: one
+(testkit/scripted.py) connecting from their own loopback addresses (127.0.0.x: one computer each). Printed: one
 table row per figure; measured on this machine, with its load (counts are what happened in this run).
 
   class:   through deploy/haproxy.cfg (loopback address, one server line) in front of one instance

@@ -199,9 +199,8 @@ def test_offloaded_work_runs_in_a_child_at_a_lower_priority_and_its_payer_is_cha
     back as itself, and the child's CPU goes to the payer's ``outside`` charge, not to its interpreter's ``charge``."""
     import os
 
-    from app.scripted import wait_for
-
     from app.live import costs, offload
+    from testkit.scripted import wait_for
 
     offload.start()
     wait_for(lambda: offload._ready > 0, 180, "a child to be ready")
@@ -220,10 +219,9 @@ def test_offloaded_work_runs_in_a_child_at_a_lower_priority_and_its_payer_is_cha
 
 def test_checks_and_csvs_are_made_in_a_child_once_it_is_ready() -> None:
     """The readout's stability check and a CSV go through app.live.offload (the figures and the text are the same)."""
-    from app.scripted import wait_for
-
     from app.live import checks, offload
     from app.live.session import Session
+    from testkit.scripted import wait_for
 
     offload.start()
     wait_for(lambda: offload._ready > 0, 180, "a child to be ready")
@@ -243,10 +241,9 @@ def test_checks_and_csvs_are_made_in_a_child_once_it_is_ready() -> None:
 def test_a_tabs_camera_moves_are_coalesced_and_its_own_widgets_are_not_echoed() -> None:
     """A burst of camera moves reaches viser as the first and the latest (at most one per CAMERA_EVERY_S); a value a
     tab sends for its own widget is applied without viser's echo to the "other tabs" of that tab's GUI."""
-    from app.scripted import CAMERA, TabThread, encode, free_port, update, wait_for
-
     from app.page.panel import SPEED
     from app.serve.server import App
+    from testkit.scripted import CAMERA, TabThread, encode, free_port, update, wait_for
     from viewer import viser_private as vp
 
     app = App(port=free_port()).start()
