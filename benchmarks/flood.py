@@ -255,7 +255,7 @@ async def _class_tab(kind: str, url: str, source: str, stop: asyncio.Event, on: 
         if time.monotonic() - t0 > 300:
             break
         await asyncio.sleep(0.05)
-    tab.take = lambda raw, now: None  # type: ignore[method-assign]
+    tab.take = lambda raw, now: None  # a pinned tab: what it receives is dropped unread
     ready.append(tab.closed is None)
     cam = CAMERA.as_serializable_dict()
     i = 0

@@ -239,7 +239,7 @@ def test_clicks_are_limited_per_button_and_values_coalesced(app: App) -> None:
 
 
 @pytest.mark.slow
-def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
+def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App, monkeypatch: pytest.MonkeyPatch) -> None:
     """A tab that closes mid-tick (its disconnect callback runs while the ticker is between two sessions) must not
     stop the ticker: every other tab of the process depends on it. Reproduced deterministically: the first
     session's publish closes the second one's view inside the tick."""
@@ -258,7 +258,7 @@ def test_a_tab_closing_while_the_ticker_runs_does_not_stop_it(app: App) -> None:
                 app._disconnect(types.SimpleNamespace(client_id=key2))  # type: ignore[arg-type]
             publish(fault)
 
-        view1.publish = publish_and_close  # type: ignore[method-assign]
+        monkeypatch.setattr(view1, "publish", publish_and_close)
         wait_for(lambda: closed, what="the mid-tick close")
         t0, ticks0 = s1.t, app.ticks
         wait_for(
@@ -336,7 +336,7 @@ def test_idle_sockets_do_not_block_a_real_tab(app: App) -> None:
 
 
 @pytest.mark.slow
-def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -> None:
+def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App, monkeypatch: pytest.MonkeyPatch) -> None:
     """The connect callback builds the view while the tab may already be gone (its disconnect callback then
     finds nothing to drop): replayed deterministically, the tab closes inside the build. No session is left."""
     before = set(app.sessions)
@@ -352,13 +352,13 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App) -
         add(key, scope, session)
         built.append(key)
 
-    app._add_view = add_after_the_tab_closed  # type: ignore[method-assign]
+    monkeypatch.setattr(app, "_add_view", add_after_the_tab_closed)
     try:
         tab = TabThread(ws_url(app)).start()
         wait_for(lambda: built, WAIT_S, "the connect callback to build the view")
         wait_for(lambda: set(app.sessions) == before, WAIT_S, "no session left: the closed tab's session was kept (and ticked forever)")
     finally:
-        app._add_view = add  # type: ignore[method-assign]
+        monkeypatch.setattr(app, "_add_view", add)
         tab.stop()
 
 
@@ -703,7 +703,7 @@ def test_a_ticks_pushes_wake_the_loop_once_and_every_buffer_is_read() -> None:
         calls.append(args[0])
         return schedule(*args, **kwargs)
 
-    loop.call_soon_threadsafe = counted  # type: ignore[method-assign]
+    loop.call_soon_threadsafe = counted  # this test's own loop, counted
     thread = threading.Thread(target=loop.run_until_complete, args=(waiters(),))
     thread.start()
     assert ready.wait(5)
