@@ -138,7 +138,8 @@ def test_advance_follows_the_wall_clock_times_speed() -> None:
     s = Session()
     run_for(s, 1.0)
     assert s.t == pytest.approx(1.0, abs=1e-3)
-    assert len(s.ring) == 101  # t = 0, 0.01, ..., 1.0
+    t = s.ring.run().t
+    assert len(t) == 100 and t[0] == 0.0 and np.all(np.diff(t) > 0)  # t = 0, 0.01, ..., 0.99, each once (1.0 comes with the next step)
     s.set_speed(0.5)
     run_for(s, 1.0)
     assert s.t == pytest.approx(1.5, abs=1e-3)

@@ -95,6 +95,7 @@ class Lane:
         self.ring = Ring()
         self.carry = 0.0
         self.fault: str | None = None  # why this lane stopped (its law failed), None while it runs
+        self._since: tuple[float, Since] | None = None  # (t0, the largest figures seen since t0): kept once t0 leaves the ring
         self.restart()
 
     @property
@@ -107,6 +108,7 @@ class Lane:
 
     def restart(self) -> None:
         self.fault = None
+        self._since = None
         self.sim.reset()
         self.sim.drain()
         self.ring.clear()
@@ -137,12 +139,18 @@ class Lane:
         self.sim.set_control_rate(rate if rate is not None else self.rate_for(gains, performance))
 
     def since(self, t0: float) -> Since:
-        """Peak |Fc| and largest |e| recorded since t0 (measured)."""
+        """Peak |Fc| and largest |e| recorded since t0 (measured). The ring keeps the last 30 s only: the largest
+        figures seen since t0 are kept, so a disturbance that aged out of the ring still counts (a page asks
+        several times a second)."""
         t = self.sim.t
         w = self.ring.window(t, t - t0, 10**6)
-        f = np.linalg.norm(w.fc, axis=1)
-        e = np.linalg.norm(w.e, axis=1)
-        return Since(self.label, float(f.max(initial=0.0)), float(e.max(initial=0.0)))
+        f = float(np.linalg.norm(w.fc, axis=1).max(initial=0.0))
+        e = float(np.linalg.norm(w.e, axis=1).max(initial=0.0))
+        if self._since is not None and self._since[0] == t0:
+            f, e = max(f, self._since[1].peak_force), max(e, self._since[1].max_error)
+        out = Since(self.label, f, e)
+        self._since = (t0, out)
+        return out
 
     def add(self, d: Disturbance) -> Disturbance:
         """Add a copy of d (a copy of its own per lane) and return it."""
@@ -177,5 +185,7 @@ class Lane:
         recs = self.sim.drain()
         every = max(1, int(round(self.control_hz / RECORD_HZ)))
         first = (-k0) % every
+        last = self.ring.last_t()
         for rec in recs[first::every]:
-            self.ring.push(rec)
+            if last is None or rec.t > last:  # the instant a restart recorded comes again as the first step's record
+                self.ring.push(rec)

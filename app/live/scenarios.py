@@ -62,12 +62,13 @@ AFTER_EXIT_S = 1.0
 def _pulse_caption(name: str) -> str:
     p = paper_pulse(PULSE_N[name])
     watch = (
-        "x stays inside ±1 (nominal mode): the arm is stiff and the error is a fraction of a millimetre"
+        "x stays inside ±1 (nominal mode): the arm is stiff"
         if name == "fig4"
-        else "x_x leaves ±1 and goes to about −3 (contact reaction): the arm yields to the push instead of resisting it, "
+        else "x_x leaves ±1 (contact reaction): the arm yields to the push instead of resisting it, "
         "so it falls behind the target moving along x; once the pulse ends it comes back inside the funnel"
     )
-    return f"{PULSE_N[name]:g} N pulse along x at t = {p.start:g} s for {p.width:g} s. Watch: {watch}."
+    # what the response reaches is a property of this run: the end of the run quotes it (ScenarioRun.measured)
+    return f"{PULSE_N[name]:g} N pulse along x at t = {p.start:g} s for {p.width:g} s. Watch: {watch}. The run's numbers follow at its end."
 
 
 def _obstacle_caption() -> str:
@@ -76,8 +77,8 @@ def _obstacle_caption() -> str:
     o = paper_obstacle(load("paper"))
     return (
         f"spring obstacle {o.stiffness:g} N/m across the motion from t = {o.t_contact:g} s for {o.duration:g} s: "
-        "watch |F| and x: VPP yields once |x| reaches 1 (contact reaction) instead of pushing harder, so the force "
-        "stays near Kv·πk/4 where a stiff law would press on."
+        "watch |F| and x: VPP yields once |x| reaches 1 (contact reaction) instead of pressing on to follow the target "
+        "(Compare with a stiff law shows the difference). The run's numbers follow at its end."
     )
 
 
@@ -103,6 +104,33 @@ def caption(name: str) -> str:
     raise InvalidParameter(f"unknown scenario {name!r}; choose one of {', '.join((*SCENARIOS, 'ramp'))}")
 
 
+def _num(v: float, fmt: str = ".3g") -> str:
+    """A number as the page writes it (a true minus sign)."""
+    return format(v, fmt).replace("-", "−")
+
+
+def measured(name: str, lanes: Sequence[Lane]) -> str:
+    """What the run did, read off each lane's recording (measured, the page's units): for a pulse scenario the
+    extreme x_x and its time, the largest |e| and the peak |Fc|; for the obstacle the peak |Fc| and the largest |x_i|."""
+    parts = []
+    for lane in lanes:
+        w = lane.ring.run()
+        if len(w.t) == 0:
+            continue
+        e = np.linalg.norm(w.e, axis=1)
+        f = np.linalg.norm(w.fc, axis=1)
+        xx = w.x[:, 0]
+        i = int(np.argmax(np.abs(xx)))
+        j = int(np.argmax(np.max(np.abs(w.x), axis=1)))
+        worst = float(np.max(np.abs(w.x[j])))
+        if name in PULSE_N:
+            what = f"x_x reached **{_num(xx[i])}** at t = {w.t[i]:.2f} s; largest |e| {e.max() * 1e3:.2f} mm, peak |Fc| {f.max():.1f} N"
+        else:
+            what = f"peak |Fc| **{f.max():.1f} N** at t = {w.t[int(np.argmax(f))]:.2f} s; largest |x_i| {_num(worst)} at t = {w.t[j]:.2f} s"
+        parts.append(f"{lane.label}: {what}")
+    return "This run (measured): " + "; ".join(parts) if parts else ""
+
+
 class ScenarioRun:
     """One scenario in progress on a stage (driven by the session's stepping)."""
 
@@ -111,6 +139,7 @@ class ScenarioRun:
         self.caption = caption(name)  # refuses an unknown name
         self.outcome: str | None = None  # what the run found (the ramp's threshold)
         self.ended_at: float | None = None  # when the run paused at its end
+        self.went_on = False  # the run was played on after its end
         self.pause_at: float | None = None
         self._next = 0  # the ramp's next pulse
         self._checked = 0.0  # the ramp has looked for contact reaction up to this time
@@ -120,7 +149,9 @@ class ScenarioRun:
     def result(self) -> str | None:
         """What the page shows under the caption: the outcome, and that the scenario ended (and what to do next)."""
         ended = None
-        if self.ended_at is not None:
+        if self.ended_at is not None and self.went_on:
+            ended = f"**Scenario ended** at t = {self.ended_at:.2f} s; the run went on after it (Reset starts again)."
+        elif self.ended_at is not None:
             ended = f"**Scenario ended** at t = {self.ended_at:.2f} s (paused): Play or a push goes on, Reset starts again."
         parts = [p for p in (self.outcome, ended) if p]
         return "  \n".join(parts) if parts else None
@@ -140,12 +171,16 @@ class ScenarioRun:
 
     def after_step(self, stage: Stage) -> None:
         t = stage.t
+        if self.ended_at is not None and t > self.ended_at + 1e-9:
+            self.went_on = True  # played (or stepped) on after its end: the result no longer says "paused"
         if self.name == "ramp" and self.outcome is None:
             self._ramp(stage, t)
         if self.pause_at is not None and t >= self.pause_at - 1e-9:
             stage.end_scenario()
             self.ended_at = t
             self.pause_at = None
+            if self.name != "ramp":
+                self.outcome = measured(self.name, stage.lanes) or None
 
     def faulted(self, stage: Stage, lane: int, t: float) -> ScenarioRun | None:
         """Lane ``lane`` (0: the chosen law) failed at time t (classical PPC leaving its funnel); returns what

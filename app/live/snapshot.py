@@ -24,6 +24,21 @@ from vpp.trajectory import Quintic
 
 PATH_POINTS = 60
 """Points of the desired path a Task carries."""
+PUSH_MIN_N = 0.05
+"""A pulse force below this is no push [N] (viewer.arm.MIN_FORCE)."""
+
+
+def pushes(w: RunResult) -> list[tuple[float, float]]:
+    """The pushes (pulses) of a window: (when it began [s], its peak |F| [N]) of each stretch of rows where a pulse acts.
+
+    A stretch that the window's first row already cuts (the push began before the window) is left out: its start
+    is not in the window, and its peak may not be either."""
+    f = np.linalg.norm(w.force("pulse"), axis=1)
+    on = f >= PUSH_MIN_N
+    if not on.any():
+        return []
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], on, [False]]).astype(int)))
+    return [(float(w.t[a]), float(f[a:b].max())) for a, b in zip(edges[::2], edges[1::2], strict=True) if a > 0 or w.t[0] <= 0.0]
 
 
 class Live(Protocol):
@@ -123,7 +138,9 @@ class Snapshot:
     paused, else the newest (the comparison's at the same instant); window, twin_window, trail: as asked
     (:class:`Wants`), else None; since: per lane, peak |Fc| and largest |e| since the last disturbance
     began (measured; asked with ``text``); span: (oldest, newest) t of the chosen law's recording;
-    twin_fault: why the comparison stopped; twin_stopped_at: when (asked with ``text``).
+    twin_fault: why the comparison stopped; twin_stopped_at: when (asked with ``text``); marks: the pushes of the
+    plot window (:func:`pushes` over every recorded instant of it, not the thinned ``window``: the same push reads
+    the same from frame to frame), with ``window``.
     """
 
     task: Task
@@ -147,6 +164,7 @@ class Snapshot:
     twin_fault: str | None
     twin_stopped_at: float | None
     span: tuple[float, float] | None
+    marks: tuple[tuple[float, float], ...] | None = None
 
     @property
     def label(self) -> str:
@@ -215,4 +233,5 @@ def take(s: Live, task: Task, wants: Wants) -> Snapshot:
         twin_fault=fault,
         twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
         span=s.lane.ring.span(),
+        marks=tuple(pushes(s.lane.ring.window(t, wants.window_s, 10**6))) if window is not None else None,
     )

@@ -320,8 +320,20 @@ class Panel:
         label, lo, hi, step_, hint = FUNNEL_SLIDERS[name]
         per = MM[name]
         s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=round(getattr(f0, name) * per, 6), hint=hint)
-        self._bind(s, lambda v: self.session.set_performance(**{name: float(v) / per}))
+        self._bind(s, lambda v: self._set_funnel(name, float(v) / per))
         setattr(self, f"funnel_{name}", s)
+
+    def _set_funnel(self, name: str, value: float) -> None:
+        """One funnel parameter (vpp's unit: metres for ρ), refused in the page's words and units (ρ in mm) when
+        it would make no funnel: vpp's own message names its fields in metres."""
+        perf = self.session.performance
+        rho_inf = value if name == "rho_inf" else perf.rho_inf
+        rho0 = value if name == "rho0" else perf.rho0
+        if rho_inf >= rho0:
+            raise InvalidParameter(
+                f"ρ∞ = {rho_inf * 1e3:g} mm must be below ρ0 = {rho0 * 1e3:g} mm: the funnel shrinks from ρ0 at t = 0 to ρ∞"
+            )
+        self.session.set_performance(**{name: value})
 
     def _open_lesson(self, client: Any) -> None:
         """Start the chosen lesson's page in the background; show its link when it listens."""
@@ -405,13 +417,20 @@ class Panel:
         """The run buttons and the timeline follow the session's playing state (a scenario pauses by itself);
         ``span``: the recording's (oldest, newest) t, which the timeline scrubs."""
         want = ("Pause" if playing else "Play", "Step", "Reset")
+        paused_now = tuple(self.run.options) != want and not playing
         if tuple(self.run.options) != want:
             self.run.options = want
             self.timeline.disabled = playing or self.read_only
-            if not playing and span is not None:
+        if not playing and span is not None:
+            # while paused the recording still grows (Step, a scenario's last frames): the timeline's range follows it,
+            # and a timeline at its newest end stays there (one that was scrubbed back keeps its instant)
+            top = max(span[1], span[0] + 0.01)
+            if paused_now or (self.timeline.min, self.timeline.max) != (span[0], top):
+                at_end = paused_now or float(self.timeline.value) >= float(self.timeline.max) - 1e-9
                 with self.quiet():
-                    self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
-                    self.timeline.value = span[1]
+                    self.timeline.min, self.timeline.max = span[0], top
+                    if at_end:
+                        self.timeline.value = span[1]
 
     def _run_scenario(self, client: Any) -> None:
         chosen = str(self.scenario.value)

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 from viser import uplot
 
+from app.live.snapshot import PUSH_MIN_N, pushes
 from app.page.theory import X_RANGE, potential_series
 from viewer.viser_private import send_plot_data
 from vpp.invariant_set import InvariantSet
@@ -48,8 +49,6 @@ _LEGEND = uplot.Legend(show=True, live=False)
 _F32 = np.float32
 PUSH_RGB = "#dc0096"
 """The push marks' colour (the pulse arrows' in the scene, viewer.arm.FORCES)."""
-PUSH_MIN_N = 0.05
-"""A pulse force below this is no push [N] (viewer.arm.MIN_FORCE)."""
 
 
 def _line(label: str, stroke: str, twin: bool = False) -> uplot.Series:
@@ -78,16 +77,6 @@ def _push_series(label: str = "push", bar: bool = True) -> uplot.Series:
     if bar:
         s["scale"] = "push"
     return s
-
-
-def pushes(w: RunResult) -> list[tuple[float, float]]:
-    """The pushes (pulses) of a window: (when it began [s], its peak |F| [N]) of each stretch of rows where a pulse acts."""
-    f = np.linalg.norm(w.force("pulse"), axis=1)
-    on = f >= PUSH_MIN_N
-    if not on.any():
-        return []
-    edges = np.flatnonzero(np.diff(np.concatenate([[False], on, [False]]).astype(int)))
-    return [(float(w.t[a]), float(f[a:b].max())) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
 def push_label(found: list[tuple[float, float]]) -> str:
@@ -161,8 +150,11 @@ class Plots:
         )  # fmt: skip
         self.handles = [self.x, self.v, self.e, self.f]
 
-    def update(self, w: RunResult, force_level: float, tw: RunResult | None = None) -> None:
-        """The three time plots from a window of the recording (and the comparison's at the same instants)."""
+    def update(
+        self, w: RunResult, force_level: float, tw: RunResult | None = None, marks: tuple[tuple[float, float], ...] | None = None
+    ) -> None:
+        """The three time plots from a window of the recording (and the comparison's at the same instants); ``marks``:
+        the pushes of the window measured on every recorded instant (Snapshot.marks), else read off ``w`` (thinned)."""
         t = w.t
         rho_mm = w.rho * 1e3
         ones = np.ones_like(t)
@@ -182,7 +174,7 @@ class Plots:
         xs += (bar,)
         es += (bar,)
         fs += (pulse,)
-        label = push_label(pushes(w))
+        label = push_label(list(marks) if marks is not None else pushes(w))
         if label != self._push_label:  # a push entered or left the window
             self._push_label = label
             self.marks.content = label

@@ -23,6 +23,7 @@ from app.live.session import Session, Snapshot, Wants
 from app.page.panel import LessonMenu, Panel, PanelShows, Readouts
 from app.page.plots import POINTS, WINDOW_S
 from app.page.theory import Theory, mode_markdown, proven_level, readout_markdown, response_markdown, theory
+from app.page.words import notice
 from viewer.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
 from vpp.laws import LAWS
 from vpp.robot import Robot
@@ -89,6 +90,7 @@ class View:
         targets = (
             [client] if client is not None else [self.scope] if hasattr(self.scope, "client_id") else self.server.get_clients().values()
         )
+        body = notice(body)  # the page's symbols, never the code's names (app.page.words)
         for c in targets:
             c.add_notification(title, body, auto_close_seconds=8.0, color="red" if "refused" in title or "reset" in title else None)
 
@@ -186,7 +188,7 @@ class View:
                 self._shown_t = snap.t
                 self.frames += 1
             if snap.window is not None:
-                self.readouts.plots.update(snap.window, th.force_limit, snap.twin_window)
+                self.readouts.plots.update(snap.window, th.force_limit, snap.twin_window, snap.marks)
                 if self.own_panel is not None:
                     self.own_panel.phone_plot.update(snap.window)
                 self._plotted_t = snap.t
