@@ -29,6 +29,7 @@ from lessons._text import live_links, render_html, source
 from lessons.exercises import Exercise, verdict
 from viewer.scene import plain_lighting
 from viewer.style import style_html
+from viewer.words import symbols
 
 __all__ = ["CheckFailed", "Claims", "Lines", "Page", "LessonServer", "start_page", "lesson_main", "run_check", "markdown_text"]
 
@@ -51,19 +52,44 @@ def downsample(n: int, max_points: int = MAX_POINTS) -> slice:
     return slice(None, None, max(1, int(np.ceil(n / max_points))))
 
 
+class Readout:
+    """A Markdown handle whose ``content`` is shown with the texts' symbols (viewer.words.symbols); everything
+    else is the handle's."""
+
+    def __init__(self, handle: Any) -> None:
+        object.__setattr__(self, "_handle", handle)
+
+    @property
+    def content(self) -> str:
+        return str(self._handle.content)
+
+    @content.setter
+    def content(self, text: str) -> None:
+        self._handle.content = symbols(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._handle, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name == "content":
+            object.__setattr__(self, name, value)
+        else:
+            setattr(self._handle, name, value)
+
+
 class LivePlot:
     """A uPlot chart in a tab's control panel; ``update(x, *ys)`` replaces its data (downsampled)."""
 
     def __init__(self, gui: Any, title: str, labels: Sequence[str], x_label: str = "t [s]", height: int = 220) -> None:
         series = [uplot.Series(label=x_label)]
         for i, lab in enumerate(labels):
-            series.append(uplot.Series(label=lab, stroke=COLORS[i % len(COLORS)], width=1.5))
+            series.append(uplot.Series(label=symbols(lab), stroke=COLORS[i % len(COLORS)], width=1.5))
         self.n = len(labels)
         empty = tuple(np.zeros(2) for _ in range(self.n + 1))
         self.handle = gui.add_uplot(
             data=empty,
             series=tuple(series),
-            title=title,
+            title=symbols(title),
             scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
             legend=uplot.Legend(show=True),
             aspect=1.6,
@@ -250,15 +276,16 @@ class Page:
 
     @contextmanager
     def folder(self, label: str) -> Iterator[None]:
-        with self.gui.add_folder(label):
+        with self.gui.add_folder(symbols(label)):
             yield
 
     def plot(self, title: str, labels: Sequence[str], x_label: str = "t [s]", height: int = 220) -> LivePlot:
         return LivePlot(self.gui, title, labels, x_label, height)
 
     def readout(self, text: str = "") -> Any:
-        """A Markdown element for computed numbers."""
-        return self.gui.add_markdown(text)
+        """A Markdown element for computed numbers; what is set as its ``content`` is shown with the texts'
+        symbols (viewer.words: "Delta <= pi k/4" reads "Δ ≤ π k/4")."""
+        return Readout(self.gui.add_markdown(symbols(text)))
 
     def recompute(self, fn: Callable[[], None], widgets: Sequence[Any] = (), run_now: bool = True) -> Worker:
         """Run fn now (in the worker, unless not run_now) and again whenever one of the widgets changes."""
@@ -286,14 +313,15 @@ class Page:
         if not exercises:
             return
         with self.folder("Exercises (answers checked here)"):
-            for ex in exercises:
-                self.gui.add_markdown(f"**{ex.key}.** {ex.question}")
+            for i, ex in enumerate(exercises, 1):
+                self.gui.add_markdown(f"**Exercise {i}.** {ex.question}")  # ex.key is the code's name for it
                 box = self.gui.add_text(f"answer{' [' + ex.unit + ']' if ex.unit else ''}", initial_value="")
                 button = self.gui.add_button("Check")
                 shown = self.verdicts[ex.key] = self.gui.add_markdown("")
 
                 def grade(_: object, ex: Exercise = ex, box: Any = box, shown: Any = shown) -> None:
-                    shown.content = ("✓ " if verdict(ex, box.value).startswith("right") else "✗ ") + verdict(ex, box.value)
+                    said = verdict(ex, box.value)
+                    shown.content = ("✓ " if said.startswith("right") else "✗ ") + symbols(said)
 
                 button.on_click(grade)
                 box.on_update(grade)

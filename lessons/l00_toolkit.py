@@ -36,9 +36,9 @@ def scalar_run(x0: float, d: Callable[[float], float], a: float = A, t_end: floa
 
 
 DISTURBANCES: dict[str, Callable[[float], float]] = {
-    "Delta (constant)": lambda t: DELTA,
-    "Delta sin(5 t)": lambda t: DELTA * math.sin(5.0 * t),
-    "Delta sign(sin(3 t))": lambda t: DELTA * math.copysign(1.0, math.sin(3.0 * t)),
+    "Δ (constant)": lambda t: DELTA,
+    "Δ sin(5 t)": lambda t: DELTA * math.sin(5.0 * t),
+    "Δ sign(sin(3 t))": lambda t: DELTA * math.copysign(1.0, math.sin(3.0 * t)),
 }
 
 
@@ -139,7 +139,7 @@ def check() -> list[str]:
     )
     c.value("ultimate", bound, "{:.2f}")
     # ISS: |x(t)| <= |x0| e^{-a t} + sup|d| / a; the bound is met by the constant disturbance at the end
-    t, x = scalar_run(3.0, DISTURBANCES["Delta (constant)"])
+    t, x = scalar_run(3.0, DISTURBANCES["Δ (constant)"])
     iss = 3.0 * np.exp(-A * t) + bound
     c.claim(bool(np.all(np.abs(x) <= iss + 1e-9)), "ISS estimate |x0| e^(-a t) + sup|d|/a holds along the run from x = 3")
     c.value("x_end_const", float(x[-1]), "{:.4f}")
@@ -192,7 +192,7 @@ def figures() -> dict[str, Figure]:
     ax1.set_ylabel("x")
     ax1.set_title("x' = -2x + d, |d| <= 0.5: invariance and ultimate bound", fontsize=8)
     ax1.legend(fontsize=6)
-    t, x = scalar_run(3.0, DISTURBANCES["Delta sin(5 t)"])
+    t, x = scalar_run(3.0, DISTURBANCES["Δ sin(5 t)"])
     ax2.semilogy(t, np.abs(x), lw=1.0, label="|x(t)|, d = Delta sin(5t)")
     ax2.semilogy(t, 3.0 * np.exp(-A * t) + bound, "k--", lw=1.0, label="ISS: |x0| e^(-at) + sup|d|/a")
     ax2.semilogy(t, 3.0 * np.exp(-A * t), ":", color="0.4", lw=1.0, label="|x0| e^(-at) (d = 0)")
@@ -206,9 +206,9 @@ def build(page: Page) -> None:
     gui = page.gui
     with page.folder("x' = -a x + d(t), |d| <= Delta"):
         a_s = gui.add_slider("a [1/s]", min=0.5, max=10.0, step=0.1, initial_value=A)
-        d_s = gui.add_slider("Delta", min=0.0, max=2.0, step=0.05, initial_value=DELTA)
+        d_s = gui.add_slider("Δ", min=0.0, max=2.0, step=0.05, initial_value=DELTA)
         x0_s = gui.add_slider("x(0)", min=-3.0, max=3.0, step=0.1, initial_value=3.0)
-        shape = gui.add_dropdown("d(t)", tuple(DISTURBANCES), initial_value="Delta sin(5 t)")
+        shape = gui.add_dropdown("d(t)", tuple(DISTURBANCES), initial_value="Δ sin(5 t)")
         readout = page.readout()
     p_x = page.plot("x(t) against the ultimate bound Delta/a", ["x", "+Delta/a", "-Delta/a"])
 

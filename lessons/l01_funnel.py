@@ -159,8 +159,8 @@ def build(page: Page) -> None:
     robot = load("paper")
     gui = page.gui
     with page.folder("Funnel rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf"):
-        rho0 = gui.add_slider("rho0 [mm]", min=2.0, max=50.0, step=0.5, initial_value=20.0)
-        rho_inf = gui.add_slider("rho_inf [mm]", min=0.2, max=10.0, step=0.1, initial_value=1.0)
+        rho0 = gui.add_slider("ρ0 [mm]", min=2.0, max=50.0, step=0.5, initial_value=20.0)
+        rho_inf = gui.add_slider("ρ∞ [mm]", min=0.2, max=10.0, step=0.1, initial_value=1.0)
         rate = gui.add_slider("l [1/s]", min=1.0, max=60.0, step=1.0, initial_value=20.0)
     with page.folder("Disturbance: tanh pulse along x at t = 0.95 s"):
         amp = gui.add_slider("FE [N]", min=0.0, max=60.0, step=0.5, initial_value=10.0)

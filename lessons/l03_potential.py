@@ -95,7 +95,7 @@ def build(page: Page) -> None:
     gui = page.gui
     xs = np.linspace(-1.6, 1.6, 641)
     with page.folder("Move the error"):
-        x0 = gui.add_slider("x = e / rho", min=-1.6, max=1.6, step=0.01, initial_value=0.5)
+        x0 = gui.add_slider("x = e / ρ", min=-1.6, max=1.6, step=0.01, initial_value=0.5)
         readout = page.readout()
     p1 = page.plot("T(x), V(x) = T^2 and h(x) = T' T = V'/2", ["T", "V", "h"], x_label="x")
     p1.update(xs, T(xs), V(xs), h(xs))

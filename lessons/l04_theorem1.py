@@ -45,9 +45,9 @@ KS = 5.0
 FUNNEL = Performance()  # rho0 = 20 mm, rho_inf = 1 mm, l = 20 1/s
 
 DISTURBANCES: dict[str, Callable[[float], Callable[[float], float]]] = {
-    "constant +Delta (worst case)": lambda delta: lambda t: delta,
-    "Delta sin(2 pi 3 t)": lambda delta: lambda t: delta * math.sin(6.0 * math.pi * t),
-    "Delta cos(7 t) sin(3 t + 1)": lambda delta: lambda t: delta * math.cos(7.0 * t) * math.sin(3.0 * t + 1.0),
+    "constant +Δ (worst case)": lambda delta: lambda t: delta,
+    "Δ sin(2π·3 t)": lambda delta: lambda t: delta * math.sin(6.0 * math.pi * t),
+    "Δ cos(7 t) sin(3 t + 1)": lambda delta: lambda t: delta * math.cos(7.0 * t) * math.sin(3.0 * t + 1.0),
 }
 
 
@@ -152,7 +152,7 @@ def check() -> list[str]:
     escapes = []
     for k in (0.1, 0.4, 1.0):
         delta = 1.1 * max_disturbance(k)
-        run = simulate_scalar(DISTURBANCES["constant +Delta (worst case)"](delta), 0.0, 2.0, FUNNEL, k=k, ks=KS, n_out=2001)
+        run = simulate_scalar(DISTURBANCES["constant +Δ (worst case)"](delta), 0.0, 2.0, FUNNEL, k=k, ks=KS, n_out=2001)
         escapes.append(crossing(run.t, run.x))
     c.claim(
         all(math.isfinite(t) for t in escapes),
@@ -216,8 +216,8 @@ def build(page: Page) -> None:
     gui = page.gui
     with page.folder("Theorem 1: x' = (-k h(x) + d(t)) / rho(t) - ks x"):
         k_s = gui.add_slider("k", min=0.05, max=1.0, step=0.01, initial_value=0.4)
-        d_s = gui.add_slider("Delta", min=0.0, max=0.8, step=0.005, initial_value=0.2)
-        shape = gui.add_dropdown("d(t)", tuple(DISTURBANCES), initial_value="constant +Delta (worst case)")
+        d_s = gui.add_slider("Δ", min=0.0, max=0.8, step=0.005, initial_value=0.2)
+        shape = gui.add_dropdown("d(t)", tuple(DISTURBANCES), initial_value="constant +Δ (worst case)")
         readout = page.readout()
     p_h = page.plot("k h(x) and the level Delta: the roots are varsigma1, varsigma2", ["k h(x)", "Delta"], x_label="x")
     p_x = page.plot("x(t) from the edge of D0 (or from 0.99 if there is none)", ["x", "+varsigma2", "edge of D"])

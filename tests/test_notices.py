@@ -198,3 +198,11 @@ def test_the_readout_keeps_the_last_disturbance_once_it_left_the_recording() -> 
     assert span is not None and s.last_disturbance_t is not None and span[0] > s.last_disturbance_t + 1.0
     (late,) = s.since_disturbance()
     assert late.peak_force >= early.peak_force > 35.0 and late.max_error >= early.max_error
+
+
+def test_symbols_write_what_the_texts_write() -> None:
+    from viewer.words import symbols
+
+    assert symbols("require ell = arcsin(4 Delta/(pi k))/pi <= 0.1") == "require ℓ = arcsin(4 Δ/(π k))/π ≤ 0.1"
+    assert symbols("edge of D0, +varsigma2, rho_inf, rho0, rho(t), Delta*") == "edge of D0, +ς2, ρ∞, ρ0, ρ(t), Δ*"
+    assert symbols("rho_inf_mm, a.rho, lam_m = 0.195 kg, kv = 30") == "rho_inf_mm, a.rho, λm = 0.195 kg, Kv = 30"

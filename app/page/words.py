@@ -10,23 +10,8 @@ from __future__ import annotations
 
 import re
 
-SYMBOLS = {
-    "rho_inf": "ρ∞",
-    "rho0": "ρ0",
-    "rho": "ρ",
-    "varsigma2": "ς2",
-    "varsigma1": "ς1",
-    "varsigma": "ς",
-    "Delta": "Δ",
-    "delta": "Δ",
-    "kv": "Kv",
-    "lam_m": "λm",
-    "lam_M": "λM",
-    "ell": "ℓ",
-}
-"""Code name -> the symbol the page writes."""
+from viewer.words import symbols
 
-_NAME = re.compile(r"(?<![\w.])(" + "|".join(sorted(map(re.escape, SYMBOLS), key=len, reverse=True)) + r")(?![\w(])")
 _CLASS = re.compile(r"\b([A-Z][a-z]+(?:[A-Z][a-z]+)+)\b")  # FunnelViolation, SingularConfiguration, ...
 
 
@@ -38,7 +23,6 @@ def _words(m: re.Match[str]) -> str:
 def notice(text: str) -> str:
     """``text`` with the code's names as the page's symbols, ``name=value`` as ``name = value`` and exception class
     names as words ("FunnelViolation" -> "funnel violation")."""
-    out = _NAME.sub(lambda m: SYMBOLS[m.group(1)], text)
-    out = re.sub(r"(?<=[^\s=<>!])=(?=[^\s=])", " = ", out)
-    out = out.replace(" >= ", " ≥ ").replace(" <= ", " ≤ ")
+    out = re.sub(r"(?<=[^\s=<>!])=(?=[^\s=])", " = ", text)
+    out = symbols(out)
     return _CLASS.sub(_words, out)

@@ -190,7 +190,7 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             )
             replay = " · 3D replay" if lesson.replays else ""
             rows.append(
-                f'<li><a href="lesson-{n:02d}.html"><b>{html.escape(t.title)}</b></a> <span class=small>({when}{replay})</span>'
+                f'<li><a href="lesson-{n:02d}.html"><b>Lesson {n}: {html.escape(t.title)}</b></a> <span class=small>({when}{replay})</span>'
                 f"<br>{templates.inline(links(t.summary, lesson.path))}{pre}</li>"
             )
         total = sum(lesson.text.minutes or 0 for lesson in lessons.values())
@@ -201,7 +201,7 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             "replays of the runs, recorded from the simulation. Every slider, pushes, the comparison and the lesson pages run in "
             f"{templates.live_app(live_url)}.</aside>"
             f"<h2>The lessons, in order</h2><p class=small>{len(lessons)} lessons, about {total} minutes in all.</p>"
-            f'<ol class="lessons">{"".join(rows)}</ol>'
+            f'<ul class="lessons">{"".join(rows)}</ul>'
             "<h2>Reference</h2><ul>"
             '<li><a href="reproduction.html">Reproduction of the paper\'s Section IV</a>: the claim table, the figures, '
             "replays of Fig. 4, 5 and 7</li>"

@@ -43,14 +43,23 @@ def glossary_terms(markdown: str) -> tuple[str, list[Term]]:
     """The glossary's Markdown with an anchor (``<span id="g-...">``) opening each table row, and its terms."""
     terms: list[Term] = []
     lines = []
+    firsts: set[str] = set()
     for line in markdown.splitlines():
         m = re.match(r"^\|\s*([^|]+?)\s*\|", line)
         if m and not re.fullmatch(r"[\s|:-]+", line) and m.group(1).lower() != "term":
             names = _cell_terms(m.group(1))
-            anchor = "g-" + (slug(names[0]) if names else slug(m.group(1)) or "term")
+            if names and names[0].lower() in firsts:  # "proven force level, invariance" after "proven force level, ...":
+                variant = names[0]  # a variant of that term (its anchor its own): "invariance" qualifies it, no term
+                names = []
+            else:
+                variant = ""
+                firsts.update(n.lower() for n in names[:1])
+            anchor = "g-" + (slug(names[0]) if names else slug(variant or m.group(1)) or "term")
             while any(t.anchor == anchor for t in terms):
                 anchor += "-2"
             terms += [Term(n, anchor) for n in names]
+            # the noun of a term's adjective ("positively invariant" -> "invariance") reaches the same row
+            terms += [Term(w[:-3] + "ance", anchor) for n in names if len(n.split()) > 1 and (w := n.split()[-1]).endswith("ant")]
             if not names:
                 terms.append(Term("", anchor))
             line = f'| <span id="{anchor}"></span>{line[m.start(1) :]}'

@@ -11,6 +11,7 @@ import re
 from lessons._text import STYLE, render_html, render_inline
 from lessons.exercises import Exercise
 from lessons.shown import Replay, Shown
+from viewer.words import symbols
 
 CSS = """
 :root{--fg:#1c1e21;--muted:#5b6270;--line:#d8dde5;--accent:#1f5eea;--bg:#fff;--tint:#f4f7ff}
@@ -35,7 +36,7 @@ td,th{border:1px solid var(--line);padding:3px 7px;vertical-align:top}
 .lesson{font-size:1rem}
 .lesson img{max-width:100%}
 pre{overflow-x:auto;background:#f5f6f8;padding:.5rem}
-ol.lessons li{margin:.5rem 0}
+ul.lessons{list-style:none;padding-left:0}ul.lessons li{margin:.5rem 0}
 .pager{display:flex;justify-content:space-between;margin-top:2.5rem;border-top:1px solid var(--line);padding-top:.8rem}
 math[display=block]{overflow-x:auto;max-width:100%}
 .answer{border:1px solid var(--line);border-left:4px solid #7a5af8;border-radius:4px;padding:.5rem .8rem;margin:1rem 0;background:#faf8ff}
@@ -87,7 +88,7 @@ def answer_box(ex: Exercise) -> str:
     label = "your answer" + (f" in {ex.unit}" if ex.unit else "")
     return (
         f'<div class="answer" id="exercise-{ex.key}" data-answer-box data-key="{ex.key}" data-answer="{ex.value!r}" '
-        f'data-tol="{ex.tol!r}" data-unit="{html.escape(ex.unit)}" data-hint="{html.escape(ex.hint)}">'
+        f'data-tol="{ex.tol!r}" data-unit="{html.escape(ex.unit)}" data-hint="{html.escape(symbols(ex.hint))}">'
         f'<div class="question"><b>Exercise.</b> {render_inline(ex.question)}</div>'
         f'<div class="ask"><input type="text" inputmode="decimal" autocomplete="off" aria-label="{html.escape(label)}">{unit}'
         '<button type="button">Check</button><span class="verdict" role="status" aria-live="polite"></span></div></div>'
