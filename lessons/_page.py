@@ -28,7 +28,7 @@ from lessons._claims import CheckFailed, Claims, Lines
 from lessons._text import live_links, render_html, source
 from lessons.exercises import Exercise, verdict
 from viewer.scene import plain_lighting
-from viewer.style import style_html
+from viewer.style import configure, style_html
 from viewer.words import symbols
 
 __all__ = ["CheckFailed", "Claims", "Lines", "Page", "LessonServer", "start_page", "lesson_main", "run_check", "markdown_text"]
@@ -248,8 +248,8 @@ class Page:
         self.server = TabServer(server, client)
         self.scene = client.scene
         gui = self.gui = client.gui
-        gui.configure_theme(control_width="large", show_share_button=False)
-        gui.set_panel_label(f"Lesson {module.NUMBER}: {module.TITLE}")
+        configure(gui, control_width="large")  # viser's theme (viewer.style.THEME: contrast, no logo image)
+        gui.set_panel_label(title := f"Lesson {module.NUMBER}: {module.TITLE}")
         self.text_panel = gui.add_panel()
         home = f'<p class="home"><a href="{HOME}" target="_top">← vpp: the live demonstrator</a></p>'
         with self.text_panel.add_tab(f"Lesson {module.NUMBER}"):
@@ -262,7 +262,7 @@ class Page:
         self.text_panel.dock_left()
         self.text_panel.set_width(480)
         gui.main_panel.dock_right()
-        self.style = gui.add_html(style_html())  # the demonstrator's phone layout and touch targets (viewer.style)
+        self.style = gui.add_html(style_html(title))  # the demonstrator's phone layout and touch targets (viewer.style)
         self.status = gui.add_markdown("")
         self._workers: list[Worker] = []
         self._arms: list[ArmView] = []

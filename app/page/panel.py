@@ -19,6 +19,7 @@ the widget is made (app.page.roles), not read from its label.
 from __future__ import annotations
 
 import contextlib
+import html
 import threading
 from collections.abc import Callable, Iterator
 from typing import Any, Protocol
@@ -29,7 +30,7 @@ from app.live.session import Session, Snapshot
 from app.page.plots import PhonePlot, Plots
 from app.page.replay import download_csv, save_in_background
 from app.page.roles import Role, mark
-from viewer.style import style_html
+from viewer.style import configure, style_html
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.laws import LAWS
@@ -108,10 +109,12 @@ COSTLY, WATCHER = Role.COSTLY, Role.WATCHER
 """What a widget means to the guard (app.page.roles), given where it is made below."""
 
 
-def new_tab_link(url: str, text: str) -> str:
-    """A link that opens in a new tab (the demonstrator's own session stays in this one)."""
+def new_tab_link(url: str, text: str, name: str = "") -> str:
+    """A link that opens in a new tab (the demonstrator's own session stays in this one); ``name``: what a screen
+    reader says for it, if its text alone does not say it (a lesson's bare number)."""
     safe = url.replace("&", "&amp;").replace('"', "&quot;").replace("<", "&lt;")
-    return f'<a href="{safe}" target="_blank" rel="noopener">{text}</a>'
+    label = f' aria-label="{html.escape(name)} (new tab)"' if name else ""
+    return f'<a href="{safe}" target="_blank" rel="noopener"{label}>{text}</a>'
 
 
 def _keyword(setter: Callable[..., Any], name: str) -> Callable[[Any], Any]:
@@ -181,19 +184,21 @@ class Panel:
 
         gui.main_panel.dock_right()
         gui.main_panel.set_width(CONTROL_WIDTH)
+        configure(gui)  # viser's theme: contrast, no logo image (viewer.style.THEME)
         gui.set_panel_label(PANEL_TITLE)
         self.readouts = readouts if readouts is not None else Readouts(gui)
         self.lessons = lessons
 
         # ---------------------------------------------------------- common path, on top
-        self.style = gui.add_html(style_html())
-        self.lessons_line = gui.add_markdown(self._lessons_line(None)) if lessons is not None else None
+        self.style = gui.add_html(style_html(PANEL_TITLE, first="run"))
         self.status = gui.add_markdown("")
         # no hints on the two button groups: a tooltip stays up after a click, over the status line
         self.run = gui.add_button_group("run", ("Pause", "Step", "Reset"))
         self.run.on_click(lambda e: self._run_button(e.target.value))
         self.push = gui.add_button_group("Push", tuple(PUSHES))
         self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
+        # the lessons' links after the run and Push buttons: those are the first Tab stops after the panel's title
+        self.lessons_line = gui.add_markdown(self._lessons_line(None)) if lessons is not None else None
         self.phone_plot = PhonePlot(gui)
         self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
         self._bind(self.amplitude, lambda v: session.set_push(amplitude=v))
@@ -309,7 +314,7 @@ class Panel:
         assert self.lessons is not None
         route = self._route()
         if route is not None:
-            links = " · ".join(new_tab_link(f"{route}{n}/", str(n)) for n in sorted(self.lessons.lessons))
+            links = " · ".join(new_tab_link(f"{route}{n}/", str(n), self.lessons.title(n)) for n in sorted(self.lessons.lessons))
             return f"**Lessons ↗** {links} (each in a new tab; titles in the Lessons tab)"
         head = "**Lessons ↗** the theorems step by step: pick one in the Lessons tab below (it opens in a new tab)"
         if opened is not None:

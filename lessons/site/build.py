@@ -121,8 +121,7 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
     def write(name: str, title: str, body: str, script: str = "") -> None:
         (out / name).write_text(templates.page(title, body, nav, script), encoding="utf-8")
         built.pages.append(name)
-        index.append({"t": title.removesuffix(" — vpp"), "u": name, "p": "page"})
-        index.extend({"t": text, "u": f"{name}#{anchor}", "p": title.removesuffix(" — vpp")} for text, anchor in search.headings(body))
+        index.extend(search.entries(name, title.removesuffix(" — vpp"), body))
 
     def replay(name: str) -> None:
         r = site.replays[name]
@@ -148,7 +147,8 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             if n + 1 in lessons
             else '<a href="reproduction.html">Reproduction →</a>'
         )
-        body = f'{templates.live_note(n, live_url)}<div class="lesson">{body}</div><nav class="pager">{prev}{nxt}</nav>'
+        pager = f'<nav class="pager" aria-label="previous and next">{prev}{nxt}</nav>'
+        body = f'{templates.live_note(n, live_url)}<div class="lesson">{body}</div>{pager}'
         write(f"lesson-{n:02d}.html", f"Lesson {n}: {lesson.text.title} — vpp", body, templates.ANSWER_JS if lesson.exercises else "")
 
     def reproduction() -> None:
@@ -194,7 +194,7 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
                 f"<br>{templates.inline(links(t.summary, lesson.path))}{pre}</li>"
             )
         total = sum(lesson.text.minutes or 0 for lesson in lessons.values())
-        index.extend({"t": t.words, "u": f"glossary.html#{t.anchor}", "p": "Glossary"} for t in terms)
+        index.extend({"t": t.words, "u": f"glossary.html#{t.anchor}", "p": "Glossary", "x": ""} for t in terms)
         body = (
             f"<h1>{html.escape(head)}</h1>{templates.fragment(links(intro, 'README.md'))}{search.search_box()}"
             '<aside class="live">This site is the tutorial and the reproduction without a server: the texts, their figures, and 3D '

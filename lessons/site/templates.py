@@ -47,21 +47,29 @@ math[display=block]{overflow-x:auto;max-width:100%}
 .answer[data-verdict=right]{border-left-color:#1a7f37;background:#f1faf3}.answer[data-verdict=right] .verdict{color:#1a7f37}
 .answer[data-verdict=wrong]{border-left-color:#c62828;background:#fff5f5}.answer[data-verdict=wrong] .verdict{color:#c62828}
 .search input{font:inherit;width:100%;max-width:30rem;padding:.45rem .6rem;min-height:2.6rem;border:1px solid #aab;border-radius:4px}
-.search ul{margin:.4rem 0;padding-left:1.2rem}
+.search ol{margin:.4rem 0;padding-left:1.6rem}.search li{margin:.35rem 0}
+.snippet{margin:.1rem 0 .2rem}mark{background:#fff0a0;color:inherit}
 @media (max-width:40rem){.replay{padding:.5rem}.replay iframe{aspect-ratio:1/1}main{padding:.5rem .7rem 2rem}}
 """
 
 
 def page(title: str, body: str, nav: list[tuple[str, str]], script: str = "") -> str:
     """One page of the site: the navigation bar (its first link the home), the body, and an inline script if any."""
-    links = " ".join(f'<a href="{href}"{" class=home" if i == 0 else ""}>{html.escape(text)}</a>' for i, (href, text) in enumerate(nav))
+    links = " ".join(
+        f'<a href="{href}"{" class=home" if i == 0 else ""}{_nav_name(text)}>{html.escape(text)}</a>' for i, (href, text) in enumerate(nav)
+    )
     tail = f"<script>{script}</script>" if script else ""
     return (
         '<!doctype html>\n<html lang="en"><head><meta charset="utf-8">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f'<title>{html.escape(title)}</title><link rel="stylesheet" href="style.css"></head>\n'
-        f"<body><header><nav>{links}</nav></header>\n<main>\n{body}\n</main>{tail}</body></html>\n"
+        f'<body><header><nav aria-label="site">{links}</nav></header>\n<main>\n{body}\n</main>{tail}</body></html>\n'
     )
+
+
+def _nav_name(text: str) -> str:
+    """A lesson's link in the bar reads "Lesson n" to a screen reader (its text is the bare number)."""
+    return f' aria-label="Lesson {text}"' if text.isdigit() else ""
 
 
 def fragment(markdown: str, boxes: dict[str, Exercise] | None = None) -> str:
@@ -74,7 +82,14 @@ def fragment(markdown: str, boxes: dict[str, Exercise] | None = None) -> str:
 
     out = render_html(markdown, exercise=box if boxes is not None else None, inline_images=False)
     out = out[len(STYLE) :] if out.startswith(STYLE) else out
-    return re.sub(r'^<div class="lesson">|</div>$', "", out.strip())
+    return scrollable(re.sub(r'^<div class="lesson">|</div>$', "", out.strip()))
+
+
+def scrollable(body: str) -> str:
+    """Block math and tables scroll sideways when wider than the page (CSS: overflow-x auto): each is a tab stop
+    with a name, so a keyboard can scroll it too (WCAG 2.1.1; axe-core's scrollable-region-focusable)."""
+    body = re.sub(r'<math(?![^>]*tabindex)([^>]*display="block")', r'<math tabindex="0"\1', body)
+    return re.sub(r"<table(?![^>]*tabindex)", '<table tabindex="0"', body)
 
 
 def inline(markdown: str) -> str:
