@@ -8,6 +8,11 @@ on the built site's index.html (the search is the page's own script).
 
 from __future__ import annotations
 
+import atexit
+import functools
+import shutil
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -42,9 +47,17 @@ QUERIES = {
 }
 
 
+@functools.cache
+def site_build() -> S.Built:
+    """The site built once per test process (this module and tests/test_a11y.py read it; nothing writes to it)."""
+    out = Path(tempfile.mkdtemp(prefix="vpp-site-"))
+    atexit.register(shutil.rmtree, out, True)
+    return S.build(out, progress=False)
+
+
 @pytest.fixture(scope="module")
-def built(tmp_path_factory: Any) -> S.Built:
-    return S.build(tmp_path_factory.mktemp("site"), progress=False)
+def built() -> S.Built:
+    return site_build()
 
 
 def hits(o: Opened, query: str) -> list[dict[str, Any]]:

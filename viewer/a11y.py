@@ -25,7 +25,7 @@ from __future__ import annotations
 import html
 
 A11Y_JS = r"""
-(function(title, first){
+(function(title, first, remember){
   if(window.__vppA11y) return; window.__vppA11y = true;
   function txt(el){ return (el && el.textContent || "").replace(/\s+/g, " ").trim(); }
   function named(el){
@@ -69,7 +69,7 @@ A11Y_JS = r"""
     var panes = ".mantine-ScrollArea-viewport, .math, pre, table";
     document.querySelectorAll(panes.split(", ").map(function(q){ return q + ":not([tabindex])"; }).join(", "))
       .forEach(function(el){
-        var scrolls = el.scrollWidth > el.clientWidth + 1 || el.scrollHeight > el.clientHeight + 1;
+        var scrolls = el.scrollWidth > el.clientWidth || el.scrollHeight > el.clientHeight;
         if(scrolls && !el.querySelector("a[href], button, input, select, textarea, [tabindex]")){
           el.setAttribute("tabindex", "0");
           if(!el.getAttribute("role")){
@@ -104,8 +104,35 @@ A11Y_JS = r"""
       }
     }
   }, true);
+  // the checkbox labelled ``remember`` (the projector option) is remembered by the tab (sessionStorage), and
+  // ?projector=1 in the address turns it on; the server hears it as a click, like any other
+  var KEY = "vpp:" + remember, wanted = null;
+  try {
+    var q = new URLSearchParams(location.search).get("projector");
+    var kept = sessionStorage.getItem(KEY);
+    wanted = q !== null ? (q === "1" || q === "on" || q === "true") : (kept === null ? null : kept === "1");
+  } catch(e) { wanted = null; }
+  function remembered(){
+    if(!remember) return;
+    var labels = document.querySelectorAll("label");
+    for(var i = 0; i < labels.length; i++){
+      if(txt(labels[i]) !== remember) continue;
+      var box = null;
+      for(var p = labels[i].parentElement, k = 0; p && k < 6 && !box; p = p.parentElement, k++){
+        box = p.querySelector("input[type=checkbox]");
+      }
+      if(!box) return;
+      if(!box.__vppRemember){
+        box.__vppRemember = true;
+        box.addEventListener("change", function(ev){ try { sessionStorage.setItem(KEY, ev.target.checked ? "1" : "0"); } catch(e) {} });
+      }
+      if(wanted !== null && box.checked !== wanted){ box.click(); }
+      wanted = null;
+      return;
+    }
+  }
   var due = null;
-  function soon(){ if(due === null) due = setTimeout(function(){ due = null; pass(); }, 150); }
+  function soon(){ if(due === null) due = setTimeout(function(){ due = null; pass(); remembered(); }, 150); }
   new MutationObserver(soon).observe(document.body, {childList: true, subtree: true});
   window.addEventListener("resize", soon);
   setInterval(soon, 2000);  // a pane that starts to scroll when its panel is resized or its text is laid out anew
@@ -115,10 +142,11 @@ A11Y_JS = r"""
 """The script (a function of the page's title, which it marks as the heading)."""
 
 
-def a11y_html(title: str = "", first: str = "") -> str:
+def a11y_html(title: str = "", first: str = "", remember: str = "") -> str:
     """An invisible image whose error handler runs A11Y_JS once per page (for ``gui.add_html``); ``title``: the panel's
-    title (marked as the page's heading), ``first``: the label of the row the first Tab goes to ("" for none)."""
-    code = A11Y_JS.strip() + f"({_js_string(title)}, {_js_string(first)})"
+    title (marked as the page's heading), ``first``: the label of the row the first Tab goes to ("" for none),
+    ``remember``: the label of a checkbox whose state the tab remembers (the projector option)."""
+    code = A11Y_JS.strip() + f"({_js_string(title)}, {_js_string(first)}, {_js_string(remember)})"
     return f'<img alt="" hidden src="data:," onerror="{html.escape(code, quote=True)}">'
 
 

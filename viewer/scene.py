@@ -43,6 +43,11 @@ TRAIL_POINTS = 20
 TRAIL_EVERY = 6
 """Frames between two updates of the trail."""
 
+LABEL_SCALE = 1.0
+"""The funnel label's font_screen_scale (viser: 12 px per em at 1)."""
+ARROW_LABEL_SCALE = 1.1
+"""The force arrows' labels' (viewer.arm.Arrows)."""
+
 GIZMO_EVERY = 3
 """Frames between two moves of the drag gizmo to the end effector."""
 
@@ -143,7 +148,8 @@ class SceneView:
         self.dot = self.scene.add_icosphere("/desired/error", radius=0.007, color=(20, 20, 20))
         self.twin_dot = self.scene.add_icosphere("/desired/error_twin", radius=0.007, color=(90, 110, 240), visible=False)
         # the label at the box's corner away from the arm (toward +x +y, the camera's right): beside the box, not over the arm
-        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-left", font_screen_scale=1.0)
+        self.label_scale = 1.0  # the projector option's (set_label_scale)
+        self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-left", font_screen_scale=LABEL_SCALE)
         self.forces = Arrows(self.scene, "/forces")
         self.twin_forces: Arrows | None = None
         self.trail = self.scene.add_line_segments(
@@ -178,6 +184,8 @@ class SceneView:
             self.twin.initViewer(self.scope)
             self.twin.loadViewerModel(rootNodeName="/twin", visual_color=list(TWIN_RGBA))
             self.twin_forces = Arrows(self.scene, "/twin_forces", tag=f"{twin}: ", light=True)
+            if self.label_scale != 1.0:
+                self.set_label_scale(self.label_scale)
         self.twin_dot.visible = twin is not None
         self._q = self._tq = self._pd = None
         self._label = ""
@@ -241,6 +249,14 @@ class SceneView:
             self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
         if self.gizmo is not None and not self._dragging and self._frame % GIZMO_EVERY == 0:
             self._move(self.gizmo, p.tolist())
+
+    def set_label_scale(self, scale: float) -> None:
+        """The scene's labels ``scale`` times their size (the projector option): the funnel's and the force arrows'."""
+        self.label_scale = scale
+        self.funnel_label.font_screen_scale = LABEL_SCALE * scale
+        for arrows in (self.forces, self.twin_forces):
+            for label in getattr(arrows, "labels", {}).values():
+                label.font_screen_scale = ARROW_LABEL_SCALE * scale
 
     def wants_trail(self) -> bool:
         """True on the frames that redraw the trail (every TRAIL_EVERY)."""

@@ -59,10 +59,34 @@ button[data-size="compact-xs"] {{ --button-padding-x: 0.3rem !important; }}
 """
 
 
-def style_html(title: str = "", first: str = "") -> str:
+PROJECTOR = 1.5
+"""The projector option's scale of the page's text (the panel, the plots' text and fonts, the scene's labels): the
+panel's smallest text, viser's compact buttons at 11.1 px, becomes 16.6 px."""
+PROJECTOR_MIN_PX = 16
+"""The projector option's smallest text [px] (a projected page read from the back row)."""
+PROJECTOR_LABEL = "Projector (large text)"
+"""The projector checkbox's label: viewer.a11y remembers its state in the tab (and reads ``?projector=1``)."""
+
+
+def projector_css(scale: float) -> str:
+    """The rules of the projector option: the root font size (viser's and Mantine's sizes are in rem and em), the
+    uPlot legends and titles, which are in px, and a floor for every other text."""
+    if scale == 1.0:
+        return ""
+    return (
+        f"html {{ font-size: {16 * scale:g}px !important; }}\n"
+        f".uplot .u-title {{ font-size: {14 * scale:g}px !important; }} .uplot .u-legend {{ font-size: {12 * scale:g}px !important; }}\n"
+        # what viser or Mantine sizes in px or small em (the sliders' marks, 9.6 px): never below PROJECTOR_MIN_PX
+        f"#root :is(p, span, label, div, button, input, td, th, li, a, strong, em) "
+        f"{{ font-size: max({PROJECTOR_MIN_PX}px, 1em) !important; }}\n"
+    )
+
+
+def style_html(title: str = "", first: str = "", scale: float = 1.0) -> str:
     """The ``<style>`` element for ``gui.add_html``, with the accessibility script (viewer.a11y; ``title``: the panel's
-    title, marked as the page's heading; ``first``: the label of the widget row the first Tab goes to)."""
-    return f"<style>{PAGE_CSS}</style>" + a11y_html(title, first)
+    title, marked as the page's heading; ``first``: the label of the widget row the first Tab goes to; ``scale``: the
+    projector option's text scale, 1 without it)."""
+    return f"<style>{PAGE_CSS}{projector_css(scale)}</style>" + a11y_html(title, first, PROJECTOR_LABEL)
 
 
 def configure(gui: object, **options: object) -> None:

@@ -30,7 +30,7 @@ from app.live.session import Session, Snapshot
 from app.page.plots import PhonePlot, Plots
 from app.page.replay import download_csv, save_in_background
 from app.page.roles import Role, mark
-from viewer.style import configure, style_html
+from viewer.style import PROJECTOR, PROJECTOR_LABEL, configure, style_html
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
 from vpp.laws import LAWS
@@ -105,6 +105,8 @@ CONTROL_WIDTH = 330
 """Width of the docked control panel [px]."""
 PLOTS_WIDTH = 420
 """Width of the docked plots panel [px]."""
+PROJECTOR_ROOM = 1.1
+"""The projector option widens the control panel this much beyond its text's scale: the six Push buttons keep one row."""
 COSTLY, WATCHER = Role.COSTLY, Role.WATCHER
 """What a widget means to the guard (app.page.roles), given where it is made below."""
 
@@ -144,7 +146,9 @@ class Readouts:
     the view draws once a frame (each tab keeps a control panel of its own).
     """
 
-    def __init__(self, gui: Any) -> None:
+    def __init__(self, gui: Any, own: bool = False) -> None:
+        """``own``: the readouts of one tab (the projector option may resize them), not every tab's (shared)."""
+        self.own = own
         self.panel = gui.add_panel()
         self.tab = self.panel.add_tab("Plots")
         with self.tab:
@@ -186,7 +190,7 @@ class Panel:
         gui.main_panel.set_width(CONTROL_WIDTH)
         configure(gui)  # viser's theme: contrast, no logo image (viewer.style.THEME)
         gui.set_panel_label(PANEL_TITLE)
-        self.readouts = readouts if readouts is not None else Readouts(gui)
+        self.readouts = readouts if readouts is not None else Readouts(gui, own=True)
         self.lessons = lessons
 
         # ---------------------------------------------------------- common path, on top
@@ -199,6 +203,14 @@ class Panel:
         self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
         # the lessons' links after the run and Push buttons: those are the first Tab stops after the panel's title
         self.lessons_line = gui.add_markdown(self._lessons_line(None)) if lessons is not None else None
+        self.on_scale: Callable[[float], None] | None = None  # the view's scene labels follow the projector option
+        self._gui = gui
+        self.projector = gui.add_checkbox(
+            PROJECTOR_LABEL, initial_value=False,
+            hint="larger text in the panel, the plots and the scene, for the back row (this tab remembers it; "
+            "or open the page with ?projector=1)",
+        )  # fmt: skip
+        self.projector.on_update(lambda e: None if self._is_quiet() else self._set_projector(bool(self.projector.value)))
         self.phone_plot = PhonePlot(gui)
         self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
         self._bind(self.amplitude, lambda v: session.set_push(amplitude=v))
@@ -339,6 +351,19 @@ class Panel:
                 f"ρ∞ = {rho_inf * 1e3:g} mm must be below ρ0 = {rho0 * 1e3:g} mm: the funnel shrinks from ρ0 at t = 0 to ρ∞"
             )
         self.session.set_performance(**{name: value})
+
+    def _set_projector(self, on: bool) -> None:
+        """The projector option: the page's text PROJECTOR times larger (the style sheet), the panel wider by as much,
+        the plots' axis fonts and the scene's labels with it."""
+        scale = PROJECTOR if on else 1.0
+        self.style.content = style_html(PANEL_TITLE, first="run", scale=scale)
+        self._gui.main_panel.set_width(int(CONTROL_WIDTH * scale * PROJECTOR_ROOM))
+        if self.readouts.own:  # a shared view's plots are every tab's: their size stays
+            self.readouts.panel.set_width(int(PLOTS_WIDTH * scale))
+            self.readouts.plots.scale = scale
+            self.readouts.rebuild_plots(self.readouts.plots.twin)
+        if self.on_scale is not None:
+            self.on_scale(scale)
 
     def _open_lesson(self, client: Any) -> None:
         """Start the chosen lesson's page in the background; show its link when it listens."""

@@ -63,8 +63,15 @@ def _limit(label: str) -> uplot.Series:
     return uplot.Series(label=label, **_LIMIT)
 
 
-def _axes(x_label: str, y_label: str) -> tuple[uplot.Axis, uplot.Axis]:
-    return (uplot.Axis(label=x_label), uplot.Axis(label=y_label, size=48))
+def _axes(x_label: str, y_label: str, scale: float = 1.0) -> tuple[uplot.Axis, uplot.Axis]:
+    """The two axes; ``scale``: the projector option's (uPlot draws their text in the canvas: no style sheet reaches it)."""
+    if scale == 1.0:
+        return (uplot.Axis(label=x_label), uplot.Axis(label=y_label, size=48))
+    font, bold = f"{12 * scale:g}px system-ui, sans-serif", f"bold {12 * scale:g}px system-ui, sans-serif"
+    return (
+        uplot.Axis(label=x_label, font=font, labelFont=bold, size=int(50 * scale), labelSize=int(30 * scale)),
+        uplot.Axis(label=y_label, font=font, labelFont=bold, size=int(48 * scale), labelSize=int(30 * scale)),
+    )
 
 
 def _f32(*arrays: NDArray[np.float64]) -> tuple[NDArray[np.float32], ...]:
@@ -101,6 +108,7 @@ class Plots:
         self.twin: str | None = None
         self.marks: Any = None
         self._push_label = ""
+        self.scale = 1.0  # the projector option's (app.page.panel): the axes' fonts
         self.build(twin)
 
     def build(self, twin: str | None) -> None:
@@ -119,7 +127,7 @@ class Plots:
             (n2,) * (7 + ntw),
             (uplot.Series(label="t [s]"), *(_line(f"x_{a}", c) for a, c in xyz), _limit("+1"), _limit("−1"),
              *(_line(f"x_{a} ({twin})", c, twin=True) for a, c in xyz if twin), push),
-            title=X_TITLE, scales=_X_SCALES, axes=_axes("t [s]", "x [-]"), legend=_LEGEND, aspect=2.0, order=1.0,
+            title=X_TITLE, scales=_X_SCALES, axes=_axes("t [s]", "x [-]", self.scale), legend=_LEGEND, aspect=2.0, order=1.0,
         )  # fmt: skip
         marker = uplot.Series_Points(show=True, size=9)
         self.v = gui.add_uplot(
@@ -132,21 +140,21 @@ class Plots:
             ),
             title="potential V(x), invariant set D0 = [−ς2, ς2], live x_i",
             scales={"x": uplot.Scale(time=False, range=(-X_RANGE, X_RANGE)), "y": uplot.Scale(range=(0.0, 1.1))},
-            axes=_axes("x [-]", "V [-]"), legend=_LEGEND, aspect=2.4, order=2.0,
+            axes=_axes("x [-]", "V [-]", self.scale), legend=_LEGEND, aspect=2.4, order=2.0,
         )  # fmt: skip
         self.e = gui.add_uplot(
             (n2,) * (7 + ntw),
             (uplot.Series(label="t [s]"), *(_line(f"e_{a}", c) for a, c in xyz), _limit("+ρ"), _limit("−ρ"),
              *(_line(f"e_{a} ({twin})", c, twin=True) for a, c in xyz if twin), push),
             title="error e = p − pd and the funnel ±ρ(t) [mm]",
-            scales={**_T_SCALE, **_PUSH_SCALE}, axes=_axes("t [s]", "e [mm]"), legend=_LEGEND, aspect=2.0, order=4.0,
+            scales={**_T_SCALE, **_PUSH_SCALE}, axes=_axes("t [s]", "e [mm]", self.scale), legend=_LEGEND, aspect=2.0, order=4.0,
         )  # fmt: skip
         self.f = gui.add_uplot(
             (n2,) * (4 + (1 if twin else 0)),
             (uplot.Series(label="t [s]"), _line("|Fc|", "#ff7f0e"), _limit("Kv·πk/4 (estimate)"),
              *((_line(f"|Fc| ({twin})", "#ff7f0e", twin=True),) if twin else ()), _push_series("push |F|", bar=False)),
             title="contact / applied force |Fc| [N]",
-            scales=_T_SCALE, axes=_axes("t [s]", "|Fc| [N]"), legend=_LEGEND, aspect=2.0, order=5.0,
+            scales=_T_SCALE, axes=_axes("t [s]", "|Fc| [N]", self.scale), legend=_LEGEND, aspect=2.0, order=5.0,
         )  # fmt: skip
         self.handles = [self.x, self.v, self.e, self.f]
 

@@ -59,6 +59,7 @@ class View:
         self.own_panel: Panel | None = None  # the panel of a tab of its own (a phone's compact x plot is in it)
         if panel is None:
             own = self.own_panel = Panel(scope.gui, session, self.notify, self.download, lessons)
+            own.on_scale = self.scene.set_label_scale  # the projector option reaches the scene's labels
             panel, readouts = own, readouts or own.readouts
         if readouts is None:
             raise TypeError("a view given a panel is given the readouts it draws too")
