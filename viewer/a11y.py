@@ -61,7 +61,7 @@ A11Y_JS = r"""
       var l = tip || (/CloseButton/.test(cls) ? "close" : "") || iconName(el) || "button";
       el.setAttribute("aria-label", l);
     });
-    document.querySelectorAll("[aria-haspopup]:not([role]):not(button)").forEach(function(el){ el.setAttribute("role", "button"); });
+    document.querySelectorAll("div[aria-haspopup]:not([role])").forEach(function(el){ el.setAttribute("role", "button"); });
     document.querySelectorAll("img:not([alt])").forEach(function(el){
       var t = el.closest("[title]"); el.setAttribute("alt", t ? t.getAttribute("title") : "");
     });

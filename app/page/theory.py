@@ -154,7 +154,7 @@ def response_markdown(rows: Sequence[tuple[str, float, float]], since: float | N
     if since is None or not rows:
         return "_Push, or run a scenario: the peak force and the largest error of each law show here (measured)._"
     stopped = stopped or {}
-    head = f"Since the last disturbance began (t = {since:.2f} s; the figures stay when it leaves the 30 s recording), measured:  \n"
+    head = f"Since the last disturbance, from t = {since:.2f} s (measured; kept past the 30 s recording):  \n"
     return head + "  \n".join(
         f"**{law}**: peak |Fc| **{f:.1f} N**, largest |e| **{e * 1e3:.2f} mm**"
         + (f" _(until its law failed at t = {stopped[law]:.2f} s)_" if law in stopped else "")
