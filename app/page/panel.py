@@ -201,17 +201,20 @@ class Panel:
         self.run.on_click(lambda e: self._run_button(e.target.value))
         self.push = gui.add_button_group("Push", tuple(PUSHES))
         self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
-        # the lessons' links after the run and Push buttons: those are the first Tab stops after the panel's title
+        self.phone_plot = PhonePlot(gui)
+        # the lessons' links after the run and Push buttons (and a phone's plot): those are the first Tab stops after the
+        # panel's title
         self.lessons_line = gui.add_markdown(self._lessons_line(None)) if lessons is not None else None
         self.on_scale: Callable[[float], None] | None = None  # the view's scene labels follow the projector option
         self._gui = gui
+        # on top (not in a tab: viser draws a tab's widgets only once it is opened, and the page's script turns the
+        # option on from the address or the tab's memory as soon as the page is drawn)
         self.projector = gui.add_checkbox(
             PROJECTOR_LABEL, initial_value=False,
             hint="larger text in the panel, the plots and the scene, for the back row (this tab remembers it; "
             "or open the page with ?projector=1)",
         )  # fmt: skip
         self.projector.on_update(lambda e: None if self._is_quiet() else self._set_projector(bool(self.projector.value)))
-        self.phone_plot = PhonePlot(gui)
         self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
         self._bind(self.amplitude, lambda v: session.set_push(amplitude=v))
         self.scenario = gui.add_dropdown("scenario", tuple(SCENARIO_LABELS), hint="the paper's experiments: restart and run one")
