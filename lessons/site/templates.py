@@ -86,10 +86,10 @@ def fragment(markdown: str, boxes: dict[str, Exercise] | None = None) -> str:
 
 
 def scrollable(body: str) -> str:
-    """Block math and tables scroll sideways when wider than the page (CSS: overflow-x auto): each is a tab stop
+    """Block math, tables and code blocks scroll sideways when wider than the page (CSS: overflow-x auto): each is a tab stop
     with a name, so a keyboard can scroll it too (WCAG 2.1.1; axe-core's scrollable-region-focusable)."""
     body = re.sub(r'<math(?![^>]*tabindex)([^>]*display="block")', r'<math tabindex="0"\1', body)
-    return re.sub(r"<table(?![^>]*tabindex)", '<table tabindex="0"', body)
+    return re.sub(r"<(table|pre)(?![^>]*tabindex)", r'<\1 tabindex="0"', body)
 
 
 def inline(markdown: str) -> str:
