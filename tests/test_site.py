@@ -202,7 +202,8 @@ def test_the_index_search_finds_pages_sections_and_glossary_terms(browser: Any, 
         box = o.page.locator('input[type="search"]')
         results = o.page.locator("[data-search-results] a")
         box.fill("theorem 1")
-        assert results.count() >= 1 and "lesson-04.html" in [results.nth(i).get_attribute("href") for i in range(results.count())]
+        pages = [(results.nth(i).get_attribute("href") or "").split("#")[0] for i in range(results.count())]
+        assert results.count() >= 1 and "lesson-04.html" in pages  # its h1 (the page itself) or a section of it
         box.fill("apparent stiffness")
         hrefs = [results.nth(i).get_attribute("href") or "" for i in range(results.count())]
         assert any(h.startswith("glossary.html#g-apparent-stiffness") for h in hrefs), hrefs
