@@ -35,7 +35,7 @@ from app.live.checks import Key, StabilityChecks, key_of
 from app.live.lane import Lane, Since, ring_copy
 from app.live.record import Ring
 from app.live.scenarios import ScenarioRun
-from app.live.snapshot import PATH_POINTS, Snapshot, Task, Wants, desired_path
+from app.live.snapshot import PATH_POINTS, Snapshot, Task, Wants, desired_path, pushes
 from vpp.controllers import SWITCH_DELAY_S, VPPGains
 from vpp.disturbances import PAPER_PULSE_S, Disturbance, Pulse, SpringObstacle, UserSpring, unit
 from vpp.effects import IDEAL, Effects
@@ -469,6 +469,7 @@ class Session:
                 twin_fault=fault,
                 twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
                 span=lane.ring.span(),
+                marks=tuple(pushes(lane.ring.window(t, wants.window_s, 10**6))) if window is not None else None,
             )
 
     def stability_key(self, snap: Snapshot) -> Key:

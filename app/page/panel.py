@@ -19,6 +19,7 @@ the widget is made (app.page.roles), not read from its label.
 from __future__ import annotations
 
 import contextlib
+import html
 import threading
 from collections.abc import Callable, Iterator
 from typing import Any, Protocol
@@ -32,7 +33,7 @@ from app.page.plots import PhonePlot, Plots
 from app.page.real_arm import RealArmFolder
 from app.page.replay import download_csv, save_in_background
 from app.page.roles import Role, mark
-from viewer.style import style_html
+from viewer.style import PROJECTOR, PROJECTOR_LABEL, configure, style_html
 from vpp.columns import RHO
 from vpp.controllers import VPPGains
 from vpp.errors import InvalidParameter, VppError
@@ -109,14 +110,18 @@ CONTROL_WIDTH = 330
 """Width of the docked control panel [px]."""
 PLOTS_WIDTH = 420
 """Width of the docked plots panel [px]."""
+PROJECTOR_ROOM = 1.1
+"""The projector option widens the control panel this much beyond its text's scale: the six Push buttons keep one row."""
 COSTLY, WATCHER = Role.COSTLY, Role.WATCHER
 """What a widget means to the guard (app.page.roles), given where it is made below."""
 
 
-def new_tab_link(url: str, text: str) -> str:
-    """A link that opens in a new tab (the demonstrator's own session stays in this one)."""
+def new_tab_link(url: str, text: str, name: str = "") -> str:
+    """A link that opens in a new tab (the demonstrator's own session stays in this one); ``name``: what a screen
+    reader says for it, if its text alone does not say it (a lesson's bare number)."""
     safe = url.replace("&", "&amp;").replace('"', "&quot;").replace("<", "&lt;")
-    return f'<a href="{safe}" target="_blank" rel="noopener">{text}</a>'
+    label = f' aria-label="{html.escape(name)} (new tab)"' if name else ""
+    return f'<a href="{safe}" target="_blank" rel="noopener"{label}>{text}</a>'
 
 
 def _keyword(setter: Callable[..., object], name: str) -> Callable[[object], object]:
@@ -146,7 +151,9 @@ class Readouts:
     the view draws once a frame (each tab keeps a control panel of its own).
     """
 
-    def __init__(self, gui: viser.GuiApi) -> None:
+    def __init__(self, gui: viser.GuiApi, own: bool = False) -> None:
+        """``own``: the readouts of one tab (the projector option may resize them), not every tab's (shared)."""
+        self.own = own
         self.panel = gui.add_panel()
         self.tab = self.panel.add_tab("Plots")
         with self.tab:
@@ -186,13 +193,13 @@ class Panel:
 
         gui.main_panel.dock_right()
         gui.main_panel.set_width(CONTROL_WIDTH)
+        configure(gui)  # viser's theme: contrast, no logo image (viewer.style.THEME)
         gui.set_panel_label(PANEL_TITLE)
-        self.readouts = readouts if readouts is not None else Readouts(gui)
+        self.readouts = readouts if readouts is not None else Readouts(gui, own=True)
         self.lessons = lessons
 
         # ---------------------------------------------------------- common path, on top
-        self.style = gui.add_html(style_html())
-        self.lessons_line = gui.add_markdown(self._lessons_line(None)) if lessons is not None else None
+        self.style = gui.add_html(style_html(PANEL_TITLE, first="run"))
         self.status = gui.add_markdown("")
         # no hints on the two button groups: a tooltip stays up after a click, over the status line
         self.run = gui.add_button_group("run", ("Pause", "Step", "Reset"))
@@ -200,6 +207,19 @@ class Panel:
         self.push = gui.add_button_group("Push", tuple(PUSHES))
         self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
         self.phone_plot = PhonePlot(gui)
+        # the lessons' links after the run and Push buttons (and a phone's plot): those are the first Tab stops after the
+        # panel's title
+        self.lessons_line = gui.add_markdown(self._lessons_line(None)) if lessons is not None else None
+        self.on_scale: Callable[[float], None] | None = None  # the view's scene labels follow the projector option
+        self._gui = gui
+        # on top (not in a tab: viser draws a tab's widgets only once it is opened, and the page's script turns the
+        # option on from the address or the tab's memory as soon as the page is drawn)
+        self.projector = gui.add_checkbox(
+            PROJECTOR_LABEL, initial_value=False,
+            hint="larger text in the panel, the plots and the scene, for the back row (this tab remembers it; "
+            "or open the page with ?projector=1)",
+        )  # fmt: skip
+        self.projector.on_update(lambda e: None if self._is_quiet() else self._set_projector(bool(self.projector.value)))
         self.amplitude = gui.add_slider("pulse amplitude [N]", min=0.0, max=100.0, step=1.0, initial_value=session.pulse_amplitude)
         self._bind(self.amplitude, lambda v: session.set_push(amplitude=v))
         self.scenario = gui.add_dropdown("scenario", tuple(SCENARIO_LABELS), hint="the paper's experiments: restart and run one")
@@ -316,7 +336,7 @@ class Panel:
         assert self.lessons is not None
         route = self._route()
         if route is not None:
-            links = " · ".join(new_tab_link(f"{route}{n}/", str(n)) for n in sorted(self.lessons.lessons))
+            links = " · ".join(new_tab_link(f"{route}{n}/", str(n), self.lessons.title(n)) for n in sorted(self.lessons.lessons))
             return f"**Lessons ↗** {links} (each in a new tab; titles in the Lessons tab)"
         head = "**Lessons ↗** the theorems step by step: pick one in the Lessons tab below (it opens in a new tab)"
         if opened is not None:
@@ -327,8 +347,33 @@ class Panel:
         label, lo, hi, step_, hint = FUNNEL_SLIDERS[name]
         per = MM[name]
         s = gui.add_slider(label, min=lo, max=hi, step=step_, initial_value=round(getattr(f0, name) * per, 6), hint=hint)
-        self._bind(s, lambda v: self.session.set_performance(**{name: float(v) / per}))
+        self._bind(s, lambda v: self._set_funnel(name, float(v) / per))
         setattr(self, f"funnel_{name}", s)
+
+    def _set_funnel(self, name: str, value: float) -> None:
+        """One funnel parameter (vpp's unit: metres for ρ), refused in the page's words and units (ρ in mm) when
+        it would make no funnel: vpp's own message names its fields in metres."""
+        perf = self.session.performance
+        rho_inf = value if name == "rho_inf" else perf.rho_inf
+        rho0 = value if name == "rho0" else perf.rho0
+        if rho_inf >= rho0:
+            raise InvalidParameter(
+                f"ρ∞ = {RHO.text(rho_inf)} must be below ρ0 = {RHO.text(rho0)}: the funnel shrinks from ρ0 at t = 0 to ρ∞"
+            )
+        self.session.set_performance(**{name: value})
+
+    def _set_projector(self, on: bool) -> None:
+        """The projector option: the page's text PROJECTOR times larger (the style sheet), the panel wider by as much,
+        the plots' axis fonts and the scene's labels with it."""
+        scale = PROJECTOR if on else 1.0
+        self.style.content = style_html(PANEL_TITLE, first="run", scale=scale)
+        self._gui.main_panel.set_width(int(CONTROL_WIDTH * scale * PROJECTOR_ROOM))
+        if self.readouts.own:  # a shared view's plots are every tab's: their size stays
+            self.readouts.panel.set_width(int(PLOTS_WIDTH * scale))
+            self.readouts.plots.scale = scale
+            self.readouts.rebuild_plots(self.readouts.plots.twin)
+        if self.on_scale is not None:
+            self.on_scale(scale)
 
     def _open_lesson(self, client: viser.ClientHandle | None) -> None:
         """Start the chosen lesson's page in the background; show its link when it listens."""
@@ -412,13 +457,20 @@ class Panel:
         """The run buttons and the timeline follow the session's playing state (a scenario pauses by itself);
         ``span``: the recording's (oldest, newest) t, which the timeline scrubs."""
         want = ("Pause" if playing else "Play", "Step", "Reset")
+        paused_now = tuple(self.run.options) != want and not playing
         if tuple(self.run.options) != want:
             self.run.options = want
             self.timeline.disabled = playing or self.read_only
-            if not playing and span is not None:
+        if not playing and span is not None:
+            # while paused the recording still grows (Step, a scenario's last frames): the timeline's range follows it,
+            # and a timeline at its newest end stays there (one that was scrubbed back keeps its instant)
+            top = max(span[1], span[0] + 0.01)
+            if paused_now or (self.timeline.min, self.timeline.max) != (span[0], top):
+                at_end = paused_now or float(self.timeline.value) >= float(self.timeline.max) - 1e-9
                 with self.quiet():
-                    self.timeline.min, self.timeline.max = span[0], max(span[1], span[0] + 0.01)
-                    self.timeline.value = span[1]
+                    self.timeline.min, self.timeline.max = span[0], top
+                    if at_end:
+                        self.timeline.value = span[1]
 
     def _run_scenario(self, client: viser.ClientHandle | None) -> None:
         chosen = str(self.scenario.value)

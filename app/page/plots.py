@@ -26,6 +26,7 @@ import viser
 from numpy.typing import NDArray
 from viser import uplot
 
+from app.live.snapshot import PUSH_MIN_N, pushes
 from app.page.theory import X_RANGE, potential_series
 from viewer.viser_private import send_plot_data
 from vpp.columns import FC_NORM, RHO, E, T, X
@@ -50,8 +51,6 @@ _LEGEND = uplot.Legend(show=True, live=False)
 _F32 = np.float32
 PUSH_RGB = "#dc0096"
 """The push marks' colour (the pulse arrows' in the scene, viewer.arm.FORCES)."""
-PUSH_MIN_N = 0.05
-"""A pulse force below this is no push [N] (viewer.arm.MIN_FORCE)."""
 
 
 def _line(label: str, stroke: str, twin: bool = False) -> uplot.Series:
@@ -66,8 +65,15 @@ def _limit(label: str) -> uplot.Series:
     return uplot.Series(label=label, **_LIMIT)
 
 
-def _axes(x_label: str, y_label: str) -> tuple[uplot.Axis, uplot.Axis]:
-    return (uplot.Axis(label=x_label), uplot.Axis(label=y_label, size=48))
+def _axes(x_label: str, y_label: str, scale: float = 1.0) -> tuple[uplot.Axis, uplot.Axis]:
+    """The two axes; ``scale``: the projector option's (uPlot draws their text in the canvas: no style sheet reaches it)."""
+    if scale == 1.0:
+        return (uplot.Axis(label=x_label), uplot.Axis(label=y_label, size=48))
+    font, bold = f"{12 * scale:g}px system-ui, sans-serif", f"bold {12 * scale:g}px system-ui, sans-serif"
+    return (
+        uplot.Axis(label=x_label, font=font, labelFont=bold, size=int(50 * scale), labelSize=int(30 * scale)),
+        uplot.Axis(label=y_label, font=font, labelFont=bold, size=int(48 * scale), labelSize=int(30 * scale)),
+    )
 
 
 def _time() -> uplot.Series:
@@ -85,16 +91,6 @@ def _push_series(label: str = "push", bar: bool = True) -> uplot.Series:
     if bar:
         s["scale"] = "push"
     return s
-
-
-def pushes(w: RunResult) -> list[tuple[float, float]]:
-    """The pushes (pulses) of a window: (when it began [s], its peak |F| [N]) of each stretch of rows where a pulse acts."""
-    f = np.linalg.norm(w.force("pulse"), axis=1)
-    on = f >= PUSH_MIN_N
-    if not on.any():
-        return []
-    edges = np.flatnonzero(np.diff(np.concatenate([[False], on, [False]]).astype(int)))
-    return [(float(w.t[a]), float(f[a:b].max())) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
 def push_label(found: list[tuple[float, float]]) -> str:
@@ -119,6 +115,7 @@ class Plots:
         self.twin: str | None = None
         self.marks: Any = None  # the push marks' markdown (a viser.GuiMarkdownHandle once built)
         self._push_label = ""
+        self.scale = 1.0  # the projector option's (app.page.panel): the axes' fonts
         self.build(twin)
 
     def build(self, twin: str | None) -> None:
@@ -137,7 +134,7 @@ class Plots:
             (n2,) * (7 + ntw),
             (_time(), *(_line(X.column(a).symbol, c) for a, c in xyz), _limit("+1"), _limit("−1"),
              *(_line(f"{X.column(a).symbol} ({twin})", c, twin=True) for a, c in xyz if twin), push),
-            title=X_TITLE, scales=_X_SCALES, axes=_axes(T.label, X.label), legend=_LEGEND, aspect=2.0, order=1.0,
+            title=X_TITLE, scales=_X_SCALES, axes=_axes(T.label, X.label, self.scale), legend=_LEGEND, aspect=2.0, order=1.0,
         )  # fmt: skip
         marker = uplot.Series_Points(show=True, size=9)
         self.v = gui.add_uplot(
@@ -150,26 +147,29 @@ class Plots:
             ),
             title="potential V(x), invariant set D0 = [−ς2, ς2], live x_i",
             scales={"x": uplot.Scale(time=False, range=(-X_RANGE, X_RANGE)), "y": uplot.Scale(range=(0.0, 1.1))},
-            axes=_axes(X.label, "V [-]"), legend=_LEGEND, aspect=2.4, order=2.0,
+            axes=_axes(X.label, "V [-]", self.scale), legend=_LEGEND, aspect=2.4, order=2.0,
         )  # fmt: skip
         self.e = gui.add_uplot(
             (n2,) * (7 + ntw),
             (_time(), *(_line(E.column(a).symbol, c) for a, c in xyz), _limit(f"+{RHO.symbol}"), _limit(f"−{RHO.symbol}"),
              *(_line(f"{E.column(a).symbol} ({twin})", c, twin=True) for a, c in xyz if twin), push),
             title=f"error {E.symbol} = p − pd and the funnel ±{RHO.symbol}(t) [{E.unit}]",
-            scales={**_T_SCALE, **_PUSH_SCALE}, axes=_axes(T.label, E.label), legend=_LEGEND, aspect=2.0, order=4.0,
+            scales={**_T_SCALE, **_PUSH_SCALE}, axes=_axes(T.label, E.label, self.scale), legend=_LEGEND, aspect=2.0, order=4.0,
         )  # fmt: skip
         self.f = gui.add_uplot(
             (n2,) * (4 + (1 if twin else 0)),
             (_time(), _line(FC_NORM.symbol, "#ff7f0e"), _limit("Kv·πk/4 (estimate)"),
              *((_line(f"{FC_NORM.symbol} ({twin})", "#ff7f0e", twin=True),) if twin else ()), _push_series("push |F|", bar=False)),
             title=f"contact / applied force {FC_NORM.label}",
-            scales=_T_SCALE, axes=_axes(T.label, FC_NORM.label), legend=_LEGEND, aspect=2.0, order=5.0,
+            scales=_T_SCALE, axes=_axes(T.label, FC_NORM.label, self.scale), legend=_LEGEND, aspect=2.0, order=5.0,
         )  # fmt: skip
         self.handles = [self.x, self.v, self.e, self.f]
 
-    def update(self, w: RunResult, force_level: float, tw: RunResult | None = None) -> None:
-        """The three time plots from a window of the recording (and the comparison's at the same instants)."""
+    def update(
+        self, w: RunResult, force_level: float, tw: RunResult | None = None, marks: tuple[tuple[float, float], ...] | None = None
+    ) -> None:
+        """The three time plots from a window of the recording (and the comparison's at the same instants); ``marks``:
+        the pushes of the window measured on every recorded instant (Snapshot.marks), else read off ``w`` (thinned)."""
         t = w.t
         rho = RHO.show(w.rho)  # the plot's units (vpp.columns), as its axis says
         ones = np.ones_like(t)
@@ -188,7 +188,7 @@ class Plots:
         xs += (bar,)
         es += (bar,)
         fs += (pulse,)
-        label = push_label(pushes(w))
+        label = push_label(list(marks) if marks is not None else pushes(w))
         if label != self._push_label:  # a push entered or left the window
             self._push_label = label
             self.marks.content = label

@@ -23,6 +23,7 @@ from app.live.session import Session, Snapshot, Wants
 from app.page.panel import LessonMenu, Panel, PanelShows, Readouts
 from app.page.plots import POINTS, WINDOW_S
 from app.page.theory import Theory, mode_markdown, proven_level, readout_markdown, response_markdown, theory
+from app.page.words import notice
 from viewer.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
 from vpp.laws import LAWS
 from vpp.robot import Robot
@@ -58,6 +59,7 @@ class View:
         self.own_panel: Panel | None = None  # the panel of a tab of its own (a phone's compact x plot is in it)
         if panel is None:
             own = self.own_panel = Panel(scope.gui, session, self.notify, self.download, lessons)
+            own.on_scale = self.scene.set_label_scale  # the projector option reaches the scene's labels
             panel, readouts = own, readouts or own.readouts
         if readouts is None:
             raise TypeError("a view given a panel is given the readouts it draws too")
@@ -89,6 +91,7 @@ class View:
         targets = (
             [client] if client is not None else [self.scope] if hasattr(self.scope, "client_id") else self.server.get_clients().values()
         )
+        body = notice(body)  # the page's symbols, never the code's names (app.page.words)
         for c in targets:
             c.add_notification(title, body, auto_close_seconds=8.0, color="red" if "refused" in title or "reset" in title else None)
 
@@ -186,7 +189,7 @@ class View:
                 self._shown_t = snap.t
                 self.frames += 1
             if snap.window is not None:
-                self.readouts.plots.update(snap.window, th.force_limit, snap.twin_window)
+                self.readouts.plots.update(snap.window, th.force_limit, snap.twin_window, snap.marks)
                 if self.own_panel is not None:
                     self.own_panel.phone_plot.update(snap.window)
                 self._plotted_t = snap.t

@@ -134,8 +134,7 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
     def write(name: str, title: str, body: str, script: str = "") -> None:
         (out / name).write_text(templates.page(title, body, nav, script), encoding="utf-8")
         built.pages.append(name)
-        index.append({"t": title.removesuffix(" — vpp"), "u": name, "p": "page"})
-        index.extend({"t": text, "u": f"{name}#{anchor}", "p": title.removesuffix(" — vpp")} for text, anchor in search.headings(body))
+        index.extend(search.entries(name, title.removesuffix(" — vpp"), body))
 
     def replay(name: str) -> None:
         r = site.replays[name]
@@ -161,7 +160,8 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             if n + 1 in lessons
             else '<a href="reproduction.html">Reproduction →</a>'
         )
-        body = f'{templates.live_note(n, live_url)}<div class="lesson">{body}</div><nav class="pager">{prev}{nxt}</nav>'
+        pager = f'<nav class="pager" aria-label="previous and next">{prev}{nxt}</nav>'
+        body = f'{templates.live_note(n, live_url)}<div class="lesson">{body}</div>{pager}'
         write(f"lesson-{n:02d}.html", f"Lesson {n}: {lesson.text.title} — vpp", body, templates.ANSWER_JS if lesson.exercises else "")
 
     def reproduction() -> None:
@@ -203,18 +203,18 @@ def build(out: Path, progress: bool = True, live_url: str | None = None, collect
             )
             replay = " · 3D replay" if lesson.replays else ""
             rows.append(
-                f'<li><a href="lesson-{n:02d}.html"><b>{html.escape(t.title)}</b></a> <span class=small>({when}{replay})</span>'
+                f'<li><a href="lesson-{n:02d}.html"><b>Lesson {n}: {html.escape(t.title)}</b></a> <span class=small>({when}{replay})</span>'
                 f"<br>{templates.inline(links(t.summary, lesson.path))}{pre}</li>"
             )
         total = sum(lesson.text.minutes or 0 for lesson in lessons.values())
-        index.extend({"t": t.words, "u": f"glossary.html#{t.anchor}", "p": "Glossary"} for t in terms)
+        index.extend({"t": t.words, "u": f"glossary.html#{t.anchor}", "p": "Glossary", "x": ""} for t in terms)
         body = (
             f"<h1>{html.escape(head)}</h1>{templates.fragment(links(intro, 'README.md'))}{search.search_box()}"
             '<aside class="live">This site is the tutorial and the reproduction without a server: the texts, their figures, and 3D '
             "replays of the runs, recorded from the simulation. Every slider, pushes, the comparison and the lesson pages run in "
             f"{templates.live_app(live_url)}.</aside>"
             f"<h2>The lessons, in order</h2><p class=small>{len(lessons)} lessons, about {total} minutes in all.</p>"
-            f'<ol class="lessons">{"".join(rows)}</ol>'
+            f'<ul class="lessons">{"".join(rows)}</ul>'
             "<h2>Reference</h2><ul>"
             '<li><a href="reproduction.html">Reproduction of the paper\'s Section IV</a>: the claim table, the figures, '
             "replays of Fig. 4, 5 and 7</li>"
