@@ -125,7 +125,8 @@ def measured(name: str, lanes: Sequence[Lane]) -> str:
         j = int(np.argmax(np.max(np.abs(w.x), axis=1)))
         worst = float(np.max(np.abs(w.x[j])))
         if name in PULSE_N:
-            what = f"x_x reached **{_num(xx[i])}** at t = {w.t[i]:.2f} s; largest |e| {E.text(float(e.max()), '.2f')}, peak |Fc| {f.max():.1f} N"
+            largest = E.text(float(e.max()), ".2f")
+            what = f"x_x reached **{_num(xx[i])}** at t = {w.t[i]:.2f} s; largest |e| {largest}, peak |Fc| {f.max():.1f} N"
         else:
             what = f"peak |Fc| **{f.max():.1f} N** at t = {w.t[int(np.argmax(f))]:.2f} s; largest |x_i| {_num(worst)} at t = {w.t[j]:.2f} s"
         parts.append(f"{lane.label}: {what}")
