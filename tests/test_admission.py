@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 
-from app.serve.admission import REDISPATCH_S, Admission, PerClient
+from app.serve.admission import LAST_WAIT_S, REDISPATCH_S, Admission, PerClient
 from app.serve.limits import RateLog
 from app.serve.pool import LessonPool
 from app.serve.relay import FIRST_BYTE_S
@@ -128,6 +128,15 @@ def test_once_a_worker_has_answered_a_silent_one_is_passed_over(pool: LessonPool
     assert first.startswith(b"HTTP/1.1 101"), first
     assert admission.redispatched == 1  # the silent one missed its REDISPATCH_S window, the other answered
     assert not admission.probes.answering(WorkerTarget(admission.workers[0].proc.pid))
+
+
+@pytest.mark.slow  # waits past FIRST_BYTE_S
+def test_the_last_worker_a_tab_may_go_to_is_waited_for_when_slow(pool: LessonPool, sleepers: list[subprocess.Popen[str]]) -> None:
+    """Warm workers, one silent, the other slower than FIRST_BYTE_S (a saturated machine): the tab waits for the
+    slow one (up to LAST_WAIT_S), where it was refused after FIRST_BYTE_S."""
+    first, admission = asyncio.run(a_tab(pool, [None, FIRST_BYTE_S + 1.0], sleepers, warm=True))
+    assert first.startswith(b"HTTP/1.1 101"), first
+    assert admission.redispatched == 1 and FIRST_BYTE_S + 1.0 < LAST_WAIT_S
 
 
 def test_when_every_worker_missed_its_last_probe_a_tab_waits_for_one_to_answer_again(

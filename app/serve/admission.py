@@ -16,7 +16,8 @@
   (HAProxy's ``option redispatch``), and the silent worker gets no new tab until a probe is answered; but while
   no worker has answered anything yet (start-up, perhaps on a saturated machine) a request waits for one, up to
   START_WAIT_S, rather than being refused (the page shows its "connecting" state meanwhile); when every worker
-  has missed its last probe, up to BUSY_WAIT_S for one to answer again.
+  has missed its last probe, up to BUSY_WAIT_S for one to answer again; and the last worker a request may go to
+  has LAST_WAIT_S to answer.
 
 What follows the head is relayed by app.serve.relay (frames checked and paced, write buffers bounded).
 """
@@ -36,7 +37,7 @@ from app.serve import docs
 from app.serve.lessons import ROUTE
 from app.serve.limits import EXHAUSTED, Bucket
 from app.serve.pool import LessonPool
-from app.serve.relay import CONNECT_TIMEOUT_S, FIRST_BYTE_S, Warn, answer, relay
+from app.serve.relay import CONNECT_TIMEOUT_S, Warn, answer, relay
 from app.serve.supervision import LessonTarget, Probes, WorkerTarget
 from app.serve.web import Request, escape, line, page, with_target
 from app.serve.workers import Worker
@@ -53,6 +54,9 @@ REDISPATCH_S = 1.0
 START_WAIT_S = 60.0
 """While no worker has answered anything yet (the front has just started, maybe on a saturated machine), how long a
 request waits for one [s]: the tab stays in its "connecting" state meanwhile, it is not refused."""
+LAST_WAIT_S = 30.0
+"""How long a request waits for the last worker it may go to (every other one was asked, or does not answer) [s]:
+slow is not dead (a saturated machine), and one silent for ``silent_restart_s`` is killed and replaced by then."""
 BUSY_WAIT_S = 10.0
 """When every live worker has missed its last probe (a saturated machine), how long a new request waits for one to
 answer again before the "do not answer right now" page [s] (probes are sent every second)."""
@@ -198,7 +202,7 @@ class Admission:
                     if any(w.alive for w in self.workers) and not tried:
                         text = "The simulation processes do not answer right now. Reload this page in a few seconds."
                         return await answer(writer, page("503 Service Unavailable", "Busy", text, "Retry-After: 5\r\n"))
-                    if tried and live:
+                    if tried and any(w.alive for w in self.workers):  # alive, asked, silent
                         return await answer(writer, line("502 Bad Gateway", "the simulation process gave no answer"))
                     text = "The simulation processes are restarting. Reload this page in a few seconds."
                     return await answer(writer, page("503 Service Unavailable", "Restarting", text, "Retry-After: 5\r\n"))
@@ -210,7 +214,7 @@ class Admission:
                     upstream = await self._connect(worker.port, writer)
                     if upstream is None:
                         return None
-                    wait = max(0.1, deadline - loop.time()) if cold else REDISPATCH_S if others else FIRST_BYTE_S
+                    wait = max(0.1, deadline - loop.time()) if cold else REDISPATCH_S if others else LAST_WAIT_S
                     heard = functools.partial(self.probes.heard, target)
                     if isinstance(upstream, tuple) and await relay(
                         head, reader, writer, upstream, is_tab, self._log_once, first_byte_s=wait, on_answer=heard
