@@ -276,7 +276,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         pass
     app.stop()
-    print("vpp-app: stopped", flush=True)
+    try:
+        print("vpp-app: stopped", flush=True)
+    except BrokenPipeError:  # whoever read our output is gone (a benchmark that ended first)
+        pass
     return 0
 
 
