@@ -20,7 +20,7 @@ from test_search import site_build
 from app.serve.server import App
 from testkit.scripted import free_port, lean
 
-pytestmark = [pytest.mark.slow, pytest.mark.live]  # a real Chromium on a running app, or on the built site
+pytestmark = pytest.mark.slow  # a real Chromium on a running app, or on the built site
 
 BLOCKING = ("critical", "serious")
 """axe-core's impacts that fail a page."""
