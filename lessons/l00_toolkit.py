@@ -141,7 +141,7 @@ def check() -> list[str]:
     )
     c.value("ultimate", bound, "{:.2f}")
     # the ball itself need not be entered: with d = Delta from x = 3, x(t) = Delta/a + (3 - Delta/a) e^(-a t) > Delta/a
-    t_c, x_c = scalar_run(3.0, DISTURBANCES["Delta (constant)"], t_end=8.0)
+    t_c, x_c = scalar_run(3.0, DISTURBANCES["Δ (constant)"], t_end=8.0)
     c.claim(
         bool(np.all(x_c > bound)),
         f"d = Delta from x = 3: x(t) stays above Delta/a for all 8 s (min x - Delta/a = {float(np.min(x_c)) - bound:.1e}):"
