@@ -42,9 +42,14 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         raise pytest.UsageError("mark these @pytest.mark.slow (they start a browser or the app): " + ", ".join(unmarked))
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser() -> Iterator[object]:
-    """A Playwright Chromium browser (Debian's /usr/bin/chromium, headless)."""
+    """A Playwright Chromium browser (Debian's /usr/bin/chromium, headless), one per test module.
+
+    Not one per session: Playwright's sync API keeps its event loop running on the main thread while it is open, and
+    ``asyncio.run`` refuses to start beside a running loop, so every later test of that xdist worker that runs a
+    coroutine (tests/test_admission.py, tests/test_edits.py) would fail after the first browser test it happened to
+    follow."""
     if not os.path.exists(CHROMIUM):
         if os.environ.get("CI"):
             pytest.fail(f"{CHROMIUM} is missing: .ci/run must install Debian's chromium")

@@ -287,13 +287,21 @@ def running_app() -> Iterator[tuple[subprocess.Popen[str], int]]:
 
 def kinds(front_pid: int) -> dict[str, set[int]]:
     """The live processes under the front, by kind (from their command lines)."""
-    out: dict[str, set[int]] = {"worker": set(), "lesson": set(), "other": set()}
+    out: dict[str, set[int]] = {"worker": set(), "lesson": set(), "offload": set(), "other": set()}
     for pid in children(front_pid):
         if not running(pid):
             continue
         with open(f"/proc/{pid}/cmdline") as f:
             cmd = f.read().split("\0")
-        kind = "worker" if "--worker" in cmd else "lesson" if any(c.startswith("lessons.") for c in cmd) else "other"
+        kind = (
+            "worker"
+            if "--worker" in cmd
+            else "offload"  # a worker's child for checks and exports (app/live/offload.py)
+            if "app.live.offload" in cmd
+            else "lesson"
+            if any(c.startswith("lessons.") for c in cmd)
+            else "other"
+        )
         out[kind].add(pid)
     return out
 
@@ -305,13 +313,15 @@ def test_killing_any_process_of_the_app_leaves_nothing_behind(running_app: tuple
     proc, port = running_app
     before = kinds(proc.pid)
     assert len(before["worker"]) == 2 and len(before["lesson"]) == 1, before
-    everything = {proc.pid} | before["worker"] | before["lesson"]
+    everything = {proc.pid} | before["worker"] | before["lesson"] | before["offload"]
     ports = listening_ports(everything)
     assert port in ports and len(ports) >= 4  # the front, two workers, one lesson page
     if victim in ("lesson", "worker"):
         (pid,) = sorted(before[victim])[:1]
+        its_own = children(pid)  # a worker's offload children: they go with it (their job pipe closes)
         os.kill(pid, signal.SIGKILL)
         wait_until(lambda: not running(pid), 10, "the victim to die")
+        wait_until(lambda: not any(running(p) for p in its_own), 15, f"the victim's children {sorted(its_own)} to end")
         if victim == "worker":
             wait_until(lambda: len(kinds(proc.pid)["worker"]) == 2 and get(port, "/healthz")[0] == 200, 60, "a new worker")
         else:
