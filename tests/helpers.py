@@ -12,8 +12,12 @@ The client and the polling (:func:`testkit.scripted.wait_for`) are testkit's; no
 
 from __future__ import annotations
 
+import atexit
+import functools
 import io
 import re
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -22,6 +26,7 @@ import numpy as np
 
 from app.live.session import Session
 from app.serve.server import App
+from lessons import site as S
 from testkit.scripted import lean, wait_for
 
 LOAD_S = 120.0
@@ -217,3 +222,11 @@ def check_replay(browser: Any, path: Path, reference: Path, before: float, pulse
     assert out["before"] < SAME_MAX, f"{path.name}: before the push it differs from the run without it ({out})"
     assert out["pulse"] > MOVED_MIN and out["pulse"] > 5 * out["before"], f"{path.name}: the arm is not displaced at the pulse ({out})"
     return out
+
+
+@functools.cache
+def site_build() -> S.Built:
+    """The static site built once per test process (test_search.py and test_a11y.py read it; nothing writes to it)."""
+    out = Path(tempfile.mkdtemp(prefix="vpp-site-"))
+    atexit.register(shutil.rmtree, out, True)
+    return S.build(out, progress=False)

@@ -13,9 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from test_app_browser import LOAD_S, open_tab
-from test_replay import Opened
-from test_search import site_build
+from helpers import LOAD_S, Opened, open_tab, site_build
 
 from app.serve.server import App
 from testkit.scripted import free_port, lean

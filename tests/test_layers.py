@@ -285,6 +285,20 @@ def test_no_dependency_is_monkeypatched_with_a_type_ignore() -> None:
     assert not found, found
 
 
+def test_no_test_module_imports_another() -> None:
+    """What several test files share lives in tests/helpers.py (or testkit/): a test module imported by another would
+    run its fixtures and its module-level set-up twice, and ties the two files' edits together."""
+    tests = {p.stem for p in (ROOT / "tests").glob("test_*.py")}
+    found = []
+    for path in sorted((ROOT / "tests").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            found += [f"{path.name} imports {n}" for n in names if n.split(".")[-1] in tests or n.removeprefix("tests.") in tests]
+    assert not found, found
+
+
 def test_the_version_pins_name_the_module_of_private_uses() -> None:
     """viser and pin have upper bounds in pyproject.toml, and the comment beside them names the modules of private uses."""
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")

@@ -8,15 +8,10 @@ on the built site's index.html (the search is the page's own script).
 
 from __future__ import annotations
 
-import atexit
-import functools
-import shutil
-import tempfile
-from pathlib import Path
 from typing import Any
 
 import pytest
-from test_replay import Opened
+from helpers import Opened, site_build
 
 from lessons import site as S
 from lessons.site import search
@@ -45,14 +40,6 @@ QUERIES = {
     "funnel": ["lesson-01.html"],
     "spectral radius": ["lesson-09.html"],
 }
-
-
-@functools.cache
-def site_build() -> S.Built:
-    """The site built once per test process (this module and tests/test_a11y.py read it; nothing writes to it)."""
-    out = Path(tempfile.mkdtemp(prefix="vpp-site-"))
-    atexit.register(shutil.rmtree, out, True)
-    return S.build(out, progress=False)
 
 
 @pytest.fixture(scope="module")
