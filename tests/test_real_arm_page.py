@@ -63,3 +63,21 @@ def test_the_readout_gives_the_critical_rate_for_the_delay_and_warns_below_it() 
     assert "573 Hz" in readout_text(st0, IDEAL.label()) and "below" not in readout_text(st0, IDEAL.label())
     assert all("[" in label and "]" in label for label, *_ in WIDGETS.values())  # a unit on every label
     assert set(WIDGETS) <= set(Effects.__dataclass_fields__)
+
+
+def test_the_folders_figure_comes_from_the_sessions_checks_one_figure_with_the_readout_when_ideal() -> None:
+    """The folder asks the session's bounded check pool (latest values only, computed off the interpreter, paid by the
+    asker), not a thread of its own per new value; with no delay and no filter its key is the readout's."""
+    s = Session(loop=False)
+    snap = s.snapshot()
+    assert stability_key(snap, s) == s.stability_key(snap)  # the ideal loop: the readout's own figure
+    s.set_effects(delay_periods=1)
+    key = stability_key(s.snapshot(), s)
+    assert key != s.stability_key(s.snapshot()) and key.delay_periods == 1
+    before = s.checks.computed
+    if s.checks.get(key) is None:  # asked for: computed by the pool
+        assert s.checks.settle(60.0)
+    st = s.checks.known(key)
+    assert st is not None and st.delay_periods == 1 and s.checks.computed == before + 1
+    assert st.critical_rate_hz is not None and 1200.0 < st.critical_rate_hz < 1250.0  # lesson 10's 1224 Hz
+    assert "1224 Hz" in readout_text(st, s.effects.label())

@@ -38,18 +38,37 @@ REST_MAX_S = 0.2
 
 
 class Key(NamedTuple):
-    """What a sampled-data figure depends on (gains and funnel None for a law with gains of its own)."""
+    """What a sampled-data figure depends on (gains and funnel None for a law with gains of its own), and the
+    implementation's delay [control periods] and velocity filter [Hz] (the Real arm folder's; 0: the ideal loop)."""
 
     controller: str
     robot_name: str
     gains: VPPGains | None
     performance: Performance | None
     rate: float
+    delay_periods: int = 0
+    velocity_filter_hz: float = 0.0
 
 
-def key_of(controller: str, robot_name: str, gains: VPPGains, performance: Performance, rate: float) -> Key:
+def key_of(
+    controller: str,
+    robot_name: str,
+    gains: VPPGains,
+    performance: Performance,
+    rate: float,
+    delay_periods: int = 0,
+    velocity_filter_hz: float = 0.0,
+) -> Key:
     own = law(controller).takes_vpp_gains  # the impedance laws' figures do not follow the sliders
-    return Key(controller, robot_name, gains if own else None, performance if own else None, float(rate))
+    return Key(
+        controller,
+        robot_name,
+        gains if own else None,
+        performance if own else None,
+        float(rate),
+        int(delay_periods),
+        float(velocity_filter_hz),
+    )
 
 
 def check(key: Key) -> Stability:
@@ -60,7 +79,15 @@ def check(key: Key) -> Stability:
 
 def check_here(key: Key) -> Stability:
     """vpp.sampling.zoh_stability of ``key``'s loop (over the task's poses; vpp remembers it), in this process."""
-    return zoh_stability(key.controller, fresh_robot(key.robot_name), key.gains, key.performance, key.rate)
+    return zoh_stability(
+        key.controller,
+        fresh_robot(key.robot_name),
+        key.gains,
+        key.performance,
+        key.rate,
+        delay_periods=key.delay_periods,
+        velocity_filter_hz=key.velocity_filter_hz,
+    )
 
 
 class StabilityChecks:

@@ -184,7 +184,10 @@ def serve() -> None:
             data = pickle.dumps((*out, used), protocol=pickle.HIGHEST_PROTOCOL)
         except Exception as exc:  # an exception that does not pickle
             data = pickle.dumps((False, RuntimeError(f"{type(exc).__name__}: {exc}"), used))
-        _write(answers, data)
+        try:
+            _write(answers, data)
+        except OSError:  # the worker went while this job ran (it stopped, or was killed): nobody to answer
+            return
 
 
 if __name__ == "__main__":

@@ -214,10 +214,17 @@ class PhonePlot:
         self.handle = gui.add_uplot(
             (n2,) * 7,
             (_time(), *(_line(X.column(a).symbol, c) for a, c in xyz), _limit("+1"), _limit("−1"), _push_series()),
-            title=f"{X.symbol} = {E.symbol}/{RHO.symbol} against ±1 (live)", scales=_X_SCALES, axes=_axes(T.label, X.label),
-            legend=uplot.Legend(show=False), height=self.HEIGHT, visible=False,
+            title=f"{X.symbol} = {E.symbol}/{RHO.symbol} against ±1 (live)", scales=_X_SCALES, axes=self._axes(),
+            legend=_LEGEND, height=self.HEIGHT, visible=False,
         )  # fmt: skip
         self.shown = False
+
+    @staticmethod
+    def _axes() -> tuple[uplot.Axis, uplot.Axis]:
+        """The x plot's axes, its y axis ticked at the funnel's edges ±1 (and 0, ±X_CLIP): at 150 px uPlot's own ticks
+        fall at ±2 and miss them."""
+        t, x = _axes(T.label, X.label)
+        return t, uplot.Axis(**{**x, "splits": (-X_CLIP, -1.0, 0.0, 1.0, X_CLIP)})
 
     def show(self, shown: bool) -> None:
         if shown != self.shown:

@@ -6,16 +6,16 @@ measured joint speeds [rad/s], a velocity filter's cut-off [Hz], an unmodelled p
 effects to both laws while Compare is on; Reset keeps them (a task rebuilt too).
 
 Its readout gives the critical control rate of the chosen law's linearised loop for the current delay and filter
-(:func:`vpp.sampling.zoh_stability`, estimated) and warns when the control rate is below it. That figure is
-computed in a thread of its own when what it depends on changes (a bisection: tens of milliseconds); per frame the
-folder only compares keys. In shared mode the folder is part of the teacher's panel: a watcher's copy is shown
+(:func:`vpp.sampling.zoh_stability`, estimated) and warns when the control rate is below it. That figure comes from
+the session's checks (app.live.checks: one bounded pool per worker, the latest values only, computed in a child
+process and paid by the tab whose edit asked for it); with no delay and no filter it is the readout's own figure.
+Per frame the folder only compares keys. In shared mode the folder is part of the teacher's panel: a watcher's copy is shown
 read-only like every other widget (app.page.shared), so only the teacher sets the effects.
 """
 
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager
@@ -24,13 +24,10 @@ from typing import Any
 import numpy as np
 from viser import uplot
 
+from app.live.checks import Key, check_here, key_of
 from app.live.session import Session, Snapshot
-from vpp.controllers import VPPGains
 from vpp.effects import Effects
-from vpp.errors import VppError
-from vpp.performance import Performance
-from vpp.robot import fresh_robot
-from vpp.sampling import Stability, zoh_stability
+from vpp.sampling import Stability
 
 FOLDER = "Real arm"
 """The folder's label."""
@@ -52,10 +49,6 @@ SETTERS: dict[str, Callable[[Session, float], Effects]] = {
 }
 """Effects field -> how its widget's value reaches the session (typed keywords: app.live.session.Session.set_effects)."""
 
-Key = tuple[str, str, VPPGains, Performance, float, int, float]
-"""What the readout's figures depend on: the law, the robot, the gains, the funnel, the control rate [Hz], the delay
-[control periods] and the velocity filter's cut-off [Hz]."""
-
 TORQUE_WINDOW_S = 5.0
 """The torque plot's window [s] (the x plot's)."""
 TORQUE_POINTS = 150
@@ -65,26 +58,17 @@ JOINT_RGB = ("#d62728", "#2ca02c", "#1f77b4")
 
 
 def stability_key(snap: Snapshot, session: Session) -> Key:
-    """What the folder's critical rate depends on: the law, the robot, the gains, the funnel, the rate, the delay, the filter."""
+    """What the folder's critical rate depends on: the law, the robot, the gains, the funnel, the rate, the delay, the
+    filter (with no delay and no filter, the readout's own key: one figure for both)."""
     fx = session.effects
-    return (snap.controller, snap.task.robot_name, snap.gains, snap.performance, snap.control_hz, fx.delay_periods, fx.velocity_filter_hz)
+    return key_of(
+        snap.controller, snap.task.robot_name, snap.gains, snap.performance, snap.control_hz, fx.delay_periods, fx.velocity_filter_hz
+    )
 
 
 def stability_of(key: Key) -> Stability:
-    """vpp.sampling.zoh_stability of the key's loop (the law's own gains for the impedance laws)."""
-    controller, robot_name, gains, perf, rate, delay, filt = key
-    from vpp.laws import law
-
-    entry = law(controller)
-    return zoh_stability(
-        entry.name,
-        fresh_robot(robot_name),
-        gains if entry.takes_vpp_gains else None,
-        perf,
-        rate,
-        delay_periods=delay,
-        velocity_filter_hz=filt,
-    )
+    """vpp.sampling.zoh_stability of the key's loop (the law's own gains for the impedance laws), in this process."""
+    return check_here(key)
 
 
 def readout_text(st: Stability | None, effects_label: str) -> str:
@@ -130,10 +114,7 @@ class RealArmFolder:
             self.torques_limited = self._torque_plot(gui, limited=True)
             self.torques_limited.visible = False
         self._drawn = 0.0
-        self._key: Key | None = None
         self._shown: tuple[Key, str, int | None] | None = None  # what the readout shows: the key, the effects, the result
-        self._result: tuple[Key, Stability | None] | None = None
-        self._lock = threading.Lock()
 
     def _setter(self, name: str) -> Callable[[float], Effects]:
         def apply(value: float) -> Effects:
@@ -150,18 +131,11 @@ class RealArmFolder:
                 with self._quiet():
                     handle.value = want
         key = stability_key(snap, self.session)
-        with self._lock:
-            result = self._result
-            asked = self._key
-            if asked != key:
-                self._key = key
-        if asked != key:
-            threading.Thread(target=self._compute, args=(key,), name="vpp-real-arm", daemon=True).start()
+        st = self.session.checks.get(key)  # asked for if unknown: the session's bounded, coalesced check pool
         self._draw_torques(fx.torque_limit)
-        shown = (key, fx.label(), None if result is None or result[0] != key else id(result[1]))
+        shown = (key, fx.label(), None if st is None else id(st))
         if shown != self._shown:
             self._shown = shown
-            st = result[1] if result is not None and result[0] == key else None
             self.readout.content = readout_text(st, fx.label())
 
     @staticmethod
@@ -205,12 +179,3 @@ class RealArmFolder:
             self.torques_limited.data = (*series, lim, -lim)
         else:
             self.torques.data = series
-
-    def _compute(self, key: Key) -> None:
-        try:
-            st: Stability | None = stability_of(key)
-        except VppError:
-            st = None
-        with self._lock:
-            if self._key == key:
-                self._result = (key, st)
