@@ -921,3 +921,22 @@ def test_a_replay_is_built_once_per_recording_state_charged_to_its_payer_one_in_
     assert len(sent) == 2 and sent[0] is sent[1] and replay.REPLAYS.built == built + 1
     assert paid["10.8.0.1"] > paid.get("10.8.0.2", 0.0) and paid["10.8.0.1"] > 0.01  # the build, charged to who caused it
     assert replay.EXPORTS.in_flight() == 0
+
+
+def test_a_sessions_cost_is_the_wall_time_its_ticks_take_not_only_their_cpu() -> None:
+    """A tick that waits (for the interpreter's lock another thread holds, for a core another process has) costs the
+    ticker its wall time: the fair share counts it, so that the ticks fit their period when the worker is contended
+    and frames keep coming (slower runs) rather than stalling. A stand-in session that sleeps 20 ms per advance
+    (no CPU) costs about 20 ms per period of real time."""
+    import threading
+
+    class Waits:
+        def advance(self, dt: float) -> None:
+            time.sleep(0.02)
+
+    view = types.SimpleNamespace(session=Waits(), last_advance=time.perf_counter() - 1 / 30, publish=lambda fault: None)
+    ticker = types.SimpleNamespace(period=1 / 30, shared_panels=None, cost={}, _debt={}, _debt_lock=threading.Lock())
+    for _ in range(20):
+        App._tick(ticker, "tab", view)  # type: ignore[arg-type]
+    # COST_SMOOTHING's average of samples each >= 0.02 s / max(wall, period): well above what its CPU (~0) would give
+    assert ticker.cost["tab"] > 0.2, ticker.cost

@@ -71,7 +71,10 @@ LABEL = "vpp · prescribed performance with vanishing vector fields"
 
 BUDGET = 0.8
 """Share of the wall clock the ticker may spend on sessions before the most expensive ones are slowed
-(the rest is for viser's own thread, which sends the frames)."""
+(the rest is for viser's own thread, which sends the frames). A session's cost is the wall time its ticks take
+per second of real time it is given, not their CPU time: what other threads of the interpreter take (the edits'
+share, viser's loop) and what other processes take of the cores lengthens a tick as much as the session's own
+work, and a tick longer than the period is a frame lost for every tab of the worker."""
 MIN_FACTOR = 0.02
 """Slowest a session is run by the fair share (times real time)."""
 COST_SMOOTHING = 0.2
@@ -310,7 +313,7 @@ class App:
 
     def _tick(self, key: ViewKey, view: View, factor: float = 1.0, offloaded: bool = False) -> None:
         """Advance one session by factor times the wall clock since its last advance (at most CATCH_UP_S), and publish it."""
-        now, cpu0 = time.perf_counter(), time.thread_time()
+        now, cpu0 = time.perf_counter(), time.thread_time()  # CPU for a rebuild's thread, wall for the ticker (BUDGET)
         wall = now - view.last_advance
         try:
             fault = view.session.advance(wall * min(factor, 1.0))
@@ -330,7 +333,7 @@ class App:
                     self.views.pop(key, None)
             tell(view.scope, "this page's simulation stopped", exc)
             return
-        spent = time.thread_time() - cpu0
+        spent = time.thread_time() - cpu0 if offloaded else time.perf_counter() - now
         if offloaded:  # the ticker owns the cost table: this tick's cost is charged as a debt, taken at the next tick
             with self._debt_lock:
                 self._debt[key] = self._debt.get(key, 0.0) + spent
