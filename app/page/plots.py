@@ -76,6 +76,17 @@ def _axes(x_label: str, y_label: str, scale: float = 1.0) -> tuple[uplot.Axis, u
     )
 
 
+X_SPLITS = (-2.0, -1.0, 0.0, 1.0, 2.0)
+"""Where the x plots' y axis is ticked: the funnel's edges ±1 among them (uPlot's own ticks fall at 0 and ±2)."""
+
+
+def _x_axes(scale: float, splits: tuple[float, ...]) -> tuple[uplot.Axis, uplot.Axis]:
+    """An x(t) plot's axes, its y axis ticked at ``splits`` (the phone's 150 px plot: ±1 and 0 only; ±X_CLIP, at the
+    plot's edges, would be cut)."""
+    t, x = _axes(T.label, X.label, scale)
+    return t, uplot.Axis(**{**x, "splits": splits})
+
+
 def _time() -> uplot.Series:
     """The time series of a time plot, named by vpp.columns (``t [s]``)."""
     return uplot.Series(label=T.label)
@@ -134,7 +145,7 @@ class Plots:
             (n2,) * (7 + ntw),
             (_time(), *(_line(X.column(a).symbol, c) for a, c in xyz), _limit("+1"), _limit("−1"),
              *(_line(f"{X.column(a).symbol} ({twin})", c, twin=True) for a, c in xyz if twin), push),
-            title=X_TITLE, scales=_X_SCALES, axes=_axes(T.label, X.label, self.scale), legend=_LEGEND, aspect=2.0, order=1.0,
+            title=X_TITLE, scales=_X_SCALES, axes=_x_axes(self.scale, X_SPLITS), legend=_LEGEND, aspect=2.0, order=1.0,
         )  # fmt: skip
         marker = uplot.Series_Points(show=True, size=9)
         self.v = gui.add_uplot(
@@ -214,17 +225,10 @@ class PhonePlot:
         self.handle = gui.add_uplot(
             (n2,) * 7,
             (_time(), *(_line(X.column(a).symbol, c) for a, c in xyz), _limit("+1"), _limit("−1"), _push_series()),
-            title=f"{X.symbol} = {E.symbol}/{RHO.symbol} against ±1 (live)", scales=_X_SCALES, axes=self._axes(),
+            title=f"{X.symbol} = {E.symbol}/{RHO.symbol} against ±1 (live)", scales=_X_SCALES, axes=_x_axes(1.0, (-1.0, 0.0, 1.0)),
             legend=_LEGEND, height=self.HEIGHT, visible=False,
         )  # fmt: skip
         self.shown = False
-
-    @staticmethod
-    def _axes() -> tuple[uplot.Axis, uplot.Axis]:
-        """The x plot's axes, its y axis ticked at the funnel's edges ±1 (and 0, ±X_CLIP): at 150 px uPlot's own ticks
-        fall at ±2 and miss them."""
-        t, x = _axes(T.label, X.label)
-        return t, uplot.Axis(**{**x, "splits": (-X_CLIP, -1.0, 0.0, 1.0, X_CLIP)})
 
     def show(self, shown: bool) -> None:
         if shown != self.shown:
