@@ -48,3 +48,37 @@ def test_a_delay_of_one_period_warns_and_the_arm_oscillates(browser: Any, app: A
         assert float(np.abs(w.x[w.t >= t0 + 0.5]).max()) > 0.2  # the arm oscillates
     finally:
         ctx.close()
+
+
+@pytest.mark.slow
+def test_a_payload_past_the_absorbed_level_leaves_nominal_mode_and_a_torque_limit_shows_in_the_plot(browser: Any, app: Any) -> None:
+    """1.5 kg the controller does not know (lesson 10: the nominal mode absorbs about 0.95 kg): the page's mode line
+    says contact reaction along z; a torque limit of 20 N m: the folder's torque plot is the one with the limit lines
+    ±τmax (whether a joint saturates is tests/test_effects.py's)."""
+    before = set(app.sessions)
+    ctx = browser.new_context(viewport={"width": 1366, "height": 768})
+    try:
+        page = ctx.new_page()
+        page.goto(lean(app.url))
+        page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
+        (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
+        session = app.sessions[key]
+        wait_for(lambda: session.t > 0.2, 60.0, "the session to run")
+        page.get_by_text(re.compile(r"z nominal \(\d")).first.wait_for(timeout=60_000)
+        folder = page.get_by_text("Real arm", exact=True).first
+        folder.scroll_into_view_if_needed()
+        folder.click()
+        box = _number_box(page, "unmodelled payload [kg]")
+        box.fill("1.5")
+        box.press("Enter")
+        wait_for(lambda: session.effects.payload_kg == 1.5, 30.0, "the payload to apply")
+        page.get_by_text(re.compile(r"z contact reaction \(\d")).first.wait_for(timeout=60_000)
+        assert not page.get_by_text("and the limit ±τmax", exact=False).first.is_visible()
+        box = _number_box(page, "torque limit [N m]")
+        box.fill("20")
+        box.press("Enter")
+        wait_for(lambda: session.effects.torque_limit == 20.0, 30.0, "the limit to apply")
+        page.get_by_text("and the limit ±τmax", exact=False).first.wait_for(state="visible", timeout=60_000)
+        assert all(lane.sim.effects.torque_limit == 20.0 for lane in session.lanes)
+    finally:
+        ctx.close()
