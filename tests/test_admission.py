@@ -123,6 +123,18 @@ def test_while_no_worker_has_answered_yet_a_tab_waits_rather_than_being_refused(
     assert admission.warm()  # the answer counts: the next tab is dispatched as usual
 
 
+@pytest.mark.slow  # waits FIRST_BYTE_S
+def test_at_start_up_a_silent_worker_holds_a_tab_only_its_first_byte_window_while_another_is_left(
+    pool: LessonPool, sleepers: list[subprocess.Popen[str]]
+) -> None:
+    """No worker has answered yet and the first one asked never answers (stopped at start-up): after FIRST_BYTE_S the
+    tab goes to the other, where it waited the whole START_WAIT_S for the silent one (on a loaded CI, until it was
+    killed 10 s later)."""
+    first, admission = asyncio.run(a_tab(pool, [None, 0.0], sleepers, warm=False))
+    assert first.startswith(b"HTTP/1.1 101"), first
+    assert admission.redispatched == 0  # a start-up wait, not a redispatch of a worker known to answer
+
+
 def test_once_a_worker_has_answered_a_silent_one_is_passed_over(pool: LessonPool, sleepers: list[subprocess.Popen[str]]) -> None:
     first, admission = asyncio.run(a_tab(pool, [None, 0.0], sleepers, warm=True))
     assert first.startswith(b"HTTP/1.1 101"), first

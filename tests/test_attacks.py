@@ -422,9 +422,9 @@ def test_with_a_worker_stopped_every_new_tab_goes_live_on_the_other() -> None:
     """SIGSTOP one of two workers; from 1 s after, each new tab (another computer each) goes live: a handshake the
     stopped worker does not answer within REDISPATCH_S goes to the other (redispatch), or the probes have seen it
     silent and send nothing to it. /healthz shows the stopped worker's tick lag. How long a new tab takes is a
-    measured figure (printed); on a quiet machine about REDISPATCH_S for the first and a few tenths after, but a
-    machine busy enough to make the live worker miss a probe too makes the first wait longer (once 9.4 s, for the
-    stopped one to be killed at 10 s), so it is not asserted."""
+    measured figure (printed): on a quiet machine about REDISPATCH_S for the first and a few tenths after; right after
+    start-up, before any probe was answered, FIRST_BYTE_S for the first (twice, on a loaded CI, it waited 9.4 s for
+    the stopped worker to be killed: admission.py now gives a worker FIRST_BYTE_S while another is left)."""
     from app.serve.admission import REDISPATCH_S
 
     f = Front("127.0.0.1", free_port(), 2).start()
@@ -432,7 +432,8 @@ def test_with_a_worker_stopped_every_new_tab_goes_live_on_the_other() -> None:
     try:
         assert all(lag is not None and lag < 2.0 for lag in health(f.port)["tick_lag_s"])
         os.kill(victim, signal.SIGSTOP)
-        time.sleep(1.0)  # the stimulus: new tabs from 1 s after the stop
+        # the frozen worker is visible in /healthz (its tick lag grows; read now: it is killed 10 s after its last answer)
+        wait_for(lambda: max(lag or 0.0 for lag in health(f.port)["tick_lag_s"]) > 1.0, 8.0, "the frozen worker's tick lag")
         took = []
         for i in range(6):
             t0 = time.monotonic()
@@ -443,9 +444,9 @@ def test_with_a_worker_stopped_every_new_tab_goes_live_on_the_other() -> None:
         assert len(took) == 6
         from app.serve.supervision import WorkerTarget
 
-        assert f.admission.redispatched >= 1 or not f.probes.answering(WorkerTarget(victim))
-        lags = health(f.port)["tick_lag_s"]
-        assert max(lag for lag in lags if lag is not None) > 1.0  # the frozen worker is visible
+        assert (
+            f.admission.redispatched >= 1 or not f.probes.answering(WorkerTarget(victim)) or victim not in {w.proc.pid for w in f.workers}
+        )
         assert REDISPATCH_S <= 1.0
     finally:
         try:

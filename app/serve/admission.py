@@ -15,7 +15,8 @@
 - a tab's handshake a worker does not answer within REDISPATCH_S goes to another worker that answers its probes
   (HAProxy's ``option redispatch``), and the silent worker gets no new tab until a probe is answered; but while
   no worker has answered anything yet (start-up, perhaps on a saturated machine) a request waits for one, up to
-  START_WAIT_S, rather than being refused (the page shows its "connecting" state meanwhile); when every worker
+  START_WAIT_S, rather than being refused (the page shows its "connecting" state meanwhile), FIRST_BYTE_S on each
+  worker while another is left to ask (so one stopped at start-up does not hold it until it is killed); when every worker
   has missed its last probe, up to BUSY_WAIT_S for one to answer again; and the last worker a request may go to
   has LAST_WAIT_S to answer.
 
@@ -36,7 +37,7 @@ from app.serve import docs
 from app.serve.lessons import ROUTE
 from app.serve.limits import EXHAUSTED, Bucket
 from app.serve.pool import LessonPool
-from app.serve.relay import CONNECT_TIMEOUT_S, Warn, answer, relay
+from app.serve.relay import CONNECT_TIMEOUT_S, FIRST_BYTE_S, Warn, answer, relay
 from app.serve.supervision import LessonTarget, Probes, WorkerTarget
 from app.serve.web import Request, escape, line, page, with_target
 from app.serve.workers import Worker
@@ -213,7 +214,10 @@ class Admission:
                     upstream = await self._connect(worker.port, writer)
                     if upstream is None:
                         return None
-                    wait = max(0.1, deadline - loop.time()) if cold else REDISPATCH_S if others else LAST_WAIT_S
+                    # cold (start-up): a worker gets FIRST_BYTE_S while another is left to try (one stopped then does
+                    # not hold the tab until it is killed), the last one the rest of START_WAIT_S
+                    last = max(0.1, deadline - loop.time())
+                    wait = (min(FIRST_BYTE_S, last) if others else last) if cold else REDISPATCH_S if others else LAST_WAIT_S
                     heard = functools.partial(self.probes.heard, target)
                     if isinstance(upstream, tuple) and await relay(
                         head, reader, writer, upstream, is_tab, self._log_once, first_byte_s=wait, on_answer=heard
