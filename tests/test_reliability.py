@@ -356,7 +356,8 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App, m
     try:
         tab = TabThread(ws_url(app)).start()
         wait_for(lambda: built, WAIT_S, "the connect callback to build the view")
-        wait_for(lambda: set(app.sessions) == before, WAIT_S, "no session left: the closed tab's session was kept (and ticked forever)")
+        # no session beyond those there before (one of which may still be going: a tab an earlier test of the module closed)
+        wait_for(lambda: not set(app.sessions) - before, WAIT_S, "no session left: the closed tab's session was kept (and ticked forever)")
     finally:
         monkeypatch.setattr(app, "_add_view", add)
         tab.stop()
