@@ -39,12 +39,15 @@ WAIT_MS = WAIT_S * 1000  # Playwright's timeouts are in ms
 
 
 # ---------------------------------------------------------------------- the live app's page
-def open_page(browser: Any, app: App, width: int = 1280, height: int = 720, phone: bool = False) -> tuple[Any, Any, Session]:
-    """A new tab on the app; returns (context, page, its session) once the session runs."""
+def open_page(
+    browser: Any, app: App, width: int = 1280, height: int = 720, phone: bool = False, query: str = ""
+) -> tuple[Any, Any, Session]:
+    """A new tab on the app (``query``: more of the address's options, as "projector=1"); returns (context, page, its
+    session) once the session runs."""
     before = set(app.sessions)
     ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True, is_mobile=phone, has_touch=phone)
     page = ctx.new_page()
-    page.goto(lean(app.url))
+    page.goto(lean(app.url) + (f"&{query}" if query else ""))
     page.wait_for_selector("canvas", timeout=LOAD_S * 1000)
     (key,) = wait_for(lambda: list(set(app.sessions) - before), LOAD_S, "the tab's session")
     session = app.sessions[key]

@@ -17,7 +17,7 @@ from app.live import record as R
 from app.live.session import Session
 from app.main import build_parser, main
 from app.page.panel import CONTROLLERS
-from app.page.theory import X_RANGE, mode_markdown, potential_series, readout_markdown, theory
+from app.page.theory import X_RANGE, mode_markdown, potential_series, readout_markdown, response_markdown, theory
 from app.serve.server import App
 from testkit.scripted import free_port, port_is_free
 from vpp.controllers import VPPGains
@@ -258,6 +258,22 @@ def test_the_drag_spring_pulls_and_lets_go() -> None:
     assert -s.shown_row().fc_by_kind["drag"][2] > 0.0  # pulled up
     s.drag(None)
     assert not any(isinstance(d, UserSpring) for d in s.sim.disturbances)
+
+
+def test_a_drag_on_a_paused_run_plays_it_and_the_readout_names_the_drag() -> None:
+    """As a push does: a spring held on a still run pulls nothing, and would be gone (0 N) by the time Play is pressed."""
+    s = Session()
+    run_for(s, 0.2)
+    s.set_playing(False)
+    p = np.asarray(s.shown_row().p)
+    s.drag(p + np.array([0.0, 0.0, 0.05]))
+    assert s.playing and s.last_disturbance_kind == "drag"
+    run_for(s, 0.3)
+    s.drag(None)
+    (since,) = s.since_disturbance()
+    assert since.peak_force == pytest.approx(200.0 * 0.05, rel=0.3)  # the 200 N/m spring stretched by about 5 cm at first
+    text = response_markdown(s.since_disturbance(), s.last_disturbance_t, None, s.last_disturbance_kind)
+    assert "(a drag of the gizmo)" in text and f"{since.peak_force:.1f} N" in text, text
 
 
 def test_the_spring_obstacle_pushes_back_against_the_motion() -> None:

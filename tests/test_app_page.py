@@ -208,7 +208,7 @@ def test_nothing_silent_a_push_on_a_paused_run_plays_and_restarts_keep_playing(b
 
 def test_the_funnel_is_never_larger_than_the_arm_and_a_push_stays_visible(browser: Any, app: App) -> None:
     """After Reset (t = 0, ρ0 = 20 mm) the box is at most a quarter of the arm, its factor written beside it; a push's
-    arrow is held at its peak, labelled, fading after the pulse; the comparison's e series is named e_x (…)."""
+    arrow is held at its peak, its line in the label, fading after the pulse; the comparison's e series is named e_x (…)."""
     from viewer.scene import ARM_FRACTION, arm_size
     from vpp.robot import fresh_robot
 
@@ -227,10 +227,11 @@ def test_the_funnel_is_never_larger_than_the_arm_and_a_push_stays_visible(browse
         # the view's drawn time, not the session's (which runs ahead of the last frame drawn on a busy machine)
         wait_for(lambda: view._shown_t > pushed + 0.6, WAIT_S, "after the pulse, drawn")
         arrows = view.scene.forces
-        held = re.fullmatch(r"pulse peak (\d+\.\d) N", arrows.labels["pulse"].text)  # held 0.5 s after it ended
+        text = view.scene.funnel_label.text  # the scene's one label prints the arrow's line
+        held = re.search(r"^pulse peak (\d+\.\d) N$", text, re.MULTILINE)  # held 0.5 s after it ended
         # the largest force of the frames shown: the 10 N pulse's peak, or just under it when a busy machine shows fewer
         # frames (9.8 N seen), as the Push marks above
-        assert arrows._shown["pulse"] and held is not None and 9.0 <= float(held[1]) <= 10.0, arrows.labels["pulse"].text
+        assert arrows._shown["pulse"] and held is not None and 9.0 <= float(held[1]) <= 10.0, text
         wait_for(lambda: view._shown_t > pushed + 2.2, WAIT_S, "the fade's end, drawn")
         wait_for(lambda: not arrows._shown["pulse"], WAIT_S, "the arrow gone after its fade")
         label_of(page, "Compare").click()

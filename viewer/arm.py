@@ -194,16 +194,19 @@ class _Held:
 
 
 class Arrows:
-    """The force arrows of one arm (one per source), each labelled with its magnitude in N.
+    """The force arrows of one arm (one per source), and a line of text for each one shown: its magnitude in N.
 
     A push is short (the paper's pulse lasts 0.1 s): once a force ends, its arrow stays at the force's peak with
-    the label "pulse peak 40.0 N" and fades to white over FADE_S of simulated time (then hides), so that a push
-    cannot pass unseen. A force acting again, or the time going back (a restart, scrubbing), starts over.
+    the line "pulse peak 40.0 N" and fades to white over FADE_S of simulated time (then hides), so that a push
+    cannot pass unseen. A force acting again, or the time going back (a restart, scrubbing), starts over. The lines
+    are printed by the scene's one label (viewer.scene), not at the arrows' tips: labels of their own overlapped
+    the funnel's beside the end effector.
     """
 
     def __init__(self, scene: Any, root: str, tag: str = "", light: bool = False) -> None:
         self.tag = tag
-        self.arrows, self.labels, self._shown = {}, {}, {}
+        self.arrows, self._shown = {}, {}
+        self.texts: dict[str, str] = {}  # source -> the line of each arrow shown
         self.colours: dict[str, tuple[int, int, int]] = {}
         self._held: dict[str, _Held] = {}
         for name, rgb in FORCES:
@@ -212,9 +215,6 @@ class Arrows:
             self.arrows[name] = scene.add_arrows(
                 f"{root}/{name}", np.zeros((1, 2, 3)), colour, shaft_radius=0.01, head_radius=0.025, head_length=0.04, visible=False
             )
-            # the comparison's labels hang below their tips, the main arm's above: two arms pushed alike do not print over each other
-            anchor = "top-left" if light else "bottom-left"
-            self.labels[name] = scene.add_label(f"{root}/{name}_label", text="", visible=False, font_screen_scale=1.1, anchor=anchor)
             self._shown[name] = False
             self._held[name] = _Held()
 
@@ -267,13 +267,17 @@ class Arrows:
                     held.force = None
             if show:
                 self.arrows[name].points = np.array([[p, tip]], dtype=np.float32)
-                self.labels[name].position = tip
-                self.labels[name].text = text
+                self.texts[name] = text
+            else:
+                self.texts.pop(name, None)
             if show != self._shown[name]:
                 self.arrows[name].visible = show
-                self.labels[name].visible = show
                 self._shown[name] = show
 
+    def lines(self) -> list[str]:
+        """The line of each arrow shown, in FORCES's order."""
+        return [self.texts[name] for name, _ in FORCES if name in self.texts]
+
     def remove(self) -> None:
-        for h in (*self.arrows.values(), *self.labels.values()):
+        for h in self.arrows.values():
             h.remove()

@@ -9,7 +9,10 @@ t = 0, rho0 = 20 mm, it is ×5, then ×50 once rho(t) nears rho_inf), with a
 dot at pd + magnify·e for each arm: the dot is inside the box exactly when
 the arm is in the nominal mode. Box colour and the label's text both say the
 mode. Each force on an end effector (-Fc of each source: pulse, obstacle,
-drag) is an arrow of FORCE_SCALE m/N with its magnitude in N at the tip.
+drag) is an arrow of FORCE_SCALE m/N. The scene has one label: the funnel's
+factor, each arm's mode and each arrow's magnitude in N, a line each; in a tab
+of its own it is laid out with the tab's camera under the funnel box and inside
+the canvas (viewer.label_layout).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from viewer.arm import POSE_TOL, Arrows, ScopedVisualizer, moved
+from viewer.label_layout import Camera, lay_out
 from viewer.viser_private import send_position
 from vpp.records import Record
 from vpp.robot import Robot
@@ -44,12 +48,17 @@ TRAIL_EVERY = 6
 """Frames between two updates of the trail."""
 
 LABEL_SCALE = 1.0
-"""The funnel label's font_screen_scale (viser: 12 px per em at 1)."""
-ARROW_LABEL_SCALE = 1.1
-"""The force arrows' labels' (viewer.arm.Arrows)."""
+"""The scene label's font_screen_scale (viser: 12 px per em at 1)."""
+LAYOUT_TOL = 0.02
+"""The label is laid out again when the desired point moved this far [m] (or the camera, the box or its text did)."""
 
 GIZMO_EVERY = 3
 """Frames between two moves of the drag gizmo to the end effector."""
+GIZMO_PX = 110.0
+"""The drag gizmo's arrows' length on screen [CSS px] (drei's PivotControls ``fixed``: the same at every zoom and on
+every robot; at 0.15 m they were 40 px at the default framing, and a drag that missed them turned the view)."""
+GIZMO_LINE = 5.0
+"""Its arrows' and squares' line width [px] (viser's default is 2.5)."""
 
 
 HEMISPHERE = 2.0
@@ -150,9 +159,12 @@ class SceneView:
         )
         self.dot = self.scene.add_icosphere("/desired/error", radius=0.007, color=(20, 20, 20))
         self.twin_dot = self.scene.add_icosphere("/desired/error_twin", radius=0.007, color=(90, 110, 240), visible=False)
-        # the label at the box's corner away from the arm (toward +x +y, the camera's right): beside the box, not over the arm
+        # the scene's one label; without a camera to lay it out with (shared mode, a replay) at the box's corner away
+        # from the arm (toward +x +y, the camera's right), beside the box
         self.label_scale = 1.0  # the projector option's (set_label_scale)
         self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-left", font_screen_scale=LABEL_SCALE)
+        self.camera: Camera | None = None  # the tab's camera (lay_out): the label goes under the box, inside the canvas
+        self._laid: tuple[object, ...] | None = None  # what the label was last laid out for
         self.forces = Arrows(self.scene, "/forces")
         self.twin_forces: Arrows | None = None
         self.trail = self.scene.add_line_segments(
@@ -160,7 +172,9 @@ class SceneView:
         )
         self.gizmo: Any = None
         if on_drag is not None:
-            self.gizmo = self.scene.add_transform_controls("/drag", scale=0.15, disable_rotations=True, depth_test=False)
+            self.gizmo = self.scene.add_transform_controls(
+                "/drag", scale=GIZMO_PX, fixed=True, line_width=GIZMO_LINE, disable_rotations=True, depth_test=False
+            )
             self.gizmo.on_update(self._gizmo_moved)
         self.path: Any = None
 
@@ -220,7 +234,6 @@ class SceneView:
         if abs(rho - self._box[0]) > 1e-6 or mag != self._box[1]:
             half = rho * mag
             self.funnel.dimensions = (2 * half, 2 * half, 2 * half)
-            self.funnel_label.position = (half, half, half)
             self._box = (rho, mag)
         e = p - np.asarray(pd)
         clip = DOT_CLIP * rho
@@ -242,11 +255,13 @@ class SceneView:
         if contact != self._contact:
             self.funnel.color = CONTACT_RGB if contact else NOMINAL_RGB
             self._contact = contact
-        label = f"funnel ×{mag:g}\n" + "\n".join(f"{tag}{mode}" for tag, mode in modes)
+        self.forces.update(row)
+        forces = self.forces.lines() + (self.twin_forces.lines() if self.twin_forces is not None and twin_row is not None else [])
+        label = "\n".join([f"funnel ×{mag:g}", *(f"{tag}{mode}" for tag, mode in modes), *forces])
         if label != self._label:
             self.funnel_label.text = label
             self._label = label
-        self.forces.update(row)
+        self.lay_out()
         self._frame += 1
         if trail is not None and trail.shape[0] >= 2:
             self.trail.points = np.stack([trail[:-1], trail[1:]], axis=1).astype(np.float32)
@@ -254,12 +269,43 @@ class SceneView:
             self._move(self.gizmo, p.tolist())
 
     def set_label_scale(self, scale: float) -> None:
-        """The scene's labels ``scale`` times their size (the projector option): the funnel's and the force arrows'."""
+        """The scene's label ``scale`` times its size (the projector option)."""
         self.label_scale = scale
         self.funnel_label.font_screen_scale = LABEL_SCALE * scale
-        for arrows in (self.forces, self.twin_forces):
-            for label in getattr(arrows, "labels", {}).values():
-                label.font_screen_scale = ARROW_LABEL_SCALE * scale
+        self.lay_out()
+
+    def lay_out(self, camera: Camera | None = None) -> None:
+        """Put the label under the funnel box and inside the canvas of ``camera`` (the tab's, as last reported; None:
+        the one given before), its text sized in the scene to a fraction of the canvas (viewer.label_layout). Without
+        a camera, at the box's corner in viser's screen size. Sent only when what it depends on changed: the camera,
+        the box, the text's lines and widest line, the scale, the desired point by LAYOUT_TOL."""
+        if camera is not None:
+            self.camera = camera
+        rho, mag = self._box
+        if self._pd is None or rho <= 0.0:
+            return
+        half = rho * mag
+        cam = self.camera
+        lines = self._label.split("\n")
+        # the label is the desired point's child: as that point moves a little along the path, its offset still holds
+        near = tuple(round(c / LAYOUT_TOL) for c in self._pd)
+        key = (cam, half, near, len(lines), max(map(len, lines)), sum(c.isupper() for c in self._label), self.label_scale)
+        if key == self._laid:
+            return
+        self._laid = key
+        label = self.funnel_label
+        layout = None if cam is None else lay_out(cam, np.asarray(self._pd), half, self._label, self.label_scale)
+        if layout is None:  # no camera (shared, replay) or the box behind it: beside the box's corner
+            anchor, position, mode = "bottom-left", [half, half, half], "screen"
+        else:
+            anchor, position, mode = "top-left", layout.offset.tolist(), "scene"
+            if abs(label.font_scene_height - layout.height) > 1e-3 * layout.height:
+                label.font_scene_height = layout.height
+        if label.anchor != anchor:
+            label.anchor = anchor
+        if label.font_size_mode != mode:
+            label.font_size_mode = mode
+        self._move(label, position)
 
     def wants_trail(self) -> bool:
         """True on the frames that redraw the trail (every TRAIL_EVERY)."""

@@ -30,6 +30,15 @@ iterator, or a lookup by uuid) and read-only ``handle.props`` / ``handle.removed
 watcher's panel of a shared demonstrator follows the teacher's widget by widget, and the guard checks an incoming
 value against the widget it is for.
 
+**Asking a tab for its camera** (:func:`ask_camera`). Today a tab reports its camera when it moves and, through a
+ResizeObserver, when its canvas is resized; but that observer reads the canvas's drawing-buffer size before
+react-three-fiber has resized it, so the report after a resize (a panel made wider, a window resized, a phone
+turned) carries the old size, and no report follows. ``CameraHandle.fov``'s setter sends nothing for an unchanged
+field of view. Proposed: the client's report read after the drawing buffer's resize (or the canvas's CSS size in
+the message), or a ``CameraHandle.request_update()``. The project needs it because the scene's label is laid out
+inside the canvas from the tab's reported camera (viewer.label_layout); the hook queues viser's own
+``SetCameraFovMessage`` with the unchanged field of view, after which the client reports its camera.
+
 (Not a hook, a note for the same tracker: ``_GuiInputHandle.value``'s setter is defined two methods below its getter,
 so mypy takes ``value`` for read-only and refuses ``handle.value = v`` on every typed handle. The app leaves the
 widgets it assigns untyped (the panel's GUI, the shared panels' inputs) until the setter follows its getter.)
@@ -91,6 +100,11 @@ def send_plot_data(handle: viser.GuiUplotHandle, data: tuple[Any, ...]) -> None:
     props: Any = handle._impl.props  # GuiUplotProps, typed by viser as the protocol of every widget's props
     props.data = data
     handle._queue_update("data", data)
+
+
+def ask_camera(client: viser.ClientHandle) -> None:
+    """Make a tab report its camera (and canvas size) again: viser's client answers a field-of-view message so."""
+    client._websock_connection.queue_message(_messages.SetCameraFovMessage(float(client.camera.fov)))
 
 
 # ---------------------------------------------------------------------- Pinocchio's viser visualiser

@@ -91,6 +91,7 @@ class Session:
         self.revision = 0  # bumped when the task (robot, trajectory, lanes) is rebuilt
         self.scenario: ScenarioRun | None = None
         self.last_disturbance_t: float | None = None
+        self.last_disturbance_kind: str | None = None  # its source's kind (vpp.disturbances: "pulse", "obstacle", "drag")
         self._drags: list[tuple[Lane, UserSpring]] = []
         self.twin: Lane | None = None
         self.checks = StabilityChecks()  # the readout's sampled-data figures, checked in a bounded pool (latest values only)
@@ -126,6 +127,7 @@ class Session:
         self._drags = []
         self.scrub_t = None
         self.last_disturbance_t = None
+        self.last_disturbance_kind = None
         self.scenario = scenario
         self.playing = self.wants_play  # a restart keeps the play state the person chose (not a scenario's end pause)
 
@@ -335,6 +337,7 @@ class Session:
         for lane in self.lanes:
             lane.add(d)
         self.last_disturbance_t = start
+        self.last_disturbance_kind = getattr(d, "kind", None)
         self.scrub_t = None
 
     def push(self, direction: ArrayLike, amplitude: float | None = None, width: float | None = None) -> Pulse:
@@ -374,7 +377,10 @@ class Session:
             self.drag_stiffness = check_positive("drag stiffness", stiffness)
 
     def drag(self, anchor: ArrayLike | None) -> None:
-        """Pull each end effector toward ``anchor`` with a spring of drag_stiffness (None: let go)."""
+        """Pull each end effector toward ``anchor`` with a spring of drag_stiffness (None: let go).
+
+        A drag that starts on a paused run plays it, as a push does: a spring held on a still run would pull nothing,
+        and be gone by the time Play is pressed."""
         with self.lock:
             spring = None if anchor is None else UserSpring(anchor=check_vector3("anchor", anchor), stiffness=self.drag_stiffness)
             starting = not self._drags
@@ -387,6 +393,8 @@ class Session:
                     lane.sim.add_disturbance(spring)  # stateless: one object for every lane
                 if starting:
                     self.last_disturbance_t = self.t
+                    self.last_disturbance_kind = UserSpring.kind
+                    self._play()
 
     # ------------------------------------------------------------------ simple settings
     def set_speed(self, speed: float) -> None:
@@ -464,6 +472,7 @@ class Session:
                 control_hz=lane.control_hz,
                 since=tuple(self.since_disturbance()) if text else (),
                 since_t=self.last_disturbance_t,
+                since_kind=self.last_disturbance_kind,
                 caption=None if scenario is None else scenario.caption,
                 result=None if scenario is None else scenario.result,
                 twin_fault=fault,

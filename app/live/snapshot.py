@@ -127,7 +127,8 @@ class Snapshot:
     row, twin_row: the shown recorded instant of each lane (vpp.records.Record): the scrubbed instant while
     paused, else the newest (the comparison's at the same instant); window, twin_window, trail: as asked
     (:class:`Wants`), else None; since: per lane, peak |Fc| and largest |e| since the last disturbance
-    began (measured; asked with ``text``); span: (oldest, newest) t of the chosen law's recording;
+    began (measured; asked with ``text``), since_t and since_kind: when it began and its source's kind; span:
+    (oldest, newest) t of the chosen law's recording;
     twin_fault: why the comparison stopped; twin_stopped_at: when (asked with ``text``); marks: the pushes of the
     plot window (:func:`pushes` over every recorded instant of it, not the thinned ``window``: the same push reads
     the same from frame to frame), with ``window``.
@@ -149,6 +150,7 @@ class Snapshot:
     control_hz: float
     since: tuple[Since, ...]
     since_t: float | None
+    since_kind: str | None
     caption: str | None
     result: str | None
     twin_fault: str | None

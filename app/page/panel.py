@@ -169,6 +169,10 @@ class Readouts:
             self.plots.build(twin)
 
 
+DRAG_HINT = "<small>…or drag an arrow at the hand: a spring pulls the arm (its stiffness: Push tab), and the run plays.</small>"
+"""The line under the Push buttons: how to pull the arm with the drag gizmo."""
+
+
 class Panel:
     """Widgets of one view (on a ViserServer's gui in shared mode, else on one client's)."""
 
@@ -206,6 +210,7 @@ class Panel:
         self.run.on_click(lambda e: self._run_button(e.target.value))
         self.push = gui.add_button_group("Push", tuple(PUSHES))
         self.push.on_click(lambda e: self._guarded("push", lambda: session.push(PUSHES[e.target.value]), e.client))
+        self.drag_hint = gui.add_markdown(DRAG_HINT)  # the gizmo cannot show a hint on hover (viser's scene has no hover)
         self.phone_plot = PhonePlot(gui)
         # the lessons' links after the run and Push buttons (and a phone's plot): those are the first Tab stops after the
         # panel's title

@@ -158,15 +158,25 @@ def mode_markdown(x: NDArray[np.float64]) -> str:
     )
 
 
-def response_markdown(rows: Sequence[tuple[str, float, float]], since: float | None, stopped: dict[str, float] | None = None) -> str:
-    """Measured: per law, the peak |Fc| and the largest |e| since the last disturbance began.
+DISTURBANCE_WORDS = {"pulse": "a push", "obstacle": "the spring obstacle", "drag": "a drag of the gizmo"}
+"""What the readout calls the last disturbance, by its source's kind (vpp.disturbances)."""
+
+
+def response_markdown(
+    rows: Sequence[tuple[str, float, float]], since: float | None, stopped: dict[str, float] | None = None, kind: str | None = None
+) -> str:
+    """Measured: per law, the peak |Fc| and the largest |e| since the last disturbance (of source ``kind``) began.
 
     ``stopped``: law -> the time its run stopped (a comparison whose law failed); its figures end there, and say so.
     """
     if since is None or not rows:
-        return "_Push, or run a scenario: the peak force and the largest error of each law show here (measured)._"
+        return (
+            "_Push, drag the gizmo's arrows at the hand, or run a scenario: the peak force and the largest error of each law"
+            " show here (measured)._"
+        )
     stopped = stopped or {}
-    head = f"Since the last disturbance, from t = {since:.2f} s (measured; kept past the 30 s recording):  \n"
+    what = f" ({DISTURBANCE_WORDS[kind]})" if kind in DISTURBANCE_WORDS else ""
+    head = f"Since the last disturbance{what}, from t = {since:.2f} s (measured; kept past the 30 s recording):  \n"
     return head + "  \n".join(
         f"**{law}**: peak |Fc| **{FC_NORM.text(f, '.1f')}**, largest |e| **{E.text(e, '.2f')}**"
         + (f" _(until its law failed at t = {stopped[law]:.2f} s)_" if law in stopped else "")

@@ -24,7 +24,9 @@ from app.page.panel import LessonMenu, Panel, PanelShows, Readouts
 from app.page.plots import POINTS, WINDOW_S
 from app.page.theory import Theory, mode_markdown, proven_level, readout_markdown, response_markdown, theory
 from app.page.words import notice
+from viewer.label_layout import Camera
 from viewer.scene import TRAIL_POINTS, TRAIL_S, SceneView, framing
+from viewer.viser_private import ask_camera
 from vpp.laws import LAWS
 from vpp.robot import Robot
 
@@ -34,6 +36,9 @@ PLOT_EVERY = 3
 """Ticks between two updates of the time plots (10 Hz at 30 Hz)."""
 READOUT_EVERY = 6
 """Ticks between two updates of the status and theory text (5 Hz at 30 Hz)."""
+ASK_AFTER_S = 0.5
+"""After a resize of a tab's canvas, the tab is asked for its camera again this much later [s] (its first report may
+carry the old size: viewer.viser_private.ask_camera)."""
 
 
 class View:
@@ -59,7 +64,7 @@ class View:
         self.own_panel: Panel | None = None  # the panel of a tab of its own (a phone's compact x plot is in it)
         if panel is None:
             own = self.own_panel = Panel(scope.gui, session, self.notify, self.download, lessons)
-            own.on_scale = self.scene.set_label_scale  # the projector option reaches the scene's labels
+            own.on_scale = self._scale  # the projector option reaches the scene's label
             panel, readouts = own, readouts or own.readouts
         if readouts is None:
             raise TypeError("a view given a panel is given the readouts it draws too")
@@ -77,6 +82,9 @@ class View:
         self._framed: str | None = None  # the robot the camera was framed on
         self._shape_known = False  # the tab's shape was used to frame the camera
         self._camera_reported = False  # the tab has reported its camera (so its shape) at least once
+        self._pose: tuple[object, ...] | None = None  # the camera's pose last reported
+        self._ask_at: float | None = None  # when to ask the tab for its camera again (after a resize)
+        self._asked = False  # asked, no answer yet
         cam = getattr(scope, "camera", None)
         if cam is not None:
             cam.on_update(self._camera_report)
@@ -106,7 +114,16 @@ class View:
             self.notify("drag: refused", str(exc), self.driver)
 
     async def _camera_report(self, camera: viser.CameraHandle) -> None:
-        """viser calls this on every camera message of the tab (in its event loop: no thread per report)."""
+        """viser calls this on every camera message of the tab (in its event loop: no thread per report).
+
+        A report whose pose did not change comes from a resize of the canvas, and may carry the canvas's old size
+        (viewer.viser_private.ask_camera says why): the tab is asked again ASK_AFTER_S later, once."""
+        pose = (tuple(camera.wxyz.tolist()), tuple(camera.position.tolist()), float(camera.fov))
+        if self._asked:
+            self._asked = False  # the answer
+        elif self._camera_reported and pose == self._pose:
+            self._ask_at = time.perf_counter() + ASK_AFTER_S
+        self._pose = pose
         self._camera_reported = True
 
     def _portrait(self) -> bool | None:
@@ -115,6 +132,29 @@ class View:
         if cam is None or not self._camera_reported:
             return None
         return bool(cam.image_width < cam.image_height)
+
+    def _scale(self, scale: float) -> None:
+        """The projector option: the label's scale, and the canvas's new size (the panel widened) asked for soon."""
+        self.scene.set_label_scale(scale)
+        self._ask_at = time.perf_counter() + ASK_AFTER_S
+
+    def _lay_out_label(self) -> None:
+        """Lay the scene's label out for the tab's camera as it last reported it (a tab of its own; shared mode keeps
+        the label beside the box: each watcher has a camera of their own)."""
+        cam = getattr(self.scope, "camera", None)
+        if cam is None or not self._camera_reported:
+            return
+        if self._ask_at is not None and time.perf_counter() >= self._ask_at and isinstance(self.scope, viser.ClientHandle):
+            self._ask_at, self._asked = None, True
+            ask_camera(self.scope)
+        try:
+            camera = Camera(
+                wxyz=tuple(cam.wxyz.tolist()), position=tuple(cam.position.tolist()), fov=float(cam.fov),
+                width=float(cam.image_width), height=float(cam.image_height),
+            )  # fmt: skip
+        except ValueError:  # a tab that reported a zero-sized canvas (hidden, or being resized): laid out later
+            return
+        self.scene.lay_out(camera)
 
     def _frame_camera(self, robot: Robot, path: np.ndarray) -> None:
         eye, centre = framing(robot, path, portrait=bool(self._portrait()))
@@ -200,6 +240,7 @@ class View:
                     self.readouts.plots.update_potential(x, th.d0)
                     self._potential = (x, varsigma2)
             if text:
+                self._lay_out_label()
                 self._readout(snap, th, x, proven, robot)
 
     def _rebuild(self, snap: Snapshot) -> None:
@@ -227,7 +268,7 @@ class View:
         fault = snap.twin_fault
         stopped = {law_label(snap.compare): snap.twin_stopped_at} if snap.compare is not None and snap.twin_stopped_at is not None else {}
         why = f"  \n**The comparison stopped**: {fault}" if fault else ""
-        response = mode_markdown(x) + "  \n" + response_markdown(snap.since, snap.since_t, stopped) + why
+        response = mode_markdown(x) + "  \n" + response_markdown(snap.since, snap.since_t, stopped, snap.since_kind) + why
         self._text("response", self.readouts.response, response)
         theorem1 = LAWS[snap.controller].theorem1
         st = self.session.stability(snap)  # None while the bounded pool checks it: never computed on the ticker

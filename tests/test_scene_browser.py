@@ -1,0 +1,131 @@
+"""The scene as a class sees it, in headless Chromium: its one label inside the canvas at a laptop's, a projector's and
+a phone's size (its box read off screenshots), and the drag gizmo pulling the arm from a paused run."""
+
+from __future__ import annotations
+
+import io
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from helpers import WAIT_S, open_page, pause
+from PIL import Image
+
+from app.page.view import View
+from app.serve.server import App
+from testkit.scripted import wait_for
+from viewer.label_layout import Camera, lay_out, project, text_box
+
+pytestmark = pytest.mark.slow
+
+SIZES = [(1366, 768, False, ""), (1920, 1080, False, "projector=1"), (390, 844, True, "")]
+"""(width, height, phone, the address's options) of the three screens of the issue."""
+INK = 40
+"""A pixel belongs to the label when hiding it changes the pixel's R+G+B by more than this."""
+
+
+def view_of(app: App, session: Any) -> View:
+    (view,) = [v for v in app.views.values() if v.session is session]
+    return view
+
+
+def canvas(page: Any) -> dict[str, float]:
+    box = page.locator("canvas").first.bounding_box()
+    assert box is not None
+    return box
+
+
+def grab(page: Any, clip: dict[str, float]) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("RGB")).astype(np.int16)
+
+
+def label_box(page: Any, view: View) -> tuple[int, int, int, int]:
+    """The label's box on the canvas (left, top, right, bottom) [px]: the pixels that change when it is hidden, and
+    come back when it is shown again (the same three times: nothing else moved meanwhile)."""
+    label, clip = view.scene.funnel_label, canvas(page)
+
+    def settled() -> np.ndarray:  # software WebGL takes a frame or two to draw a change
+        def still() -> list[np.ndarray]:
+            a, b = grab(page, clip), grab(page, clip)
+            return [a] if np.array_equal(a, b) else []
+
+        return wait_for(still, WAIT_S, "a still canvas")[0]
+
+    for _ in range(5):
+        label.visible = True
+        shown = settled()
+        label.visible = False
+        hidden = settled()
+        label.visible = True
+        again = settled()
+        if np.abs(shown - again).sum(axis=2).max() <= INK:
+            ys, xs = np.nonzero(np.abs(shown - hidden).sum(axis=2) > INK)
+            assert len(xs), "the label draws nothing"
+            return int(xs.min()), int(ys.min()), int(xs.max()), int(ys.max())
+    raise AssertionError("the canvas kept changing while the label was toggled")
+
+
+@pytest.mark.parametrize(("width", "height", "phone", "query"), SIZES)
+def test_the_scenes_one_label_lies_inside_the_canvas(browser: Any, app: App, width: int, height: int, phone: bool, query: str) -> None:
+    """With both laws and both pulse lines the label is at its longest (five lines); its box, read off the screen, is
+    inside the canvas with a margin, and inside the box its layout estimated (so the estimate is on the large side)."""
+    ctx, page, session = open_page(browser, app, width, height, phone=phone, query=query)
+    with ctx:
+        view = view_of(app, session)
+        if query:
+            wait_for(lambda: view.scene.label_scale > 1.0, WAIT_S, "the projector option")
+        session.set_compare("impedance")
+        wait_for(lambda: view.scene.twin is not None, WAIT_S, "the comparison arm")
+        t0 = session.t
+        session.push((0.0, 1.0, 0.0), amplitude=40.0)
+        wait_for(lambda: session.t > t0 + 0.3, WAIT_S, "the push")
+        session.set_playing(False)  # at once: the pulse's lines stay for 1.5 s of the run only (a click may come later)
+        wait_for(lambda: view.scene.funnel_label.text.count("\n") == 4 and view.scene.camera is not None, WAIT_S, "five lines")
+        text = view.scene.funnel_label.text
+        assert "CONTACT REACTION" in text and "pulse peak 40.0 N" in text, text
+        box = canvas(page)
+
+        def reported() -> Camera | None:  # the tab's camera once it reports the canvas's shape (after the projector's resize)
+            c = view.scene.camera
+            return c if c is not None and c.width / box["width"] == pytest.approx(c.height / box["height"], rel=0.01) else None
+
+        cam = wait_for(reported, WAIT_S, "the camera to report the canvas's shape")
+        r = cam.width / box["width"]  # device pixels per CSS pixel (0.5 on the tests' lean page)
+        wait_for(lambda: view.scene._laid is not None and view.scene._laid[0] == cam, WAIT_S, "the label laid out for it")
+        left, top, right, bottom = label_box(page, view)
+        assert left >= 2 and top >= 2 and right <= box["width"] - 3 and bottom <= box["height"] - 3, (left, top, right, bottom)
+        layout = lay_out(cam, np.asarray(session.shown_row().pd), view.scene._box[0] * view.scene._box[1], text, view.scene.label_scale)
+        assert layout is not None
+        u, v = (c / r for c in layout.corner)
+        w, h = (c / r for c in text_box(text, layout.em))
+        assert u - 2 <= left and right <= u + w + 2 and v - 2 <= top and bottom <= v + h + 2, ((u, v, w, h), (left, top, right, bottom))
+        assert layout.em / r >= 12.0  # the text is at least viser's own 12 px
+
+
+def test_a_drag_of_the_gizmo_on_a_paused_run_plays_it_and_pulls(browser: Any, app: App) -> None:
+    """A new user's drag: press on the gizmo's x arrow where it is drawn at the hand and move along it. The paused run
+    plays, the spring's force is recorded, and the readout names the drag."""
+    ctx, page, session = open_page(browser, app, 1366, 768)
+    with ctx:
+        view = view_of(app, session)
+        pause(page, session)
+        wait_for(lambda: view.scene.camera is not None, WAIT_S, "the tab's camera")
+        cam: Camera = view.scene.camera
+        box = canvas(page)
+        p = np.asarray(session.shown_row().p)
+        r = cam.width / box["width"]  # device pixels per CSS pixel
+        here, ahead = project(cam, np.stack([p, p + np.array([0.05, 0.0, 0.0])]))[0] / r
+        along = (ahead - here) / math.hypot(*(ahead - here))
+        grip = here + 0.75 * 110.0 * along  # three quarters along the 110 px arrow (viewer.scene.GIZMO_PX)
+        page.mouse.move(box["x"] + grip[0], box["y"] + grip[1])
+        page.mouse.down()
+        for k in range(1, 9):
+            page.mouse.move(box["x"] + grip[0] + 10 * k * along[0], box["y"] + grip[1] + 10 * k * along[1])
+        wait_for(lambda: session.playing and session.last_disturbance_kind == "drag", WAIT_S, "the drag to play the run")
+        wait_for(lambda: abs(session.shown_row().fc_by_kind.get("drag", [0.0])[0]) > 1.0, WAIT_S, "the spring to pull along x")
+        page.mouse.up()
+        wait_for(lambda: "drag" not in session.shown_row().fc_by_kind, WAIT_S, "letting go")
+        (since,) = session.since_disturbance()
+        assert since.peak_force > 1.0
+        wait_for(lambda: "(a drag of the gizmo)" in view.readouts.response.content, WAIT_S, "the readout")
