@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from viewer.arm import Arrows
-from viewer.label_layout import EM_OF_HEIGHT, MARGIN, Camera, lay_out, place, project, text_box, unproject
+from viewer.label_layout import EM_OF_HEIGHT, MARGIN, SHEET_TOP, Camera, lay_out, place, project, text_box, unproject
 
 LONG = "funnel ×50\nVPP (proposed) (solid): CONTACT REACTION\nstiff impedance (translucent): nominal\npulse peak 40.0 N"
 
@@ -60,8 +60,9 @@ def test_a_label_laid_out_lies_inside_the_canvas_wherever_the_box_is(x: float, y
     assert (u, v) == pytest.approx(layout.corner)
     w, h = text_box(LONG, layout.em)
     m = MARGIN * size[1]
+    bottom = size[1] * (SHEET_TOP if size[0] < size[1] else 1.0) - m  # a phone's control sheet covers the rest
     assert m - 1e-6 <= u and u + w <= size[0] - m + 1e-6
-    assert m - 1e-6 <= v and v + h <= size[1] - m + 1e-6
+    assert m - 1e-6 <= v and v + h <= bottom + 1e-6
     assert layout.em <= EM_OF_HEIGHT * size[1] + 1e-9
     # the em the label is drawn with in the scene, projected at the box's depth, is the em laid out
     assert layout.height * cam.focal / depth[0] == pytest.approx(layout.em)
@@ -77,15 +78,18 @@ def test_the_text_is_the_same_fraction_of_the_canvas_whatever_its_pixels() -> No
 
 
 def test_the_label_goes_under_the_box_where_there_is_room_and_above_it_where_not() -> None:
-    cam = looking((1.0, -1.3, 0.75), (0.2, 0.1, 0.3))
+    cam = looking((1.0, -1.3, 0.75), (0.2, 0.1, 0.3), 1000, 768)
     corners = 0.3 + 0.02 * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
     uv, _ = project(cam, corners)
     spot = place(cam, corners, (100.0, 40.0))
     assert spot is not None and spot[1] > uv[:, 1].max()  # under
-    low = looking((1.0, -1.3, 0.75), (0.3, 0.3, 0.75))  # the box near the canvas's bottom edge
+    low = looking((1.0, -1.3, 0.75), (0.3, 0.3, 0.75), 1000, 768)  # the box near the canvas's bottom edge
     uv, _ = project(low, corners)
     spot = place(low, corners, (100.0, 300.0))
     assert spot is not None and spot[1] + 300.0 < uv[:, 1].min()  # above
+    phone = looking((1.0, -1.3, 0.75), (0.2, 0.1, 0.3), 390, 844)
+    spot = place(phone, corners, (100.0, 40.0))
+    assert spot is not None and spot[1] + 40.0 <= SHEET_TOP * 844  # a phone's: above the control sheet
 
 
 def test_the_text_box_grows_with_lines_capitals_and_em() -> None:

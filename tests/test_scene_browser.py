@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,7 @@ import pytest
 from helpers import WAIT_S, open_page, pause
 from PIL import Image
 
+from app.page.panel import PANEL_TITLE
 from app.page.view import View
 from app.serve.server import App
 from testkit.scripted import wait_for
@@ -77,30 +79,34 @@ def test_the_scenes_one_label_lies_inside_the_canvas(browser: Any, app: App, wid
             wait_for(lambda: view.scene.label_scale > 1.0, WAIT_S, "the projector option")
         session.set_compare("impedance")
         wait_for(lambda: view.scene.twin is not None, WAIT_S, "the comparison arm")
-        t0 = session.t
-        session.push((0.0, 1.0, 0.0), amplitude=40.0)
-        wait_for(lambda: session.t > t0 + 0.3, WAIT_S, "the push")
-        session.set_playing(False)  # at once: the pulse's lines stay for 1.5 s of the run only (a click may come later)
-        wait_for(lambda: view.scene.funnel_label.text.count("\n") == 4 and view.scene.camera is not None, WAIT_S, "five lines")
+        # a pulse of 1 s: its arrows and lines are drawn for 2.5 s of the run (held 1.5 s), whatever frames a busy page gets
+        session.push((0.0, 1.0, 0.0), amplitude=40.0, width=1.0)
+        wait_for(lambda: view.scene.funnel_label.text.count("\n") == 4, WAIT_S, "five lines")
+        session.set_playing(False)  # at once (a click may come later)
         text = view.scene.funnel_label.text
-        assert "CONTACT REACTION" in text and "pulse peak 40.0 N" in text, text
-        box = canvas(page)
+        assert "CONTACT REACTION" in text and len(re.findall(r"pulse( peak)? \d+\.\d N", text)) == 2, text
+        def measured() -> list[Any]:
+            """(camera, canvas, label box) once the tab's camera reports the canvas's shape (after the projector's
+            resize) and the label was laid out for it, unchanged while its box was read."""
+            c, laid, b = view.scene.camera, view.scene._laid, canvas(page)
+            if c is None or laid is None or laid[0] != c or c.width / b["width"] != pytest.approx(c.height / b["height"], rel=0.01):
+                return []
+            got = label_box(page, view)
+            return [(c, b, got)] if view.scene._laid == laid and canvas(page) == b else []
 
-        def reported() -> Camera | None:  # the tab's camera once it reports the canvas's shape (after the projector's resize)
-            c = view.scene.camera
-            return c if c is not None and c.width / box["width"] == pytest.approx(c.height / box["height"], rel=0.01) else None
-
-        cam = wait_for(reported, WAIT_S, "the camera to report the canvas's shape")
+        ((cam, box, (left, top, right, bottom)),) = wait_for(measured, WAIT_S, "the label laid out for the canvas's shape")
         r = cam.width / box["width"]  # device pixels per CSS pixel (0.5 on the tests' lean page)
-        wait_for(lambda: view.scene._laid is not None and view.scene._laid[0] == cam, WAIT_S, "the label laid out for it")
-        left, top, right, bottom = label_box(page, view)
         assert left >= 2 and top >= 2 and right <= box["width"] - 3 and bottom <= box["height"] - 3, (left, top, right, bottom)
+        if phone:  # above the control sheet that covers the canvas's lower part
+            sheet = page.get_by_text(PANEL_TITLE).first.bounding_box()
+            assert sheet is not None and bottom < sheet["y"] - box["y"], (bottom, sheet)
         layout = lay_out(cam, np.asarray(session.shown_row().pd), view.scene._box[0] * view.scene._box[1], text, view.scene.label_scale)
         assert layout is not None
         u, v = (c / r for c in layout.corner)
         w, h = (c / r for c in text_box(text, layout.em))
         assert u - 2 <= left and right <= u + w + 2 and v - 2 <= top and bottom <= v + h + 2, ((u, v, w, h), (left, top, right, bottom))
-        assert layout.em / r >= 12.0  # the text is at least viser's own 12 px
+        if not phone:  # a phone's narrow canvas may make it smaller (it fits across)
+            assert layout.em / r >= 12.0  # the text is at least viser's own 12 px
 
 
 def test_a_drag_of_the_gizmo_on_a_paused_run_plays_it_and_pulls(browser: Any, app: App) -> None:

@@ -42,6 +42,9 @@ MARGIN = 0.012
 """The least distance kept between the label's box and the canvas's edges, as a fraction of the canvas's height."""
 GAP = 0.015
 """Gap between the funnel box's lowest projected point and the label's top, as a fraction of the canvas's height."""
+SHEET_TOP = 0.46
+"""On a canvas taller than wide (a phone) the control panel is a sheet over the canvas's lower part, from this fraction
+of its height down (viser's mobile layout, as first drawn): the label stays above it."""
 
 
 @dataclass(frozen=True)
@@ -116,18 +119,20 @@ def em_px(camera: Camera, text: str, scale: float = 1.0) -> float:
 def place(camera: Camera, box: NDArray[np.float64], size: tuple[float, float]) -> tuple[float, float] | None:
     """The canvas point [px] for the top-left corner of a label of ``size`` (w, h) [px] under the points ``box``
     (n, 3) (the funnel box's corners): centred under their lowest projection, GAP below it (above the box if there is
-    no room below), and slid inside the canvas by MARGIN. None if the box is behind the camera."""
+    no room below), and slid inside the canvas by MARGIN (on a phone, above SHEET_TOP). None if the box is behind the
+    camera."""
     uv, z = project(camera, box)
     if not np.all(z > 1e-6):
         return None
     w, h = size
     H = camera.height
+    bottom = H * (SHEET_TOP if camera.width < camera.height else 1.0) - MARGIN * H
     u = 0.5 * float(uv[:, 0].min() + uv[:, 0].max()) - 0.5 * w
     v = float(uv[:, 1].max()) + GAP * H
-    if v + h > H * (1.0 - MARGIN):  # no room below the box: above it
+    if v + h > bottom:  # no room below the box: above it
         v = float(uv[:, 1].min()) - GAP * H - h
     u = max(min(u, camera.width - MARGIN * H - w), MARGIN * H)
-    v = max(min(v, H * (1.0 - MARGIN) - h), MARGIN * H)
+    v = max(min(v, bottom - h), MARGIN * H)
     return u, v
 
 

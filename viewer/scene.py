@@ -249,7 +249,7 @@ class SceneView:
             self._move(self.twin_dot, (mag * np.clip(te, -clip, clip)).tolist())
             twin_mode = "STOPPED (its law failed)" if self.twin_stopped else _mode(bool(np.any(np.abs(te) >= twin_row.rho)))
             modes.append((f"{self.twin_label} (translucent): ", twin_mode))
-            modes[0] = (f"{self.main_label} (solid): ", _mode(contact))
+            modes[0] = (f"{self.main_label}: ", _mode(contact))  # the solid arm (the other line says translucent)
             if self.twin_forces is not None:  # a stopped law feels no force any more: no arrow frozen on its arm
                 self.twin_forces.update(twin_row, shown=not self.twin_stopped)
         if contact != self._contact:
