@@ -18,6 +18,8 @@ from vpp.errors import InvalidParameter, check_finite, check_nonnegative, check_
 
 Vec3 = tuple[float, float, float]
 
+_tanh = math.tanh
+
 
 def unit(name: str, v: object) -> Vec3:
     """v / |v| as floats; InvalidParameter for a zero or non-finite vector."""
@@ -112,7 +114,8 @@ class Pulse:
         return 0.5 * self.amplitude * (math.tanh(s * (t - self.start)) - math.tanh(s * (t - self.start - self.width)))
 
     def force(self, t: float, p: list[float], v: list[float]) -> Vec3:
-        m = self.magnitude(t)
+        s = self.sharpness  # magnitude(t), inlined: the plant calls this at every stage
+        m = 0.5 * self.amplitude * (_tanh(s * (t - self.start)) - _tanh(s * (t - self.start - self.width)))
         n = self.direction
         return (m * n[0], m * n[1], m * n[2])
 
@@ -286,7 +289,10 @@ class Disturbances:
 
     def engaged(self, t: float) -> bool:
         """True iff some member is engaged (in contact, for an ideal contact detector)."""
-        return any(d.engaged(t) for d in self._items)
+        for d in self._items:  # any(...) without a generator: called at every control step until the first contact
+            if d.engaged(t):
+                return True
+        return False
 
     def on_control_step(self, t: float, p: list[float]) -> None:
         for d in self._items:

@@ -77,23 +77,26 @@ def _combination(coefficients: tuple[float, ...], names: list[str]) -> str:
 
 
 def _source(tab: Tableau) -> str:
-    """Python source of one step of ``tab`` on three coordinates (see :func:`compile_step`)."""
-    lines = ["def step(f, t0, h, q, v):", "    q0, q1, q2 = q", "    v0, v1, v2 = v", "    A0 = f(t0, q, v, 0)"]
+    """Python source of one step of ``tab`` on three coordinates (see :func:`compile_step`).
+
+    Stage i's velocity and acceleration are kept as scalars Vi_c, Ai_c (coordinate c): unpacked once, not indexed
+    at every use; the arithmetic is the same."""
+    lines = ["def step(f, t0, h, q, v):", "    q0, q1, q2 = q", "    v0, v1, v2 = v", "    A0_0, A0_1, A0_2 = f(t0, q, v, 0)"]
 
     def vel(j: int, c: int) -> str:  # stage j's velocity, coordinate c (stage 0's is v itself)
-        return f"v{c}" if j == 0 else f"V{j}[{c}]"
+        return f"v{c}" if j == 0 else f"V{j}_{c}"
 
     for i in range(1, tab.stages):
         row = tab.a[i]
         qs = [f"q{c} + h * ({_combination(row, [vel(j, c) for j in range(i)])})" for c in range(3)]
-        vs = [f"v{c} + h * ({_combination(row, [f'A{j}[{c}]' for j in range(i)])})" for c in range(3)]
-        lines.append(f"    V{i} = [{', '.join(vs)}]")
-        lines.append(f"    A{i} = f(t0 + {tab.c[i]!r} * h, [{', '.join(qs)}], V{i}, {i})")
+        vs = [f"v{c} + h * ({_combination(row, [f'A{j}_{c}' for j in range(i)])})" for c in range(3)]
+        lines.append(f"    V{i}_0, V{i}_1, V{i}_2 = {', '.join(vs)}")
+        lines.append(f"    A{i}_0, A{i}_1, A{i}_2 = f(t0 + {tab.c[i]!r} * h, [{', '.join(qs)}], [V{i}_0, V{i}_1, V{i}_2], {i})")
     hb = "h"
     if tab.denominator != 1.0:
         lines.append(f"    hb = h / {tab.denominator!r}")
         hb = "hb"
-    vn = [f"v{c} + {hb} * ({_combination(tab.weights, [f'A{i}[{c}]' for i in range(tab.stages)])})" for c in range(3)]
+    vn = [f"v{c} + {hb} * ({_combination(tab.weights, [f'A{i}_{c}' for i in range(tab.stages)])})" for c in range(3)]
     if tab.symplectic:
         lines.append(f"    w = [{', '.join(vn)}]")
         lines.append("    return [q0 + h * w[0], q1 + h * w[1], q2 + h * w[2]], w")

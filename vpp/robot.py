@@ -15,9 +15,10 @@ This is the only module that touches Pinocchio's model and data.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -34,6 +35,9 @@ DEFAULT_MAX_CONDITION = 1.0e3
 """Largest allowed Frobenius condition number ||J||_F ||J^-1||_F of the 3x3 Jacobian."""
 
 Vec3 = tuple[float, float, float]
+
+_tuple_new = tuple.__new__
+"""NamedTuple(*fields) is tuple.__new__(NamedTuple, fields) through a Python-level __new__: the hot paths call it directly."""
 
 
 class Kinematics(NamedTuple):
@@ -110,8 +114,8 @@ class Robot:
         """
         m, d, f = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
-        J = pin.getFrameJacobian(m, d, f, _LWA).tolist()[:3]  # the rows of the translation (a list slice costs less than an array's)
-        Jd = pin.getFrameJacobianTimeVariation(m, d, f, _LWA).tolist()[:3]
+        J = pin.getFrameJacobian(m, d, f, _LWA)[:3].tolist()  # the rows of the translation
+        Jd = pin.getFrameJacobianTimeVariation(m, d, f, _LWA)[:3].tolist()
         p = pin.updateFramePlacement(m, d, f).translation.tolist()
         H = pin.crba(m, d, q).tolist()
         C = pin.computeCoriolisMatrix(m, d, q, v).tolist()
@@ -135,7 +139,7 @@ class Robot:
             J1[0] * v0 + J1[1] * v1 + J1[2] * v2,
             J2[0] * v0 + J2[1] * v1 + J2[2] * v2,
         ]
-        return Kinematics(p, pd, J, Jd, Ji, H, C, G, cond)
+        return _tuple_new(Kinematics, (p, pd, J, Jd, Ji, H, C, G, cond))  # Kinematics(...) without its Python-level __new__
 
     def position_and_jacobian(self, q: NDArray[np.float64]) -> tuple[list[float], list[list[float]]]:
         """End-effector position and translational Jacobian (rows) at q, plain floats."""
@@ -143,14 +147,24 @@ class Robot:
         J = pin.computeFrameJacobian(m, d, q, f, _LWA).tolist()[:3]
         return d.oMf[f].translation.tolist(), J
 
+    def jacobian_rows(self, q: NDArray[np.float64]) -> list[list[float]]:
+        """Translational Jacobian (rows) at q, plain floats (:meth:`position_and_jacobian` without the position)."""
+        return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[:3].tolist()  # type: ignore[no-any-return]
+
     def forward_dynamics(self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
         """q'' = ABA(q, v, tau) of H q'' + C q' + G = tau."""
         return pin.aba(self.model, self.data, q, v, tau)
 
+    def forward_dynamics_function(self) -> Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]:
+        """aba(q, v, tau) -> q'' of H q'' + C q' + G = tau: Pinocchio's ABA bound to this robot's model and data as they
+        are now (ask again after replacing them), float arrays in: the plant's hot path, without the lookups of
+        :meth:`forward_dynamics` (three calls per step of the default integrator)."""
+        return functools.partial(pin.aba, self.model, self.data)
+
     def acceleration(self, q: Sequence[float], v: Sequence[float], tau: Sequence[float]) -> list[float]:
         """q'' of H q'' + C q' + G = tau (Pinocchio's ABA): plain floats (or float arrays, taken as they are) in, floats out.
 
-        The plant's hot path: three times per step of the default integrator.
+        (The plant steps :meth:`forward_dynamics_function` instead, on arrays it makes once per stage.)
         """
         asarray = np.asarray
         return pin.aba(self.model, self.data, asarray(q), asarray(v), asarray(tau)).tolist()  # type: ignore[no-any-return]

@@ -42,7 +42,7 @@ from vpp.laws import make_controller
 from vpp.performance import Performance
 from vpp.plant import held_plant
 from vpp.plant_trace import PlantTrace
-from vpp.records import Record, RunResult, Sample
+from vpp.records import NO_FORCES, Record, RunResult, Sample
 from vpp.robot import Kinematics, Robot, load
 from vpp.trajectory import Quintic, paper_trajectory
 
@@ -52,6 +52,9 @@ INTEGRATORS = tuple(TABLEAUS)
 
 MAX_JOINT_SPEED = 1.0e3
 """|q'| above this [rad/s] counts as divergence."""
+
+_tuple_new = tuple.__new__
+"""Record(*fields) is tuple.__new__(Record, fields) through a Python-level __new__: the step loop calls it directly."""
 
 PRUNE_EVERY = 64
 """Finished disturbances are dropped every this many control steps."""
@@ -223,10 +226,10 @@ class Simulation:
 
     # ------------------------------------------------------------------ control
     def _control(self, t: float, kin: Kinematics) -> tuple[list[float], list[float] | None, list[float], float]:
-        pd, vd, ad = self.trajectory(t)
+        ref = self.trajectory(t)  # (p_d, p_d', p_d'')
         rho, _, alpha, alpha_dot = self.performance.terms(t)
-        u, s = self.controller.torque(t, kin, (pd, vd, ad), (rho, alpha, alpha_dot), self.contact_onset)
-        return u, s, pd, rho
+        u, s = self.controller.torque(t, kin, ref, (rho, alpha, alpha_dot), self.contact_onset)
+        return u, s, ref[0], rho
 
     def _measure(self, t: float, kin: Kinematics, disturbed: bool, seen: Kinematics | None = None) -> Record:
         """Control and contact force (and its split by kind) at a control instant, kept as the latest record
@@ -239,9 +242,9 @@ class Simulation:
             u = self._measurement.apply(u)
         if disturbed:
             fc, by_kind = self.disturbances.split(t, kin.p, kin.p_dot)
-            rec = Record(t, self.q, self.v, kin.p, pd, rho, s, fc, u, by_kind)
+            rec = _tuple_new(Record, (t, self.q, self.v, kin.p, pd, rho, s, fc, u, by_kind))
         else:
-            rec = Record(t, self.q, self.v, kin.p, pd, rho, s, [0.0, 0.0, 0.0], u)
+            rec = _tuple_new(Record, (t, self.q, self.v, kin.p, pd, rho, s, [0.0, 0.0, 0.0], u, NO_FORCES))
         self._last = rec
         return rec
 
@@ -284,7 +287,8 @@ class Simulation:
                 rec = self._measure(t, kin, active, kin)
             if record:
                 history.append(rec)
-            held.u, held.kin, held.fc, held.fresh, held.q, held.v, held.active = rec.u, kin, rec.fc, True, qa, va, active
+            held.u, held.u_array, held.kin, held.fc, held.fresh = rec.u, None, kin, rec.fc, True
+            held.q, held.v, held.active = qa, va, active
             if states is None:
                 for j in range(nsub):  # u held: zero-order hold
                     q, v = integrate(accel, t + j * plant_dt, plant_dt, q, v)
