@@ -121,12 +121,12 @@ class Robot:
         C = pin.computeCoriolisMatrix(m, d, q, v).tolist()
         G = pin.computeGeneralizedGravity(m, d, q).tolist()
         Ji, det = inv3(J)
-        J0, J1, J2 = J
-        K0, K1, K2 = Ji
-        fro = (J0[0] * J0[0] + J0[1] * J0[1] + J0[2] * J0[2]) + (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2])
-        fro += J2[0] * J2[0] + J2[1] * J2[1] + J2[2] * J2[2]
-        fri = (K0[0] * K0[0] + K0[1] * K0[1] + K0[2] * K0[2]) + (K1[0] * K1[0] + K1[1] * K1[1] + K1[2] * K1[2])
-        fri += K2[0] * K2[0] + K2[1] * K2[1] + K2[2] * K2[2]
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = J
+        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = Ji
+        fro = (j00 * j00 + j01 * j01 + j02 * j02) + (j10 * j10 + j11 * j11 + j12 * j12)
+        fro += j20 * j20 + j21 * j21 + j22 * j22
+        fri = (k00 * k00 + k01 * k01 + k02 * k02) + (k10 * k10 + k11 * k11 + k12 * k12)
+        fri += k20 * k20 + k21 * k21 + k22 * k22
         cond = math.sqrt(fro * fri) if det != 0.0 else math.inf
         if not cond <= self.max_condition:
             raise SingularConfiguration(
@@ -134,11 +134,7 @@ class Robot:
                 f"condition number {cond:.3g} > {self.max_condition:.3g}"
             )
         v0, v1, v2 = v.tolist()
-        pd = [
-            J0[0] * v0 + J0[1] * v1 + J0[2] * v2,
-            J1[0] * v0 + J1[1] * v1 + J1[2] * v2,
-            J2[0] * v0 + J2[1] * v1 + J2[2] * v2,
-        ]
+        pd = [j00 * v0 + j01 * v1 + j02 * v2, j10 * v0 + j11 * v1 + j12 * v2, j20 * v0 + j21 * v1 + j22 * v2]
         return _tuple_new(Kinematics, (p, pd, J, Jd, Ji, H, C, G, cond))  # Kinematics(...) without its Python-level __new__
 
     def position_and_jacobian(self, q: NDArray[np.float64]) -> tuple[list[float], list[list[float]]]:
