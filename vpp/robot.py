@@ -15,9 +15,10 @@ This is the only module that touches Pinocchio's model and data.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -34,6 +35,9 @@ DEFAULT_MAX_CONDITION = 1.0e3
 """Largest allowed Frobenius condition number ||J||_F ||J^-1||_F of the 3x3 Jacobian."""
 
 Vec3 = tuple[float, float, float]
+
+_tuple_new = tuple.__new__
+"""NamedTuple(*fields) is tuple.__new__(NamedTuple, fields) through a Python-level __new__: the hot paths call it directly."""
 
 
 class Kinematics(NamedTuple):
@@ -110,19 +114,19 @@ class Robot:
         """
         m, d, f = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
-        J = pin.getFrameJacobian(m, d, f, _LWA).tolist()[:3]  # the rows of the translation (a list slice costs less than an array's)
-        Jd = pin.getFrameJacobianTimeVariation(m, d, f, _LWA).tolist()[:3]
+        J = pin.getFrameJacobian(m, d, f, _LWA)[:3].tolist()  # the rows of the translation
+        Jd = pin.getFrameJacobianTimeVariation(m, d, f, _LWA)[:3].tolist()
         p = pin.updateFramePlacement(m, d, f).translation.tolist()
         H = pin.crba(m, d, q).tolist()
         C = pin.computeCoriolisMatrix(m, d, q, v).tolist()
         G = pin.computeGeneralizedGravity(m, d, q).tolist()
         Ji, det = inv3(J)
-        J0, J1, J2 = J
-        K0, K1, K2 = Ji
-        fro = (J0[0] * J0[0] + J0[1] * J0[1] + J0[2] * J0[2]) + (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2])
-        fro += J2[0] * J2[0] + J2[1] * J2[1] + J2[2] * J2[2]
-        fri = (K0[0] * K0[0] + K0[1] * K0[1] + K0[2] * K0[2]) + (K1[0] * K1[0] + K1[1] * K1[1] + K1[2] * K1[2])
-        fri += K2[0] * K2[0] + K2[1] * K2[1] + K2[2] * K2[2]
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = J
+        (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = Ji
+        fro = (j00 * j00 + j01 * j01 + j02 * j02) + (j10 * j10 + j11 * j11 + j12 * j12)
+        fro += j20 * j20 + j21 * j21 + j22 * j22
+        fri = (k00 * k00 + k01 * k01 + k02 * k02) + (k10 * k10 + k11 * k11 + k12 * k12)
+        fri += k20 * k20 + k21 * k21 + k22 * k22
         cond = math.sqrt(fro * fri) if det != 0.0 else math.inf
         if not cond <= self.max_condition:
             raise SingularConfiguration(
@@ -130,12 +134,8 @@ class Robot:
                 f"condition number {cond:.3g} > {self.max_condition:.3g}"
             )
         v0, v1, v2 = v.tolist()
-        pd = [
-            J0[0] * v0 + J0[1] * v1 + J0[2] * v2,
-            J1[0] * v0 + J1[1] * v1 + J1[2] * v2,
-            J2[0] * v0 + J2[1] * v1 + J2[2] * v2,
-        ]
-        return Kinematics(p, pd, J, Jd, Ji, H, C, G, cond)
+        pd = [j00 * v0 + j01 * v1 + j02 * v2, j10 * v0 + j11 * v1 + j12 * v2, j20 * v0 + j21 * v1 + j22 * v2]
+        return _tuple_new(Kinematics, (p, pd, J, Jd, Ji, H, C, G, cond))  # Kinematics(...) without its Python-level __new__
 
     def position_and_jacobian(self, q: NDArray[np.float64]) -> tuple[list[float], list[list[float]]]:
         """End-effector position and translational Jacobian (rows) at q, plain floats."""
@@ -143,14 +143,24 @@ class Robot:
         J = pin.computeFrameJacobian(m, d, q, f, _LWA).tolist()[:3]
         return d.oMf[f].translation.tolist(), J
 
+    def jacobian_rows(self, q: NDArray[np.float64]) -> list[list[float]]:
+        """Translational Jacobian (rows) at q, plain floats (:meth:`position_and_jacobian` without the position)."""
+        return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[:3].tolist()  # type: ignore[no-any-return]
+
     def forward_dynamics(self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
         """q'' = ABA(q, v, tau) of H q'' + C q' + G = tau."""
         return pin.aba(self.model, self.data, q, v, tau)
 
+    def forward_dynamics_function(self) -> Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]:
+        """aba(q, v, tau) -> q'' of H q'' + C q' + G = tau: Pinocchio's ABA bound to this robot's model and data as they
+        are now (ask again after replacing them), float arrays in: the plant's hot path, without the lookups of
+        :meth:`forward_dynamics` (three calls per step of the default integrator)."""
+        return functools.partial(pin.aba, self.model, self.data)
+
     def acceleration(self, q: Sequence[float], v: Sequence[float], tau: Sequence[float]) -> list[float]:
         """q'' of H q'' + C q' + G = tau (Pinocchio's ABA): plain floats (or float arrays, taken as they are) in, floats out.
 
-        The plant's hot path: three times per step of the default integrator.
+        (The plant steps :meth:`forward_dynamics_function` instead, on arrays it makes once per stage.)
         """
         asarray = np.asarray
         return pin.aba(self.model, self.data, asarray(q), asarray(v), asarray(tau)).tolist()  # type: ignore[no-any-return]
