@@ -276,6 +276,40 @@ def test_a_drag_on_a_paused_run_plays_it_and_the_readout_names_the_drag() -> Non
     assert "(a drag of the gizmo)" in text and f"{since.peak_force:.1f} N" in text, text
 
 
+class _Handle:
+    visible = False
+
+
+class _Scene:
+    """What viewer.arm.Arrows asks of a scene."""
+
+    def add_arrows(self, *a: object, **k: object) -> _Handle:
+        return _Handle()
+
+
+def test_a_push_between_two_frames_is_held_at_its_recorded_peak() -> None:
+    """A busy page draws a frame now and then: a 0.1 s push may start and end between two of them. Its arrow is drawn
+    from the next frame on, at the peak the recording holds (the push mark's), not at what the frames caught."""
+    from app.live.snapshot import pushes
+    from viewer.arm import Arrows
+
+    s = Session()
+    run_for(s, 0.5)
+    before = s.shown_row()
+    s.push((1.0, 0.0, 0.0), amplitude=40.0)
+    run_for(s, 0.3)  # the pulse (0.1 s) is over
+    after = s.shown_row()
+    assert "pulse" not in after.fc_by_kind
+    arrows = Arrows(_Scene(), "/forces")
+    arrows.update(before)
+    assert arrows.lines() == []
+    arrows.update(after, between=s.lane.ring.peaks(before.t, after.t))
+    ((_, peak),) = pushes(s.lane.ring.window(after.t, 5.0, 10**6))
+    assert arrows.lines() == [f"pulse peak {peak:.1f} N"] and peak > 39.0
+    arrows.update(after, between=s.lane.ring.peaks(after.t, after.t))  # the same frame again: nothing new, still held
+    assert arrows.lines() == [f"pulse peak {peak:.1f} N"]
+
+
 def test_the_spring_obstacle_pushes_back_against_the_motion() -> None:
     s = Session()
     run_for(s, 1.0)  # mid-motion

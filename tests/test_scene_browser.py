@@ -85,6 +85,7 @@ def test_the_scenes_one_label_lies_inside_the_canvas(browser: Any, app: App, wid
         session.set_playing(False)  # at once (a click may come later)
         text = view.scene.funnel_label.text
         assert "CONTACT REACTION" in text and len(re.findall(r"pulse( peak)? \d+\.\d N", text)) == 2, text
+
         def measured() -> list[Any]:
             """(camera, canvas, label box) once the tab's camera reports the canvas's shape (after the projector's
             resize) and the label was laid out for it, unchanged while its box was read."""

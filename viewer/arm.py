@@ -227,9 +227,13 @@ class Arrows:
         self.arrows[name].colors = np.array([round(c + (FADE_TO - c) * k) for c in self.colours[name]], dtype=np.uint8)
         held.step = step
 
-    def update(self, rec: Record, shown: bool = True) -> None:
+    def update(self, rec: Record, shown: bool = True, between: dict[str, list[float]] | None = None) -> None:
         """Each force of the recorded instant as an arrow at the end effector (none if not ``shown``); a force that
-        ended is held at its peak, fading (FADE_S)."""
+        ended is held at its peak, fading (FADE_S).
+
+        ``between``: each kind's Fc of largest magnitude recorded after the instant drawn before (app.live.record.Ring.
+        peaks). The peak is the recording's, not the frames': a busy page draws a few frames a second, and a 0.1 s
+        push may fall between two of them (it is then held from this frame at its recorded peak)."""
         p: NDArray[np.float64] | None = None
         t = float(rec.t)
         for name, _ in FORCES:
@@ -238,27 +242,38 @@ class Arrows:
                 self._held[name] = held = _Held()
             held.last_t = t
             present = rec.fc_by_kind.get(name)
-            if present is None and held.force is None and not self._shown[name]:
+            passed = between.get(name) if between else None
+            if present is None and passed is None and held.force is None and not self._shown[name]:
                 continue  # no such force, none held, no arrow drawn: the frame of nearly every tab, at no cost
             if p is None:
                 p = np.asarray(rec.p)
             f = -np.asarray(present if present is not None else _ZERO)  # the force on the robot
             mag = math.hypot(f[0], f[1], f[2])
+            fp = -np.asarray(passed if passed is not None else _ZERO)
+            mp = math.hypot(fp[0], fp[1], fp[2])
             show = shown and mag >= MIN_FORCE
             if show:
                 if held.ended is not None:  # a new force: its own peak
                     held.peak, held.ended = 0.0, None
-                if mag >= held.peak:
-                    held.peak, held.force = mag, f
+                for m, g in ((mag, f), (mp, fp)):
+                    if m >= held.peak:
+                        held.peak, held.force = m, g
                 tip = p + FORCE_SCALE * f
                 peak = f" (peak {held.peak:.1f} N)" if held.peak - mag > 0.05 * held.peak else ""
                 text = f"{self.tag}{name} {mag:.1f} N{peak}"
                 self._fade(name, 0)
-            elif shown and held.force is not None:  # ended: held at its peak, fading, for FADE_S
+            elif shown and (held.force is not None or mp >= MIN_FORCE):  # ended: held at its peak, fading, for FADE_S
+                if mp >= MIN_FORCE:  # it acted since the last frame
+                    if held.force is None or held.ended is not None:  # it came and went between two frames: its own peak
+                        held.peak, held.force = 0.0, None
+                    if mp >= held.peak:
+                        held.peak, held.force = mp, fp
+                    held.ended = t
                 if held.ended is None:
                     held.ended = t
                 age = t - held.ended
                 show = age < FADE_S
+                assert held.force is not None
                 tip = p + FORCE_SCALE * held.force
                 text = f"{self.tag}{name} peak {held.peak:.1f} N"
                 if show:

@@ -217,8 +217,11 @@ class SceneView:
         rho_inf: float,
         twin_row: Record | None = None,
         trail: NDArray[np.float64] | None = None,
+        peaks: dict[str, list[float]] | None = None,
+        twin_peaks: dict[str, list[float]] | None = None,
     ) -> None:
-        """Show one recorded instant (and the comparison's at the same instant)."""
+        """Show one recorded instant (and the comparison's at the same instant); ``peaks``, ``twin_peaks``: each arm's
+        largest force of each kind recorded since the instant shown before (viewer.arm.Arrows.update)."""
         assert self.vis is not None
         q = row.q.tolist()
         if q != self._q:
@@ -251,11 +254,11 @@ class SceneView:
             modes.append((f"{self.twin_label} (translucent): ", twin_mode))
             modes[0] = (f"{self.main_label}: ", _mode(contact))  # the solid arm (the other line says translucent)
             if self.twin_forces is not None:  # a stopped law feels no force any more: no arrow frozen on its arm
-                self.twin_forces.update(twin_row, shown=not self.twin_stopped)
+                self.twin_forces.update(twin_row, shown=not self.twin_stopped, between=twin_peaks)
         if contact != self._contact:
             self.funnel.color = CONTACT_RGB if contact else NOMINAL_RGB
             self._contact = contact
-        self.forces.update(row)
+        self.forces.update(row, between=peaks)
         forces = self.forces.lines() + (self.twin_forces.lines() if self.twin_forces is not None and twin_row is not None else [])
         label = "\n".join([f"funnel ×{mag:g}", *(f"{tag}{mode}" for tag, mode in modes), *forces])
         if label != self._label:

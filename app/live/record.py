@@ -167,6 +167,26 @@ class Ring:
         n = int((last - t_end + length) * RECORD_HZ * 1.25) + 4  # entries are RECORD_HZ apart in time
         return self._rows(n)
 
+    def peaks(self, t_from: float, t_to: float) -> dict[str, list[float]]:
+        """For each kind of force (vpp.columns.FORCE_KINDS) that acted at an instant of t_from < t <= t_to, its Fc
+        of largest magnitude there [N]: what the frames drawn at t_from and t_to did not show of it (a push that
+        came and went between two frames, or its peak)."""
+        if not t_to > t_from:
+            return {}
+        rows = self._recent(t_to, t_to - t_from)
+        t = rows[:, _T]
+        rows = rows[int(np.searchsorted(t, t_from, side="right")) : int(np.searchsorted(t, t_to, side="right"))]
+        out: dict[str, list[float]] = {}
+        if rows.shape[0] == 0:
+            return out
+        for kind, at in _SPLIT:
+            f = rows[:, at]
+            mag = np.einsum("ij,ij->i", f, f)
+            i = int(np.argmax(mag))
+            if mag[i] > 0.0:
+                out[kind] = f[i].tolist()
+        return out
+
     def trail(self, t_end: float, length: float, points: int) -> NDArray[np.float64]:
         """End-effector positions (points, 3) over [t_end - length, t_end], evenly thinned, the newest last."""
         rows = self._recent(t_end, length)

@@ -453,6 +453,7 @@ class Session:
             twin_window = twin.ring.sample(window.t) if window is not None and twin is not None else None
             trail = lane.ring.trail(t, wants.trail_s, wants.trail_points) if wants.trail or rebuilt else None
             text = wants.text or rebuilt
+            shown = wants.shown_t if not rebuilt and wants.shown_t is not None and wants.shown_t < t else None
             fault = self.twin_fault
             scenario = self.scenario
             return Snapshot(
@@ -479,6 +480,8 @@ class Session:
                 twin_stopped_at=float(twin.sim.t) if text and twin is not None and fault is not None else None,
                 span=lane.ring.span(),
                 marks=tuple(pushes(lane.ring.window(t, wants.window_s, 10**6))) if window is not None else None,
+                peaks=lane.ring.peaks(shown, t) if shown is not None else None,
+                twin_peaks=twin.ring.peaks(shown, t) if shown is not None and twin is not None else None,
             )
 
     def stability_key(self, snap: Snapshot) -> Key:

@@ -106,7 +106,8 @@ class Wants:
     revision: the task the page has drawn (a snapshot of another one carries its windows and trail);
     plot: a plot tick: the plot windows (window_s long, at most points) if the shown instant is not
     plotted_t (while paused: on every frame until it is); trail: the end-effector trail (trail_s, trail_points);
-    text: the readout's figures (since, twin_stopped_at).
+    text: the readout's figures (since, twin_stopped_at); shown_t: the instant the page drew last (the forces recorded
+    since then, ``peaks``).
     """
 
     revision: int = -1
@@ -118,6 +119,7 @@ class Wants:
     trail_s: float = 1.0
     trail_points: int = 20
     text: bool = False
+    shown_t: float | None = None
 
 
 @dataclass(frozen=True)
@@ -131,7 +133,8 @@ class Snapshot:
     (oldest, newest) t of the chosen law's recording;
     twin_fault: why the comparison stopped; twin_stopped_at: when (asked with ``text``); marks: the pushes of the
     plot window (:func:`pushes` over every recorded instant of it, not the thinned ``window``: the same push reads
-    the same from frame to frame), with ``window``.
+    the same from frame to frame), with ``window``; peaks, twin_peaks: each lane's forces recorded after the
+    instant the page drew last (app.live.record.Ring.peaks; None if the time went back or none was drawn).
     """
 
     task: Task
@@ -157,6 +160,8 @@ class Snapshot:
     twin_stopped_at: float | None
     span: tuple[float, float] | None
     marks: tuple[tuple[float, float], ...] | None = None
+    peaks: dict[str, list[float]] | None = None
+    twin_peaks: dict[str, list[float]] | None = None
 
     @property
     def label(self) -> str:

@@ -193,6 +193,7 @@ class View:
             trail_s=TRAIL_S,
             trail_points=TRAIL_POINTS,
             text=text,
+            shown_t=self._shown_t,
         )
         snap = self.session.snapshot(wants)
         task = snap.task
@@ -225,7 +226,7 @@ class View:
                 self.scene.twin_stopped = snap.twin_fault is not None
             if changed:
                 self.scene.main_label = snap.label
-                self.scene.update(snap.row, snap.performance.rho_inf, snap.twin_row, snap.trail)
+                self.scene.update(snap.row, snap.performance.rho_inf, snap.twin_row, snap.trail, snap.peaks, snap.twin_peaks)
                 self._shown_t = snap.t
                 self.frames += 1
             if snap.window is not None:
