@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.live.checks import check_here
 from app.live.session import Session
-from app.page.real_arm import WIDGETS, readout_text, stability_key, stability_of
+from app.page.real_arm import WIDGETS, readout_text, stability_key
 from vpp.effects import IDEAL, Effects
 from vpp.errors import InvalidParameter
 
@@ -55,11 +56,11 @@ def test_the_readout_gives_the_critical_rate_for_the_delay_and_warns_below_it() 
     s = Session(loop=False)
     s.set_effects(delay_periods=1)
     snap = s.snapshot()
-    st = stability_of(stability_key(snap, s))
+    st = check_here(stability_key(snap, s))
     text = readout_text(st, s.effects.label())
     assert "1224 Hz" in text and "below it" in text and "delay 1 period" in text
     s.set_effects(delay_periods=0)
-    st0 = stability_of(stability_key(s.snapshot(), s))
+    st0 = check_here(stability_key(s.snapshot(), s))
     assert "573 Hz" in readout_text(st0, IDEAL.label()) and "below" not in readout_text(st0, IDEAL.label())
     assert all("[" in label and "]" in label for label, *_ in WIDGETS.values())  # a unit on every label
     assert set(WIDGETS) <= set(Effects.__dataclass_fields__)

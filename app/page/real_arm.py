@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from viser import uplot
 
-from app.live.checks import Key, check_here, key_of
+from app.live.checks import Key, key_of
 from app.live.session import Session, Snapshot
 from vpp.effects import Effects
 from vpp.sampling import Stability
@@ -64,11 +64,6 @@ def stability_key(snap: Snapshot, session: Session) -> Key:
     return key_of(
         snap.controller, snap.task.robot_name, snap.gains, snap.performance, snap.control_hz, fx.delay_periods, fx.velocity_filter_hz
     )
-
-
-def stability_of(key: Key) -> Stability:
-    """vpp.sampling.zoh_stability of the key's loop (the law's own gains for the impedance laws), in this process."""
-    return check_here(key)
 
 
 def readout_text(st: Stability | None, effects_label: str) -> str:
