@@ -43,6 +43,7 @@ _NCOL = sum(q.width for q in LAYOUT)
 _T, _RHO = AT["t"].start, AT["rho"].start
 _P, _PD = AT["p"], AT["pd"]
 _SPLIT = tuple((kind, AT[q.name]) for kind, q in C.FC_BY_KIND.items())
+_KINDS = np.concatenate([np.arange(at.start, at.stop) for _, at in _SPLIT])  # the columns of every kind's Fc
 
 CSV_HEADER = C.csv_header()
 """The CSV's columns (vpp.columns: the recorded quantities, then e, x and the mode), each in its display unit."""
@@ -177,7 +178,7 @@ class Ring:
         t = rows[:, _T]
         rows = rows[int(np.searchsorted(t, t_from, side="right")) : int(np.searchsorted(t, t_to, side="right"))]
         out: dict[str, list[float]] = {}
-        if rows.shape[0] == 0:
+        if rows.shape[0] == 0 or not rows[:, _KINDS].any():  # no force at all: nearly every frame of every tab
             return out
         for kind, at in _SPLIT:
             f = rows[:, at]
