@@ -15,6 +15,10 @@ from viewer.label_layout import EM_OF_HEIGHT, MARGIN, SHEET_TOP, Camera, lay_out
 LONG = "funnel ×50\nVPP (proposed) (solid): CONTACT REACTION\nstiff impedance (translucent): nominal\npulse peak 40.0 N"
 
 
+SHAPES = [(608, 768, False), (1493, 1080, False), (390, 844, True), (195, 422, True)]
+"""(canvas width, height, a phone's): a laptop's between the panels, a projector's, a phone's, a phone's at half resolution."""
+
+
 def looking(eye: tuple[float, float, float], at: tuple[float, float, float], width: float = 608, height: float = 768) -> Camera:
     """A camera at ``eye`` looking at ``at`` with +z up (viser's convention: x right, y down, z forward)."""
     e, a = np.asarray(eye, float), np.asarray(at, float)
@@ -43,15 +47,14 @@ def test_unproject_inverts_project(u: float, v: float, depth: float) -> None:
     assert uv[0] == pytest.approx([u, v], abs=1e-6) and z[0] == pytest.approx(depth)
 
 
-@given(
-    st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-0.5, 1.5), st.sampled_from([(608, 768), (1493, 1080), (390, 844), (195, 422)])
-)
-def test_a_label_laid_out_lies_inside_the_canvas_wherever_the_box_is(x: float, y: float, z: float, size: tuple[int, int]) -> None:
+@given(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-0.5, 1.5), st.sampled_from(SHAPES))
+def test_a_label_laid_out_lies_inside_the_canvas_wherever_the_box_is(x: float, y: float, z: float, shape: tuple[int, int, bool]) -> None:
     """Even a box off the canvas (zoomed in, panned away) gets its label inside it, while it is in front of the camera;
     on a canvas too narrow for the text at EM_OF_HEIGHT the text is smaller, never cut."""
+    *size, phone = shape  # a laptop's canvas between the two panels is taller than wide too: only a phone has the sheet
     cam = looking((2.0, -2.6, 1.5), (0.0, 0.0, 0.3), *size)
     centre = np.array([x, y, z])
-    layout = lay_out(cam, centre, 0.05, LONG)
+    layout = lay_out(cam, centre, 0.05, LONG, phone=phone)
     _, depth = project(cam, centre[None, :])
     if depth[0] <= 0.1:  # behind the camera, or the box around it: nothing to lay out against
         return
@@ -60,7 +63,7 @@ def test_a_label_laid_out_lies_inside_the_canvas_wherever_the_box_is(x: float, y
     assert (u, v) == pytest.approx(layout.corner)
     w, h = text_box(LONG, layout.em)
     m = MARGIN * size[1]
-    bottom = size[1] * (SHEET_TOP if size[0] < size[1] else 1.0) - m  # a phone's control sheet covers the rest
+    bottom = size[1] * (SHEET_TOP if phone else 1.0) - m  # a phone's control sheet covers the rest
     assert m - 1e-6 <= u and u + w <= size[0] - m + 1e-6
     assert m - 1e-6 <= v and v + h <= bottom + 1e-6
     assert layout.em <= EM_OF_HEIGHT * size[1] + 1e-9
@@ -87,8 +90,10 @@ def test_the_label_goes_under_the_box_where_there_is_room_and_above_it_where_not
     uv, _ = project(low, corners)
     spot = place(low, corners, (100.0, 300.0))
     assert spot is not None and spot[1] + 300.0 < uv[:, 1].min()  # above
-    phone = looking((1.0, -1.3, 0.75), (0.2, 0.1, 0.3), 390, 844)
-    spot = place(phone, corners, (100.0, 40.0))
+    tall = looking((1.0, -1.3, 0.75), (0.2, 0.1, 0.3), 390, 844)
+    spot = place(tall, corners, (100.0, 40.0))
+    assert spot is not None and spot[1] > project(tall, corners)[0][:, 1].max()  # a tall canvas between two panels: under
+    spot = place(tall, corners, (100.0, 40.0), phone=True)
     assert spot is not None and spot[1] + 40.0 <= SHEET_TOP * 844  # a phone's: above the control sheet
 
 

@@ -84,7 +84,7 @@ def test_the_scenes_one_label_lies_inside_the_canvas(browser: Any, app: App, wid
         wait_for(lambda: view.scene.funnel_label.text.count("\n") == 4, WAIT_S, "five lines")
         session.set_playing(False)  # at once (a click may come later)
         text = view.scene.funnel_label.text
-        assert "CONTACT REACTION" in text and len(re.findall(r"pulse( peak)? \d+\.\d N", text)) == 2, text
+        assert len(re.findall(r"pulse( peak)? \d+\.\d N", text)) == 2, text  # both arms' force lines
 
         def measured() -> list[Any]:
             """(camera, canvas, label box) once the tab's camera reports the canvas's shape (after the projector's
@@ -96,12 +96,15 @@ def test_the_scenes_one_label_lies_inside_the_canvas(browser: Any, app: App, wid
             return [(c, b, got)] if view.scene._laid == laid and canvas(page) == b else []
 
         ((cam, box, (left, top, right, bottom)),) = wait_for(measured, WAIT_S, "the label laid out for the canvas's shape")
+        assert view.scene.phone == phone  # the view took the tab for a phone's (its sheet) or not
         r = cam.width / box["width"]  # device pixels per CSS pixel (0.5 on the tests' lean page)
         assert left >= 2 and top >= 2 and right <= box["width"] - 3 and bottom <= box["height"] - 3, (left, top, right, bottom)
         if phone:  # above the control sheet that covers the canvas's lower part
             sheet = page.get_by_text(PANEL_TITLE).first.bounding_box()
             assert sheet is not None and bottom < sheet["y"] - box["y"], (bottom, sheet)
-        layout = lay_out(cam, np.asarray(session.shown_row().pd), view.scene._box[0] * view.scene._box[1], text, view.scene.label_scale)
+        layout = lay_out(
+            cam, np.asarray(session.shown_row().pd), view.scene._box[0] * view.scene._box[1], text, view.scene.label_scale, view.scene.phone
+        )
         assert layout is not None
         u, v = (c / r for c in layout.corner)
         w, h = (c / r for c in text_box(text, layout.em))

@@ -43,8 +43,8 @@ MARGIN = 0.012
 GAP = 0.015
 """Gap between the funnel box's lowest projected point and the label's top, as a fraction of the canvas's height."""
 SHEET_TOP = 0.46
-"""On a canvas taller than wide (a phone) the control panel is a sheet over the canvas's lower part, from this fraction
-of its height down (viser's mobile layout, as first drawn): the label stays above it."""
+"""On a phone the control panel is a sheet over the canvas's lower part, from this fraction of its height down
+(viser's mobile layout, as first drawn): the label stays above it."""
 
 
 @dataclass(frozen=True)
@@ -116,17 +116,17 @@ def em_px(camera: Camera, text: str, scale: float = 1.0) -> float:
     return em * min(1.0, room / w) if w > 0 else em
 
 
-def place(camera: Camera, box: NDArray[np.float64], size: tuple[float, float]) -> tuple[float, float] | None:
+def place(camera: Camera, box: NDArray[np.float64], size: tuple[float, float], phone: bool = False) -> tuple[float, float] | None:
     """The canvas point [px] for the top-left corner of a label of ``size`` (w, h) [px] under the points ``box``
     (n, 3) (the funnel box's corners): centred under their lowest projection, GAP below it (above the box if there is
-    no room below), and slid inside the canvas by MARGIN (on a phone, above SHEET_TOP). None if the box is behind the
-    camera."""
+    no room below), and slid inside the canvas by MARGIN (on a ``phone``, above SHEET_TOP). None if the box is behind
+    the camera."""
     uv, z = project(camera, box)
     if not np.all(z > 1e-6):
         return None
     w, h = size
     H = camera.height
-    bottom = H * (SHEET_TOP if camera.width < camera.height else 1.0) - MARGIN * H
+    bottom = H * (SHEET_TOP if phone else 1.0) - MARGIN * H
     u = 0.5 * float(uv[:, 0].min() + uv[:, 0].max()) - 0.5 * w
     v = float(uv[:, 1].max()) + GAP * H
     if v + h > bottom:  # no room below the box: above it
@@ -147,14 +147,14 @@ class Layout:
     corner: tuple[float, float]
 
 
-def lay_out(camera: Camera, centre: NDArray[np.float64], half: float, text: str, scale: float = 1.0) -> Layout | None:
+def lay_out(camera: Camera, centre: NDArray[np.float64], half: float, text: str, scale: float = 1.0, phone: bool = False) -> Layout | None:
     """The label of ``text`` for the funnel box of centre ``centre`` and half-side ``half`` [m] on ``camera``'s canvas,
     its em EM_OF_HEIGHT x ``scale`` of the canvas's height: under the box and inside the canvas. None if the box is
     behind the camera."""
     c = np.asarray(centre, dtype=float)
     corners = c + half * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], dtype=float)
     em = em_px(camera, text, scale)
-    spot = place(camera, corners, text_box(text, em))
+    spot = place(camera, corners, text_box(text, em), phone)
     if spot is None:
         return None
     _, depth = project(camera, c[None, :])

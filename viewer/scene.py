@@ -164,6 +164,7 @@ class SceneView:
         self.label_scale = 1.0  # the projector option's (set_label_scale)
         self.funnel_label = self.scene.add_label("/desired/label", text="", anchor="bottom-left", font_screen_scale=LABEL_SCALE)
         self.camera: Camera | None = None  # the tab's camera (lay_out): the label goes under the box, inside the canvas
+        self.phone = False  # the tab is a phone's (its panel a sheet over the canvas's lower part): set by the view
         self._laid: tuple[object, ...] | None = None  # what the label was last laid out for
         self.forces = Arrows(self.scene, "/forces")
         self.twin_forces: Arrows | None = None
@@ -292,12 +293,12 @@ class SceneView:
         lines = self._label.split("\n")
         # the label is the desired point's child: as that point moves a little along the path, its offset still holds
         near = tuple(round(c / LAYOUT_TOL) for c in self._pd)
-        key = (cam, half, near, len(lines), max(map(len, lines)), sum(c.isupper() for c in self._label), self.label_scale)
+        key = (cam, half, near, len(lines), max(map(len, lines)), sum(c.isupper() for c in self._label), self.label_scale, self.phone)
         if key == self._laid:
             return
         self._laid = key
         label = self.funnel_label
-        layout = None if cam is None else lay_out(cam, np.asarray(self._pd), half, self._label, self.label_scale)
+        layout = None if cam is None else lay_out(cam, np.asarray(self._pd), half, self._label, self.label_scale, self.phone)
         if layout is None:  # no camera (shared, replay) or the box behind it: beside the box's corner
             anchor, position, mode = "bottom-left", [half, half, half], "screen"
         else:

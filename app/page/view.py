@@ -215,6 +215,7 @@ class View:
             assert robot is not None
             if not self._shape_known and self._portrait() is not None:  # the tab's shape is known: frame for it
                 self._shape_known = True
+                self.scene.phone = bool(self._portrait())  # the scene's label keeps above a phone's control sheet
                 if self._portrait():
                     self._frame_camera(robot, task.path)
                     if self.own_panel is not None:  # a phone: the compact x plot beside the Push buttons
