@@ -52,3 +52,18 @@ def test_a_quiet_reader_keeps_the_page_past_the_idle_time_and_when_another_lesso
     finally:
         reader.stop()
     wait_until(lambda: 2 not in front.lessons.running(), 30, "the page to stop once its last tab has been closed for the idle time")
+
+
+def test_a_lesson_page_still_starting_answers_a_page_that_reloads_itself(front: Front, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ten lessons asked at once start one after the other; a proxy gives up on a request that waits too long (504).
+    A request for the page's file waits LESSON_PAGE_WAIT_S (0 here: every start takes longer), then gets a page that
+    says the lesson is starting and reloads itself; the start goes on, and the reload gets the lesson."""
+    from app.serve import admission
+
+    wait_until(lambda: not front.lessons.running() and not front.lessons.starting(), 60, "no lesson page running")
+    monkeypatch.setattr(admission, "LESSON_PAGE_WAIT_S", 0.0)
+    status, headers, body = get(front.port, "/lessons/5/", source="127.0.0.63")
+    assert status == 503 and b"Lesson 5 is starting" in body and headers.get("refresh") == str(admission.RELOAD_S), (status, body)
+    wait_until(lambda: 5 in front.lessons.ports(), 120, "the start to go on without the request")
+    status, _, body = get(front.port, "/lessons/5/", source="127.0.0.63")  # the page's own reload
+    assert status == 200 and b"<html" in body.lower()

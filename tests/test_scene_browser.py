@@ -82,20 +82,20 @@ def test_the_scenes_one_label_lies_inside_the_canvas(browser: Any, app: App, wid
         # a pulse of 1 s: its arrows and lines are drawn for 2.5 s of the run (held 1.5 s), whatever frames a busy page gets
         session.push((0.0, 1.0, 0.0), amplitude=40.0, width=1.0)
         wait_for(lambda: view.scene.funnel_label.text.count("\n") == 4, WAIT_S, "five lines")
-        session.set_playing(False)  # at once (a click may come later)
-        text = view.scene.funnel_label.text
-        assert len(re.findall(r"pulse( peak)? \d+\.\d N", text)) == 2, text  # both arms' force lines
+        session.set_playing(False)  # at once (a click may come later; a frame already under way may still be drawn)
 
         def measured() -> list[Any]:
-            """(camera, canvas, label box) once the tab's camera reports the canvas's shape (after the projector's
-            resize) and the label was laid out for it, unchanged while its box was read."""
-            c, laid, b = view.scene.camera, view.scene._laid, canvas(page)
+            """(camera, canvas, text, label box) once the tab's camera reports the canvas's shape (after the projector's
+            resize) and the label was laid out for it, all unchanged while its box was read."""
+            c, laid, b, text = view.scene.camera, view.scene._laid, canvas(page), view.scene.funnel_label.text
             if c is None or laid is None or laid[0] != c or c.width / b["width"] != pytest.approx(c.height / b["height"], rel=0.01):
                 return []
             got = label_box(page, view)
-            return [(c, b, got)] if view.scene._laid == laid and canvas(page) == b else []
+            same = view.scene._laid == laid and canvas(page) == b and view.scene.funnel_label.text == text
+            return [(c, b, text, got)] if same else []
 
-        ((cam, box, (left, top, right, bottom)),) = wait_for(measured, WAIT_S, "the label laid out for the canvas's shape")
+        ((cam, box, text, (left, top, right, bottom)),) = wait_for(measured, WAIT_S, "the label laid out for the canvas's shape")
+        assert len(re.findall(r"pulse( peak)? \d+\.\d N", text)) == 2, text  # both arms' force lines: five lines
         assert view.scene.phone == phone  # the view took the tab for a phone's (its sheet) or not
         r = cam.width / box["width"]  # device pixels per CSS pixel (0.5 on the tests' lean page)
         assert left >= 2 and top >= 2 and right <= box["width"] - 3 and bottom <= box["height"] - 3, (left, top, right, bottom)

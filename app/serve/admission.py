@@ -62,6 +62,12 @@ BUSY_WAIT_S = 10.0
 answer again before the "do not answer right now" page [s] (probes are sent every second)."""
 KEPT = 4096
 """Addresses whose pacing is remembered (past it, those with a full bucket are forgotten)."""
+LESSON_PAGE_WAIT_S = 20.0
+"""How long a request for a lesson's page (not its tab) waits for the page to start before a "starting" page that
+reloads itself answers it [s]: ten lessons asked at once start one after the other on a busy machine, and a proxy
+gives up on a silent answer (deploy/haproxy.cfg's ``timeout server``, 60 s: 504); the start goes on meanwhile."""
+RELOAD_S = 3
+"""The "starting" page reloads itself after this long [s] (``Refresh`` and ``Retry-After``)."""
 
 
 class Paces:
@@ -280,12 +286,16 @@ class Admission:
                 if not await pool.claim(n):
                     text = f"{pool.max_lessons} lesson pages are open (the most this server runs at once). Try again when one is closed."
                     return await answer(writer, page("503 Service Unavailable", "Lessons busy", text, "Retry-After: 30\r\n"))
+                start = asyncio.get_running_loop().run_in_executor(None, pool.port, n)
+                start.add_done_callback(functools.partial(_started, pool, n))  # the claim lasts as long as the start
+                # a tab waits for its page; a request for the file of a page still to start, LESSON_PAGE_WAIT_S at most
+                patience = None if req.is_websocket or n in pool.ports() else LESSON_PAGE_WAIT_S
                 try:
-                    await asyncio.get_running_loop().run_in_executor(None, pool.port, n)
+                    await asyncio.wait_for(asyncio.shield(start), patience)
+                except asyncio.TimeoutError:
+                    return await answer(writer, _starting(n))
                 except (RuntimeError, OSError) as exc:
                     return await answer(writer, _unavailable(n, exc))
-                finally:
-                    pool.release(n)
                 for _ in range(5):  # a page killed a moment ago may still hold its port for a few milliseconds
                     try:
                         port = await asyncio.get_running_loop().run_in_executor(None, pool.port, n)
@@ -305,6 +315,20 @@ class Admission:
             self.places.pop(id(task), None)
             self._tasks.discard(task)
         return await answer(writer, page("503 Service Unavailable", "Lesson unavailable", f"Lesson {n} does not answer."))
+
+
+def _started(pool: LessonPool, n: int, start: asyncio.Future[int]) -> None:
+    """Lesson n's start is over (waited for or not): its claim ends; a failure is the waiting request's to answer, or,
+    if none waits any more, the next request's (it starts the page again)."""
+    pool.release(n)
+    if not start.cancelled():
+        start.exception()  # retrieved: asyncio does not log it as never retrieved
+
+
+def _starting(n: int) -> bytes:
+    """Lesson n's page is still starting: a page that says so and reloads itself."""
+    text = f"Lesson {n}'s page is starting (other lessons may be starting too). This page reloads itself in {RELOAD_S} s."
+    return page("503 Service Unavailable", f"Lesson {n} is starting", text, f"Retry-After: {RELOAD_S}\r\nRefresh: {RELOAD_S}\r\n")
 
 
 def _unavailable(n: int, exc: BaseException) -> bytes:
