@@ -139,11 +139,18 @@ def refused(tab: TabThread) -> str | None:
 
 
 def start_lesson(port: int, n: int, source: str) -> int:
-    """GET /lessons/n/ (starts the page if need be): the status."""
-    try:
-        return get(port, f"/lessons/{n}/", source=source, timeout=300)[0]
-    except OSError:
-        return 0
+    """GET /lessons/n/ (starts the page if need be), following a "starting" page's ``Refresh`` as a browser does (for
+    300 s at most): the last status, negative (-200, -503...) if a "starting" page came first."""
+    deadline, first = time.monotonic() + 300.0, True
+    while True:
+        try:
+            status, headers, _ = get(port, f"/lessons/{n}/", source=source, timeout=300)
+        except OSError:
+            return 0
+        if status != 503 or "refresh" not in headers or time.monotonic() > deadline:
+            return status if first else -status
+        first = False
+        time.sleep(float(headers["refresh"]))
 
 
 # ----------------------------------------------------------------------------- the attacks
@@ -165,9 +172,10 @@ def attack_class(students: int, trusted: bool) -> list[tuple[str, str]]:
     retried = f"refused at first, each tried again up to 3 times: {_codes([c for _, c in apps])}"
     pages = f"{got}/{students} lesson tabs have their page ({spent:.0f} s for all)"
     counted = f"{health['clients']} clients for {health['tabs']} tabs"
+    refused = _codes([c for _, c in lessons])
     return [
         (name, f"{live}/{students} app tabs run; {retried}"),
-        (name, f"{pages}; page GETs {_codes(statuses)}; tabs refused at first: {_codes([c for _, c in lessons])}"),
+        (name, f"{pages}; page GETs {_codes(statuses)} (negative: after a 'starting' page); tabs refused at first: {refused}"),
         (name, f"the instance counts {counted}, {len(health['lessons'])} lesson pages running"),
     ]
 
