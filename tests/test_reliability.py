@@ -352,9 +352,10 @@ def test_a_tab_that_closes_while_its_view_is_built_leaves_no_session(app: App, m
         add(key, scope, session)
         built.append(key)
 
+    tab = TabThread(ws_url(app))  # named before it connects: the connect callback (another thread) may run before start returns
     monkeypatch.setattr(app, "_add_view", add_after_the_tab_closed)
     try:
-        tab = TabThread(ws_url(app)).start()
+        tab.start()
         wait_for(lambda: built, WAIT_S, "the connect callback to build the view")
         # no session beyond those there before (one of which may still be going: a tab an earlier test of the module closed)
         wait_for(lambda: not set(app.sessions) - before, WAIT_S, "no session left: the closed tab's session was kept (and ticked forever)")
