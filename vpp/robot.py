@@ -139,12 +139,11 @@ class Robot:
 
     def position_and_jacobian(self, q: NDArray[np.float64]) -> tuple[list[float], list[list[float]]]:
         """End-effector position and translational Jacobian (rows) at q, plain floats."""
-        m, d, f = self.model, self.data, self.frame_id
-        J = pin.computeFrameJacobian(m, d, q, f, _LWA).tolist()[:3]
-        return d.oMf[f].translation.tolist(), J
+        J = self.jacobian_rows(q)  # computeFrameJacobian places the frame too
+        return self.data.oMf[self.frame_id].translation.tolist(), J
 
     def jacobian_rows(self, q: NDArray[np.float64]) -> list[list[float]]:
-        """Translational Jacobian (rows) at q, plain floats (:meth:`position_and_jacobian` without the position)."""
+        """Translational Jacobian (rows) at q, plain floats."""
         return pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)[:3].tolist()  # type: ignore[no-any-return]
 
     def forward_dynamics(self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -156,14 +155,6 @@ class Robot:
         are now (ask again after replacing them), float arrays in: the plant's hot path, without the lookups of
         :meth:`forward_dynamics` (three calls per step of the default integrator)."""
         return functools.partial(pin.aba, self.model, self.data)
-
-    def acceleration(self, q: Sequence[float], v: Sequence[float], tau: Sequence[float]) -> list[float]:
-        """q'' of H q'' + C q' + G = tau (Pinocchio's ABA): plain floats (or float arrays, taken as they are) in, floats out.
-
-        (The plant steps :meth:`forward_dynamics_function` instead, on arrays it makes once per stage.)
-        """
-        asarray = np.asarray
-        return pin.aba(self.model, self.data, asarray(q), asarray(v), asarray(tau)).tolist()  # type: ignore[no-any-return]
 
     def clone(self) -> Robot:
         """The same robot with Pinocchio data of its own (the models are shared read-only): one per simulation or thread."""
