@@ -26,7 +26,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from viewer.arm import POSE_TOL, Arrows, ScopedVisualizer, moved
-from viewer.label_layout import Camera, lay_out
+from viewer.label_layout import Camera, lay_out, text_box
 from viewer.viser_private import send_position
 from vpp.records import Record
 from vpp.robot import Robot
@@ -282,7 +282,7 @@ class SceneView:
         """Put the label under the funnel box and inside the canvas of ``camera`` (the tab's, as last reported; None:
         the one given before), its text sized in the scene to a fraction of the canvas (viewer.label_layout). Without
         a camera, at the box's corner in viser's screen size. Sent only when what it depends on changed: the camera,
-        the box, the text's lines and widest line, the scale, the desired point by LAYOUT_TOL."""
+        the box, the text's estimated box, the scale, the phone's sheet, the desired point by LAYOUT_TOL."""
         if camera is not None:
             self.camera = camera
         rho, mag = self._box
@@ -290,10 +290,9 @@ class SceneView:
             return
         half = rho * mag
         cam = self.camera
-        lines = self._label.split("\n")
         # the label is the desired point's child: as that point moves a little along the path, its offset still holds
         near = tuple(round(c / LAYOUT_TOL) for c in self._pd)
-        key = (cam, half, near, len(lines), max(map(len, lines)), sum(c.isupper() for c in self._label), self.label_scale, self.phone)
+        key = (cam, half, near, text_box(self._label), self.label_scale, self.phone)
         if key == self._laid:
             return
         self._laid = key

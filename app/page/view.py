@@ -83,6 +83,7 @@ class View:
         self._shape_known = False  # the tab's shape was used to frame the camera
         self._camera_reported = False  # the tab has reported its camera (so its shape) at least once
         self._pose: tuple[object, ...] | None = None  # the camera's pose last reported
+        self._camera: Camera | None = None  # the camera last reported, as the label's layout reads it
         self._ask_at: float | None = None  # when to ask the tab for its camera again (after a resize)
         self._asked = False  # asked, no answer yet
         cam = getattr(scope, "camera", None)
@@ -118,12 +119,17 @@ class View:
 
         A report whose pose did not change comes from a resize of the canvas, and may carry the canvas's old size
         (viewer.viser_private.ask_camera says why): the tab is asked again ASK_AFTER_S later, once."""
-        pose = (tuple(camera.wxyz.tolist()), tuple(camera.position.tolist()), float(camera.fov))
+        wxyz, position, fov = tuple(camera.wxyz.tolist()), tuple(camera.position.tolist()), float(camera.fov)
+        pose = (wxyz, position, fov)
         if self._asked:
             self._asked = False  # the answer
         elif self._camera_reported and pose == self._pose:
             self._ask_at = time.perf_counter() + ASK_AFTER_S
         self._pose = pose
+        try:
+            self._camera = Camera(wxyz, position, fov, float(camera.image_width), float(camera.image_height))
+        except ValueError:  # a zero-sized canvas (hidden, or being resized): laid out at the next report
+            self._camera = None
         self._camera_reported = True
 
     def _portrait(self) -> bool | None:
@@ -141,20 +147,13 @@ class View:
     def _lay_out_label(self) -> None:
         """Lay the scene's label out for the tab's camera as it last reported it (a tab of its own; shared mode keeps
         the label beside the box: each watcher has a camera of their own)."""
-        cam = getattr(self.scope, "camera", None)
-        if cam is None or not self._camera_reported:
+        if not self._camera_reported or not isinstance(self.scope, viser.ClientHandle):
             return
-        if self._ask_at is not None and time.perf_counter() >= self._ask_at and isinstance(self.scope, viser.ClientHandle):
+        if self._ask_at is not None and time.perf_counter() >= self._ask_at:
             self._ask_at, self._asked = None, True
             ask_camera(self.scope)
-        try:
-            camera = Camera(
-                wxyz=tuple(cam.wxyz.tolist()), position=tuple(cam.position.tolist()), fov=float(cam.fov),
-                width=float(cam.image_width), height=float(cam.image_height),
-            )  # fmt: skip
-        except ValueError:  # a tab that reported a zero-sized canvas (hidden, or being resized): laid out later
-            return
-        self.scene.lay_out(camera)
+        if self._camera is not None:
+            self.scene.lay_out(self._camera)
 
     def _frame_camera(self, robot: Robot, path: np.ndarray) -> None:
         eye, centre = framing(robot, path, portrait=bool(self._portrait()))
