@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from app.live.session import Session
+from app.page.view import View
 from app.serve.server import App
 from lessons import site as S
 from testkit.scripted import lean, wait_for
@@ -56,6 +57,11 @@ def open_page(
     return ctx, page, session
 
 
+def view_of(app: App, session: Session) -> View:
+    """The view (app.page.view.View) that shows ``session``."""
+    return next(v for v in app.views.values() if v.session is session)
+
+
 def pause(page: Any, session: Session) -> None:
     """Click Pause, as a person would, and wait for the session to stop. For the checks of layout: a still scene is not
     drawn again, and software WebGL no longer takes each of Playwright's steps 0.5 s of waiting for a frame."""
@@ -84,7 +90,7 @@ def label_of(page: Any, label: str) -> Any:
 
 
 # ---------------------------------------------------------------------- a replay opened from file://
-SCENE = {"x": 0, "y": 0, "width": 800, "height": 540}
+SCENE: dict[str, float] = {"x": 0, "y": 0, "width": 800, "height": 540}
 """The part of an 800x600 viewport above viser's playback bar."""
 SAME_MAX = 0.003
 """Largest fraction of changed 2x2 blocks between two renders of the same state (antialiasing, a label's edge)."""
@@ -130,10 +136,11 @@ class Opened:
         self.ctx.close()
 
 
-def shot(page: Any) -> np.ndarray:
+def shot(page: Any, clip: dict[str, float] = SCENE) -> np.ndarray:
+    """The page's pixels in ``clip`` (RGB, as int16: differences do not wrap)."""
     from PIL import Image
 
-    return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=SCENE))).convert("RGB")).astype(np.int16)
+    return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("RGB")).astype(np.int16)
 
 
 def changed(a: np.ndarray, b: np.ndarray) -> float:

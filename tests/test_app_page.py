@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from helpers import LOAD_S, WAIT_MS, WAIT_S, label_of, open_page, pause, push_button, slider_id
+from helpers import LOAD_S, WAIT_MS, WAIT_S, label_of, open_page, pause, push_button, slider_id, view_of
 
 from app.page.plots import X_TITLE
 from app.serve.server import App
@@ -169,10 +169,6 @@ def test_a_scenario_runs_from_the_page_with_its_caption(browser: Any, app: App) 
 
 
 # ----------------------------------------------------------------------------- a teacher's first ten minutes (issue 25)
-def view_of(app: App, session: Any) -> Any:
-    return next(v for v in app.views.values() if v.session is session)
-
-
 def test_nothing_silent_a_push_on_a_paused_run_plays_and_restarts_keep_playing(browser: Any, app: App, tmp_path: Any) -> None:
     """1366x768: Pause, then a push plays the run; a scenario's end says so; Reset after it plays from t = 0; Compare and a
     robot switch keep the play state; the default pulse is Fig. 4's 10 N, Fig. 5's caption says why x_x goes to -3."""

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from helpers import WAIT_S
+from helpers import WAIT_S, view_of
 
 from app.page.panel import SPEED
 from app.serve import guard
@@ -65,11 +65,6 @@ def opened_tab(a: App) -> Iterator[tuple[TabThread, Any]]:
             return
         (key,) = wait_for(lambda: set(a.sessions) - before, WAIT_S, "its session")
         yield tab, a.sessions[key]
-
-
-def view_of(a: App, s: Any) -> Any:
-    """The view (app.page.view.View) that shows session ``s``."""
-    return next(v for v in a.views.values() if v.session is s)
 
 
 def runs_on(s: Any, seconds: float = 0.2, timeout: float = WAIT_S) -> None:

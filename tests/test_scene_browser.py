@@ -3,15 +3,13 @@ a phone's size (its box read off screenshots), and the drag gizmo pulling the ar
 
 from __future__ import annotations
 
-import io
 import math
 import re
 from typing import Any
 
 import numpy as np
 import pytest
-from helpers import WAIT_S, open_page, pause
-from PIL import Image
+from helpers import WAIT_S, open_page, pause, shot, view_of
 
 from app.page.panel import PANEL_TITLE
 from app.page.view import View
@@ -27,19 +25,10 @@ INK = 40
 """A pixel belongs to the label when hiding it changes the pixel's R+G+B by more than this."""
 
 
-def view_of(app: App, session: Any) -> View:
-    (view,) = [v for v in app.views.values() if v.session is session]
-    return view
-
-
 def canvas(page: Any) -> dict[str, float]:
     box = page.locator("canvas").first.bounding_box()
     assert box is not None
     return box
-
-
-def grab(page: Any, clip: dict[str, float]) -> np.ndarray:
-    return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("RGB")).astype(np.int16)
 
 
 def label_box(page: Any, view: View) -> tuple[int, int, int, int]:
@@ -49,7 +38,7 @@ def label_box(page: Any, view: View) -> tuple[int, int, int, int]:
 
     def settled() -> np.ndarray:  # software WebGL takes a frame or two to draw a change
         def still() -> list[np.ndarray]:
-            a, b = grab(page, clip), grab(page, clip)
+            a, b = shot(page, clip), shot(page, clip)
             return [a] if np.array_equal(a, b) else []
 
         return wait_for(still, WAIT_S, "a still canvas")[0]
