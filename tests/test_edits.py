@@ -193,6 +193,80 @@ def test_tasks_made_while_a_tab_message_is_dispatched_are_charged_to_it() -> Non
     assert 0.01 <= sum(charged) < 0.05  # the first task only
 
 
+def test_a_callback_pays_for_itself_and_for_what_it_hands_on_not_for_a_thread_that_started_meanwhile() -> None:
+    """A callback job run for a tab (guard._charged) is charged its own CPU time, and a thread it starts that takes
+    its payer along (app.live.costs.charged) charges its own; a thread that merely started while the callback ran (in a
+    test, a scripted client; in a worker, anybody's) is charged to nobody, however long it runs. Counted as the tab's,
+    such threads once kept the worker's edit share in debt for a minute."""
+    import threading
+
+    from app.live import costs
+
+    opts = guard.Options()
+    opts.addresses[7] = "10.0.0.7"
+    charged: list[float] = []
+    opts.charge = lambda _client, seconds: charged.append(seconds)
+    stop, running, handed_done = threading.Event(), threading.Event(), threading.Event()
+
+    def spin(seconds: float) -> None:
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < seconds:
+            pass
+
+    def stranger() -> None:
+        running.set()
+        while not stop.is_set():
+            spin(0.001)
+
+    def handed() -> None:
+        spin(0.05)
+        handed_done.set()
+
+    def callback() -> None:
+        threading.Thread(target=stranger, daemon=True).start()  # started meanwhile, charges nobody
+        threading.Thread(target=costs.charged, args=(costs.payer(), handed), daemon=True).start()  # handed on
+        running.wait(20)
+        spin(0.02)
+
+    token = guard._sender.set(7)
+    try:
+        job = guard._charged(callback, lambda: opts)
+    finally:
+        guard._sender.reset(token)
+    job()
+    assert handed_done.wait(20)
+    time.sleep(0.3)  # the stranger spins on; a tracker of the callback's new threads would charge it meanwhile
+    stop.set()
+    assert 0.07 <= sum(charged) < 0.15, charged  # the callback's 20 ms and the handed-on 50 ms, not the stranger's
+
+
+def test_a_camera_moves_callbacks_are_charged_to_its_tab_and_not_to_the_class_edit_share() -> None:
+    """The callbacks a camera move submits (its tab's label laid out anew) are the tab's, not edit work: charged to
+    the tab's session and address, never to the worker's edit share; an edit's callbacks go to both."""
+    opts = guard.Options()
+    opts.addresses[7] = "10.0.0.7"
+    charged: list[float] = []
+    opts.charge = lambda _client, seconds: charged.append(seconds)
+
+    def callback() -> None:
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < 0.02:
+            pass
+
+    jobs = []
+    for edit in (False, True):
+        tokens = guard._sender.set(7), guard._editing.set(edit)
+        try:
+            jobs.append(guard._charged(callback, lambda: opts))
+        finally:
+            guard._editing.reset(tokens[1])
+            guard._sender.reset(tokens[0])
+    jobs[0]()  # a camera move's
+    assert sum(charged) >= 0.02 and opts.edits.share.charged == 0.0
+    jobs[1]()  # an edit's
+    assert opts.edits.share.charged >= 0.02
+
+
 # ----------------------------------------------------------------------------- §2: off the worker's interpreter
 def test_offloaded_work_runs_in_a_child_at_a_lower_priority_and_its_payer_is_charged_outside() -> None:
     """app.live.offload.call: once a child is ready, the work runs there (another pid, niced), an exception comes
@@ -239,8 +313,9 @@ def test_checks_and_csvs_are_made_in_a_child_once_it_is_ready() -> None:
 # ----------------------------------------------------------------------------- the waste cut, in a running app
 @pytest.mark.slow
 def test_a_tabs_camera_moves_are_coalesced_and_its_own_widgets_are_not_echoed() -> None:
-    """A burst of camera moves reaches viser as the first and the latest (at most one per CAMERA_EVERY_S); a value a
-    tab sends for its own widget is applied without viser's echo to the "other tabs" of that tab's GUI."""
+    """A burst of camera moves reaches viser as the first and the latest (at most one per CAMERA_EVERY_S) and costs
+    the worker's edit share nothing; a value a tab sends for its own widget is applied without viser's echo to the
+    "other tabs" of that tab's GUI."""
     from app.page.panel import SPEED
     from app.serve.server import App
     from testkit.scripted import CAMERA, TabThread, encode, free_port, update, wait_for
@@ -253,13 +328,15 @@ def test_a_tabs_camera_moves_are_coalesced_and_its_own_widgets_are_not_echoed() 
         assert options is not None
         with TabThread(f"ws://127.0.0.1:{app.server.get_port()}").start() as tab:
             tab.wait_for(lambda t: SPEED in t.uuid and len(t.sim) >= 1, 60, "the panel")
-            before, t0 = options.cameras, time.monotonic()
+            before, t0, charged = options.cameras, time.monotonic(), options.edits.share.charged
             cam = CAMERA.as_serializable_dict()
             last = (1.5, -1.1, 1.3)
             tab.send(*[encode({**cam, "position": (1.5, -1.1, 1.1 + 0.001 * i)}) for i in range(40)], encode({**cam, "position": last}))
             client = next(iter(app.server.get_clients().values()))
             wait_for(lambda: tuple(round(float(v), 6) for v in client.camera.position) == last, 20, "the latest camera")
             assert options.cameras - before <= 2 + (time.monotonic() - t0) / guard.CAMERA_EVERY_S
+            # a tab's camera is its own: what its moves cost (decoding, dispatch) takes nothing of the class's edit share
+            assert options.edits.share.charged == charged
             tab.send(update(tab.tab.uuid[SPEED], value=0.5))
             wait_for(lambda: next(iter(app.sessions.values())).speed == 0.5, 20, "the edit")
             handle = vp.gui_input_handle(client.gui, tab.tab.uuid[SPEED])

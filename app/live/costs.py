@@ -2,8 +2,10 @@
 
 The server (app.serve.guard) runs each callback a tab's message causes as :func:`paying` its tab's
 :class:`Payer` (the address the costs are charged to, and how to charge it); work handed on to another thread
-(a bounded pool's check, a replay's build) takes :func:`payer` with it and charges what it measured there, so
-what a tab causes is paid by its address wherever it runs. Outside a callback (tests, the ticker) nobody pays.
+(a bounded pool's check, a replay's build, a lesson being opened) takes :func:`payer` with it and charges what it
+measured there (:func:`charged`), so what a tab causes is paid by its address wherever it runs. A thread that does
+not is charged to nobody: no thread is charged for having started while somebody's callback ran. Outside a callback
+(tests, the ticker) nobody pays.
 """
 
 from __future__ import annotations
@@ -42,17 +44,6 @@ def paying(p: Payer | None) -> Iterator[None]:
         yield
     finally:
         _current.payer = before
-
-
-SELF_CHARGED = "vpp_self_charged"
-"""The attribute (True) of a thread that charges its own CPU time (:func:`charged`): the guard's tracker of the
-threads a callback starts (app.serve.budget.ThreadCharges) leaves it alone, so it is not charged twice."""
-
-
-def self_charged(thread: threading.Thread) -> threading.Thread:
-    """``thread``, marked as charging its own CPU time (set before it starts)."""
-    setattr(thread, SELF_CHARGED, True)
-    return thread
 
 
 def outside(seconds: float) -> None:

@@ -70,7 +70,7 @@ def start() -> None:
         n = PROCESSES - _started
         _started = PROCESSES
     if n > 0:
-        costs.self_charged(threading.Thread(target=_start, args=(n,), name="vpp-offload-start", daemon=True)).start()
+        threading.Thread(target=_start, args=(n,), name="vpp-offload-start", daemon=True).start()
 
 
 def _start(n: int) -> None:

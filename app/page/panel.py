@@ -26,6 +26,7 @@ from typing import Any, Protocol
 
 import viser
 
+from app.live import costs
 from app.live.lane import law_label
 from app.live.scenarios import SCENARIO_LABELS
 from app.live.session import Session, Snapshot
@@ -387,6 +388,7 @@ class Panel:
         n = int(str(self.lesson_choice.value).split(":")[0].split()[-1])
         self.lesson_open.disabled = True
         self.lesson_link.content = f"starting {launcher.title(n)} ..."
+        payer = costs.payer()  # the tab that asked: the start's CPU is its address's
 
         def work() -> None:
             try:
@@ -401,7 +403,7 @@ class Panel:
             finally:
                 self.lesson_open.disabled = False
 
-        threading.Thread(target=work, name=f"vpp-lesson-{n}", daemon=True).start()
+        threading.Thread(target=costs.charged, args=(payer, work), name=f"vpp-lesson-{n}", daemon=True).start()
 
     # ------------------------------------------------------------------ binding
     @contextlib.contextmanager

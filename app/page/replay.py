@@ -171,6 +171,6 @@ def save_in_background(
             EXPORTS.end(key, used)
             done()
 
-    thread = costs.self_charged(threading.Thread(target=work, name="vpp-replay", daemon=True))
+    thread = threading.Thread(target=work, name="vpp-replay", daemon=True)
     thread.start()
     return thread

@@ -1,8 +1,8 @@
 """What each address may cost a worker: a CPU-time budget, charged wherever the work runs (threads included).
 
-Every callback a tab's message runs is timed in CPU seconds (app.serve.guard); so is every thread such a
-callback starts (a replay being built, a lesson being opened), read from the thread's own CPU clock while it
-runs (:class:`ThreadCharges`). The time is charged to the tab's address (:class:`Budgets`): a bucket that
+Every callback a tab's message runs is timed in CPU seconds (app.serve.guard); work it hands to a thread of its own
+(a replay being built, a lesson being opened) takes the callback's payer along and charges its own CPU time
+(app.live.costs.charged). The time is charged to the tab's address (:class:`Budgets`): a bucket that
 refills at CPU_RATE CPU-seconds per second up to CPU_BURST. While an address is in debt, the guard stops
 reading its tabs' messages (they wait, with a notice), so what it asks for next waits until its debt is paid;
 its neighbours keep their real time. The address is the one the front saw (it sends it in CLIENT_HEADER to the
@@ -29,8 +29,6 @@ CPU_BURST = 2.0
 """CPU seconds an address may spend at once before it waits (a robot change, a few replays)."""
 MAX_WAIT_S = 10.0
 """Longest wait asked of an address at once [s] (a larger debt is forgotten: one huge charge does not lock it out)."""
-POLL_S = 0.05
-"""How often the CPU clocks of the threads being charged are read [s]."""
 KEPT = 4096
 """Addresses remembered per worker (an address in good standing is forgotten first)."""
 EDIT_SHARE = 0.25
@@ -185,61 +183,3 @@ class EditShare:
         rate = self.rate()
         tokens = self.tokens()
         return 0.0 if tokens >= 0.0 else -tokens / rate
-
-
-class ThreadCharges:
-    """Threads whose CPU time is charged to somebody: ``track(thread, charge)`` reads the thread's CPU clock every
-    POLL_S while it runs and passes each increment to ``charge(seconds)`` (the CPU of its last POLL_S may be lost)."""
-
-    def __init__(self) -> None:
-        self._tracked: dict[int, tuple[threading.Thread, int, float, Callable[[float], None]]] = {}
-        self._lock = threading.Lock()
-        self._poller: threading.Thread | None = None
-
-    def track(self, thread: threading.Thread, charge: Callable[[float], None]) -> None:
-        ident = thread.ident
-        if ident is None or not thread.is_alive():
-            return
-        try:
-            clock = time.pthread_getcpuclockid(ident)
-            used = time.clock_gettime(clock)
-        except (OSError, AttributeError):  # gone already, or no per-thread clocks here
-            return
-        with self._lock:
-            self._tracked[ident] = (thread, clock, used, charge)
-            if self._poller is None or not self._poller.is_alive():
-                self._poller = threading.Thread(target=self._poll, name="vpp-charges", daemon=True)
-                self._poller.start()
-
-    def tracking(self) -> int:
-        with self._lock:
-            return len(self._tracked)
-
-    def _poll(self) -> None:
-        while True:
-            time.sleep(POLL_S)
-            with self._lock:
-                tracked = list(self._tracked.items())
-            for ident, (thread, clock, used, charge) in tracked:
-                try:
-                    now = time.clock_gettime(clock) if thread.is_alive() else None
-                except OSError:
-                    now = None
-                with self._lock:
-                    if now is None:
-                        self._tracked.pop(ident, None)
-                    else:
-                        self._tracked[ident] = (thread, clock, now, charge)
-                if now is not None and now > used:
-                    try:
-                        charge(now - used)
-                    except Exception:  # a charge must never stop the poller
-                        pass
-            with self._lock:
-                if not self._tracked:
-                    self._poller = None
-                    return
-
-
-THREADS = ThreadCharges()
-"""The process's tracker of charged threads."""

@@ -30,7 +30,7 @@ lets through only what the tab's own widgets can send:
   value costs to derive is then remembered by the values a slider can show);
 - a message's fields have the shapes viser's types give them (a uuid is a string, a position three finite
   numbers...): anything else is refused as malformed, like a message that does not decode;
-- what a tab's callbacks cost in CPU time, and the threads they start, is charged to its address
+- what a tab's callbacks cost in CPU time, and the threads they start (each charges itself), is charged to its address
   (app.serve.budget), and so is the event loop's own work on each of its messages (decoding, these checks, the
   dispatch); while that address is in debt its messages wait (the sender waits, with a notice);
 - a read-only tab (``read_only``: a watcher of a shared demonstrator) may only
@@ -44,9 +44,10 @@ gizmo move; not its camera) is queued, the latest value per widget, and dispatch
 that has one at a time, while the worker's edit share (app.serve.budget.EditShare: a fraction of what the worker
 gets) has CPU left; what the edits cause — the loop's decoding and checks, viser's handling of the message (its
 casts and GUI echoes, measured step by step: :func:`metered`), the callbacks and the threads they start — is
-charged to it. When the class wants more, the edits wait (the latest value of each widget still arrives), a tab
-whose edit has waited WAIT_NOTICE_S is told, and a tab with edits waiting is not read further until they are
-dispatched; the ticker never waits on any of it.
+charged to it (a camera move's cost, to its tab's session and address only: :func:`is_edit`). When the class wants
+more, the edits wait (the latest value of each widget still arrives), a tab whose edit has waited WAIT_NOTICE_S is
+told, and a tab with edits waiting is not read further until they are dispatched; the ticker never waits on any of
+it.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ import viser
 from app.live import costs
 from app.page.roles import Role, role_of
 from app.serve import viser_hooks as vp
-from app.serve.budget import MAX_WAIT_S, THREADS, WORKER_SHARE, Budgets, EditShare
+from app.serve.budget import MAX_WAIT_S, WORKER_SHARE, Budgets, EditShare
 from app.serve.limits import Bucket
 from app.serve.values import check_value, malformed, short, snapped
 from app.serve.workers import CLIENT_HEADER
@@ -133,6 +134,14 @@ class Options:
         addr = self.addresses.get(client_id)
         if addr is not None:
             self.budgets.charge(addr, seconds)
+
+
+def is_edit(message: vp.Message) -> bool:
+    """Whether what ``message`` costs is edit work (the worker's edit share, :class:`Edits`): everything but a camera
+    move. Charged to the share (its decoding, its dispatch and the camera callbacks it runs: the tab's label laid out
+    anew), a class of watchers orbiting at 30 Hz kept it in debt, and the edits it holds back (the teacher's push)
+    waited for a pass that never came: a minute, in a test, beside eight such watchers."""
+    return not isinstance(message, vp.ViewerCameraMessage)
 
 
 class Edits:
@@ -214,6 +223,9 @@ _sender: contextvars.ContextVar[int | None] = contextvars.ContextVar("vpp_guard_
 """The client id of the tab whose message is being dispatched (viser's tasks copy it to the callbacks they submit)."""
 _meter: contextvars.ContextVar[Callable[[float], None] | None] = contextvars.ContextVar("vpp_guard_meter", default=None)
 """Where the CPU of the tasks made while a message is dispatched goes (:func:`metered`; None: nowhere)."""
+_editing: contextvars.ContextVar[bool] = contextvars.ContextVar("vpp_guard_editing", default=True)
+"""Whether the message being dispatched is an edit (:func:`is_edit`): the callbacks it submits are edit work, charged to
+the worker's edit share as well as to the tab (a camera move's callbacks, its tab's label laid out anew, are not)."""
 
 
 class _Metered(Coroutine[Any, Any, Any]):
@@ -283,29 +295,22 @@ def unguard(server: viser.ViserServer) -> None:
         _servers.pop(server, None)
 
 
-def pooled(thread: threading.Thread) -> bool:
-    """A thread of a pool (concurrent.futures names them PREFIX_N: viser's callback threads, the ticker's rebuilder,
-    the check thread) or the charges' poller: it lives on and runs everybody's work, so it is never tracked for the
-    callback that happened to run when it started."""
-    name = thread.name
-    return name == "vpp-charges" or name.rpartition("_")[2].isdigit()
-
-
 def _charged(fn: vp.Job, options: Callable[[], Options | None]) -> vp.Job:
-    """``fn`` (a callback job viser submits to its threads), its CPU time charged to the tab that caused it, if any,
-    and so is the CPU time of each thread it starts (read while that thread runs: app.serve.budget.ThreadCharges)."""
-    sender = _sender.get()
+    """``fn`` (a callback job viser submits to its threads), its CPU time charged to the tab that caused it, if any.
+    Work it hands to another thread takes the payer along and charges itself (app.live.costs.charged): a thread is
+    never charged for having started while this callback ran. The process's other threads start at any time (a
+    class's tabs, a test's scripted clients): counted as this tab's, their CPU kept the edit share in debt."""
+    sender, edit = _sender.get(), _editing.get()
     if sender is None:
         return fn
 
     def run() -> object:
         t0 = time.thread_time()
-        before = set(threading.enumerate())
         opts0 = options()
         addr = None if opts0 is None else opts0.addresses.get(sender, f"tab {sender}")
         payer = None
         if opts0 is not None and addr is not None:
-            payer = costs.Payer(addr, functools.partial(opts0.account, sender), functools.partial(opts0.outside, sender))
+            payer = costs.Payer(addr, functools.partial(opts0.account, sender, edit=edit), functools.partial(opts0.outside, sender))
         try:
             with costs.paying(payer):  # work it hands to another thread (a check, a replay) is paid by this tab's address
                 return fn()
@@ -313,11 +318,7 @@ def _charged(fn: vp.Job, options: Callable[[], Options | None]) -> vp.Job:
             try:
                 opts = options()
                 if opts is not None:
-                    opts.account(sender, time.thread_time() - t0)
-                    account = functools.partial(opts.account, sender)
-                    for thread in set(threading.enumerate()) - before:  # started by this callback (or, rarely, beside it)
-                        if not getattr(thread, costs.SELF_CHARGED, False) and not pooled(thread):  # a replay's charges itself
-                            THREADS.track(thread, account)
+                    opts.account(sender, time.thread_time() - t0, edit=edit)
             except Exception:  # a charge must never break a callback
                 pass
 
@@ -349,13 +350,17 @@ class Tab:
 
     def run(self, message: vp.Message) -> None:
         """Dispatch ``message`` to viser now; what the loop spends on it, there and in the tasks viser makes for it
-        (:func:`metered`), is charged to this tab."""
-        account = functools.partial(self.options.account, self.client_id)
+        (:func:`metered`), is charged to this tab (and, for an edit, to the worker's edit share: a camera move is the
+        tab's own view, not an edit)."""
+        edit = is_edit(message)
+        account = functools.partial(self.options.account, self.client_id, edit=edit)
         t0 = time.thread_time()
         token, sender = _meter.set(account), _sender.set(self.client_id)  # a queued edit runs in the queue's context
+        editing = _editing.set(edit)
         try:
             self.dispatch(message)
         finally:
+            _editing.reset(editing)
             _sender.reset(sender)
             _meter.reset(token)
             account(time.thread_time() - t0)
@@ -574,7 +579,7 @@ async def _guarded_consumer(
                     await asyncio.sleep(owed)
             tab.take(message)
             # the loop's own work for it (decoding, checks, dispatch): a refused message's is its address's alone
-            tab.options.account(tab.client_id, time.thread_time() - t0, edit=tab.accepted)
+            tab.options.account(tab.client_id, time.thread_time() - t0, edit=tab.accepted and is_edit(message))
             if not tab.drained.is_set() and tab.options.edits.share.tokens() <= 0.0:
                 await tab.drained.wait()  # the class's edits wait for the worker's share: this tab is not read meanwhile
     finally:
