@@ -127,6 +127,20 @@ def test_the_edit_share_and_the_address_budgets_scale_with_what_the_worker_gets(
     assert Budgets(rate=1.0, burst=1.0).rate == 1.0  # no scale: as given
 
 
+def test_the_edit_share_takes_no_more_than_the_ticker_leaves_and_never_less_than_its_floor() -> None:
+    """The simulation comes first: with the ticker's room (its budget less what its sessions need) below the share,
+    the edits get that room; with none left (a worker of 16 tabs), the floor; with plenty, the share."""
+    room = [1.0]
+    s = EditShare(share=0.25, gets=lambda: 0.8, room=lambda: room[0], floor=0.05)
+    assert s.rate() == pytest.approx(0.25 * 0.8)
+    room[0] = 0.1
+    assert s.rate() == pytest.approx(0.1 * 0.8)
+    room[0] = -0.4  # the sessions need more than the ticker's budget
+    assert s.rate() == pytest.approx(0.05 * 0.8)
+    s.charge(s.tokens() + 0.004)  # in debt: it is paid at the floor's rate
+    assert s.wait() == pytest.approx(0.004 / (0.05 * 0.8), rel=0.05)
+
+
 def test_the_worker_share_is_its_threads_time_on_a_cpu_over_that_plus_their_wait_for_one() -> None:
     """WorkerShare from the kernel's schedstat figures (here given): 1 on a quiet machine, about a half when the
     threads waited for a CPU as long as they ran; floored; an idle interval changes nothing."""

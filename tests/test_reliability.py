@@ -605,9 +605,11 @@ def test_a_csv_is_built_outside_the_lock_once_per_recording_state(monkeypatch: p
 
 
 def test_a_callbacks_threads_are_charged_to_its_address() -> None:
-    """A callback's own CPU and that of the thread it starts (a replay being built) reach its tab's address's budget."""
+    """A callback's own CPU and that of the thread it hands work to (a replay being built: the thread takes the
+    callback's payer along, app.live.costs.charged) reach its tab's address's budget."""
     import threading
 
+    from app.live import costs
     from app.serve.budget import Budgets
 
     def burn(seconds: float) -> None:
@@ -621,7 +623,7 @@ def test_a_callbacks_threads_are_charged_to_its_address() -> None:
 
     def callback() -> None:
         burn(0.05)
-        t = threading.Thread(target=burn, args=(0.4,))
+        t = threading.Thread(target=costs.charged, args=(costs.payer(), lambda: burn(0.4)))
         t.start()
         started.append(t)
 

@@ -12,8 +12,9 @@ A worker on a busy machine gets less than a core (the teacher's laptop also proj
 :class:`WorkerShare` measures the share of a core it gets while it wants one (its threads' time on a CPU over that
 time plus their time waiting for one, from the kernel's schedstat), and the budgets scale with it: an address's
 rate and burst (:class:`Budgets`), and :class:`EditShare`, the part of the worker that everything the tabs' edits
-cause shares (decoding, callbacks, GUI echoes, the threads they start), EDIT_SHARE of what the worker gets; the
-ticker's stepping and frames are never charged to it and never wait for it (app.serve.guard queues the edits).
+cause shares (decoding, callbacks, GUI echoes, the threads they start), EDIT_SHARE of what the worker gets, less
+when the ticker leaves less room (down to EDIT_FLOOR); the ticker's stepping and frames are never charged to it and
+never wait for it (app.serve.guard queues the edits).
 """
 
 from __future__ import annotations
@@ -32,7 +33,10 @@ MAX_WAIT_S = 10.0
 KEPT = 4096
 """Addresses remembered per worker (an address in good standing is forgotten first)."""
 EDIT_SHARE = 0.25
-"""Share of what the worker gets (WorkerShare: of a core) that everything the tabs' edits cause may take, sustained."""
+"""Share of what the worker gets (WorkerShare: of a core) that everything the tabs' edits cause may take, sustained,
+while the ticker leaves that much room (EditShare's ``room``)."""
+EDIT_FLOOR = 0.05
+"""Share of what the worker gets that the edits keep however busy the ticker is (a class's edits never stop)."""
 EDIT_BURST_S = 0.5
 """Seconds of EditShare's rate that may be spent at once (a few edits of every tab after a quiet moment)."""
 EDIT_DEBT_S = 1.0
@@ -148,17 +152,28 @@ class Budgets:
 class EditShare:
     """The part of a worker everything the tabs' edits cause shares: a bucket of CPU seconds refilled at ``share``
     times what the worker gets (``gets()``, a share of a core), holding at most ``burst_s`` seconds of that rate.
+    The simulation comes first: ``room()`` is the share of the worker's wall clock its ticker leaves (app.serve.server:
+    its budget less what the sessions' ticks take at real time), and the edits take no more than that, nor less than
+    ``floor``. On a worker whose sessions already need all of it (a class of 16 tabs), the class's edits wait longer,
+    and its frames keep what they had.
     ``charge(seconds)`` takes from it (it may go into debt), ``wait()`` says how long until it is out of debt."""
 
-    def __init__(self, share: float = EDIT_SHARE, gets: Callable[[], float] = WORKER_SHARE, burst_s: float = EDIT_BURST_S) -> None:
-        self.share, self.gets, self.burst_s = float(share), gets, float(burst_s)
+    def __init__(
+        self,
+        share: float = EDIT_SHARE,
+        gets: Callable[[], float] = WORKER_SHARE,
+        burst_s: float = EDIT_BURST_S,
+        room: Callable[[], float] = lambda: 1.0,
+        floor: float = EDIT_FLOOR,
+    ) -> None:
+        self.share, self.gets, self.burst_s, self.room, self.floor = float(share), gets, float(burst_s), room, float(floor)
         self._lock = threading.Lock()
         self._tokens, self._t = self.rate() * self.burst_s, time.monotonic()
         self.charged = 0.0  # CPU seconds charged in total (a figure for tests and benchmarks)
 
     def rate(self) -> float:
         """CPU seconds per second the edits may take now."""
-        return self.share * self.gets()
+        return min(self.share, max(self.floor, self.room())) * self.gets()
 
     def _fill(self, now: float, rate: float) -> float:
         return min(rate * self.burst_s, self._tokens + (now - self._t) * rate)

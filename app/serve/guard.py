@@ -112,11 +112,13 @@ class Options:
     """How one server's tabs are guarded beyond the common rules; ``budgets``: what each address may cost
     (app.serve.budget), ``addresses``: client id -> its address, while its tab is open."""
 
-    def __init__(self, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None) -> None:
+    def __init__(
+        self, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None, room: Callable[[], float] | None = None
+    ) -> None:
         self.read_only, self.charge = read_only, charge
         self.budgets = Budgets(scale=WORKER_SHARE)
         self.addresses: dict[int, str] = {}
-        self.edits = Edits(EditShare())
+        self.edits = Edits(EditShare() if room is None else EditShare(room=room))
         self.cameras = 0  # camera moves dispatched (a figure for tests and benchmarks)
 
     def account(self, client_id: int, seconds: float, edit: bool = True) -> None:
@@ -273,13 +275,19 @@ def _meter_tasks(loop: asyncio.AbstractEventLoop) -> None:
         loop.set_task_factory(_task_factory)
 
 
-def guard(server: viser.ViserServer, read_only: Callable[[int], bool] | None = None, charge: Charge | None = None) -> None:
+def guard(
+    server: viser.ViserServer,
+    read_only: Callable[[int], bool] | None = None,
+    charge: Charge | None = None,
+    room: Callable[[], float] | None = None,
+) -> None:
     """Put ``server``'s tabs under the guard (from their next connection on); ``read_only(client_id)`` says which tabs
-    may only watch, ``charge(client_id, seconds)`` receives the CPU time of each callback a tab's message ran."""
+    may only watch, ``charge(client_id, seconds)`` receives the CPU time of each callback a tab's message ran,
+    ``room()`` the share of the worker its ticker leaves for the edits (app.serve.budget.EditShare)."""
     with _lock:
         vp.replace_message_consumer(_guarded_consumer)
         known = server in _servers
-        _servers[server] = Options(read_only, charge)
+        _servers[server] = Options(read_only, charge, room)
     if not known:
         vp.wrap_callbacks(server, lambda fn: _charged(fn, lambda: _servers.get(server)))
 

@@ -22,8 +22,9 @@ session's tick took long) catches up, up to app.live.session.CATCH_UP_S. What a 
 send, and how fast, is app.serve.guard's; the CPU time of the callbacks a tab's
 messages run (a robot rebuilt, a scenario started) is charged to its session's cost too. Everything the tabs'
 edits cause together is bounded apart from the ticker: the guard dispatches them within the worker's edit share
-(app.serve.budget.EditShare, a fraction of what this process gets), so a class dragging sliders delays its edits,
-never the ticks; the stability checks and the exports they ask for run in child processes (app.live.offload).
+(app.serve.budget.EditShare, a fraction of what this process gets and no more than the ticker leaves:
+:meth:`App.room`), so a class dragging sliders delays its edits, never the ticks; the stability checks and the
+exports they ask for run in child processes (app.live.offload).
 
 Shared with a teacher (``teacher_key``, under the front's ``--shared``): one
 Session and one scene for every tab, and a panel per tab: the tab whose
@@ -122,6 +123,7 @@ class App:
         self.tick_seconds = 0.0  # wall time spent inside ticks (load figure)
         self.cost: dict[ViewKey, float] = {}  # key -> ticker CPU seconds per wall second at real time (estimated)
         self.factor: dict[ViewKey, float] = {}  # key -> times real time the fair share allows now
+        self.demand = 0.0  # what the sessions' ticks take of the wall clock at real time, together (sum of cost)
         self._credit: dict[ViewKey, float] = {}  # key -> ticks owed to a slowed session (it is ticked at 1)
         self.shared_failures = 0  # publishes of the shared view that failed (each retried on the next tick)
         self._log_once = RateLog(log, 10.0)
@@ -138,7 +140,7 @@ class App:
         threading.Thread(target=_warm_every_robot, name="vpp-warm", daemon=True).start()
         server = viser.ViserServer(host=self.host, port=self.port, label=LABEL, verbose=False)
         self.server = server
-        guard.guard(server, read_only=self._read_only if self.teacher_key else None, charge=self._charge)
+        guard.guard(server, read_only=self._read_only if self.teacher_key else None, charge=self._charge, room=self.room)
         server.initial_camera.position = (1.5, -1.1, 1.1)
         server.initial_camera.look_at = (0.25, 0.25, 0.35)
         server.initial_camera.up = (0.0, 0.0, 1.0)
@@ -199,6 +201,11 @@ class App:
         except Exception as exc:  # a tab that closed while being built, or a view that cannot be built
             log.error("building the view of client %s failed: %s: %s", client.client_id, type(exc).__name__, str(exc)[:300])
             tell(client, "building this page's simulation failed", exc)
+
+    def room(self) -> float:
+        """The share of this worker's wall clock its ticker leaves for the tabs' edits: BUDGET less what the sessions'
+        ticks take at real time (negative when they need more: the edits keep their floor, app.serve.budget)."""
+        return BUDGET - self.demand
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._views_lock:
@@ -284,8 +291,9 @@ class App:
             live = {key for key, _ in views}
             self.cost = {k: c for k, c in self.cost.items() if k in live}
             self._credit = {k: c for k, c in self._credit.items() if k in live}
-        factors = fair_share({key: self.cost.get(key, 0.0) for key, _ in views}, BUDGET)
-        self.factor = factors
+        costs = {key: self.cost.get(key, 0.0) for key, _ in views}
+        factors = fair_share(costs, BUDGET)
+        self.factor, self.demand = factors, sum(costs.values())
         for key, view in views:
             if key in self._rebuilding:  # its rebuild runs in the rebuild thread
                 continue
