@@ -252,6 +252,7 @@ def test_a_callback_pays_for_itself_and_for_what_it_hands_on_not_for_a_thread_th
     time.sleep(0.3)  # the stranger spins on; a tracker of the callback's new threads would charge it meanwhile
     stop.set()
     assert 0.07 <= sum(charged) < 0.15, charged  # the callback's 20 ms and the handed-on 50 ms, not the stranger's
+    assert opts.budgets.charged["10.0.0.7"] == pytest.approx(sum(charged))  # the same, to its address's budget
 
 
 def test_a_camera_moves_callbacks_are_charged_to_its_tab_and_not_to_the_class_edit_share() -> None:

@@ -604,38 +604,11 @@ def test_a_csv_is_built_outside_the_lock_once_per_recording_state(monkeypatch: p
     assert all(built)  # made here (before app.live.offload's children are ready): outside the lock; else in a child
 
 
-def test_a_callbacks_threads_are_charged_to_its_address() -> None:
-    """A callback's own CPU and that of the thread it hands work to (a replay being built: the thread takes the
-    callback's payer along, app.live.costs.charged) reach its tab's address's budget."""
-    import threading
-
-    from app.live import costs
+def test_an_address_in_debt_waits_and_another_does_not() -> None:
+    """app.serve.budget.Budgets: 3 CPU-s charged to an address with a rate and burst of 1 leave it 2 s in debt at most.
+    (What is charged to it, a callback's CPU and a thread it hands work to, is test_edits'.)"""
     from app.serve.budget import Budgets
 
-    def burn(seconds: float) -> None:
-        t0 = time.thread_time()
-        while time.thread_time() - t0 < seconds:
-            pass
-
-    options = guard.Options()
-    options.addresses[7] = "10.0.0.7"
-    started: list[threading.Thread] = []
-
-    def callback() -> None:
-        burn(0.05)
-        t = threading.Thread(target=costs.charged, args=(costs.payer(), lambda: burn(0.4)))
-        t.start()
-        started.append(t)
-
-    token = guard._sender.set(7)
-    try:
-        job = guard._charged(callback, lambda: options)
-    finally:
-        guard._sender.reset(token)
-    job()
-    started[0].join()
-    wait_for(lambda: options.budgets.charged.get("10.0.0.7", 0.0) >= 0.3, WAIT_S, "the thread's CPU to be charged")
-    assert options.budgets.wait("10.0.0.7") == 0.0  # 0.45 CPU-s is within the burst
     b = Budgets(rate=1.0, burst=1.0)
     b.charge("a", 3.0)
     assert 1.5 < b.wait("a") <= 2.0 and b.wait("b") == 0.0  # in debt: it waits; another address does not
